@@ -1,0 +1,1 @@
+"""Simulation: generated fiber scenes with ground truth, and (later) the simulated rig."""

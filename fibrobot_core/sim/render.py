@@ -1,0 +1,108 @@
+"""Render a fiber scene as the polarized-backlight camera sees it.
+
+Bright fibers on a dark, slightly uneven background, blurred by the optics'
+point spread function, with sensor noise (SPEC 8 numbers as defaults).  Each
+rendered fiber comes with its ground truth in the image: its mask (before
+blur), centerline in pixels and width.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from fibrobot_core.sim.scene import FiberScene
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    background: tuple[float, float] = (6.0, 14.0)  # grey levels, smooth gradient across the frame
+    noise_sigma: float = 2.5  # grey levels, additive Gaussian
+    psf_sigma_px: float = 1.0  # Gaussian blur of the optics
+    dtype: str = "uint8"  # "uint8" or "uint16" (16-bit scales grey levels by 257)
+
+
+@dataclass(frozen=True)
+class FiberTruth:
+    """Ground truth of one fiber in one image.
+
+    ``mask`` is the fiber's pixels inside ``bbox`` = (v0, u0, v1, u1), end
+    exclusive; ``centerline_px`` (N, 2) is (u, v); ``width_px`` is mask area
+    over centerline length.
+    """
+
+    index: int
+    bbox: tuple[int, int, int, int]
+    mask: np.ndarray
+    centerline_px: np.ndarray
+    width_px: float
+    length_px: float
+
+    def full_mask(self, shape: tuple[int, int]) -> np.ndarray:
+        out = np.zeros(shape, dtype=bool)
+        v0, u0, v1, u1 = self.bbox
+        out[v0:v1, u0:u1] = self.mask
+        return out
+
+
+def top_view_px(points_um: np.ndarray, um_per_px: float, origin_px: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """Orthographic top camera: (N, 3) µm -> (N, 2) pixel (u, v); u along x, v along y."""
+    return points_um[:, :2] / um_per_px + np.asarray(origin_px, dtype=float)
+
+
+def render_top_view(
+    scene: FiberScene,
+    *,
+    um_per_px: float,
+    image_shape: tuple[int, int] = (2056, 2452),
+    origin_px: tuple[float, float] = (0.0, 0.0),
+    seed: int = 0,
+    settings: RenderSettings = RenderSettings(),
+) -> tuple[np.ndarray, list[FiberTruth]]:
+    """Return the camera frame (``image_shape``, uint8 or uint16) and per-fiber truth."""
+    h, w = image_shape
+    radiance = np.zeros((h, w), dtype=np.float32)
+    truths: list[FiberTruth] = []
+    shift = 4  # sub-pixel bits for cv2 drawing
+    for index, fiber in enumerate(scene.fibers):
+        uv = top_view_px(fiber.centerline_um, um_per_px, origin_px)
+        thickness = max(1, int(round(fiber.width_um / um_per_px)))
+        pad = thickness + 2
+        u0 = max(0, int(np.floor(uv[:, 0].min())) - pad)
+        v0 = max(0, int(np.floor(uv[:, 1].min())) - pad)
+        u1 = min(w, int(np.ceil(uv[:, 0].max())) + pad + 1)
+        v1 = min(h, int(np.ceil(uv[:, 1].max())) + pad + 1)
+        if u1 <= u0 or v1 <= v0:
+            continue
+        canvas = np.zeros((v1 - v0, u1 - u0), dtype=np.float32)
+        fixed = np.round((uv - [u0, v0]) * (1 << shift)).astype(np.int64)
+        for i in range(len(fixed) - 1):
+            grey = float(0.5 * (fiber.brightness[i] + fiber.brightness[i + 1]))
+            cv2.line(canvas, tuple(fixed[i]), tuple(fixed[i + 1]), grey, thickness, cv2.LINE_8, shift)
+        mask = canvas > 0
+        if not mask.any():
+            continue
+        np.maximum(radiance[v0:v1, u0:u1], canvas, out=radiance[v0:v1, u0:u1])
+        length_px = float(np.sum(np.linalg.norm(np.diff(uv, axis=0), axis=1)))
+        truths.append(
+            FiberTruth(
+                index=index,
+                bbox=(v0, u0, v1, u1),
+                mask=mask,
+                centerline_px=uv,
+                width_px=float(mask.sum() / max(length_px, 1.0)),
+                length_px=length_px,
+            )
+        )
+    if settings.psf_sigma_px > 0:
+        radiance = cv2.GaussianBlur(radiance, (0, 0), settings.psf_sigma_px)
+    rng = np.random.default_rng(seed)
+    lo, hi = settings.background
+    gradient = np.linspace(lo, hi, w, dtype=np.float32)[None, :] * np.ones((h, 1), dtype=np.float32)
+    radiance += gradient
+    radiance += rng.normal(0.0, settings.noise_sigma, size=(h, w)).astype(np.float32)
+    if settings.dtype == "uint16":
+        return np.clip(radiance * 257.0, 0, 65535).astype(np.uint16), truths
+    return np.clip(np.rint(radiance), 0, 255).astype(np.uint8), truths

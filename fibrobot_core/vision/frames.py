@@ -1,0 +1,117 @@
+"""Checking and reading camera frames: what the pipeline accepts, and clear
+errors for everything else."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fibrobot_core.errors import BadInputError
+
+MIN_SIDE_PX = 8
+SATURATED_SHARE = 0.5  # a frame with at least this share of pixels at full scale
+
+
+def as_grey_frame(image: np.ndarray, *, name: str = "image") -> tuple[np.ndarray, list[str]]:
+    """Return a 2D uint8/uint16 frame ready for analysis, plus warnings.
+
+    Accepts 2D uint8/uint16; 3- or 4-channel arrays (RGB/RGBA, last axis) are
+    read as grey when all colour channels are equal and converted to luminance
+    (ITU-R 601) with a warning otherwise; finite float arrays with values in
+    0..255 are taken as 8-bit grey levels.  Raises :class:`BadInputError` with
+    a one-line reason for anything else.
+    """
+    warnings: list[str] = []
+    a = np.asarray(image)
+    if a.ndim == 3 and a.shape[2] in (3, 4):
+        rgb = a[..., :3]
+        if np.array_equal(rgb[..., 0], rgb[..., 1]) and np.array_equal(rgb[..., 1], rgb[..., 2]):
+            a = rgb[..., 0]
+        else:
+            warnings.append(f"{name}: colour image converted to luminance")
+            lum = rgb[..., 0] * 0.299 + rgb[..., 1] * 0.587 + rgb[..., 2] * 0.114
+            a = np.rint(lum).astype(a.dtype) if a.dtype.kind in "ui" else lum
+    if a.ndim != 2:
+        raise BadInputError(f"{name}: expected a 2D grey image, got an array of shape {a.shape}")
+    if a.shape[0] < MIN_SIDE_PX or a.shape[1] < MIN_SIDE_PX:
+        raise BadInputError(
+            f"{name}: image is {a.shape[1]}x{a.shape[0]} px; need at least {MIN_SIDE_PX}x{MIN_SIDE_PX}"
+        )
+    if a.dtype == np.bool_:
+        raise BadInputError(f"{name}: got a binary mask; pass the grey camera frame")
+    if a.dtype.kind == "f":
+        if not np.all(np.isfinite(a)):
+            raise BadInputError(f"{name}: image contains NaN or infinite values; check the source")
+        lo, hi = float(a.min()), float(a.max())
+        if lo < 0 or hi > 255:
+            raise BadInputError(
+                f"{name}: float image values span {lo:g}..{hi:g}; floats must be 8-bit grey levels "
+                "0..255 (save 16-bit data as uint16)"
+            )
+        a = np.rint(a).astype(np.uint8)
+    elif a.dtype.kind in "ui" and a.dtype not in (np.uint8, np.uint16):
+        lo, hi = int(a.min()), int(a.max())
+        if lo < 0 or hi > 65535:
+            raise BadInputError(f"{name}: {a.dtype} values span {lo}..{hi}; expected 8- or 16-bit grey levels")
+        a = a.astype(np.uint16 if hi > 255 else np.uint8)
+    elif a.dtype not in (np.uint8, np.uint16):
+        raise BadInputError(f"{name}: unsupported pixel type {a.dtype}; expected uint8 or uint16")
+    lo, hi = int(a.min()), int(a.max())
+    if lo == hi:
+        what = "all black" if hi == 0 else f"uniform (every pixel {hi})"
+        raise BadInputError(f"{name}: frame is {what}; check the backlight, exposure and camera")
+    full = np.iinfo(a.dtype).max
+    if hi == full:
+        share = float(np.count_nonzero(a == full)) / a.size
+        if share >= SATURATED_SHARE:
+            raise BadInputError(
+                f"{name}: {share:.0%} of pixels are saturated; lower the exposure or backlight"
+            )
+    return np.ascontiguousarray(a), warnings
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """Read an image file as an array (TIFF via tifffile, others via Pillow).
+
+    Raises :class:`BadInputError` naming the file for a missing, unreadable,
+    truncated or empty file.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise BadInputError(f"{path}: no such file")
+    if path.is_dir():
+        raise BadInputError(f"{path}: is a folder, not an image file")
+    if path.stat().st_size == 0:
+        raise BadInputError(f"{path}: file is empty")
+    if path.suffix.lower() in (".tif", ".tiff"):
+        import tifffile
+
+        try:
+            a = tifffile.imread(path, key=0)
+        except Exception as exc:  # tifffile raises many types for corrupt files
+            raise BadInputError(f"{path}: cannot read TIFF ({_short(exc)}); the file may be truncated") from exc
+        return np.asarray(a)
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            im.load()
+            if im.mode in ("I;16", "I;16B", "I;16L"):
+                return np.asarray(im, dtype=np.uint16)
+            if im.mode == "I":
+                return np.asarray(im)
+            if im.mode == "P":
+                im = im.convert("RGB")
+            if im.mode in ("LA",):
+                im = im.convert("L")
+            return np.asarray(im)
+    except UnidentifiedImageError as exc:
+        raise BadInputError(f"{path}: not an image file Fibrobot can read (TIFF, PNG, JPEG, BMP)") from exc
+    except (OSError, SyntaxError, ValueError) as exc:
+        raise BadInputError(f"{path}: cannot read image ({_short(exc)}); the file may be truncated or corrupt") from exc
+
+
+def _short(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__

@@ -1,0 +1,72 @@
+"""Parameters of the 2D vision pipeline (SPEC 3; defaults from SPEC and Table V)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from fibrobot_core.errors import ParameterError
+from fibrobot_core.params import param
+
+
+@dataclass(frozen=True)
+class SegmentationParams:
+    """Thresholds are on the 8-bit grey scale; 16-bit images scale them."""
+
+    method: str = param(
+        "iterative", unit="", choices=("iterative", "global"),
+        doc="'iterative': per-object highest intact threshold (SPEC 3.1); 'global': one threshold",
+    )
+    global_threshold: int = param(30, unit="grey (8-bit)", min=1, max=255, doc="T of the global method (Table V)")
+    t_low: int = param(20, unit="grey (8-bit)", min=1, max=254, doc="threshold that defines the objects")
+    t_high: int = param(160, unit="grey (8-bit)", min=2, max=255, doc="first threshold tried per object")
+    t_step: int = param(5, unit="grey (8-bit)", min=1, max=100, doc="step of the descending search (delta T)")
+    intact_fraction: float = param(
+        0.95, unit="", min=0.5, max=1.0,
+        doc="object is intact when its skeleton is at least this share of the T_low skeleton",
+    )
+    min_fragment_px: int = param(
+        20, unit="px", min=1, max=100000,
+        doc="pieces smaller than this are ignored when counting components and dropped",
+    )
+    max_hole_px: int = param(
+        30, unit="px", min=0, max=100000,
+        doc="holes up to this area inside an object are noise and are filled (0: keep all)",
+    )
+    denoise_sigma_px: float = param(
+        1.0, unit="px", min=0.0, max=10.0,
+        doc="Gaussian smoothing before thresholding, against sensor noise (0: off)",
+    )
+    max_debris_diameter_px: float = param(
+        100.0, unit="px", min=0.0, max=100000.0,
+        doc="objects whose maximum diameter is below this are debris (Table V: 100 px)",
+    )
+    sixteen_bit_depth: int = param(
+        16, unit="bit", min=9, max=16, doc="significant bits of a 16-bit image (12 for Mono12)",
+    )
+
+    def check(self) -> None:
+        if self.t_low >= self.t_high:
+            raise ParameterError(
+                f"segmentation.t_low ({self.t_low}) must be below segmentation.t_high ({self.t_high})"
+            )
+
+
+@dataclass(frozen=True)
+class SkeletonParams:
+    max_spur_um: float = param(
+        40.0, unit="µm", min=0.0, max=10000.0,
+        doc="spurs up to this length are pruned (Np of SPEC 3.3, converted to px)",
+    )
+    max_fiber_width_um: float = param(50.0, unit="µm", min=1.0, max=1000.0, doc="Table V: maximum fiber width")
+    bond_branch_distance_um: float = param(
+        100.0, unit="µm", min=0.0, max=10000.0,
+        doc="a bond's two branch points lie at most this far apart (SPEC 3.4: 2 x max fiber width)",
+    )
+
+
+@dataclass(frozen=True)
+class VisionParams:
+    """All parameters of :func:`fibrobot_core.vision.analyze_image`."""
+
+    segmentation: SegmentationParams = field(default_factory=SegmentationParams)
+    skeleton: SkeletonParams = field(default_factory=SkeletonParams)

@@ -1,0 +1,160 @@
+"""Segmentation (SPEC 3.1): global or per-object iterative threshold, debris
+removal by maximum diameter, border flag.
+
+Objects are returned as crops (bounding box + mask) so that nothing after this
+step allocates full-frame arrays per object.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from fibrobot_core.vision._skeleton_kernels import highest_intact_level
+from fibrobot_core.vision._thinning_kernel import thin_padded
+from fibrobot_core.vision.neighbourhood import GUO_HALL_LUT_EVEN, GUO_HALL_LUT_ODD
+from fibrobot_core.vision.params import SegmentationParams
+from fibrobot_core.vision.pruning import prune_padded_inplace
+
+
+@dataclass
+class SegmentedObject:
+    """One object: ``mask`` (bool) inside ``bbox`` = (v0, u0, v1, u1), end
+    exclusive, thresholded at ``threshold`` (in the image's own grey units).
+    """
+
+    bbox: tuple[int, int, int, int]
+    mask: np.ndarray
+    threshold: float
+    touches_border: bool
+
+
+def grey_scale_factor(image: np.ndarray, params: SegmentationParams) -> float:
+    """Factor from the 8-bit grey levels of the parameters to the image's units."""
+    if image.dtype == np.uint16:
+        return (2**params.sixteen_bit_depth - 1) / 255.0
+    return 1.0
+
+
+def _label(mask_u8: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """8-connected components; 16-bit labels unless there are too many."""
+    try:
+        return cv2.connectedComponentsWithStats(mask_u8, connectivity=8, ltype=cv2.CV_16U)
+    except cv2.error:
+        return cv2.connectedComponentsWithStats(mask_u8, connectivity=8, ltype=cv2.CV_32S)
+
+
+def max_diameter_px(mask: np.ndarray) -> float:
+    """Largest distance between two pixel centres of a mask (its maximum Feret
+    diameter), from the convex hull."""
+    pts = cv2.findNonZero(mask.astype(np.uint8))
+    if pts is None:
+        return 0.0
+    hull = cv2.convexHull(pts).reshape(-1, 2).astype(np.float64)
+    if len(hull) < 2:
+        return 0.0
+    d = hull[:, None, :] - hull[None, :, :]
+    return float(np.sqrt((d**2).sum(-1).max()))
+
+
+def smooth(image: np.ndarray, sigma_px: float) -> np.ndarray:
+    """Gaussian smoothing against sensor noise (kernel radius ceil(2 sigma))."""
+    if sigma_px <= 0:
+        return image
+    r = max(1, int(np.ceil(2 * sigma_px)))
+    return cv2.GaussianBlur(image, (2 * r + 1, 2 * r + 1), sigma_px)
+
+
+def skeleton_of(mask: np.ndarray, max_spur_px: int) -> np.ndarray:
+    """Thinned and pruned skeleton of a mask crop, with a one-pixel zero frame."""
+    padded = np.zeros((mask.shape[0] + 2, mask.shape[1] + 2), dtype=np.uint8)
+    padded[1:-1, 1:-1] = mask
+    thin_padded(padded, GUO_HALL_LUT_ODD, GUO_HALL_LUT_EVEN)
+    prune_padded_inplace(padded, max_spur_px)
+    return padded
+
+
+def _objects_at(image: np.ndarray, threshold: float, params: SegmentationParams):
+    """Components of (image >= threshold) that are not debris: (bbox, crop mask)."""
+    mask = np.greater_equal(image, threshold).view(np.uint8)
+    n, labels, stats, _centroids = _label(mask)
+    h, w = image.shape
+    out = []
+    d_max = params.max_debris_diameter_px
+    extent = stats[:, [cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT]].astype(np.float64) - 1
+    # debris for certain: even the bounding box's diagonal is below d_max
+    candidates = np.flatnonzero(np.hypot(extent[:, 0], extent[:, 1]) >= d_max)
+    for lab in candidates[candidates > 0]:
+        u0, v0, bw, bh, _area = stats[lab]
+        crop = labels[v0 : v0 + bh, u0 : u0 + bw] == lab
+        if max(bw, bh) - 1 < d_max and max_diameter_px(crop) < d_max:
+            continue
+        out.append(((int(v0), int(u0), int(v0 + bh), int(u0 + bw)), crop))
+    touches = [(b[0] == 0 or b[1] == 0 or b[2] == h or b[3] == w) for b, _ in out]
+    return out, touches
+
+
+def segment(image: np.ndarray, params: SegmentationParams, max_spur_px: int) -> list[SegmentedObject]:
+    """Segment a 2D uint8/uint16 frame into objects (SPEC 3.1).
+
+    ``max_spur_px`` is the pruning length of the reference skeleton (the
+    skeleton of the T_low object) of the intact test.  An object is intact at a
+    level when one component (ignoring pieces under ``min_fragment_px``) covers,
+    within one pixel, at least ``intact_fraction`` of the reference skeleton:
+    no end and no middle section has dropped out.
+    """
+    scale = grey_scale_factor(image, params)
+    image = smooth(image, params.denoise_sigma_px)
+    if params.method == "global":
+        found, touches = _objects_at(image, params.global_threshold * scale, params)
+        return [
+            SegmentedObject(bbox=b, mask=m, threshold=float(params.global_threshold), touches_border=t)
+            for (b, m), t in zip(found, touches)
+        ]
+    t_low = params.t_low * scale
+    found, touches = _objects_at(image, t_low, params)
+    levels_8bit = np.arange(params.t_high, params.t_low, -params.t_step, dtype=np.float64)
+    levels = np.ceil(levels_8bit * scale).astype(image.dtype)
+    objects = []
+    for (bbox, low_mask), touch in zip(found, touches):
+        v0, u0, v1, u1 = bbox
+        crop = np.ascontiguousarray(image[v0:v1, u0:u1])
+        reference = np.ascontiguousarray(skeleton_of(low_mask, max_spur_px)[1:-1, 1:-1])
+        piece = np.zeros(low_mask.shape, dtype=np.uint8)
+        k = highest_intact_level(
+            crop, low_mask.view(np.uint8), reference, levels,
+            params.min_fragment_px, params.intact_fraction, piece,
+        )
+        if k >= 0:
+            chosen_mask, chosen_t = piece.view(bool), float(levels_8bit[k])
+        else:
+            chosen_mask, chosen_t = low_mask, float(params.t_low)
+        chosen_mask = fill_small_holes(chosen_mask, params.max_hole_px)
+        objects.append(
+            SegmentedObject(bbox=bbox, mask=chosen_mask, threshold=chosen_t, touches_border=touch)
+        )
+    return objects
+
+
+def fill_small_holes(mask: np.ndarray, max_hole_px: int) -> np.ndarray:
+    """Fill holes (background enclosed by the object) of at most
+    ``max_hole_px`` pixels: noise holes, not the inside of a fiber's loop."""
+    if max_hole_px <= 0:
+        return mask
+    out = np.ascontiguousarray(mask, dtype=np.uint8)
+    if out is mask:
+        out = out.copy()
+    contours, hierarchy = cv2.findContours(out, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    if hierarchy is None:
+        return out.view(bool)
+    small = []
+    for contour, (_next, _prev, _child, parent) in zip(contours, hierarchy[0]):
+        # a hole's contour runs through the object pixels around it, so the
+        # hole's pixels are the lattice points inside: Pick's theorem
+        if parent >= 0 and cv2.contourArea(contour) - 0.5 * len(contour) + 1 <= max_hole_px:
+            small.append(contour)
+    if small:
+        cv2.drawContours(out, small, -1, 1, thickness=cv2.FILLED)
+    return out.view(bool)

@@ -1,0 +1,103 @@
+"""Skeleton analysis (SPEC 3.4): end and branch points, ordered path, length,
+width, curl and the class fiber / bond / other with its reason."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from fibrobot_core.vision._skeleton_kernels import classify_pixels, geodesic_path, skeleton_length
+from fibrobot_core.vision.neighbourhood import IS_BRANCH_POINT, IS_END_POINT
+from fibrobot_core.vision.params import SkeletonParams
+
+
+@dataclass
+class SkeletonDescription:
+    """Everything in pixel coordinates of the crop: points are (row, col)."""
+
+    object_class: str
+    reason: str
+    end_points_rc: np.ndarray  # (K, 2)
+    branch_points_rc: np.ndarray  # (B, 2), one per cluster of branch pixels
+    path_rc: np.ndarray  # (N, 2), ordered end to end for a fiber, else empty
+    length_px: float
+    width_px: float
+    curl: float | None
+
+
+def _rc(flat: np.ndarray, w: int) -> np.ndarray:
+    """Flat indices in a padded image -> (row, col) in the unpadded crop."""
+    return np.column_stack([flat // w - 1, flat % w - 1]).astype(np.int64)
+
+
+def _cluster_points(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Merge 8-adjacent branch pixels into one branch point each: the member
+    nearest the cluster's centroid.  ``points`` (K, 2) rows and columns inside
+    an image of ``shape``."""
+    if len(points) <= 1:
+        return points
+    canvas = np.zeros(shape, dtype=np.uint8)
+    canvas[points[:, 0], points[:, 1]] = 1
+    _n, labels, _stats, centroids = cv2.connectedComponentsWithStats(canvas, connectivity=8)
+    lab = labels[points[:, 0], points[:, 1]]
+    centre_rc = centroids[lab][:, ::-1]  # centroids are (x, y)
+    d2 = ((points - centre_rc) ** 2).sum(axis=1)
+    order = np.lexsort((d2, lab))  # by cluster, nearest first
+    first = order[np.r_[True, lab[order][1:] != lab[order][:-1]]]
+    return points[np.sort(first)]
+
+
+def describe_skeleton(
+    skeleton_padded: np.ndarray,
+    mask: np.ndarray,
+    *,
+    um_per_px: float,
+    params: SkeletonParams,
+) -> SkeletonDescription:
+    """Describe one object's pruned skeleton (padded, see ``pad_binary``) and mask."""
+    w = skeleton_padded.shape[1]
+    ends_flat, branch_flat = classify_pixels(skeleton_padded, IS_END_POINT, IS_BRANCH_POINT)
+    ends = _rc(ends_flat, w)
+    branches = _cluster_points(_rc(branch_flat, w), mask.shape)
+    n_skel = int(np.count_nonzero(skeleton_padded))
+
+    dist = cv2.distanceTransform(np.pad(mask.view(np.uint8), 1), cv2.DIST_L2, 5)
+    skel_dist = dist[skeleton_padded.view(bool)]
+    width_px = float(max(0.0, 2.0 * np.median(skel_dist) - 1.0)) if n_skel else 0.0
+
+    empty = np.empty((0, 2), dtype=np.int64)
+    n_end, n_branch = len(ends), len(branches)
+    if n_skel == 0:
+        return SkeletonDescription("other", "empty skeleton", ends, branches, empty, 0.0, width_px, None)
+    if n_end == 2 and n_branch == 0:
+        path_flat, length = geodesic_path(skeleton_padded, ends_flat[0], ends_flat[1])
+        if length < 0:  # two pieces: cannot happen for one component, but never guess
+            return SkeletonDescription(
+                "other", "skeleton is not connected", ends, branches, empty,
+                float(skeleton_length(skeleton_padded)), width_px, None,
+            )
+        path = _rc(path_flat, w)
+        chord = float(np.hypot(*(path[-1] - path[0]).astype(float)))
+        curl = float(length / chord) if chord > 0 else None
+        return SkeletonDescription("fiber", "", ends, branches, path, float(length), width_px, curl)
+
+    length = float(skeleton_length(skeleton_padded))
+    if n_end == 4 and n_branch in (1, 2):
+        if n_branch == 2:
+            gap_um = float(np.hypot(*(branches[0] - branches[1]).astype(float))) * um_per_px
+            if gap_um > params.bond_branch_distance_um:
+                reason = (
+                    f"overlap: branch points {gap_um:.0f} µm apart "
+                    f"(a bond allows {params.bond_branch_distance_um:.0f} µm)"
+                )
+                return SkeletonDescription("other", reason, ends, branches, empty, length, width_px, None)
+        return SkeletonDescription("bond", "", ends, branches, empty, length, width_px, None)
+    if n_end == 0:
+        reason = "loop: no end points" if n_branch == 0 else f"tangle: no end points, {n_branch} branch points"
+    elif n_branch == 0:
+        reason = f"{n_end} end point{'s' if n_end != 1 else ''} and no branch point"
+    else:
+        reason = f"tangle or overlap: {n_end} end points, {n_branch} branch points"
+    return SkeletonDescription("other", reason, ends, branches, empty, length, width_px, None)

@@ -1,0 +1,1 @@
+"""Widgets of the operator application, each taking the core objects it shows."""
