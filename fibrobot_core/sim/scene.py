@@ -66,7 +66,7 @@ def random_fiber_scene(
     length_um: tuple[float, float] = (800.0, 2600.0),
     width_um: tuple[float, float] = (14.0, 45.0),
     curl_deg_per_mm: float = 70.0,
-    brightness_low: tuple[float, float] = (45.0, 80.0),
+    brightness_low: tuple[float, float] = (40.0, 80.0),
     brightness_ratio: tuple[float, float] = (1.5, 3.0),
     margin_um: float = 60.0,
     min_gap_um: float | None = None,

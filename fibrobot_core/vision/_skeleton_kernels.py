@@ -11,6 +11,8 @@ import heapq
 import numpy as np
 from numba import njit
 
+from fibrobot_core.vision._thinning_kernel import nonzero_indices
+
 
 @njit(cache=True, nogil=True)
 def _offsets(w):
@@ -27,18 +29,7 @@ def _code(flat, p, offs):
 
 @njit(cache=True, nogil=True)
 def foreground_indices(img):
-    flat = img.ravel()
-    n = 0
-    for p in range(flat.size):
-        if flat[p]:
-            n += 1
-    out = np.empty(n, dtype=np.int64)
-    n = 0
-    for p in range(flat.size):
-        if flat[p]:
-            out[n] = p
-            n += 1
-    return out
+    return nonzero_indices(img.ravel())
 
 
 @njit(cache=True, nogil=True)
@@ -234,6 +225,51 @@ def skeleton_length(img):
 
 
 @njit(cache=True, nogil=True)
+def branch_labels(img, is_branch):
+    """Label the branches of a padded skeleton: the 8-connected pieces left
+    when the 3x3 neighbourhoods of branch points are cut out.
+
+    Returns (flat indices of the skeleton pixels, their branch label; -1 for
+    pixels of a junction neighbourhood, else 0..n-1, n).
+    """
+    h, w = img.shape
+    flat = img.ravel()
+    offs = _offsets(w)
+    pix = foreground_indices(img)
+    cut = np.zeros(flat.size, dtype=np.uint8)
+    for p in pix:
+        if is_branch[_code(flat, p, offs)]:
+            cut[p] = 1
+            for k in range(8):
+                cut[p + offs[k]] = 1
+    label_at = np.full(flat.size, -2, dtype=np.int32)
+    for p in pix:
+        label_at[p] = -1 if cut[p] else -3  # -3: in a branch, not yet labelled
+    stack = np.empty(pix.size, dtype=np.int64)
+    n = 0
+    for p0 in pix:
+        if label_at[p0] != -3:
+            continue
+        label_at[p0] = n
+        top = 1
+        stack[0] = p0
+        while top > 0:
+            top -= 1
+            p = stack[top]
+            for k in range(8):
+                q = p + offs[k]
+                if label_at[q] == -3:
+                    label_at[q] = n
+                    stack[top] = q
+                    top += 1
+        n += 1
+    labels = np.empty(pix.size, dtype=np.int32)
+    for i in range(pix.size):
+        labels[i] = label_at[pix[i]]
+    return pix, labels, n
+
+
+@njit(cache=True, nogil=True)
 def _find(parent, a):
     while parent[a] != a:
         parent[a] = parent[parent[a]]
@@ -242,45 +278,50 @@ def _find(parent, a):
 
 
 @njit(cache=True, nogil=True)
-def highest_intact_level(values, inside, reference, levels, min_size, intact_fraction, out_mask):
+def highest_intact_level(
+    values, inside, ref_px, ref_branch, n_branches, branch_tolerance_px, levels, min_size, intact_fraction,
+    out_mask,
+):
     """The per-object iterative threshold of SPEC 3.1 in one pass.
 
     Pixels of the object (``inside``, 2D uint8) are added in descending grey
     level to a union-find.  After each level T of ``levels`` (descending), the
     object is intact when exactly one component has at least ``min_size``
     pixels and that component comes within one pixel of at least
-    ``intact_fraction`` of the ``reference`` skeleton pixels (the skeleton of
-    the whole object).  Returns the index of the first such level, or -1; for a
-    found level ``out_mask`` (2D uint8, zeroed by the caller) receives the
-    component.
+    ``intact_fraction`` of the reference skeleton pixels ``ref_px`` (flat
+    indices of the skeleton of the whole object), and no branch of it
+    (``ref_branch``: label per pixel, -1 at junctions) has more than
+    ``max(branch_tolerance_px, (1 - intact_fraction) * its length)`` pixels
+    uncovered: no end and no middle section has dropped out, also in an object
+    where several fibers cross.  Returns the index of the
+    first such level, or -1; for a found level ``out_mask`` (2D uint8, zeroed
+    by the caller) receives the component.
     """
     h, w = values.shape
     vflat = values.ravel()
     mflat = inside.ravel()
-    rflat = reference.ravel()
     n_levels = levels.size
     # compact numbering of the object's pixels
+    pixel = nonzero_indices(mflat)
+    n = pixel.size
     node = np.full(h * w, -1, dtype=np.int32)
-    n = 0
-    for p in range(h * w):
-        if mflat[p]:
-            node[p] = n
-            n += 1
-    pixel = np.empty(n, dtype=np.int64)
     bucket = np.empty(n, dtype=np.int32)
     per_bucket = np.zeros(n_levels + 1, dtype=np.int64)
-    for p in range(h * w):
-        i = node[p]
-        if i >= 0:
-            pixel[i] = p
-            v = vflat[p]
-            b = n_levels
-            for k in range(n_levels):
-                if v >= levels[k]:
-                    b = k
-                    break
-            bucket[i] = b
-            per_bucket[b] += 1
+    for i in range(n):
+        p = pixel[i]
+        node[p] = i
+        # first level (descending) that v reaches: binary search
+        v = vflat[p]
+        lo = 0
+        hi = n_levels
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if v >= levels[mid]:
+                hi = mid
+            else:
+                lo = mid + 1
+        bucket[i] = lo
+        per_bucket[lo] += 1
     starts = np.zeros(n_levels + 2, dtype=np.int64)
     for b in range(n_levels + 1):
         starts[b + 1] = starts[b] + per_bucket[b]
@@ -290,16 +331,20 @@ def highest_intact_level(values, inside, reference, levels, min_size, intact_fra
         b = bucket[i]
         order[fill[b]] = i
         fill[b] += 1
-    n_ref = 0
-    for p in range(h * w):
-        if rflat[p]:
-            n_ref += 1
-    ref_px = np.empty(n_ref, dtype=np.int64)
-    n_ref = 0
-    for p in range(h * w):
-        if rflat[p]:
-            ref_px[n_ref] = p
-            n_ref += 1
+    n_ref = ref_px.size
+    rflat = np.zeros(h * w, dtype=np.uint8)
+    for p in ref_px:
+        rflat[p] = 1
+    branch_len = np.zeros(n_branches, dtype=np.int64)
+    for br in ref_branch:
+        if br >= 0:
+            branch_len[br] += 1
+    uncovered = np.zeros(n_branches, dtype=np.int64)
+    # near[p] = 1 once any added pixel lies within one pixel of reference
+    # pixel p: an upper bound of the coverage, kept up to date as pixels are
+    # added, so the exact check runs only at levels that can pass it
+    near = np.zeros(h * w, dtype=np.uint8)
+    n_near = 0
     parent = np.full(n, -1, dtype=np.int32)
     size = np.zeros(n, dtype=np.int32)
     big = 0
@@ -310,6 +355,7 @@ def highest_intact_level(values, inside, reference, levels, min_size, intact_fra
             size[i] = 1
             if min_size <= 1:
                 big += 1
+            root = i  # root of the component i belongs to, kept current
             p = pixel[i]
             r0 = p // w
             c0 = p - r0 * w
@@ -319,25 +365,32 @@ def highest_intact_level(values, inside, reference, levels, min_size, intact_fra
                     continue
                 for dc in range(-1, 2):
                     c = c0 + dc
-                    if (dr == 0 and dc == 0) or c < 0 or c >= w:
+                    if c < 0 or c >= w:
                         continue
-                    j = node[r * w + c]
+                    q = r * w + c
+                    if rflat[q] and not near[q]:
+                        near[q] = 1
+                        n_near += 1
+                    if dr == 0 and dc == 0:
+                        continue
+                    j = node[q]
                     if j < 0 or parent[j] < 0:
                         continue
-                    a = _find(parent, i)
                     z = _find(parent, j)
-                    if a == z:
+                    if z == root:
                         continue
-                    before = (size[a] >= min_size) + (size[z] >= min_size)
-                    if size[a] < size[z]:
-                        a, z = z, a
-                    parent[z] = a
-                    size[a] += size[z]
-                    big += (size[a] >= min_size) - before
-        if big != 1:
+                    before = (size[root] >= min_size) + (size[z] >= min_size)
+                    if size[root] < size[z]:
+                        root, z = z, root
+                    parent[z] = root
+                    size[root] += size[z]
+                    big += (size[root] >= min_size) - before
+        if big != 1 or n_near < intact_fraction * n_ref:
             continue
         covered = 0
-        for p in ref_px:
+        uncovered[:] = 0
+        for t in range(n_ref):
+            p = ref_px[t]
             r0 = p // w
             c0 = p - r0 * w
             hit = False
@@ -355,7 +408,16 @@ def highest_intact_level(values, inside, reference, levels, min_size, intact_fra
                         break
             if hit:
                 covered += 1
-        if covered >= intact_fraction * n_ref:
+            elif ref_branch[t] >= 0:
+                uncovered[ref_branch[t]] += 1
+        if covered < intact_fraction * n_ref:
+            continue
+        ends_kept = True
+        for br in range(n_branches):
+            if uncovered[br] > max(branch_tolerance_px, (1.0 - intact_fraction) * branch_len[br]):
+                ends_kept = False
+                break
+        if ends_kept:
             oflat = out_mask.ravel()
             for i in range(n):
                 if parent[i] >= 0 and size[_find(parent, i)] >= min_size:

@@ -16,6 +16,37 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
+def nonzero_indices(flat):
+    """Indices of the non-zero bytes of a 1D uint8 array, skipping zero
+    8-byte words (most of a frame is background)."""
+    n = flat.size
+    n_words = n // 8
+    words = flat[: n_words * 8].view(np.uint64)
+    count = 0
+    for i in range(n_words):
+        if words[i]:
+            for j in range(8 * i, 8 * i + 8):
+                if flat[j]:
+                    count += 1
+    for j in range(n_words * 8, n):
+        if flat[j]:
+            count += 1
+    out = np.empty(count, dtype=np.int64)
+    count = 0
+    for i in range(n_words):
+        if words[i]:
+            for j in range(8 * i, 8 * i + 8):
+                if flat[j]:
+                    out[count] = j
+                    count += 1
+    for j in range(n_words * 8, n):
+        if flat[j]:
+            out[count] = j
+            count += 1
+    return out
+
+
+@njit(cache=True, nogil=True)
 def thin_padded(img, lut_odd, lut_even):
     """Thin ``img`` in place.
 
@@ -27,9 +58,8 @@ def thin_padded(img, lut_odd, lut_even):
     flat = img.ravel()
     offs = np.array([1, -w + 1, -w, -w - 1, -1, w - 1, w, w + 1], dtype=np.int64)
 
-    n_fg = 0
-    for p in range(flat.size):
-        n_fg += flat[p]
+    fg = nonzero_indices(flat)
+    n_fg = fg.size
     cur = np.empty(n_fg, dtype=np.int64)
     nxt = np.empty(n_fg, dtype=np.int64)
     deleted = np.empty(n_fg, dtype=np.int64)
@@ -38,17 +68,13 @@ def thin_padded(img, lut_odd, lut_even):
     owed = np.zeros(flat.size, dtype=np.uint8)
 
     n_cur = 0
-    for r in range(1, h - 1):
-        base = r * w
-        for c in range(1, w - 1):
-            p = base + c
-            if flat[p]:
-                for k in range(8):
-                    if flat[p + offs[k]] == 0:
-                        cur[n_cur] = p
-                        n_cur += 1
-                        owed[p] = 2
-                        break
+    for p in fg:
+        for k in range(8):
+            if flat[p + offs[k]] == 0:
+                cur[n_cur] = p
+                n_cur += 1
+                owed[p] = 2
+                break
 
     sub = 0
     while n_cur > 0:

@@ -28,6 +28,11 @@ class SegmentationParams:
         20, unit="px", min=1, max=100000,
         doc="pieces smaller than this are ignored when counting components and dropped",
     )
+    edge_fraction: float = param(
+        0.5, unit="", min=0.0, max=0.95,
+        doc="iterative method: object edge where the grey level falls to this share of the fiber's "
+        "local ridge brightness (0.5: the half maximum, the true edge of a blurred fiber; 0: off)",
+    )
     max_hole_px: int = param(
         30, unit="px", min=0, max=100000,
         doc="holes up to this area inside an object are noise and are filled (0: keep all)",

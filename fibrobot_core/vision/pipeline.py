@@ -101,15 +101,18 @@ def analyze_image(
     t0 = time.perf_counter()
     frame, warnings = as_grey_frame(image)
     max_spur_px = int(round(params.skeleton.max_spur_um / um_per_px))
+    # half the widest fiber: the reach of the local ridge brightness (edge
+    # refinement) and how much of a skeleton branch may go missing
+    radius_px = max(1, int(np.ceil(params.skeleton.max_fiber_width_um / um_per_px / 2)))
     t1 = time.perf_counter()
-    segmented = segment(frame, params.segmentation, max_spur_px)
+    segmented = segment(frame, params.segmentation, max_spur_px, radius_px)
     t2 = time.perf_counter()
     objects = []
     h, w = frame.shape
     for obj in segmented:
         skel = skeleton_of(obj.mask, max_spur_px)
-        desc = describe_skeleton(skel, obj.mask, um_per_px=um_per_px, params=params.skeleton)
         v0, u0, v1, u1 = obj.bbox
+        desc = describe_skeleton(skel, obj.mask, um_per_px=um_per_px, params=params.skeleton)
         objects.append(
             DetectedObject(
                 id=len(objects) + 1,

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from fibrobot_core.vision._skeleton_kernels import highest_intact_level
+from fibrobot_core.vision._skeleton_kernels import branch_labels, highest_intact_level
 from fibrobot_core.vision._thinning_kernel import thin_padded
-from fibrobot_core.vision.neighbourhood import GUO_HALL_LUT_EVEN, GUO_HALL_LUT_ODD
+from fibrobot_core.vision.neighbourhood import GUO_HALL_LUT_EVEN, GUO_HALL_LUT_ODD, IS_BRANCH_POINT
 from fibrobot_core.vision.params import SegmentationParams
 from fibrobot_core.vision.pruning import prune_padded_inplace
 
@@ -96,14 +96,44 @@ def _objects_at(image: np.ndarray, threshold: float, params: SegmentationParams)
     return out, touches
 
 
-def segment(image: np.ndarray, params: SegmentationParams, max_spur_px: int) -> list[SegmentedObject]:
+def refine_edges(
+    grey: np.ndarray, low_mask: np.ndarray, core: np.ndarray, fraction: float, radius_px: int
+) -> np.ndarray:
+    """Put the object's edge where the grey level falls to ``fraction`` of the
+    fiber's ridge brightness nearby.
+
+    The highest intact threshold keeps a fiber in one piece, but a threshold
+    set for its dim sections leaves the bright ones much narrower than they are
+    (and a uniform fiber is cut down to its ridge).  A blurred fiber's half
+    maximum lies on its true edge whether the section is bright or dim, so the
+    mask becomes the pixels of the T_low object at least ``fraction`` of the
+    brightest object pixel within ``radius_px`` (half the widest fiber), plus
+    the thresholded ``core``; only what is connected to the core is kept.
+    """
+    side = 2 * radius_px + 1
+    peak = cv2.dilate(grey * low_mask, np.ones((side, side), np.uint8))
+    level = np.ceil(peak * fraction).astype(grey.dtype) if fraction != 0.5 else (peak >> 1) + (peak & 1)
+    refined = (low_mask & (grey >= level)) | core
+    n, labels = cv2.connectedComponents(refined.view(np.uint8), connectivity=8)
+    if n <= 2:
+        return refined
+    keep = np.bincount(labels[core], minlength=n) > 0
+    keep[0] = False
+    return keep[labels]
+
+
+def segment(
+    image: np.ndarray, params: SegmentationParams, max_spur_px: int, end_tolerance_px: int = 10
+) -> list[SegmentedObject]:
     """Segment a 2D uint8/uint16 frame into objects (SPEC 3.1).
+
 
     ``max_spur_px`` is the pruning length of the reference skeleton (the
     skeleton of the T_low object) of the intact test.  An object is intact at a
     level when one component (ignoring pieces under ``min_fragment_px``) covers,
-    within one pixel, at least ``intact_fraction`` of the reference skeleton:
-    no end and no middle section has dropped out.
+    within one pixel, at least ``intact_fraction`` of the reference skeleton,
+    and of each branch of it all but ``end_tolerance_px`` pixels or that
+    fraction: no end and no middle section has dropped out.
     """
     scale = grey_scale_factor(image, params)
     image = smooth(image, params.denoise_sigma_px)
@@ -121,16 +151,21 @@ def segment(image: np.ndarray, params: SegmentationParams, max_spur_px: int) -> 
     for (bbox, low_mask), touch in zip(found, touches):
         v0, u0, v1, u1 = bbox
         crop = np.ascontiguousarray(image[v0:v1, u0:u1])
-        reference = np.ascontiguousarray(skeleton_of(low_mask, max_spur_px)[1:-1, 1:-1])
+        reference_padded = skeleton_of(low_mask, max_spur_px)
+        ref_padded_px, ref_branch, n_branches = branch_labels(reference_padded, IS_BRANCH_POINT)
+        pw = reference_padded.shape[1]
+        ref_px = (ref_padded_px // pw - 1) * (pw - 2) + (ref_padded_px % pw - 1)
         piece = np.zeros(low_mask.shape, dtype=np.uint8)
         k = highest_intact_level(
-            crop, low_mask.view(np.uint8), reference, levels,
+            crop, low_mask.view(np.uint8), ref_px, ref_branch, n_branches, int(end_tolerance_px), levels,
             params.min_fragment_px, params.intact_fraction, piece,
         )
         if k >= 0:
             chosen_mask, chosen_t = piece.view(bool), float(levels_8bit[k])
         else:
             chosen_mask, chosen_t = low_mask, float(params.t_low)
+        if params.edge_fraction > 0:
+            chosen_mask = refine_edges(crop, low_mask, chosen_mask, params.edge_fraction, end_tolerance_px)
         chosen_mask = fill_small_holes(chosen_mask, params.max_hole_px)
         objects.append(
             SegmentedObject(bbox=bbox, mask=chosen_mask, threshold=chosen_t, touches_border=touch)

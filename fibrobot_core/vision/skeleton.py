@@ -32,21 +32,37 @@ def _rc(flat: np.ndarray, w: int) -> np.ndarray:
     return np.column_stack([flat // w - 1, flat % w - 1]).astype(np.int64)
 
 
-def _cluster_points(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+def _cluster_points(points: np.ndarray) -> np.ndarray:
     """Merge 8-adjacent branch pixels into one branch point each: the member
-    nearest the cluster's centroid.  ``points`` (K, 2) rows and columns inside
-    an image of ``shape``."""
-    if len(points) <= 1:
+    nearest the cluster's centroid.  ``points``: (K, 2) rows and columns."""
+    k = len(points)
+    if k <= 1:
         return points
-    canvas = np.zeros(shape, dtype=np.uint8)
-    canvas[points[:, 0], points[:, 1]] = 1
-    _n, labels, _stats, centroids = cv2.connectedComponentsWithStats(canvas, connectivity=8)
-    lab = labels[points[:, 0], points[:, 1]]
-    centre_rc = centroids[lab][:, ::-1]  # centroids are (x, y)
-    d2 = ((points - centre_rc) ** 2).sum(axis=1)
-    order = np.lexsort((d2, lab))  # by cluster, nearest first
-    first = order[np.r_[True, lab[order][1:] != lab[order][:-1]]]
-    return points[np.sort(first)]
+    if k > 400:  # a tangle: label the pixels instead of comparing all pairs
+        canvas = np.zeros(tuple(points.max(axis=0) + 1), dtype=np.uint8)
+        canvas[points[:, 0], points[:, 1]] = 1
+        _n, lab_img = cv2.connectedComponents(canvas, connectivity=8)
+        labels = lab_img[points[:, 0], points[:, 1]]
+        return _nearest_to_centroids(points, labels)
+    # connected components of the "touching" graph by label propagation;
+    # K is small (a handful of junctions), so the K x K matrix is cheap
+    touching = np.abs(points[:, None, :] - points[None, :, :]).max(axis=2) <= 1
+    labels = np.arange(k)
+    while True:
+        merged = np.where(touching, labels[None, :], k).min(axis=1)
+        if np.array_equal(merged, labels):
+            break
+        labels = merged
+    return _nearest_to_centroids(points, labels)
+
+
+def _nearest_to_centroids(points: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    chosen = []
+    for lab in np.unique(labels):
+        members = points[labels == lab]
+        centre = members.mean(axis=0)
+        chosen.append(members[np.argmin(((members - centre) ** 2).sum(axis=1))])
+    return np.array(sorted(map(tuple, chosen)), dtype=np.int64)
 
 
 def describe_skeleton(
@@ -56,16 +72,19 @@ def describe_skeleton(
     um_per_px: float,
     params: SkeletonParams,
 ) -> SkeletonDescription:
-    """Describe one object's pruned skeleton (padded, see ``pad_binary``) and mask."""
+    """Describe one object's pruned skeleton (padded, see ``pad_binary``);
+    ``mask`` is the mask whose distance transform gives the width."""
     w = skeleton_padded.shape[1]
     ends_flat, branch_flat = classify_pixels(skeleton_padded, IS_END_POINT, IS_BRANCH_POINT)
     ends = _rc(ends_flat, w)
-    branches = _cluster_points(_rc(branch_flat, w), mask.shape)
+    branches = _cluster_points(_rc(branch_flat, w))
     n_skel = int(np.count_nonzero(skeleton_padded))
 
     dist = cv2.distanceTransform(np.pad(mask.view(np.uint8), 1), cv2.DIST_L2, 5)
     skel_dist = dist[skeleton_padded.view(bool)]
-    width_px = float(max(0.0, 2.0 * np.median(skel_dist) - 1.0)) if n_skel else 0.0
+    # the edge lies half a pixel beyond the last object pixel; a skeleton pixel
+    # sits on the centre line or half a pixel off it, -0.5 px on average
+    width_px = float(max(0.0, 2.0 * np.median(skel_dist) - 0.5)) if n_skel else 0.0
 
     empty = np.empty((0, 2), dtype=np.int64)
     n_end, n_branch = len(ends), len(branches)

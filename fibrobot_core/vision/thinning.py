@@ -12,7 +12,7 @@ from fibrobot_core.vision.neighbourhood import GUO_HALL_LUT_EVEN, GUO_HALL_LUT_O
 def pad_binary(mask: np.ndarray) -> np.ndarray:
     """Copy a 2D mask into a uint8 0/1 array with a one-pixel zero frame."""
     out = np.zeros((mask.shape[0] + 2, mask.shape[1] + 2), dtype=np.uint8)
-    np.not_equal(mask, 0, out=out[1:-1, 1:-1].view(bool))
+    out[1:-1, 1:-1] = mask if mask.dtype == np.bool_ else (mask != 0)
     return out
 
 
