@@ -85,13 +85,7 @@ def read_image(path: str | Path) -> np.ndarray:
     if path.stat().st_size == 0:
         raise BadInputError(f"{path}: file is empty")
     if path.suffix.lower() in (".tif", ".tiff"):
-        import tifffile
-
-        try:
-            a = tifffile.imread(path, key=0)
-        except Exception as exc:  # tifffile raises many types for corrupt files
-            raise BadInputError(f"{path}: cannot read TIFF ({_short(exc)}); the file may be truncated") from exc
-        return np.asarray(a)
+        return _read_tiff(path)
     from PIL import Image, UnidentifiedImageError
 
     try:
@@ -110,6 +104,30 @@ def read_image(path: str | Path) -> np.ndarray:
         raise BadInputError(f"{path}: not an image file Fibrobot can read (TIFF, PNG, JPEG, BMP)") from exc
     except (OSError, SyntaxError, ValueError) as exc:
         raise BadInputError(f"{path}: cannot read image ({_short(exc)}); the file may be truncated or corrupt") from exc
+
+
+def _read_tiff(path: Path) -> np.ndarray:
+    import logging
+
+    import tifffile
+
+    log = logging.getLogger("tifffile")
+    previous = log.level
+    log.setLevel(logging.CRITICAL)  # its complaints become our one-line error
+    try:
+        with tifffile.TiffFile(path) as tif:
+            if len(tif.pages) == 0:
+                raise BadInputError(f"{path}: TIFF holds no image; the file may be truncated or corrupt")
+            a = tif.pages[0].asarray()
+    except BadInputError:
+        raise
+    except Exception as exc:  # tifffile raises many types for corrupt files
+        raise BadInputError(f"{path}: cannot read TIFF ({_short(exc)}); the file may be truncated") from exc
+    finally:
+        log.setLevel(previous)
+    if a.size == 0:
+        raise BadInputError(f"{path}: TIFF holds no image data; the file may be truncated or corrupt")
+    return np.asarray(a)
 
 
 def _short(exc: BaseException) -> str:

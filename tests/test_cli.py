@@ -1,0 +1,128 @@
+"""The fibrobot analyze command: JSON schema, overlays, exit codes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from fibrobot_core.cli import main
+from tests.conftest import REAL_FIBER_IMAGES, SAMPLE_IMAGE
+
+OBJECT_KEYS = {
+    "id", "class", "reason", "bbox_px", "end_points_px", "branch_points_px", "path_px",
+    "length_px", "length_um", "width_um", "curl", "threshold", "touches_border",
+}
+
+
+def run(args, capsys):
+    code = main(args)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_sample_image_json_and_overlay(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    code, _, err = run(
+        [ "analyze", str(SAMPLE_IMAGE), "--um-per-px", "2.24", "--json", str(out), "--overlay-dir", str(tmp_path)],
+        capsys,
+    )
+    assert code == 0, err
+    doc = json.loads(out.read_text())
+    assert doc["schema_version"] == 1
+    (image,) = doc["images"]
+    assert image["error"] is None and image["um_per_px"] == 2.24
+    objs = image["objects"]
+    assert all(OBJECT_KEYS <= set(o) for o in objs)
+    classes = sorted(o["class"] for o in objs)
+    assert classes.count("fiber") == 7 and classes.count("bond") == 1
+    for o in objs:
+        u0, v0, u1, v1 = o["bbox_px"]
+        for u, v in o["end_points_px"] + o["path_px"]:
+            assert u0 <= u <= u1 and v0 <= v <= v1
+        if o["class"] == "fiber":
+            assert len(o["end_points_px"]) == 2 and o["curl"] >= 1.0
+            assert o["length_um"] == pytest.approx(o["length_px"] * 2.24, rel=1e-3)
+    overlay = np.asarray(Image.open(tmp_path / "sample_fibers_overlay.png"))
+    assert overlay.shape == (1028, 1228, 3)
+
+
+@pytest.mark.parametrize("path", REAL_FIBER_IMAGES, ids=lambda p: p.name)
+def test_real_images_analyse_without_error(path, tmp_path, capsys):
+    out = tmp_path / "r.json"
+    code, _, err = run(["analyze", str(path), "--um-per-px", "1.0", "--json", str(out),
+                        "--overlay-dir", str(tmp_path)], capsys)
+    assert code == 0, err
+    image = json.loads(out.read_text())["images"][0]
+    assert image["error"] is None
+    for o in image["objects"]:
+        assert OBJECT_KEYS <= set(o)
+    assert (tmp_path / f"{path.stem}_overlay.png").exists()
+
+
+def test_batch_with_bad_files_still_analyses_the_good_ones(tmp_path, capsys):
+    empty = tmp_path / "empty.png"
+    empty.write_bytes(b"")
+    black = tmp_path / "black.png"
+    Image.fromarray(np.zeros((64, 64), np.uint8)).save(black)
+    out = tmp_path / "r.json"
+    code, _, err = run(["analyze", str(empty), str(SAMPLE_IMAGE), str(tmp_path / "missing.tif"), str(black),
+                        "--um-per-px", "2.24", "--json", str(out)], capsys)
+    assert code == 2
+    images = json.loads(out.read_text())["images"]
+    assert [i["error"] is None for i in images] == [False, True, False, False]
+    assert "file is empty" in images[0]["error"]
+    assert "no such file" in images[2]["error"]
+    assert "all black" in images[3]["error"]
+    assert len(images[1]["objects"]) == 8
+    assert err.count("fibrobot: error:") == 3
+
+
+def test_bad_parameter_file_exits_2_with_message(tmp_path, capsys):
+    p = tmp_path / "p.toml"
+    p.write_text("[segmentation]\nt_low = -4\n")
+    code, _, err = run(["analyze", str(SAMPLE_IMAGE), "--um-per-px", "2.24", "--params", str(p)], capsys)
+    assert code == 2 and "t_low = -4 is out of range" in err
+
+
+def test_parameter_file_changes_the_analysis(tmp_path, capsys):
+    p = tmp_path / "p.toml"
+    p.write_text("[segmentation]\nmethod = 'global'\nglobal_threshold = 40\n")
+    code, out, _ = run(["analyze", str(SAMPLE_IMAGE), "--um-per-px", "2.24", "--params", str(p)], capsys)
+    assert code == 0
+    objs = json.loads(out)["images"][0]["objects"]
+    assert {o["threshold"] for o in objs} == {40.0}
+
+
+def test_colour_image_warns(tmp_path, capsys):
+    rgb = np.asarray(Image.open(SAMPLE_IMAGE).convert("RGB")).copy()
+    rgb[..., 0] //= 2
+    path = tmp_path / "colour.png"
+    Image.fromarray(rgb).save(path)
+    code, out, err = run(["analyze", str(path), "--um-per-px", "2.24"], capsys)
+    assert code == 0 and "converted to luminance" in err
+    assert json.loads(out)["images"][0]["warnings"]
+
+
+def test_process_exit_code_and_no_traceback(tmp_path):
+    bad = tmp_path / "bad.tif"
+    bad.write_bytes(b"II*\x00garbage")
+    proc = subprocess.run(
+        [sys.executable, "-m", "fibrobot_core.cli", "analyze", str(bad), "--um-per-px", "2"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.startswith("fibrobot: error:") and "bad.tif" in proc.stderr
+    assert json.loads(proc.stdout)["images"][0]["error"]
+
+
+def test_bad_pixel_size_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["analyze", str(SAMPLE_IMAGE), "--um-per-px", "-3"])
+    assert exc.value.code == 2
+    assert "must be a positive number" in capsys.readouterr().err
