@@ -304,12 +304,12 @@ def highest_intact_level(
     # compact numbering of the object's pixels
     pixel = nonzero_indices(mflat)
     n = pixel.size
-    node = np.full(h * w, -1, dtype=np.int32)
+    node = np.zeros(h * w, dtype=np.int32)  # pixel -> 1 + compact index (0: not in the object)
     bucket = np.empty(n, dtype=np.int32)
     per_bucket = np.zeros(n_levels + 1, dtype=np.int64)
     for i in range(n):
         p = pixel[i]
-        node[p] = i
+        node[p] = i + 1
         # first level (descending) that v reaches: binary search
         v = vflat[p]
         lo = 0
@@ -373,7 +373,7 @@ def highest_intact_level(
                         n_near += 1
                     if dr == 0 and dc == 0:
                         continue
-                    j = node[q]
+                    j = node[q] - 1
                     if j < 0 or parent[j] < 0:
                         continue
                     z = _find(parent, j)
@@ -402,7 +402,7 @@ def highest_intact_level(
                     c = c0 + dc
                     if c < 0 or c >= w:
                         continue
-                    j = node[r * w + c]
+                    j = node[r * w + c] - 1
                     if j >= 0 and parent[j] >= 0 and size[_find(parent, j)] >= min_size:
                         hit = True
                         break
@@ -424,3 +424,103 @@ def highest_intact_level(
                     oflat[pixel[i]] = 1
             return b
     return -1
+
+
+@njit(cache=True, nogil=True)
+def label_boxes(mask, labels, n_labels):
+    """Bounding boxes and areas of labelled components, in OpenCV's stats
+    layout (left, top, width, height, area) per label; only the pixels of
+    ``mask`` (2D uint8) are visited."""
+    h, w = mask.shape
+    stats = np.zeros((n_labels, 5), dtype=np.int64)
+    lo_c = np.full(n_labels, w, dtype=np.int64)
+    lo_r = np.full(n_labels, h, dtype=np.int64)
+    hi_c = np.full(n_labels, -1, dtype=np.int64)
+    hi_r = np.full(n_labels, -1, dtype=np.int64)
+    lflat = labels.ravel()
+    for p in nonzero_indices(mask.ravel()):
+        lab = lflat[p]
+        r = p // w
+        c = p - r * w
+        if c < lo_c[lab]:
+            lo_c[lab] = c
+        if c > hi_c[lab]:
+            hi_c[lab] = c
+        if r < lo_r[lab]:
+            lo_r[lab] = r
+        if r > hi_r[lab]:
+            hi_r[lab] = r
+        stats[lab, 4] += 1
+    for lab in range(1, n_labels):
+        stats[lab, 0] = lo_c[lab]
+        stats[lab, 1] = lo_r[lab]
+        stats[lab, 2] = hi_c[lab] - lo_c[lab] + 1
+        stats[lab, 3] = hi_r[lab] - lo_r[lab] + 1
+    return stats
+
+
+@njit(cache=True, nogil=True)
+def distances_to_background(mask, points_r, points_c, max_radius):
+    """Exact Euclidean distance (px) from each point to the nearest pixel
+    outside ``mask`` (2D uint8; beyond its edge counts as outside), searched up
+    to ``max_radius``; points deeper than that get ``max_radius``."""
+    h, w = mask.shape
+    out = np.empty(points_r.size, dtype=np.float64)
+    for i in range(points_r.size):
+        r0 = points_r[i]
+        c0 = points_c[i]
+        best = max_radius * max_radius + 1
+        for k in range(1, max_radius + 1):
+            if k * k >= best:
+                break
+            for dr in range(-k, k + 1):
+                step = 1 if (dr == -k or dr == k) else 2 * k
+                for dc in range(-k, k + 1, step):
+                    r = r0 + dr
+                    c = c0 + dc
+                    if r < 0 or r >= h or c < 0 or c >= w or mask[r, c] == 0:
+                        d = dr * dr + dc * dc
+                        if d < best:
+                            best = d
+        out[i] = min(np.sqrt(best), max_radius)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def edge_refined_mask(grey, peak, low_mask, core, fraction):
+    """Pixels of ``low_mask`` with ``grey >= fraction * peak``, plus ``core``,
+    keeping only what is 8-connected to ``core`` (all 2D, same shape; masks
+    uint8).  Returns a new uint8 mask."""
+    h, w = grey.shape
+    gflat = grey.ravel()
+    pflat = peak.ravel()
+    lflat = low_mask.ravel()
+    cflat = core.ravel()
+    out = np.zeros(h * w, dtype=np.uint8)  # 0 unseen, 1 kept
+    stack = np.empty(h * w, dtype=np.int64)  # each pixel is pushed at most once
+    top = 0
+    for p in nonzero_indices(cflat):
+        out[p] = 1
+        stack[top] = p
+        top += 1
+    while top > 0:
+        top -= 1
+        p = stack[top]
+        r0 = p // w
+        c0 = p - r0 * w
+        for dr in range(-1, 2):
+            r = r0 + dr
+            if r < 0 or r >= h:
+                continue
+            for dc in range(-1, 2):
+                c = c0 + dc
+                if c < 0 or c >= w:
+                    continue
+                q = r * w + c
+                if out[q]:
+                    continue
+                if cflat[q] or (lflat[q] and gflat[q] >= fraction * pflat[q]):
+                    out[q] = 1
+                    stack[top] = q
+                    top += 1
+    return out.reshape(h, w)

@@ -60,9 +60,9 @@ def thin_padded(img, lut_odd, lut_even):
 
     fg = nonzero_indices(flat)
     n_fg = fg.size
-    cur = np.empty(n_fg, dtype=np.int64)
-    nxt = np.empty(n_fg, dtype=np.int64)
-    deleted = np.empty(n_fg, dtype=np.int64)
+    cur = np.empty(n_fg, dtype=np.int32)
+    nxt = np.empty(n_fg, dtype=np.int32)
+    deleted = np.empty(n_fg, dtype=np.int32)
     # owed[p]: evaluations still owed to p since its neighbourhood last
     # changed (0 = not queued)
     owed = np.zeros(flat.size, dtype=np.uint8)
@@ -80,6 +80,7 @@ def thin_padded(img, lut_odd, lut_even):
     while n_cur > 0:
         lut = lut_odd if sub % 2 == 0 else lut_even
         n_del = 0
+        n_nxt = 0
         for i in range(n_cur):
             p = cur[i]
             code = 0
@@ -88,19 +89,14 @@ def thin_padded(img, lut_odd, lut_even):
             if lut[code]:
                 deleted[n_del] = p
                 n_del += 1
+                owed[p] = 0
+            else:
+                owed[p] -= 1  # survived this kind of sub-iteration
+                if owed[p] > 0:
+                    nxt[n_nxt] = p
+                    n_nxt += 1
         for j in range(n_del):
             flat[deleted[j]] = 0
-
-        n_nxt = 0
-        for i in range(n_cur):
-            p = cur[i]
-            if flat[p] == 0:
-                owed[p] = 0
-                continue
-            owed[p] -= 1
-            if owed[p] > 0:
-                nxt[n_nxt] = p
-                n_nxt += 1
         for j in range(n_del):
             p = deleted[j]
             for k in range(8):

@@ -37,9 +37,9 @@ class SegmentationParams:
         30, unit="px", min=0, max=100000,
         doc="holes up to this area inside an object are noise and are filled (0: keep all)",
     )
-    denoise_sigma_px: float = param(
-        1.0, unit="px", min=0.0, max=10.0,
-        doc="Gaussian smoothing before thresholding, against sensor noise (0: off)",
+    denoise_px: int = param(
+        3, unit="px", min=0, max=9,
+        doc="side of the mean filter applied before thresholding, against sensor noise (0 or 1: off)",
     )
     max_debris_diameter_px: float = param(
         100.0, unit="px", min=0.0, max=100000.0,

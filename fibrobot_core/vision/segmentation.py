@@ -12,7 +12,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from fibrobot_core.vision._skeleton_kernels import branch_labels, highest_intact_level
+from fibrobot_core.vision._skeleton_kernels import (
+    branch_labels,
+    highest_intact_level,
+    edge_refined_mask,
+    label_boxes,
+)
 from fibrobot_core.vision._thinning_kernel import thin_padded
 from fibrobot_core.vision.neighbourhood import GUO_HALL_LUT_EVEN, GUO_HALL_LUT_ODD, IS_BRANCH_POINT
 from fibrobot_core.vision.params import SegmentationParams
@@ -39,11 +44,14 @@ def grey_scale_factor(image: np.ndarray, params: SegmentationParams) -> float:
 
 
 def _label(mask_u8: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
-    """8-connected components; 16-bit labels unless there are too many."""
+    """8-connected components and their stats (OpenCV layout); 16-bit labels
+    unless there are too many.  The stats are gathered from the foreground
+    pixels only, which is cheaper than OpenCV's full-frame pass."""
     try:
-        return cv2.connectedComponentsWithStats(mask_u8, connectivity=8, ltype=cv2.CV_16U)
+        n, labels = cv2.connectedComponents(mask_u8, connectivity=8, ltype=cv2.CV_16U)
     except cv2.error:
-        return cv2.connectedComponentsWithStats(mask_u8, connectivity=8, ltype=cv2.CV_32S)
+        n, labels = cv2.connectedComponents(mask_u8, connectivity=8, ltype=cv2.CV_32S)
+    return n, labels, label_boxes(mask_u8, labels, n)
 
 
 def max_diameter_px(mask: np.ndarray) -> float:
@@ -59,12 +67,13 @@ def max_diameter_px(mask: np.ndarray) -> float:
     return float(np.sqrt((d**2).sum(-1).max()))
 
 
-def smooth(image: np.ndarray, sigma_px: float) -> np.ndarray:
-    """Gaussian smoothing against sensor noise (kernel radius ceil(2 sigma))."""
-    if sigma_px <= 0:
+def smooth(image: np.ndarray, side_px: int) -> np.ndarray:
+    """Mean filter of ``side_px`` x ``side_px`` against sensor noise (a 3x3
+    mean cuts the noise about as much as a Gaussian of sigma 1 px, at half the
+    cost)."""
+    if side_px <= 1:
         return image
-    r = max(1, int(np.ceil(2 * sigma_px)))
-    return cv2.GaussianBlur(image, (2 * r + 1, 2 * r + 1), sigma_px)
+    return cv2.blur(image, (side_px, side_px))
 
 
 def skeleton_of(mask: np.ndarray, max_spur_px: int) -> np.ndarray:
@@ -79,7 +88,7 @@ def skeleton_of(mask: np.ndarray, max_spur_px: int) -> np.ndarray:
 def _objects_at(image: np.ndarray, threshold: float, params: SegmentationParams):
     """Components of (image >= threshold) that are not debris: (bbox, crop mask)."""
     mask = np.greater_equal(image, threshold).view(np.uint8)
-    n, labels, stats, _centroids = _label(mask)
+    n, labels, stats = _label(mask)
     h, w = image.shape
     out = []
     d_max = params.max_debris_diameter_px
@@ -112,14 +121,7 @@ def refine_edges(
     """
     side = 2 * radius_px + 1
     peak = cv2.dilate(grey * low_mask, np.ones((side, side), np.uint8))
-    level = np.ceil(peak * fraction).astype(grey.dtype) if fraction != 0.5 else (peak >> 1) + (peak & 1)
-    refined = (low_mask & (grey >= level)) | core
-    n, labels = cv2.connectedComponents(refined.view(np.uint8), connectivity=8)
-    if n <= 2:
-        return refined
-    keep = np.bincount(labels[core], minlength=n) > 0
-    keep[0] = False
-    return keep[labels]
+    return edge_refined_mask(grey, peak, low_mask.view(np.uint8), core.view(np.uint8), fraction).view(bool)
 
 
 def segment(
@@ -136,7 +138,7 @@ def segment(
     fraction: no end and no middle section has dropped out.
     """
     scale = grey_scale_factor(image, params)
-    image = smooth(image, params.denoise_sigma_px)
+    image = smooth(image, params.denoise_px)
     if params.method == "global":
         found, touches = _objects_at(image, params.global_threshold * scale, params)
         return [

@@ -8,7 +8,13 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from fibrobot_core.vision._skeleton_kernels import classify_pixels, geodesic_path, skeleton_length
+from fibrobot_core.vision._skeleton_kernels import (
+    classify_pixels,
+    distances_to_background,
+    foreground_indices,
+    geodesic_path,
+    skeleton_length,
+)
 from fibrobot_core.vision.neighbourhood import IS_BRANCH_POINT, IS_END_POINT
 from fibrobot_core.vision.params import SkeletonParams
 
@@ -78,10 +84,12 @@ def describe_skeleton(
     ends_flat, branch_flat = classify_pixels(skeleton_padded, IS_END_POINT, IS_BRANCH_POINT)
     ends = _rc(ends_flat, w)
     branches = _cluster_points(_rc(branch_flat, w))
-    n_skel = int(np.count_nonzero(skeleton_padded))
 
-    dist = cv2.distanceTransform(np.pad(mask.view(np.uint8), 1), cv2.DIST_L2, 5)
-    skel_dist = dist[skeleton_padded.view(bool)]
+    skel_flat = foreground_indices(skeleton_padded)
+    rows, cols = skel_flat // w - 1, skel_flat % w - 1
+    n_skel = skel_flat.size
+    max_radius = int(max(mask.shape))  # no cap in practice: the search stops at the nearest edge
+    skel_dist = distances_to_background(mask.view(np.uint8), rows, cols, max_radius)
     # the edge lies half a pixel beyond the last object pixel; a skeleton pixel
     # sits on the centre line or half a pixel off it, -0.5 px on average
     width_px = float(max(0.0, 2.0 * np.median(skel_dist) - 0.5)) if n_skel else 0.0

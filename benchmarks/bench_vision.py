@@ -1,0 +1,188 @@
+"""Speed of the 2D vision pipeline on a generated full camera frame.
+
+    python benchmarks/bench_vision.py [--repeats 15]
+
+Prints the median time of each stage and of the whole analysis on one core
+(OpenCV and numba single-threaded), the exact Guo-Hall implementations that
+are installed, timed on the same mask with an identity check, and the wall
+time and peak memory of a fresh ``fibrobot analyze`` process on the frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from fibrobot_core.sim.render import render_top_view
+from fibrobot_core.sim.scene import random_fiber_scene
+from fibrobot_core.vision import VisionParams, analyze_image, thin
+from fibrobot_core.vision.pruning import prune_padded_inplace
+from fibrobot_core.vision.segmentation import _objects_at, segment, skeleton_of, smooth
+from fibrobot_core.vision.skeleton import describe_skeleton
+
+UM_PER_PX = 2.24  # 2X zoom
+SHAPE = (2056, 2452)
+SEED = 2026
+
+
+def benchmark_frame() -> np.ndarray:
+    """About 20 curly fibers 6-20 px wide on a 2452 x 2056 8-bit frame."""
+    scene = random_fiber_scene(SEED, n_fibers=20, length_um=(600.0, 1800.0), width_um=(13.5, 45.0))
+    image, _truth = render_top_view(scene, um_per_px=UM_PER_PX, image_shape=SHAPE, seed=SEED)
+    return image
+
+
+def median_ms(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1000 * statistics.median(times)
+
+
+def stage_times(frame: np.ndarray, repeats: int) -> dict[str, float]:
+    params = VisionParams()
+    seg = params.segmentation
+    max_spur_px = int(round(params.skeleton.max_spur_um / UM_PER_PX))
+    radius_px = int(np.ceil(params.skeleton.max_fiber_width_um / UM_PER_PX / 2))
+    smoothed = smooth(frame, seg.denoise_px)
+    objects = segment(frame, seg, max_spur_px, radius_px)
+
+    def thin_all():
+        for o in objects:
+            skeleton_of(o.mask, 0)
+
+    skeletons = [skeleton_of(o.mask, 0) for o in objects]
+
+    def prune_all():
+        for s in skeletons:
+            prune_padded_inplace(s.copy(), max_spur_px)
+
+    pruned = [skeleton_of(o.mask, max_spur_px) for o in objects]
+
+    def describe_all():
+        for s, o in zip(pruned, objects):
+            describe_skeleton(s, o.mask, um_per_px=UM_PER_PX, params=params.skeleton)
+
+    out = {
+        "smooth (3x3 mean)": median_ms(lambda: smooth(frame, seg.denoise_px), repeats),
+        "objects at T_low (label, debris)": median_ms(lambda: _objects_at(smoothed, seg.t_low, seg), repeats),
+        "segment total (incl. per-object thresholds)": median_ms(
+            lambda: segment(frame, seg, max_spur_px, radius_px), repeats
+        ),
+        "thin (final masks)": median_ms(thin_all, repeats),
+        "prune": median_ms(prune_all, repeats),
+        "describe (points, path, width, class)": median_ms(describe_all, repeats),
+    }
+    totals = [analyze_image(frame, um_per_px=UM_PER_PX).timings_s["total"] for _ in range(repeats)]
+    out["WHOLE ANALYSIS (analyze_image)"] = 1000 * statistics.median(totals)
+    return out
+
+
+def thinning_comparison(mask: np.ndarray, repeats: int) -> list[tuple[str, float | None, str]]:
+    ours = thin(mask)
+    rows = [("fibrobot_core.vision.thin", median_ms(lambda: thin(mask), repeats), "reference of identity below")]
+    try:
+        from skimage.morphology import thin as sk_thin
+
+        t0 = time.perf_counter()
+        ref = sk_thin(mask)
+        t = 1000 * (time.perf_counter() - t0)
+        rows.append(("skimage.morphology.thin", t, "identical" if np.array_equal(ref, ours) else "DIFFERENT"))
+    except ImportError:
+        rows.append(("skimage.morphology.thin", None, "not installed"))
+    try:
+        from centrosome.cpmorphology import thin as cp_thin
+
+        res = cp_thin(mask, iterations=10000)
+        t = median_ms(lambda: cp_thin(mask, iterations=10000), max(3, repeats // 3))
+        rows.append(("centrosome thin(iterations=10000)", t, "identical" if np.array_equal(res, ours) else "DIFFERENT"))
+    except ImportError:
+        rows.append(("centrosome thin(iterations=10000)", None, "not installed (pip install centrosome)"))
+    if hasattr(cv2, "ximgproc"):
+        m8 = mask.astype(np.uint8) * 255
+        res = cv2.ximgproc.thinning(m8, thinningType=cv2.ximgproc.THINNING_GUOHALL) > 0
+        t = median_ms(lambda: cv2.ximgproc.thinning(m8, thinningType=cv2.ximgproc.THINNING_GUOHALL), 3)
+        rows.append(("cv2.ximgproc.thinning GUOHALL", t, "identical" if np.array_equal(res, ours) else "DIFFERENT"))
+    else:
+        rows.append(("cv2.ximgproc.thinning GUOHALL", None, "opencv-contrib not installed"))
+    return rows
+
+
+def fresh_process(frame: np.ndarray) -> dict[str, float]:
+    """Wall time and peak RSS of `fibrobot analyze` on the frame (warm caches)."""
+    exe = [sys.executable, "-m", "fibrobot_core.cli"]
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "frame.png"
+        cv2.imwrite(str(path), frame)
+        cmd = exe + ["analyze", str(path), "--um-per-px", str(UM_PER_PX), "--json", str(Path(tmp) / "r.json")]
+        subprocess.run(cmd, check=True, capture_output=True)  # warm the compile cache
+        walls, rss = [], []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            rss.append(_peak_rss_mib(cmd))
+            walls.append(time.perf_counter() - t0)
+        imports = ("import fibrobot_core.cli, fibrobot_core.vision, fibrobot_core.vision.frames, "
+                   "fibrobot_core.vision.overlay, PIL.Image, PIL.PngImagePlugin")
+        base_imports = _peak_rss_mib([sys.executable, "-c", imports])
+        base_bare = _peak_rss_mib([sys.executable, "-c", "pass"])
+    return {
+        "wall_s": statistics.median(walls),
+        "peak_rss_mib": statistics.median(rss),
+        "rss_imports_mib": base_imports,
+        "rss_bare_mib": base_bare,
+    }
+
+
+def _peak_rss_mib(cmd: list[str]) -> float:
+    """Peak RSS of a child process, from wait4's rusage (Linux: KiB)."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _pid, status, usage = os.wait4(proc.pid, 0)
+    if status != 0:
+        raise RuntimeError(f"{cmd} failed with status {status}")
+    return usage.ru_maxrss / 1024
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--skip-process", action="store_true", help="skip the fresh-process measurement")
+    args = ap.parse_args()
+    cv2.setNumThreads(1)
+    frame = benchmark_frame()
+    analyze_image(frame, um_per_px=UM_PER_PX)  # compile / load the kernels
+    result = analyze_image(frame, um_per_px=UM_PER_PX)
+    n = len(result.objects)
+    print(f"frame {frame.shape[1]} x {frame.shape[0]} uint8, {n} objects, one core, median of {args.repeats}")
+    for name, ms in stage_times(frame, args.repeats).items():
+        print(f"  {name:<46} {ms:8.1f} ms")
+    mask = smooth(frame, 3) >= 30
+    print(f"Guo-Hall thinning of the frame's T=30 mask ({int(mask.sum())} foreground px):")
+    for name, ms, note in thinning_comparison(mask, args.repeats):
+        t = f"{ms:8.1f} ms" if ms is not None else "       -   "
+        print(f"  {name:<46} {t}  {note}")
+    if not args.skip_process:
+        p = fresh_process(frame)
+        frame_mib = frame.nbytes / 2**20
+        print("fresh process `fibrobot analyze FRAME.png --json OUT` (compile cache warm):")
+        print(f"  wall time                                      {p['wall_s']:8.2f} s")
+        print(f"  peak RSS                                       {p['peak_rss_mib']:8.1f} MiB")
+        print(f"  above interpreter + imports ({p['rss_imports_mib']:.0f} MiB)           "
+              f"{p['peak_rss_mib'] - p['rss_imports_mib']:8.1f} MiB = "
+              f"{(p['peak_rss_mib'] - p['rss_imports_mib']) / frame_mib:.1f} x the frame ({frame_mib:.1f} MiB)")
+        print(f"  above bare interpreter ({p['rss_bare_mib']:.0f} MiB)                "
+              f"{p['peak_rss_mib'] - p['rss_bare_mib']:8.1f} MiB")
+
+
+if __name__ == "__main__":
+    main()
