@@ -11,7 +11,6 @@ time and peak memory of a fresh ``fibrobot analyze`` process on the frame.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import subprocess
 import sys
@@ -121,36 +120,55 @@ def thinning_comparison(mask: np.ndarray, repeats: int) -> list[tuple[str, float
 
 def fresh_process(frame: np.ndarray) -> dict[str, float]:
     """Wall time and peak RSS of `fibrobot analyze` on the frame (warm caches)."""
-    exe = [sys.executable, "-m", "fibrobot_core.cli"]
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "frame.png"
         cv2.imwrite(str(path), frame)
-        cmd = exe + ["analyze", str(path), "--um-per-px", str(UM_PER_PX), "--json", str(Path(tmp) / "r.json")]
+        cli = ["analyze", str(path), "--um-per-px", str(UM_PER_PX), "--json", str(Path(tmp) / "r.json")]
+        cmd = [sys.executable, "-m", "fibrobot_core.cli", *cli]
         subprocess.run(cmd, check=True, capture_output=True)  # warm the compile cache
-        walls, rss = [], []
+        walls = []
         for _ in range(3):
             t0 = time.perf_counter()
-            rss.append(_peak_rss_mib(cmd))
+            subprocess.run(cmd, check=True, capture_output=True)
             walls.append(time.perf_counter() - t0)
+        rss = statistics.median(_peak_rss_mib(f"import sys, runpy; sys.argv = ['fibrobot', *{cli!r}]; "
+                                               "runpy.run_module('fibrobot_core.cli', run_name='__main__')")
+                                for _ in range(3))
         imports = ("import fibrobot_core.cli, fibrobot_core.vision, fibrobot_core.vision.frames, "
-                   "fibrobot_core.vision.overlay, PIL.Image, PIL.PngImagePlugin")
-        base_imports = _peak_rss_mib([sys.executable, "-c", imports])
-        base_bare = _peak_rss_mib([sys.executable, "-c", "pass"])
-    return {
-        "wall_s": statistics.median(walls),
-        "peak_rss_mib": statistics.median(rss),
-        "rss_imports_mib": base_imports,
-        "rss_bare_mib": base_bare,
-    }
+                   "fibrobot_core.vision.overlay, fibrobot_core.vision.pipeline, PIL.Image, PIL.PngImagePlugin")
+        base_imports = _peak_rss_mib(imports)
+        # the same process once its compiled kernels are loaded, by analysing
+        # a small frame: everything above this is what the big frame costs
+        warm = imports + ("; from fibrobot_core.sim.render import render_top_view; "
+                          "from fibrobot_core.sim.scene import random_fiber_scene; "
+                          "img, _ = render_top_view(random_fiber_scene(1, n_fibers=2, field_um=(400.0, 400.0), "
+                          "length_um=(200.0, 300.0)), um_per_px=2.0, image_shape=(200, 200)); "
+                          "fibrobot_core.vision.analyze_image(img, um_per_px=2.0)")
+        base_warm = _peak_rss_mib(warm)
+        base_bare = _peak_rss_mib("pass")
+    return {"wall_s": statistics.median(walls), "peak_rss_mib": rss, "rss_warm_mib": base_warm,
+            "rss_imports_mib": base_imports, "rss_bare_mib": base_bare}
 
 
-def _peak_rss_mib(cmd: list[str]) -> float:
-    """Peak RSS of a child process, from wait4's rusage (Linux: KiB)."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _pid, status, usage = os.wait4(proc.pid, 0)
-    if status != 0:
-        raise RuntimeError(f"{cmd} failed with status {status}")
-    return usage.ru_maxrss / 1024
+_HWM = """
+import atexit, sys
+def _report():
+    with open('/proc/self/status') as f:
+        for line in f:
+            if line.startswith('VmHWM'):
+                sys.__stderr__.write('VMHWM_KB ' + line.split()[1] + '\\n')
+atexit.register(_report)
+"""
+
+
+def _peak_rss_mib(code: str) -> float:
+    """Peak RSS (VmHWM, which exec resets, unlike getrusage) of a fresh
+    interpreter running ``code``."""
+    proc = subprocess.run([sys.executable, "-c", _HWM + code], capture_output=True, text=True)
+    for line in proc.stderr.splitlines():
+        if line.startswith("VMHWM_KB "):
+            return int(line.split()[1]) / 1024
+    raise RuntimeError(f"no memory figure from the child: {proc.stderr[-500:]}")
 
 
 def main() -> None:
@@ -177,9 +195,11 @@ def main() -> None:
         print("fresh process `fibrobot analyze FRAME.png --json OUT` (compile cache warm):")
         print(f"  wall time                                      {p['wall_s']:8.2f} s")
         print(f"  peak RSS                                       {p['peak_rss_mib']:8.1f} MiB")
+        above = p["peak_rss_mib"] - p["rss_warm_mib"]
+        print(f"  above the warm baseline ({p['rss_warm_mib']:.0f} MiB: imports + loaded kernels, small frame)"
+              f"  {above:6.1f} MiB = {above / frame_mib:.1f} x the frame ({frame_mib:.1f} MiB)")
         print(f"  above interpreter + imports ({p['rss_imports_mib']:.0f} MiB)           "
-              f"{p['peak_rss_mib'] - p['rss_imports_mib']:8.1f} MiB = "
-              f"{(p['peak_rss_mib'] - p['rss_imports_mib']) / frame_mib:.1f} x the frame ({frame_mib:.1f} MiB)")
+              f"{p['peak_rss_mib'] - p['rss_imports_mib']:8.1f} MiB")
         print(f"  above bare interpreter ({p['rss_bare_mib']:.0f} MiB)                "
               f"{p['peak_rss_mib'] - p['rss_bare_mib']:8.1f} MiB")
 

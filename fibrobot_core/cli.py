@@ -2,6 +2,7 @@
 
 Subcommands:
   analyze   2D analysis of image files -> JSON and overlay PNGs
+  params    print every parameter with its default, unit and range (TOML)
 
 Exit status: 0 when every image was analysed, 2 when any input was bad (the
 good ones are still analysed and written).
@@ -37,10 +38,19 @@ def build_parser() -> argparse.ArgumentParser:
     an = sub.add_parser("analyze", help="2D analysis of fiber images: JSON and overlays")
     an.add_argument("images", nargs="+", metavar="IMAGE", help="TIFF, PNG, JPEG or BMP files")
     an.add_argument("--um-per-px", type=_positive_float, required=True, help="pixel size in µm")
-    an.add_argument("--params", metavar="P.toml", help="parameter file (see docs/parameters.md)")
+    an.add_argument("--params", metavar="P.toml", help="parameter file (`fibrobot params` prints a template)")
     an.add_argument("--json", metavar="OUT", help="write the results here (default: standard output)")
     an.add_argument("--overlay-dir", metavar="DIR", help="write one overlay PNG per image here")
+    sub.add_parser("params", help="print all parameters with defaults, units and ranges as TOML")
     return parser
+
+
+def _print_params() -> int:
+    from fibrobot_core.params import commented_toml
+    from fibrobot_core.vision.params import VisionParams
+
+    sys.stdout.write(commented_toml(VisionParams()))
+    return 0
 
 
 def _analyze(args: argparse.Namespace) -> int:
@@ -113,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command == "analyze":
         return _analyze(args)
+    if args.command == "params":
+        return _print_params()
     parser.print_help()
     return 0
 

@@ -142,3 +142,27 @@ def load_params(params_type: type[T], path: str | Path) -> T:
 def save_params(params: Any, path: str | Path) -> None:
     """Write a parameter set as TOML (all fields, so the file documents itself)."""
     Path(path).write_text(tomli_w.dumps(params_to_mapping(params)), encoding="utf-8")
+
+
+def commented_toml(params: Any) -> str:
+    """TOML of a nested parameter set with each field's meaning, unit and range
+    as a comment: a template an operator can edit."""
+    lines: list[str] = []
+    for f in dataclasses.fields(params):
+        section = getattr(params, f.name)
+        if not dataclasses.is_dataclass(section):
+            continue
+        lines.append(f"[{f.name}]")
+        for row in describe(type(section)):
+            value = getattr(section, row["name"])
+            if row.get("choices"):
+                allowed = "one of " + ", ".join(repr(c) for c in row["choices"])
+            elif row.get("min") is not None or row.get("max") is not None:
+                allowed = f"{row['min']:g} .. {row['max']:g}"
+            else:
+                allowed = ""
+            unit = f" [{row['unit']}]" if row["unit"] else ""
+            lines.append(f"# {row['doc']}{unit}" + (f"; {allowed}" if allowed else ""))
+            lines.append(tomli_w.dumps({row["name"]: value}).strip())
+        lines.append("")
+    return "\n".join(lines)

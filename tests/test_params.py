@@ -63,3 +63,13 @@ def test_every_parameter_documents_unit_and_meaning():
         for row in describe(cls):
             assert row["doc"], row["name"]
             assert "unit" in row
+
+
+def test_printed_template_loads_back_to_the_defaults(tmp_path, capsys):
+    from fibrobot_core.cli import main
+
+    assert main(["params"]) == 0
+    path = tmp_path / "template.toml"
+    path.write_text(capsys.readouterr().out)
+    assert load_params(VisionParams, path) == VisionParams()
+    assert "# side of the mean filter" in path.read_text()

@@ -22,7 +22,7 @@ class SegmentationParams:
     t_step: int = param(5, unit="grey (8-bit)", min=1, max=100, doc="step of the descending search (delta T)")
     intact_fraction: float = param(
         0.95, unit="", min=0.5, max=1.0,
-        doc="object is intact when its skeleton is at least this share of the T_low skeleton",
+        doc="intact: one piece covers this share of the T_low object's skeleton and of each of its branches",
     )
     min_fragment_px: int = param(
         20, unit="px", min=1, max=100000,
