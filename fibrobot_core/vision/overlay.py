@@ -29,6 +29,7 @@ def render_overlay(frame: np.ndarray, result: AnalysisResult) -> np.ndarray:
     out = cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR)
     radius = max(3, round(max(frame.shape) / 400))
     line = max(1, round(max(frame.shape) / 1500))
+    font_scale = max(0.35, max(frame.shape) / 2500)
     for obj in result.objects:
         colour = CLASS_COLOURS.get(obj.object_class, (200, 200, 200))
         u0, v0, _u1, _v1 = obj.bbox_px
@@ -41,7 +42,7 @@ def render_overlay(frame: np.ndarray, result: AnalysisResult) -> np.ndarray:
         for u, v in obj.branch_points_px:
             cv2.circle(out, (int(u), int(v)), radius, BRANCH_POINT_COLOUR, line)
         label = f"{obj.id} {obj.object_class}"
-        cv2.putText(out, label, (u0, max(12, v0 - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.4 * line + 0.3, colour, line)
+        cv2.putText(out, label, (u0, max(12, v0 - 4)), cv2.FONT_HERSHEY_SIMPLEX, font_scale, colour, line)
     return out
 
 
