@@ -14,8 +14,8 @@ import numpy as np
 
 from fibrobot_core.vision._skeleton_kernels import (
     branch_labels,
-    highest_intact_level,
     edge_refined_mask,
+    highest_intact_level,
     label_boxes,
 )
 from fibrobot_core.vision._thinning_kernel import thin_padded

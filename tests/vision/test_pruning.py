@@ -65,7 +65,7 @@ def test_crossing_of_long_fibers_is_untouched():
 def test_staircase_pixels_with_three_neighbours_are_not_branch_points():
     # a Guo-Hall staircase: some pixels have three neighbours, none is a junction
     s = np.zeros((12, 14), bool)
-    for i, (r, c) in enumerate([(2, 1), (2, 2), (3, 3), (3, 4), (4, 4), (5, 5), (5, 6), (6, 7), (7, 7), (8, 8)]):
+    for r, c in [(2, 1), (2, 2), (3, 3), (3, 4), (4, 4), (5, 5), (5, 6), (6, 7), (7, 7), (8, 8)]:
         s[r, c] = True
     assert max(np.sum(s[r - 1 : r + 2, c - 1 : c + 2]) - 1 for r, c in zip(*np.nonzero(s))) == 3
     ends, branches = end_and_branch_points(s)

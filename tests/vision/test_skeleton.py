@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from fibrobot_core.vision import analyze_image
-from fibrobot_core.vision.skeleton import describe_skeleton
 from fibrobot_core.vision.params import SkeletonParams
+from fibrobot_core.vision.skeleton import describe_skeleton
 from fibrobot_core.vision.thinning import pad_binary
 from tests.vision.drawing import frame, half_max_width, stroke, to_uint8
 
