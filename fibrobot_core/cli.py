@@ -2,6 +2,7 @@
 
 Subcommands:
   analyze   2D analysis of image files -> JSON and overlay PNGs
+  evaluate  compare wet-mode grasp choices with an operator's CSV
   params    print every parameter with its default, unit and range (TOML)
 
 Exit status: 0 when every image was analysed, 2 when any input was bad (the
@@ -17,6 +18,7 @@ from pathlib import Path
 
 from fibrobot_core import __version__
 from fibrobot_core.errors import FibrobotError
+from fibrobot_core.modes import MODES
 
 EXIT_BAD_INPUT = 2
 
@@ -31,16 +33,38 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _pixel_size(text: str) -> float:
+    from fibrobot_core.vision.limits import MAX_UM_PER_PX, MIN_UM_PER_PX
+
+    value = _positive_float(text)
+    if not MIN_UM_PER_PX <= value <= MAX_UM_PER_PX:
+        raise argparse.ArgumentTypeError(
+            f"a pixel size from {MIN_UM_PER_PX:g} to {MAX_UM_PER_PX:g} µm, got {text!r}"
+        )
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="fibrobot", description="Fibrobot operator software")
     parser.add_argument("--version", action="version", version=f"fibrobot {__version__}")
     sub = parser.add_subparsers(dest="command")
     an = sub.add_parser("analyze", help="2D analysis of fiber images: JSON and overlays")
     an.add_argument("images", nargs="+", metavar="IMAGE", help="TIFF, PNG, JPEG or BMP files")
-    an.add_argument("--um-per-px", type=_positive_float, required=True, help="pixel size in µm")
+    an.add_argument("--um-per-px", type=_pixel_size, required=True, help="pixel size in µm")
     an.add_argument("--params", metavar="P.toml", help="parameter file (`fibrobot params` prints a template)")
     an.add_argument("--json", metavar="OUT", help="write the results here (default: standard output)")
     an.add_argument("--overlay-dir", metavar="DIR", help="write one overlay PNG per image here")
+    an.add_argument("--mode", choices=MODES, default="wet",
+                    help="wet: one camera, 2D grasp pairs (default); dry-fiber, bond: the 2D analysis of one view")
+    ev = sub.add_parser("evaluate", help="compare wet-mode grasp choices with an operator's (sensitivity, ...)")
+    ev.add_argument("images", nargs="+", metavar="IMAGE")
+    ev.add_argument("--truth", required=True, metavar="OPERATOR.csv",
+                    help="CSV with columns image,u1,v1,u2,v2: one row per fiber the operator would grasp")
+    ev.add_argument("--um-per-px", type=_pixel_size, required=True, help="pixel size in µm")
+    ev.add_argument("--tolerance-um", type=_positive_float, default=150.0,
+                    help="grasp-point midpoints this close are the same choice (default 150)")
+    ev.add_argument("--params", metavar="P.toml", help="parameter file")
+    ev.add_argument("--json", metavar="OUT", help="also write the figures as JSON here")
     sub.add_parser("params", help="print all parameters with defaults, units and ranges as TOML")
     return parser
 
@@ -53,20 +77,73 @@ def _print_params() -> int:
     return 0
 
 
-def _analyze(args: argparse.Namespace) -> int:
+def _load_vision_params(path: str | None):
     from fibrobot_core.params import load_params
-    from fibrobot_core.vision.frames import as_grey_frame, read_image
-    from fibrobot_core.vision.overlay import write_overlay
     from fibrobot_core.vision.params import VisionParams
-    from fibrobot_core.vision.pipeline import SCHEMA_VERSION, analyze_image
 
-    params = VisionParams()
-    if args.params:
+    return load_params(VisionParams, path) if path else VisionParams()
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from fibrobot_core.grasp.evaluation import Agreement, compare_with_operator, read_operator_csv
+    from fibrobot_core.vision.frames import as_grey_frame, read_image
+    from fibrobot_core.vision.pipeline import analyze_image
+
+    try:
+        params = _load_vision_params(args.params)
+        truth = read_operator_csv(args.truth)
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    names = {Path(n).name for n in args.images}
+    for unknown in sorted(set(truth) - names):
+        print(f"fibrobot: warning: {args.truth} lists {unknown!r}, which is not among the images", file=sys.stderr)
+    total = Agreement()
+    per_image = []
+    status = 0
+    for name in args.images:
         try:
-            params = load_params(VisionParams, args.params)
+            frame, _ = as_grey_frame(read_image(name), name=name)
+            result = analyze_image(frame, um_per_px=args.um_per_px, params=params, mode="wet")
         except FibrobotError as exc:
             print(f"fibrobot: error: {exc}", file=sys.stderr)
+            per_image.append({"path": name, "error": str(exc)})
+            status = EXIT_BAD_INPUT
+            continue
+        agreement = compare_with_operator(result.objects, truth.get(Path(name).name, []),
+                                          um_per_px=args.um_per_px, tolerance_um=args.tolerance_um)
+        total.add(agreement)
+        per_image.append({"path": name, "error": None, **agreement.to_dict()})
+    summary = total.to_dict()
+
+    def fmt(x, spec=".3f"):
+        return "n/a" if x is None else format(x, spec)
+
+    print(f"images {len(args.images)}, operator choices {sum(len(v) for v in truth.values())}, "
+          f"tolerance {args.tolerance_um:g} µm")
+    print(f"TP {total.tp}  FN {total.fn}  FP {total.fp}  TN {total.tn}")
+    print(f"sensitivity {fmt(total.sensitivity)}  specificity {fmt(total.specificity)}  "
+          f"mean grasp-point distance {fmt(total.mean_distance_um, '.1f')} µm")
+    if args.json:
+        document = {"schema_version": 1, "tolerance_um": args.tolerance_um, "total": summary, "images": per_image}
+        try:
+            _write_atomically(Path(args.json), json.dumps(document, indent=1))
+        except OSError as exc:
+            print(f"fibrobot: error: cannot write {args.json}: {exc.strerror or exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
+    return status
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from fibrobot_core.vision.frames import as_grey_frame, read_image
+    from fibrobot_core.vision.overlay import write_overlay
+    from fibrobot_core.vision.pipeline import SCHEMA_VERSION, analyze_image
+
+    try:
+        params = _load_vision_params(args.params)
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     overlay_dir = Path(args.overlay_dir) if args.overlay_dir else None
     if overlay_dir is not None:
         try:
@@ -77,19 +154,23 @@ def _analyze(args: argparse.Namespace) -> int:
 
     entries = []
     status = 0
+    overlay_names: set[str] = set()
     for name in args.images:
-        entry = {"path": name, "um_per_px": args.um_per_px, "error": None, "warnings": [], "objects": []}
+        entry = {"path": name, "um_per_px": args.um_per_px, "mode": args.mode, "error": None, "warnings": [],
+                 "objects": []}
         try:
             raw = read_image(name)
             frame, warnings = as_grey_frame(raw, name=name)
-            result = analyze_image(frame, um_per_px=args.um_per_px, params=params)
+            result = analyze_image(frame, um_per_px=args.um_per_px, params=params, mode=args.mode)
             result.path = name
             result.warnings = warnings + result.warnings
             entry = result.to_dict()
             for w in result.warnings:
                 print(f"fibrobot: warning: {w}", file=sys.stderr)
             if overlay_dir is not None:
-                write_overlay(overlay_dir / (Path(name).stem + "_overlay.png"), frame, result)
+                overlay = overlay_dir / _unique_overlay_name(Path(name), overlay_names)
+                write_overlay(overlay, frame, result)
+                entry["overlay"] = str(overlay)
         except FibrobotError as exc:
             entry["error"] = str(exc)
             print(f"fibrobot: error: {exc}", file=sys.stderr)
@@ -98,19 +179,24 @@ def _analyze(args: argparse.Namespace) -> int:
             entry["error"] = f"{name}: {exc}"
             print(f"fibrobot: error: {name}: {exc}", file=sys.stderr)
             status = EXIT_BAD_INPUT
+        except MemoryError:
+            entry["error"] = f"{name}: not enough memory to analyse this image"
+            print(f"fibrobot: error: {entry['error']}", file=sys.stderr)
+            status = EXIT_BAD_INPUT
+        except Exception as exc:  # a bug: keep the batch going and say so in one line
+            entry["error"] = f"{name}: internal error ({type(exc).__name__}: {exc}); please report it"
+            print(f"fibrobot: error: {entry['error']}", file=sys.stderr)
+            status = EXIT_BAD_INPUT
         entries.append(entry)
 
     document = {"schema_version": SCHEMA_VERSION, "images": entries}
-    text = json.dumps(document, indent=1, ensure_ascii=False)
+    text = json.dumps(document, indent=1, ensure_ascii=False, allow_nan=False)
     if args.json:
         try:
-            out = Path(args.json)
-            out.parent.mkdir(parents=True, exist_ok=True)
-            tmp = out.with_suffix(out.suffix + ".tmp")
-            tmp.write_text(text, encoding="utf-8")
-            tmp.replace(out)  # never leave a half-written file behind
+            _write_atomically(Path(args.json), text)
         except OSError as exc:
-            print(f"fibrobot: error: cannot write {args.json}: {exc.strerror or exc}", file=sys.stderr)
+            print(f"fibrobot: error: cannot write {args.json}: {exc.strerror or exc}; "
+                  "the results follow on standard output", file=sys.stderr)
             sys.stdout.write(text + "\n")  # do not lose the results
             return EXIT_BAD_INPUT
     else:
@@ -118,11 +204,38 @@ def _analyze(args: argparse.Namespace) -> int:
     return status
 
 
+def _unique_overlay_name(image: Path, used: set[str]) -> str:
+    """``<stem>_overlay.png``, numbered when two images share a stem."""
+    name = f"{image.stem}_overlay.png"
+    n = 2
+    while name in used:
+        name = f"{image.stem}_{n}_overlay.png"
+        n += 1
+    used.add(name)
+    return name
+
+
+def _write_atomically(out: Path, text: str) -> None:
+    """Write via a temporary file beside ``out``, so a reader never sees half a file."""
+    if out.is_dir() or out.name in ("", ".", ".."):
+        raise IsADirectoryError(21, "is a folder; give a file name", str(out))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.parent / (out.name + ".tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(out)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command == "analyze":
         return _analyze(args)
+    if args.command == "evaluate":
+        return _evaluate(args)
     if args.command == "params":
         return _print_params()
     parser.print_help()

@@ -65,19 +65,23 @@ def _check_field(section: str, f: dataclasses.Field, value: Any) -> Any:
     if expected in (int, float):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(f"{where} = {value!r}: expected a number{unit}")
-        if expected is int:
-            if isinstance(value, float) and not value.is_integer():
-                raise ParameterError(f"{where} = {value!r}: expected a whole number{unit}")
-            value = int(value)
-        else:
-            value = float(value)
-            if not math.isfinite(value):
-                raise ParameterError(f"{where} = {value!r}: expected a finite number{unit}")
+        try:
+            if expected is int:
+                if isinstance(value, float) and not value.is_integer():
+                    raise ParameterError(f"{where} = {value!r}: expected a whole number{unit}")
+                value = int(value)
+            else:
+                value = float(value)
+        except OverflowError:
+            raise ParameterError(f"{where}: the number is far too large{unit}") from None
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ParameterError(f"{where} = {value!r}: expected a finite number{unit}")
         lo, hi = meta.get("min"), meta.get("max")
         if (lo is not None and value < lo) or (hi is not None and value > hi):
             lo_s = "-inf" if lo is None else f"{lo:g}"
             hi_s = "inf" if hi is None else f"{hi:g}"
-            raise ParameterError(f"{where} = {value:g} is out of range: allowed {lo_s} .. {hi_s}{unit}")
+            shown = f"{value:g}" if abs(value) < 1e300 else "a huge number"
+            raise ParameterError(f"{where} = {shown} is out of range: allowed {lo_s} .. {hi_s}{unit}")
         return value
     return value
 
@@ -126,9 +130,11 @@ def load_params(params_type: type[T], path: str | Path) -> T:
     """Read a parameter set from a TOML file, with errors naming file and field."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise ParameterError(f"cannot read parameter file {path}: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"parameter file {path} is not UTF-8 text (byte {exc.start}); save it as UTF-8") from exc
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -73,3 +73,18 @@ def test_printed_template_loads_back_to_the_defaults(tmp_path, capsys):
     path.write_text(capsys.readouterr().out)
     assert load_params(VisionParams, path) == VisionParams()
     assert "# side of the mean filter" in path.read_text()
+
+
+def test_non_utf8_and_huge_numbers_are_parameter_errors(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(b"# caf\xe9\n[segmentation]\nt_low = 25\n")
+    with pytest.raises(ParameterError, match="not UTF-8"):
+        load_params(VisionParams, path)
+    path.write_text("[skeleton]\nmax_spur_um = 1" + "0" * 400 + "\n")
+    with pytest.raises(ParameterError, match="max_spur_um"):
+        load_params(VisionParams, path)
+    path.write_text("[segmentation]\nt_low = 1" + "0" * 400 + "\n")
+    with pytest.raises(ParameterError, match="t_low"):
+        load_params(VisionParams, path)
+    path.write_bytes("\ufeff[segmentation]\nt_low = 25\n".encode())  # a BOM from Windows editors
+    assert load_params(VisionParams, path).segmentation.t_low == 25

@@ -61,8 +61,10 @@ def prune_padded(img, max_spur_px, is_end, is_branch):
     Repeats until nothing changes: K = S without the 3x3 neighbourhoods of
     branch points; components of K that hold an end point of S and have at most
     ``max_spur_px - 1`` pixels are removed from S; then end points of S lying
-    in the 3x3 neighbourhood of a branch point are removed.  Returns the number
-    of passes.
+    in the 3x3 neighbourhood of a branch point are removed.  A component of K
+    that touches no junction neighbourhood is a curve of its own, not a spur,
+    and is kept (so the result does not depend on what else is in the image).
+    Returns the number of passes.
     """
     h, w = img.shape
     flat = img.ravel()
@@ -107,6 +109,7 @@ def prune_padded(img, max_spur_px, is_end, is_branch):
             top += 1
             n = 0
             has_end = False
+            attached = False
             while top > 0:
                 top -= 1
                 p = stack[top]
@@ -116,11 +119,14 @@ def prune_padded(img, max_spur_px, is_end, is_branch):
                     has_end = True
                 for k in range(8):
                     q = p + offs[k]
-                    if flat[q] and not (flags[q] & 12):
-                        flags[q] |= 8
-                        stack[top] = q
-                        top += 1
-            if has_end and n <= max_spur_px - 1:
+                    if flat[q]:
+                        if flags[q] & 4:
+                            attached = True  # touches a junction: a branch, not a separate curve
+                        elif not (flags[q] & 8):
+                            flags[q] |= 8
+                            stack[top] = q
+                            top += 1
+            if has_end and attached and n <= max_spur_px - 1:
                 for i in range(n):
                     flat[comp[i]] = 0
                 changed = True

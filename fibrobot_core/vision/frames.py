@@ -13,17 +13,24 @@ MIN_SIDE_PX = 8
 SATURATED_SHARE = 0.5  # a frame with at least this share of pixels at full scale
 
 
-def as_grey_frame(image: np.ndarray, *, name: str = "image") -> tuple[np.ndarray, list[str]]:
+def as_grey_frame(
+    image: np.ndarray, *, name: str = "image", full_scale: int | None = None
+) -> tuple[np.ndarray, list[str]]:
     """Return a 2D uint8/uint16 frame ready for analysis, plus warnings.
 
     Accepts 2D uint8/uint16; 3- or 4-channel arrays (RGB/RGBA, last axis) are
     read as grey when all colour channels are equal and converted to luminance
-    (ITU-R 601) with a warning otherwise; finite float arrays with values in
-    0..255 are taken as 8-bit grey levels.  Raises :class:`BadInputError` with
-    a one-line reason for anything else.
+    (ITU-R 601) with a warning otherwise; a grey + alpha array (last axis 2)
+    is read as its grey channel; finite float arrays with values in 0..255 are
+    taken as 8-bit grey levels (but floats all within 0..1 look normalised and
+    are refused).  ``full_scale`` is the saturation level (default: the
+    dtype's maximum; 4095 for 12-bit data in 16-bit pixels).  Raises
+    :class:`BadInputError` with a one-line reason for anything else.
     """
     warnings: list[str] = []
     a = np.asarray(image)
+    if a.ndim == 3 and a.shape[2] == 2:
+        a = a[..., 0]  # grey + alpha
     if a.ndim == 3 and a.shape[2] in (3, 4):
         rgb = a[..., :3]
         if np.array_equal(rgb[..., 0], rgb[..., 1]) and np.array_equal(rgb[..., 1], rgb[..., 2]):
@@ -49,6 +56,11 @@ def as_grey_frame(image: np.ndarray, *, name: str = "image") -> tuple[np.ndarray
                 f"{name}: float image values span {lo:g}..{hi:g}; floats must be 8-bit grey levels "
                 "0..255 (save 16-bit data as uint16)"
             )
+        if 0 < hi <= 1.0:
+            raise BadInputError(
+                f"{name}: float image values span {lo:g}..{hi:g}, which looks normalised to 0..1; "
+                "save the frame as 8- or 16-bit integers"
+            )
         a = np.rint(a).astype(np.uint8)
     elif a.dtype.kind in "ui" and a.dtype not in (np.uint8, np.uint16):
         lo, hi = int(a.min()), int(a.max())
@@ -61,9 +73,9 @@ def as_grey_frame(image: np.ndarray, *, name: str = "image") -> tuple[np.ndarray
     if lo == hi:
         what = "all black" if hi == 0 else f"uniform (every pixel {hi})"
         raise BadInputError(f"{name}: frame is {what}; check the backlight, exposure and camera")
-    full = np.iinfo(a.dtype).max
-    if hi == full:
-        share = float(np.count_nonzero(a == full)) / a.size
+    full = np.iinfo(a.dtype).max if full_scale is None else min(int(full_scale), np.iinfo(a.dtype).max)
+    if hi >= full:
+        share = float(np.count_nonzero(a >= full)) / a.size
         if share >= SATURATED_SHARE:
             raise BadInputError(
                 f"{name}: {share:.0%} of pixels are saturated; lower the exposure or backlight"
@@ -86,11 +98,18 @@ def read_image(path: str | Path) -> np.ndarray:
         raise BadInputError(f"{path}: file is empty")
     if path.suffix.lower() in (".tif", ".tiff"):
         return _read_tiff(path)
+    import warnings
+
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(path) as im:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            im_ctx = Image.open(path)
+        with im_ctx as im:
             im.load()
+            if im.mode == "CMYK":
+                im = im.convert("RGB")
             if im.mode in ("I;16", "I;16B", "I;16L"):
                 return np.asarray(im, dtype=np.uint16)
             if im.mode == "I":
@@ -100,6 +119,8 @@ def read_image(path: str | Path) -> np.ndarray:
             if im.mode in ("LA",):
                 im = im.convert("L")
             return np.asarray(im)
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        raise BadInputError(f"{path}: image is too large to read safely ({_short(exc)})") from exc
     except UnidentifiedImageError as exc:
         raise BadInputError(f"{path}: not an image file Fibrobot can read (TIFF, PNG, JPEG, BMP)") from exc
     except (OSError, SyntaxError, ValueError) as exc:
@@ -118,7 +139,17 @@ def _read_tiff(path: Path) -> np.ndarray:
         with tifffile.TiffFile(path) as tif:
             if len(tif.pages) == 0:
                 raise BadInputError(f"{path}: TIFF holds no image; the file may be truncated or corrupt")
-            a = tif.pages[0].asarray()
+            if len(tif.pages) > 1:
+                raise BadInputError(
+                    f"{path}: TIFF holds {len(tif.pages)} pages; Fibrobot analyses one frame per file "
+                    "(split the stack, e.g. with tifffile)"
+                )
+            page = tif.pages[0]
+            a = page.asarray()
+            if page.planarconfig == tifffile.PLANARCONFIG.SEPARATE and a.ndim == 3:
+                a = np.moveaxis(a, 0, -1)  # samples first -> last
+            if page.photometric == tifffile.PHOTOMETRIC.MINISWHITE and a.dtype.kind in "ui":
+                a = np.iinfo(a.dtype).max - a
     except BadInputError:
         raise
     except Exception as exc:  # tifffile raises many types for corrupt files

@@ -12,6 +12,8 @@ from fibrobot_core.vision.pipeline import AnalysisResult
 #: BGR colours per class
 CLASS_COLOURS = {"fiber": (80, 220, 80), "bond": (255, 160, 40), "other": (60, 60, 255)}
 END_POINT_COLOUR = (0, 255, 255)
+GRASP_COLOUR = (0, 140, 255)  # orange
+REJECTED_COLOUR = (90, 90, 230)
 BRANCH_POINT_COLOUR = (255, 0, 255)
 
 
@@ -23,8 +25,10 @@ def _display_grey(frame: np.ndarray) -> np.ndarray:
 
 
 def render_overlay(frame: np.ndarray, result: AnalysisResult) -> np.ndarray:
-    """BGR uint8 image: outlines and skeletons coloured by class, end points
-    (yellow) and branch points (magenta), object ids."""
+    """BGR uint8 image: outlines and skeletons coloured by class (fibers that
+    cannot be grasped in red-violet), end points (yellow), branch points
+    (magenta), object ids, and in wet mode the chosen grasp points (orange, N
+    and S) or the rule that rejected the fiber."""
     grey = _display_grey(frame)
     out = cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR)
     radius = max(3, round(max(frame.shape) / 400))
@@ -32,6 +36,8 @@ def render_overlay(frame: np.ndarray, result: AnalysisResult) -> np.ndarray:
     font_scale = max(0.35, max(frame.shape) / 2500)
     for obj in result.objects:
         colour = CLASS_COLOURS.get(obj.object_class, (200, 200, 200))
+        if obj.object_class == "fiber" and obj.wet_grasp is not None and not obj.wet_grasp.graspable:
+            colour = REJECTED_COLOUR
         u0, v0, _u1, _v1 = obj.bbox_px
         contours, _ = cv2.findContours(obj.mask.astype(np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
         cv2.drawContours(out, contours, -1, colour, line, offset=(u0, v0))
@@ -42,6 +48,16 @@ def render_overlay(frame: np.ndarray, result: AnalysisResult) -> np.ndarray:
         for u, v in obj.branch_points_px:
             cv2.circle(out, (int(u), int(v)), radius, BRANCH_POINT_COLOUR, line)
         label = f"{obj.id} {obj.object_class}"
+        grasp = obj.wet_grasp
+        if grasp is not None and grasp.graspable:
+            label += " graspable"
+            for name, (u, v) in zip(("N", "S"), grasp.grasp_points_px):
+                centre = (int(round(u)), int(round(v)))
+                cv2.drawMarker(out, centre, GRASP_COLOUR, cv2.MARKER_CROSS, 4 * radius, line + 1)
+                cv2.putText(out, name, (centre[0] + 2 * radius, centre[1] - radius),
+                            cv2.FONT_HERSHEY_SIMPLEX, font_scale, GRASP_COLOUR, line)
+        elif grasp is not None:
+            label += f" x {grasp.failed_rule}"
         cv2.putText(out, label, (u0, max(12, v0 - 4)), cv2.FONT_HERSHEY_SIMPLEX, font_scale, colour, line)
     return out
 

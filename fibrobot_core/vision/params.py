@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from fibrobot_core.errors import ParameterError
+from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.params import param
 
 
@@ -75,3 +76,4 @@ class VisionParams:
 
     segmentation: SegmentationParams = field(default_factory=SegmentationParams)
     skeleton: SkeletonParams = field(default_factory=SkeletonParams)
+    grasp_wet: WetGraspParams = field(default_factory=WetGraspParams)

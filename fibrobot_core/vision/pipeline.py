@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numbers
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -9,8 +10,11 @@ from typing import Any
 import numpy as np
 
 from fibrobot_core.errors import BadInputError
+from fibrobot_core.grasp.wet import WetGraspDecision, inspect_wet
+from fibrobot_core.modes import MODES
 from fibrobot_core.params import validate
 from fibrobot_core.vision.frames import as_grey_frame
+from fibrobot_core.vision.limits import MAX_UM_PER_PX, MIN_UM_PER_PX
 from fibrobot_core.vision.params import VisionParams
 from fibrobot_core.vision.segmentation import segment, skeleton_of
 from fibrobot_core.vision.skeleton import describe_skeleton
@@ -38,9 +42,11 @@ class DetectedObject:
     touches_border: bool
     mask: np.ndarray = field(repr=False)
     skeleton: np.ndarray = field(repr=False)
+    wet_grasp: WetGraspDecision | None = None  # wet mode only
+    um_per_px: float = 1.0
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out = {
             "id": self.id,
             "class": self.object_class,
             "reason": self.reason,
@@ -55,6 +61,11 @@ class DetectedObject:
             "threshold": self.threshold,
             "touches_border": self.touches_border,
         }
+        if self.wet_grasp is not None:
+            out.update(self.wet_grasp.to_dict(self.um_per_px))
+        return out
+
+
 
 
 @dataclass
@@ -62,6 +73,7 @@ class AnalysisResult:
     um_per_px: float
     objects: list[DetectedObject]
     image_shape: tuple[int, int]
+    mode: str = "wet"
     path: str | None = None
     error: str | None = None
     warnings: list[str] = field(default_factory=list)
@@ -71,6 +83,7 @@ class AnalysisResult:
         return {
             "path": self.path,
             "um_per_px": self.um_per_px,
+            "mode": self.mode,
             "error": self.error,
             "warnings": list(self.warnings),
             "objects": [o.to_dict() for o in self.objects],
@@ -88,18 +101,34 @@ def analyze_image(
     *,
     um_per_px: float,
     params: VisionParams | None = None,
+    mode: str = "wet",
 ) -> AnalysisResult:
     """Analyse one 2D frame (uint8 or uint16, or as :func:`as_grey_frame` accepts).
 
-    Returns an :class:`AnalysisResult`; raises :class:`BadInputError` for a
-    frame that cannot be analysed (the message says why).
+    ``mode``: "wet" (default) adds the wet-fiber grasp decision of every object
+    (:mod:`fibrobot_core.grasp.wet`); "dry-fiber" and "bond" give the 2D
+    analysis of one view, whose grasp points come from the stereo
+    reconstruction of two views.  Returns an :class:`AnalysisResult`; raises
+    :class:`BadInputError` for a frame that cannot be analysed (the message
+    says why).
     """
-    if not (isinstance(um_per_px, (int, float)) and np.isfinite(um_per_px) and um_per_px > 0):
-        raise BadInputError(f"um_per_px must be a positive number, got {um_per_px!r}")
-    params = params or VisionParams()
+    if mode not in MODES:
+        raise BadInputError(f"mode must be one of {', '.join(MODES)}; got {mode!r}")
+    if (isinstance(um_per_px, bool) or not isinstance(um_per_px, numbers.Real)
+            or not MIN_UM_PER_PX <= float(um_per_px) <= MAX_UM_PER_PX):
+        raise BadInputError(
+            f"um_per_px must be a pixel size from {MIN_UM_PER_PX:g} to {MAX_UM_PER_PX:g} µm, got {um_per_px!r}"
+        )
+    um_per_px = float(um_per_px)
+    params = VisionParams() if params is None else params
+    if not isinstance(params, VisionParams):
+        raise BadInputError(f"params must be a VisionParams, got {type(params).__name__}")
     validate(params)
     t0 = time.perf_counter()
-    frame, warnings = as_grey_frame(image)
+    full_scale = None
+    if np.asarray(image).dtype == np.uint16:
+        full_scale = 2**params.segmentation.sixteen_bit_depth - 1
+    frame, warnings = as_grey_frame(image, full_scale=full_scale)
     max_spur_px = int(round(params.skeleton.max_spur_um / um_per_px))
     # half the widest fiber: the reach of the local ridge brightness (edge
     # refinement) and how much of a skeleton branch may go missing
@@ -130,13 +159,21 @@ def analyze_image(
                 touches_border=obj.touches_border,
                 mask=obj.mask,
                 skeleton=skel[1:-1, 1:-1].astype(bool),
+                um_per_px=float(um_per_px),
             )
         )
     t3 = time.perf_counter()
+    if mode == "wet":
+        decisions = inspect_wet(objects, um_per_px=um_per_px, image_shape=(h, w), params=params.grasp_wet)
+        for obj, decision in zip(objects, decisions):
+            obj.wet_grasp = decision
+    t4 = time.perf_counter()
     return AnalysisResult(
         um_per_px=float(um_per_px),
         objects=objects,
         image_shape=(h, w),
+        mode=mode,
         warnings=warnings,
-        timings_s={"check": t1 - t0, "segment": t2 - t1, "describe": t3 - t2, "total": t3 - t0},
+        timings_s={"check": t1 - t0, "segment": t2 - t1, "describe": t3 - t2, "inspect": t4 - t3,
+                   "total": t4 - t0},
     )

@@ -27,7 +27,9 @@ from fibrobot_core.vision.pruning import prune_padded_inplace
 @dataclass
 class SegmentedObject:
     """One object: ``mask`` (bool) inside ``bbox`` = (v0, u0, v1, u1), end
-    exclusive, thresholded at ``threshold`` (in the image's own grey units).
+    exclusive (the mask's bounding box), found at ``threshold`` (on the 8-bit
+    grey scale of the parameters, whatever the image's bit depth).  The
+    border flag is that of the whole T_low object.
     """
 
     bbox: tuple[int, int, int, int]
@@ -169,10 +171,22 @@ def segment(
         if params.edge_fraction > 0:
             chosen_mask = refine_edges(crop, low_mask, chosen_mask, params.edge_fraction, end_tolerance_px)
         chosen_mask = fill_small_holes(chosen_mask, params.max_hole_px)
+        bbox, chosen_mask = _tighten(bbox, chosen_mask)
         objects.append(
             SegmentedObject(bbox=bbox, mask=chosen_mask, threshold=chosen_t, touches_border=touch)
         )
     return objects
+
+
+def _tighten(bbox: tuple[int, int, int, int], mask: np.ndarray) -> tuple[tuple[int, int, int, int], np.ndarray]:
+    """Shrink a crop to the bounding box of its mask."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    if rows.size == 0:
+        return bbox, mask
+    v0, u0 = bbox[0], bbox[1]
+    r0, r1, c0, c1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+    return (v0 + r0, u0 + c0, v0 + r1, u0 + c1), np.ascontiguousarray(mask[r0:r1, c0:c1])
 
 
 def fill_small_holes(mask: np.ndarray, max_hole_px: int) -> np.ndarray:

@@ -109,3 +109,57 @@ def test_read_16bit_png_and_tiff(tmp_path):
     for name in ("a.tif", "a.png"):
         out = read_image(tmp_path / name)
         assert out.dtype == np.uint16 and np.array_equal(out, img), name
+
+
+def test_float_frame_normalised_to_one_is_refused():
+    with pytest.raises(BadInputError, match="looks normalised"):
+        as_grey_frame(good_frame() / 255.0)
+
+
+def test_twelve_bit_saturation_is_detected():
+    img = np.full((64, 64), 4095, np.uint16)
+    img[:10] = 100
+    from fibrobot_core.vision import SegmentationParams, VisionParams
+
+    params = VisionParams(segmentation=SegmentationParams(sixteen_bit_depth=12))
+    with pytest.raises(BadInputError, match="saturated"):
+        analyze_image(img, um_per_px=2.0, params=params)
+
+
+def test_tiff_variants(tmp_path):
+    g = good_frame()
+    tifffile.imwrite(tmp_path / "stack.tif", np.stack([g, g]))
+    with pytest.raises(BadInputError, match="2 pages; Fibrobot analyses one frame per file"):
+        read_image(tmp_path / "stack.tif")
+    tifffile.imwrite(tmp_path / "planar.tif", np.stack([g, g, g]), planarconfig="separate", photometric="rgb")
+    frame, warnings = as_grey_frame(read_image(tmp_path / "planar.tif"))
+    assert np.array_equal(frame, g) and not warnings
+    tifffile.imwrite(tmp_path / "white.tif", 255 - g, photometric="miniswhite")
+    assert np.array_equal(read_image(tmp_path / "white.tif"), g)
+
+
+def test_cmyk_jpeg_and_grey_alpha_png(tmp_path):
+    g = good_frame()
+    Image.fromarray(g).convert("CMYK").save(tmp_path / "cmyk.jpg", quality=95)
+    frame, _ = as_grey_frame(read_image(tmp_path / "cmyk.jpg"))
+    assert np.abs(frame.astype(int) - g).max() < 20
+    Image.fromarray(g).convert("LA").save(tmp_path / "la.png")
+    frame, _ = as_grey_frame(read_image(tmp_path / "la.png"))
+    assert np.array_equal(frame, g)
+
+
+def test_image_too_large_to_decode_safely(tmp_path, monkeypatch):
+    Image.fromarray(good_frame()).save(tmp_path / "big.png")
+    monkeypatch.setattr(Image, "MAX_IMAGE_PIXELS", 1000)
+    with pytest.raises(BadInputError, match="too large to read safely"):
+        read_image(tmp_path / "big.png")
+
+
+@pytest.mark.parametrize("um_per_px", [1e-6, 1e308, True])
+def test_implausible_pixel_sizes_are_refused(um_per_px):
+    with pytest.raises(BadInputError, match="pixel size"):
+        analyze_image(good_frame(), um_per_px=um_per_px)
+
+
+def test_numpy_pixel_size_is_accepted():
+    analyze_image(good_frame(), um_per_px=np.float32(2.0))

@@ -87,3 +87,10 @@ def test_rejects_bad_arguments():
         prune(np.zeros((2, 2, 2), bool), 3)
     with pytest.raises(BadInputError, match="max_spur_px"):
         prune(np.zeros((4, 4), bool), -1)
+
+
+def test_a_short_separate_curve_is_not_a_spur_whatever_else_is_in_the_image():
+    alone = skeleton((16, 40), ((3, 30), (3, 32)))
+    with_junction = skeleton((16, 40), MAIN, ((6, 20), (9, 20)), ((3, 30), (3, 32)))
+    assert np.array_equal(prune(alone, 6), alone)
+    assert prune(with_junction, 6)[3, 30:33].all()

@@ -1,0 +1,96 @@
+"""Wet-fiber grasp decisions: repeatability over four orientations and the
+time inspection adds to the analysis.
+
+    python benchmarks/bench_wet_grasp.py [--scenes 10]
+
+Generated scenes: 2452 x 2056 frames at 4.49 µm/px (1X zoom) with 20 planar
+wet fibers 0.8-3 mm long (crossings allowed), each analysed as it is and
+rotated by 90, 180 and 270 degrees (np.rot90); the chosen grasp points are
+mapped back to the first orientation.  Real images: ../shared/data's fiber
+images at an assumed 10 µm/px, so that their fibers fall within the rules'
+lengths.  Definitions in fibrobot_core.grasp.repeatability.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from fibrobot_core.grasp.repeatability import Repeatability, repeatability, rot90_point_back
+from fibrobot_core.grasp.wet import inspect_wet
+from fibrobot_core.sim.render import render_top_view
+from fibrobot_core.sim.scene import random_fiber_scene
+from fibrobot_core.vision import SegmentationParams, SkeletonParams, VisionParams, analyze_image
+from fibrobot_core.vision.frames import as_grey_frame, read_image
+
+UM_PER_PX = 4.49
+REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "fibers"
+
+
+def wet_frame(seed: int) -> np.ndarray:
+    scene = random_fiber_scene(seed, n_fibers=20, field_um=(2452 * UM_PER_PX, 2056 * UM_PER_PX),
+                               length_um=(800.0, 3000.0), width_um=(20.0, 45.0), curl_deg_per_mm=40.0)
+    image, _ = render_top_view(scene, um_per_px=UM_PER_PX, seed=seed)
+    return image
+
+
+def orientations(image: np.ndarray, um_per_px: float, params: VisionParams | None) -> list[list[np.ndarray]]:
+    out = []
+    for k in range(4):
+        rotated = np.ascontiguousarray(np.rot90(image, k))
+        result = analyze_image(rotated, um_per_px=um_per_px, params=params)
+        out.append([rot90_point_back(o.wet_grasp.grasp_points_px, k, rotated.shape)
+                    for o in result.objects if o.wet_grasp.graspable])
+    return out
+
+
+def report(name: str, rep: Repeatability) -> None:
+    print(f"  {name:<44} chosen {rep.n_chosen_any:4d}  in all four {rep.n_chosen_all:4d}  "
+          f"agreement {100 * rep.agreement:5.1f}%  spread {rep.mean_spread_um:5.1f} µm")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=10)
+    args = ap.parse_args()
+    cv2.setNumThreads(1)
+    print("repeatability over four orientations (targets: agreement >= 98%, spread <= 20 µm)")
+    total = Repeatability(0, 0, [])
+    for seed in range(args.scenes):
+        total.add(repeatability(orientations(wet_frame(100 + seed), UM_PER_PX, None), um_per_px=UM_PER_PX))
+    report(f"generated wet scenes ({args.scenes} x 20 fibers)", total)
+    if REAL.exists():
+        real_params = VisionParams(segmentation=SegmentationParams(max_debris_diameter_px=20),
+                                   skeleton=SkeletonParams(max_spur_um=60.0))
+        real_total = Repeatability(0, 0, [])
+        for path in sorted(REAL.glob("*/*")):
+            if path.suffix.lower() not in (".tif", ".png", ".jpg"):
+                continue
+            frame, _ = as_grey_frame(read_image(path))
+            rep = repeatability(orientations(frame, 10.0, real_params), um_per_px=10.0)
+            real_total.add(rep)
+            report(f"real: {path.name}", rep)
+        report("real images, all", real_total)
+
+    frame = wet_frame(100)
+    result = analyze_image(frame, um_per_px=UM_PER_PX)
+    params = VisionParams().grasp_wet
+    times = []
+    for _ in range(15):
+        t0 = time.perf_counter()
+        inspect_wet(result.objects, um_per_px=UM_PER_PX, image_shape=frame.shape, params=params)
+        times.append(time.perf_counter() - t0)
+    n_fibers = sum(o.object_class == "fiber" for o in result.objects)
+    n_ok = sum(o.wet_grasp.graspable for o in result.objects)
+    print(f"inspection of a 2452 x 2056 frame, 20 fibers ({len(result.objects)} objects, {n_fibers} "
+          f"of class fiber, {n_ok} graspable): median {1000 * statistics.median(times):.1f} ms "
+          "(target <= 20 ms; thesis 4.2 s with detection)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,40 @@
+"""Parameters of the grasp-point rules (SPEC 4; Fibrobot I's SG-06-EX grippers)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fibrobot_core.errors import ParameterError
+from fibrobot_core.params import param
+
+
+@dataclass(frozen=True)
+class WetGraspParams:
+    """Defaults for Fibrobot I: SG-06-EX grippers with 100 µm tips, opening up to 1 mm."""
+
+    theta_min_deg: float = param(
+        150.0, unit="deg", min=90.0, max=180.0,
+        doc="straightness: the fiber runs within 180 - theta_min of the grasp line at both points",
+    )
+    e_min_um: float = param(
+        200.0, unit="µm", min=1.0, max=10000.0,
+        doc="shortest ending (fiber end to grasp point) and the grasping section's length",
+    )
+    e_max_um: float = param(600.0, unit="µm", min=1.0, max=20000.0, doc="longest ending")
+    l_min_um: float = param(400.0, unit="µm", min=0.0, max=50000.0, doc="shortest middle section L'")
+    jaw_clearance_um: float = param(
+        150.0, unit="µm", min=0.0, max=5000.0, doc="no other object this close to a grasp point",
+    )
+    candidate_step_um: float = param(
+        5.0, unit="µm", min=0.5, max=100.0, doc="spacing of the candidate grasp points along the fiber",
+    )
+    smoothing_um: float = param(
+        10.0, unit="µm", min=0.0, max=200.0,
+        doc="the skeleton path is smoothed over this length before measuring arc length and angles",
+    )
+
+    def check(self) -> None:
+        if self.e_min_um > self.e_max_um:
+            raise ParameterError(
+                f"grasp_wet.e_min_um ({self.e_min_um:g}) must not exceed grasp_wet.e_max_um ({self.e_max_um:g})"
+            )

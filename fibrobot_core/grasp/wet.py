@@ -1,0 +1,237 @@
+"""Wet-fiber inspection and grasp-point pairs in 2D (SPEC 4).
+
+A fiber is grasped by two grippers at B and E, one near each end.  Along the
+fiber they split it into ending e1 (start to B), middle section L' (B to E)
+and ending e2 (E to the end).  Around each grasp point lies a grasping section
+of length e_min: A and C are e_min/2 before and after B along the fiber, D and
+F the same around E.  A pair is valid when, in this order:
+
+- ``middle_length``: L' >= l_min;
+- ``straightness``: at B, angle(BE, BA) >= theta_min and angle(BE, BC) <=
+  180 - theta_min (likewise at E with F and D).  The value reported is the
+  smallest of angle(BE, BA), 180 - angle(BE, BC) and their E counterparts, so
+  it passes when >= theta_min;
+- ``fold``: the angle between BE and the line from B to its nearest fiber end
+  is > 90 deg (likewise at E): the ending is not folded back;
+- ``clearance``: no other object and no image edge within the jaw clearance of
+  either grasp point.
+
+Candidates are walked along the (smoothed) skeleton path from each end,
+every ``candidate_step_um``, for endings in [e_min, e_max].  Choice among
+valid pairs: the longest L' (the most fiber between the grippers for the
+experiment), then the straightest.  Before the pair rules, the object must be
+a fiber (class), not cut by the image border (border) and long enough for two
+endings and a middle section (length).  A rejected fiber names the first rule
+that failed; its values come from the candidate pair that got furthest
+through the rules.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+from fibrobot_core.grasp._pair_kernel import pair_cosines
+from fibrobot_core.grasp.params import WetGraspParams
+from fibrobot_core.grasp.rules import RuleResult, first_failed
+
+RULE_NAMES = (
+    "class", "border", "length", "ending_e1", "ending_e2", "middle_length", "straightness", "fold", "clearance",
+)
+
+
+@dataclass
+class WetGraspDecision:
+    graspable: bool
+    rules: list[RuleResult]
+    grasp_points_px: np.ndarray | None = None  # (2, 2) (u, v); the first is the northern point (gripper N)
+    e1_um: float | None = None  # ending at the first grasp point
+    e2_um: float | None = None
+    l_prime_um: float | None = None
+    failed_rule: str | None = field(default=None)
+
+    def to_dict(self, um_per_px: float) -> dict[str, Any]:
+        pts = self.grasp_points_px
+        return {
+            "graspable": self.graspable,
+            "grasp_points_px": None if pts is None else np.round(pts, 2).tolist(),
+            "grasp_points_um": None if pts is None else np.round(pts * um_per_px, 2).tolist(),
+            "e1_um": _r(self.e1_um),
+            "e2_um": _r(self.e2_um),
+            "l_prime_um": _r(self.l_prime_um),
+            "rules": [r.to_dict() for r in self.rules],
+            "failed_rule": self.failed_rule,
+        }
+
+
+def _r(x: float | None) -> float | None:
+    return None if x is None else round(float(x), 3)
+
+
+class ClearanceProbe:
+    """Distance (px) from a point to the nearest pixel of any other object or
+    to the image edge, searched within ``radius_px``."""
+
+    def __init__(self, objects: list[Any], image_shape: tuple[int, int], radius_px: float):
+        self.objects = objects
+        self.h, self.w = image_shape
+        self.radius = radius_px
+
+    def distance(self, point_uv: np.ndarray, exclude_id: int) -> float:
+        u, v = float(point_uv[0]), float(point_uv[1])
+        r = self.radius
+        best = min(u + 0.5, v + 0.5, self.w - 0.5 - u, self.h - 0.5 - v)  # the frame's edge
+        for obj in self.objects:
+            if obj.id == exclude_id:
+                continue
+            u0, v0, u1, v1 = obj.bbox_px
+            if u < u0 - r or u > u1 + r or v < v0 - r or v > v1 + r:
+                continue
+            c0 = max(0, int(np.floor(u - r)) - u0)
+            c1 = min(obj.mask.shape[1], int(np.ceil(u + r)) - u0 + 1)
+            r0 = max(0, int(np.floor(v - r)) - v0)
+            r1 = min(obj.mask.shape[0], int(np.ceil(v + r)) - v0 + 1)
+            if c1 <= c0 or r1 <= r0:
+                continue
+            rows, cols = np.nonzero(obj.mask[r0:r1, c0:c1])
+            if rows.size:
+                d = np.hypot(cols + c0 + u0 - u, rows + r0 + v0 - v).min()
+                best = min(best, float(d))
+        return max(0.0, best)
+
+
+def smoothed_path(path_uv: np.ndarray, window_px: int) -> tuple[np.ndarray, np.ndarray]:
+    """The path smoothed by a moving average, and its cumulative arc length (px)."""
+    pts = path_uv.astype(np.float64)
+    if window_px >= 3 and len(pts) > window_px:
+        pts = uniform_filter1d(pts, size=window_px, axis=0, mode="nearest")
+        pts[0], pts[-1] = path_uv[0], path_uv[-1]  # the ends stay where the fiber ends
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    return pts, s
+
+
+def inspect_wet_fiber(
+    obj: Any,
+    *,
+    um_per_px: float,
+    params: WetGraspParams,
+    clearance: ClearanceProbe,
+) -> WetGraspDecision:
+    """Decide whether ``obj`` (a :class:`~fibrobot_core.vision.DetectedObject`)
+    can be grasped with two grippers, and where."""
+    p = params
+    rules = [RuleResult("class", obj.object_class == "fiber", obj.object_class, "")]
+    if not rules[0].passed:
+        return _rejected(rules)
+    rules.append(RuleResult("border", not obj.touches_border, bool(obj.touches_border), ""))
+    if not rules[-1].passed:
+        return _rejected(rules)
+    window = int(round(p.smoothing_um / um_per_px)) | 1
+    pts, s_px = smoothed_path(obj.path_px, window)
+    s = s_px * um_per_px
+    length = float(s[-1])
+    needed = 2 * p.e_min_um + p.l_min_um
+    rules.append(RuleResult("length", length >= needed, length, "µm"))
+    if not rules[-1].passed:
+        return _rejected(rules)
+
+    e_hi = min(p.e_max_um, length - p.e_min_um - p.l_min_um)
+    endings = np.arange(p.e_min_um, e_hi + 1e-9, p.candidate_step_um)
+    s_b = endings
+    s_e = length - endings
+    half = p.e_min_um / 2
+
+    def at(arc: np.ndarray) -> np.ndarray:
+        arc = np.clip(arc, 0.0, length)
+        return np.column_stack([np.interp(arc, s, pts[:, 0]), np.interp(arc, s, pts[:, 1])])
+
+    b, a, c = at(s_b), at(s_b - half), at(s_b + half)
+    e, d, f = at(s_e), at(s_e - half), at(s_e + half)
+    start, end = pts[0], pts[-1]
+    # Angles are compared through their cosines (cos falls on 0..180 deg):
+    # angle >= theta  <=>  cos <= cos(theta); degrees only for the reported pair.
+    straight_cos, fold_cos = pair_cosines(b, a, c, e, d, f, start, end)
+
+    def degrees(cos: float) -> float:
+        return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    l_prime = s_e[None, :] - s_b[:, None]
+
+    ok_middle = l_prime >= p.l_min_um
+    cos_theta = np.cos(np.radians(p.theta_min_deg)) + 1e-12
+    ok_straight = ok_middle & (straight_cos <= cos_theta)
+    ok_fold = ok_straight & (fold_cos < 0.0)
+
+    def pair_rules(i: int, j: int, clear_um: float | None) -> list[RuleResult]:
+        out = [
+            RuleResult("ending_e1", bool(p.e_min_um <= s_b[i] <= p.e_max_um + 1e-9), float(s_b[i]), "µm"),
+            RuleResult("ending_e2", bool(p.e_min_um <= length - s_e[j] <= p.e_max_um + 1e-9),
+                       float(length - s_e[j]), "µm"),
+            RuleResult("middle_length", bool(ok_middle[i, j]), float(l_prime[i, j]), "µm"),
+            RuleResult("straightness", bool(straight_cos[i, j] <= cos_theta), degrees(straight_cos[i, j]), "deg"),
+            RuleResult("fold", bool(fold_cos[i, j] < 0.0), degrees(fold_cos[i, j]), "deg"),
+        ]
+        if clear_um is not None:
+            out.append(RuleResult("clearance", clear_um >= p.jaw_clearance_um, clear_um, "µm"))
+        return out
+
+    clear_b: dict[int, float] = {}
+    clear_e: dict[int, float] = {}
+
+    def clear_at(i: int, j: int) -> float:
+        if i not in clear_b:
+            clear_b[i] = clearance.distance(b[i], obj.id) * um_per_px
+        if j not in clear_e:
+            clear_e[j] = clearance.distance(e[j], obj.id) * um_per_px
+        return min(clear_b[i], clear_e[j])
+
+    if ok_fold.any():
+        # longest L' first: L' falls by one step with each step of i + j, so
+        # walk the anti-diagonals; within one, the straightest pair first
+        best_clear, best_k = -1.0, None
+        nb, ne = ok_fold.shape
+        for diag in range(nb + ne - 1):
+            i_all = np.arange(max(0, diag - ne + 1), min(nb, diag + 1))
+            j_all = diag - i_all
+            keep = ok_fold[i_all, j_all]
+            i_all, j_all = i_all[keep], j_all[keep]
+            for k in np.argsort(straight_cos[i_all, j_all], kind="stable"):
+                i, j = int(i_all[k]), int(j_all[k])
+                clear_um = clear_at(i, j)
+                if clear_um >= p.jaw_clearance_um:
+                    return _chosen(rules + pair_rules(i, j, clear_um), b[i], e[j], s_b[i], length - s_e[j],
+                                   l_prime[i, j])
+                if clear_um > best_clear:
+                    best_clear, best_k = clear_um, (i, j)
+        i, j = best_k
+        return _rejected(rules + pair_rules(i, j, best_clear))
+    # no pair passes: report the candidate that got furthest through the rules
+    for stage, score in ((ok_straight, -fold_cos), (ok_middle, -straight_cos), (np.ones_like(ok_middle), l_prime)):
+        if stage.any():
+            i, j = np.unravel_index(np.argmax(np.where(stage, score, -np.inf)), score.shape)
+            return _rejected(rules + pair_rules(int(i), int(j), None))
+    raise AssertionError("unreachable: candidates exist when the length rule passed")
+
+
+def _rejected(rules: list[RuleResult]) -> WetGraspDecision:
+    return WetGraspDecision(graspable=False, rules=rules, failed_rule=first_failed(rules))
+
+
+def _chosen(rules, b, e, e1, e2, l_prime) -> WetGraspDecision:
+    points = np.array([b, e], dtype=np.float64)
+    if points[0, 1] > points[1, 1]:  # the northern point (smaller v) first: gripper N
+        points = points[::-1]
+        e1, e2 = e2, e1
+    return WetGraspDecision(
+        graspable=True, rules=rules, grasp_points_px=points,
+        e1_um=float(e1), e2_um=float(e2), l_prime_um=float(l_prime), failed_rule=None,
+    )
+
+
+def inspect_wet(objects: list[Any], *, um_per_px: float, image_shape: tuple[int, int],
+                params: WetGraspParams) -> list[WetGraspDecision]:
+    """Decisions for every object of a frame, in the same order."""
+    probe = ClearanceProbe(objects, image_shape, params.jaw_clearance_um / um_per_px)
+    return [inspect_wet_fiber(o, um_per_px=um_per_px, params=params, clearance=probe) for o in objects]
