@@ -7,8 +7,8 @@ Generated scenes: 2452 x 2056 frames at 4.49 µm/px (1X zoom) with 20 planar
 wet fibers 0.8-3 mm long (crossings allowed), each analysed as it is and
 rotated by 90, 180 and 270 degrees (np.rot90); the chosen grasp points are
 mapped back to the first orientation.  Real images: ../shared/data's fiber
-images at an assumed 10 µm/px, so that their fibers fall within the rules'
-lengths.  Definitions in fibrobot_core.grasp.repeatability.
+images at an assumed 4.49 µm/px with the rules' lengths quartered (e_min 50 µm,
+e_max 150, l_min 100, clearance 37.5), as their fibers are short.  Definitions in fibrobot_core.grasp.repeatability.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.grasp.repeatability import Repeatability, repeatability, rot90_point_back
 from fibrobot_core.grasp.wet import inspect_wet
 from fibrobot_core.sim.render import render_top_view
@@ -50,6 +51,9 @@ def orientations(image: np.ndarray, um_per_px: float, params: VisionParams | Non
 
 
 def report(name: str, rep: Repeatability) -> None:
+    if rep.n_chosen_any == 0:
+        print(f"  {name:<44} chosen    0  (no fiber passes the rules)")
+        return
     print(f"  {name:<44} chosen {rep.n_chosen_any:4d}  in all four {rep.n_chosen_all:4d}  "
           f"agreement {100 * rep.agreement:5.1f}%  spread {rep.mean_spread_um:5.1f} µm")
 
@@ -65,31 +69,42 @@ def main() -> None:
         total.add(repeatability(orientations(wet_frame(100 + seed), UM_PER_PX, None), um_per_px=UM_PER_PX))
     report(f"generated wet scenes ({args.scenes} x 20 fibers)", total)
     if REAL.exists():
-        real_params = VisionParams(segmentation=SegmentationParams(max_debris_diameter_px=20),
-                                   skeleton=SkeletonParams(max_spur_um=60.0))
+        # these images' fibers are 0.1-2 mm at this scale: the rules' lengths quartered
+        real_params = VisionParams(
+            segmentation=SegmentationParams(max_debris_diameter_px=20),
+            skeleton=SkeletonParams(max_spur_um=40.0),
+            grasp_wet=WetGraspParams(e_min_um=50.0, e_max_um=150.0, l_min_um=100.0, jaw_clearance_um=37.5,
+                                     smoothing_um=5.0),
+        )
         real_total = Repeatability(0, 0, [])
         for path in sorted(REAL.glob("*/*")):
             if path.suffix.lower() not in (".tif", ".png", ".jpg"):
                 continue
             frame, _ = as_grey_frame(read_image(path))
-            rep = repeatability(orientations(frame, 10.0, real_params), um_per_px=10.0)
+            rep = repeatability(orientations(frame, UM_PER_PX, real_params), um_per_px=UM_PER_PX)
             real_total.add(rep)
             report(f"real: {path.name}", rep)
         report("real images, all", real_total)
 
-    frame = wet_frame(100)
-    result = analyze_image(frame, um_per_px=UM_PER_PX)
+    print("time inspection adds (one core, median of 15; target <= 20 ms; thesis 4.2 s with detection):")
+    separate = random_fiber_scene(100, n_fibers=20, field_um=(2452 * UM_PER_PX, 2056 * UM_PER_PX),
+                                  length_um=(800.0, 3000.0), width_um=(20.0, 45.0), curl_deg_per_mm=40.0,
+                                  min_gap_um=160.0)
+    frames = {"20 fibers, crossings allowed": wet_frame(100),
+              "20 separate fibers (all inspected in full)": render_top_view(separate, um_per_px=UM_PER_PX,
+                                                                            seed=1)[0]}
     params = VisionParams().grasp_wet
-    times = []
-    for _ in range(15):
-        t0 = time.perf_counter()
-        inspect_wet(result.objects, um_per_px=UM_PER_PX, image_shape=frame.shape, params=params)
-        times.append(time.perf_counter() - t0)
-    n_fibers = sum(o.object_class == "fiber" for o in result.objects)
-    n_ok = sum(o.wet_grasp.graspable for o in result.objects)
-    print(f"inspection of a 2452 x 2056 frame, 20 fibers ({len(result.objects)} objects, {n_fibers} "
-          f"of class fiber, {n_ok} graspable): median {1000 * statistics.median(times):.1f} ms "
-          "(target <= 20 ms; thesis 4.2 s with detection)")
+    for name, frame in frames.items():
+        result = analyze_image(frame, um_per_px=UM_PER_PX)
+        times = []
+        for _ in range(15):
+            t0 = time.perf_counter()
+            inspect_wet(result.objects, um_per_px=UM_PER_PX, image_shape=frame.shape, params=params)
+            times.append(time.perf_counter() - t0)
+        n_fibers = sum(o.object_class == "fiber" for o in result.objects)
+        n_ok = sum(o.wet_grasp.graspable for o in result.objects)
+        print(f"  2452 x 2056, {name:<42} {len(result.objects):3d} objects, {n_fibers:3d} fibers, "
+              f"{n_ok:3d} graspable: {1000 * statistics.median(times):5.1f} ms")
 
 
 if __name__ == "__main__":

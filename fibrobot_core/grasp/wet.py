@@ -16,7 +16,8 @@ F the same around E.  A pair is valid when, in this order:
 - ``clearance``: no other object and no image edge within the jaw clearance of
   either grasp point.
 
-Candidates are walked along the (smoothed) skeleton path from each end,
+The skeleton path is continued to the fiber's tips (thinning stops short of
+them) and smoothed; candidates are walked along it from each end,
 every ``candidate_step_um``, for endings in [e_min, e_max].  Choice among
 valid pairs: the longest L' (the most fiber between the grippers for the
 experiment), then the straightest.  Before the pair rules, the object must be
@@ -31,10 +32,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import cv2
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from fibrobot_core.grasp._pair_kernel import pair_cosines
+from fibrobot_core.grasp._grasp_kernels import pair_cosines
 from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.grasp.rules import RuleResult, first_failed
 
@@ -103,6 +105,73 @@ class ClearanceProbe:
         return max(0.0, best)
 
 
+def extend_to_tips(path_uv: np.ndarray, mask: np.ndarray, origin_uv: tuple[int, int], reach_px: int) -> np.ndarray:
+    """Continue both ends of a skeleton path straight on until they leave the
+    object's mask.
+
+    Thinning stops short of a fiber's tip (by about half its width, and by a
+    pixel more or less depending on the fiber's orientation), but the endings
+    e1 and e2 are measured from the fiber's ends.  Each end is continued along
+    the direction of its last ``reach_px`` pixels (about a fiber width) in
+    half-pixel steps, for at most twice that.
+    """
+    h, w = mask.shape
+    u0, v0 = origin_uv
+    steps = np.arange(1, 4 * reach_px + 1) * 0.5
+
+    def tip(end: np.ndarray, before: np.ndarray) -> np.ndarray:
+        direction = end - before
+        norm = np.hypot(*direction)
+        if norm == 0:
+            return np.empty((0, 2))
+        ray = end + steps[:, None] * (direction / norm)
+        c = np.rint(ray[:, 0]).astype(np.int64) - u0
+        r = np.rint(ray[:, 1]).astype(np.int64) - v0
+        ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        ok[ok] = mask[r[ok], c[ok]]
+        n_in = len(ok) if ok.all() else int(np.argmin(ok))
+        return ray[:n_in][1::2]  # one point a pixel
+
+    pts = path_uv.astype(np.float64)
+    k = min(reach_px, len(pts) - 1)
+    if k < 1:
+        return pts
+    return np.vstack([tip(pts[0], pts[k])[::-1], pts, tip(pts[-1], pts[-1 - k])])
+
+
+def recentre_on_ridge(path_uv: np.ndarray, mask: np.ndarray, origin_uv: tuple[int, int]) -> np.ndarray:
+    """Move each path point across the fiber onto the crest of the mask's
+    distance transform, with sub-pixel precision.
+
+    Guo-Hall thinning is not symmetric: the same fiber rotated by 90 degrees
+    thins to a skeleton shifted by up to a pixel.  The distance transform (a
+    symmetric 5x5 chamfer) is the same in every orientation, so its crest is
+    the same centre line, which keeps grasp points and the rules' measurements
+    repeatable.
+    """
+    u0, v0 = origin_uv
+    dist = cv2.distanceTransform(np.pad(mask.view(np.uint8), 1), cv2.DIST_L2, cv2.DIST_MASK_5)
+    pts = path_uv.astype(np.float64)
+    n = len(pts)
+    if n < 5:
+        return pts
+    idx = np.arange(n)
+    tangent = pts[np.minimum(idx + 2, n - 1)] - pts[np.maximum(idx - 2, 0)]
+    tangent /= np.maximum(np.hypot(tangent[:, 0], tangent[:, 1]), 1e-12)[:, None]
+    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    offsets = np.array([-1.0, 0.0, 1.0])
+    # samples at -1, 0, +1 px across the fiber (crop coordinates, +1 for the pad)
+    su = (pts[:, 0, None] - u0 + 1 + normal[:, 0, None] * offsets).astype(np.float32)
+    sv = (pts[:, 1, None] - v0 + 1 + normal[:, 1, None] * offsets).astype(np.float32)
+    values = cv2.remap(dist, su, sv, cv2.INTER_LINEAR)
+    left, mid, right = values[:, 0], values[:, 1], values[:, 2]
+    curvature = left - 2 * mid + right
+    peaked = curvature < -1e-6
+    shift = np.zeros(n)
+    shift[peaked] = np.clip(0.5 * (left[peaked] - right[peaked]) / curvature[peaked], -1.0, 1.0)
+    return pts + normal * shift[:, None]
+
+
 def smoothed_path(path_uv: np.ndarray, window_px: int) -> tuple[np.ndarray, np.ndarray]:
     """The path smoothed by a moving average, and its cumulative arc length (px)."""
     pts = path_uv.astype(np.float64)
@@ -130,7 +199,10 @@ def inspect_wet_fiber(
     if not rules[-1].passed:
         return _rejected(rules)
     window = int(round(p.smoothing_um / um_per_px)) | 1
-    pts, s_px = smoothed_path(obj.path_px, window)
+    origin = (obj.bbox_px[0], obj.bbox_px[1])
+    reach = max(2, int(round(obj.width_um / um_per_px)))
+    path = extend_to_tips(recentre_on_ridge(obj.path_px, obj.mask, origin), obj.mask, origin, reach)
+    pts, s_px = smoothed_path(path, window)
     s = s_px * um_per_px
     length = float(s[-1])
     needed = 2 * p.e_min_um + p.l_min_um
@@ -144,12 +216,10 @@ def inspect_wet_fiber(
     s_e = length - endings
     half = p.e_min_um / 2
 
-    def at(arc: np.ndarray) -> np.ndarray:
-        arc = np.clip(arc, 0.0, length)
-        return np.column_stack([np.interp(arc, s, pts[:, 0]), np.interp(arc, s, pts[:, 1])])
-
-    b, a, c = at(s_b), at(s_b - half), at(s_b + half)
-    e, d, f = at(s_e), at(s_e - half), at(s_e + half)
+    # B, A, C and E, D, F at their arc lengths, interpolated along the path in one go
+    arcs = np.clip(np.concatenate([s_b, s_b - half, s_b + half, s_e, s_e - half, s_e + half]), 0.0, length)
+    where = np.column_stack([np.interp(arcs, s, pts[:, 0]), np.interp(arcs, s, pts[:, 1])])
+    b, a, c, e, d, f = np.split(where, 6)
     start, end = pts[0], pts[-1]
     # Angles are compared through their cosines (cos falls on 0..180 deg):
     # angle >= theta  <=>  cos <= cos(theta); degrees only for the reported pair.

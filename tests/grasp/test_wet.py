@@ -35,7 +35,9 @@ def test_straight_long_fiber_is_graspable_at_e_min_from_each_end():
     assert [r["name"] for r in d["rules"]] == RULE_ORDER and all(r["passed"] for r in d["rules"])
     # longest L' first: both endings at e_min (200 µm)
     assert d["e1_um"] == pytest.approx(200) and d["e2_um"] == pytest.approx(200)
-    assert d["l_prime_um"] == pytest.approx(obj.length_um - 400, abs=15)
+    # endings are measured from the fiber's tips (a round cap of 4 px beyond
+    # each drawn end point), not from the skeleton's ends, which stop short
+    assert d["l_prime_um"] == pytest.approx((320 + 8) * UM - 400, abs=15)
     (u1, v1), (u2, v2) = d["grasp_points_px"]
     assert v1 == pytest.approx(100, abs=1.5) and v2 == pytest.approx(100, abs=1.5)
     assert sorted([u1, u2]) == pytest.approx([40 + 50, 360 - 50], abs=4)
@@ -57,7 +59,7 @@ def test_fiber_shorter_than_two_endings_and_middle_fails_length():
     d = obj.to_dict()
     assert not d["graspable"] and d["failed_rule"] == "length"
     assert d["grasp_points_px"] is None and d["grasp_points_um"] is None
-    assert rules_of(obj)["length"]["value"] == pytest.approx(obj.length_um, rel=0.05)
+    assert rules_of(obj)["length"]["value"] == pytest.approx((150 + 8) * UM, rel=0.03)  # tip to tip
 
 
 def test_longer_middle_needed_makes_the_fiber_too_short():

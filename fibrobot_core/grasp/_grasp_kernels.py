@@ -1,4 +1,4 @@
-"""Compiled scoring of candidate grasp-point pairs (see fibrobot_core.grasp.wet)."""
+"""Compiled kernels of the grasp decisions (see fibrobot_core.grasp.wet)."""
 
 from __future__ import annotations
 
