@@ -19,6 +19,9 @@ from fibrobot_core.vision.neighbourhood import IS_BRANCH_POINT, IS_END_POINT
 from fibrobot_core.vision.params import SkeletonParams
 
 
+WIDTH_SAMPLES = 300
+
+
 @dataclass
 class SkeletonDescription:
     """Everything in pixel coordinates of the crop: points are (row, col)."""
@@ -86,8 +89,11 @@ def describe_skeleton(
     branches = _cluster_points(_rc(branch_flat, w))
 
     skel_flat = foreground_indices(skeleton_padded)
-    rows, cols = skel_flat // w - 1, skel_flat % w - 1
     n_skel = skel_flat.size
+    # the width is a median: a few hundred evenly spread skeleton pixels pin it
+    # down to well under a pixel, at a fraction of the cost for long fibers
+    sample = skel_flat[:: max(1, n_skel // WIDTH_SAMPLES)]
+    rows, cols = sample // w - 1, sample % w - 1
     max_radius = int(max(mask.shape))  # no cap in practice: the search stops at the nearest edge
     skel_dist = distances_to_background(mask.view(np.uint8), rows, cols, max_radius)
     # the edge lies half a pixel beyond the last object pixel; a skeleton pixel
