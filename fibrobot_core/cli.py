@@ -101,15 +101,18 @@ def _evaluate(args: argparse.Namespace) -> int:
     total = Agreement()
     per_image = []
     status = 0
+    n_choices = 0
     for name in args.images:
         try:
             frame, _ = as_grey_frame(read_image(name), name=name)
             result = analyze_image(frame, um_per_px=args.um_per_px, params=params, mode="wet")
-        except FibrobotError as exc:
-            print(f"fibrobot: error: {exc}", file=sys.stderr)
-            per_image.append({"path": name, "error": str(exc)})
+        except Exception as exc:  # noqa: BLE001 - one bad image must not end the evaluation
+            message = _one_line_error(name, exc)
+            print(f"fibrobot: error: {message}", file=sys.stderr)
+            per_image.append({"path": name, "error": message})
             status = EXIT_BAD_INPUT
             continue
+        n_choices += len(truth.get(Path(name).name, []))
         agreement = compare_with_operator(result.objects, truth.get(Path(name).name, []),
                                           um_per_px=args.um_per_px, tolerance_um=args.tolerance_um)
         total.add(agreement)
@@ -119,8 +122,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     def fmt(x, spec=".3f"):
         return "n/a" if x is None else format(x, spec)
 
-    print(f"images {len(args.images)}, operator choices {sum(len(v) for v in truth.values())}, "
-          f"tolerance {args.tolerance_um:g} µm")
+    print(f"images {len(args.images)} ({sum(e['error'] is None for e in per_image)} analysed), "
+          f"operator choices on them {n_choices}, tolerance {args.tolerance_um:g} µm")
     print(f"TP {total.tp}  FN {total.fn}  FP {total.fp}  TN {total.tn}")
     print(f"sensitivity {fmt(total.sensitivity)}  specificity {fmt(total.specificity)}  "
           f"mean grasp-point distance {fmt(total.mean_distance_um, '.1f')} µm")
@@ -171,20 +174,8 @@ def _analyze(args: argparse.Namespace) -> int:
                 overlay = overlay_dir / _unique_overlay_name(Path(name), overlay_names)
                 write_overlay(overlay, frame, result)
                 entry["overlay"] = str(overlay)
-        except FibrobotError as exc:
-            entry["error"] = str(exc)
-            print(f"fibrobot: error: {exc}", file=sys.stderr)
-            status = EXIT_BAD_INPUT
-        except OSError as exc:
-            entry["error"] = f"{name}: {exc}"
-            print(f"fibrobot: error: {name}: {exc}", file=sys.stderr)
-            status = EXIT_BAD_INPUT
-        except MemoryError:
-            entry["error"] = f"{name}: not enough memory to analyse this image"
-            print(f"fibrobot: error: {entry['error']}", file=sys.stderr)
-            status = EXIT_BAD_INPUT
-        except Exception as exc:  # a bug: keep the batch going and say so in one line
-            entry["error"] = f"{name}: internal error ({type(exc).__name__}: {exc}); please report it"
+        except Exception as exc:  # noqa: BLE001 - one bad image must not end the batch
+            entry["error"] = _one_line_error(name, exc)
             print(f"fibrobot: error: {entry['error']}", file=sys.stderr)
             status = EXIT_BAD_INPUT
         entries.append(entry)
@@ -202,6 +193,18 @@ def _analyze(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(text + "\n")
     return status
+
+
+def _one_line_error(name: str, exc: Exception) -> str:
+    """What went wrong with one image, in one line for the operator."""
+    if isinstance(exc, FibrobotError):
+        return str(exc)
+    if isinstance(exc, MemoryError):
+        return f"{name}: not enough memory to analyse this image"
+    if isinstance(exc, OSError):
+        return f"{name}: {exc.strerror or exc}"
+    # anything else is a bug: keep the batch going and say so
+    return f"{name}: internal error ({type(exc).__name__}: {exc}); please report it"
 
 
 def _unique_overlay_name(image: Path, used: set[str]) -> str:

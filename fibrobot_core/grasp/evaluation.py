@@ -10,10 +10,13 @@ tolerance); per object:
   within the tolerance: true positive;
 - operator chose it, the algorithm did not (or chose elsewhere): false negative;
 - operator did not choose it and the algorithm did: false positive;
-- neither: true negative.
+- neither, and it is a single fiber: true negative (tangles, bonds and other
+  objects nobody would grasp with two grippers are not counted, so they do
+  not inflate the specificity).
 
 An operator choice near no detected object is a false negative too (a fiber
-the segmentation missed).  Sensitivity = TP / (TP + FN), specificity =
+the segmentation missed), and so is a second choice on an object already
+chosen (the algorithm makes one choice per fiber).  Sensitivity = TP / (TP + FN), specificity =
 TN / (TN + FP); the distance between matched grasp points is the mean over
 both points, paired the closer way round.
 """
@@ -123,7 +126,11 @@ def compare_with_operator(objects, operator_choices: list[np.ndarray], *, um_per
         if not near:
             out.fn += 1  # the operator's fiber was not detected at all
             continue
-        chosen_by_operator.setdefault(min(near)[1], pts)
+        obj_id = min(near)[1]
+        if obj_id in chosen_by_operator:
+            out.fn += 1  # a second choice on the same fiber cannot be matched
+            continue
+        chosen_by_operator[obj_id] = pts
     for obj in objects:
         grasp = obj.wet_grasp
         algo = grasp is not None and grasp.graspable
@@ -136,6 +143,6 @@ def compare_with_operator(objects, operator_choices: list[np.ndarray], *, um_per
                 out.fn += 1
         elif algo:
             out.fp += 1
-        else:
+        elif obj.object_class == "fiber":
             out.tn += 1
     return out

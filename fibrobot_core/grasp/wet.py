@@ -40,6 +40,8 @@ from fibrobot_core.grasp._grasp_kernels import pair_cosines
 from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.grasp.rules import RuleResult, first_failed
 
+MAX_CANDIDATES = 400
+
 RULE_NAMES = (
     "class", "border", "length", "ending_e1", "ending_e2", "middle_length", "straightness", "fold", "clearance",
 )
@@ -73,12 +75,24 @@ def _r(x: float | None) -> float | None:
     return None if x is None else round(float(x), 3)
 
 
-class ClearanceProbe:
-    """Distance (px) from a point to the nearest pixel of any other object or
-    to the image edge, searched within ``radius_px``."""
+@dataclass(frozen=True)
+class Obstacle:
+    """Anything the jaws must keep clear of: ``bbox_px`` = (u0, v0, u1, v1)
+    inclusive and ``mask`` inside it (detected objects qualify as they are)."""
 
-    def __init__(self, objects: list[Any], image_shape: tuple[int, int], radius_px: float):
-        self.objects = objects
+    id: int
+    bbox_px: tuple[int, int, int, int]
+    mask: np.ndarray
+
+
+class ClearanceProbe:
+    """Distance (px) from a point to the nearest pixel of any other obstacle
+    (objects and debris particles) or to the image edge, searched within
+    ``radius_px``."""
+
+    def __init__(self, obstacles: list[Any], image_shape: tuple[int, int], radius_px: float):
+        self.obstacles = obstacles
+        self.boxes = np.array([o.bbox_px for o in obstacles], dtype=np.float64).reshape(-1, 4)
         self.h, self.w = image_shape
         self.radius = radius_px
 
@@ -86,12 +100,13 @@ class ClearanceProbe:
         u, v = float(point_uv[0]), float(point_uv[1])
         r = self.radius
         best = min(u + 0.5, v + 0.5, self.w - 0.5 - u, self.h - 0.5 - v)  # the frame's edge
-        for obj in self.objects:
+        b = self.boxes
+        near = np.flatnonzero((u >= b[:, 0] - r) & (u <= b[:, 2] + r) & (v >= b[:, 1] - r) & (v <= b[:, 3] + r))
+        for k in near:
+            obj = self.obstacles[k]
             if obj.id == exclude_id:
                 continue
-            u0, v0, u1, v1 = obj.bbox_px
-            if u < u0 - r or u > u1 + r or v < v0 - r or v > v1 + r:
-                continue
+            u0, v0, _u1, _v1 = obj.bbox_px
             c0 = max(0, int(np.floor(u - r)) - u0)
             c1 = min(obj.mask.shape[1], int(np.ceil(u + r)) - u0 + 1)
             r0 = max(0, int(np.floor(v - r)) - v0)
@@ -130,7 +145,9 @@ def extend_to_tips(path_uv: np.ndarray, mask: np.ndarray, origin_uv: tuple[int, 
         ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
         ok[ok] = mask[r[ok], c[ok]]
         n_in = len(ok) if ok.all() else int(np.argmin(ok))
-        return ray[:n_in][1::2]  # one point a pixel
+        # one point a pixel, and the fiber's edge half a pixel beyond the last pixel inside
+        last = ray[n_in - 1] if n_in else end
+        return np.vstack([ray[:n_in][1::2], last + 0.5 * direction / norm])
 
     pts = path_uv.astype(np.float64)
     k = min(reach_px, len(pts) - 1)
@@ -163,7 +180,9 @@ def recentre_on_ridge(path_uv: np.ndarray, mask: np.ndarray, origin_uv: tuple[in
     # samples at -1, 0, +1 px across the fiber (crop coordinates, +1 for the pad)
     su = (pts[:, 0, None] - u0 + 1 + normal[:, 0, None] * offsets).astype(np.float32)
     sv = (pts[:, 1, None] - v0 + 1 + normal[:, 1, None] * offsets).astype(np.float32)
-    values = cv2.remap(dist, su, sv, cv2.INTER_LINEAR)
+    chunk = 30000  # cv2.remap takes maps of fewer than 32767 rows
+    values = np.vstack([cv2.remap(dist, su[i:i + chunk], sv[i:i + chunk], cv2.INTER_LINEAR)
+                        for i in range(0, n, chunk)])
     left, mid, right = values[:, 0], values[:, 1], values[:, 2]
     curvature = left - 2 * mid + right
     peaked = curvature < -1e-6
@@ -211,7 +230,9 @@ def inspect_wet_fiber(
         return _rejected(rules)
 
     e_hi = min(p.e_max_um, length - p.e_min_um - p.l_min_um)
-    endings = np.arange(p.e_min_um, e_hi + 1e-9, p.candidate_step_um)
+    # at most MAX_CANDIDATES endings a side (pairs grow with the square)
+    step = max(p.candidate_step_um, (e_hi - p.e_min_um) / (MAX_CANDIDATES - 1))
+    endings = np.arange(p.e_min_um, e_hi + 1e-9, step)
     s_b = endings
     s_e = length - endings
     half = p.e_min_um / 2
@@ -294,6 +315,12 @@ def _chosen(rules, b, e, e1, e2, l_prime) -> WetGraspDecision:
     if points[0, 1] > points[1, 1]:  # the northern point (smaller v) first: gripper N
         points = points[::-1]
         e1, e2 = e2, e1
+        # the endings' rules follow the points: ending_e1 is at the first point
+        by_name = {r.name: r for r in rules}
+        one, two = by_name["ending_e1"], by_name["ending_e2"]
+        rules = [RuleResult("ending_e1", two.passed, two.value, two.unit) if r.name == "ending_e1" else
+                 RuleResult("ending_e2", one.passed, one.value, one.unit) if r.name == "ending_e2" else r
+                 for r in rules]
     return WetGraspDecision(
         graspable=True, rules=rules, grasp_points_px=points,
         e1_um=float(e1), e2_um=float(e2), l_prime_um=float(l_prime), failed_rule=None,
@@ -301,7 +328,9 @@ def _chosen(rules, b, e, e1, e2, l_prime) -> WetGraspDecision:
 
 
 def inspect_wet(objects: list[Any], *, um_per_px: float, image_shape: tuple[int, int],
-                params: WetGraspParams) -> list[WetGraspDecision]:
-    """Decisions for every object of a frame, in the same order."""
-    probe = ClearanceProbe(objects, image_shape, params.jaw_clearance_um / um_per_px)
+                params: WetGraspParams, obstacles: list[Any] | None = None) -> list[WetGraspDecision]:
+    """Decisions for every object of a frame, in the same order.  The jaws keep
+    clear of ``obstacles`` (default: the objects themselves; add debris)."""
+    probe = ClearanceProbe(objects if obstacles is None else obstacles, image_shape,
+                           params.jaw_clearance_um / um_per_px)
     return [inspect_wet_fiber(o, um_per_px=um_per_px, params=params, clearance=probe) for o in objects]

@@ -10,13 +10,13 @@ from typing import Any
 import numpy as np
 
 from fibrobot_core.errors import BadInputError
-from fibrobot_core.grasp.wet import WetGraspDecision, inspect_wet
+from fibrobot_core.grasp.wet import Obstacle, WetGraspDecision, inspect_wet
 from fibrobot_core.modes import MODES
 from fibrobot_core.params import validate
 from fibrobot_core.vision.frames import as_grey_frame
 from fibrobot_core.vision.limits import MAX_UM_PER_PX, MIN_UM_PER_PX
 from fibrobot_core.vision.params import VisionParams
-from fibrobot_core.vision.segmentation import segment, skeleton_of
+from fibrobot_core.vision.segmentation import Debris, segment, skeleton_of
 from fibrobot_core.vision.skeleton import describe_skeleton
 
 SCHEMA_VERSION = 1
@@ -134,7 +134,8 @@ def analyze_image(
     # refinement) and how much of a skeleton branch may go missing
     radius_px = max(1, int(np.ceil(params.skeleton.max_fiber_width_um / um_per_px / 2)))
     t1 = time.perf_counter()
-    segmented = segment(frame, params.segmentation, max_spur_px, radius_px)
+    debris: list[Debris] = []
+    segmented = segment(frame, params.segmentation, max_spur_px, radius_px, debris)
     t2 = time.perf_counter()
     objects = []
     h, w = frame.shape
@@ -164,7 +165,10 @@ def analyze_image(
         )
     t3 = time.perf_counter()
     if mode == "wet":
-        decisions = inspect_wet(objects, um_per_px=um_per_px, image_shape=(h, w), params=params.grasp_wet)
+        obstacles = objects + [Obstacle(-1 - i, (d.bbox[1], d.bbox[0], d.bbox[3] - 1, d.bbox[2] - 1), d.mask)
+                               for i, d in enumerate(debris)]
+        decisions = inspect_wet(objects, um_per_px=um_per_px, image_shape=(h, w), params=params.grasp_wet,
+                                obstacles=obstacles)
         for obj, decision in zip(objects, decisions):
             obj.wet_grasp = decision
     t4 = time.perf_counter()

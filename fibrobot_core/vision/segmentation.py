@@ -87,8 +87,21 @@ def skeleton_of(mask: np.ndarray, max_spur_px: int) -> np.ndarray:
     return padded
 
 
-def _objects_at(image: np.ndarray, threshold: float, params: SegmentationParams):
-    """Components of (image >= threshold) that are not debris: (bbox, crop mask)."""
+@dataclass
+class Debris:
+    """A particle too small to be a fiber, kept as an obstacle for the jaws:
+    ``mask`` inside ``bbox`` = (v0, u0, v1, u1), end exclusive."""
+
+    bbox: tuple[int, int, int, int]
+    mask: np.ndarray
+
+
+MIN_DEBRIS_PX = 3  # smaller specks are sensor noise, not particles
+
+
+def _objects_at(image: np.ndarray, threshold: float, params: SegmentationParams, debris: list[Debris] | None = None):
+    """Components of (image >= threshold) that are not debris: (bbox, crop mask).
+    Debris particles are appended to ``debris`` when given."""
     mask = np.greater_equal(image, threshold).view(np.uint8)
     n, labels, stats = _label(mask)
     h, w = image.shape
@@ -96,11 +109,18 @@ def _objects_at(image: np.ndarray, threshold: float, params: SegmentationParams)
     d_max = params.max_debris_diameter_px
     extent = stats[:, [cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT]].astype(np.float64) - 1
     # debris for certain: even the bounding box's diagonal is below d_max
-    candidates = np.flatnonzero(np.hypot(extent[:, 0], extent[:, 1]) >= d_max)
-    for lab in candidates[candidates > 0]:
-        u0, v0, bw, bh, _area = stats[lab]
+    large = np.hypot(extent[:, 0], extent[:, 1]) >= d_max
+    for lab in range(1, n):
+        u0, v0, bw, bh, area = stats[lab]
+        if not large[lab]:
+            if debris is not None and area >= MIN_DEBRIS_PX:
+                debris.append(Debris((int(v0), int(u0), int(v0 + bh), int(u0 + bw)),
+                                     labels[v0 : v0 + bh, u0 : u0 + bw] == lab))
+            continue
         crop = labels[v0 : v0 + bh, u0 : u0 + bw] == lab
         if max(bw, bh) - 1 < d_max and max_diameter_px(crop) < d_max:
+            if debris is not None:
+                debris.append(Debris((int(v0), int(u0), int(v0 + bh), int(u0 + bw)), crop))
             continue
         out.append(((int(v0), int(u0), int(v0 + bh), int(u0 + bw)), crop))
     touches = [(b[0] == 0 or b[1] == 0 or b[2] == h or b[3] == w) for b, _ in out]
@@ -127,7 +147,11 @@ def refine_edges(
 
 
 def segment(
-    image: np.ndarray, params: SegmentationParams, max_spur_px: int, end_tolerance_px: int = 10
+    image: np.ndarray,
+    params: SegmentationParams,
+    max_spur_px: int,
+    end_tolerance_px: int = 10,
+    debris: list[Debris] | None = None,
 ) -> list[SegmentedObject]:
     """Segment a 2D uint8/uint16 frame into objects (SPEC 3.1).
 
@@ -142,13 +166,13 @@ def segment(
     scale = grey_scale_factor(image, params)
     image = smooth(image, params.denoise_px)
     if params.method == "global":
-        found, touches = _objects_at(image, params.global_threshold * scale, params)
+        found, touches = _objects_at(image, params.global_threshold * scale, params, debris)
         return [
             SegmentedObject(bbox=b, mask=m, threshold=float(params.global_threshold), touches_border=t)
             for (b, m), t in zip(found, touches)
         ]
     t_low = params.t_low * scale
-    found, touches = _objects_at(image, t_low, params)
+    found, touches = _objects_at(image, t_low, params, debris)
     levels_8bit = np.arange(params.t_high, params.t_low, -params.t_step, dtype=np.float64)
     levels = np.ceil(levels_8bit * scale).astype(image.dtype)
     objects = []

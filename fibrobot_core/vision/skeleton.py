@@ -18,7 +18,6 @@ from fibrobot_core.vision._skeleton_kernels import (
 from fibrobot_core.vision.neighbourhood import IS_BRANCH_POINT, IS_END_POINT
 from fibrobot_core.vision.params import SkeletonParams
 
-
 WIDTH_SAMPLES = 300
 
 

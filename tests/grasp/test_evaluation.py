@@ -36,7 +36,8 @@ def test_operator_who_agrees_exactly(tmp_path, sample, capsys):
     total = json.loads(out.read_text())["total"]
     n_graspable = len(rows)
     assert total["tp"] == n_graspable and total["fn"] == 0 and total["fp"] == 0
-    assert total["tn"] == len(sample.objects) - n_graspable
+    # true negatives: the single fibers nobody chose (bonds and tangles are not counted)
+    assert total["tn"] == sum(o.object_class == "fiber" and not o.wet_grasp.graspable for o in sample.objects)
     assert total["sensitivity"] == 1.0 and total["specificity"] == 1.0
     assert total["mean_grasp_point_distance_um"] == pytest.approx(0.0, abs=1e-6)
     assert "sensitivity 1.000  specificity 1.000" in capsys.readouterr().out
@@ -85,3 +86,12 @@ def test_malformed_csv_exits_2(tmp_path, capsys):
     path.write_text("nonsense\n")
     assert main(["evaluate", str(SAMPLE_IMAGE), "--truth", str(path), "--um-per-px", str(UM)]) == 2
     assert "header" in capsys.readouterr().err
+
+
+def test_a_second_choice_on_the_same_fiber_is_a_false_negative(sample):
+    from fibrobot_core.grasp.evaluation import compare_with_operator
+
+    fiber = next(o for o in sample.objects if o.wet_grasp.graspable)
+    pts = fiber.wet_grasp.grasp_points_px
+    agreement = compare_with_operator(sample.objects, [pts, pts], um_per_px=UM)
+    assert agreement.tp == 1 and agreement.fn == 1

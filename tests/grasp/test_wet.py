@@ -183,3 +183,43 @@ def test_grasp_parameters_are_validated():
         params_from_mapping(VisionParams, {"grasp_wet": {"e_min_um": 700.0}})
     with pytest.raises(ParameterError, match="theta_min_deg = 200 is out of range"):
         params_from_mapping(VisionParams, {"grasp_wet": {"theta_min_deg": 200}})
+
+
+def test_debris_near_a_grasp_point_blocks_it():
+    img = frame((200, 400))
+    stroke(img, [(40, 100), (360, 100)], 8, 150)
+    stroke(img, [(80, 125), (110, 125)], 6, 150)  # a 30 px particle: debris, not an object
+    res = analyse(img)
+    assert len(res.objects) == 1
+    d = res.objects[0].to_dict()
+    # the west grasp point moves inward, clear of the particle (it would sit at u = 90 otherwise)
+    assert d["graspable"] and d["e1_um"] > 200
+    assert rules_of(res.objects[0])["clearance"]["value"] >= 150
+
+
+def test_ending_rules_follow_the_reported_point_order():
+    img = stroke(frame((300, 450)), [(40, 100), (60, 140), (400, 120)], 8, 150)
+    (obj,) = fibers(analyse(img))
+    d = obj.to_dict()
+    assert d["graspable"]
+    assert rules_of(obj)["ending_e1"]["value"] == pytest.approx(d["e1_um"])
+    assert rules_of(obj)["ending_e2"]["value"] == pytest.approx(d["e2_um"])
+
+
+def test_length_runs_edge_to_edge():
+    img = np.full((40, 900), 10.0)
+    img[18:23, 50:850] = 150  # 800 px = 800 µm from edge to edge, sharp edges
+    res = analyze_image(to_uint8(img), um_per_px=1.0,
+                        params=VisionParams(grasp_wet=WetGraspParams(smoothing_um=0.0, e_min_um=200.0,
+                                                                     l_min_um=400.0, jaw_clearance_um=10.0)))
+    (obj,) = fibers(res)
+    assert rules_of(obj)["length"]["value"] == pytest.approx(800, abs=1.5)
+
+
+def test_extreme_candidate_parameters_still_decide():
+    # 0.5 µm steps over endings up to 8 mm would be 10^8 pairs; the search caps
+    # the candidates a side and still finds the longest middle section
+    img = stroke(frame((200, 1000)), [(20, 100), (980, 100)], 8, 150)
+    (obj,) = fibers(analyse(img, candidate_step_um=0.5, e_max_um=8000.0, l_min_um=0.0))
+    d = obj.to_dict()
+    assert d["graspable"] and d["e1_um"] == pytest.approx(200) and d["e2_um"] == pytest.approx(200)
