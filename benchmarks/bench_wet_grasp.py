@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from pathlib import Path
 
 import cv2
@@ -23,7 +22,6 @@ import numpy as np
 
 from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.grasp.repeatability import Repeatability, repeatability, rot90_point_back
-from fibrobot_core.grasp.wet import inspect_wet
 from fibrobot_core.sim.render import render_top_view
 from fibrobot_core.sim.scene import random_fiber_scene
 from fibrobot_core.vision import SegmentationParams, SkeletonParams, VisionParams, analyze_image
@@ -93,14 +91,10 @@ def main() -> None:
     frames = {"20 fibers, crossings allowed": wet_frame(100),
               "20 separate fibers (all inspected in full)": render_top_view(separate, um_per_px=UM_PER_PX,
                                                                             seed=1)[0]}
-    params = VisionParams().grasp_wet
     for name, frame in frames.items():
+        # the pipeline's own figure: the decisions, with debris particles as obstacles
+        times = [analyze_image(frame, um_per_px=UM_PER_PX).timings_s["inspect"] for _ in range(15)]
         result = analyze_image(frame, um_per_px=UM_PER_PX)
-        times = []
-        for _ in range(15):
-            t0 = time.perf_counter()
-            inspect_wet(result.objects, um_per_px=UM_PER_PX, image_shape=frame.shape, params=params)
-            times.append(time.perf_counter() - t0)
         n_fibers = sum(o.object_class == "fiber" for o in result.objects)
         n_ok = sum(o.wet_grasp.graspable for o in result.objects)
         print(f"  2452 x 2056, {name:<42} {len(result.objects):3d} objects, {n_fibers:3d} fibers, "

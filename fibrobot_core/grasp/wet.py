@@ -93,6 +93,7 @@ class ClearanceProbe:
     def __init__(self, obstacles: list[Any], image_shape: tuple[int, int], radius_px: float):
         self.obstacles = obstacles
         self.boxes = np.array([o.bbox_px for o in obstacles], dtype=np.float64).reshape(-1, 4)
+        self.box_list = [tuple(o.bbox_px) for o in obstacles]
         self.h, self.w = image_shape
         self.radius = radius_px
 
@@ -101,7 +102,11 @@ class ClearanceProbe:
         r = self.radius
         best = min(u + 0.5, v + 0.5, self.w - 0.5 - u, self.h - 0.5 - v)  # the frame's edge
         b = self.boxes
-        near = np.flatnonzero((u >= b[:, 0] - r) & (u <= b[:, 2] + r) & (v >= b[:, 1] - r) & (v <= b[:, 3] + r))
+        if len(b) > 32:  # many debris particles: filter the boxes in one go
+            near = np.flatnonzero((u >= b[:, 0] - r) & (u <= b[:, 2] + r) & (v >= b[:, 1] - r) & (v <= b[:, 3] + r))
+        else:
+            near = [k for k, (bu0, bv0, bu1, bv1) in enumerate(self.box_list)
+                    if bu0 - r <= u <= bu1 + r and bv0 - r <= v <= bv1 + r]
         for k in near:
             obj = self.obstacles[k]
             if obj.id == exclude_id:
@@ -167,7 +172,8 @@ def recentre_on_ridge(path_uv: np.ndarray, mask: np.ndarray, origin_uv: tuple[in
     repeatable.
     """
     u0, v0 = origin_uv
-    dist = cv2.distanceTransform(np.pad(mask.view(np.uint8), 1), cv2.DIST_L2, cv2.DIST_MASK_5)
+    framed = cv2.copyMakeBorder(mask.view(np.uint8), 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
+    dist = cv2.distanceTransform(framed, cv2.DIST_L2, cv2.DIST_MASK_5)
     pts = path_uv.astype(np.float64)
     n = len(pts)
     if n < 5:
