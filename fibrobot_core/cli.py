@@ -4,6 +4,7 @@ Subcommands:
   analyze   2D analysis of image files -> JSON and overlay PNGs
   evaluate  compare wet-mode grasp choices with an operator's CSV
   params    print every parameter with its default, unit and range (TOML)
+  sim-serve serve a simulated SmarAct MCS controller unit over TCP (127.0.0.1)
 
 Exit status: 0 when every image was analysed, 2 when any input was bad (the
 good ones are still analysed and written).
@@ -66,7 +67,31 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--params", metavar="P.toml", help="parameter file")
     ev.add_argument("--json", metavar="OUT", help="also write the figures as JSON here")
     sub.add_parser("params", help="print all parameters with defaults, units and ranges as TOML")
+    ss = sub.add_parser("sim-serve", help="serve a simulated SmarAct MCS unit over TCP on 127.0.0.1")
+    ss.add_argument("--port", type=int, required=True, help="TCP port (the real controller uses 5000)")
+    ss.add_argument("--unit", type=int, default=0, choices=(0, 1),
+                    help="controller unit of the default rig (0: manipulators N, S, W; 1: grippers and stages)")
     return parser
+
+
+def _sim_serve(args: argparse.Namespace) -> int:
+    from fibrobot_core.sim.clock import RealClock
+    from fibrobot_core.sim.mcs_simulator import default_unit
+    from fibrobot_core.sim.tcp_server import McsTcpServer
+
+    try:
+        server = McsTcpServer(default_unit(args.unit, RealClock()), port=args.port)
+    except OSError as exc:
+        print(f"fibrobot: error: cannot listen on 127.0.0.1:{args.port}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"simulated MCS unit {args.unit} listening on {server.url} (Ctrl-C stops it)", flush=True)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.server_close()
+    return 0
 
 
 def _print_params() -> int:
@@ -239,6 +264,8 @@ def main(argv: list[str] | None = None) -> int:
         return _analyze(args)
     if args.command == "evaluate":
         return _evaluate(args)
+    if args.command == "sim-serve":
+        return _sim_serve(args)
     if args.command == "params":
         return _print_params()
     parser.print_help()

@@ -1,0 +1,76 @@
+"""The MCS driver against the simulated controller units over TCP loopback.
+
+    python benchmarks/bench_hardware.py
+
+Prints the rate of full status + position polls of all 15 channels (unit 0:
+9 manipulator channels, unit 1: 3 grippers, XY stage, rotary stage; each
+unit on its own TCP server and connection, polled one after the other), and
+the stop-all latency from the call to the first stop command on the wire
+while three threads keep polling.
+"""
+
+from __future__ import annotations
+
+import statistics
+import threading
+import time
+
+from fibrobot_core.hardware.mcs import McsController
+from fibrobot_core.hardware.transport import LineTransport
+from fibrobot_core.sim.clock import RealClock
+from fibrobot_core.sim.mcs_simulator import default_unit
+from fibrobot_core.sim.tcp_server import McsTcpServer
+
+
+def main() -> None:
+    servers, controllers = [], []
+    for unit in (0, 1):
+        server = McsTcpServer(default_unit(unit, RealClock()))
+        server.start_in_thread()
+        ctl = McsController(LineTransport(server.url, timeout_s=1.0))
+        ctl.connect()
+        servers.append(server)
+        controllers.append(ctl)
+    channels = [list(range(c.n_channels)) for c in controllers]
+    n = sum(len(c) for c in channels)
+    for _ in range(20):
+        for ctl, chs in zip(controllers, channels):
+            ctl.poll(chs)
+    rounds = 300
+    t0 = time.perf_counter()
+    for _ in range(rounds):
+        for ctl, chs in zip(controllers, channels):
+            ctl.poll(chs)
+    rate = rounds / (time.perf_counter() - t0)
+    print(f"poll of status + position of all {n} channels over TCP loopback: {rate:.0f} Hz (target >= 50 Hz)")
+
+    ctl, sim = controllers[0], servers[0].simulator
+    running = True
+
+    def poll_loop():
+        while running:
+            ctl.poll(channels[0])
+
+    threads = [threading.Thread(target=poll_loop) for _ in range(3)]
+    for t in threads:
+        t.start()
+    latencies = []
+    for _ in range(30):
+        time.sleep(0.01)
+        mark = len(sim.received)
+        t_call = time.monotonic()
+        ctl.stop_all()
+        first = next(i for i in range(mark, len(sim.received)) if sim.received[i].startswith(b":S"))
+        latencies.append(sim.received_at[first] - t_call)
+    running = False
+    for t in threads:
+        t.join()
+    print(f"stop-all latency, call to first stop on the wire, 3 threads polling: median "
+          f"{1000 * statistics.median(latencies):.2f} ms, max {1000 * max(latencies):.2f} ms (target <= 20 ms)")
+    for s in servers:
+        s.shutdown()
+        s.server_close()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,156 @@
+"""Positioner axes in µm and degrees, over an MCS channel.
+
+Every public method validates before anything reaches the controller: a
+target outside the soft limits raises :class:`LimitError`, an absolute move
+of an unreferenced positioner :class:`NotReferenced`.  Moves return a
+:class:`MoveStatus` (ophyd style) with ``wait(timeout)``, ``cancel()`` and
+callbacks.  Jogs are absolute moves to the checked target, never relative
+moves, so a lost reply cannot move a stage twice and the limit check holds.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from fibrobot_core.errors import CommTimeout, LimitError, NotReferenced
+from fibrobot_core.hardware.mcs import McsController
+
+NM_PER_UM = 1000.0
+UDEG_PER_DEG = 1_000_000.0
+POLL_S = 0.02
+
+
+class MoveTimeout(CommTimeout):
+    """A move did not finish in the time its distance and speed allow; the axis was stopped."""
+
+
+@dataclass(frozen=True)
+class SoftLimits:
+    low: float
+    high: float
+
+    def check(self, name: str, target: float, unit: str) -> None:
+        if not math.isfinite(target):
+            raise LimitError(f"{name}: target {target!r} {unit} is not a finite number")
+        if not self.low <= target <= self.high:
+            raise LimitError(
+                f"{name}: target {target:g} {unit} is outside the soft limits {self.low:g} .. {self.high:g} {unit}"
+            )
+
+
+class MoveStatus:
+    """The progress of one move.  ``wait`` polls the channel until it stops
+    moving, within ``timeout_s`` (default: the distance at the axis speed
+    plus a margin); on timeout the axis is stopped and MoveTimeout raised."""
+
+    def __init__(self, axis: _McsAxis, target: float, timeout_s: float):
+        self.axis = axis
+        self.target = target
+        self.timeout_s = timeout_s
+        self.done = False
+        self.cancelled = False
+        self._callbacks: list[Callable[[MoveStatus], None]] = []
+        self._lock = threading.Lock()
+
+    def add_callback(self, fn: Callable[[MoveStatus], None]) -> None:
+        with self._lock:
+            if not self.done:
+                self._callbacks.append(fn)
+                return
+        fn(self)
+
+    def cancel(self) -> None:
+        self.cancelled = True
+        self.axis.stop()
+        self._finish()
+
+    def wait(self, timeout_s: float | None = None) -> float:
+        """Block until the move ends; returns the final position (µm or degrees)."""
+        clock = self.axis.clock
+        limit = self.timeout_s if timeout_s is None else timeout_s
+        deadline = clock.now() + limit
+        while not self.done:
+            status = self.axis.controller.status(self.axis.channel)
+            if status not in (1, 2, 4, 5, 6, 7):
+                self._finish()
+                break
+            if clock.now() >= deadline:
+                self.axis.stop()
+                self._finish()
+                raise MoveTimeout(f"{self.axis.name}: move to {self.target:g} did not finish in {limit:.1f} s; "
+                                  "the axis was stopped")
+            clock.sleep(POLL_S)
+        return self.axis.position()
+
+    def _finish(self) -> None:
+        with self._lock:
+            if self.done:
+                return
+            self.done = True
+            callbacks, self._callbacks = self._callbacks, []
+        for fn in callbacks:
+            fn(self)
+
+
+class _McsAxis:
+    unit = ""
+    scale = 1.0  # controller units per public unit
+
+    def __init__(self, name: str, controller: McsController, channel: int, limits: SoftLimits, *,
+                 clock, direction: int = 1, speed: float = 1000.0, timeout_margin_s: float = 2.0):
+        if direction not in (1, -1):
+            raise ValueError(f"{name}: direction must be +1 or -1, got {direction!r}")
+        self.name, self.controller, self.channel, self.limits = name, controller, channel, limits
+        self.clock, self.direction, self.speed, self.margin = clock, direction, speed, timeout_margin_s
+
+    def position(self) -> float:
+        return self.direction * self.controller.position(self.channel) / self.scale
+
+    def stop(self) -> None:
+        self.controller.stop(self.channel)
+
+    def move_to(self, target: float) -> MoveStatus:
+        self.limits.check(self.name, target, self.unit)
+        if not self.controller.is_referenced(self.channel):
+            raise NotReferenced(f"{self.name}: position unknown (power cycled?): find the reference mark first")
+        distance = abs(target - self.position())
+        self.controller.move_absolute(self.channel, round(self.direction * target * self.scale))
+        return MoveStatus(self, target, distance / self.speed + self.margin)
+
+    def move_by(self, delta: float) -> MoveStatus:
+        """A jog: an absolute move to the current position + delta, limit-checked."""
+        if not math.isfinite(delta):
+            raise LimitError(f"{self.name}: step {delta!r} {self.unit} is not a finite number")
+        return self.move_to(self.position() + delta)
+
+
+class LinearAxis(_McsAxis):
+    """A linear positioner in µm (nm inside the driver); ``speed`` in µm/s."""
+
+    unit = "µm"
+    scale = NM_PER_UM
+
+    def move_to_um(self, target_um: float) -> MoveStatus:
+        return self.move_to(target_um)
+
+    def move_by_um(self, delta_um: float) -> MoveStatus:
+        return self.move_by(delta_um)
+
+    def position_um(self) -> float:
+        return self.position()
+
+
+class RotaryAxis(_McsAxis):
+    """A rotary positioner in degrees (micro-degrees inside the driver); ``speed`` in deg/s."""
+
+    unit = "deg"
+    scale = UDEG_PER_DEG
+
+    def move_to_deg(self, target_deg: float) -> MoveStatus:
+        return self.move_to(target_deg)
+
+    def angle_deg(self) -> float:
+        return self.position()

@@ -1,0 +1,171 @@
+"""Driver of a SmarAct MCS controller unit over its ASCII protocol.
+
+Synchronous mode: every command gets exactly one reply line.  Replies are
+parsed by the command sent (:mod:`mcs_protocol`).  Error policy (HARDWARE.md
+section 6): queries, absolute moves and stops are retried at most twice after
+a resync; relative moves are never retried (a lost reply would otherwise move
+the stage twice) -- after a failed relative move the caller re-reads the
+position.  Positions here are in the controller's units (nm, micro-degrees);
+:mod:`fibrobot_core.hardware.axes` converts to µm and degrees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fibrobot_core.errors import CommTimeout, ControllerError, Disconnected, ProtocolError
+from fibrobot_core.hardware import mcs_protocol as proto
+from fibrobot_core.hardware.mcs_protocol import format_command
+from fibrobot_core.hardware.transport import LineTransport
+
+RETRIES = 2
+NO_SENSOR = 129
+
+
+@dataclass(frozen=True)
+class ChannelState:
+    channel: int
+    status: int
+    position: int  # nm, or micro-degrees for a rotary channel
+
+    @property
+    def moving(self) -> bool:
+        return self.status in proto.MOVING_STATUS
+
+
+class McsController:
+    def __init__(self, transport: LineTransport):
+        self.transport = transport
+        self.n_channels = 0
+        self.sensor_types: dict[int, int | None] = {}
+        self.referenced: dict[int, bool] = {}
+
+    # -- startup -------------------------------------------------------------
+    def connect(self) -> None:
+        """Drain junk, select synchronous mode, read channels, sensors, referencing."""
+        self.transport.drain()
+        self._command("SCM", None, 0)
+        (self.n_channels,) = self._query("GNC", None)
+        for ch in range(self.n_channels):
+            try:
+                (self.sensor_types[ch],) = self._query("GST", ch, ch)
+            except ControllerError as exc:
+                if exc.code != NO_SENSOR:
+                    raise
+                self.sensor_types[ch] = None
+                continue
+            (ppk,) = self._query("GPPK", ch, ch)
+            self.referenced[ch] = bool(ppk)
+
+    def is_rotary(self, channel: int) -> bool:
+        return self.sensor_types.get(channel) == 2
+
+    # -- queries -------------------------------------------------------------
+    def position(self, channel: int) -> int:
+        if self.is_rotary(channel):
+            angle, rev = self._query("GA", channel, channel)
+            return rev * 360_000_000 + angle
+        (pos,) = self._query("GP", channel, channel)
+        return pos
+
+    def status(self, channel: int) -> int:
+        (code,) = self._query("GS", channel, channel)
+        return code
+
+    def is_referenced(self, channel: int) -> bool:
+        (ppk,) = self._query("GPPK", channel, channel)
+        self.referenced[channel] = bool(ppk)
+        return bool(ppk)
+
+    def poll(self, channels: list[int]) -> list[ChannelState]:
+        """Status and position of several channels in one pipelined exchange."""
+        commands, parsers = [], []
+        for ch in channels:
+            commands.append(format_command("GS", ch))
+            parsers.append(("GS", ch))
+            if self.is_rotary(ch):
+                commands.append(format_command("GA", ch))
+                parsers.append(("GA", ch))
+            else:
+                commands.append(format_command("GP", ch))
+                parsers.append(("GP", ch))
+        replies = self._retrying(lambda: self.transport.query_many(commands))
+        values = [proto.parse_query(line, cmd, ch) for line, (cmd, ch) in zip(replies, parsers)]
+        out = []
+        for k, ch in enumerate(channels):
+            (status,) = values[2 * k]
+            pos = values[2 * k + 1]
+            position = pos[1] * 360_000_000 + pos[0] if len(pos) == 2 else pos[0]
+            out.append(ChannelState(ch, status, position))
+        return out
+
+    # -- motion --------------------------------------------------------------
+    def move_absolute(self, channel: int, target: int, hold_ms: int = 60000) -> None:
+        if self.is_rotary(channel):
+            rev, angle = divmod(int(target), 360_000_000)
+            self._command("MAA", channel, channel, angle, rev, hold_ms)
+        else:
+            self._command("MPA", channel, channel, int(target), hold_ms)
+
+    def move_relative(self, channel: int, delta: int, hold_ms: int = 60000) -> None:
+        """Never retried: a lost acknowledgement must not move the stage twice."""
+        if self.is_rotary(channel):
+            rev, angle = divmod(int(delta), 360_000_000)
+            line = self.transport.query(format_command("MAR", channel, angle, rev, hold_ms))
+            proto.check_ack(line, "MAR", channel)
+        else:
+            line = self.transport.query(format_command("MPR", channel, int(delta), hold_ms))
+            proto.check_ack(line, "MPR", channel)
+
+    def stop(self, channel: int) -> None:
+        cmd = format_command("S", channel)
+        self._retrying(lambda: proto.check_ack(self.transport.query(cmd, urgent=True), "S", channel))
+
+    def stop_all(self) -> list[Exception]:
+        """Stop every channel: one pipelined write of ``S`` commands that goes
+        ahead of anything waiting for the line.  Returns the channels' errors
+        (a stop is attempted on every channel whatever the others answer)."""
+        channels = range(self.n_channels)
+        commands = [format_command("S", ch) for ch in channels]
+        try:
+            replies = self.transport.query_many(commands, urgent=True)
+        except (CommTimeout, ProtocolError):
+            self.transport.drain()
+            replies = self.transport.query_many(commands, urgent=True)
+        errors: list[Exception] = []
+        for ch, line in zip(channels, replies):
+            try:
+                proto.check_ack(line, "S", ch)
+            except (ControllerError, ProtocolError) as exc:
+                errors.append(exc)
+        return errors
+
+    def find_reference(self, channel: int, direction: int = 0, hold_ms: int = 60000, auto_zero: bool = True) -> None:
+        self._command("FRM", channel, channel, direction, hold_ms, int(auto_zero))
+
+    def set_speed(self, channel: int, speed: int) -> None:
+        """nm/s (micro-degrees/s rotary); 0 switches speed control off (full speed)."""
+        self._command("SCLS", channel, channel, int(speed))
+
+    def set_limits(self, channel: int, low: int, high: int) -> None:
+        self._command("SPL", channel, channel, int(low), int(high))
+
+    # -- plumbing ------------------------------------------------------------
+    def _retrying(self, exchange):
+        for attempt in range(RETRIES + 1):
+            try:
+                return exchange()
+            except (CommTimeout, ProtocolError):
+                if attempt == RETRIES:
+                    raise
+                self.transport.drain()  # resync: throw away a late or garbled reply
+            except Disconnected:
+                raise
+
+    def _query(self, name: str, channel: int | None, *params: int) -> tuple[int, ...]:
+        cmd = format_command(name, *params)
+        return self._retrying(lambda: proto.parse_query(self.transport.query(cmd), name, channel))
+
+    def _command(self, name: str, channel: int | None, *params: int) -> None:
+        cmd = format_command(name, *params)
+        self._retrying(lambda: proto.check_ack(self.transport.query(cmd), name, channel))

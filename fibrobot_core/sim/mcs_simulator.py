@@ -1,0 +1,299 @@
+"""A simulated SmarAct MCS controller unit that speaks the ASCII protocol.
+
+It has its own strict parser (it does not share code with the driver's, so
+the driver is tested against an independent reading of the protocol) and a
+time-stepped motion model on a :mod:`clock <fibrobot_core.sim.clock>`:
+closed-loop moves run at the channel's speed (status 4, then 3 while holding
+or 0), referencing drives to the reference mark (status 7) and makes the
+position known, calibration takes a while (status 6), soft limits (SPL)
+refuse targets with error 147.  Faults can be injected: latency, dropped
+replies, garbled lines, error replies, a disconnect after N commands, and a
+power cycle (positions read 0, physical position unknown).
+"""
+
+from __future__ import annotations
+
+import random
+import re
+import threading
+import time
+from dataclasses import dataclass, field
+
+LINEAR = 1  # GST sensor type codes: 1 = S (linear), 2 = SR (rotary)
+ROTARY = 2
+FULL_SPEED = {1: 2_000_000.0, 2: 30_000_000.0}  # "speed control off" (SCLS 0): 2 mm/s, 30 deg/s
+TRAVEL_NM = 10_500_000  # an SLC-1730 travels 21 mm: +-10.5 mm about its centre
+CALIBRATION_S = 2.0
+
+
+@dataclass
+class SimChannel:
+    sensor: int = LINEAR
+    phys: float = 0.0  # physical position, nm (rotary: micro-degrees)
+    zero: float = 0.0  # phys value that reads 0
+    referenced: bool = True
+    mark: float = 1_234_567.0  # physical position of the reference mark
+    speed: float = 0.0  # SCLS value; 0 = full speed
+    limits: tuple[int, int] | None = None  # SPL, in read-out coordinates
+    hold_ms: int = 0
+    status: int = 0
+    target: float = 0.0
+    busy_until: float = 0.0  # calibration end
+    pending_zero: bool = False
+    t_last: float | None = None  # simulated time the motion was last advanced to
+
+    def read(self) -> float:
+        return self.phys - self.zero
+
+
+@dataclass
+class Faults:
+    latency_s: float = 0.0
+    drop_reply: float = 0.0  # probabilities per command
+    garble: float = 0.0
+    error_reply: float = 0.0
+    disconnect_after: int | None = None  # commands
+    seed: int = 0
+
+
+class SimDisconnected(Exception):
+    """The simulated line went dead (fault injection)."""
+
+
+_COMMAND = re.compile(r"^:([A-Z]+)(-?\d+(?:,-?\d+)*)?$")
+_I32 = 2**31 - 1
+
+# name -> (parameter count without the channel, has a channel first)
+_SIGNATURES: dict[str, tuple[int, bool]] = {
+    "SCM": (1, False), "GNC": (0, False), "GSI": (0, False), "GIV": (0, False), "GSE": (0, False),
+    "SSE": (1, False), "R": (0, False), "CB": (1, False),
+    "GST": (0, True), "GP": (0, True), "GA": (0, True), "GS": (0, True), "GPPK": (0, True),
+    "GCLS": (0, True), "GPL": (0, True), "MPA": (2, True), "MPR": (2, True), "MAA": (3, True),
+    "MAR": (3, True), "S": (0, True), "FRM": (3, True), "CS": (0, True), "SCLS": (1, True),
+    "SPL": (2, True), "SP": (1, True),
+}
+
+
+@dataclass
+class McsSimulator:
+    """One controller unit.  ``handle(line)`` takes a command line and returns
+    the reply line (bytes, with LF) or None (a dropped reply)."""
+
+    channels: list[SimChannel]
+    clock: object
+    faults: Faults = field(default_factory=Faults)
+    baudrate: int = 115200
+    log: list[tuple[bytes, bytes | None]] = field(default_factory=list)  # (command, reply)
+
+    def __post_init__(self):
+        self._lock = threading.Lock()
+        self._rng = random.Random(self.faults.seed)
+        self._count = 0
+        self.received: list[bytes] = []
+        self.received_at: list[float] = []  # wall time of each received line (latency measurements)
+
+    # -- the wire ---------------------------------------------------------
+    def handle(self, line: bytes) -> bytes | None:
+        with self._lock:
+            self._count += 1
+            f = self.faults
+            if f.disconnect_after is not None and self._count > f.disconnect_after:
+                raise SimDisconnected("simulated disconnect")
+            if f.latency_s:
+                self.clock.sleep(f.latency_s)
+            self.received.append(line)
+            self.received_at.append(time.monotonic())
+            reply = self._reply(line.strip(b"\r\n"))
+            if f.drop_reply and self._rng.random() < f.drop_reply:
+                reply = None
+            elif f.garble and self._rng.random() < f.garble:
+                reply = b":P\x07#" + reply[3:]
+            elif f.error_reply and self._rng.random() < f.error_reply:
+                reply = b":E-1,150\n"
+            self.log.append((line, reply))
+            return reply
+
+    def power_cycle(self) -> None:
+        """Positions read 0 and are unknown until referenced again."""
+        with self._lock:
+            for ch in self.channels:
+                self._advance(ch)
+            self.power_cycle_unlocked()
+
+    # -- the model ----------------------------------------------------------
+    def _advance(self, ch: SimChannel) -> None:
+        now = self.clock.now()
+        dt = 0.0 if ch.t_last is None else max(0.0, now - ch.t_last)
+        ch.t_last = now
+        if ch.status in (4, 7):
+            speed = ch.speed or FULL_SPEED[ch.sensor]
+            step = speed * dt
+            gap = ch.target - ch.phys
+            if abs(gap) <= step:
+                ch.phys = ch.target
+                if ch.status == 7:
+                    ch.referenced = True
+                    if ch.pending_zero:
+                        ch.zero = ch.mark
+                    ch.status = 0
+                else:
+                    ch.status = 3 if ch.hold_ms else 0
+            else:
+                ch.phys += step if gap > 0 else -step
+        elif ch.status == 6 and now >= ch.busy_until:
+            ch.status = 0
+
+    def _reply(self, raw: bytes) -> bytes:
+        try:
+            text = raw.decode("ascii")
+        except UnicodeDecodeError:
+            return b":E-1,1\n"
+        m = _COMMAND.match(text)
+        if not m:
+            return b":E-1,1\n"  # syntax error
+        name = m.group(1)
+        try:
+            params = [int(v) for v in m.group(2).split(",")] if m.group(2) else []
+        except ValueError:
+            return b":E-1,4\n"
+        if name not in _SIGNATURES:
+            return b":E-1,2\n"  # invalid command
+        n_params, has_channel = _SIGNATURES[name]
+        if any(abs(p) > _I32 for p in params):
+            return f":E{params[0] if has_channel and params else -1},3\n".encode()  # overflow
+        if has_channel:
+            if not params:
+                return b":E-1,5\n"
+            ch_index = params[0]
+            if not 0 <= ch_index < len(self.channels):
+                return f":E{ch_index},154\n".encode()  # invalid component
+            args = params[1:]
+            if len(args) < n_params:
+                return f":E{ch_index},5\n".encode()
+            if len(args) > n_params:
+                return f":E{ch_index},6\n".encode()
+            ch = self.channels[ch_index]
+            self._advance(ch)
+            return self._channel_command(name, ch_index, ch, args).encode() + b"\n"
+        if len(params) < n_params:
+            return b":E-1,5\n"
+        if len(params) > n_params:
+            return b":E-1,6\n"
+        return self._system_command(name, params).encode() + b"\n"
+
+    def _system_command(self, name: str, p: list[int]) -> str:
+        if name == "SCM":
+            return ":E-1,0" if p[0] == 0 else ":E-1,7"  # only synchronous mode is simulated
+        if name == "GNC":
+            return f":N{len(self.channels)}"
+        if name == "GSI":
+            return ":ID1234567"
+        if name == "GIV":
+            return ":IV1,5,0"
+        if name == "GSE":
+            return ":SE1"
+        if name == "SSE":
+            return ":E-1,0" if p[0] in (0, 1, 2) else ":E-1,7"
+        if name == "CB":
+            if p[0] not in (9600, 19200, 38400, 57600, 115200):
+                return ":E-1,7"
+            self.baudrate = p[0]
+            return ":E-1,0"
+        if name == "R":
+            self.power_cycle_unlocked()
+            return ":E-1,0"
+        return ":E-1,2"
+
+    def power_cycle_unlocked(self) -> None:
+        for ch in self.channels:
+            ch.zero, ch.referenced, ch.status, ch.target, ch.limits = ch.phys, False, 0, ch.phys, None
+
+    def _channel_command(self, name: str, i: int, ch: SimChannel, a: list[int]) -> str:
+        ack = f":E{i},0"
+        rotary = ch.sensor == ROTARY
+        if name == "GST":
+            return f":ST{i},{ch.sensor}"
+        if name == "GP":
+            return f":E{i},143" if rotary else f":P{i},{round(ch.read())}"
+        if name == "GA":
+            if not rotary:
+                return f":E{i},143"
+            total = round(ch.read())
+            rev, angle = divmod(total, 360_000_000)
+            return f":A{i},{angle},{rev}"
+        if name == "GS":
+            return f":S{i},{ch.status}"
+        if name == "GPPK":
+            return f":PPK{i},{int(ch.referenced)}"
+        if name == "GCLS":
+            return f":CLS{i},{round(ch.speed)}"
+        if name == "GPL":
+            lo, hi = ch.limits or (0, 0)
+            return f":PL{i},{lo},{hi}"
+        if name == "S":
+            ch.status, ch.target = 0, ch.phys
+            return ack
+        if name == "SCLS":
+            if not 0 <= a[0] <= 100_000_000:
+                return f":E{i},7"
+            ch.speed = float(a[0])
+            return ack
+        if name == "SPL":
+            if a[0] > a[1]:
+                return f":E{i},7"
+            ch.limits = (a[0], a[1])
+            return ack
+        if name == "SP":
+            ch.zero = ch.phys - a[0]
+            return ack
+        if name == "CS":
+            ch.status, ch.busy_until = 6, self.clock.now() + CALIBRATION_S
+            return ack
+        if name == "FRM":
+            direction, hold, auto_zero = a
+            if not 0 <= direction <= 7 or not 0 <= hold <= 60000 or auto_zero not in (0, 1):
+                return f":E{i},7"
+            ch.status, ch.target, ch.hold_ms, ch.pending_zero = 7, ch.mark, hold, bool(auto_zero)
+            return ack
+        if name in ("MPA", "MPR"):
+            if rotary:
+                return f":E{i},143"
+            value, hold = a
+            if not 0 <= hold <= 60000:
+                return f":E{i},7"
+            target_read = value if name == "MPA" else ch.read() + value
+            return self._start_move(i, ch, target_read, hold)
+        if name in ("MAA", "MAR"):
+            if not rotary:
+                return f":E{i},143"
+            angle, rev, hold = a
+            if not 0 <= angle < 360_000_000 or not -32768 <= rev <= 32767 or not 0 <= hold <= 60000:
+                return f":E{i},7"
+            value = rev * 360_000_000 + angle
+            target_read = value if name == "MAA" else ch.read() + value
+            return self._start_move(i, ch, target_read, hold)
+        return f":E{i},2"
+
+    def _start_move(self, i: int, ch: SimChannel, target_read: float, hold: int) -> str:
+        if ch.limits is not None and not ch.limits[0] <= target_read <= ch.limits[1]:
+            return f":E{i},147"  # range limit reached
+        target_phys = target_read + ch.zero
+        if ch.sensor == LINEAR and abs(target_phys) > TRAVEL_NM:
+            return f":E{i},142"  # end stop
+        ch.status, ch.target, ch.hold_ms = 4, target_phys, hold
+        return f":E{i},0"
+
+
+def default_unit(unit: int, clock) -> McsSimulator:
+    """The default simulated rig's controller units (Fibrobot II).
+
+    Unit 0: manipulators N (channels 0-2: x, y, z), S (3-5), W (6-8).
+    Unit 1: grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5).
+    """
+    if unit == 0:
+        channels = [SimChannel(mark=1_000_000.0 + 250_000 * k) for k in range(9)]
+    elif unit == 1:
+        channels = [SimChannel(mark=0.0) for _ in range(5)] + [SimChannel(sensor=ROTARY, mark=0.0)]
+    else:
+        raise ValueError(f"the default rig has controller units 0 and 1, not {unit}")
+    return McsSimulator(channels=channels, clock=clock)
