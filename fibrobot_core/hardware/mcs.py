@@ -57,6 +57,17 @@ class McsController:
             (ppk,) = self._query("GPPK", ch, ch)
             self.referenced[ch] = bool(ppk)
 
+    def reconnect(self) -> list[int]:
+        """Reopen the line and redo the startup; returns the channels that were
+        referenced before and are not now (the controller was power cycled:
+        they must be referenced again before any absolute move)."""
+        was = {ch for ch, ok in self.referenced.items() if ok}
+        url, baud, timeout = self.transport.url, self.transport.baudrate, self.transport.timeout_s
+        self.transport.close()
+        self.transport = LineTransport(url, baudrate=baud, timeout_s=timeout)
+        self.connect()
+        return sorted(ch for ch in was if not self.referenced.get(ch, False))
+
     def is_rotary(self, channel: int) -> bool:
         return self.sensor_types.get(channel) == 2
 

@@ -18,6 +18,7 @@ class LineTransport:
         import serial
 
         self.url = url
+        self.baudrate = baudrate
         self.timeout_s = timeout_s
         # one exchange on the line at a time; urgent ones (stop) go first
         self._gate = threading.Condition()
