@@ -70,6 +70,40 @@ def main() -> None:
     for s in servers:
         s.shutdown()
         s.server_close()
+    serial_line(115200)
+
+
+def serial_line(baud: int) -> None:
+    """The same 15-channel poll over simulated RS-232 lines (one per unit), against
+    what the byte rate allows: each unit's replies back to back after its first
+    command has arrived."""
+    from fibrobot_core.sim.protocol_mcssim import register
+
+    controllers, sims = [], []
+    for unit in (0, 1):
+        sim = default_unit(unit, RealClock())
+        ctl = McsController(LineTransport(register(f"line{unit}", sim) + f"?baud={baud}", timeout_s=1.0))
+        ctl.connect()
+        controllers.append(ctl)
+        sims.append(sim)
+    channels = [list(range(c.n_channels)) for c in controllers]
+    for ctl, chs in zip(controllers, channels):
+        ctl.poll(chs)
+    ideal_s = 0.0
+    for sim in sims:
+        mark = len(sim.log)
+        controllers[sims.index(sim)].poll(channels[sims.index(sim)])
+        exchange = sim.log[mark:]
+        ideal_s += (len(exchange[0][0]) + sum(len(r or b"") for _c, r in exchange)) * 10.0 / baud
+    rounds = 40
+    t0 = time.perf_counter()
+    for _ in range(rounds):
+        for ctl, chs in zip(controllers, channels):
+            ctl.poll(chs)
+    rate = rounds / (time.perf_counter() - t0)
+    allowed = 1.0 / ideal_s
+    print(f"poll of all 15 channels over simulated {baud}-baud serial lines: {rate:.1f} Hz; the byte rate "
+          f"allows {allowed:.1f} Hz: {100 * rate / allowed:.0f}% of it (target: within 20%)")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,12 @@
-"""pyserial URL handler ``mcssim://NAME``: an in-process line to a simulated
-MCS unit registered under NAME with :func:`register`.  pyserial finds it once
-``fibrobot_core.sim`` is in ``serial.protocol_handler_packages`` (the
-transport adds it for ``mcssim://`` URLs)."""
+"""pyserial URL handler ``mcssim://NAME[?baud=B]``: an in-process line to a
+simulated MCS unit registered under NAME with :func:`register`.  pyserial
+finds it once ``fibrobot_core.sim`` is in ``serial.protocol_handler_packages``
+(the transport adds it for ``mcssim://`` URLs).
+
+With ``baud=B`` the line behaves like an RS-232 link at B baud, 8N1 (10 bits
+a byte), in wall time: a command reaches the controller when its last byte
+has been sent, and the replies come back one after the other at the line's
+byte rate (full duplex, as a serial cable is)."""
 
 from __future__ import annotations
 
@@ -43,6 +48,11 @@ class Serial(SerialBase):
         self._pending = bytearray()
         self._cv = threading.Condition()
         self._dead = False
+        query = urllib.parse.parse_qs(urllib.parse.urlsplit(self.portstr).query)
+        self._byte_s = 10.0 / float(query["baud"][0]) if "baud" in query else 0.0
+        self._out_free = 0.0  # when the host -> controller direction is free again
+        self._in_free = 0.0  # ... and controller -> host
+        self._arrivals: list[tuple[float, bytes]] = []  # replies in flight: (time fully received, bytes)
         self.is_open = True
 
     def close(self):
@@ -53,10 +63,13 @@ class Serial(SerialBase):
 
     @property
     def in_waiting(self):
-        return len(self._buffer)
+        with self._cv:
+            self._deliver()
+            return len(self._buffer)
 
     def reset_input_buffer(self):
         with self._cv:
+            self._deliver()
             self._buffer.clear()
 
     def reset_output_buffer(self):
@@ -70,33 +83,54 @@ class Serial(SerialBase):
         if self._dead:
             raise SerialException("device reports readiness to read but returned no data (device disconnected?)")
         self._pending += bytes(data)
+        now = time.monotonic()
         while b"\n" in self._pending:
             line, _, rest = bytes(self._pending).partition(b"\n")
             self._pending = bytearray(rest)
+            sent_at = max(now, self._out_free) + (len(line) + 1) * self._byte_s
             try:
                 reply = self._sim.handle(line + b"\n")
             except SimDisconnected:
                 self._dead = True
                 raise SerialException("device reports readiness to read but returned no data "
                                       "(device disconnected?)") from None
+            self._out_free = sent_at
             if reply:
                 with self._cv:
-                    self._buffer += reply
+                    if self._byte_s:
+                        self._in_free = max(sent_at, self._in_free) + len(reply) * self._byte_s
+                        self._arrivals.append((self._in_free, reply))
+                    else:
+                        self._buffer += reply
                     self._cv.notify_all()
         return len(data)
+
+    def _deliver(self) -> float | None:
+        """Move the replies that have fully arrived into the buffer; returns
+        when the next one will (None: nothing in flight)."""
+        now = time.monotonic()
+        while self._arrivals and self._arrivals[0][0] <= now:
+            self._buffer += self._arrivals.pop(0)[1]
+        return self._arrivals[0][0] if self._arrivals else None
 
     def read(self, size=1):
         if not self.is_open:
             raise PortNotOpenError()
         deadline = None if self._timeout is None else time.monotonic() + self._timeout
         with self._cv:
-            while len(self._buffer) == 0:
+            while True:
+                next_arrival = self._deliver()
+                if self._buffer:
+                    break
                 if self._dead:
                     raise SerialException("device disconnected")
                 remaining = None if deadline is None else deadline - time.monotonic()
                 if remaining is not None and remaining <= 0:
                     return b""
-                self._cv.wait(remaining if remaining is not None else 0.1)
+                wait = remaining if remaining is not None else 0.1
+                if next_arrival is not None:
+                    wait = min(wait, max(0.0, next_arrival - time.monotonic()))
+                self._cv.wait(wait)
             out = bytes(self._buffer[:size])
             del self._buffer[:size]
             return out

@@ -260,3 +260,16 @@ def test_stop_all_jumps_ahead_of_a_busy_poll_loop():
     assert lines[first:first + 9] == [f":S{ch}\n".encode() for ch in range(9)]
     assert first <= 18  # at most the exchange that was on the line when stop_all was called
     assert sim.received_at[n_before + first] - t0 < 0.5  # generous: a check, not a benchmark
+
+
+def test_simulated_serial_line_takes_the_time_its_bytes_need():
+    import time
+
+    sim = default_unit(0, VirtualClock())
+    ctl = McsController(LineTransport(register("slow", sim) + "?baud=9600", timeout_s=1.0))
+    t0 = time.monotonic()
+    ctl.connect()  # 20 exchanges of about 10 bytes each way
+    elapsed = time.monotonic() - t0
+    n_bytes = sum(len(c) + len(r) for c, r in sim.log)
+    assert elapsed >= 0.9 * n_bytes * 10 / 9600 / 2  # full duplex: at least half the bytes' line time
+    unregister("slow")
