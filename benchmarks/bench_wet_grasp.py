@@ -66,6 +66,8 @@ def main() -> None:
     for seed in range(args.scenes):
         total.add(repeatability(orientations(wet_frame(100 + seed), UM_PER_PX, None), um_per_px=UM_PER_PX))
     report(f"generated wet scenes ({args.scenes} x 20 fibers)", total)
+    report(f"rendered at stage angles 0/37/128/251 deg ({max(1, args.scenes // 2)} scenes)",
+           stage_angles(max(1, args.scenes // 2)))
     if REAL.exists():
         # these images' fibers are 0.1-2 mm at this scale: the rules' lengths quartered
         real_params = VisionParams(
@@ -99,6 +101,40 @@ def main() -> None:
         n_ok = sum(o.wet_grasp.graspable for o in result.objects)
         print(f"  2452 x 2056, {name:<42} {len(result.objects):3d} objects, {n_fibers:3d} fibers, "
               f"{n_ok:3d} graspable: {1000 * statistics.median(times):5.1f} ms")
+
+
+
+def stage_angles(n_scenes: int) -> Repeatability:
+    """The same sample rendered at four rotary-stage angles (not multiples of
+    90 degrees, so the pixels differ), the grasp points mapped back to the
+    sample's frame through the (here exactly known) rotary axis."""
+    from fibrobot_core.sim.stage import inverse_stage_transform, scene_on_stage
+
+    angles = (0.0, 37.0, 128.0, 251.0)
+    shape = (2056, 2452)
+    field = (shape[1] * UM_PER_PX, shape[0] * UM_PER_PX)
+    axis = (field[0] / 2, field[1] / 2)
+    total = Repeatability(0, 0, [])
+    for seed in range(n_scenes):
+        # fibers within a disc around the axis, so every rotation keeps them in view
+        scene = random_fiber_scene(200 + seed, n_fibers=14, field_um=(5200.0, 5200.0), length_um=(800.0, 2400.0),
+                                   width_um=(20.0, 45.0), curl_deg_per_mm=40.0, min_gap_um=150.0)
+        offset = (axis[0] - 2600.0, axis[1] - 2600.0)
+        scene = scene_on_stage(scene, angle_deg=0.0, xy_um=offset)
+        choices = []
+        for k, angle in enumerate(angles):
+            view = scene_on_stage(scene, angle_deg=angle, axis_um=axis)
+            image, _ = render_top_view(view, um_per_px=UM_PER_PX, image_shape=shape, seed=1000 * seed + k)
+            result = analyze_image(image, um_per_px=UM_PER_PX)
+            pairs = []
+            for o in result.objects:
+                if o.wet_grasp.graspable:
+                    back = inverse_stage_transform(o.wet_grasp.grasp_points_px * UM_PER_PX, angle_deg=angle,
+                                                   axis_um=axis)
+                    pairs.append(back / UM_PER_PX)
+            choices.append(pairs)
+        total.add(repeatability(choices, um_per_px=UM_PER_PX))
+    return total
 
 
 if __name__ == "__main__":
