@@ -24,6 +24,9 @@ class RenderSettings:
     dtype: str = "uint8"  # "uint8" or "uint16" (16-bit scales grey levels by 257)
 
 
+DEFAULT_RENDER = RenderSettings()
+
+
 @dataclass(frozen=True)
 class FiberTruth:
     """Ground truth of one fiber in one image.
@@ -52,16 +55,15 @@ def top_view_px(points_um: np.ndarray, um_per_px: float, origin_px: tuple[float,
     return points_um[:, :2] / um_per_px + np.asarray(origin_px, dtype=float)
 
 
-def render_top_view(
+def draw_fibers(
     scene: FiberScene,
     *,
     um_per_px: float,
-    image_shape: tuple[int, int] = (2056, 2452),
+    image_shape: tuple[int, int],
     origin_px: tuple[float, float] = (0.0, 0.0),
-    seed: int = 0,
-    settings: RenderSettings = RenderSettings(),
 ) -> tuple[np.ndarray, list[FiberTruth]]:
-    """Return the camera frame (``image_shape``, uint8 or uint16) and per-fiber truth."""
+    """The scene's fibers as radiance (float32 grey levels, before blur and
+    noise), and each fiber's ground truth in the image."""
     h, w = image_shape
     radiance = np.zeros((h, w), dtype=np.float32)
     truths: list[FiberTruth] = []
@@ -77,10 +79,10 @@ def render_top_view(
         if u1 <= u0 or v1 <= v0:
             continue
         canvas = np.zeros((v1 - v0, u1 - u0), dtype=np.float32)
-        fixed = np.round((uv - [u0, v0]) * (1 << shift)).astype(np.int64)
+        fixed = np.round((uv - [u0, v0]) * (1 << shift)).astype(np.int64).tolist()
+        grey = (0.5 * (fiber.brightness[:-1] + fiber.brightness[1:])).tolist()
         for i in range(len(fixed) - 1):
-            grey = float(0.5 * (fiber.brightness[i] + fiber.brightness[i + 1]))
-            cv2.line(canvas, tuple(fixed[i]), tuple(fixed[i + 1]), grey, thickness, cv2.LINE_8, shift)
+            cv2.line(canvas, fixed[i], fixed[i + 1], grey[i], thickness, cv2.LINE_8, shift)
         mask = canvas > 0
         if not mask.any():
             continue
@@ -96,6 +98,21 @@ def render_top_view(
                 length_px=length_px,
             )
         )
+    return radiance, truths
+
+
+def render_top_view(
+    scene: FiberScene,
+    *,
+    um_per_px: float,
+    image_shape: tuple[int, int] = (2056, 2452),
+    origin_px: tuple[float, float] = (0.0, 0.0),
+    seed: int = 0,
+    settings: RenderSettings = DEFAULT_RENDER,
+) -> tuple[np.ndarray, list[FiberTruth]]:
+    """Return the camera frame (``image_shape``, uint8 or uint16) and per-fiber truth."""
+    h, w = image_shape
+    radiance, truths = draw_fibers(scene, um_per_px=um_per_px, image_shape=image_shape, origin_px=origin_px)
     if settings.psf_sigma_px > 0:
         radiance = cv2.GaussianBlur(radiance, (0, 0), settings.psf_sigma_px)
     rng = np.random.default_rng(seed)

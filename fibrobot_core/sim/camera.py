@@ -1,0 +1,60 @@
+"""A stage-aware simulated top camera (Fibrobot I's view): it renders the
+scene where the XY and rotary stages put it, at the zoom's pixel size, with
+the polarized-backlight look.  Noise frames are made once and cycled, so a
+full 2452 x 2056 frame renders in a fraction of the camera's 111 ms."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import cv2
+import numpy as np
+
+from fibrobot_core.hardware.cameras import Camera
+from fibrobot_core.sim.render import DEFAULT_RENDER, RenderSettings, draw_fibers
+from fibrobot_core.sim.scene import FiberScene
+from fibrobot_core.sim.stage import scene_on_stage
+
+NOMINAL_EXPOSURE_US = 20_000.0
+
+
+class SimTopCamera(Camera):
+    def __init__(self, name: str, scene: FiberScene, *, clock, um_per_px: Callable[[], float] | float,
+                 stage: Callable[[], tuple[float, float, float]] | None = None,
+                 axis_um: tuple[float, float] | None = None, image_shape: tuple[int, int] = (2056, 2452),
+                 settings: RenderSettings = DEFAULT_RENDER, frame_interval_s: float = 1 / 9, seed: int = 0,
+                 n_noise_frames: int = 4):
+        super().__init__(name, exposure_us=NOMINAL_EXPOSURE_US)
+        self.scene = scene
+        self.clock = clock
+        self._um_per_px = um_per_px if callable(um_per_px) else (lambda: float(um_per_px))
+        self._stage = stage or (lambda: (0.0, 0.0, 0.0))
+        h, w = image_shape
+        self.image_shape = image_shape
+        self.axis_um = axis_um
+        self.settings = settings
+        self.frame_interval_s = frame_interval_s
+        self._next_time = clock.now()
+        rng = np.random.default_rng(seed)
+        lo, hi = settings.background
+        gradient = np.linspace(lo, hi, w, dtype=np.float32)[None, :]
+        self._noise = [gradient + rng.normal(0.0, settings.noise_sigma, size=(h, w)).astype(np.float32)
+                       for _ in range(n_noise_frames)]
+
+    def _do_grab(self, timeout_s: float) -> tuple[np.ndarray, float]:
+        wait = self._next_time - self.clock.now()
+        if wait > 0:
+            self.clock.sleep(wait)  # the camera's frame rate
+        now = self.clock.now()
+        self._next_time = max(self._next_time, now) + self.frame_interval_s
+        x_um, y_um, angle_deg = self._stage()
+        um_per_px = self._um_per_px()
+        h, w = self.image_shape
+        axis = self.axis_um or (w * um_per_px / 2, h * um_per_px / 2)
+        view = scene_on_stage(self.scene, angle_deg=angle_deg, xy_um=(x_um, y_um), axis_um=axis)
+        radiance, _truth = draw_fibers(view, um_per_px=um_per_px, image_shape=self.image_shape)
+        if self.settings.psf_sigma_px > 0:
+            radiance = cv2.GaussianBlur(radiance, (0, 0), self.settings.psf_sigma_px)
+        radiance *= self.exposure_us / NOMINAL_EXPOSURE_US * 10 ** (self.gain_db / 20)
+        radiance += self._noise[self._index % len(self._noise)]
+        return np.clip(radiance, 0, 255).astype(np.uint8), now

@@ -1,0 +1,83 @@
+"""Cameras: replay, the stage-aware simulated camera, the acquisition worker, GenICam detection."""
+
+from __future__ import annotations
+
+import time
+
+import cv2
+import numpy as np
+import pytest
+
+from fibrobot_core.errors import BadInputError, DeviceError, LimitError
+from fibrobot_core.hardware.cameras import AcquisitionWorker, GenICamCamera, ReplayCamera, genicam_status
+from fibrobot_core.sim.camera import SimTopCamera
+from fibrobot_core.sim.clock import VirtualClock
+from fibrobot_core.sim.scene import random_fiber_scene
+from fibrobot_core.vision import analyze_image
+from tests.conftest import SAMPLE_IMAGE
+
+
+def test_replay_camera_loops_over_images_and_videos(tmp_path):
+    cam = ReplayCamera("replay", [str(SAMPLE_IMAGE), str(SAMPLE_IMAGE)])
+    frames = [cam.grab() for _ in range(3)]
+    assert [f.index for f in frames] == [1, 2, 3]
+    assert frames[0].image.shape == (1028, 1228) and frames[0].image.dtype == np.uint8
+    with pytest.raises(BadInputError, match="no images match"):
+        ReplayCamera("replay", str(tmp_path / "*.png"))
+    video = tmp_path / "run.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 9, (64, 48))
+    for k in range(3):
+        writer.write(np.full((48, 64, 3), 40 * k, np.uint8))
+    writer.release()
+    vcam = ReplayCamera("video", str(video))
+    means = [vcam.grab().image.mean() for _ in range(4)]
+    assert means[0] < means[1] < means[2] and means[3] == pytest.approx(means[0], abs=3)  # and it loops
+
+
+def test_exposure_and_gain_are_validated():
+    cam = ReplayCamera("replay", [str(SAMPLE_IMAGE)])
+    cam.set_exposure_us(5000)
+    assert cam.grab().exposure_us == 5000
+    with pytest.raises(LimitError, match="exposure"):
+        cam.set_exposure_us(0)
+    with pytest.raises(LimitError, match="gain"):
+        cam.set_gain_db(99)
+
+
+def test_simulated_camera_follows_the_stage():
+    scene = random_fiber_scene(4, n_fibers=3, field_um=(1800.0, 1400.0), length_um=(400.0, 800.0), min_gap_um=100.0)
+    stage = [0.0, 0.0, 0.0]
+    cam = SimTopCamera("top", scene, clock=VirtualClock(), um_per_px=2.0, stage=lambda: tuple(stage),
+                       image_shape=(800, 1000))
+    a = analyze_image(cam.grab().image, um_per_px=2.0)
+    stage[0] = 100.0  # XY stage moves the sample 100 µm along x
+    b = analyze_image(cam.grab().image, um_per_px=2.0)
+    assert len(a.objects) == len(b.objects) == 3
+    for oa, ob in zip(a.objects, b.objects):
+        assert ob.bbox_px[0] - oa.bbox_px[0] == pytest.approx(50, abs=2)
+    f1, f2 = cam.grab(), cam.grab()
+    assert f2.timestamp_s - f1.timestamp_s == pytest.approx(1 / 9)  # the camera's frame rate, simulated time
+
+
+def test_worker_keeps_the_newest_frame_and_counts_the_dropped():
+    scene = random_fiber_scene(4, n_fibers=2, field_um=(800.0, 600.0), length_um=(200.0, 400.0))
+    cam = SimTopCamera("top", scene, clock=VirtualClock(), um_per_px=2.0, image_shape=(300, 400))
+    worker = AcquisitionWorker(cam)
+    worker.start()
+    try:
+        deadline = time.monotonic() + 10
+        while worker.grabbed < 5 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        frame = worker.latest()
+        assert frame is not None and frame.index >= 5
+        assert worker.dropped >= 3  # nobody took the earlier ones
+        assert worker.latest() is None or worker.latest().index > frame.index
+    finally:
+        worker.stop()
+
+
+def test_missing_genicam_support_is_reported_not_crashed():
+    problem = genicam_status(None)
+    assert problem is not None and ("harvesters" in problem or ".cti" in problem)
+    with pytest.raises(DeviceError):
+        GenICamCamera("cam1", serial_number="123", cti_path="/nonexistent/VimbaGigETL.cti")
