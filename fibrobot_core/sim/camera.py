@@ -1,7 +1,9 @@
-"""A stage-aware simulated top camera (Fibrobot I's view): it renders the
-scene where the XY and rotary stages put it, at the zoom's pixel size, with
-the polarized-backlight look.  Noise frames are made once and cycled, so a
-full 2452 x 2056 frame renders in a fraction of the camera's 111 ms."""
+"""Stage-aware simulated cameras: Fibrobot I's top view or, given a
+:class:`~fibrobot_core.sim.optics.PinholeCamera`, one of Fibrobot II's tilted
+views.  They render the scene where the XY and rotary stages put it, at the
+zoom's pixel size, with the polarized-backlight look.  Noise frames are made
+once and cycled, so a full 2452 x 2056 frame renders in a fraction of the
+camera's 111 ms."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ import cv2
 import numpy as np
 
 from fibrobot_core.hardware.cameras import Camera
+from fibrobot_core.sim.optics import PinholeCamera
 from fibrobot_core.sim.render import DEFAULT_RENDER, RenderSettings, draw_fibers
 from fibrobot_core.sim.scene import FiberScene
 from fibrobot_core.sim.stage import scene_on_stage
@@ -18,8 +21,9 @@ from fibrobot_core.sim.stage import scene_on_stage
 NOMINAL_EXPOSURE_US = 20_000.0
 
 
-class SimTopCamera(Camera):
+class SimCamera(Camera):
     def __init__(self, name: str, scene: FiberScene, *, clock, um_per_px: Callable[[], float] | float,
+                 geometry: PinholeCamera | None = None,
                  stage: Callable[[], tuple[float, float, float]] | None = None,
                  axis_um: tuple[float, float] | None = None, image_shape: tuple[int, int] = (2056, 2452),
                  settings: RenderSettings = DEFAULT_RENDER, frame_interval_s: float = 1 / 9, seed: int = 0,
@@ -34,11 +38,13 @@ class SimTopCamera(Camera):
         self.axis_um = axis_um
         self.settings = settings
         self.frame_interval_s = frame_interval_s
+        self.geometry = geometry
         self._next_time = clock.now()
         rng = np.random.default_rng(seed)
         lo, hi = settings.background
         gradient = np.linspace(lo, hi, w, dtype=np.float32)[None, :]
-        self._noise = [gradient + rng.normal(0.0, settings.noise_sigma, size=(h, w)).astype(np.float32)
+        # background + sensor noise, made once (clipped at 0: the background is dark, not negative)
+        self._noise = [np.clip(gradient + rng.normal(0.0, settings.noise_sigma, size=(h, w)), 0, 255).astype(np.uint8)
                        for _ in range(n_noise_frames)]
 
     def _do_grab(self, timeout_s: float) -> tuple[np.ndarray, float]:
@@ -46,15 +52,25 @@ class SimTopCamera(Camera):
         if wait > 0:
             self.clock.sleep(wait)  # the camera's frame rate
         now = self.clock.now()
-        self._next_time = max(self._next_time, now) + self.frame_interval_s
+        # a fixed frame clock, as a free-running camera has; a frame that is
+        # late does not delay the ones after it unless a whole frame was missed
+        self._next_time += self.frame_interval_s
+        if self._next_time < now - self.frame_interval_s:
+            self._next_time = now + self.frame_interval_s
         x_um, y_um, angle_deg = self._stage()
         um_per_px = self._um_per_px()
         h, w = self.image_shape
         axis = self.axis_um or (w * um_per_px / 2, h * um_per_px / 2)
         view = scene_on_stage(self.scene, angle_deg=angle_deg, xy_um=(x_um, y_um), axis_um=axis)
-        radiance, _truth = draw_fibers(view, um_per_px=um_per_px, image_shape=self.image_shape)
+        project = None if self.geometry is None else self.geometry.project
+        radiance, _truth = draw_fibers(view, um_per_px=um_per_px, image_shape=self.image_shape, project=project,
+                                       segments_per_call=8, dtype=np.uint8)
+        scale = self.exposure_us / NOMINAL_EXPOSURE_US * 10 ** (self.gain_db / 20)
+        if scale != 1.0:
+            radiance = cv2.convertScaleAbs(radiance, alpha=scale)  # saturates at 255, as a sensor does
         if self.settings.psf_sigma_px > 0:
             radiance = cv2.GaussianBlur(radiance, (0, 0), self.settings.psf_sigma_px)
-        radiance *= self.exposure_us / NOMINAL_EXPOSURE_US * 10 ** (self.gain_db / 20)
-        radiance += self._noise[self._index % len(self._noise)]
-        return np.clip(radiance, 0, 255).astype(np.uint8), now
+        return cv2.add(radiance, self._noise[self._index % len(self._noise)]), now
+
+
+SimTopCamera = SimCamera  # Fibrobot I's single top view is a SimCamera without geometry

@@ -61,15 +61,28 @@ def draw_fibers(
     um_per_px: float,
     image_shape: tuple[int, int],
     origin_px: tuple[float, float] = (0.0, 0.0),
+    project=None,
+    segments_per_call: int = 1,
+    dtype=np.float32,
 ) -> tuple[np.ndarray, list[FiberTruth]]:
     """The scene's fibers as radiance (float32 grey levels, before blur and
-    noise), and each fiber's ground truth in the image."""
+    noise), and each fiber's ground truth in the image.
+
+    ``project`` maps (N, 3) µm to (N, 2) pixels (default: the orthographic top
+    view); ``um_per_px`` is the pixel size on the sample, for the widths.
+    ``segments_per_call`` > 1 draws that many segments at a time with one
+    brightness (live cameras: faster, the brightness a little coarser);
+    ``dtype`` uint8 for them too (grey levels rounded).
+    """
     h, w = image_shape
-    radiance = np.zeros((h, w), dtype=np.float32)
+    radiance = np.zeros((h, w), dtype=dtype)
     truths: list[FiberTruth] = []
     shift = 4  # sub-pixel bits for cv2 drawing
     for index, fiber in enumerate(scene.fibers):
-        uv = top_view_px(fiber.centerline_um, um_per_px, origin_px)
+        if project is None:
+            uv = top_view_px(fiber.centerline_um, um_per_px, origin_px)
+        else:
+            uv = project(fiber.centerline_um)
         thickness = max(1, int(round(fiber.width_um / um_per_px)))
         pad = thickness + 2
         u0 = max(0, int(np.floor(uv[:, 0].min())) - pad)
@@ -78,11 +91,19 @@ def draw_fibers(
         v1 = min(h, int(np.ceil(uv[:, 1].max())) + pad + 1)
         if u1 <= u0 or v1 <= v0:
             continue
-        canvas = np.zeros((v1 - v0, u1 - u0), dtype=np.float32)
-        fixed = np.round((uv - [u0, v0]) * (1 << shift)).astype(np.int64).tolist()
-        grey = (0.5 * (fiber.brightness[:-1] + fiber.brightness[1:])).tolist()
-        for i in range(len(fixed) - 1):
-            cv2.line(canvas, fixed[i], fixed[i + 1], grey[i], thickness, cv2.LINE_8, shift)
+        canvas = np.zeros((v1 - v0, u1 - u0), dtype=dtype)
+        if segments_per_call > 1:
+            fixed_a = np.round((uv - [u0, v0]) * (1 << shift)).astype(np.int32)
+            k = segments_per_call
+            for i in range(0, len(fixed_a) - 1, k):
+                piece = fixed_a[i:i + k + 1]
+                grey_i = float(np.mean(fiber.brightness[i:i + k + 1]))
+                cv2.polylines(canvas, [piece.reshape(-1, 1, 2)], False, grey_i, thickness, cv2.LINE_8, shift)
+        else:
+            fixed = np.round((uv - [u0, v0]) * (1 << shift)).astype(np.int64).tolist()
+            grey = (0.5 * (fiber.brightness[:-1] + fiber.brightness[1:])).tolist()
+            for i in range(len(fixed) - 1):
+                cv2.line(canvas, fixed[i], fixed[i + 1], grey[i], thickness, cv2.LINE_8, shift)
         mask = canvas > 0
         if not mask.any():
             continue
@@ -111,8 +132,14 @@ def render_top_view(
     settings: RenderSettings = DEFAULT_RENDER,
 ) -> tuple[np.ndarray, list[FiberTruth]]:
     """Return the camera frame (``image_shape``, uint8 or uint16) and per-fiber truth."""
-    h, w = image_shape
     radiance, truths = draw_fibers(scene, um_per_px=um_per_px, image_shape=image_shape, origin_px=origin_px)
+    return finish_frame(radiance, image_shape=image_shape, seed=seed, settings=settings), truths
+
+
+def finish_frame(radiance: np.ndarray, *, image_shape: tuple[int, int], seed: int,
+                 settings: RenderSettings) -> np.ndarray:
+    """Optics blur, background and sensor noise, quantisation."""
+    h, w = image_shape
     if settings.psf_sigma_px > 0:
         radiance = cv2.GaussianBlur(radiance, (0, 0), settings.psf_sigma_px)
     rng = np.random.default_rng(seed)
@@ -121,5 +148,5 @@ def render_top_view(
     radiance += gradient
     radiance += rng.normal(0.0, settings.noise_sigma, size=(h, w)).astype(np.float32)
     if settings.dtype == "uint16":
-        return np.clip(radiance * 257.0, 0, 65535).astype(np.uint16), truths
-    return np.clip(np.rint(radiance), 0, 255).astype(np.uint8), truths
+        return np.clip(radiance * 257.0, 0, 65535).astype(np.uint16)
+    return np.clip(np.rint(radiance), 0, 255).astype(np.uint8)

@@ -72,6 +72,7 @@ def random_fiber_scene(
     min_gap_um: float | None = None,
     sample_step_um: float = 4.0,
     max_tries: int = 200,
+    max_lift_um: float = 0.0,
 ) -> FiberScene:
     """Fibers placed at random in ``field_um`` (x from 0, y from 0).
 
@@ -108,7 +109,11 @@ def random_fiber_scene(
         phase = rng.uniform(0, 2 * np.pi)
         cycles = rng.uniform(0.5, 1.5)
         brightness = lo + (hi - lo) * (0.5 + 0.5 * np.sin(2 * np.pi * cycles * s / s[-1] + phase))
-        centerline = np.column_stack([xy, np.full(len(xy), width / 2)])
+        z = np.full(len(xy), width / 2)
+        if max_lift_um > 0:
+            hump = np.sin(np.pi * (s / s[-1]) * rng.uniform(0.5, 2.0) + rng.uniform(0, np.pi)) ** 2
+            z = z + rng.uniform(0.3, 1.0) * max_lift_um * hump
+        centerline = np.column_stack([xy, z])
         fibers.append(FiberModel(centerline_um=centerline, width_um=float(width), brightness=brightness))
         occupied.append(xy)
     return FiberScene(fibers=tuple(fibers), field_um=(float(fx), float(fy)))

@@ -81,3 +81,24 @@ def test_missing_genicam_support_is_reported_not_crashed():
     assert problem is not None and ("harvesters" in problem or ".cti" in problem)
     with pytest.raises(DeviceError):
         GenICamCamera("cam1", serial_number="123", cti_path="/nonexistent/VimbaGigETL.cti")
+
+
+def test_tilted_views_of_a_lifted_fiber_disagree_along_rows_by_its_height():
+    from fibrobot_core.sim.optics import fibrobot2_cameras
+    from fibrobot_core.sim.scene import FiberModel, FiberScene
+
+    x = np.linspace(-400.0, 400.0, 201)
+    flat = FiberModel(np.column_stack([x, np.full_like(x, -150.0), np.full_like(x, 15.0)]), 30.0, np.full(201, 150.0))
+    lifted = FiberModel(np.column_stack([x, np.full_like(x, 150.0), np.full_like(x, 115.0)]), 30.0, np.full(201, 150.0))
+    scene = FiberScene((flat, lifted), (1000.0, 1000.0))
+    west, east = fibrobot2_cameras(um_per_px=2.0, image_shape=(400, 600), seed=None)
+    rows = {}
+    for geometry in (west, east):
+        cam = SimTopCamera("c", scene, clock=VirtualClock(), um_per_px=2.0, geometry=geometry,
+                           image_shape=(400, 600), axis_um=(0.0, 0.0))
+        objs = sorted(analyze_image(cam.grab().image, um_per_px=2.0).objects, key=lambda o: o.bbox_px[1])
+        rows[geometry is west] = [np.mean(o.path_px[:, 0]) for o in objs]
+    shift_flat = rows[True][0] - rows[False][0]
+    shift_lifted = rows[True][1] - rows[False][1]
+    # 100 µm more height: 2 x sin 15 deg x 100 / 2 = 25.9 px more disparity between the views
+    assert abs(shift_flat - shift_lifted) == pytest.approx(2 * np.sin(np.radians(15)) * 100 / 2, abs=2.0)

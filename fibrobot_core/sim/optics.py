@@ -1,0 +1,87 @@
+"""Camera geometry of the simulated rig: pinhole cameras with 3x4 matrices.
+
+Fibrobot II's two cameras face each other across the sample, east and west,
+each image plane tilted 15 degrees from horizontal about the stage's Y axis
+(SPEC 1 and 8), at about 86 mm working distance, so the optics are nearly
+affine.  Small unknown misalignments make the true matrices differ from the
+nominal ones, which gives calibration something to find.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+WORKING_DISTANCE_UM = 86_000.0  # assumed (SPEC 8)
+
+
+def rotation(rx_deg: float = 0.0, ry_deg: float = 0.0, rz_deg: float = 0.0) -> np.ndarray:
+    """R = Rz Ry Rx (angles in degrees)."""
+    x, y, z = np.radians([rx_deg, ry_deg, rz_deg])
+    rx = np.array([[1, 0, 0], [0, np.cos(x), -np.sin(x)], [0, np.sin(x), np.cos(x)]])
+    ry = np.array([[np.cos(y), 0, np.sin(y)], [0, 1, 0], [-np.sin(y), 0, np.cos(y)]])
+    rz = np.array([[np.cos(z), -np.sin(z), 0], [np.sin(z), np.cos(z), 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+@dataclass(frozen=True)
+class PinholeCamera:
+    """``P = K [R | t]`` maps stage-frame µm (x east, y south, z up) to pixels
+    (u right, v down)."""
+
+    K: np.ndarray
+    R: np.ndarray
+    t: np.ndarray
+    image_shape: tuple[int, int]
+
+    @property
+    def P(self) -> np.ndarray:
+        return self.K @ np.hstack([self.R, self.t.reshape(3, 1)])
+
+    def project(self, points_um: np.ndarray) -> np.ndarray:
+        pts = np.asarray(points_um, dtype=np.float64)
+        if pts.shape[-1] == 2:
+            pts = np.column_stack([pts, np.zeros(len(pts))])
+        cam = pts @ self.R.T + self.t
+        uvw = cam @ self.K.T
+        return uvw[:, :2] / uvw[:, 2:3]
+
+    @property
+    def centre_um(self) -> np.ndarray:
+        return -self.R.T @ self.t
+
+
+def looking_down(*, um_per_px: float, image_shape: tuple[int, int], look_at_um: tuple[float, float, float],
+                 tilt_deg: float = 0.0, misalign_deg: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 distance_um: float = WORKING_DISTANCE_UM) -> PinholeCamera:
+    """A camera above ``look_at_um`` tilted by ``tilt_deg`` about the Y axis
+    (positive: it sits west and looks east), with ``um_per_px`` on the sample
+    at the look-at point."""
+    h, w = image_shape
+    f = distance_um / um_per_px
+    K = np.array([[f, 0.0, (w - 1) / 2], [0.0, f, (h - 1) / 2], [0.0, 0.0, 1.0]])
+    # looking straight down: camera x = stage x, camera y = stage y (image v down = south),
+    # camera z (optical axis) = -stage z
+    down = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])
+    R = rotation(*misalign_deg) @ rotation(ry_deg=-tilt_deg) @ down
+    target = np.asarray(look_at_um, dtype=np.float64)
+    centre = target - distance_um * (R.T @ np.array([0.0, 0.0, 1.0]))
+    t = -R @ centre
+    return PinholeCamera(K=K, R=R, t=t, image_shape=image_shape)
+
+
+def fibrobot2_cameras(*, um_per_px: float, image_shape: tuple[int, int] = (2056, 2452),
+                      look_at_um: tuple[float, float, float] = (0.0, 0.0, 0.0), seed: int | None = 0,
+                      misalign_deg: float = 1.0) -> tuple[PinholeCamera, PinholeCamera]:
+    """The two tilted views: camera 1 west (+15 deg), camera 2 east (-15 deg),
+    each with a small random misalignment (``seed`` None: none)."""
+    rng = np.random.default_rng(seed)
+
+    def jitter():
+        return (0.0, 0.0, 0.0) if seed is None else tuple(rng.normal(0.0, misalign_deg, 3))
+
+    return (looking_down(um_per_px=um_per_px, image_shape=image_shape, look_at_um=look_at_um, tilt_deg=15.0,
+                         misalign_deg=jitter()),
+            looking_down(um_per_px=um_per_px, image_shape=image_shape, look_at_um=look_at_um, tilt_deg=-15.0,
+                         misalign_deg=jitter()))
