@@ -19,6 +19,7 @@ from psygnal import Signal
 
 from fibrobot_core.errors import DeviceError, Disconnected, LimitError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus, RotaryAxis, SoftLimits
+from fibrobot_core.hardware.devices import Gripper, Light, XYStage
 from fibrobot_core.hardware.mcs import McsController
 from fibrobot_core.hardware.profile import KeepOut, RigProfile
 from fibrobot_core.hardware.transport import LineTransport
@@ -86,6 +87,13 @@ class Rig:
                 zones = tuple(k for k in profile.keep_out if k.manipulator == m)
                 self.manipulators[m] = Manipulator(m, self.axes[f"{m}.x"], self.axes[f"{m}.y"],
                                                    self.axes[f"{m}.z"], zones)
+        self.grippers = {m: Gripper(m, self.axes[f"gripper.{m}"]) for m in ("N", "S", "W")
+                         if f"gripper.{m}" in self.axes}
+        self.xy_stage = XYStage(self.axes["stage.x"], self.axes["stage.y"]) if {
+            "stage.x", "stage.y"} <= set(self.axes) else None
+        self.rotary = self.axes.get("rotary")
+        self.backlight = Light("backlight")
+        self.calibration_light = Light("calibration light")
         self._stop_lock = threading.Lock()
 
     @classmethod

@@ -6,7 +6,12 @@ finds it once ``fibrobot_core.sim`` is in ``serial.protocol_handler_packages``
 With ``baud=B`` the line behaves like an RS-232 link at B baud, 8N1 (10 bits
 a byte), in wall time: a command reaches the controller when its last byte
 has been sent, and the replies come back one after the other at the line's
-byte rate (full duplex, as a serial cable is)."""
+byte rate (full duplex, as a serial cable is).
+
+Faults can be set on the URL too (they apply to the simulator):
+``latency=S``, ``drop=P``, ``garble=P``, ``error=P`` (probabilities per
+command), ``disconnect_after=N``, ``seed=K``; e.g.
+``mcssim://u0?drop=0.05&garble=0.01``."""
 
 from __future__ import annotations
 
@@ -50,6 +55,21 @@ class Serial(SerialBase):
         self._dead = False
         query = urllib.parse.parse_qs(urllib.parse.urlsplit(self.portstr).query)
         self._byte_s = 10.0 / float(query["baud"][0]) if "baud" in query else 0.0
+        fault_keys = {"latency": "latency_s", "drop": "drop_reply", "garble": "garble", "error": "error_reply",
+                      "disconnect_after": "disconnect_after", "seed": "seed"}
+        unknown = set(query) - set(fault_keys) - {"baud"}
+        if unknown:
+            raise SerialException(f"unknown mcssim:// option {sorted(unknown)[0]!r}; known: baud, "
+                                  + ", ".join(fault_keys))
+        if set(query) & set(fault_keys):
+            from fibrobot_core.sim.mcs_simulator import Faults
+
+            kwargs = {}
+            for key, field_name in fault_keys.items():
+                if key in query:
+                    raw = query[key][0]
+                    kwargs[field_name] = int(raw) if field_name in ("disconnect_after", "seed") else float(raw)
+            self._sim.faults = Faults(**kwargs)
         self._out_free = 0.0  # when the host -> controller direction is free again
         self._in_free = 0.0  # ... and controller -> host
         self._arrivals: list[tuple[float, bytes]] = []  # replies in flight: (time fully received, bytes)

@@ -69,3 +69,42 @@ def test_malformed_profiles_name_the_field(patch, message):
     data.update(patch)
     with pytest.raises(ParameterError, match=message):
         profile_from_mapping(data)
+
+
+def test_grippers_stage_and_lights(rig):
+    g = rig.grippers["N"]
+    g.open_to_um(600).wait()
+    assert g.opening_um() == pytest.approx(600)
+    g.close().wait()
+    assert g.opening_um() == pytest.approx(0)
+    with pytest.raises(LimitError, match="outside the soft limits 0 .. 1000"):
+        g.open_to_um(1200)
+    with pytest.raises(LimitError, match="stage.y"):
+        rig.xy_stage.move_to_um((100.0, 99999.0))
+    for s in rig.xy_stage.move_to_um((1500.0, -700.0)):
+        s.wait()
+    assert rig.xy_stage.position_um() == pytest.approx((1500.0, -700.0))
+    rig.calibration_light.set_intensity_percent(80)
+    assert rig.calibration_light.on and not rig.backlight.on
+    with pytest.raises(LimitError, match="0 .. 100 %"):
+        rig.backlight.set_intensity_percent(150)
+
+
+def test_faults_set_on_the_simulator_url():
+    from fibrobot_core.errors import CommTimeout
+    from fibrobot_core.hardware.mcs import McsController
+    from fibrobot_core.hardware.transport import LineTransport
+    from fibrobot_core.sim.clock import VirtualClock
+    from fibrobot_core.sim.mcs_simulator import default_unit
+    from fibrobot_core.sim.protocol_mcssim import register, unregister
+
+    sim = default_unit(0, VirtualClock())
+    url = register("urlfaults", sim)
+    with pytest.raises(CommTimeout):
+        McsController(LineTransport(url + "?drop=1.0", timeout_s=0.01)).connect()
+    assert sim.faults.drop_reply == 1.0
+    from fibrobot_core.errors import Disconnected
+
+    with pytest.raises(Disconnected, match="unknown mcssim:// option 'dorp'"):
+        LineTransport(url + "?dorp=1", timeout_s=0.01)
+    unregister("urlfaults")
