@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 from fibrobot_core.hardware.cameras import Camera
+from fibrobot_core.sim.markers import JawMarker
 from fibrobot_core.sim.optics import PinholeCamera
 from fibrobot_core.sim.render import DEFAULT_RENDER, RenderSettings, draw_fibers
 from fibrobot_core.sim.scene import FiberScene
@@ -27,7 +28,8 @@ class SimCamera(Camera):
                  stage: Callable[[], tuple[float, float, float]] | None = None,
                  axis_um: tuple[float, float] | None = None, image_shape: tuple[int, int] = (2056, 2452),
                  settings: RenderSettings = DEFAULT_RENDER, frame_interval_s: float = 1 / 9, seed: int = 0,
-                 n_noise_frames: int = 4):
+                 n_noise_frames: int = 4, markers: Callable[[], list[JawMarker]] | None = None,
+                 calibration_light: Callable[[], bool] | None = None, backlight: Callable[[], bool] | None = None):
         super().__init__(name, exposure_us=NOMINAL_EXPOSURE_US)
         self.scene = scene
         self.clock = clock
@@ -39,6 +41,9 @@ class SimCamera(Camera):
         self.settings = settings
         self.frame_interval_s = frame_interval_s
         self.geometry = geometry
+        self._markers = markers or (lambda: [])
+        self._calibration_light = calibration_light or (lambda: False)
+        self._backlight = backlight or (lambda: True)
         self._next_time = clock.now()
         rng = np.random.default_rng(seed)
         lo, hi = settings.background
@@ -63,8 +68,15 @@ class SimCamera(Camera):
         axis = self.axis_um or (w * um_per_px / 2, h * um_per_px / 2)
         view = scene_on_stage(self.scene, angle_deg=angle_deg, xy_um=(x_um, y_um), axis_um=axis)
         project = None if self.geometry is None else self.geometry.project
-        radiance, _truth = draw_fibers(view, um_per_px=um_per_px, image_shape=self.image_shape, project=project,
-                                       segments_per_call=8, dtype=np.uint8)
+        if self._backlight():
+            radiance, _truth = draw_fibers(view, um_per_px=um_per_px, image_shape=self.image_shape, project=project,
+                                           segments_per_call=8, dtype=np.uint8)
+        else:
+            radiance = np.zeros(self.image_shape, dtype=np.uint8)
+        if self._calibration_light():
+            to_px = project or (lambda pts: np.asarray(pts)[:, :2] / um_per_px)
+            for marker in self._markers():
+                marker.draw(radiance, to_px, um_per_px)
         scale = self.exposure_us / NOMINAL_EXPOSURE_US * 10 ** (self.gain_db / 20)
         if scale != 1.0:
             radiance = cv2.convertScaleAbs(radiance, alpha=scale)  # saturates at 255, as a sensor does

@@ -102,3 +102,21 @@ def test_tilted_views_of_a_lifted_fiber_disagree_along_rows_by_its_height():
     shift_lifted = rows[True][1] - rows[False][1]
     # 100 µm more height: 2 x sin 15 deg x 100 / 2 = 25.9 px more disparity between the views
     assert abs(shift_flat - shift_lifted) == pytest.approx(2 * np.sin(np.radians(15)) * 100 / 2, abs=2.0)
+
+
+def test_gripper_markers_show_only_under_the_calibration_light():
+    from fibrobot_core.sim.markers import JawMarker
+
+    light = [False]
+    marker = JawMarker(origin_um=(900.0, 500.0, 0.0), heading_deg=20.0)
+    scene = random_fiber_scene(4, n_fibers=1, field_um=(400.0, 300.0), length_um=(100.0, 150.0))
+    cam = SimTopCamera("top", scene, clock=VirtualClock(), um_per_px=4.0, image_shape=(300, 400),
+                       markers=lambda: [marker], calibration_light=lambda: light[0])
+    dark = cam.grab().image
+    light[0] = True
+    lit = cam.grab().image
+    u, v = (marker.designated_um()[:2] / 4.0).round().astype(int)
+    face_u, face_v = (marker.face_um()[0, :2] / 4.0 + [8, 8]).round().astype(int)
+    assert dark[v, u] < 30 and dark[face_v, face_u] < 30  # invisible without the calibration light
+    assert lit[face_v, face_u] > 150 and lit[v, u] < 80  # bright jaw face, dark dot
+    assert len(marker.dots_um()) == 3 * 4 - 1  # the missing corner is the orientation mark
