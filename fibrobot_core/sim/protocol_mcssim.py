@@ -17,69 +17,44 @@ from __future__ import annotations
 
 import threading
 import time
-import urllib.parse
 
-from serial.serialutil import PortNotOpenError, SerialBase, SerialException
+from serial.serialutil import PortNotOpenError, SerialException
 
-_REGISTRY: dict[str, object] = {}
-_REGISTRY_LOCK = threading.Lock()
+from fibrobot_core.sim.inprocess_serial import InProcessSerial, Registry
 
-
-def register(name: str, simulator) -> str:
-    """Make ``simulator`` reachable as ``mcssim://name``; returns the URL."""
-    with _REGISTRY_LOCK:
-        _REGISTRY[name] = simulator
-    return f"mcssim://{name}"
+_REGISTRY = Registry("mcssim")
+register = _REGISTRY.register
+unregister = _REGISTRY.unregister
+FAULT_OPTIONS = {"latency": "latency_s", "drop": "drop_reply", "garble": "garble", "error": "error_reply",
+                 "disconnect_after": "disconnect_after", "seed": "seed"}
 
 
-def unregister(name: str) -> None:
-    with _REGISTRY_LOCK:
-        _REGISTRY.pop(name, None)
+class Serial(InProcessSerial):
+    """Written lines are handled at once; replies wait in an input buffer
+    (or, with a baud rate, arrive when the line has carried them)."""
 
+    registry = _REGISTRY
 
-class Serial(SerialBase):
-    """A serial port whose far end is a simulator: written lines are handled
-    at once, replies wait in an input buffer."""
-
-    def open(self):
-        if self._port is None:
-            raise SerialException("port must be configured before it can be used")
-        name = urllib.parse.urlsplit(self.portstr).netloc
-        with _REGISTRY_LOCK:
-            self._sim = _REGISTRY.get(name)
-        if self._sim is None:
-            raise SerialException(f"no simulator registered as {name!r}")
-        self._buffer = bytearray()
-        self._pending = bytearray()
+    def _setup(self, query):
         self._cv = threading.Condition()
         self._dead = False
-        query = urllib.parse.parse_qs(urllib.parse.urlsplit(self.portstr).query)
         self._byte_s = 10.0 / float(query["baud"][0]) if "baud" in query else 0.0
-        fault_keys = {"latency": "latency_s", "drop": "drop_reply", "garble": "garble", "error": "error_reply",
-                      "disconnect_after": "disconnect_after", "seed": "seed"}
-        unknown = set(query) - set(fault_keys) - {"baud"}
+        self._out_free = 0.0  # when the host -> controller direction is free again
+        self._in_free = 0.0  # ... and controller -> host
+        self._arrivals: list[tuple[float, bytes]] = []  # replies in flight: (time fully received, bytes)
+        unknown = set(query) - set(FAULT_OPTIONS) - {"baud"}
         if unknown:
             raise SerialException(f"unknown mcssim:// option {sorted(unknown)[0]!r}; known: baud, "
-                                  + ", ".join(fault_keys))
-        if set(query) & set(fault_keys):
+                                  + ", ".join(FAULT_OPTIONS))
+        if set(query) & set(FAULT_OPTIONS):
             from fibrobot_core.sim.mcs_simulator import Faults
 
             kwargs = {}
-            for key, field_name in fault_keys.items():
+            for key, field_name in FAULT_OPTIONS.items():
                 if key in query:
                     raw = query[key][0]
                     kwargs[field_name] = int(raw) if field_name in ("disconnect_after", "seed") else float(raw)
             self._sim.faults = Faults(**kwargs)
-        self._out_free = 0.0  # when the host -> controller direction is free again
-        self._in_free = 0.0  # ... and controller -> host
-        self._arrivals: list[tuple[float, bytes]] = []  # replies in flight: (time fully received, bytes)
-        self.is_open = True
-
-    def close(self):
-        self.is_open = False
-
-    def _reconfigure_port(self):
-        pass
 
     @property
     def in_waiting(self):
@@ -91,9 +66,6 @@ class Serial(SerialBase):
         with self._cv:
             self._deliver()
             self._buffer.clear()
-
-    def reset_output_buffer(self):
-        pass
 
     def write(self, data):
         from fibrobot_core.sim.mcs_simulator import SimDisconnected

@@ -3,42 +3,17 @@ Navitar controller registered with :func:`register`."""
 
 from __future__ import annotations
 
-import threading
-import urllib.parse
+from serial.serialutil import PortNotOpenError
 
-from serial.serialutil import PortNotOpenError, SerialBase, SerialException
+from fibrobot_core.sim.inprocess_serial import InProcessSerial, Registry
 
-_REGISTRY: dict[str, object] = {}
-_LOCK = threading.Lock()
-
-
-def register(name: str, simulator) -> str:
-    with _LOCK:
-        _REGISTRY[name] = simulator
-    return f"navsim://{name}"
+_REGISTRY = Registry("navsim")
+register = _REGISTRY.register
+unregister = _REGISTRY.unregister
 
 
-def unregister(name: str) -> None:
-    with _LOCK:
-        _REGISTRY.pop(name, None)
-
-
-class Serial(SerialBase):
-    def open(self):
-        name = urllib.parse.urlsplit(self.portstr).netloc
-        with _LOCK:
-            self._sim = _REGISTRY.get(name)
-        if self._sim is None:
-            raise SerialException(f"no Navitar simulator registered as {name!r}")
-        self._buffer = bytearray()
-        self._pending = bytearray()
-        self.is_open = True
-
-    def close(self):
-        self.is_open = False
-
-    def _reconfigure_port(self):
-        pass
+class Serial(InProcessSerial):
+    registry = _REGISTRY
 
     @property
     def in_waiting(self):
@@ -46,9 +21,6 @@ class Serial(SerialBase):
 
     def reset_input_buffer(self):
         self._buffer.clear()
-
-    def reset_output_buffer(self):
-        pass
 
     def write(self, data):
         if not self.is_open:
