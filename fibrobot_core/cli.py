@@ -4,6 +4,7 @@ Subcommands:
   analyze   2D analysis of image files -> JSON and overlay PNGs
   evaluate  compare wet-mode grasp choices with an operator's CSV
   params    print every parameter with its default, unit and range (TOML)
+  rig-check connect every device of a rig profile and print its state
   sim-serve serve a simulated SmarAct MCS controller unit over TCP (127.0.0.1)
 
 Exit status: 0 when every image was analysed, 2 when any input was bad (the
@@ -67,11 +68,44 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--params", metavar="P.toml", help="parameter file")
     ev.add_argument("--json", metavar="OUT", help="also write the figures as JSON here")
     sub.add_parser("params", help="print all parameters with defaults, units and ranges as TOML")
+    rc = sub.add_parser("rig-check", help="connect every device of a rig profile and print its state")
+    rc.add_argument("--rig", metavar="P.toml", help="rig profile (default: the simulated Fibrobot II)")
     ss = sub.add_parser("sim-serve", help="serve a simulated SmarAct MCS unit over TCP on 127.0.0.1")
     ss.add_argument("--port", type=int, required=True, help="TCP port (the real controller uses 5000)")
     ss.add_argument("--unit", type=int, default=0, choices=(0, 1),
                     help="controller unit of the default rig (0: manipulators N, S, W; 1: grippers and stages)")
     return parser
+
+
+def _rig_check(args: argparse.Namespace) -> int:
+    from fibrobot_core.hardware.profile import load_profile
+    from fibrobot_core.hardware.rig import Rig
+    from fibrobot_core.sim.clock import RealClock
+
+    try:
+        profile = load_profile(args.rig)
+        rig = Rig.open(profile, clock=RealClock())
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        print(f"rig: {profile.name}")
+        for spec in profile.controllers:
+            ctl = rig.controllers[spec.name]
+            unreferenced = [ch for ch, ok in ctl.referenced.items() if not ok]
+            print(f"  controller {spec.name} ({spec.url}): connected, {ctl.n_channels} channels"
+                  + (f", NOT REFERENCED: channels {unreferenced}" if unreferenced else ", all referenced"))
+        positions = rig.positions()
+        for spec in profile.axes:
+            unit = "deg" if spec.kind == "rotary" else "µm"
+            lo, hi = spec.limits
+            print(f"  {spec.name:<10} {positions[spec.name]:12.3f} {unit:<3}  limits {lo:g} .. {hi:g}")
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    finally:
+        rig.close()
+    return 0
 
 
 def _sim_serve(args: argparse.Namespace) -> int:
@@ -264,6 +298,8 @@ def main(argv: list[str] | None = None) -> int:
         return _analyze(args)
     if args.command == "evaluate":
         return _evaluate(args)
+    if args.command == "rig-check":
+        return _rig_check(args)
     if args.command == "sim-serve":
         return _sim_serve(args)
     if args.command == "params":

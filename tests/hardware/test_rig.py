@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from fibrobot_core.errors import LimitError, ParameterError
@@ -108,3 +110,19 @@ def test_faults_set_on_the_simulator_url():
     with pytest.raises(Disconnected, match="unknown mcssim:// option 'dorp'"):
         LineTransport(url + "?dorp=1", timeout_s=0.01)
     unregister("urlfaults")
+
+
+def test_rig_check_command_reports_every_axis(capsys, tmp_path):
+    from fibrobot_core.cli import main
+
+    assert main(["rig-check"]) == 0
+    out = capsys.readouterr().out
+    assert "rig: Fibrobot II (simulated)" in out and "all referenced" in out
+    assert out.count(" µm ") + out.count(" deg ") >= 15
+    root = Path(__file__).resolve().parents[2]
+    assert main(["rig-check", "--rig", str(root / "resources" / "rigs" / "fibrobot1_sim.toml")]) == 0
+    assert "Fibrobot I (simulated)" in capsys.readouterr().out
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\n[[controllers]]\nname = "c"\nurl = "socket://127.0.0.1:1"\n')
+    assert main(["rig-check", "--rig", str(bad)]) == 2
+    assert "cannot open socket://127.0.0.1:1" in capsys.readouterr().err
