@@ -42,10 +42,6 @@ from fibrobot_core.grasp.rules import RuleResult, first_failed
 
 MAX_CANDIDATES = 400
 
-RULE_NAMES = (
-    "class", "border", "length", "ending_e1", "ending_e2", "middle_length", "straightness", "fold", "clearance",
-)
-
 
 @dataclass
 class WetGraspDecision:

@@ -122,11 +122,9 @@ class McsController:
         """Never retried: a lost acknowledgement must not move the stage twice."""
         if self.is_rotary(channel):
             rev, angle = divmod(int(delta), 360_000_000)
-            line = self.transport.query(format_command("MAR", channel, angle, rev, hold_ms))
-            proto.check_ack(line, "MAR", channel)
+            self._command("MAR", channel, channel, angle, rev, hold_ms, retry=False)
         else:
-            line = self.transport.query(format_command("MPR", channel, int(delta), hold_ms))
-            proto.check_ack(line, "MPR", channel)
+            self._command("MPR", channel, channel, int(delta), hold_ms, retry=False)
 
     def stop(self, channel: int) -> None:
         cmd = format_command("S", channel)
@@ -177,6 +175,9 @@ class McsController:
         cmd = format_command(name, *params)
         return self._retrying(lambda: proto.parse_query(self.transport.query(cmd), name, channel))
 
-    def _command(self, name: str, channel: int | None, *params: int) -> None:
+    def _command(self, name: str, channel: int | None, *params: int, retry: bool = True) -> None:
         cmd = format_command(name, *params)
+        if not retry:
+            proto.check_ack(self.transport.query(cmd), name, channel)
+            return
         self._retrying(lambda: proto.check_ack(self.transport.query(cmd), name, channel))

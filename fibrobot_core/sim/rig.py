@@ -69,8 +69,9 @@ class SimulatedRig:
         self.rig.backlight.set_intensity_percent(100.0)
 
     def _stage_pose(self) -> tuple[float, float, float]:
-        pos = self.rig.positions()
-        return (pos.get("stage.x", 0.0), pos.get("stage.y", 0.0), pos.get("rotary", 0.0))
+        """Where the sample stage is: read per frame, so only its three axes."""
+        axes = self.rig.axes
+        return tuple(axes[name].position() if name in axes else 0.0 for name in ("stage.x", "stage.y", "rotary"))
 
     def designated_dot_um(self, manipulator: str) -> np.ndarray:
         """Where the designated marker dot is now, in the stage frame (the truth)."""
