@@ -22,6 +22,15 @@ from fibrobot_core.sim.mcs_simulator import default_unit
 from fibrobot_core.sim.tcp_server import McsTcpServer
 
 
+def poll_rate_hz(controllers: list[McsController], channels: list[list[int]], rounds: int) -> float:
+    """Full polls of every channel of every controller per second."""
+    t0 = time.perf_counter()
+    for _ in range(rounds):
+        for ctl, chs in zip(controllers, channels):
+            ctl.poll(chs)
+    return rounds / (time.perf_counter() - t0)
+
+
 def main() -> None:
     servers, controllers = [], []
     for unit in (0, 1):
@@ -33,15 +42,8 @@ def main() -> None:
         controllers.append(ctl)
     channels = [list(range(c.n_channels)) for c in controllers]
     n = sum(len(c) for c in channels)
-    for _ in range(20):
-        for ctl, chs in zip(controllers, channels):
-            ctl.poll(chs)
-    rounds = 300
-    t0 = time.perf_counter()
-    for _ in range(rounds):
-        for ctl, chs in zip(controllers, channels):
-            ctl.poll(chs)
-    rate = rounds / (time.perf_counter() - t0)
+    poll_rate_hz(controllers, channels, 20)  # warm up
+    rate = poll_rate_hz(controllers, channels, 300)
     print(f"poll of status + position of all {n} channels over TCP loopback: {rate:.0f} Hz (target >= 50 Hz)")
 
     ctl, sim = controllers[0], servers[0].simulator
@@ -96,12 +98,7 @@ def serial_line(baud: int) -> None:
         controllers[sims.index(sim)].poll(channels[sims.index(sim)])
         exchange = sim.log[mark:]
         ideal_s += (len(exchange[0][0]) + sum(len(r or b"") for _c, r in exchange)) * 10.0 / baud
-    rounds = 40
-    t0 = time.perf_counter()
-    for _ in range(rounds):
-        for ctl, chs in zip(controllers, channels):
-            ctl.poll(chs)
-    rate = rounds / (time.perf_counter() - t0)
+    rate = poll_rate_hz(controllers, channels, 40)
     allowed = 1.0 / ideal_s
     print(f"poll of all 15 channels over simulated {baud}-baud serial lines: {rate:.1f} Hz; the byte rate "
           f"allows {allowed:.1f} Hz: {100 * rate / allowed:.0f}% of it (target: within 20%)")

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
-
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -15,23 +13,14 @@ from fibrobot_core.hardware.mcs import McsController
 from fibrobot_core.hardware.transport import LineTransport
 from fibrobot_core.sim.clock import VirtualClock
 from fibrobot_core.sim.mcs_simulator import Faults, default_unit
-from fibrobot_core.sim.protocol_mcssim import register, unregister
 from fibrobot_core.sim.tcp_server import McsTcpServer
-
-_names = itertools.count()
+from tests.hardware.conftest import simulated_unit
 
 
 @pytest.fixture
 def rig():
-    clock = VirtualClock()
-    sim = default_unit(0, clock)
-    name = f"unit{next(_names)}"
-    transport = LineTransport(register(name, sim), timeout_s=0.05)
-    ctl = McsController(transport)
-    ctl.connect()
-    yield clock, sim, ctl
-    transport.close()
-    unregister(name)
+    with simulated_unit(0) as unit:
+        yield unit
 
 
 def transcript(sim):
@@ -89,11 +78,11 @@ def test_protocol_parsing_by_the_command_sent():
 
 
 def test_garbled_and_dropped_replies_are_retried_then_reported():
-    clock = VirtualClock()
-    sim = default_unit(0, clock)
-    url = register("faulty", sim)
-    ctl = McsController(LineTransport(url, timeout_s=0.02))
-    ctl.connect()
+    with simulated_unit(0, timeout_s=0.02) as (_clock, sim, ctl):
+        _garbled_and_dropped(sim, ctl)
+
+
+def _garbled_and_dropped(sim, ctl):
     sim.faults = Faults(garble=1.0)
     with pytest.raises(ProtocolError):
         ctl.position(0)
@@ -106,7 +95,6 @@ def test_garbled_and_dropped_replies_are_retried_then_reported():
     with pytest.raises(CommTimeout):
         ctl.move_relative(0, 1000)
     assert len(sim.received) == n_before + 1  # a relative move is never retried
-    unregister("faulty")
 
 
 def test_disconnect_is_reported(rig):
@@ -147,14 +135,10 @@ def test_axis_units_limits_and_status(rig):
 
 
 def test_rotary_axis_in_degrees():
-    clock = VirtualClock()
-    sim = default_unit(1, clock)
-    ctl = McsController(LineTransport(register("rot", sim), timeout_s=0.05))
-    ctl.connect()
-    stage = RotaryAxis("rotary", ctl, 5, SoftLimits(-180, 180), clock=clock, speed=30)
-    assert stage.move_to_deg(-37.25).wait() == pytest.approx(-37.25)
-    assert any(c.startswith(b":MAA5,322750000,-1,") for c in sim.received)
-    unregister("rot")
+    with simulated_unit(1) as (clock, sim, ctl):
+        stage = RotaryAxis("rotary", ctl, 5, SoftLimits(-180, 180), clock=clock, speed=30)
+        assert stage.move_to_deg(-37.25).wait() == pytest.approx(-37.25)
+        assert any(c.startswith(b":MAA5,322750000,-1,") for c in sim.received)
 
 
 @settings(max_examples=60, deadline=None)
@@ -162,11 +146,11 @@ def test_rotary_axis_in_degrees():
                           st.one_of(st.floats(-1e5, 1e5), st.sampled_from([float("nan"), float("inf")]))),
                 max_size=12))
 def test_no_call_sequence_sends_a_target_outside_the_soft_limits(moves):
-    clock = VirtualClock()
-    sim = default_unit(0, clock)
-    name = f"prop{next(_names)}"
-    ctl = McsController(LineTransport(register(name, sim), timeout_s=0.05))
-    ctl.connect()
+    with simulated_unit(0) as (clock, sim, ctl):
+        _run_moves(moves, clock, sim, ctl)
+
+
+def _run_moves(moves, clock, sim, ctl):
     axis = LinearAxis("S.y", ctl, 4, SoftLimits(-2000, 2000), clock=clock)
     for kind, value in moves:
         try:
@@ -178,7 +162,6 @@ def test_no_call_sequence_sends_a_target_outside_the_soft_limits(moves):
             target_nm = int(cmd.split(b",")[1])
             assert -2_000_000 <= target_nm <= 2_000_000
         assert not cmd.startswith(b":MPR")
-    unregister(name)
 
 
 def test_driver_over_tcp_loopback():
@@ -265,11 +248,9 @@ def test_stop_all_jumps_ahead_of_a_busy_poll_loop():
 def test_simulated_serial_line_takes_the_time_its_bytes_need():
     import time
 
-    sim = default_unit(0, VirtualClock())
-    ctl = McsController(LineTransport(register("slow", sim) + "?baud=9600", timeout_s=1.0))
-    t0 = time.monotonic()
-    ctl.connect()  # 20 exchanges of about 10 bytes each way
-    elapsed = time.monotonic() - t0
-    n_bytes = sum(len(c) + len(r) for c, r in sim.log)
-    assert elapsed >= 0.9 * n_bytes * 10 / 9600 / 2  # full duplex: at least half the bytes' line time
-    unregister("slow")
+    with simulated_unit(0, timeout_s=1.0, options="?baud=9600", connect=False) as (_clock, sim, ctl):
+        t0 = time.monotonic()
+        ctl.connect()  # 20 exchanges of about 10 bytes each way
+        elapsed = time.monotonic() - t0
+        n_bytes = sum(len(c) + len(r) for c, r in sim.log)
+        assert elapsed >= 0.9 * n_bytes * 10 / 9600 / 2  # full duplex: at least half the bytes' line time

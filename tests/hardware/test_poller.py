@@ -5,12 +5,9 @@ from __future__ import annotations
 import threading
 import time
 
-from fibrobot_core.hardware.mcs import McsController
 from fibrobot_core.hardware.poller import ControllerWorker
-from fibrobot_core.hardware.transport import LineTransport
-from fibrobot_core.sim.clock import VirtualClock
-from fibrobot_core.sim.mcs_simulator import Faults, default_unit
-from fibrobot_core.sim.protocol_mcssim import register, unregister
+from fibrobot_core.sim.mcs_simulator import Faults
+from tests.hardware.conftest import simulated_unit
 
 
 def wait_for(predicate, seconds=5.0):
@@ -23,11 +20,11 @@ def wait_for(predicate, seconds=5.0):
 
 
 def test_worker_polls_survives_a_disconnect_and_reports_a_power_cycle():
-    clock = VirtualClock()
-    sim = default_unit(0, clock)
-    url = register("poller", sim)
-    ctl = McsController(LineTransport(url, timeout_s=0.05))
-    ctl.connect()
+    with simulated_unit(0) as (_clock, sim, ctl):
+        _poll_through_faults(sim, ctl)
+
+
+def _poll_through_faults(sim, ctl):
     worker = ControllerWorker("mcs0", ctl, moving_interval_s=0.005, idle_interval_s=0.005, backoff_s=(0.01, 0.05))
     snapshots, links, errors = [], [], []
     lock = threading.Lock()
@@ -51,5 +48,3 @@ def test_worker_polls_survives_a_disconnect_and_reports_a_power_cycle():
         assert wait_for(lambda: len(snapshots) > n + 2)  # polling again
     finally:
         worker.stop()
-        ctl.transport.close()
-        unregister("poller")

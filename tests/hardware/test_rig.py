@@ -93,23 +93,16 @@ def test_grippers_stage_and_lights(rig):
 
 
 def test_faults_set_on_the_simulator_url():
-    from fibrobot_core.errors import CommTimeout
-    from fibrobot_core.hardware.mcs import McsController
+    from fibrobot_core.errors import CommTimeout, Disconnected
     from fibrobot_core.hardware.transport import LineTransport
-    from fibrobot_core.sim.clock import VirtualClock
-    from fibrobot_core.sim.mcs_simulator import default_unit
-    from fibrobot_core.sim.protocol_mcssim import register, unregister
+    from tests.hardware.conftest import simulated_unit
 
-    sim = default_unit(0, VirtualClock())
-    url = register("urlfaults", sim)
-    with pytest.raises(CommTimeout):
-        McsController(LineTransport(url + "?drop=1.0", timeout_s=0.01)).connect()
-    assert sim.faults.drop_reply == 1.0
-    from fibrobot_core.errors import Disconnected
-
-    with pytest.raises(Disconnected, match="unknown mcssim:// option 'dorp'"):
-        LineTransport(url + "?dorp=1", timeout_s=0.01)
-    unregister("urlfaults")
+    with simulated_unit(0, timeout_s=0.01, options="?drop=1.0", connect=False) as (_clock, sim, ctl):
+        with pytest.raises(CommTimeout):
+            ctl.connect()
+        assert sim.faults.drop_reply == 1.0
+        with pytest.raises(Disconnected, match="unknown mcssim:// option 'dorp'"):
+            LineTransport(ctl.transport.url.replace("?drop=1.0", "?dorp=1"), timeout_s=0.01)
 
 
 def test_rig_check_command_reports_every_axis(capsys, tmp_path):
