@@ -6,6 +6,7 @@ Subcommands:
   params    print every parameter with its default, unit and range (TOML)
   rig-check connect every device of a rig profile and print its state
   sim-serve serve a simulated SmarAct MCS controller unit over TCP (127.0.0.1)
+  sim-scene render a generated scene on the simulated rig: views + ground truth
 
 Exit status: 0 when every image was analysed, 2 when any input was bad (the
 good ones are still analysed and written).
@@ -19,7 +20,8 @@ import sys
 from pathlib import Path
 
 from fibrobot_core import __version__
-from fibrobot_core.errors import FibrobotError
+from fibrobot_core.errors import FibrobotError, ParameterError
+from fibrobot_core.files import write_text_atomically
 from fibrobot_core.modes import MODES
 
 EXIT_BAD_INPUT = 2
@@ -69,7 +71,14 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", metavar="OUT", help="also write the figures as JSON here")
     sub.add_parser("params", help="print all parameters with defaults, units and ranges as TOML")
     rc = sub.add_parser("rig-check", help="connect every device of a rig profile and print its state")
-    rc.add_argument("--rig", metavar="P.toml", help="rig profile (default: the simulated Fibrobot II)")
+    add_rig_arguments(rc)
+    sc = sub.add_parser("sim-scene", help="render a generated scene on the simulated rig: each camera's view "
+                                          "(PNG) and the ground truth (truth.json)")
+    sc.add_argument("--out", required=True, metavar="DIR", help="folder for view1.png, view2.png, truth.json")
+    sc.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    sc.add_argument("--zoom", type=_positive_float, default=2.0, help="optics zoom factor (default 2)")
+    sc.add_argument("--rig", metavar="P.toml", help="simulated rig profile (default: Fibrobot II; "
+                                                    "Fibrobot I's gives one top view of wet fibers)")
     ss = sub.add_parser("sim-serve", help="serve a simulated SmarAct MCS unit over TCP on 127.0.0.1")
     ss.add_argument("--port", type=int, required=True, help="TCP port (the real controller uses 5000)")
     ss.add_argument("--unit", type=int, default=0, choices=(0, 1),
@@ -77,19 +86,45 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _rig_check(args: argparse.Namespace) -> int:
-    from fibrobot_core.hardware.profile import load_profile
-    from fibrobot_core.hardware.rig import Rig
-    from fibrobot_core.sim.clock import RealClock
+def add_rig_arguments(parser: argparse.ArgumentParser, *, sim_flag_required: bool = False) -> None:
+    """``--rig``, ``--sim``, ``--realtime``: every command that touches hardware has them."""
+    parser.add_argument("--rig", metavar="P.toml", help="rig profile (default: the simulated Fibrobot II)")
+    parser.add_argument("--sim", action="store_true",
+                        help="run on the simulated rig" + (" (required unless --rig names real hardware)"
+                                                          if sim_flag_required else ""))
+    parser.add_argument("--realtime", action="store_true",
+                        help="with --sim: simulated motion takes real time (default: a virtual clock, so it "
+                             "costs no wall time)")
+    parser.set_defaults(sim_flag_required=sim_flag_required)
 
+
+def open_bench_from_args(args: argparse.Namespace, **setup):
+    """The bench the arguments ask for; :class:`FibrobotError` with the reason when it cannot be."""
+    from fibrobot_core.hardware.bench import open_bench
+    from fibrobot_core.hardware.profile import load_profile
+
+    profile = load_profile(args.rig)
+    if args.sim and not profile.simulated:
+        raise ParameterError(f"--sim needs a simulated rig profile; {profile.source} has real devices "
+                             "(leave out --sim to use them)")
+    if profile.simulated and not args.sim and args.sim_flag_required:
+        raise ParameterError(f"rig profile {profile.source} is simulated: add --sim, or give a real rig's "
+                             "profile with --rig")
+    if args.realtime and not profile.simulated:
+        raise ParameterError("--realtime applies to the simulated rig only (real hardware always runs in real time)")
+    return open_bench(profile, realtime=args.realtime, **setup)
+
+
+def _rig_check(args: argparse.Namespace) -> int:
     try:
-        profile = load_profile(args.rig)
-        rig = Rig.open(profile, clock=RealClock())
+        bench = open_bench_from_args(args)
     except FibrobotError as exc:
         print(f"fibrobot: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    rig, profile = bench.rig, bench.profile
     try:
-        print(f"rig: {profile.name}")
+        clock = "virtual" if bench.virtual_time else "real"
+        print(f"rig: {profile.name} (" + (f"simulated, {clock} clock" if bench.simulated else "real hardware") + ")")
         for spec in profile.controllers:
             ctl = rig.controllers[spec.name]
             unreferenced = [ch for ch, ok in ctl.referenced.items() if not ok]
@@ -100,11 +135,41 @@ def _rig_check(args: argparse.Namespace) -> int:
             unit = "deg" if spec.kind == "rotary" else "µm"
             lo, hi = spec.limits
             print(f"  {spec.name:<10} {positions[spec.name]:12.3f} {unit:<3}  limits {lo:g} .. {hi:g}")
+        if rig.optics is not None:
+            print(f"  optics ({profile.optics.url}): zoom {rig.optics.zoom():.2f}X, "
+                  f"{rig.optics.um_per_px():.3f} µm/px, focus at {rig.optics.focus_steps()} steps")
+        for cam in bench.cameras:
+            frame = cam.grab()
+            h, w = frame.image.shape
+            print(f"  camera {cam.name!r}: {w} x {h} px, {frame.image.dtype}, grabbed one frame")
     except FibrobotError as exc:
         print(f"fibrobot: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     finally:
-        rig.close()
+        bench.close()
+    return 0
+
+
+def _sim_scene(args: argparse.Namespace) -> int:
+    from fibrobot_core.hardware.bench import open_bench
+    from fibrobot_core.hardware.profile import load_profile
+    from fibrobot_core.sim.export import export_views
+
+    try:
+        profile = load_profile(args.rig)
+        if not profile.simulated:
+            raise ParameterError(f"sim-scene needs a simulated rig profile; {profile.source} has real devices")
+        bench = open_bench(profile, zoom=args.zoom, seed=args.seed)
+        try:
+            doc = export_views(bench.simulation, args.out, about={"seed": args.seed})
+        finally:
+            bench.close()
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    views = ", ".join(v["image"] for v in doc["capture"]["views"])
+    print(f"{len(doc['fibers'])} fibers, {len(doc['bonds'])} bonds, {len(doc['debris'])} debris particles at "
+          f"{doc['capture']['zoom']:.2f}X ({doc['capture']['um_per_px']:.3f} µm/px): {views}, truth.json in {args.out}")
     return 0
 
 
@@ -189,7 +254,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.json:
         document = {"schema_version": 1, "tolerance_um": args.tolerance_um, "total": summary, "images": per_image}
         try:
-            _write_atomically(Path(args.json), json.dumps(document, indent=1))
+            write_text_atomically(Path(args.json), json.dumps(document, indent=1))
         except OSError as exc:
             print(f"fibrobot: error: cannot write {args.json}: {exc.strerror or exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
@@ -243,7 +308,7 @@ def _analyze(args: argparse.Namespace) -> int:
     text = json.dumps(document, indent=1, ensure_ascii=False, allow_nan=False)
     if args.json:
         try:
-            _write_atomically(Path(args.json), text)
+            write_text_atomically(Path(args.json), text)
         except OSError as exc:
             print(f"fibrobot: error: cannot write {args.json}: {exc.strerror or exc}; "
                   "the results follow on standard output", file=sys.stderr)
@@ -277,21 +342,17 @@ def _unique_overlay_name(image: Path, used: set[str]) -> str:
     return name
 
 
-def _write_atomically(out: Path, text: str) -> None:
-    """Write via a temporary file beside ``out``, so a reader never sees half a file."""
-    if out.is_dir() or out.name in ("", ".", ".."):
-        raise IsADirectoryError(21, "is a folder; give a file name", str(out))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.parent / (out.name + ".tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _run(argv)
+    except BrokenPipeError:  # the output went to `head` or a closed pipe: not an error of ours
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+
+
+def _run(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command == "analyze":
@@ -302,6 +363,8 @@ def main(argv: list[str] | None = None) -> int:
         return _rig_check(args)
     if args.command == "sim-serve":
         return _sim_serve(args)
+    if args.command == "sim-scene":
+        return _sim_scene(args)
     if args.command == "params":
         return _print_params()
     parser.print_help()

@@ -112,11 +112,17 @@ class _McsAxis:
     def stop(self) -> None:
         self.controller.stop(self.channel)
 
-    def move_to(self, target: float) -> MoveStatus:
+    def apply_speed(self) -> None:
+        """Send the axis's closed-loop speed to the controller (it forgets it
+        at power-up); the move timeouts assume this speed."""
+        self.controller.set_speed(self.channel, round(self.speed * self.scale))
+
+    def move_to(self, target: float, *, current: float | None = None) -> MoveStatus:
+        """``current``: the position just read, if the caller has it (saves a query)."""
         self.limits.check(self.name, target, self.unit)
         if not self.controller.is_referenced(self.channel):
             raise NotReferenced(f"{self.name}: position unknown (power cycled?): find the reference mark first")
-        distance = abs(target - self.position())
+        distance = abs(target - (self.position() if current is None else current))
         self.controller.move_absolute(self.channel, round(self.direction * target * self.scale))
         return MoveStatus(self, target, distance / self.speed + self.margin)
 
@@ -124,7 +130,8 @@ class _McsAxis:
         """A jog: an absolute move to the current position + delta, limit-checked."""
         if not math.isfinite(delta):
             raise LimitError(f"{self.name}: step {delta!r} {self.unit} is not a finite number")
-        return self.move_to(self.position() + delta)
+        current = self.position()
+        return self.move_to(current + delta, current=current)
 
 
 class LinearAxis(_McsAxis):

@@ -55,11 +55,71 @@ class KeepOut:
 
 
 @dataclass(frozen=True)
+class CameraSpec:
+    """One camera: ``source`` "sim" (the simulated rig's), "genicam" (by
+    ``serial``) or "replay" (``path``: an image folder or a video file)."""
+
+    name: str
+    source: str = "sim"
+    serial: str = ""
+    path: str = ""
+    cti: str = ""  # GenTL producer (.cti) for genicam; default: $GENICAM_GENTL64_PATH's first .cti
+
+
+@dataclass(frozen=True)
+class OpticsSpec:
+    """The Navitar zoom and focus controller (``url``: a serial port or "sim")."""
+
+    url: str = "sim"
+    zoom_motor: int = 1
+    zoom_steps: tuple[int, ...] = (0, 2000, 5000, 9000, 14000, 20000, 26000)  # assumed nominal table
+    zoom_factors: tuple[float, ...] = (0.58, 0.8, 1.2, 2.0, 3.3, 5.0, 7.0)
+
+
+@dataclass(frozen=True)
+class GripperSpec:
+    model: str = "SG-1730-M"
+    jaw_thickness_um: float = 250.0  # the jaws' extent along the fiber when grasping
+    tip_width_um: float = 250.0
+    max_opening_um: float = 1000.0
+
+
+@dataclass(frozen=True)
+class MarkerSpec:
+    """The dot grid on each jaw (SPEC 5): one corner dot missing as the orientation mark."""
+
+    rows: int = 3
+    cols: int = 4
+    pitch_um: float = 250.0
+    dot_diameter_um: float = 75.0
+
+
+LAYOUTS = ("stereo", "top")
+
+
+@dataclass(frozen=True)
 class RigProfile:
     name: str
     controllers: tuple[ControllerSpec, ...]
     axes: tuple[AxisSpec, ...]
     keep_out: tuple[KeepOut, ...] = field(default=())
+    layout: str = "stereo"  # "stereo": Fibrobot II's two tilted cameras; "top": Fibrobot I's one top camera
+    cameras: tuple[CameraSpec, ...] = (CameraSpec("camera 1"), CameraSpec("camera 2"))
+    optics: OpticsSpec | None = OpticsSpec()
+    gripper: GripperSpec = GripperSpec()
+    marker: MarkerSpec = MarkerSpec()
+    source: str = "built-in"  # where the profile was read from
+
+    @property
+    def simulated(self) -> bool:
+        """Every device of the profile is the built-in simulator's."""
+        return (all(c.url == "sim" for c in self.controllers) and all(c.source == "sim" for c in self.cameras)
+                and (self.optics is None or self.optics.url == "sim"))
+
+    @property
+    def partly_simulated(self) -> bool:
+        return (any(c.url == "sim" for c in self.controllers) or any(c.source == "sim" for c in self.cameras)
+                or (self.optics is not None and self.optics.url == "sim"))
 
     def axis(self, name: str) -> AxisSpec:
         for a in self.axes:
@@ -87,8 +147,68 @@ def _pair(value: Any, where: str) -> tuple[float, float]:
     return lo, hi
 
 
+def _number(table: dict, key: str, where: str, default: float, *, low: float = 0.0) -> float:
+    value = table.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= low:
+        raise ParameterError(f"{where}.{key} = {value!r}: expected a number above {low:g}")
+    return float(value)
+
+
+def _only(table: Any, known: set[str], where: str) -> dict:
+    if not isinstance(table, dict):
+        raise ParameterError(f"{where} must be a table")
+    unknown = sorted(set(table) - known)
+    if unknown:
+        raise ParameterError(f"{where}: unknown key {unknown[0]!r}; known: {', '.join(sorted(known))}")
+    return table
+
+
+def _cameras(data: dict, layout: str, source: str) -> tuple[CameraSpec, ...]:
+    default = [{"name": "camera 1"}] if layout == "top" else [{"name": "camera 1"}, {"name": "camera 2"}]
+    entries = data.get("cameras", default)
+    if not isinstance(entries, list):
+        raise ParameterError(f"{source}: cameras must be a list of [[cameras]] tables")
+    cams = []
+    for i, c in enumerate(entries):
+        where = f"{source}: cameras[{i}]"
+        c = _only(c, {"name", "source", "serial", "path", "cti"}, where)
+        cam = CameraSpec(name=_need(c, "name", where, str), source=str(c.get("source", "sim")),
+                         serial=str(c.get("serial", "")), path=str(c.get("path", "")), cti=str(c.get("cti", "")))
+        if cam.source not in ("sim", "genicam", "replay"):
+            raise ParameterError(f"{where}.source = {cam.source!r}: allowed sim, genicam, replay")
+        if cam.source == "genicam" and not cam.serial:
+            raise ParameterError(f"{where}: a genicam camera needs its serial number (serial = \"...\")")
+        if cam.source == "replay" and not cam.path:
+            raise ParameterError(f"{where}: a replay camera needs path = an image folder or video file")
+        cams.append(cam)
+    wanted = 1 if layout == "top" else 2
+    if len(cams) != wanted:
+        raise ParameterError(f"{source}: layout {layout!r} needs {wanted} camera(s), the profile has {len(cams)}")
+    return tuple(cams)
+
+
+def _optics(data: dict, source: str) -> OpticsSpec | None:
+    if "optics" not in data:
+        return OpticsSpec()
+    o = _only(data["optics"], {"url", "zoom_motor", "zoom_steps", "zoom_factors", "enabled"}, f"{source}: optics")
+    where = f"{source}: optics"
+    if o.get("enabled", True) is False:
+        return None
+    spec = OpticsSpec(url=str(o.get("url", "sim")), zoom_motor=int(o.get("zoom_motor", 1)),
+                      zoom_steps=tuple(o.get("zoom_steps", OpticsSpec.zoom_steps)),
+                      zoom_factors=tuple(o.get("zoom_factors", OpticsSpec.zoom_factors)))
+    if spec.zoom_motor not in (1, 2):
+        raise ParameterError(f"{where}.zoom_motor = {spec.zoom_motor}: must be 1 or 2")
+    steps, factors = spec.zoom_steps, spec.zoom_factors
+    if len(steps) != len(factors) or len(steps) < 2:
+        raise ParameterError(f"{where}: zoom_steps and zoom_factors need the same length, at least 2")
+    if any(b <= a for a, b in zip(steps, steps[1:])) or any(b <= a for a, b in zip(factors, factors[1:])):
+        raise ParameterError(f"{where}: zoom_steps and zoom_factors must both increase")
+    return spec
+
+
 def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
-    known = {"name", "controllers", "axes", "keep_out"}
+    known = {"name", "controllers", "axes", "keep_out", "layout", "cameras", "optics", "gripper", "marker"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise ParameterError(f"{source}: unknown key {unknown[0]!r}; known: {', '.join(sorted(known))}")
@@ -141,7 +261,26 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
         if not (isinstance(lows, list) and isinstance(highs, list) and len(lows) == len(highs) == 3):
             raise ParameterError(f"{where}: low and high must be [x, y, z] in µm")
         keep_out.append(KeepOut(_need(k, "manipulator", where, str), tuple(map(float, lows)), tuple(map(float, highs))))
-    return RigProfile(name=name, controllers=tuple(controllers), axes=tuple(axes), keep_out=tuple(keep_out))
+    layout = data.get("layout", "stereo")
+    if layout not in LAYOUTS:
+        raise ParameterError(f"{source}: layout = {layout!r}: allowed {', '.join(LAYOUTS)}")
+    g = _only(data.get("gripper", {}), {"model", "jaw_thickness_um", "tip_width_um", "max_opening_um"},
+              f"{source}: gripper")
+    gripper = GripperSpec(model=str(g.get("model", GripperSpec.model)),
+                          jaw_thickness_um=_number(g, "jaw_thickness_um", f"{source}: gripper", 250.0),
+                          tip_width_um=_number(g, "tip_width_um", f"{source}: gripper", 250.0),
+                          max_opening_um=_number(g, "max_opening_um", f"{source}: gripper", 1000.0))
+    m = _only(data.get("marker", {}), {"rows", "cols", "pitch_um", "dot_diameter_um"}, f"{source}: marker")
+    where = f"{source}: marker"
+    marker = MarkerSpec(rows=int(_number(m, "rows", where, 3, low=1)), cols=int(_number(m, "cols", where, 4, low=1)),
+                        pitch_um=_number(m, "pitch_um", where, 250.0),
+                        dot_diameter_um=_number(m, "dot_diameter_um", where, 75.0))
+    if marker.dot_diameter_um >= marker.pitch_um:
+        raise ParameterError(f"{where}: dot_diameter_um ({marker.dot_diameter_um:g}) must be below pitch_um "
+                             f"({marker.pitch_um:g}), or the dots touch")
+    return RigProfile(name=name, controllers=tuple(controllers), axes=tuple(axes), keep_out=tuple(keep_out),
+                      layout=layout, cameras=_cameras(data, layout, source), optics=_optics(data, source),
+                      gripper=gripper, marker=marker, source=source)
 
 
 def load_profile(path: str | Path | None = None) -> RigProfile:

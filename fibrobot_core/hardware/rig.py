@@ -19,9 +19,9 @@ from psygnal import Signal
 
 from fibrobot_core.errors import DeviceError, Disconnected, LimitError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus, RotaryAxis, SoftLimits
-from fibrobot_core.hardware.devices import Gripper, Light, XYStage
+from fibrobot_core.hardware.devices import Gripper, Light, XYStage, ZoomFocus
 from fibrobot_core.hardware.mcs import McsController
-from fibrobot_core.hardware.profile import KeepOut, RigProfile
+from fibrobot_core.hardware.profile import KeepOut, OpticsSpec, RigProfile
 from fibrobot_core.hardware.transport import LineTransport
 
 _rig_ids = itertools.count()
@@ -69,11 +69,15 @@ class Manipulator:
 
 
 class Rig:
-    def __init__(self, profile: RigProfile, controllers: dict[str, McsController], clock, simulators: dict):
+    def __init__(self, profile: RigProfile, controllers: dict[str, McsController], clock, simulators: dict,
+                 optics: ZoomFocus | None = None):
         self.profile = profile
+        self.optics = optics  # zoom and focus, or None when the profile has no motorized optics
         self.controllers = controllers
         self.clock = clock
         self.simulators = simulators  # controller name -> McsSimulator, for "sim" controllers
+        self.optics_simulator = None  # the NavitarSimulator when the optics' url is "sim"
+        self._registrations: list = []
         self.events = RigEvents()
         self.axes: dict[str, LinearAxis | RotaryAxis] = {}
         for spec in profile.axes:
@@ -102,25 +106,39 @@ class Rig:
         default: a virtual clock)."""
         from fibrobot_core.sim.clock import VirtualClock
         from fibrobot_core.sim.mcs_simulator import default_unit
-        from fibrobot_core.sim.protocol_mcssim import register
+        from fibrobot_core.sim.protocol_mcssim import register, unregister
 
         clock = clock or VirtualClock()
         rig_id = next(_rig_ids)
         controllers, simulators = {}, {}
+        registrations: list = []  # (unregister, name) of the in-process simulator lines
+        optics = optics_sim = None
         try:
             for spec in profile.controllers:
                 url = spec.url
                 if url == "sim":
                     simulators[spec.name] = default_unit(spec.sim_unit, clock)
                     url = register(f"rig{rig_id}-{spec.name}", simulators[spec.name])
+                    registrations.append((unregister, f"rig{rig_id}-{spec.name}"))
                 ctl = McsController(LineTransport(url, baudrate=spec.baudrate, timeout_s=spec.timeout_s))
                 ctl.connect()
                 controllers[spec.name] = ctl
+            if profile.optics is not None:
+                optics, optics_sim = _open_optics(profile.optics, clock, f"rig{rig_id}-optics", registrations)
         except DeviceError:
             for ctl in controllers.values():
                 ctl.transport.close()
+            _unregister(registrations)
             raise
-        rig = cls(profile, controllers, clock, simulators)
+        rig = cls(profile, controllers, clock, simulators, optics)
+        rig._registrations = registrations
+        rig.optics_simulator = optics_sim
+        try:
+            for axis in rig.axes.values():
+                axis.apply_speed()
+        except DeviceError:
+            rig.close()
+            raise
         for name in controllers:
             rig.events.connection_changed.emit(name, True)
         return rig
@@ -169,9 +187,36 @@ class Rig:
         return out
 
     def close(self) -> None:
-        from fibrobot_core.sim.protocol_mcssim import unregister
-
         for ctl in self.controllers.values():
             ctl.transport.close()
-        for name in self.simulators:
-            unregister(name)
+        if self.optics is not None:
+            self.optics.navitar.close()
+        _unregister(self._registrations)
+
+
+def _open_optics(spec: OpticsSpec, clock, sim_name: str, registrations: list) -> tuple[ZoomFocus, object]:
+    """The Navitar controller of the profile (``url = "sim"``: a simulated one
+    on ``clock``), checked by reading its product id."""
+    from fibrobot_core.hardware.navitar import MagnificationTable, NavitarController
+
+    url, simulator = spec.url, None
+    if url == "sim":
+        from fibrobot_core.sim.navitar_simulator import NavitarSimulator
+        from fibrobot_core.sim.protocol_navsim import register, unregister
+
+        simulator = NavitarSimulator(clock=clock)
+        url = register(sim_name, simulator)
+        registrations.append((unregister, sim_name))
+    table = MagnificationTable(steps=spec.zoom_steps, zoom=spec.zoom_factors)
+    navitar = NavitarController(url, zoom_motor=spec.zoom_motor, table=table)
+    try:
+        navitar.product_id()
+    except DeviceError:
+        navitar.close()
+        raise
+    return ZoomFocus(navitar), simulator
+
+
+def _unregister(registrations: list) -> None:
+    for unregister, name in registrations:
+        unregister(name)

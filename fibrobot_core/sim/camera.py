@@ -24,12 +24,17 @@ NOMINAL_EXPOSURE_US = 20_000.0
 
 class SimCamera(Camera):
     def __init__(self, name: str, scene: FiberScene, *, clock, um_per_px: Callable[[], float] | float,
-                 geometry: PinholeCamera | None = None,
+                 geometry: PinholeCamera | Callable[[], PinholeCamera] | None = None,
                  stage: Callable[[], tuple[float, float, float]] | None = None,
                  axis_um: tuple[float, float] | None = None, image_shape: tuple[int, int] = (2056, 2452),
                  settings: RenderSettings = DEFAULT_RENDER, frame_interval_s: float = 1 / 9, seed: int = 0,
                  n_noise_frames: int = 4, markers: Callable[[], list[JawMarker]] | None = None,
-                 calibration_light: Callable[[], bool] | None = None, backlight: Callable[[], bool] | None = None):
+                 calibration_light: Callable[[], bool] | None = None, backlight: Callable[[], bool] | None = None,
+                 blur_sigma_px: Callable[[], float] | None = None):
+        """``geometry`` (or a callable giving it per frame, when the zoom can
+        change) projects stage µm to pixels; without it the camera looks
+        straight down at ``um_per_px``.  ``blur_sigma_px`` gives the optics'
+        blur per frame (default: the render settings' PSF)."""
         super().__init__(name, exposure_us=NOMINAL_EXPOSURE_US)
         self.scene = scene
         self.clock = clock
@@ -40,7 +45,8 @@ class SimCamera(Camera):
         self.axis_um = axis_um
         self.settings = settings
         self.frame_interval_s = frame_interval_s
-        self.geometry = geometry
+        self._geometry = geometry if callable(geometry) or geometry is None else (lambda: geometry)
+        self._blur = blur_sigma_px or (lambda: settings.psf_sigma_px)
         self._markers = markers or (lambda: [])
         self._calibration_light = calibration_light or (lambda: False)
         self._backlight = backlight or (lambda: True)
@@ -51,6 +57,11 @@ class SimCamera(Camera):
         # background + sensor noise, made once (clipped at 0: the background is dark, not negative)
         self._noise = [np.clip(gradient + rng.normal(0.0, settings.noise_sigma, size=(h, w)), 0, 255).astype(np.uint8)
                        for _ in range(n_noise_frames)]
+
+    @property
+    def geometry(self) -> PinholeCamera | None:
+        """The camera's true projection now (the simulator's secret)."""
+        return None if self._geometry is None else self._geometry()
 
     def _do_grab(self, timeout_s: float) -> tuple[np.ndarray, float]:
         wait = self._next_time - self.clock.now()
@@ -67,7 +78,8 @@ class SimCamera(Camera):
         h, w = self.image_shape
         axis = self.axis_um or (w * um_per_px / 2, h * um_per_px / 2)
         view = scene_on_stage(self.scene, angle_deg=angle_deg, xy_um=(x_um, y_um), axis_um=axis)
-        project = None if self.geometry is None else self.geometry.project
+        geometry = self.geometry
+        project = None if geometry is None else geometry.project
         if self._backlight():
             radiance, _truth = draw_fibers(view, um_per_px=um_per_px, image_shape=self.image_shape, project=project,
                                            segments_per_call=8, dtype=np.uint8)
@@ -80,8 +92,9 @@ class SimCamera(Camera):
         scale = self.exposure_us / NOMINAL_EXPOSURE_US * 10 ** (self.gain_db / 20)
         if scale != 1.0:
             radiance = cv2.convertScaleAbs(radiance, alpha=scale)  # saturates at 255, as a sensor does
-        if self.settings.psf_sigma_px > 0:
-            radiance = cv2.GaussianBlur(radiance, (0, 0), self.settings.psf_sigma_px)
+        sigma = self._blur()
+        if sigma > 0:
+            radiance = cv2.GaussianBlur(radiance, (0, 0), sigma)
         return cv2.add(radiance, self._noise[self._index % len(self._noise)]), now
 
 

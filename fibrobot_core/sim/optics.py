@@ -51,6 +51,49 @@ class PinholeCamera:
     def centre_um(self) -> np.ndarray:
         return -self.R.T @ self.t
 
+    def zoomed(self, factor: float) -> PinholeCamera:
+        """The same camera with the focal length times ``factor`` (a zoom
+        change: the principal point stays, the pixel footprint shrinks)."""
+        K = self.K.copy()
+        K[0, 0] *= factor
+        K[1, 1] *= factor
+        K[0, 1] *= factor
+        return PinholeCamera(K=K, R=self.R, t=self.t, image_shape=self.image_shape)
+
+
+@dataclass(frozen=True)
+class FocusModel:
+    """Depth of field and defocus blur of the Navitar optics (SPEC 8: about
+    150 µm depth of field at 1X, shrinking with zoom; assumed numbers).
+
+    The focus motor moves the focal plane ``um_per_step`` per step, the
+    plane being at the glass (z = 0) at ``in_focus_steps``.  Outside half the
+    depth of field the blur grows with the distance from focus, its radius
+    set by the numerical aperture, which grows with zoom.
+    """
+
+    um_per_step: float = 0.05
+    in_focus_steps: int = 20_000
+    dof_at_1x_um: float = 150.0
+    na_at_1x: float = 0.015
+
+    def focal_plane_um(self, steps: float) -> float:
+        return (steps - self.in_focus_steps) * self.um_per_step
+
+    def steps_for_plane(self, z_um: float) -> int:
+        return int(round(self.in_focus_steps + z_um / self.um_per_step))
+
+    def depth_of_field_um(self, zoom: float) -> float:
+        return self.dof_at_1x_um / zoom
+
+    def blur_sigma_um(self, *, zoom: float, focus_steps: float, object_z_um: float) -> float:
+        """Gaussian sigma (µm on the sample) added by defocus for an object at ``object_z_um``."""
+        out_of_focus = abs(object_z_um - self.focal_plane_um(focus_steps)) - self.depth_of_field_um(zoom) / 2
+        return 0.5 * self.na_at_1x * zoom * max(0.0, out_of_focus)
+
+
+DEFAULT_FOCUS = FocusModel()
+
 
 def looking_down(*, um_per_px: float, image_shape: tuple[int, int], look_at_um: tuple[float, float, float],
                  tilt_deg: float = 0.0, misalign_deg: tuple[float, float, float] = (0.0, 0.0, 0.0),

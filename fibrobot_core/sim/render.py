@@ -119,7 +119,36 @@ def draw_fibers(
                 length_px=length_px,
             )
         )
+    draw_debris(radiance, scene, um_per_px=um_per_px, origin_px=origin_px, project=project)
     return radiance, truths
+
+
+def debris_outline_um(particle, n: int = 24) -> np.ndarray:
+    """(n, 3) points around a debris particle's ellipse, at its centre height."""
+    t = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    a, b = particle.axes_um[0] / 2, particle.axes_um[1] / 2
+    h = np.radians(particle.heading_deg)
+    x, y = a * np.cos(t), b * np.sin(t)
+    cx, cy, cz = particle.centre_um
+    return np.column_stack([cx + x * np.cos(h) - y * np.sin(h), cy + x * np.sin(h) + y * np.cos(h), np.full(n, cz)])
+
+
+def draw_debris(radiance: np.ndarray, scene: FiberScene, *, um_per_px: float,
+                origin_px: tuple[float, float] = (0.0, 0.0), project=None) -> None:
+    """The scene's debris particles into ``radiance`` (in place; brighter wins)."""
+    shift = 4
+    h, w = radiance.shape
+    for particle in scene.debris:
+        pts = debris_outline_um(particle)
+        uv = top_view_px(pts, um_per_px, origin_px) if project is None else project(pts)
+        u0, v0 = max(0, int(np.floor(uv[:, 0].min())) - 1), max(0, int(np.floor(uv[:, 1].min())) - 1)
+        u1, v1 = min(w, int(np.ceil(uv[:, 0].max())) + 2), min(h, int(np.ceil(uv[:, 1].max())) + 2)
+        if u1 <= u0 or v1 <= v0:
+            continue
+        fixed = np.round((uv - [u0, v0]) * (1 << shift)).astype(np.int32).reshape(-1, 1, 2)
+        canvas = np.zeros((v1 - v0, u1 - u0), dtype=radiance.dtype)
+        cv2.fillPoly(canvas, [fixed], float(particle.brightness), cv2.LINE_8, shift)
+        np.maximum(radiance[v0:v1, u0:u1], canvas, out=radiance[v0:v1, u0:u1])
 
 
 def render_top_view(

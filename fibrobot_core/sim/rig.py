@@ -1,7 +1,8 @@
-"""The simulated Fibrobot II put together: the rig (real drivers talking to
-simulated controllers), a generated scene on the sample stage, the two tilted
-cameras, the lights, and the grippers' jaw markers following the
-manipulators.
+"""The simulated bench put together: the rig (real drivers talking to
+simulated controllers and optics), a generated scene on the sample stage,
+the cameras of the profile's layout (Fibrobot II's two tilted views or
+Fibrobot I's top view), the lights, and the grippers' jaw markers following
+the manipulators.
 
 Each manipulator has its own frame; where it sits in the stage frame
 (``MOUNTS``: an origin and a turn about z, plus a small misalignment) is the
@@ -13,15 +14,22 @@ from it (SPEC 2).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from fibrobot_core.hardware.profile import load_profile
+from fibrobot_core.errors import DeviceError, ParameterError
+from fibrobot_core.hardware.profile import RigProfile, load_profile
 from fibrobot_core.hardware.rig import Rig
 from fibrobot_core.sim.camera import SimCamera
+from fibrobot_core.sim.dry_scene import random_dry_scene
 from fibrobot_core.sim.markers import JawMarker, MarkerPattern
-from fibrobot_core.sim.optics import fibrobot2_cameras
+from fibrobot_core.sim.optics import DEFAULT_FOCUS, FocusModel, PinholeCamera, fibrobot2_cameras, looking_down
+from fibrobot_core.sim.render import DEFAULT_RENDER
 from fibrobot_core.sim.scene import FiberScene, random_fiber_scene
+
+IMAGE_SHAPE = (2056, 2452)  # Manta G-504B rows, columns
+SAMPLE_HEIGHT_UM = 50.0  # where the blur model takes the sample to be: fibers lie 10-200 µm up (assumed)
 
 MARKER_TO_TIP_UM = (0.0, 400.0, -150.0)  # assumed: measured once per pattern on the real rig
 
@@ -49,24 +57,90 @@ MOUNTS = {
 
 
 class SimulatedRig:
-    def __init__(self, *, scene: FiberScene | None = None, clock=None, um_per_px: float = 2.24, seed: int = 0):
-        self.rig = Rig.open(load_profile(), clock=clock)
+    """The whole simulated bench for a rig profile (default: Fibrobot II).
+
+    ``layout = "stereo"`` gives the two tilted cameras and, without a
+    ``scene``, a dry sample (curly lifted fibers, bonds, debris);
+    ``layout = "top"`` (Fibrobot I) one camera looking straight down and wet,
+    planar fibers.  The optics start at ``zoom``,
+    in focus at ``SAMPLE_HEIGHT_UM``; the cameras follow later zoom and focus changes made through the
+    Navitar driver (scale, and defocus blur from :data:`DEFAULT_FOCUS`).
+    """
+
+    def __init__(self, *, profile: RigProfile | str | Path | None = None, scene: FiberScene | None = None,
+                 clock=None, zoom: float = 2.0, seed: int = 0, focus: FocusModel = DEFAULT_FOCUS):
+        profile = profile if isinstance(profile, RigProfile) else load_profile(profile)
+        if profile.optics is None:
+            raise ParameterError(f"rig profile {profile.source}: the simulated rig needs [optics] (motorized zoom)")
+        self.profile = profile
+        self.rig = Rig.open(profile, clock=clock)
         self.clock = self.rig.clock
-        self.scene = scene or random_fiber_scene(seed, n_fibers=12, field_um=(4000.0, 3400.0),
-                                                 length_um=(800.0, 2600.0), width_um=(20.0, 50.0),
-                                                 max_lift_um=200.0)
-        self.um_per_px = um_per_px
-        self.field_centre_um = (self.scene.field_um[0] / 2, self.scene.field_um[1] / 2, 0.0)
-        self.geometry = fibrobot2_cameras(um_per_px=um_per_px, look_at_um=self.field_centre_um, seed=seed)
-        self.pattern = MarkerPattern()
+        self.focus = focus
+        try:
+            self._optics_ready(zoom)
+        except BaseException:
+            self.rig.close()
+            raise
+        top = profile.layout == "top"
+        if scene is None:
+            scene = (random_fiber_scene(seed, n_fibers=12, field_um=(4000.0, 3400.0), length_um=(800.0, 2600.0),
+                                        min_gap_um=150.0) if top else random_dry_scene(seed))
+        self.scene = scene
+        self.field_centre_um = (scene.field_um[0] / 2, scene.field_um[1] / 2, 0.0)
+        self._reference_um_per_px = self.um_per_px
+        if top:
+            rng = np.random.default_rng(seed)
+            self._base_geometry = (looking_down(um_per_px=self._reference_um_per_px, image_shape=IMAGE_SHAPE,
+                                                look_at_um=self.field_centre_um,
+                                                misalign_deg=tuple(rng.normal(0.0, 0.5, 3))),)
+        else:
+            self._base_geometry = fibrobot2_cameras(um_per_px=self._reference_um_per_px, image_shape=IMAGE_SHAPE,
+                                                    look_at_um=self.field_centre_um, seed=seed)
+        self._zoom_cache: tuple[float, tuple[PinholeCamera, ...]] | None = None
+        m = profile.marker
+        self.pattern = MarkerPattern(rows=m.rows, cols=m.cols, pitch_um=m.pitch_um, dot_diameter_um=m.dot_diameter_um)
         self.cameras = [
-            SimCamera(f"camera {k + 1}", self.scene, clock=self.clock, um_per_px=um_per_px, geometry=g,
-                      stage=self._stage_pose, axis_um=self.field_centre_um[:2], markers=self.markers,
+            SimCamera(spec.name, scene, clock=self.clock, um_per_px=lambda: self.um_per_px,
+                      geometry=(lambda k=k: self.geometry[k]), stage=self._stage_pose,
+                      axis_um=self.field_centre_um[:2], markers=self.markers,
                       calibration_light=lambda: self.rig.calibration_light.on,
-                      backlight=lambda: self.rig.backlight.on, seed=seed + k)
-            for k, g in enumerate(self.geometry)
+                      backlight=lambda: self.rig.backlight.on, blur_sigma_px=self.blur_sigma_px, seed=seed + k)
+            for k, spec in enumerate(profile.cameras)
         ]
         self.rig.backlight.set_intensity_percent(100.0)
+
+    def _optics_ready(self, zoom: float) -> None:
+        optics = self.rig.optics
+        optics.set_zoom(zoom)
+        optics.move_focus(self.focus.steps_for_plane(SAMPLE_HEIGHT_UM))
+        for _ in range(1000):
+            if optics.navitar.is_idle(1) and optics.navitar.is_idle(2):
+                return
+            self.clock.sleep(0.01)
+        raise DeviceError("simulated optics did not settle")
+
+    @property
+    def um_per_px(self) -> float:
+        """The pixel footprint on the sample at the optics' current zoom."""
+        return self.rig.optics.um_per_px()
+
+    @property
+    def geometry(self) -> tuple[PinholeCamera, ...]:
+        """Each camera's true projection at the current zoom (the simulator's secret)."""
+        um_per_px = self.um_per_px
+        if self._zoom_cache is None or self._zoom_cache[0] != um_per_px:
+            factor = self._reference_um_per_px / um_per_px
+            self._zoom_cache = (um_per_px, tuple(g.zoomed(factor) for g in self._base_geometry))
+        return self._zoom_cache[1]
+
+    def blur_sigma_px(self) -> float:
+        """The optics' blur now: the PSF and, out of focus, defocus (objects
+        taken at the sample's typical height, ``SAMPLE_HEIGHT_UM``)."""
+        optics = self.rig.optics
+        um_per_px = optics.um_per_px()
+        defocus_um = self.focus.blur_sigma_um(zoom=optics.zoom(), focus_steps=optics.focus_steps(),
+                                              object_z_um=SAMPLE_HEIGHT_UM)
+        return float(np.hypot(DEFAULT_RENDER.psf_sigma_px, defocus_um / um_per_px))
 
     def _stage_pose(self) -> tuple[float, float, float]:
         """Where the sample stage is: read per frame, so only its three axes."""

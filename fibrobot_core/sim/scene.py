@@ -29,9 +29,35 @@ class FiberModel:
 
 
 @dataclass(frozen=True)
+class BondModel:
+    """Two fibers of the scene bonded where they cross: ``primary`` and
+    ``secondary`` index ``FiberScene.fibers``; the secondary lies on top at
+    ``crossing_um`` (x, y, z of the contact, the top of the primary);
+    ``angle_deg`` (0..90) is the crossing angle in the glass plane."""
+
+    primary: int
+    secondary: int
+    crossing_um: tuple[float, float, float]
+    angle_deg: float
+
+
+@dataclass(frozen=True)
+class DebrisModel:
+    """A particle on the glass: an ellipse of ``axes_um`` (full lengths) turned
+    ``heading_deg``, centred at ``centre_um`` (x, y, z = its half height)."""
+
+    centre_um: tuple[float, float, float]
+    axes_um: tuple[float, float]
+    heading_deg: float
+    brightness: float
+
+
+@dataclass(frozen=True)
 class FiberScene:
     fibers: tuple[FiberModel, ...]
     field_um: tuple[float, float]  # (x extent, y extent) of the area fibers were placed in
+    bonds: tuple[BondModel, ...] = ()
+    debris: tuple[DebrisModel, ...] = ()
 
 
 def curly_centerline(
@@ -103,20 +129,37 @@ def random_fiber_scene(
             break
         else:
             raise RuntimeError(f"could not place fiber {len(fibers) + 1} in {max_tries} tries; lower n_fibers")
-        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
-        lo = rng.uniform(*brightness_low)
-        hi = min(220.0, lo * rng.uniform(*brightness_ratio))
-        phase = rng.uniform(0, 2 * np.pi)
-        cycles = rng.uniform(0.5, 1.5)
-        brightness = lo + (hi - lo) * (0.5 + 0.5 * np.sin(2 * np.pi * cycles * s / s[-1] + phase))
-        z = np.full(len(xy), width / 2)
-        if max_lift_um > 0:
-            hump = np.sin(np.pi * (s / s[-1]) * rng.uniform(0.5, 2.0) + rng.uniform(0, np.pi)) ** 2
-            z = z + rng.uniform(0.3, 1.0) * max_lift_um * hump
-        centerline = np.column_stack([xy, z])
+        s = arc_length(xy)
+        brightness = brightness_along(rng, s, brightness_low, brightness_ratio)
+        centerline = np.column_stack([xy, width / 2 + lift_along(rng, s, max_lift_um)])
         fibers.append(FiberModel(centerline_um=centerline, width_um=float(width), brightness=brightness))
         occupied.append(xy)
     return FiberScene(fibers=tuple(fibers), field_um=(float(fx), float(fy)))
+
+
+def arc_length(points: np.ndarray) -> np.ndarray:
+    """Cumulative arc length (from 0) along (N, 2 or 3) points."""
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+
+
+def brightness_along(rng: np.random.Generator, s: np.ndarray, low: tuple[float, float],
+                     ratio: tuple[float, float]) -> np.ndarray:
+    """A grey level varying smoothly along arc length ``s`` between ``lo`` and
+    ``lo * ratio`` (capped at 220)."""
+    lo = rng.uniform(*low)
+    hi = min(220.0, lo * rng.uniform(*ratio))
+    phase = rng.uniform(0, 2 * np.pi)
+    cycles = rng.uniform(0.5, 1.5)
+    return lo + (hi - lo) * (0.5 + 0.5 * np.sin(2 * np.pi * cycles * s / s[-1] + phase))
+
+
+def lift_along(rng: np.random.Generator, s: np.ndarray, max_lift_um: float) -> np.ndarray:
+    """How far a dry, curly fiber's centerline rises off its resting height
+    along arc length ``s``: a smooth hump of up to ``max_lift_um``."""
+    if max_lift_um <= 0:
+        return np.zeros(len(s))
+    hump = np.sin(np.pi * (s / s[-1]) * rng.uniform(0.5, 2.0) + rng.uniform(0, np.pi)) ** 2
+    return rng.uniform(0.3, 1.0) * max_lift_um * hump
 
 
 def _too_close(

@@ -38,4 +38,11 @@ def scene_on_stage(scene: FiberScene, *, angle_deg: float, xy_um: tuple[float, f
     """The scene as the stage presents it to the camera."""
     fibers = tuple(replace(f, centerline_um=stage_transform(f.centerline_um, angle_deg=angle_deg, xy_um=xy_um,
                                                               axis_um=axis_um)) for f in scene.fibers)
-    return FiberScene(fibers=fibers, field_um=scene.field_um)
+    def move(point_um):
+        return tuple(float(v) for v in stage_transform(np.array([point_um], dtype=np.float64), angle_deg=angle_deg,
+                                                        xy_um=xy_um, axis_um=axis_um)[0])
+
+    bonds = tuple(replace(b, crossing_um=move(b.crossing_um)) for b in scene.bonds)
+    debris = tuple(replace(d, centre_um=move(d.centre_um), heading_deg=d.heading_deg + angle_deg)
+                   for d in scene.debris)
+    return FiberScene(fibers=fibers, field_um=scene.field_um, bonds=bonds, debris=debris)

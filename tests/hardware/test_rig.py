@@ -65,6 +65,16 @@ def test_stop_all_stops_every_controller_and_reports_events(rig):
     ({"axes": {"a": {"controller": "c", "channel": 0, "limits": [0, 1]},
                "b": {"controller": "c", "channel": 0, "limits": [0, 1]}}}, "used twice"),
     ({"colour": "red"}, "unknown key 'colour'"),
+    ({"layout": "side"}, "allowed stereo, top"),
+    ({"layout": "top", "cameras": [{"name": "a"}, {"name": "b"}]}, "needs 1 camera"),
+    ({"cameras": [{"name": "c1", "source": "genicam"}, {"name": "c2"}]}, "needs its serial number"),
+    ({"cameras": [{"name": "c1", "source": "replay"}, {"name": "c2"}]}, "needs path"),
+    ({"cameras": [{"name": "c1", "source": "usb"}, {"name": "c2"}]}, "allowed sim, genicam, replay"),
+    ({"optics": {"zoom_steps": [0, 100], "zoom_factors": [2.0, 1.0]}}, "must both increase"),
+    ({"optics": {"zoom_motor": 3}}, "must be 1 or 2"),
+    ({"optics": {"focus": 1}}, "unknown key 'focus'"),
+    ({"marker": {"pitch_um": 50}}, "the dots touch"),
+    ({"gripper": {"tip_width_um": -5}}, "tip_width_um = -5"),
 ])
 def test_malformed_profiles_name_the_field(patch, message):
     data = {"name": "t", "controllers": [{"name": "c", "url": "sim", "sim_unit": 0}], "axes": {}}
@@ -116,6 +126,8 @@ def test_rig_check_command_reports_every_axis(capsys, tmp_path):
     assert main(["rig-check", "--rig", str(root / "resources" / "rigs" / "fibrobot1_sim.toml")]) == 0
     assert "Fibrobot I (simulated)" in capsys.readouterr().out
     bad = tmp_path / "bad.toml"
-    bad.write_text('name = "x"\n[[controllers]]\nname = "c"\nurl = "socket://127.0.0.1:1"\n')
+    bad.write_text('name = "x"\nlayout = "top"\n[optics]\nenabled = false\n'
+                   '[[cameras]]\nname = "top"\nsource = "replay"\npath = "frames/*.png"\n'
+                   '[[controllers]]\nname = "c"\nurl = "socket://127.0.0.1:1"\n')
     assert main(["rig-check", "--rig", str(bad)]) == 2
     assert "cannot open socket://127.0.0.1:1" in capsys.readouterr().err

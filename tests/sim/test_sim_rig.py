@@ -47,3 +47,75 @@ def test_markers_appear_under_the_calibration_light_and_follow_the_manipulator(s
     assert np.hypot(u1 - u0, v1 - v0) > 100  # it moved across the image
     rig.calibration_light.set_intensity_percent(0)
     rig.backlight.set_intensity_percent(100)
+
+
+def _straight_fiber_scene(length_um: float = 800.0):
+    from fibrobot_core.sim.scene import FiberModel, FiberScene
+
+    x = np.linspace(2000.0 - length_um / 2, 2000.0 + length_um / 2, 201)
+    line = np.column_stack([x, np.full_like(x, 1700.0), np.full_like(x, 50.0)])
+    return FiberScene((FiberModel(line, 30.0, np.full(len(x), 150.0)),), (4000.0, 3400.0))
+
+
+def test_fibrobot1_profile_is_one_top_camera_over_wet_fibers():
+    from pathlib import Path
+
+    profile = Path(__file__).resolve().parents[2] / "resources" / "rigs" / "fibrobot1_sim.toml"
+    s = SimulatedRig(profile=profile, zoom=1.0, seed=3)
+    try:
+        assert [c.name for c in s.cameras] == ["top camera"]
+        assert s.profile.gripper.model == "SG-06-EX" and s.profile.gripper.tip_width_um == 100
+        axis = s.cameras[0].geometry.R[2]  # the optical axis in the stage frame
+        assert np.degrees(np.arccos(-axis[2])) < 2.0  # looking straight down (within its misalignment)
+        assert all(np.ptp(f.centerline_um[:, 2]) == 0 for f in s.scene.fibers)  # planar, in the water film
+        result = analyze_image(s.cameras[0].grab().image, um_per_px=s.um_per_px, mode="wet")
+        assert sum(o.wet_grasp is not None and o.wet_grasp.graspable for o in result.objects) >= 3
+    finally:
+        s.close()
+
+
+def test_zoom_through_the_navitar_driver_rescales_the_views():
+    s = SimulatedRig(scene=_straight_fiber_scene(), zoom=2.0, seed=1)
+    try:
+        lengths = []
+        for zoom in (2.0, 4.0):
+            s.rig.optics.set_zoom(zoom)
+            s.clock.sleep(2.0)  # the zoom motor's travel
+            assert s.um_per_px == pytest.approx(18970 * 0.58 / zoom / 2452, rel=1e-3)
+            objs = analyze_image(s.cameras[0].grab().image, um_per_px=s.um_per_px, mode="dry-fiber").objects
+            assert len(objs) == 1
+            lengths.append((objs[0].length_px, objs[0].length_um))
+        assert lengths[1][0] / lengths[0][0] == pytest.approx(2.0, rel=0.03)  # twice the pixels
+        assert lengths[1][1] == pytest.approx(lengths[0][1], rel=0.03)  # the same fiber in µm
+    finally:
+        s.close()
+
+
+def test_defocus_blurs_and_a_focus_sweep_finds_the_sample():
+    import cv2
+
+    s = SimulatedRig(scene=_straight_fiber_scene(), zoom=3.0, seed=1)
+    try:
+        optics, focus = s.rig.optics, s.focus
+
+        def sharpness_at(z_um):
+            optics.move_focus(focus.steps_for_plane(z_um))
+            s.clock.sleep(2.0)
+            cam = s.cameras[1]
+            u, v = np.round(cam.geometry.project(np.array([[2000.0, 1700.0, 50.0]]))[0]).astype(int)
+            crop = cam.grab().image[v - 150:v + 150, u - 150:u + 150].astype(np.float32)
+            smooth = cv2.GaussianBlur(crop, (0, 0), 1.0)
+            gu, gv = cv2.Sobel(smooth, cv2.CV_32F, 1, 0), cv2.Sobel(smooth, cv2.CV_32F, 0, 1)
+            return float(np.mean(gu ** 2 + gv ** 2))  # edge energy: falls as the fiber's edges blur
+
+        planes = np.arange(-400.0, 501.0, 100.0)
+        scores = [sharpness_at(z) for z in planes]
+        best = planes[int(np.argmax(scores))]
+        assert abs(best - 50.0) <= focus.depth_of_field_um(3.0)  # the fibers lie at 50 µm
+        assert scores[0] < 0.5 * max(scores) and scores[-1] < 0.5 * max(scores)
+        assert s.blur_sigma_px() > 3 * DEFAULT_PSF
+    finally:
+        s.close()
+
+
+DEFAULT_PSF = 1.0

@@ -1,0 +1,100 @@
+"""The bench a procedure runs on: the rig (axes, grippers, stages, lights,
+optics), its cameras, and the clock everything shares.
+
+``open_bench`` builds it from a rig profile.  A profile whose devices are
+all the built-in simulator's gives the simulated rig, on a virtual clock by
+default (simulated motion at real stage speeds costs no wall time, while
+simulated time is still accounted) or on the real clock with
+``realtime=True``.  Any other profile gives the real devices, on the real
+clock; a profile that mixes simulated and real devices is refused.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fibrobot_core.errors import DeviceError, ParameterError
+from fibrobot_core.hardware.cameras import Camera, GenICamCamera, ReplayCamera
+from fibrobot_core.hardware.profile import CameraSpec, RigProfile, load_profile
+from fibrobot_core.hardware.rig import Rig
+from fibrobot_core.sim.clock import RealClock, VirtualClock
+
+
+@dataclass
+class Bench:
+    rig: Rig
+    cameras: list[Camera]
+    clock: object
+    simulated: bool
+    simulation: object | None = field(default=None, repr=False)  # the SimulatedRig, for its ground truth
+
+    @property
+    def profile(self) -> RigProfile:
+        return self.rig.profile
+
+    @property
+    def virtual_time(self) -> bool:
+        return isinstance(self.clock, VirtualClock)
+
+    def close(self) -> None:
+        for cam in self.cameras:
+            try:
+                cam.close()
+            except DeviceError:
+                pass
+        if self.simulation is not None:
+            self.simulation.close()
+        else:
+            self.rig.close()
+
+
+def open_camera(spec: CameraSpec) -> Camera:
+    """A real camera of the profile: GenICam by serial number, or a replay."""
+    if spec.source == "replay":
+        return ReplayCamera(spec.name, spec.path)
+    if spec.source == "genicam":
+        cti = spec.cti or _default_cti()
+        return GenICamCamera(spec.name, serial_number=spec.serial, cti_path=cti)
+    raise ParameterError(f"camera {spec.name!r} is simulated (source = \"sim\"): use the simulated rig (--sim)")
+
+
+def _default_cti() -> str | None:
+    for folder in os.environ.get("GENICAM_GENTL64_PATH", "").split(os.pathsep):
+        found = sorted(glob.glob(os.path.join(folder, "*.cti"))) if folder else []
+        if found:
+            return found[0]
+    return None
+
+
+def open_bench(profile: RigProfile | str | Path | None = None, *, realtime: bool = False, zoom: float = 2.0,
+               seed: int = 0, scene=None) -> Bench:
+    """Connect the bench of ``profile`` (default: the simulated Fibrobot II).
+
+    ``zoom`` and ``seed`` (and ``scene``) set up the simulated rig; real
+    optics stay where they are.
+    """
+    profile = profile if isinstance(profile, RigProfile) else load_profile(profile)
+    if profile.simulated:
+        from fibrobot_core.sim.rig import SimulatedRig
+
+        clock = RealClock() if realtime else VirtualClock()
+        sim = SimulatedRig(profile=profile, clock=clock, zoom=zoom, seed=seed, scene=scene)
+        return Bench(rig=sim.rig, cameras=list(sim.cameras), clock=clock, simulated=True, simulation=sim)
+    if profile.partly_simulated:
+        raise ParameterError(f"rig profile {profile.source} mixes simulated (\"sim\") and real devices: "
+                             "make every controller, camera and the optics real, or every one \"sim\"")
+    clock = RealClock()
+    rig = Rig.open(profile, clock=clock)
+    cameras: list[Camera] = []
+    try:
+        for spec in profile.cameras:
+            cameras.append(open_camera(spec))
+    except BaseException:
+        for cam in cameras:
+            cam.close()
+        rig.close()
+        raise
+    return Bench(rig=rig, cameras=cameras, clock=clock, simulated=False)

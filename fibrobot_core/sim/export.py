@@ -1,0 +1,46 @@
+"""Export what the simulated rig shows and what is really there: each
+camera's frame (PNG) and one ground-truth JSON with the scene and each
+camera's true 3x4 matrix, pixel size, zoom and stage pose at the moment of
+capture.  Analyses and reconstructions can then be scored offline."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+
+from fibrobot_core.errors import BadInputError
+from fibrobot_core.files import write_text_atomically
+from fibrobot_core.sim.scene_truth import scene_to_dict
+
+
+def export_views(sim, out_dir: str | Path, *, about: dict | None = None) -> dict:
+    """Grab every camera of ``sim`` (a :class:`~fibrobot_core.sim.rig.SimulatedRig`)
+    into ``out_dir``; returns the truth document written as ``truth.json``."""
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BadInputError(f"cannot create {out}: {exc.strerror or exc}") from exc
+    x_um, y_um, angle_deg = sim._stage_pose()
+    views = []
+    for k, cam in enumerate(sim.cameras):
+        frame = cam.grab()
+        name = f"view{k + 1}.png"
+        if not cv2.imwrite(str(out / name), frame.image):
+            raise BadInputError(f"cannot write {out / name}")
+        geometry = cam.geometry
+        views.append({"camera": cam.name, "image": name, "timestamp_s": frame.timestamp_s,
+                      "P_stage": None if geometry is None else geometry.P.tolist()})
+    document = scene_to_dict(sim.scene, **(about or {}))
+    document["capture"] = {
+        "rig": sim.profile.name, "layout": sim.profile.layout, "zoom": sim.rig.optics.zoom(),
+        "um_per_px": sim.um_per_px, "focus_steps": sim.rig.optics.focus_steps(),
+        "stage_um_deg": {"x_um": x_um, "y_um": y_um, "rotary_deg": angle_deg,
+                         "rotary_axis_um": list(sim.field_centre_um[:2])},
+        "note": "P_stage maps the stage frame (the scene moved by the stage pose) to pixels",
+        "views": views,
+    }
+    write_text_atomically(out / "truth.json", json.dumps(document, ensure_ascii=False))
+    return document
