@@ -106,25 +106,20 @@ def serial_line(baud: int) -> None:
 
 
 def cameras_while_polling(seconds: float = 4.0) -> None:
-    """Fibrobot II's two tilted simulated cameras at full resolution, each in
-    its acquisition thread and paced at 9 fps, while the 15 channels are
-    polled at 50 Hz (the workers' rate while stages move)."""
+    """The simulated Fibrobot II's two tilted cameras at full resolution
+    (dry scene with bonds and debris, zoom and focus read from the Navitar
+    driver each frame), each in its acquisition thread, paced at 9 fps,
+    while the 15 channels are polled at 50 Hz (the workers' rate while
+    stages move)."""
+    from fibrobot_core.hardware.bench import open_bench
     from fibrobot_core.hardware.cameras import AcquisitionWorker
-    from fibrobot_core.hardware.profile import load_profile
-    from fibrobot_core.hardware.rig import Rig
-    from fibrobot_core.sim.camera import SimCamera
-    from fibrobot_core.sim.optics import fibrobot2_cameras
-    from fibrobot_core.sim.scene import random_fiber_scene
 
-    clock = RealClock()
-    rig = Rig.open(load_profile(), clock=clock)
-    scene = random_fiber_scene(5, n_fibers=20, field_um=(4000.0, 3400.0), length_um=(800.0, 2600.0),
-                               width_um=(20.0, 50.0), max_lift_um=200.0)
-    scene_centre = (2000.0, 1700.0, 0.0)
+    bench = open_bench(realtime=True, zoom=2.0, seed=5)
+    rig = bench.rig
     for pacing_s, label in ((1 / 9, "paced at the camera's 9 fps"), (0.0, "unpaced: as fast as they render")):
-        workers = [AcquisitionWorker(SimCamera(f"camera {k + 1}", scene, clock=clock, um_per_px=2.24, geometry=g,
-                                               axis_um=scene_centre[:2], frame_interval_s=pacing_s))
-                   for k, g in enumerate(fibrobot2_cameras(um_per_px=2.24, look_at_um=scene_centre))]
+        for cam in bench.cameras:
+            cam.frame_interval_s = pacing_s
+        workers = [AcquisitionWorker(cam) for cam in bench.cameras]
         stamps: dict[str, list[float]] = {w.camera.name: [] for w in workers}
         for w in workers:
             w.frame_ready.connect(lambda f, stamps=stamps: stamps[f.camera].append(f.timestamp_s))
@@ -141,7 +136,7 @@ def cameras_while_polling(seconds: float = 4.0) -> None:
         rates = ", ".join(f"{name} {(len(ts) - 1) / (ts[-1] - ts[0]):.1f} fps" for name, ts in stamps.items())
         print(f"two simulated 2452 x 2056 tilted cameras, {label}, while polling all 15 channels at "
               f"{polls / elapsed:.0f} Hz: {rates} (target >= 9 fps each)")
-    rig.close()
+    bench.close()
 
 
 if __name__ == "__main__":

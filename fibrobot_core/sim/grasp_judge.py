@@ -35,6 +35,12 @@ class JudgeParams:
     max_angle_deg: float = 30.0
     d_e_um: float = 100.0
 
+    @classmethod
+    def for_gripper(cls, gripper) -> JudgeParams:
+        """The judge for a profile's gripper (a :class:`~fibrobot_core.hardware.profile.GripperSpec`):
+        Fibrobot I's SG-06-EX tips are 100 µm, Fibrobot II's SG-1730-M jaws 250 µm."""
+        return cls(jaw_height_um=gripper.jaw_thickness_um, jaw_length_um=min(200.0, gripper.tip_width_um))
+
 
 @dataclass(frozen=True)
 class GraspCommand:

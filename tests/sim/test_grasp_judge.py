@@ -45,3 +45,16 @@ def test_another_fiber_between_the_jaws():
                           30.0, np.full(101, 150.0))
     v = judge_grasp(FiberScene((straight(0.0), crossing), (1000.0, 1000.0)), cmd())
     assert v.failed == "other_fiber"
+
+
+def test_judge_follows_the_profiles_gripper():
+    from pathlib import Path
+
+    from fibrobot_core.hardware.profile import load_profile
+    from fibrobot_core.sim.grasp_judge import JudgeParams
+
+    rigs = Path(__file__).resolve().parents[2] / "resources" / "rigs"
+    one = JudgeParams.for_gripper(load_profile(rigs / "fibrobot1_sim.toml").gripper)
+    two = JudgeParams.for_gripper(load_profile(rigs / "fibrobot2_sim.toml").gripper)
+    assert (one.jaw_height_um, one.jaw_length_um) == (100.0, 100.0)  # SG-06-EX, 100 µm tips
+    assert (two.jaw_height_um, two.jaw_length_um) == (250.0, 200.0)  # SG-1730-M, SPEC 8's 200 µm section
