@@ -13,7 +13,7 @@ REAL_FIBER_IMAGES = sorted(
 ) if SHARED_DATA.exists() else []
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def shared_data() -> Path:
     if not SHARED_DATA.exists():
         pytest.skip("../shared/data is not beside the project")
