@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fibrobot_core.calibration.marker_pattern import MarkerPattern
 from fibrobot_core.errors import ParameterError
 
 DEFAULT_PROFILE = Path(__file__).resolve().parents[2] / "resources" / "rigs" / "fibrobot2_sim.toml"
@@ -84,16 +85,6 @@ class GripperSpec:
     max_opening_um: float = 1000.0
 
 
-@dataclass(frozen=True)
-class MarkerSpec:
-    """The dot grid on each jaw (SPEC 5): one corner dot missing as the orientation mark."""
-
-    rows: int = 3
-    cols: int = 4
-    pitch_um: float = 250.0
-    dot_diameter_um: float = 75.0
-
-
 LAYOUTS = ("stereo", "top")
 
 
@@ -107,7 +98,7 @@ class RigProfile:
     cameras: tuple[CameraSpec, ...] = (CameraSpec("camera 1"), CameraSpec("camera 2"))
     optics: OpticsSpec | None = OpticsSpec()
     gripper: GripperSpec = GripperSpec()
-    marker: MarkerSpec = MarkerSpec()
+    marker: MarkerPattern = MarkerPattern()
     source: str = "built-in"  # where the profile was read from
 
     @property
@@ -272,7 +263,7 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
                           max_opening_um=_number(g, "max_opening_um", f"{source}: gripper", 1000.0))
     m = _only(data.get("marker", {}), {"rows", "cols", "pitch_um", "dot_diameter_um"}, f"{source}: marker")
     where = f"{source}: marker"
-    marker = MarkerSpec(rows=int(_number(m, "rows", where, 3, low=1)), cols=int(_number(m, "cols", where, 4, low=1)),
+    marker = MarkerPattern(rows=int(_number(m, "rows", where, 3, low=1)), cols=int(_number(m, "cols", where, 4, low=1)),
                         pitch_um=_number(m, "pitch_um", where, 250.0),
                         dot_diameter_um=_number(m, "dot_diameter_um", where, 75.0))
     if marker.dot_diameter_um >= marker.pitch_um:

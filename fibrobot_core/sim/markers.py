@@ -1,10 +1,9 @@
 """Gripper jaws with their dot-grid markers, as the simulated cameras see
 them under the calibration light (SPEC 1 and 5).
 
-The pattern is a grid of dark dots (75 µm, pitch 250 µm) on the jaw's top
-face with one corner dot missing as the orientation mark; the designated dot
-(the calibration point) is defined relative to that mark: the dot next to
-the missing corner along the first row.  Under the polarized backlight the
+The pattern (:mod:`fibrobot_core.calibration.marker_pattern`) is a grid of
+dark dots (75 µm, pitch 250 µm) on the jaw's top face with one corner dot
+missing as the orientation mark.  Under the polarized backlight the
 jaws are invisible (they do not polarize), so they are drawn only when the
 calibration light is on.
 """
@@ -16,24 +15,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-
-@dataclass(frozen=True)
-class MarkerPattern:
-    rows: int = 3
-    cols: int = 4
-    pitch_um: float = 250.0
-    dot_diameter_um: float = 75.0
-
-    def dots_local_um(self) -> np.ndarray:
-        """(n, 2) dot centres in the pattern's own frame (x along columns, y
-        along rows), the missing corner (row 0, col 0) left out."""
-        pts = [(c * self.pitch_um, r * self.pitch_um) for r in range(self.rows) for c in range(self.cols)
-               if (r, c) != (0, 0)]
-        return np.array(pts, dtype=np.float64)
-
-    def designated_local_um(self) -> np.ndarray:
-        """The designated dot: next to the missing corner along the first row."""
-        return np.array([self.pitch_um, 0.0])
+from fibrobot_core.calibration.marker_pattern import MarkerPattern
 
 
 @dataclass(frozen=True)

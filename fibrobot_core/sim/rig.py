@@ -23,7 +23,7 @@ from fibrobot_core.hardware.profile import RigProfile, load_profile
 from fibrobot_core.hardware.rig import Rig
 from fibrobot_core.sim.camera import SimCamera
 from fibrobot_core.sim.dry_scene import random_dry_scene
-from fibrobot_core.sim.markers import JawMarker, MarkerPattern
+from fibrobot_core.sim.markers import JawMarker
 from fibrobot_core.sim.optics import DEFAULT_FOCUS, FocusModel, PinholeCamera, fibrobot2_cameras, looking_down
 from fibrobot_core.sim.render import DEFAULT_RENDER
 from fibrobot_core.sim.scene import FiberScene, random_fiber_scene
@@ -97,8 +97,7 @@ class SimulatedRig:
             self._base_geometry = fibrobot2_cameras(um_per_px=self._reference_um_per_px, image_shape=IMAGE_SHAPE,
                                                     look_at_um=self.field_centre_um, seed=seed)
         self._zoom_cache: tuple[float, tuple[PinholeCamera, ...]] | None = None
-        m = profile.marker
-        self.pattern = MarkerPattern(rows=m.rows, cols=m.cols, pitch_um=m.pitch_um, dot_diameter_um=m.dot_diameter_um)
+        self.pattern = profile.marker
         self.cameras = [
             SimCamera(spec.name, scene, clock=self.clock, um_per_px=lambda: self.um_per_px,
                       geometry=(lambda k=k: self.geometry[k]), stage=self._stage_pose,
