@@ -71,17 +71,21 @@ def _holes(crop: np.ndarray, threshold: float) -> tuple[np.ndarray, np.ndarray, 
     """Centres (N, 2) and areas (N,) of the dark holes inside the crop's
     bright region, and the face's grey level."""
     face = (crop > threshold).astype(np.uint8)
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(1 - face, connectivity=4)
-    h, w = crop.shape
+    step = 2 if min(crop.shape) > 800 else 1  # big dots: found on every other pixel, refined at full resolution
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(1 - face[::step, ::step], connectivity=4)
+    stats = stats * np.array([step, step, step, step, step * step])
+    centroids = centroids * step
+    h, w = crop.shape[0] // step * step, crop.shape[1] // step * step
     keep = []
     for i in range(1, n):
         x, y, bw, bh, area = stats[i]
-        if x == 0 or y == 0 or x + bw >= w or y + bh >= h:
+        if x == 0 or y == 0 or x + bw >= w - step + 1 or y + bh >= h - step + 1:
             continue  # the background around the jaw, not a hole in it
-        if area < 6:
+        if area < 6 * step * step:
             continue  # noise
         keep.append(i)
-    face_level = float(np.median(crop[face.astype(bool)])) if face.any() else float(threshold)
+    sample = crop[::3, ::3][face[::3, ::3].astype(bool)]  # a subsample is plenty for a median
+    face_level = float(np.median(sample)) if sample.size else float(threshold)
     return centroids[keep], stats[keep, cv2.CC_STAT_AREA].astype(float), face_level
 
 

@@ -97,3 +97,19 @@ def transfer_point(points_a, matrices_a, matrices_b) -> np.ndarray:
         raise BadInputError("transfer needs the same two or more cameras calibrated in both frames")
     views = [project(P, pts) for P in matrices_a]
     return triangulate(matrices_b, views, refine=True)
+
+
+def backproject_to_plane(P: np.ndarray, image_points, z: float | np.ndarray) -> np.ndarray:
+    """(N, 3) points where the rays of ``image_points`` (N, 2) through the
+    camera ``P`` meet the plane(s) at height ``z`` (one camera, known
+    height: Fibrobot I's fibers lie on the glass)."""
+    uv = np.asarray(image_points, dtype=np.float64).reshape(-1, 2)
+    zz = np.broadcast_to(np.asarray(z, dtype=np.float64), (len(uv),))
+    P = np.asarray(P, dtype=np.float64)
+    # (u p3 - p1) . (x, y, z, 1) = 0 and (v p3 - p2) . (x, y, z, 1) = 0, solved for x, y
+    ru = uv[:, 0:1] * P[2] - P[0]
+    rv = uv[:, 1:2] * P[2] - P[1]
+    A = np.stack([ru[:, :2], rv[:, :2]], axis=1)  # (N, 2, 2)
+    b = -np.stack([ru[:, 2] * zz + ru[:, 3], rv[:, 2] * zz + rv[:, 3]], axis=1)
+    xy = np.linalg.solve(A, b[:, :, None])[:, :, 0]
+    return np.column_stack([xy, zz])

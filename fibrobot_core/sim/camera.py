@@ -30,11 +30,14 @@ class SimCamera(Camera):
                  settings: RenderSettings = DEFAULT_RENDER, frame_interval_s: float = 1 / 9, seed: int = 0,
                  n_noise_frames: int = 4, markers: Callable[[], list[JawMarker]] | None = None,
                  calibration_light: Callable[[], bool] | None = None, backlight: Callable[[], bool] | None = None,
-                 blur_sigma_px: Callable[[], float] | None = None):
+                 blur_sigma_px: Callable[[float | None], float] | None = None,
+                 marker_offset_px: Callable[[], np.ndarray] | None = None):
         """``geometry`` (or a callable giving it per frame, when the zoom can
         change) projects stage µm to pixels; without it the camera looks
-        straight down at ``um_per_px``.  ``blur_sigma_px`` gives the optics'
-        blur per frame (default: the render settings' PSF)."""
+        straight down at ``um_per_px``.  ``blur_sigma_px(z_um)`` gives the
+        optics' blur per frame for an object at height z (None: the sample;
+        default: the render settings' PSF).  ``marker_offset_px()`` shifts
+        the jaw markers in this view per frame (simulated tracking noise)."""
         super().__init__(name, exposure_us=NOMINAL_EXPOSURE_US)
         self.scene = scene
         self.clock = clock
@@ -46,7 +49,8 @@ class SimCamera(Camera):
         self.settings = settings
         self.frame_interval_s = frame_interval_s
         self._geometry = geometry if callable(geometry) or geometry is None else (lambda: geometry)
-        self._blur = blur_sigma_px or (lambda: settings.psf_sigma_px)
+        self._blur = blur_sigma_px or (lambda z_um: settings.psf_sigma_px)
+        self._marker_offset = marker_offset_px
         self._markers = markers or (lambda: [])
         self._calibration_light = calibration_light or (lambda: False)
         self._backlight = backlight or (lambda: True)
@@ -85,17 +89,39 @@ class SimCamera(Camera):
                                            segments_per_call=8, dtype=np.uint8)
         else:
             radiance = np.zeros(self.image_shape, dtype=np.uint8)
-        if self._calibration_light():
-            to_px = project or (lambda pts: np.asarray(pts)[:, :2] / um_per_px)
-            for marker in self._markers():
-                marker.draw(radiance, to_px, um_per_px)
+        sigma = self._blur(None)
+        if sigma > 0:
+            radiance = cv2.GaussianBlur(radiance, (0, 0), sigma)
+        markers = self._markers() if self._calibration_light() else []
+        if markers:
+            radiance = np.maximum(radiance, self._draw_markers(markers, project, um_per_px))
         scale = self.exposure_us / NOMINAL_EXPOSURE_US * 10 ** (self.gain_db / 20)
         if scale != 1.0:
             radiance = cv2.convertScaleAbs(radiance, alpha=scale)  # saturates at 255, as a sensor does
-        sigma = self._blur()
-        if sigma > 0:
-            radiance = cv2.GaussianBlur(radiance, (0, 0), sigma)
         return cv2.add(radiance, self._noise[self._index % len(self._noise)]), now
+
+    def _draw_markers(self, markers: list[JawMarker], project, um_per_px: float) -> np.ndarray:
+        """The jaws under the calibration light, blurred for their own height,
+        shifted by the marker offset (simulated tracking noise) if one is set."""
+        base = project or (lambda pts: np.asarray(pts)[:, :2] / um_per_px)
+        offset = np.zeros(2) if self._marker_offset is None else np.asarray(self._marker_offset(), dtype=float)
+        h, w = self.image_shape
+        layer = np.zeros(self.image_shape, dtype=np.uint8)
+        for marker in markers:
+            outline = base(marker.outline_um()) + offset
+            sigma = self._blur(float(marker.origin_um[2]))  # each jaw blurred for its own height
+            pad = int(np.ceil(3 * sigma)) + 2
+            u0, v0 = np.floor(outline.min(axis=0)).astype(int) - pad
+            u1, v1 = np.ceil(outline.max(axis=0)).astype(int) + pad
+            u0, v0, u1, v1 = max(u0, 0), max(v0, 0), min(u1, w), min(v1, h)
+            if u1 <= u0 or v1 <= v0:
+                continue  # out of this view
+            canvas = np.zeros((v1 - v0, u1 - u0), dtype=np.uint8)
+            marker.draw(canvas, lambda pts: base(pts) + offset - [u0, v0], um_per_px)
+            if sigma > 0:
+                canvas = cv2.GaussianBlur(canvas, (0, 0), sigma)
+            np.maximum(layer[v0:v1, u0:u1], canvas, out=layer[v0:v1, u0:u1])
+        return layer
 
 
 SimTopCamera = SimCamera  # Fibrobot I's single top view is a SimCamera without geometry

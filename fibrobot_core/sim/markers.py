@@ -27,6 +27,8 @@ class JawMarker:
     heading_deg: float
     pattern: MarkerPattern = MarkerPattern()
     margin_um: float = 150.0  # jaw face beyond the outer dots
+    tip_um: tuple[float, float, float] | None = None  # the jaw's tip (stage frame), beyond the last row
+    finger_width_um: float = 300.0  # where the jaw narrows from the face to the tip
 
     def _to_stage(self, local: np.ndarray) -> np.ndarray:
         a = np.radians(self.heading_deg)
@@ -46,11 +48,31 @@ class JawMarker:
         corners = np.array([[-m, -m], [w + m, -m], [w + m, h + m], [-m, h + m]])
         return self._to_stage(corners)
 
+    def finger_um(self) -> np.ndarray:
+        """The tapered end of the jaw: two points on the face's far edge
+        (beyond the last row, at the face's height) and the tip."""
+        p, m = self.pattern, self.margin_um
+        a = np.radians(self.heading_deg)
+        rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        tip_local = np.linalg.solve(rot, np.asarray(self.tip_um[:2]) - np.asarray(self.origin_um[:2]))
+        edge_y = (p.rows - 1) * p.pitch_um + m
+        half = self.finger_width_um / 2
+        base = self._to_stage(np.array([[tip_local[0] - half, edge_y], [tip_local[0] + half, edge_y]]))
+        return np.vstack([base, [self.tip_um]])
+
+    def outline_um(self) -> np.ndarray:
+        """Every corner of the jaw as drawn (face, and the finger if any)."""
+        face = self.face_um()
+        return face if self.tip_um is None else np.vstack([face, self.finger_um()])
+
     def draw(self, image: np.ndarray, project, um_per_px: float, face_grey: int = 200, dot_grey: int = 25) -> None:
         """Draw the jaw face and its dots into a uint8 image (in place)."""
         shift = 4
         face = np.round(project(self.face_um()) * (1 << shift)).astype(np.int32)
         cv2.fillConvexPoly(image, face.reshape(-1, 1, 2), face_grey, cv2.LINE_AA, shift)
+        if self.tip_um is not None:
+            finger = np.round(project(self.finger_um()) * (1 << shift)).astype(np.int32)
+            cv2.fillConvexPoly(image, finger.reshape(-1, 1, 2), face_grey, cv2.LINE_AA, shift)
         radius = self.pattern.dot_diameter_um / 2 / um_per_px
         for uv in project(self.dots_um()):
             centre = tuple(int(round(c * (1 << shift))) for c in uv)

@@ -31,7 +31,10 @@ from fibrobot_core.sim.scene import FiberScene, random_fiber_scene
 IMAGE_SHAPE = (2056, 2452)  # Manta G-504B rows, columns
 SAMPLE_HEIGHT_UM = 50.0  # where the blur model takes the sample to be: fibers lie 10-200 µm up (assumed)
 
-MARKER_TO_TIP_UM = (0.0, 400.0, -150.0)  # assumed: measured once per pattern on the real rig
+#: from the designated dot to the jaw's tip, in the manipulator's frame: ahead
+#: along its +y (beyond the pattern's last row) and below the jaw's top face
+MARKER_TO_TIP_UM = (0.0, 900.0, -150.0)  # assumed: measured once per pattern on the real rig
+JAW_MIDDLE_FROM_DOT_UM = (125.0, 375.0)  # the jaw's middle seen from above, from the designated dot (x, y)
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,11 @@ class Mount:
         a = np.radians(self.heading_deg)
         rot = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
         return np.asarray(p_um, dtype=np.float64) @ rot.T + np.asarray(self.origin_um)
+
+    def from_stage(self, p_um: np.ndarray) -> np.ndarray:
+        a = np.radians(self.heading_deg)
+        rot = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+        return (np.asarray(p_um, dtype=np.float64) - np.asarray(self.origin_um)) @ rot
 
 
 #: N reaches in from the north, S from the south, W from the west (SPEC 1),
@@ -97,13 +105,15 @@ class SimulatedRig:
             self._base_geometry = fibrobot2_cameras(um_per_px=self._reference_um_per_px, image_shape=IMAGE_SHAPE,
                                                     look_at_um=self.field_centre_um, seed=seed)
         self._zoom_cache: tuple[float, tuple[PinholeCamera, ...]] | None = None
+        self.set_marker_noise(0.0)
         self.pattern = profile.marker
         self.cameras = [
             SimCamera(spec.name, scene, clock=self.clock, um_per_px=lambda: self.um_per_px,
                       geometry=(lambda k=k: self.geometry[k]), stage=self._stage_pose,
                       axis_um=self.field_centre_um[:2], markers=self.markers,
                       calibration_light=lambda: self.rig.calibration_light.on,
-                      backlight=lambda: self.rig.backlight.on, blur_sigma_px=self.blur_sigma_px, seed=seed + k)
+                      backlight=lambda: self.rig.backlight.on, blur_sigma_px=self.blur_sigma_px,
+                      marker_offset_px=self._marker_offset, seed=seed + k)
             for k, spec in enumerate(profile.cameras)
         ]
         self.rig.backlight.set_intensity_percent(100.0)
@@ -112,6 +122,10 @@ class SimulatedRig:
         optics = self.rig.optics
         optics.set_zoom(zoom)
         optics.move_focus(self.focus.steps_for_plane(SAMPLE_HEIGHT_UM))
+        self._optics_settle()
+
+    def _optics_settle(self) -> None:
+        optics = self.rig.optics
         for _ in range(1000):
             if optics.navitar.is_idle(1) and optics.navitar.is_idle(2):
                 return
@@ -132,14 +146,33 @@ class SimulatedRig:
             self._zoom_cache = (um_per_px, tuple(g.zoomed(factor) for g in self._base_geometry))
         return self._zoom_cache[1]
 
-    def blur_sigma_px(self) -> float:
-        """The optics' blur now: the PSF and, out of focus, defocus (objects
-        taken at the sample's typical height, ``SAMPLE_HEIGHT_UM``)."""
+    def blur_sigma_px(self, z_um: float | None = None) -> float:
+        """The optics' blur now for an object at height ``z_um`` (stage frame;
+        None: the sample, taken at ``SAMPLE_HEIGHT_UM``): the PSF and, out of
+        focus, defocus."""
         optics = self.rig.optics
         um_per_px = optics.um_per_px()
         defocus_um = self.focus.blur_sigma_um(zoom=optics.zoom(), focus_steps=optics.focus_steps(),
-                                              object_z_um=SAMPLE_HEIGHT_UM)
+                                              object_z_um=SAMPLE_HEIGHT_UM if z_um is None else z_um)
         return float(np.hypot(DEFAULT_RENDER.psf_sigma_px, defocus_um / um_per_px))
+
+    def set_marker_noise(self, sigma_px: float = 0.0, outlier_fraction: float = 0.0, *,
+                         outlier_px: tuple[float, float] = (3.0, 20.0), seed: int = 0) -> None:
+        """Shift the rendered jaw markers per frame and view by Gaussian noise
+        of ``sigma_px`` per axis, and a fraction of the frames by a wrong
+        offset of ``outlier_px`` (as a misdetected or vibrating marker would
+        be): what calibration must cope with."""
+        self._marker_rng = np.random.default_rng(seed)
+        self._marker_noise = (float(sigma_px), float(outlier_fraction), outlier_px)
+
+    def _marker_offset(self) -> np.ndarray:
+        sigma, fraction, (lo, hi) = self._marker_noise
+        rng = self._marker_rng
+        offset = rng.normal(0.0, sigma, 2) if sigma > 0 else np.zeros(2)
+        if fraction > 0 and rng.random() < fraction:
+            a = rng.uniform(0, 2 * np.pi)
+            offset += rng.uniform(lo, hi) * np.array([np.cos(a), np.sin(a)])
+        return offset
 
     def _stage_pose(self) -> tuple[float, float, float]:
         """Where the sample stage is: read per frame, so only its three axes."""
@@ -151,6 +184,26 @@ class SimulatedRig:
         m = self.rig.manipulators[manipulator]
         return MOUNTS[manipulator].to_stage(np.array(m.position_um()))
 
+    def calibration_start(self, manipulator: str, z_um: float = SAMPLE_HEIGHT_UM) -> tuple[float, float, float]:
+        """What an operator does before calibrating: the manipulator position
+        that puts its jaw in the middle of the view with the marker at stage
+        height ``z_um``, and the optics focused there.  Returns that position
+        (the manipulator's frame, µm)."""
+        target = np.array([self.field_centre_um[0], self.field_centre_um[1], z_um])
+        local = MOUNTS[manipulator].from_stage(target) - np.array([*JAW_MIDDLE_FROM_DOT_UM, 0.0])
+        optics = self.rig.optics
+        optics.move_focus(self.focus.steps_for_plane(z_um))
+        self._optics_settle()
+        return tuple(float(v) for v in local)
+
+    def truth_in_manipulator_frame(self, manipulator: str, p_stage_um) -> np.ndarray:
+        return MOUNTS[manipulator].from_stage(np.asarray(p_stage_um, dtype=np.float64))
+
+    def tip_um(self, manipulator: str) -> np.ndarray:
+        """Where the jaw's tip is now, in the stage frame (the truth)."""
+        m = self.rig.manipulators[manipulator]
+        return MOUNTS[manipulator].to_stage(np.array(m.position_um()) + np.asarray(MARKER_TO_TIP_UM))
+
     def markers(self) -> list[JawMarker]:
         out = []
         for name, mount in MOUNTS.items():
@@ -161,7 +214,9 @@ class SimulatedRig:
             # the pattern's origin (missing corner) is one pitch before the designated dot along its first row
             a = np.radians(heading)
             origin = dot - self.pattern.pitch_um * np.array([np.cos(a), np.sin(a), 0.0])
-            out.append(JawMarker(origin_um=tuple(origin), heading_deg=heading, pattern=self.pattern))
+            tip = self.tip_um(name)
+            out.append(JawMarker(origin_um=tuple(origin), heading_deg=heading, pattern=self.pattern,
+                                 tip_um=tuple(tip)))
         return out
 
     def close(self) -> None:

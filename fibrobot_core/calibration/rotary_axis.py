@@ -1,0 +1,90 @@
+"""The rotary stage's axis from one feature tracked at several stage angles
+(SPEC 5): the feature's 3D positions lie on a circle about the axis; a
+plane fit gives the direction, a circle fit in that plane the centre.
+
+Features are small bright blobs under the backlight (debris particles on
+the glass): ``bright_blobs`` finds them; ``follow`` keeps to the same one
+from one angle to the next by nearest neighbour, which holds when the
+angle steps are small against the spacing of the blobs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from fibrobot_core.errors import BadInputError
+
+
+@dataclass(frozen=True)
+class RotaryAxis:
+    """In the calibration frame (µm): a point on the axis (the circle's
+    centre), the unit direction (pointing up, +z), the feature's radius
+    about it and the fit's RMS residual."""
+
+    centre_um: tuple[float, float, float]
+    direction: tuple[float, float, float]
+    radius_um: float
+    rms_um: float
+    angles_deg: tuple[float, ...]
+
+    def to_dict(self) -> dict:
+        return {"centre_um": [round(v, 3) for v in self.centre_um], "direction": [round(v, 6) for v in self.direction],
+                "radius_um": round(self.radius_um, 3), "rms_um": round(self.rms_um, 3),
+                "angles_deg": list(self.angles_deg)}
+
+
+def fit_circle_3d(points_um: np.ndarray, angles_deg=()) -> RotaryAxis:
+    pts = np.asarray(points_um, dtype=np.float64)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    if len(pts) < 4:
+        raise BadInputError(f"the rotary axis needs the feature at 4 or more angles, got {len(pts)} triangulated")
+    centroid = pts.mean(axis=0)
+    _, s, vt = np.linalg.svd(pts - centroid)
+    if s[1] < 1e-6 * max(s[0], 1e-12):
+        raise BadInputError("the tracked feature did not move in a circle (collinear positions): rotate further, "
+                            "or pick a feature farther from the axis")
+    normal = vt[2] if vt[2][2] >= 0 else -vt[2]
+    e1, e2 = vt[0], np.cross(normal, vt[0])
+    xy = np.column_stack([(pts - centroid) @ e1, (pts - centroid) @ e2])
+    # algebraic (Kasa) circle fit: x^2 + y^2 + D x + E y + F = 0
+    A = np.column_stack([xy, np.ones(len(xy))])
+    b = -(xy ** 2).sum(axis=1)
+    D, E, F = np.linalg.lstsq(A, b, rcond=None)[0]
+    cx, cy = -D / 2, -E / 2
+    radius = float(np.sqrt(max(cx ** 2 + cy ** 2 - F, 0.0)))
+    centre = centroid + cx * e1 + cy * e2
+    in_plane = np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) - radius
+    off_plane = (pts - centroid) @ normal
+    rms = float(np.sqrt(np.mean(in_plane ** 2 + off_plane ** 2)))
+    return RotaryAxis(centre_um=tuple(map(float, centre)), direction=tuple(map(float, normal)), radius_um=radius,
+                      rms_um=rms, angles_deg=tuple(float(a) for a in angles_deg))
+
+
+def bright_blobs(image: np.ndarray, *, max_area_px: int = 2000, min_area_px: int = 12) -> np.ndarray:
+    """(N, 2) centroids of small, compact bright blobs (debris under the backlight)."""
+    small = image if image.dtype == np.uint8 else cv2.normalize(image, None, 0, 255, cv2.NORM_MINMAX, cv2.CV_8U)
+    _, mask = cv2.threshold(small, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    n, _labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    out = []
+    for i in range(1, n):
+        x, y, w, h, area = stats[i]
+        if min_area_px <= area <= max_area_px and area >= 0.4 * w * h and max(w, h) <= 3 * min(w, h):
+            out.append(centroids[i])
+    return np.array(out).reshape(-1, 2)
+
+
+def follow(previous_px: np.ndarray, candidates_px: np.ndarray, max_step_px: float) -> np.ndarray | None:
+    """The candidate nearest ``previous_px`` if within ``max_step_px`` and
+    clearly nearer than the next one; else None."""
+    if len(candidates_px) == 0:
+        return None
+    d = np.linalg.norm(candidates_px - previous_px, axis=1)
+    order = np.argsort(d)
+    if d[order[0]] > max_step_px:
+        return None
+    if len(d) > 1 and d[order[1]] < 1.5 * d[order[0]] + 2.0:
+        return None  # ambiguous
+    return candidates_px[order[0]]
