@@ -7,6 +7,7 @@ Subcommands:
   rig-check connect every device of a rig profile and print its state
   sim-serve serve a simulated SmarAct MCS controller unit over TCP (127.0.0.1)
   sim-scene render a generated scene on the simulated rig: views + ground truth
+  calibrate calibrate the cameras against each manipulator (DLT, validation, store)
 
 Exit status: 0 when every image was analysed, 2 when any input was bad (the
 good ones are still analysed and written).
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -25,6 +27,23 @@ from fibrobot_core.files import write_text_atomically
 from fibrobot_core.modes import MODES
 
 EXIT_BAD_INPUT = 2
+
+
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be zero or more")
+    return value
+
+
+def _fraction(text: str) -> float:
+    value = _non_negative_float(text)
+    if value > 0.5:
+        raise argparse.ArgumentTypeError(f"{text!r}: a fraction from 0 to 0.5")
+    return value
 
 
 def _positive_float(text: str) -> float:
@@ -72,6 +91,22 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("params", help="print all parameters with defaults, units and ranges as TOML")
     rc = sub.add_parser("rig-check", help="connect every device of a rig profile and print its state")
     add_rig_arguments(rc)
+    rc.add_argument("--calibrations", metavar="DIR", help="calibration store to report on (default: the rig's)")
+    rc.add_argument("--zoom", type=_positive_float, default=3.0, help="simulated rig: the optics' zoom (default 3)")
+    cal = sub.add_parser("calibrate", help="calibrate both cameras against each manipulator (normalized DLT), "
+                                           "validate, and store the result")
+    add_rig_arguments(cal, sim_flag_required=True)
+    cal.add_argument("--manipulator", default="all", choices=("N", "W", "S", "all"),
+                     help="which manipulator (default: all, in turn; real hardware: one at a time)")
+    cal.add_argument("--zoom", type=_positive_float, help="optics zoom factor (simulated rig default: 3)")
+    cal.add_argument("--seed", type=int, default=0, help="simulated rig: scene and noise seed (default 0)")
+    cal.add_argument("--out", metavar="DIR", help="calibration store folder (default: calibrations/<rig name>/ "
+                                                   "beside the rig profile)")
+    cal.add_argument("--json", metavar="REPORT", help="also write the report as JSON here")
+    cal.add_argument("--marker-noise-px", type=_non_negative_float, default=0.2,
+                     help="simulated rig: noise added to the rendered marker position, px per axis (default 0.2)")
+    cal.add_argument("--outlier-fraction", type=_fraction, default=0.0,
+                     help="simulated rig: share of frames with a wrong marker position (default 0)")
     sc = sub.add_parser("sim-scene", help="render a generated scene on the simulated rig: each camera's view "
                                           "(PNG) and the ground truth (truth.json)")
     sc.add_argument("--out", required=True, metavar="DIR", help="folder for view1.png, view2.png, truth.json")
@@ -115,9 +150,27 @@ def open_bench_from_args(args: argparse.Namespace, **setup):
     return open_bench(profile, realtime=args.realtime, **setup)
 
 
+def _print_calibration_status(bench, folder: str | None) -> None:
+    """The newest calibration of each manipulator at the current zoom, and what is wrong with it."""
+    from fibrobot_core.calibration.store import CalibrationStore, check_calibration, default_store_folder
+
+    store = CalibrationStore(Path(folder) if folder else default_store_folder(bench.profile))
+    zoom = bench.rig.optics.zoom() if bench.rig.optics is not None else None
+    for name in bench.rig.manipulators:
+        cal = store.latest(name, zoom=zoom) or store.latest(name)
+        if cal is None:
+            print(f"  calibration {name}: none in {store.folder} (run fibrobot calibrate)")
+            continue
+        problems = check_calibration(cal, zoom=zoom, profile_name=bench.profile.name)
+        state = "; ".join(problems) if problems else "usable"
+        print(f"  calibration {name}: {cal.path.name}: {state}")
+    for problem in getattr(store, "problems", []):
+        print(f"  calibration store: {problem}")
+
+
 def _rig_check(args: argparse.Namespace) -> int:
     try:
-        bench = open_bench_from_args(args)
+        bench = open_bench_from_args(args, zoom=args.zoom)
     except FibrobotError as exc:
         print(f"fibrobot: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -142,12 +195,23 @@ def _rig_check(args: argparse.Namespace) -> int:
             frame = cam.grab()
             h, w = frame.image.shape
             print(f"  camera {cam.name!r}: {w} x {h} px, {frame.image.dtype}, grabbed one frame")
+        _print_calibration_status(bench, args.calibrations)
     except FibrobotError as exc:
         print(f"fibrobot: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     finally:
         bench.close()
     return 0
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from fibrobot_core.calibration.command import run_calibrate
+
+    try:
+        return run_calibrate(args, open_bench_from_args)
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 def _sim_scene(args: argparse.Namespace) -> int:
@@ -365,6 +429,8 @@ def _run(argv: list[str] | None) -> int:
         return _sim_serve(args)
     if args.command == "sim-scene":
         return _sim_scene(args)
+    if args.command == "calibrate":
+        return _calibrate(args)
     if args.command == "params":
         return _print_params()
     parser.print_help()

@@ -96,7 +96,8 @@ def project(P: np.ndarray, world_points) -> np.ndarray:
     """(N, 3) world points -> (N, 2) pixels."""
     X = _homogeneous(_as_points(world_points, 3, "world_points"))
     x = X @ np.asarray(P, dtype=np.float64).T
-    return x[:, :2] / x[:, 2:3]
+    with np.errstate(divide="ignore", invalid="ignore"):  # a point on the camera's focal plane: inf
+        return x[:, :2] / x[:, 2:3]
 
 
 @dataclass(frozen=True)

@@ -225,6 +225,8 @@ class CalibrationRun:
             self.observations.append(self._observe(self._plan[i], self._hints(self.observations, self._plan[i])))
             self.progress("calibration", i + 1, len(self._plan))
 
+    resume = collect  # after an interruption; ``run()`` again resumes the whole run the same way
+
     def collect_validation(self, cameras: list[CameraCalibration]) -> None:
         """The validation points; resumes where it stopped.  Each point is
         taken in frames until two agree within ``threshold_px`` in every view

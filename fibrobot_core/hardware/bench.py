@@ -69,7 +69,7 @@ def _default_cti() -> str | None:
     return None
 
 
-def open_bench(profile: RigProfile | str | Path | None = None, *, realtime: bool = False, zoom: float = 2.0,
+def open_bench(profile: RigProfile | str | Path | None = None, *, realtime: bool = False, zoom: float = 3.0,
                seed: int = 0, scene=None) -> Bench:
     """Connect the bench of ``profile`` (default: the simulated Fibrobot II).
 

@@ -117,7 +117,8 @@ class SimCamera(Camera):
             if u1 <= u0 or v1 <= v0:
                 continue  # out of this view
             canvas = np.zeros((v1 - v0, u1 - u0), dtype=np.uint8)
-            marker.draw(canvas, lambda pts: base(pts) + offset - [u0, v0], um_per_px)
+            corner = np.array([u0, v0], dtype=float)
+            marker.draw(canvas, lambda pts, corner=corner: base(pts) + offset - corner, um_per_px)
             if sigma > 0:
                 canvas = cv2.GaussianBlur(canvas, (0, 0), sigma)
             np.maximum(layer[v0:v1, u0:u1], canvas, out=layer[v0:v1, u0:u1])

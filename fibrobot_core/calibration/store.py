@@ -1,0 +1,211 @@
+"""The calibration store: one human-readable, versioned JSON file per
+calibration, a history of them per rig, and the checks that refuse or flag
+a calibration made at another zoom, for another rig profile, or too long
+ago (SPEC 5; ACQ4 issue 327, holypipette issue 97).
+
+Files are named ``<UTC time>_<manipulator>_<zoom>x.json`` in the store's
+folder and never overwritten: the history is the folder.  A file carries
+the matrices with everything needed to judge them: manipulator, zoom, pixel
+size, focus, the rig profile, the date, the points (sensor positions and
+image points), the rejected points, reprojection and position errors and
+the residual of every point.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fibrobot_core.errors import BadInputError
+from fibrobot_core.files import write_text_atomically
+
+FORMAT = "fibrobot.calibration"
+VERSION = 1
+
+
+@dataclass(frozen=True)
+class StoredCalibration:
+    """A calibration as read back: the document, with the matrices as arrays."""
+
+    path: Path | None
+    document: dict
+
+    @property
+    def manipulator(self) -> str:
+        return self.document["manipulator"]
+
+    @property
+    def zoom(self) -> float | None:
+        return self.document.get("zoom")
+
+    @property
+    def created(self) -> dt.datetime:
+        return dt.datetime.fromisoformat(self.document["created"])
+
+    @property
+    def matrices(self) -> list[np.ndarray]:
+        return [np.asarray(c["P"], dtype=np.float64) for c in self.document["cameras"]]
+
+    @property
+    def camera_names(self) -> list[str]:
+        return [c["name"] for c in self.document["cameras"]]
+
+    @property
+    def marker_to_tip_um(self) -> np.ndarray | None:
+        v = self.document.get("marker_to_tip_um")
+        return None if v is None else np.asarray(v, dtype=np.float64)
+
+
+def calibration_document(cal, *, profile, created: dt.datetime | None = None, settings=None) -> dict:
+    """The JSON document of a :class:`~fibrobot_core.calibration.run.ManipulatorCalibration`."""
+    created = created or dt.datetime.now(dt.UTC)
+    v = cal.validation
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "created": created.isoformat(timespec="seconds"),
+        "manipulator": cal.manipulator,
+        "rig": {"name": profile.name, "profile": str(profile.source)},
+        "zoom": None if cal.zoom is None else round(cal.zoom, 4),
+        "um_per_px": None if cal.um_per_px is None else round(cal.um_per_px, 6),
+        "focus_steps": cal.focus_steps,
+        "partial": cal.partial,
+        "point_count": len(cal.observations),
+        "cameras": [
+            {"name": c.name, "P": c.P.tolist(), "rms_px": round(c.solve.error.rms_px, 4),
+             "max_px": round(c.solve.error.max_px, 4), "rejected": c.solve.rejected,
+             "residuals_px": [None if r is None else round(r, 4) for r in c.residuals_px],
+             "distortion": None if c.distortion is None else {
+                 "k1": c.distortion.k1, "k2": c.distortion.k2, "max_shift_px": round(c.distortion.max_shift_px, 4),
+                 "significant": c.distortion.significant}}
+            for c in cal.cameras
+        ],
+        "validation": None if v is None else {
+            "mean_um": round(v.mean_um, 4), "max_um": round(v.max_um, 4), "points": v.points, "missed": v.missed,
+            "method": v.method, "errors_um": [round(e, 4) for e in v.errors_um]},
+        "marker_to_tip_um": None if cal.marker_to_tip_um is None else [round(x, 3) for x in cal.marker_to_tip_um],
+        "rotary_axis": None if cal.rotary_axis is None else cal.rotary_axis.to_dict(),
+        "points": [{"sensor_um": [round(x, 4) for x in o.measured_um],
+                    "image_px": [None if p is None else [round(p[0], 4), round(p[1], 4)] for p in o.image_px]}
+                   for o in cal.observations],
+        "notes": list(cal.notes),
+        "settings": None if settings is None else {k: v for k, v in vars(settings).items()},
+    }
+
+
+class CalibrationStore:
+    """A folder of calibration files (one rig's history)."""
+
+    def __init__(self, folder: str | Path):
+        self.folder = Path(folder)
+
+    def save(self, document: dict) -> Path:
+        created = dt.datetime.fromisoformat(document["created"])
+        zoom = document.get("zoom")
+        zoom_part = "nozoom" if zoom is None else f"{zoom:.2f}".rstrip("0").rstrip(".") + "x"
+        stem = f"{created.strftime('%Y%m%dT%H%M%SZ')}_{document['manipulator']}_{zoom_part}"
+        path = self.folder / f"{stem}.json"
+        n = 2
+        while path.exists():  # never overwrite history
+            path = self.folder / f"{stem}_{n}.json"
+            n += 1
+        try:
+            return write_text_atomically(path, json.dumps(document, indent=1, ensure_ascii=False))
+        except OSError as exc:
+            raise BadInputError(f"cannot write the calibration to {path}: {exc.strerror or exc}") from exc
+
+    def history(self, manipulator: str | None = None) -> list[StoredCalibration]:
+        """Every readable calibration, oldest first (unreadable files are skipped; ``problems`` lists them)."""
+        out = []
+        self.problems: list[str] = []
+        for path in sorted(self.folder.glob("*.json")):
+            try:
+                cal = load_calibration(path)
+            except BadInputError as exc:
+                self.problems.append(str(exc))
+                continue
+            if manipulator is None or cal.manipulator == manipulator:
+                out.append(cal)
+        return sorted(out, key=lambda c: c.created)
+
+    def latest(self, manipulator: str, *, zoom: float | None = None) -> StoredCalibration | None:
+        found = [c for c in self.history(manipulator)
+                 if zoom is None or (c.zoom is not None and abs(c.zoom - zoom) <= ZOOM_TOLERANCE * zoom)]
+        return found[-1] if found else None
+
+
+ZOOM_TOLERANCE = 0.005  # relative: the Navitar's steps repeat far better than this
+
+
+def load_calibration(path: str | Path) -> StoredCalibration:
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise BadInputError(f"cannot read calibration {path}: {exc.strerror or exc}") from exc
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise BadInputError(f"calibration {path} is corrupt (not valid JSON: {exc}); use an older calibration "
+                            "from the history or calibrate again") from exc
+    return calibration_from_document(data, path)
+
+
+def calibration_from_document(data, path: Path | None = None) -> StoredCalibration:
+    where = path or "calibration document"
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise BadInputError(f"{where} is not a Fibrobot calibration (no \"format\": \"{FORMAT}\")")
+    if data.get("version") != VERSION:
+        raise BadInputError(f"{where} has calibration format version {data.get('version')!r}; this Fibrobot reads "
+                            f"version {VERSION}")
+    try:
+        dt.datetime.fromisoformat(data["created"])
+        if not isinstance(data["manipulator"], str):
+            raise TypeError("manipulator must be a name")
+        for cam in data["cameras"]:
+            P = np.asarray(cam["P"], dtype=np.float64)
+            if P.shape != (3, 4) or not np.isfinite(P).all():
+                raise ValueError(f"camera {cam.get('name')!r}: P must be a finite 3 x 4 matrix")
+    except (KeyError, TypeError, ValueError) as exc:
+        raise BadInputError(f"{where} is damaged: {exc}") from exc
+    return StoredCalibration(path=path, document=data)
+
+
+def check_calibration(cal: StoredCalibration, *, zoom: float | None, profile_name: str | None,
+                      max_age_days: float = 30.0, now: dt.datetime | None = None) -> list[str]:
+    """What is wrong with using ``cal`` now, one line each (empty: fine).
+
+    Another zoom or another rig profile make the matrices wrong; age alone
+    only means the rig may have drifted (the caller decides whether to
+    refuse or warn)."""
+    problems = []
+    if zoom is not None:
+        if cal.zoom is None:
+            problems.append(f"calibration {cal.path} records no zoom; the optics are at {zoom:g}X")
+        elif abs(cal.zoom - zoom) > ZOOM_TOLERANCE * zoom:
+            problems.append(f"calibration {cal.path} was made at {cal.zoom:g}X; the optics are at {zoom:g}X: "
+                            "calibrate at this zoom or go back to it")
+    rig = cal.document.get("rig", {}).get("name")
+    if profile_name is not None and rig != profile_name:
+        problems.append(f"calibration {cal.path} is for rig {rig!r}, not {profile_name!r}")
+    now = now or dt.datetime.now(dt.UTC)
+    age_days = (now - cal.created).total_seconds() / 86400
+    if age_days > max_age_days:
+        problems.append(f"calibration {cal.path} is {age_days:.0f} days old (limit {max_age_days:g}): calibrate again")
+    if cal.document.get("partial"):
+        problems.append(f"calibration {cal.path} is partial ({cal.document.get('notes', [''])[0]})")
+    return problems
+
+
+def default_store_folder(profile) -> Path:
+    """``calibrations/<rig name>/`` beside the rig profile file, or in the
+    current folder for a built-in profile."""
+    slug = re.sub(r"[^A-Za-z0-9]+", "-", profile.name).strip("-").lower() or "rig"
+    source = Path(str(profile.source))
+    base = source.parent if source.suffix == ".toml" and source.exists() else Path.cwd()
+    if "resources" in base.parts:  # never write into the installed package's resources
+        base = Path.cwd()
+    return base / "calibrations" / slug
