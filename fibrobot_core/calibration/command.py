@@ -54,7 +54,8 @@ def manipulator_report(cal, saved_to: Path | None) -> dict:
     }
 
 
-def _print_summary(cal, saved_to, out=sys.stdout) -> None:
+def _print_summary(cal, saved_to, out=None) -> None:
+    out = out or sys.stdout  # looked up now: the stream may have been replaced since import
     cams = ", ".join(f"{c.name} {c.solve.error.rms_px:.3f} px RMS (max {c.solve.error.max_px:.2f}, "
                      f"{len(c.solve.rejected)} rejected)" for c in cal.cameras)
     print(f"manipulator {cal.manipulator}: {len(cal.observations)} points; {cams}", file=out)
