@@ -22,9 +22,22 @@ class CurveComparison:
     translation: np.ndarray
 
 
-def _point_to_curve(points: np.ndarray, curve: np.ndarray, step_um: float = 0.5) -> np.ndarray:
+def _point_to_curve(points: np.ndarray, curve: np.ndarray, step_um: float = 2.0) -> np.ndarray:
+    """Exact distance from each point to the polyline ``curve``: to the two
+    segments beside its nearest vertex of the curve resampled at ``step_um``
+    (exact when the curve bends less than a right angle within a step)."""
     dense = resample(curve, step_um)
-    return cKDTree(dense).query(points)[0]
+    if len(dense) < 2:
+        return np.linalg.norm(points - dense[0], axis=1)
+    _d, idx = cKDTree(dense).query(points)
+    best = np.full(len(points), np.inf)
+    for offset in (-1, 0):
+        i = np.clip(idx + offset, 0, len(dense) - 2)
+        a, b = dense[i], dense[i + 1]
+        ab = b - a
+        t = np.clip(np.sum((points - a) * ab, axis=1) / np.maximum(np.sum(ab * ab, axis=1), 1e-300), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(points - (a + t[:, None] * ab), axis=1))
+    return best
 
 
 def _kabsch(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -31,3 +31,16 @@ def resample(points: np.ndarray, max_step: float) -> np.ndarray:
     pts, s = pts[keep], s[keep]
     n = max(2, int(np.ceil(s[-1] / max_step)) + 1)
     return points_at(pts, s, np.linspace(0.0, s[-1], n))
+
+
+def smooth(points: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian smoothing along the polyline (``sigma`` in samples), the ends
+    held: takes out the pixel staircase of a skeleton and point noise."""
+    pts = np.asarray(points, dtype=np.float64)
+    if sigma <= 0 or len(pts) < 3:
+        return pts.copy()
+    from scipy.ndimage import gaussian_filter1d
+
+    out = gaussian_filter1d(pts, sigma, axis=0, mode="nearest")
+    out[0], out[-1] = pts[0], pts[-1]
+    return out

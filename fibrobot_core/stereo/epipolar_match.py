@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fibrobot_core.stereo._match_kernel import monotone_match
-from fibrobot_core.stereo.curves import arc_length, resample
+from fibrobot_core.stereo.curves import arc_length, resample, smooth
 from fibrobot_core.stereo.epipolar import fundamental_matrix
 
 
@@ -35,10 +35,10 @@ class CurveMatch:
 
 def match_epipolar(P1, P2, path1_px, path2_px, *, step_px: float = 1.0, cap_px: float = 6.0,
                    prior_weight: float = 20.0, step_penalty: float = 0.05, skip_cost: float = 2.0,
-                   ambiguous_deg: float = 12.0) -> CurveMatch:
+                   ambiguous_deg: float = 12.0, smooth_px: float = 1.5) -> CurveMatch:
     F = fundamental_matrix(P1, P2)
-    p1 = resample(path1_px, step_px)
-    p2 = resample(path2_px, step_px)
+    p1 = smooth(resample(path1_px, step_px), smooth_px / step_px)
+    p2 = smooth(resample(path2_px, step_px), smooth_px / step_px)
     s1, s2 = arc_length(p1), arc_length(p2)
     pairs, total = monotone_match(F, p1, p2, s1 / max(s1[-1], 1e-9), s2 / max(s2[-1], 1e-9),
                                   cap_px ** 2, prior_weight, step_penalty, skip_cost)

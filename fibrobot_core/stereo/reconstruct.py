@@ -30,6 +30,7 @@ from fibrobot_core.stereo.epipolar import fundamental_matrix
 from fibrobot_core.stereo.epipolar_match import match_epipolar
 
 METHODS = ("auto", "epipolar", "curvature")
+OUTLIER_PX = 20.0  # correspondences with a larger residual are dropped before the curve is built
 
 
 @dataclass(frozen=True)
@@ -129,6 +130,14 @@ def _build(P1, P2, uv1, uv2, method: str, sigma_px: float, max_step_um: float, p
     res = np.maximum(np.linalg.norm(project(P1, X) - uv1, axis=1), np.linalg.norm(project(P2, X) - uv2, axis=1))
     if epipolar_px is not None:
         res = np.maximum(res, epipolar_px[ok])
+    # a pair whose rays barely meet (a gross mismatch) triangulates far away: not part of the curve
+    sane = res <= OUTLIER_PX
+    if sane.sum() < 2:
+        raise BadInputError(f"the two paths do not correspond ({method} match): no consistent pair of points")
+    X, uv1, uv2, res = X[sane], uv1[sane], uv2[sane], res[sane]
+    if ambiguous is not None:
+        ambiguous = ambiguous[ok][sane]
+        ok = np.ones(len(X), dtype=bool)
     F = fundamental_matrix(P1, P2)
     lines = np.column_stack([uv1, np.ones(len(uv1))]) @ F.T
     normals = lines[:, :2] / (np.hypot(lines[:, 0], lines[:, 1])[:, None] + 1e-300)
@@ -136,8 +145,6 @@ def _build(P1, P2, uv1, uv2, method: str, sigma_px: float, max_step_um: float, p
     sin_angle = np.abs(np.sum(t2 * normals, axis=1))
     if ambiguous is None:
         ambiguous = sin_angle < np.sin(np.radians(12.0))
-    else:
-        ambiguous = ambiguous[ok]
     sigma = _uncertainty(P1, P2, X, t2, sin_angle, sigma_px)
     X = _bridge_ambiguous(P1, X, uv1, ambiguous)
     s = arc_length(X)
