@@ -10,14 +10,16 @@ match where the path runs close to the epipolar direction.
 
 Method choice (``method="auto"``): the epipolar match is used when it is
 consistent -- median reprojection residual at most ``max_residual_px`` and
-at most ``max_ambiguous`` of its points ambiguous; otherwise the curvature
-match if it is consistent; otherwise the better of the two, with ``reason``
-saying why it is not to be trusted.
+no more than ``max_uncertain_share`` of its points with an uncertainty
+above ``max_uncertainty_um``; otherwise the curvature match if it is
+consistent; otherwise the better of the two, with ``reason`` saying why it
+is not to be trusted (typically: the fiber runs along the epipolar
+direction, east-west on Fibrobot II, and the stage should turn it).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -165,7 +167,8 @@ def _build(P1, P2, uv1, uv2, method: str, sigma_px: float, max_step_um: float, p
 
 def reconstruct_curve(P1, P2, path1_px, path2_px, *, method: str = "auto", sigma_px: float = 0.5,
                       max_step_um: float = 10.0, orient: bool = True, max_residual_px: float = 1.0,
-                      max_ambiguous: float = 0.5, k_um: float = 40.0, w_um: float = 20.0) -> CurveReconstruction:
+                      max_uncertainty_um: float = 10.0, max_uncertain_share: float = 0.1, k_um: float = 40.0,
+                      w_um: float = 20.0) -> CurveReconstruction:
     """The 3D centerline (µm, the matrices' frame) of one curve seen as
     ``path1_px`` in view 1 and ``path2_px`` in view 2 (ordered paths;
     ``orient`` reverses path 2 when its other end corresponds to path 1's
@@ -182,15 +185,32 @@ def reconstruct_curve(P1, P2, path1_px, path2_px, *, method: str = "auto", sigma
         p2 = orient_second_path(P1, P2, p1, p2)
     results = {}
 
+    def uncertain_share(r: CurveReconstruction) -> float:
+        return float(np.mean(r.uncertainty_um > max_uncertainty_um)) if len(r.uncertainty_um) else 1.0
+
     def consistent(r: CurveReconstruction) -> bool:
-        return r.residual_px <= max_residual_px and r.ambiguous_share <= max_ambiguous
+        return r.residual_px <= max_residual_px and uncertain_share(r) <= max_uncertain_share
+
+    def checked(r: CurveReconstruction) -> CurveReconstruction:
+        if consistent(r):
+            return r
+        why = []
+        if r.residual_px > max_residual_px:
+            why.append(f"the views disagree: median residual {r.residual_px:.2f} px > {max_residual_px:g} px "
+                       "(a different object in each view, or a bad calibration)")
+        share = uncertain_share(r)
+        if share > max_uncertain_share:
+            why.append(f"{100 * share:.0f}% of the curve cannot be placed within {max_uncertainty_um:g} µm "
+                       f"({100 * r.ambiguous_share:.0f}% runs along the epipolar direction): rotate the stage "
+                       "and look again")
+        return replace(r, reason="; ".join(why))
 
     if method in ("auto", "epipolar"):
         m = match_epipolar(P1, P2, p1, p2)
         results["epipolar"] = _build(P1, P2, m.uv1, m.uv2, "epipolar", sigma_px, max_step_um, p2, m.ambiguous,
                                      m.epipolar_px)
         if method == "epipolar" or consistent(results["epipolar"]):
-            return _with_reason(results["epipolar"], consistent, max_residual_px, max_ambiguous)
+            return checked(results["epipolar"])
     X0 = triangulate([P1, P2], [p1[[0, -1]], p2[[0, -1]]])
     um_per_px = pixel_size_um(P1, np.nanmean(X0, axis=0))
     k = max(2, int(round(k_um / um_per_px)))
@@ -198,21 +218,5 @@ def reconstruct_curve(P1, P2, path1_px, path2_px, *, method: str = "auto", sigma
     uv1, uv2, _pairs = match_curvature(p1, p2, k_px=k, w_px=w)
     results["curvature"] = _build(P1, P2, uv1, uv2, "curvature", sigma_px, max_step_um, p2, None)
     if method == "curvature" or consistent(results["curvature"]):
-        return _with_reason(results["curvature"], consistent, max_residual_px, max_ambiguous)
-    best = min(results.values(), key=lambda r: r.residual_px)
-    return _with_reason(best, consistent, max_residual_px, max_ambiguous)
-
-
-def _with_reason(r: CurveReconstruction, consistent, max_residual_px: float, max_ambiguous: float):
-    if consistent(r):
-        return r
-    why = []
-    if r.residual_px > max_residual_px:
-        why.append(f"the views disagree: median residual {r.residual_px:.2f} px > {max_residual_px:g} px "
-                   "(a different object in each view, or a bad calibration)")
-    if r.ambiguous_share > max_ambiguous:
-        why.append(f"{100 * r.ambiguous_share:.0f}% of the curve runs along the epipolar direction, where two "
-                   "views cannot place it: rotate the stage and look again")
-    from dataclasses import replace
-
-    return replace(r, reason="; ".join(why))
+        return checked(results["curvature"])
+    return checked(min(results.values(), key=lambda r: r.residual_px))

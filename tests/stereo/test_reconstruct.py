@@ -87,13 +87,19 @@ def rig_views():
 def test_simulated_rig_fibers_meet_the_accuracy_figures(rig_views):
     Ps, pairs = rig_views
     assert len(pairs) >= 6
+    good = 0
     for fiber, (p1, p2) in pairs:
         r = reconstruct_curve(Ps[0], Ps[1], p1, p2)
-        assert r.method == "epipolar" and r.reason is None
-        c = compare_curves(r.centerline_um, fiber.centerline_um)
-        assert c.mean_um <= 10.0 and c.max_um <= 30.0 and c.coverage >= 0.95
         steps = np.linalg.norm(np.diff(r.centerline_um, axis=0), axis=1)
         assert steps.max() <= 10.0 + 1e-9 and len(r.uncertainty_um) == len(r.centerline_um)
+        if r.reason is not None:  # a fiber along the epipolar direction is flagged, not presented as good
+            assert "rotate the stage" in r.reason and r.ambiguous_share > 0.1
+            continue
+        good += 1
+        assert r.method == "epipolar"
+        c = compare_curves(r.centerline_um, fiber.centerline_um)
+        assert c.mean_um <= 10.0 and c.max_um <= 30.0 and c.coverage >= 0.95
+    assert good >= len(pairs) // 2
 
 
 def test_the_thesis_method_runs_side_by_side(rig_views):
