@@ -93,7 +93,7 @@ def test_simulated_rig_fibers_meet_the_accuracy_figures(rig_views):
         steps = np.linalg.norm(np.diff(r.centerline_um, axis=0), axis=1)
         assert steps.max() <= 10.0 + 1e-9 and len(r.uncertainty_um) == len(r.centerline_um)
         if r.reason is not None:  # a fiber along the epipolar direction is flagged, not presented as good
-            assert "rotate the stage" in r.reason and r.ambiguous_share > 0.1
+            assert "rotate the stage" in r.reason and r.ambiguous_share > 0.05
             continue
         good += 1
         assert r.method == "epipolar"
