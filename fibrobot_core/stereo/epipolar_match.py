@@ -31,6 +31,7 @@ class CurveMatch:
     ambiguous: np.ndarray  # (M,) bool: the view-2 path runs along the epipolar line there
     sin_angle: np.ndarray  # (M,) sine of the angle between the view-2 path and the epipolar line
     cost: float  # the match's total cost (px^2 per point)
+    matched_share: tuple[float, float]  # of each path's length, the part the match covers
 
 
 def match_epipolar(P1, P2, path1_px, path2_px, *, step_px: float = 1.0, cap_px: float = 6.0,
@@ -48,6 +49,8 @@ def match_epipolar(P1, P2, path1_px, path2_px, *, step_px: float = 1.0, cap_px: 
     np.add.at(j_sum, pairs[:, 0], pairs[:, 1])
     np.add.at(counts, pairs[:, 0], 1)
     matched = counts > 0
+    share1 = (s1[pairs[-1, 0]] - s1[pairs[0, 0]]) / max(s1[-1], 1e-9)
+    share2 = (s2[pairs[-1, 1]] - s2[pairs[0, 1]]) / max(s2[-1], 1e-9)
     p1 = p1[matched]
     j_of_i = j_sum[matched] / counts[matched]
     uv2 = np.column_stack([np.interp(j_of_i, np.arange(len(p2)), p2[:, 0]),
@@ -67,4 +70,4 @@ def match_epipolar(P1, P2, path1_px, path2_px, *, step_px: float = 1.0, cap_px: 
     slide = np.clip(slide, -3.0 * step_px, 3.0 * step_px)
     refined = uv2 + np.where(ambiguous[:, None], 0.0, slide[:, None] * t)
     return CurveMatch(uv1=p1, uv2=refined, epipolar_px=np.abs(dist), ambiguous=ambiguous, sin_angle=sin_angle,
-                      cost=float(total / len(pairs)))
+                      cost=float(total / len(pairs)), matched_share=(float(share1), float(share2)))

@@ -44,6 +44,7 @@ class CurveReconstruction:
     residual_px: float  # median reprojection residual of the correspondences
     ambiguous_share: float  # share of correspondences along the epipolar direction
     reason: str | None  # why the result is not to be trusted, or None
+    matched_share: float = 1.0  # the smaller share of either path's length that the match covers
 
     @property
     def length_um(self) -> float:
@@ -167,8 +168,8 @@ def _build(P1, P2, uv1, uv2, method: str, sigma_px: float, max_step_um: float, p
 
 def reconstruct_curve(P1, P2, path1_px, path2_px, *, method: str = "auto", sigma_px: float = 0.5,
                       max_step_um: float = 10.0, orient: bool = True, max_residual_px: float = 1.0,
-                      max_uncertainty_um: float = 10.0, max_uncertain_share: float = 0.1, k_um: float = 40.0,
-                      w_um: float = 20.0) -> CurveReconstruction:
+                      max_uncertainty_um: float = 10.0, max_uncertain_share: float = 0.1,
+                      min_matched_share: float = 0.8, k_um: float = 40.0, w_um: float = 20.0) -> CurveReconstruction:
     """The 3D centerline (µm, the matrices' frame) of one curve seen as
     ``path1_px`` in view 1 and ``path2_px`` in view 2 (ordered paths;
     ``orient`` reverses path 2 when its other end corresponds to path 1's
@@ -189,7 +190,8 @@ def reconstruct_curve(P1, P2, path1_px, path2_px, *, method: str = "auto", sigma
         return float(np.mean(r.uncertainty_um > max_uncertainty_um)) if len(r.uncertainty_um) else 1.0
 
     def consistent(r: CurveReconstruction) -> bool:
-        return r.residual_px <= max_residual_px and uncertain_share(r) <= max_uncertain_share
+        return (r.residual_px <= max_residual_px and uncertain_share(r) <= max_uncertain_share
+                and r.matched_share >= min_matched_share)
 
     def checked(r: CurveReconstruction) -> CurveReconstruction:
         if consistent(r):
@@ -198,6 +200,9 @@ def reconstruct_curve(P1, P2, path1_px, path2_px, *, method: str = "auto", sigma
         if r.residual_px > max_residual_px:
             why.append(f"the views disagree: median residual {r.residual_px:.2f} px > {max_residual_px:g} px "
                        "(a different object in each view, or a bad calibration)")
+        if r.matched_share < min_matched_share:
+            why.append(f"only {100 * r.matched_share:.0f}% of the paths correspond: not the same object in both "
+                       "views, or one view sees only part of it")
         share = uncertain_share(r)
         if share > max_uncertain_share:
             why.append(f"{100 * share:.0f}% of the curve cannot be placed within {max_uncertainty_um:g} µm "
@@ -207,8 +212,8 @@ def reconstruct_curve(P1, P2, path1_px, path2_px, *, method: str = "auto", sigma
 
     if method in ("auto", "epipolar"):
         m = match_epipolar(P1, P2, p1, p2)
-        results["epipolar"] = _build(P1, P2, m.uv1, m.uv2, "epipolar", sigma_px, max_step_um, p2, m.ambiguous,
-                                     m.epipolar_px)
+        results["epipolar"] = replace(_build(P1, P2, m.uv1, m.uv2, "epipolar", sigma_px, max_step_um, p2,
+                                             m.ambiguous, m.epipolar_px), matched_share=min(m.matched_share))
         if method == "epipolar" or consistent(results["epipolar"]):
             return checked(results["epipolar"])
     X0 = triangulate([P1, P2], [p1[[0, -1]], p2[[0, -1]]])
