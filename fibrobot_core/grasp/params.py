@@ -38,3 +38,19 @@ class WetGraspParams:
             raise ParameterError(
                 f"grasp_wet.e_min_um ({self.e_min_um:g}) must not exceed grasp_wet.e_max_um ({self.e_max_um:g})"
             )
+
+
+@dataclass(frozen=True)
+class DryGraspParams(WetGraspParams):
+    """Dry fibers on Fibrobot II (SG-1730-M, 250 µm jaws; SPEC 6.3): the 2D
+    pair rules on the 3D centerline's XY, plus flatness of each grasping
+    section, and a limit on how uncertain the reconstruction may be there."""
+
+    max_section_height_range_um: float = param(
+        40.0, unit="µm", min=0.0, max=1000.0,
+        doc="flatness: the centerline's height varies at most this much over each grasping section",
+    )
+    max_uncertainty_um: float = param(
+        15.0, unit="µm", min=0.1, max=1000.0,
+        doc="the reconstruction's uncertainty at a grasp point may not exceed this",
+    )

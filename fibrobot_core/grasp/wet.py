@@ -231,6 +231,30 @@ def inspect_wet_fiber(
     if not rules[-1].passed:
         return _rejected(rules)
 
+    choice = choose_pair(pts, s, p, lambda point: clearance.distance(point, obj.id) * um_per_px)
+    if choice.chosen is None:
+        return _rejected(rules + choice.rules)
+    return _chosen(rules + choice.rules, *choice.chosen)
+
+
+@dataclass
+class PairChoice:
+    """The pair rules' results (of the chosen pair, or of the candidate that got
+    furthest) and, when chosen, (B, E, e1, e2, L') with B and E in the path's units."""
+
+    rules: list[RuleResult]
+    chosen: tuple | None
+
+
+def choose_pair(pts: np.ndarray, s: np.ndarray, p, clearance_at, *, section_range=None,
+                max_section_range_um: float | None = None) -> PairChoice:
+    """The grasp-pair search of SPEC 4 on a planar path: ``pts`` (N, 2) in any
+    unit (angles only), ``s`` (N,) its arc length in µm; ``clearance_at(point)``
+    the free distance (µm) around a point.  ``section_range(arcs, half)``, if
+    given, measures each grasping section (e.g. its height range, for dry
+    fibers) and the rule ``flatness`` requires it at most
+    ``max_section_range_um``."""
+    length = float(s[-1])
     e_hi = min(p.e_max_um, length - p.e_min_um - p.l_min_um)
     # at most MAX_CANDIDATES endings a side (pairs grow with the square)
     step = max(p.candidate_step_um, (e_hi - p.e_min_um) / (MAX_CANDIDATES - 1))
@@ -256,6 +280,14 @@ def inspect_wet_fiber(
     cos_theta = np.cos(np.radians(p.theta_min_deg)) + 1e-12
     ok_straight = ok_middle & (straight_cos <= cos_theta)
     ok_fold = ok_straight & (fold_cos < 0.0)
+    if section_range is not None:
+        range_b, range_e = section_range(s_b, half), section_range(s_e, half)
+        flat_range = np.maximum(range_b[:, None], range_e[None, :])
+        ok_flat = flat_range <= max_section_range_um
+    else:
+        flat_range = None
+        ok_flat = np.ones_like(ok_fold)
+    ok_pair = ok_fold & ok_flat
 
     def pair_rules(i: int, j: int, clear_um: float | None) -> list[RuleResult]:
         out = [
@@ -266,6 +298,8 @@ def inspect_wet_fiber(
             RuleResult("straightness", bool(straight_cos[i, j] <= cos_theta), degrees(straight_cos[i, j]), "deg"),
             RuleResult("fold", bool(fold_cos[i, j] < 0.0), degrees(fold_cos[i, j]), "deg"),
         ]
+        if flat_range is not None:
+            out.append(RuleResult("flatness", bool(ok_flat[i, j]), float(flat_range[i, j]), "µm"))
         if clear_um is not None:
             out.append(RuleResult("clearance", clear_um >= p.jaw_clearance_um, clear_um, "µm"))
         return out
@@ -275,36 +309,39 @@ def inspect_wet_fiber(
 
     def clear_at(i: int, j: int) -> float:
         if i not in clear_b:
-            clear_b[i] = clearance.distance(b[i], obj.id) * um_per_px
+            clear_b[i] = clearance_at(b[i])
         if j not in clear_e:
-            clear_e[j] = clearance.distance(e[j], obj.id) * um_per_px
+            clear_e[j] = clearance_at(e[j])
         return min(clear_b[i], clear_e[j])
 
-    if ok_fold.any():
+    if ok_pair.any():
         # longest L' first: L' falls by one step with each step of i + j, so
         # walk the anti-diagonals; within one, the straightest pair first
         best_clear, best_k = -1.0, None
-        nb, ne = ok_fold.shape
+        nb, ne = ok_pair.shape
         for diag in range(nb + ne - 1):
             i_all = np.arange(max(0, diag - ne + 1), min(nb, diag + 1))
             j_all = diag - i_all
-            keep = ok_fold[i_all, j_all]
+            keep = ok_pair[i_all, j_all]
             i_all, j_all = i_all[keep], j_all[keep]
             for k in np.argsort(straight_cos[i_all, j_all], kind="stable"):
                 i, j = int(i_all[k]), int(j_all[k])
                 clear_um = clear_at(i, j)
                 if clear_um >= p.jaw_clearance_um:
-                    return _chosen(rules + pair_rules(i, j, clear_um), b[i], e[j], s_b[i], length - s_e[j],
-                                   l_prime[i, j])
+                    return PairChoice(pair_rules(i, j, clear_um), (b[i], e[j], s_b[i], length - s_e[j],
+                                                                   l_prime[i, j]))
                 if clear_um > best_clear:
                     best_clear, best_k = clear_um, (i, j)
         i, j = best_k
-        return _rejected(rules + pair_rules(i, j, best_clear))
+        return PairChoice(pair_rules(i, j, best_clear), None)
     # no pair passes: report the candidate that got furthest through the rules
-    for stage, score in ((ok_straight, -fold_cos), (ok_middle, -straight_cos), (np.ones_like(ok_middle), l_prime)):
+    stages = [(ok_straight, -fold_cos), (ok_middle, -straight_cos), (np.ones_like(ok_middle), l_prime)]
+    if flat_range is not None:
+        stages.insert(0, (ok_fold, -flat_range))
+    for stage, score in stages:
         if stage.any():
             i, j = np.unravel_index(np.argmax(np.where(stage, score, -np.inf)), score.shape)
-            return _rejected(rules + pair_rules(int(i), int(j), None))
+            return PairChoice(pair_rules(int(i), int(j), None), None)
     raise AssertionError("unreachable: candidates exist when the length rule passed")
 
 
