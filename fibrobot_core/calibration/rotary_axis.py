@@ -21,8 +21,9 @@ from fibrobot_core.errors import BadInputError
 @dataclass(frozen=True)
 class RotaryAxis:
     """In the calibration frame (µm): a point on the axis (the circle's
-    centre), the unit direction (pointing up, +z), the feature's radius
-    about it and the fit's RMS residual."""
+    centre), the unit direction (a positive stage angle turns points about it
+    by the right-hand rule, in this frame's coordinates), the feature's
+    radius about it and the fit's RMS residual."""
 
     centre_um: tuple[float, float, float]
     direction: tuple[float, float, float]
@@ -47,6 +48,12 @@ def fit_circle_3d(points_um: np.ndarray, angles_deg=()) -> RotaryAxis:
         raise BadInputError("the tracked feature did not move in a circle (collinear positions): rotate further, "
                             "or pick a feature farther from the axis")
     normal = vt[2] if vt[2][2] >= 0 else -vt[2]
+    angles = np.asarray(angles_deg, dtype=np.float64)
+    if len(angles) == len(pts) and len(pts) >= 2:
+        # orient the axis so that a positive stage angle turns points right-handedly about it
+        turn = np.cross(pts[0] - centroid, pts[-1] - centroid) @ normal
+        if turn * (angles[-1] - angles[0]) < 0:
+            normal = -normal
     e1, e2 = vt[0], np.cross(normal, vt[0])
     xy = np.column_stack([(pts - centroid) @ e1, (pts - centroid) @ e2])
     # algebraic (Kasa) circle fit: x^2 + y^2 + D x + E y + F = 0
@@ -88,3 +95,14 @@ def follow(previous_px: np.ndarray, candidates_px: np.ndarray, max_step_px: floa
     if len(d) > 1 and d[order[1]] < 1.5 * d[order[0]] + 2.0:
         return None  # ambiguous
     return candidates_px[order[0]]
+
+
+def rotate_about_axis(points_um, centre_um, direction, angle_deg: float) -> np.ndarray:
+    """Where points go when the stage turns by ``angle_deg`` (Rodrigues)."""
+    k = np.asarray(direction, dtype=np.float64)
+    k = k / np.linalg.norm(k)
+    a = np.radians(angle_deg)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    R = np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * (K @ K)
+    c = np.asarray(centre_um, dtype=np.float64)
+    return (np.asarray(points_um, dtype=np.float64) - c) @ R.T + c
