@@ -48,12 +48,6 @@ def fit_circle_3d(points_um: np.ndarray, angles_deg=()) -> RotaryAxis:
         raise BadInputError("the tracked feature did not move in a circle (collinear positions): rotate further, "
                             "or pick a feature farther from the axis")
     normal = vt[2] if vt[2][2] >= 0 else -vt[2]
-    angles = np.asarray(angles_deg, dtype=np.float64)
-    if len(angles) == len(pts) and len(pts) >= 2:
-        # orient the axis so that a positive stage angle turns points right-handedly about it
-        turn = np.cross(pts[0] - centroid, pts[-1] - centroid) @ normal
-        if turn * (angles[-1] - angles[0]) < 0:
-            normal = -normal
     e1, e2 = vt[0], np.cross(normal, vt[0])
     xy = np.column_stack([(pts - centroid) @ e1, (pts - centroid) @ e2])
     # algebraic (Kasa) circle fit: x^2 + y^2 + D x + E y + F = 0
@@ -63,6 +57,14 @@ def fit_circle_3d(points_um: np.ndarray, angles_deg=()) -> RotaryAxis:
     cx, cy = -D / 2, -E / 2
     radius = float(np.sqrt(max(cx ** 2 + cy ** 2 - F, 0.0)))
     centre = centroid + cx * e1 + cy * e2
+    angles = np.asarray(angles_deg, dtype=np.float64)
+    if len(angles) == len(pts) and len(pts) >= 2:
+        # orient the axis so that a positive stage angle turns points right-handedly about it
+        # (seen from the circle's centre: the centroid of an arc lies off it and would mislead)
+        rel = pts - centre
+        turn = np.sum(np.cross(rel[:-1], rel[1:]) @ normal * np.sign(np.diff(angles)))
+        if turn < 0:
+            normal = -normal
     in_plane = np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) - radius
     off_plane = (pts - centroid) @ normal
     rms = float(np.sqrt(np.mean(in_plane ** 2 + off_plane ** 2)))
