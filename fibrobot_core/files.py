@@ -3,9 +3,12 @@ leaves half a file where a good one was."""
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
+
+from fibrobot_core.errors import BadInputError
 
 
 def write_text_atomically(path: str | Path, text: str) -> Path:
@@ -36,3 +39,15 @@ def _mode_for(path: Path) -> int:
         umask = os.umask(0)
         os.umask(umask)
         return 0o666 & ~umask
+
+
+def read_json(path: str | Path, what: str, *, corrupt_hint: str = "") -> object:
+    """The JSON document at ``path``, or :class:`BadInputError` naming
+    ``what`` it should be and why it could not be read."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise BadInputError(f"cannot read {what} {path}: {exc.strerror or exc}") from exc
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise BadInputError(f"{what} {path} is corrupt (not valid JSON: {exc}){corrupt_hint}") from exc

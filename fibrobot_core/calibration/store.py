@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from fibrobot_core.errors import BadInputError
-from fibrobot_core.files import write_text_atomically
+from fibrobot_core.files import read_json, write_text_atomically
 
 FORMAT = "fibrobot.calibration"
 VERSION = 1
@@ -144,13 +144,8 @@ ZOOM_TOLERANCE = 0.005  # relative: the Navitar's steps repeat far better than t
 
 def load_calibration(path: str | Path) -> StoredCalibration:
     path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise BadInputError(f"cannot read calibration {path}: {exc.strerror or exc}") from exc
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise BadInputError(f"calibration {path} is corrupt (not valid JSON: {exc}); use an older calibration "
-                            "from the history or calibrate again") from exc
+    data = read_json(path, "calibration", corrupt_hint="; use an older calibration from the history or calibrate "
+                                                       "again")
     return calibration_from_document(data, path)
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from fibrobot_core.errors import BadInputError
-from fibrobot_core.files import write_text_atomically
+from fibrobot_core.files import read_json, write_text_atomically
 from fibrobot_core.sim.scene import BondModel, DebrisModel, FiberModel, FiberScene
 
 SCHEMA_VERSION = 1
@@ -70,10 +70,4 @@ def save_scene_truth(scene: FiberScene, path: str | Path, **about) -> Path:
 
 def load_scene_truth(path: str | Path) -> FiberScene:
     path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise BadInputError(f"cannot read scene truth {path}: {exc.strerror or exc}") from exc
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise BadInputError(f"scene truth {path} is not valid JSON: {exc}") from exc
-    return scene_from_dict(data, str(path))
+    return scene_from_dict(read_json(path, "scene truth"), str(path))
