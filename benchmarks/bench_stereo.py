@@ -25,47 +25,24 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from fibrobot_core.calibration import project, triangulate  # noqa: E402
+from fibrobot_core.calibration import triangulate  # noqa: E402
 from fibrobot_core.errors import BadInputError  # noqa: E402
-from fibrobot_core.hardware.bench import open_bench  # noqa: E402
 from fibrobot_core.sim.dry_scene import random_dry_scene  # noqa: E402
 from fibrobot_core.sim.stage import inverse_stage_transform, stage_transform  # noqa: E402
 from fibrobot_core.stereo import reconstruct_curve  # noqa: E402
 from fibrobot_core.stereo.compare import _point_to_curve, compare_curves  # noqa: E402
-from fibrobot_core.vision import analyze_image  # noqa: E402
+from tests.stereo.sim_views import simulated_views, true_fiber_paths  # noqa: E402
 from tests.stereo.synthcurves import load_synthcurves  # noqa: E402
 
 METHODS = ("epipolar", "curvature")
 
 
 def fiber_paths(Ps, results, centerline_um):
-    """The skeleton path of the object that is this true fiber, in each view (or None)."""
-    paths = []
-    for P, r in zip(Ps, results):
-        uv = project(P, centerline_um)[::10]
-        scored = [(np.min(np.linalg.norm(o.path_px[:, None] - uv[None], axis=2), axis=0).mean(), o)
-                  for o in r.objects if o.object_class == "fiber" and not o.touches_border]
-        if not scored:
-            return None
-        d, o = min(scored, key=lambda t: t[0])
-        if d > 10:
-            return None
-        paths.append(o.path_px.astype(float))
-    return paths
+    return true_fiber_paths(Ps, results, centerline_um)
 
 
 def views(scene, seed, angle_deg=0.0):
-    bench = open_bench(zoom=2.0, seed=seed, scene=scene)
-    try:
-        if angle_deg:
-            bench.rig.rotary.move_to_deg(angle_deg).wait()
-        Ps = [g.P for g in bench.simulation.geometry]
-        um_per_px = bench.simulation.um_per_px
-        results = [analyze_image(c.grab().image, um_per_px=um_per_px, mode="dry-fiber") for c in bench.cameras]
-        axis = bench.simulation.field_centre_um[:2]
-    finally:
-        bench.close()
-    return Ps, results, axis
+    return simulated_views(scene, seed=seed, mode="dry-fiber", angle_deg=angle_deg)
 
 
 def accuracy(n_scenes: int) -> None:

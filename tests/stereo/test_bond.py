@@ -9,22 +9,15 @@ from fibrobot_core.calibration import project
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.stereo.bond import reconstruct_bond, split_bond
 from fibrobot_core.stereo.compare import compare_curves
+from tests.stereo.sim_views import simulated_views
 
 
 @pytest.fixture(scope="module")
 def bond_views():
-    from fibrobot_core.hardware.bench import open_bench
     from fibrobot_core.sim.dry_scene import random_dry_scene
-    from fibrobot_core.vision import analyze_image
 
     scene = random_dry_scene(5, n_bonds=3, n_fibers=2, n_debris=2)
-    bench = open_bench(zoom=2.0, seed=5, scene=scene)
-    try:
-        Ps = [g.P for g in bench.simulation.geometry]
-        results = [analyze_image(c.grab().image, um_per_px=bench.simulation.um_per_px, mode="bond")
-                   for c in bench.cameras]
-    finally:
-        bench.close()
+    Ps, results, _axis = simulated_views(scene, seed=5, mode="bond")
     return scene, Ps, results
 
 

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fibrobot_core.calibration import project
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.stereo import reconstruct_curve
 from fibrobot_core.stereo.compare import compare_curves
+from tests.stereo.sim_views import simulated_views, true_fiber_paths
 from tests.stereo.synthcurves import load_synthcurves
 
 
@@ -58,29 +58,11 @@ def test_reversed_second_path_is_oriented(synth):
 
 @pytest.fixture(scope="module")
 def rig_views():
-    from fibrobot_core.hardware.bench import open_bench
     from fibrobot_core.sim.dry_scene import random_dry_scene
-    from fibrobot_core.vision import analyze_image
 
     scene = random_dry_scene(3, n_bonds=0, n_fibers=8, n_debris=0)
-    bench = open_bench(zoom=2.0, seed=3, scene=scene)
-    try:
-        Ps = [g.P for g in bench.simulation.geometry]
-        results = [analyze_image(c.grab().image, um_per_px=bench.simulation.um_per_px, mode="dry-fiber")
-                   for c in bench.cameras]
-    finally:
-        bench.close()
-    pairs = []
-    for fiber in scene.fibers:  # each true fiber's skeleton path in both views
-        paths = []
-        for P, r in zip(Ps, results):
-            uv = project(P, fiber.centerline_um)[::10]
-            scored = [(np.min(np.linalg.norm(o.path_px[:, None] - uv[None], axis=2), axis=0).mean(), o)
-                      for o in r.objects if o.object_class == "fiber"]
-            d, o = min(scored, key=lambda t: t[0])
-            paths.append(o.path_px.astype(float) if d < 10 else None)
-        if all(p is not None for p in paths):
-            pairs.append((fiber, paths))
+    Ps, results, _axis = simulated_views(scene, seed=3, mode="dry-fiber")
+    pairs = [(f, paths) for f in scene.fibers if (paths := true_fiber_paths(Ps, results, f.centerline_um))]
     return Ps, pairs
 
 
