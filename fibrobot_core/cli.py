@@ -73,7 +73,15 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command")
     an = sub.add_parser("analyze", help="2D analysis of fiber images: JSON and overlays")
     an.add_argument("images", nargs="+", metavar="IMAGE", help="TIFF, PNG, JPEG or BMP files")
-    an.add_argument("--um-per-px", type=_pixel_size, required=True, help="pixel size in µm")
+    an.add_argument("--um-per-px", type=_pixel_size, help="pixel size in µm (one-view modes; stereo: from the "
+                                                           "calibration)")
+    an.add_argument("--calibration", metavar="CAL", help="stereo: a calibration file, or a calibration store folder "
+                                                          "(the newest of each manipulator); IMAGEs come in pairs")
+    an.add_argument("--camera-matrices", metavar="M.json", help='stereo: {"P1": 3x4, "P2": 3x4} instead of a '
+                                                                 "calibration (pixels from µm)")
+    an.add_argument("--frame", choices=("N", "W", "S"), help="stereo: the manipulator frame of the output (default N)")
+    an.add_argument("--zoom", type=_positive_float, help="stereo: the images' zoom; a calibration at another zoom "
+                                                         "is refused")
     an.add_argument("--params", metavar="P.toml", help="parameter file (`fibrobot params` prints a template)")
     an.add_argument("--json", metavar="OUT", help="write the results here (default: standard output)")
     an.add_argument("--overlay-dir", metavar="DIR", help="write one overlay PNG per image here")
@@ -326,6 +334,21 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
+    if args.calibration or args.camera_matrices:
+        if args.mode == "wet":
+            print("fibrobot: error: --calibration / --camera-matrices are for the stereo modes: add --mode dry-fiber "
+                  "or --mode bond", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        if args.calibration and args.camera_matrices:
+            print("fibrobot: error: give --calibration or --camera-matrices, not both", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        from fibrobot_core.stereo.command import run_stereo_analyze
+
+        return run_stereo_analyze(args)
+    if args.um_per_px is None:
+        print("fibrobot: error: --um-per-px is required (or --calibration / --camera-matrices for stereo pairs)",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
     from fibrobot_core.vision.frames import as_grey_frame, read_image
     from fibrobot_core.vision.overlay import write_overlay
     from fibrobot_core.vision.pipeline import SCHEMA_VERSION, analyze_image

@@ -1,0 +1,97 @@
+"""``fibrobot analyze --mode dry-fiber|bond --calibration CAL IMG1 IMG2 ...``
+(or ``--camera-matrices M.json``): stereo pairs to 3D.
+
+JSON (schema_version 1)::
+
+    {"schema_version": 1, "frame": "N" | "camera-matrices",
+     "pairs": [{"images": [IMG1, IMG2], "error": null | "message", "objects": [...]}]}
+
+Each object has the 2D keys of view 1 plus ``view2_id``, ``reason`` (null
+when the 3D result is to be trusted), and for a fiber ``centerline_um``,
+``uncertainty_um``, ``method``, ``correspondences``; in dry-fiber mode also
+``grasp``, ``alignment_deg`` and ``grasp_points_um`` ({"N": [x, y, z],
+"S": ...}: in each gripper's own frame after the turn when the calibrations
+of the grippers are given, else in the matrices' frame); for a bond
+``fibers`` (two of those curves), ``bond_point_um`` and ``upper_fiber``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fibrobot_core.calibration.store import CalibrationStore, check_calibration, load_calibration
+from fibrobot_core.errors import BadInputError, FibrobotError
+from fibrobot_core.files import read_json, write_text_atomically
+
+
+def load_matrices(args) -> tuple[list[np.ndarray], dict, str]:
+    """(the two matrices, calibrations by manipulator, frame name)."""
+    if args.camera_matrices:
+        data = read_json(args.camera_matrices, "camera matrices")
+        try:
+            Ps = [np.asarray(data[k], dtype=np.float64) for k in ("P1", "P2")]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise BadInputError(f"{args.camera_matrices}: expected {{\"P1\": 3x4, \"P2\": 3x4}} ({exc})") from exc
+        if any(P.shape != (3, 4) or not np.isfinite(P).all() for P in Ps):
+            raise BadInputError(f"{args.camera_matrices}: P1 and P2 must be finite 3 x 4 matrices")
+        return Ps, {}, "camera-matrices"
+    path = Path(args.calibration)
+    if path.is_dir():
+        store = CalibrationStore(path)
+        cals = {}
+        for name in ("N", "S", "W"):
+            cal = store.latest(name, zoom=args.zoom)
+            if cal is not None:
+                cals[name] = cal
+        if not cals:
+            raise BadInputError(f"no calibration in {path}" + (f" at {args.zoom:g}X" if args.zoom else ""))
+    else:
+        cal = load_calibration(path)
+        cals = {cal.manipulator: cal}
+    frame = args.frame or ("N" if "N" in cals else sorted(cals)[0])
+    if frame not in cals:
+        raise BadInputError(f"no calibration of manipulator {frame} (have {', '.join(sorted(cals))})")
+    for cal in cals.values():  # another zoom makes the matrices wrong; age is for rig-check to flag
+        problems = check_calibration(cal, zoom=args.zoom, profile_name=None, max_age_days=float("inf"))
+        if problems:
+            raise BadInputError("; ".join(problems))
+    if len(cals[frame].matrices) != 2:
+        raise BadInputError(f"the calibration of {frame} has {len(cals[frame].matrices)} cameras; stereo needs 2")
+    return cals[frame].matrices, cals, frame
+
+
+def run_stereo_analyze(args) -> int:
+    from fibrobot_core.stereo.pair_analysis import analyze_pair
+    from fibrobot_core.vision.frames import as_grey_frame, read_image
+
+    if len(args.images) % 2:
+        print("fibrobot: error: stereo analysis takes images in pairs (view 1, view 2, view 1, view 2, ...); "
+              f"got {len(args.images)}", file=sys.stderr)
+        return 2
+    try:
+        matrices, cals, frame = load_matrices(args)
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return 2
+    pairs, status = [], 0
+    for k in range(0, len(args.images), 2):
+        names = args.images[k:k + 2]
+        entry = {"images": names, "error": None, "objects": []}
+        try:
+            frames = [as_grey_frame(read_image(n), name=n)[0] for n in names]
+            entry.update(analyze_pair(frames, matrices, mode=args.mode, calibrations=cals, frame=frame))
+        except FibrobotError as exc:
+            entry["error"] = str(exc)
+            print(f"fibrobot: error: {names[0]} + {names[1]}: {exc}", file=sys.stderr)
+            status = 2
+        pairs.append(entry)
+    text = json.dumps({"schema_version": 1, "frame": frame, "pairs": pairs}, indent=1, ensure_ascii=False)
+    if args.json:
+        write_text_atomically(Path(args.json), text)
+    else:
+        sys.stdout.write(text + "\n")
+    return status

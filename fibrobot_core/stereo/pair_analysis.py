@@ -1,0 +1,170 @@
+"""Analysis of a stereo image pair (SPEC 6): the 2D pipeline in both views,
+objects paired between the views by epipolar consistency, each pair
+reconstructed in 3D (fibers and bonds), dry-fiber grasp points with the
+stage turn that aligns them, and the points handed to each gripper's frame
+when the calibrations of the grippers are at hand.
+
+Pairing: a view-1 object and a view-2 object of the same class are the same
+object when the median epipolar distance between their skeletons (both
+ways) is below ``max_pair_px`` and each is the other's best match by
+centroid distance plus ``EPIPOLAR_WEIGHT`` times that epipolar distance:
+the epipolar lines of the tilted views run along the rows, so the epipolar
+test alone cannot tell apart objects side by side; their positions can
+(the two views look at the same field and differ only by the parallax of
+height, tens of pixels).  Anything
+left over carries its reason ("seen in one view only", "cut by the image
+border", ...) instead of a 3D curve.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fibrobot_core.calibration.triangulation import backproject_to_plane
+from fibrobot_core.errors import BadInputError, FibrobotError
+from fibrobot_core.grasp.alignment import align_fiber, alignment_angle_deg, assign_fiber_grippers, hand_off
+from fibrobot_core.grasp.dry import inspect_dry_fiber
+from fibrobot_core.stereo.bond import reconstruct_bond, split_bond
+from fibrobot_core.stereo.curves import resample
+from fibrobot_core.stereo.epipolar import fundamental_matrix
+from fibrobot_core.stereo.reconstruct import reconstruct_curve
+
+MAX_PAIR_PX = 4.0
+EPIPOLAR_WEIGHT = 20.0  # px of centroid distance per px of epipolar distance
+
+
+def pixel_size_at_centre(P: np.ndarray, image_shape: tuple[int, int]) -> float:
+    """µm per pixel at the image centre on the plane z = 0 of the matrix's frame."""
+    h, w = image_shape
+    c = np.array([[(w - 1) / 2, (h - 1) / 2], [(w - 1) / 2 + 100.0, (h - 1) / 2]])
+    pts = backproject_to_plane(P, c, 0.0)
+    return float(np.linalg.norm(pts[1] - pts[0]) / 100.0)
+
+
+def _object_points(obj) -> np.ndarray:
+    if obj.object_class == "fiber":
+        return obj.path_px.astype(float)
+    rows, cols = np.nonzero(obj.skeleton)
+    return np.column_stack([cols + obj.bbox_px[0], rows + obj.bbox_px[1]]).astype(float)
+
+
+def _epipolar_score(F: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Median distance (px) of b's points from the epipolar lines of a's points
+    (each a-point's line to its nearest b-point)."""
+    a = resample(a, 4.0) if len(a) > 1 else a
+    b = b[:: max(1, len(b) // 400)]
+    lines = np.column_stack([a, np.ones(len(a))]) @ F.T
+    lines /= np.hypot(lines[:, 0], lines[:, 1])[:, None] + 1e-300
+    d = np.abs(lines @ np.column_stack([b, np.ones(len(b))]).T)  # (Na, Nb)
+    return float(np.median(d.min(axis=1)))
+
+
+def pair_objects(P1, P2, objects1, objects2, *, max_pair_px: float = MAX_PAIR_PX) -> list[tuple[int, int]]:
+    """Index pairs (i, j) of objects1 / objects2 that are the same object."""
+    F = fundamental_matrix(P1, P2)
+    candidates = ("fiber", "bond")
+    cost = np.full((len(objects1), len(objects2)), np.inf)
+    points2 = [_object_points(b) for b in objects2]
+    for i, a in enumerate(objects1):
+        if a.object_class not in candidates:
+            continue
+        pa = _object_points(a)
+        for j, b in enumerate(objects2):
+            if b.object_class != a.object_class:
+                continue
+            pb = points2[j]
+            epi = max(_epipolar_score(F, pa, pb), _epipolar_score(F.T, pb, pa))
+            if epi <= max_pair_px:
+                cost[i, j] = np.linalg.norm(pa.mean(axis=0) - pb.mean(axis=0)) + EPIPOLAR_WEIGHT * epi
+    pairs = []
+    for i in range(len(objects1)):
+        if not np.isfinite(cost[i]).any():
+            continue
+        j = int(np.argmin(cost[i]))
+        if int(np.argmin(cost[:, j])) == i:
+            pairs.append((i, j))
+    return pairs
+
+
+def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict | None = None,
+                 frame: str = "N") -> dict:
+    """One stereo pair's JSON entry: ``{"objects": [...]}`` (see the README).
+
+    ``matrices``: [P1, P2] in the chosen frame; ``calibrations``: stored
+    calibrations by manipulator, for the hand-off (optional)."""
+    from fibrobot_core.vision.pipeline import analyze_image
+
+    P1, P2 = (np.asarray(P, dtype=np.float64) for P in matrices)
+    results = []
+    for image, P in zip(images, (P1, P2)):
+        um_per_px = pixel_size_at_centre(P, image.shape)
+        results.append(analyze_image(image, um_per_px=um_per_px, params=params, mode=mode))
+    objs1, objs2 = results[0].objects, results[1].objects
+    pairs = pair_objects(P1, P2, objs1, objs2)
+    paired1 = {i for i, _ in pairs}
+    out = []
+    for i, j in pairs:
+        a, b = objs1[i], objs2[j]
+        entry = {**a.to_dict(), "view2_id": b.id, "reason": None}
+        if a.touches_border or b.touches_border:
+            entry["reason"] = f"cut by the image border in view {1 if a.touches_border else 2}: its ends are unknown"
+        elif a.object_class == "fiber":
+            entry.update(_fiber_entry(P1, P2, a, b, mode, calibrations, frame))
+        else:
+            entry.update(_bond_entry(P1, P2, a, b))
+        out.append(entry)
+    for i, a in enumerate(objs1):
+        if i not in paired1 and a.object_class in ("fiber", "bond"):
+            out.append({**a.to_dict(), "view2_id": None, "reason": "seen in one view only (no object in view 2 "
+                                                                    "lies on its epipolar lines)"})
+    return {"objects": out, "view_objects": [len(objs1), len(objs2)],
+            "um_per_px": [results[0].um_per_px, results[1].um_per_px]}
+
+
+def _curve_keys(rec) -> dict:
+    return {"centerline_um": np.round(rec.centerline_um, 3).tolist(),
+            "uncertainty_um": np.round(rec.uncertainty_um, 3).tolist(), "method": rec.method,
+            "correspondences": np.round(rec.correspondences, 2).tolist()}
+
+
+def _fiber_entry(P1, P2, a, b, mode, calibrations, frame) -> dict:
+    try:
+        rec = reconstruct_curve(P1, P2, a.path_px.astype(float), b.path_px.astype(float))
+    except BadInputError as exc:
+        return {"reason": str(exc)}
+    entry = {**_curve_keys(rec), "reason": rec.reason}
+    if rec.reason is not None or mode != "dry-fiber":
+        return entry
+    decision = inspect_dry_fiber(rec)
+    entry["grasp"] = decision.to_dict()
+    if not decision.graspable:
+        entry["reason"] = f"not graspable: {decision.failed_rule}"
+        return entry
+    entry["alignment_deg"] = round(alignment_angle_deg(*decision.grasp_points_um), 3)
+    points = {k: np.round(v, 3).tolist() for k, v in assign_fiber_grippers(decision.grasp_points_um).items()}
+    entry["grasp_points_um"] = points  # in the matrices' frame, before the turn
+    axis_cal = (calibrations or {}).get(frame)
+    axis = None if axis_cal is None else axis_cal.document.get("rotary_axis")
+    if calibrations and axis:
+        from fibrobot_core.calibration.rotary_axis import RotaryAxis
+
+        ra = RotaryAxis(centre_um=tuple(axis["centre_um"]), direction=tuple(axis["direction"]), radius_um=0.0,
+                        rms_um=0.0, angles_deg=())
+        after = assign_fiber_grippers(align_fiber(decision.grasp_points_um, ra).points_after_um)
+        try:
+            commands = hand_off(after, frame, calibrations)
+        except FibrobotError as exc:
+            entry["hand_off_error"] = str(exc)
+        else:
+            entry["grasp_points_um"] = {k: np.round(v, 3).tolist() for k, v in commands.items()}
+            entry["grasp_points_frame"] = "each gripper's own, after the turn, marker-to-tip offset applied"
+    return entry
+
+
+def _bond_entry(P1, P2, a, b) -> dict:
+    try:
+        rec = reconstruct_bond(P1, P2, split_bond(a), split_bond(b))
+    except BadInputError as exc:
+        return {"reason": str(exc)}
+    return {"fibers": [_curve_keys(f) for f in rec.fibers], "bond_point_um": np.round(rec.bond_point_um, 3).tolist(),
+            "upper_fiber": rec.upper, "reason": rec.reason}

@@ -1,0 +1,73 @@
+"""fibrobot analyze on stereo pairs: simulated views in, 3D centerlines and grasp points out."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from fibrobot_core.cli import main
+from fibrobot_core.sim.scene_truth import scene_from_dict
+from fibrobot_core.stereo.compare import compare_curves
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pair")
+    assert main(["sim-scene", "--out", str(out), "--seed", "3", "--zoom", "2"]) == 0
+    truth = json.loads((out / "truth.json").read_text(encoding="utf-8"))
+    views = truth["capture"]["views"]
+    matrices = out / "matrices.json"
+    matrices.write_text(json.dumps({"P1": views[0]["P_stage"], "P2": views[1]["P_stage"]}), encoding="utf-8")
+    return out, truth, matrices
+
+
+def test_dry_fibers_come_out_in_3d_where_they_are(pair, capsys):
+    out, truth, matrices = pair
+    scene = scene_from_dict(truth)
+    assert main(["analyze", "--mode", "dry-fiber", "--camera-matrices", str(matrices),
+                 str(out / "view1.png"), str(out / "view2.png"), "--json", str(out / "r.json")]) == 0
+    doc = json.loads((out / "r.json").read_text(encoding="utf-8"))
+    assert doc["schema_version"] == 1 and doc["frame"] == "camera-matrices"
+    objects = doc["pairs"][0]["objects"]
+    good = [o for o in objects if o["reason"] is None and "centerline_um" in o]
+    assert len(good) >= 2
+    for o in good:
+        c = np.asarray(o["centerline_um"])
+        best = min(compare_curves(c, f.centerline_um).mean_um for f in scene.fibers)
+        assert best < 10.0
+        assert len(o["uncertainty_um"]) == len(c) and o["method"] == "epipolar"
+        if "grasp_points_um" in o:
+            assert set(o["grasp_points_um"]) == {"N", "S"} and -90 < o["alignment_deg"] <= 90
+    assert all(o["reason"] for o in objects if o not in good)  # everything else says why
+
+
+def test_bonds_come_out_as_two_fibers(pair):
+    out, truth, matrices = pair
+    assert main(["analyze", "--mode", "bond", "--camera-matrices", str(matrices),
+                 str(out / "view1.png"), str(out / "view2.png"), "--json", str(out / "b.json")]) == 0
+    objects = json.loads((out / "b.json").read_text(encoding="utf-8"))["pairs"][0]["objects"]
+    bonds = [o for o in objects if o["class"] == "bond" and "fibers" in o]
+    assert len(bonds) == len(truth["bonds"])
+    for b in bonds:
+        crossing = min((np.asarray(t["crossing_um"]) for t in truth["bonds"]),
+                       key=lambda c: np.linalg.norm(c[:2] - np.asarray(b["bond_point_um"])[:2]))
+        off = np.linalg.norm(crossing[:2] - np.asarray(b["bond_point_um"])[:2])
+        if b["reason"] is None:
+            assert off < 20.0
+        else:  # a fiber of the bond lies along the epipolar lines: said, and still roughly right
+            assert "rotate the stage" in b["reason"] and off < 50.0
+
+
+def test_bad_stereo_input_is_named(pair, tmp_path, capsys):
+    out, _truth, matrices = pair
+    assert main(["analyze", "--mode", "dry-fiber", "--camera-matrices", str(matrices), str(out / "view1.png")]) == 2
+    assert "in pairs" in capsys.readouterr().err
+    bad = tmp_path / "m.json"
+    bad.write_text('{"P1": [[1, 2]]}', encoding="utf-8")
+    assert main(["analyze", "--mode", "dry-fiber", "--camera-matrices", str(bad),
+                 str(out / "view1.png"), str(out / "view2.png")]) == 2
+    assert "expected" in capsys.readouterr().err
+    assert main(["analyze", "--camera-matrices", str(matrices), str(out / "view1.png"), str(out / "view2.png")]) == 2
+    assert "stereo modes" in capsys.readouterr().err
