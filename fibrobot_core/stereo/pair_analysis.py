@@ -22,7 +22,14 @@ import numpy as np
 
 from fibrobot_core.calibration.triangulation import backproject_to_plane
 from fibrobot_core.errors import BadInputError, FibrobotError
-from fibrobot_core.grasp.alignment import align_fiber, alignment_angle_deg, assign_fiber_grippers, hand_off
+from fibrobot_core.grasp.alignment import (
+    align_bond,
+    align_fiber,
+    alignment_angle_deg,
+    assign_fiber_grippers,
+    hand_off,
+)
+from fibrobot_core.grasp.bond import inspect_bond
 from fibrobot_core.grasp.dry import inspect_dry_fiber
 from fibrobot_core.stereo.bond import reconstruct_bond, split_bond
 from fibrobot_core.stereo.curves import resample
@@ -111,7 +118,7 @@ def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict
         elif a.object_class == "fiber":
             entry.update(_fiber_entry(P1, P2, a, b, mode, calibrations, frame))
         else:
-            entry.update(_bond_entry(P1, P2, a, b))
+            entry.update(_bond_entry(P1, P2, a, b, calibrations, frame))
         out.append(entry)
     for i, a in enumerate(objs1):
         if i not in paired1 and a.object_class in ("fiber", "bond"):
@@ -143,28 +150,54 @@ def _fiber_entry(P1, P2, a, b, mode, calibrations, frame) -> dict:
     entry["alignment_deg"] = round(alignment_angle_deg(*decision.grasp_points_um), 3)
     points = {k: np.round(v, 3).tolist() for k, v in assign_fiber_grippers(decision.grasp_points_um).items()}
     entry["grasp_points_um"] = points  # in the matrices' frame, before the turn
-    axis_cal = (calibrations or {}).get(frame)
-    axis = None if axis_cal is None else axis_cal.document.get("rotary_axis")
-    if calibrations and axis:
-        from fibrobot_core.calibration.rotary_axis import RotaryAxis
-
-        ra = RotaryAxis(centre_um=tuple(axis["centre_um"]), direction=tuple(axis["direction"]), radius_um=0.0,
-                        rms_um=0.0, angles_deg=())
-        after = assign_fiber_grippers(align_fiber(decision.grasp_points_um, ra).points_after_um)
-        try:
-            commands = hand_off(after, frame, calibrations)
-        except FibrobotError as exc:
-            entry["hand_off_error"] = str(exc)
-        else:
-            entry["grasp_points_um"] = {k: np.round(v, 3).tolist() for k, v in commands.items()}
-            entry["grasp_points_frame"] = "each gripper's own, after the turn, marker-to-tip offset applied"
+    axis = _rotary_axis(calibrations, frame)
+    if axis is not None:
+        _hand_off_into(entry, assign_fiber_grippers(align_fiber(decision.grasp_points_um, axis).points_after_um),
+                       frame, calibrations)
     return entry
 
 
-def _bond_entry(P1, P2, a, b) -> dict:
+def _bond_entry(P1, P2, a, b, calibrations=None, frame="N") -> dict:
     try:
         rec = reconstruct_bond(P1, P2, split_bond(a), split_bond(b))
     except BadInputError as exc:
         return {"reason": str(exc)}
-    return {"fibers": [_curve_keys(f) for f in rec.fibers], "bond_point_um": np.round(rec.bond_point_um, 3).tolist(),
-            "upper_fiber": rec.upper, "reason": rec.reason}
+    entry = {"fibers": [_curve_keys(f) for f in rec.fibers], "bond_point_um": np.round(rec.bond_point_um, 3).tolist(),
+             "upper_fiber": rec.upper, "reason": rec.reason}
+    if rec.reason is not None:
+        return entry
+    decision = inspect_bond((rec.fibers[0].centerline_um, rec.fibers[1].centerline_um), rec.bond_point_um)
+    entry["grasp"] = decision.to_dict()
+    if not decision.graspable:
+        entry["reason"] = f"not graspable: {decision.failed_rule}"
+        return entry
+    points = {**assign_fiber_grippers(decision.primary_points_um), "W": decision.secondary_point_um}
+    entry["grasp_points_um"] = {k: np.round(v, 3).tolist() for k, v in points.items()}
+    axis = _rotary_axis(calibrations, frame)
+    if axis is not None:
+        al = align_bond(decision.primary_points_um, decision.secondary_point_um, rec.bond_point_um, axis)
+        entry["alignment_deg"] = round(al.angle_deg, 3)
+        after = {**assign_fiber_grippers(al.points_after_um[:2]), "W": al.points_after_um[2]}
+        _hand_off_into(entry, after, frame, calibrations)
+    return entry
+
+
+def _rotary_axis(calibrations, frame):
+    from fibrobot_core.calibration.rotary_axis import RotaryAxis
+
+    cal = (calibrations or {}).get(frame)
+    axis = None if cal is None else cal.document.get("rotary_axis")
+    if not axis:
+        return None
+    return RotaryAxis(centre_um=tuple(axis["centre_um"]), direction=tuple(axis["direction"]), radius_um=0.0,
+                      rms_um=0.0, angles_deg=())
+
+
+def _hand_off_into(entry: dict, points: dict, frame: str, calibrations: dict) -> None:
+    try:
+        commands = hand_off(points, frame, calibrations)
+    except FibrobotError as exc:
+        entry["hand_off_error"] = str(exc)
+        return
+    entry["grasp_points_um"] = {k: np.round(v, 3).tolist() for k, v in commands.items()}
+    entry["grasp_points_frame"] = "each gripper's own, after the turn, marker-to-tip offset applied"

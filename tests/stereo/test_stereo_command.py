@@ -54,6 +54,8 @@ def test_bonds_come_out_as_two_fibers(pair):
         crossing = min((np.asarray(t["crossing_um"]) for t in truth["bonds"]),
                        key=lambda c: np.linalg.norm(c[:2] - np.asarray(b["bond_point_um"])[:2]))
         off = np.linalg.norm(crossing[:2] - np.asarray(b["bond_point_um"])[:2])
+        if "grasp" in b and b["grasp"]["graspable"]:
+            assert set(b["grasp_points_um"]) == {"N", "S", "W"} and b["reason"] is None
         if b["reason"] is None:
             assert off < 20.0
         else:  # a fiber of the bond lies along the epipolar lines: said, and still roughly right
