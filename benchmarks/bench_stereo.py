@@ -115,6 +115,42 @@ def orientations(n: int) -> None:
 _cache: dict = {}
 
 
+def after_alignment(n_scenes: int) -> None:
+    """Every fiber turned north-south by the stage (SPEC 6.5: the grasp line
+    along the grippers' common Y axis; here the fiber's end-to-end line),
+    then reconstructed: what the automation sees after aligning."""
+    from fibrobot_core.grasp.alignment import alignment_angle_deg
+
+    rows = {m: [] for m in METHODS}
+    for seed in range(n_scenes):
+        scene = random_dry_scene(10 + seed, n_bonds=0, n_fibers=8, n_debris=4)
+        for fiber in scene.fibers:
+            c = fiber.centerline_um
+            angle = alignment_angle_deg(c[0], c[-1])
+            Ps, results, axis = views(scene, seed, angle)
+            truth = stage_transform(c, angle_deg=angle, axis_um=axis)
+            paths = fiber_paths(Ps, results, truth)
+            if paths is None:
+                continue
+            for m in METHODS:
+                try:
+                    r = reconstruct_curve(Ps[0], Ps[1], *paths, method=m)
+                except BadInputError:
+                    rows[m].append(None)
+                    continue
+                cmp = compare_curves(r.centerline_um, truth)
+                X = triangulate(Ps, [r.correspondences[:, 0], r.correspondences[:, 1]])
+                mismatch = float(np.mean(_point_to_curve(X, truth) > 25.0))
+                rows[m].append((cmp.mean_um, cmp.max_um, cmp.coverage, mismatch, r.reason is None))
+    print(f"after turning each fiber north-south by the stage ({n_scenes} scenes):")
+    for m in METHODS:
+        done = [r for r in rows[m] if r is not None]
+        a = np.array(done, dtype=float)
+        print(f"  {m:<9} {len(done)} fibers, {int(a[:, 4].sum())} presented as good: mean error {a[:, 0].mean():.2f} "
+              f"µm (worst fiber {a[:, 0].max():.2f}), max {a[:, 1].max():.1f} µm, coverage min {a[:, 2].min():.3f}, "
+              f"mismatch rate {100 * a[:, 3].mean():.2f}%")
+
+
 def synthcurves() -> None:
     shared = ROOT.parent / "shared" / "data"
     curves, Ps, proj = load_synthcurves(shared, (0, 1))
@@ -147,6 +183,7 @@ def main() -> None:
     ap.add_argument("--orientations", type=int, default=16)
     args = ap.parse_args()
     accuracy(args.scenes)
+    after_alignment(args.scenes)
     orientations(args.orientations)
     synthcurves()
 
