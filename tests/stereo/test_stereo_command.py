@@ -73,3 +73,40 @@ def test_bad_stereo_input_is_named(pair, tmp_path, capsys):
     assert "expected" in capsys.readouterr().err
     assert main(["analyze", "--camera-matrices", str(matrices), str(out / "view1.png"), str(out / "view2.png")]) == 2
     assert "stereo modes" in capsys.readouterr().err
+
+
+def test_public_synthetic_curves_through_the_command(shared_data, tmp_path):
+    """Fabbri & Kimia's curves, each drawn as a bright line in its own pair of
+    views (one scene unit taken as 10 µm), through `fibrobot analyze`."""
+    import cv2
+
+    from tests.stereo.synthcurves import load_synthcurves
+
+    scale = 10.0
+    curves, Ps, proj = load_synthcurves(shared_data, (0, 1))
+    S = np.diag([1 / scale, 1 / scale, 1 / scale, 1.0])
+    matrices = tmp_path / "m.json"
+    matrices.write_text(json.dumps({"P1": (Ps[0] @ S).tolist(), "P2": (Ps[1] @ S).tolist()}), encoding="utf-8")
+    rng = np.random.default_rng(0)
+    chosen = [i for i, c in enumerate(curves) if len(c) >= 80][:6]
+    names = []
+    for i in chosen:
+        for v in range(2):
+            img = np.full((560, 500), 8, np.uint8)
+            pts = np.round(proj[v][i] * 16).astype(np.int32).reshape(-1, 1, 2)
+            cv2.polylines(img, [pts], False, 180, 5, cv2.LINE_AA, 4)
+            noise = rng.normal(0, 2, img.shape).clip(0, 255).astype(np.uint8)
+            cv2.imwrite(str(tmp_path / f"c{i}_v{v}.png"), cv2.add(cv2.GaussianBlur(img, (0, 0), 0.8), noise))
+            names.append(str(tmp_path / f"c{i}_v{v}.png"))
+    assert main(["analyze", "--mode", "dry-fiber", "--camera-matrices", str(matrices), *names,
+                 "--json", str(tmp_path / "r.json")]) == 0
+    pairs = json.loads((tmp_path / "r.json").read_text(encoding="utf-8"))["pairs"]
+    reconstructed = 0
+    for pair, i in zip(pairs, chosen):
+        for o in pair["objects"]:
+            assert o["reason"] or "centerline_um" in o  # a curve, or why not
+            if "centerline_um" in o:
+                reconstructed += 1
+                c = compare_curves(np.asarray(o["centerline_um"]), curves[i] * scale)
+                assert c.mean_um < 5.0 and c.coverage > 0.9  # half a scene unit
+    assert reconstructed >= 4
