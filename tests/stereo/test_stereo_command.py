@@ -110,3 +110,20 @@ def test_public_synthetic_curves_through_the_command(shared_data, tmp_path):
                 c = compare_curves(np.asarray(o["centerline_um"]), curves[i] * scale)
                 assert c.mean_um < 5.0 and c.coverage > 0.9  # half a scene unit
     assert reconstructed >= 4
+
+
+def test_a_calibration_from_another_zoom_is_refused(pair, tmp_path, capsys):
+    out, truth, _matrices = pair
+    views = truth["capture"]["views"]
+    cal = {"format": "fibrobot.calibration", "version": 1, "created": "2026-12-13T10:00:00+00:00",
+           "manipulator": "N", "rig": {"name": "Fibrobot II (simulated)"}, "zoom": 2.0,
+           "cameras": [{"name": f"camera {k + 1}", "P": v["P_stage"]} for k, v in enumerate(views)]}
+    path = tmp_path / "cal.json"
+    path.write_text(json.dumps(cal), encoding="utf-8")
+    images = [str(out / "view1.png"), str(out / "view2.png")]
+    assert main(["analyze", "--mode", "dry-fiber", "--calibration", str(path), "--zoom", "3", *images]) == 2
+    assert "was made at 2X; the optics are at 3X" in capsys.readouterr().err
+    assert main(["analyze", "--mode", "dry-fiber", "--calibration", str(path), "--zoom", "2", *images,
+                 "--json", str(tmp_path / "r.json")]) == 0
+    doc = json.loads((tmp_path / "r.json").read_text(encoding="utf-8"))
+    assert doc["frame"] == "N" and doc["pairs"][0]["objects"]
