@@ -37,12 +37,23 @@ from tests.stereo.synthcurves import load_synthcurves  # noqa: E402
 METHODS = ("epipolar", "curvature")
 
 
-def fiber_paths(Ps, results, centerline_um):
-    return true_fiber_paths(Ps, results, centerline_um)
-
-
 def views(scene, seed, angle_deg=0.0):
     return simulated_views(scene, seed=seed, mode="dry-fiber", angle_deg=angle_deg)
+
+
+def score(Ps, paths, truth_um, method: str):
+    """(mean, max, coverage, mismatch rate, seconds, presented as good) of one
+    reconstruction against the truth, or None when it was refused."""
+    t = time.perf_counter()
+    try:
+        r = reconstruct_curve(Ps[0], Ps[1], *paths, method=method)
+    except BadInputError:
+        return None
+    dt = time.perf_counter() - t
+    c = compare_curves(r.centerline_um, truth_um)
+    X = triangulate(Ps, [r.correspondences[:, 0], r.correspondences[:, 1]])
+    mismatch = float(np.mean(_point_to_curve(X, truth_um) > 25.0))
+    return (c.mean_um, c.max_um, c.coverage, mismatch, dt, r.reason is None)
 
 
 def accuracy(n_scenes: int) -> None:
@@ -51,21 +62,11 @@ def accuracy(n_scenes: int) -> None:
         scene = random_dry_scene(10 + seed, n_bonds=0, n_fibers=8, n_debris=4)
         Ps, results, _axis = views(scene, seed)
         for fiber in scene.fibers:
-            paths = fiber_paths(Ps, results, fiber.centerline_um)
+            paths = true_fiber_paths(Ps, results, fiber.centerline_um)
             if paths is None:
                 continue
             for m in METHODS:
-                t = time.perf_counter()
-                try:
-                    r = reconstruct_curve(Ps[0], Ps[1], *paths, method=m)
-                except BadInputError:
-                    rows[m].append(None)
-                    continue
-                dt = time.perf_counter() - t
-                c = compare_curves(r.centerline_um, fiber.centerline_um)
-                X = triangulate(Ps, [r.correspondences[:, 0], r.correspondences[:, 1]])
-                mismatch = float(np.mean(_point_to_curve(X, fiber.centerline_um) > 25.0))
-                rows[m].append((c.mean_um, c.max_um, c.coverage, mismatch, dt, r.reason is None))
+                rows[m].append(score(Ps, paths, fiber.centerline_um, m))
     print(f"simulated rig, 2X (2.24 µm/px), {n_scenes} dry scenes, fibers seen whole in both views:")
     for m in METHODS:
         done = [r for r in rows[m] if r is not None]
@@ -93,7 +94,7 @@ def orientations(n: int) -> None:
             Ps, results, axis = views(scene, 1, angle) if fi == 0 or k not in _cache else _cache[k]
             _cache[k] = (Ps, results, axis)
             truth = stage_transform(scene.fibers[fi].centerline_um, angle_deg=angle, axis_um=axis)
-            paths = fiber_paths(Ps, results, truth)
+            paths = true_fiber_paths(Ps, results, truth)
             if paths is None:
                 break
             for m in METHODS:
@@ -129,24 +130,16 @@ def after_alignment(n_scenes: int) -> None:
             angle = alignment_angle_deg(c[0], c[-1])
             Ps, results, axis = views(scene, seed, angle)
             truth = stage_transform(c, angle_deg=angle, axis_um=axis)
-            paths = fiber_paths(Ps, results, truth)
+            paths = true_fiber_paths(Ps, results, truth)
             if paths is None:
                 continue
             for m in METHODS:
-                try:
-                    r = reconstruct_curve(Ps[0], Ps[1], *paths, method=m)
-                except BadInputError:
-                    rows[m].append(None)
-                    continue
-                cmp = compare_curves(r.centerline_um, truth)
-                X = triangulate(Ps, [r.correspondences[:, 0], r.correspondences[:, 1]])
-                mismatch = float(np.mean(_point_to_curve(X, truth) > 25.0))
-                rows[m].append((cmp.mean_um, cmp.max_um, cmp.coverage, mismatch, r.reason is None))
+                rows[m].append(score(Ps, paths, truth, m))
     print(f"after turning each fiber north-south by the stage ({n_scenes} scenes):")
     for m in METHODS:
         done = [r for r in rows[m] if r is not None]
         a = np.array(done, dtype=float)
-        print(f"  {m:<9} {len(done)} fibers, {int(a[:, 4].sum())} presented as good: mean error {a[:, 0].mean():.2f} "
+        print(f"  {m:<9} {len(done)} fibers, {int(a[:, 5].sum())} presented as good: mean error {a[:, 0].mean():.2f} "
               f"µm (worst fiber {a[:, 0].max():.2f}), max {a[:, 1].max():.1f} µm, coverage min {a[:, 2].min():.3f}, "
               f"mismatch rate {100 * a[:, 3].mean():.2f}%")
 

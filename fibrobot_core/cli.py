@@ -172,7 +172,7 @@ def _print_calibration_status(bench, folder: str | None) -> None:
         problems = check_calibration(cal, zoom=zoom, profile_name=bench.profile.name)
         state = "; ".join(problems) if problems else "usable"
         print(f"  calibration {name}: {cal.path.name}: {state}")
-    for problem in getattr(store, "problems", []):
+    for problem in store.problems:
         print(f"  calibration store: {problem}")
 
 

@@ -103,6 +103,7 @@ class CalibrationStore:
 
     def __init__(self, folder: str | Path):
         self.folder = Path(folder)
+        self.problems: list[str] = []  # unreadable files met by the last history()
 
     def save(self, document: dict) -> Path:
         created = dt.datetime.fromisoformat(document["created"])
@@ -122,7 +123,7 @@ class CalibrationStore:
     def history(self, manipulator: str | None = None) -> list[StoredCalibration]:
         """Every readable calibration, oldest first (unreadable files are skipped; ``problems`` lists them)."""
         out = []
-        self.problems: list[str] = []
+        self.problems = []
         for path in sorted(self.folder.glob("*.json")):
             try:
                 cal = load_calibration(path)
