@@ -9,7 +9,7 @@ coverage (share of the truth within 30 µm), the mismatch rate
 (correspondences triangulating > 25 µm from the truth) and the time; the
 same fiber at 16 rotary-stage angles, reconstructions rotated back by the
 stage angle, spread about the first; and Fabbri & Kimia's synthetic curves
-(views 0 and 1, 0.5 px noise).
+(views 0 and 1, 0.5 px noise); bonds: time, fiber errors, bond point.
 """
 
 from __future__ import annotations
@@ -144,6 +144,44 @@ def after_alignment(n_scenes: int) -> None:
               f"mismatch rate {100 * a[:, 3].mean():.2f}%")
 
 
+def bonds(n_scenes: int) -> None:
+    """Each generated bond found in both views: reconstruction time, both
+    fibers' errors against the truth, and the bond point's distance."""
+    from fibrobot_core.calibration import project
+    from fibrobot_core.stereo.bond import reconstruct_bond
+
+    times, errors, point_xy, failed = [], [], [], 0
+    for seed in range(n_scenes):
+        scene = random_dry_scene(40 + seed, n_bonds=3, n_fibers=2, n_debris=2)
+        Ps, results, _axis = simulated_views(scene, seed=seed, mode="bond")
+        for bond in scene.bonds:
+            objs = []
+            for P, r in zip(Ps, results):
+                c = project(P, np.array([bond.crossing_um]))[0]
+                near = [o for o in r.objects if o.object_class == "bond" and not o.touches_border
+                        and np.linalg.norm(np.asarray(o.branch_points_px).mean(axis=0) - c) < 20.0]
+                objs.append(near[0] if near else None)
+            if None in objs:
+                continue
+            t = time.perf_counter()
+            try:
+                rec = reconstruct_bond(Ps[0], Ps[1], *objs)
+            except BadInputError:
+                failed += 1
+                continue
+            times.append(time.perf_counter() - t)
+            truths = [scene.fibers[bond.primary].centerline_um, scene.fibers[bond.secondary].centerline_um]
+            for fiber in rec.fibers:
+                errors.append(min((compare_curves(fiber.centerline_um, tr) for tr in truths),
+                                  key=lambda c: c.mean_um))
+            point_xy.append(float(np.hypot(*(rec.bond_point_um - bond.crossing_um)[:2])))
+    mean = np.array([e.mean_um for e in errors])
+    print(f"bonds seen in both views ({n_scenes} scenes): {len(times)} reconstructed, {failed} refused; "
+          f"fiber mean error {mean.mean():.2f} µm (worst {mean.max():.2f}), max {max(e.max_um for e in errors):.1f} µm; "
+          f"bond point within {max(point_xy):.1f} µm in XY; time median {1000 * np.median(times):.1f} ms, "
+          f"max {1000 * np.max(times):.1f} ms (target <= 100 ms)")
+
+
 def synthcurves() -> None:
     shared = ROOT.parent / "shared" / "data"
     curves, Ps, proj = load_synthcurves(shared, (0, 1))
@@ -178,6 +216,7 @@ def main() -> None:
     accuracy(args.scenes)
     after_alignment(args.scenes)
     orientations(args.orientations)
+    bonds(args.scenes)
     synthcurves()
 
 

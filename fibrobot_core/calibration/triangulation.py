@@ -51,13 +51,28 @@ def triangulate(matrices, image_points, *, refine: bool = False, iterations: int
     out = np.full((n, 3), np.nan)
     ok = seen.sum(axis=0) >= 2
     if ok.any():
-        _, _, vt = np.linalg.svd(A[ok])
-        X = vt[:, -1, :]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            out[ok] = X[:, :3] / X[:, 3:4]
+        out[ok] = _linear_solution(A[ok])
     if refine and ok.any():
         out[ok] = _refine(Ps, uv[:, ok], seen[:, ok], out[ok], iterations)
     return out
+
+
+def _linear_solution(A: np.ndarray) -> np.ndarray:
+    """Least squares of ``A @ (x, y, z, 1) = 0`` per point, (N, 2V, 4) -> (N, 3):
+    the 3x3 normal equations (fast, batched), with the homogeneous SVD
+    solution where they are ill-conditioned (a point near infinity)."""
+    M = np.matmul(np.transpose(A, (0, 2, 1)), A)  # (N, 4, 4)
+    lhs, rhs = M[:, :3, :3], -M[:, :3, 3]
+    cond_ok = np.linalg.det(lhs) > 1e-12 * np.einsum("nii->n", lhs) ** 3
+    X = np.full((len(A), 3), np.nan)
+    if cond_ok.any():
+        X[cond_ok] = np.linalg.solve(lhs[cond_ok], rhs[cond_ok, :, None])[:, :, 0]
+    if not cond_ok.all():
+        _, _, vt = np.linalg.svd(A[~cond_ok])
+        h = vt[:, -1, :]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            X[~cond_ok] = h[:, :3] / h[:, 3:4]
+    return X
 
 
 def _refine(Ps: np.ndarray, uv: np.ndarray, seen: np.ndarray, X: np.ndarray, iterations: int) -> np.ndarray:
@@ -65,15 +80,16 @@ def _refine(Ps: np.ndarray, uv: np.ndarray, seen: np.ndarray, X: np.ndarray, ite
     X = X.copy()
     for _ in range(iterations):
         Xh = np.column_stack([X, np.ones(len(X))])
-        proj = np.einsum("vij,nj->vni", Ps, Xh)  # (V, N, 3)
+        proj = np.matmul(Xh[None], np.swapaxes(Ps, 1, 2))  # (V, N, 3)
         w = proj[:, :, 2:3]
         pred = proj[:, :, :2] / w
         r = np.where(seen[:, :, None], pred - uv, 0.0)  # (V, N, 2)
         # d(pred)/dX = (P[:2, :3] - pred * P[2, :3]) / w
         J = (Ps[:, None, :2, :3] - pred[:, :, :, None] * Ps[:, None, 2:3, :3]) / w[:, :, :, None]
         J = np.where(seen[:, :, None, None], J, 0.0)  # (V, N, 2, 3)
-        JtJ = np.einsum("vnij,vnik->njk", J, J)
-        Jtr = np.einsum("vnij,vni->nj", J, r)
+        Jt = np.swapaxes(J, 2, 3)  # (V, N, 3, 2)
+        JtJ = np.matmul(Jt, J).sum(axis=0)
+        Jtr = np.matmul(Jt, r[:, :, :, None]).sum(axis=0)[:, :, 0]
         try:
             step = np.linalg.solve(JtJ, Jtr[:, :, None])[:, :, 0]
         except np.linalg.LinAlgError:

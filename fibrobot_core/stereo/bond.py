@@ -3,10 +3,13 @@ four arms at the bond, sort them clockwise around the bond centre, join
 opposite arms into the two fibers, pair the fibers between the views, and
 reconstruct each; the bond point is where the two 3D fibers come closest.
 
-The fibers are paired between the views by the epipolar consistency of the
-dense match (both pairings are tried, the more consistent kept) rather than
-by k-nearest neighbours of 2D positions: the tilted views shift the fibers
-by their height, and the epipolar residual is what says which is which.
+The fibers are paired between the views by epipolar consistency rather
+than by k-nearest neighbours of 2D positions: the tilted views shift the
+fibers by their height, and the epipolar geometry is what says which is
+which.  A cheap test (how much of each fiber's path has the other view's
+candidate on its epipolar lines) decides when one pairing is clearly
+better; otherwise both pairings are reconstructed and the one that
+corresponds over the whole length is kept.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from fibrobot_core.errors import BadInputError
+from fibrobot_core.stereo.epipolar import fundamental_matrix
 from fibrobot_core.stereo.reconstruct import CurveReconstruction, reconstruct_curve
 from fibrobot_core.vision._skeleton_kernels import geodesic_path
 
@@ -86,6 +90,30 @@ def split_bond(obj) -> BondSplit:
     return BondSplit(centre_px=centre, fibers_px=(fibers[0], fibers[1]), arm_angles_deg=tuple(angles))
 
 
+def _epipolar_support(F: np.ndarray, path1: np.ndarray, path2: np.ndarray, tol_px: float = 2.0) -> float:
+    """Share of (every 4th point of) ``path1`` whose epipolar line passes within
+    ``tol_px`` of ``path2``."""
+    x1 = np.column_stack([path1[::4], np.ones(len(path1[::4]))])
+    lines = x1 @ F.T  # l2 = F x1
+    lines /= np.hypot(lines[:, 0], lines[:, 1])[:, None]
+    x2 = np.column_stack([path2[::2], np.ones(len(path2[::2]))])
+    return float(np.mean(np.min(np.abs(lines @ x2.T), axis=1) <= tol_px))
+
+
+def _pairings_to_try(P1, P2, fibers1, fibers2, clear_margin: float = 0.25):
+    """The pairing(s) of view-1 fibers to view-2 fibers worth reconstructing:
+    the one with clearly more epipolar support, or both when it is close."""
+    F = fundamental_matrix(P1, P2)
+    support = {}
+    for perm in ((0, 1), (1, 0)):
+        support[perm] = min(min(_epipolar_support(F, fibers1[i], fibers2[j]),
+                                _epipolar_support(F.T, fibers2[j], fibers1[i])) for i, j in enumerate(perm))
+    ranked = sorted(support, key=support.get, reverse=True)
+    if support[ranked[0]] - support[ranked[1]] >= clear_margin:
+        return ranked[:1]
+    return ranked
+
+
 @dataclass(frozen=True)
 class BondReconstruction:
     fibers: tuple[CurveReconstruction, CurveReconstruction]  # view-1 fiber order
@@ -101,7 +129,7 @@ def reconstruct_bond(P1, P2, bond1, bond2) -> BondReconstruction:
     s1 = bond1 if isinstance(bond1, BondSplit) else split_bond(bond1)
     s2 = bond2 if isinstance(bond2, BondSplit) else split_bond(bond2)
     options = []
-    for perm in ((0, 1), (1, 0)):
+    for perm in _pairings_to_try(P1, P2, s1.fibers_px, s2.fibers_px):
         recs = []
         for i, j in enumerate(perm):
             try:
