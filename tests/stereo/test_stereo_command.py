@@ -127,3 +127,34 @@ def test_a_calibration_from_another_zoom_is_refused(pair, tmp_path, capsys):
                  "--json", str(tmp_path / "r.json")]) == 0
     doc = json.loads((tmp_path / "r.json").read_text(encoding="utf-8"))
     assert doc["frame"] == "N" and doc["pairs"][0]["objects"]
+
+
+def _views_and_matrices(pair):
+    from fibrobot_core.vision.frames import read_image
+
+    out, _truth, matrices = pair
+    m = json.loads(matrices.read_text(encoding="utf-8"))
+    return [read_image(out / "view1.png"), read_image(out / "view2.png")], [np.asarray(m["P1"]), np.asarray(m["P2"])]
+
+
+def test_a_fiber_missing_from_one_view_or_cut_by_the_border_gets_its_reason(pair):
+    from fibrobot_core.stereo.pair_analysis import analyze_pair
+
+    images, Ps = _views_and_matrices(pair)
+    full = analyze_pair(images, Ps, mode="dry-fiber")["objects"]
+    target = next(o for o in full if o["class"] == "fiber" and o["reason"] is None)
+    # view 2 without that fiber (painted over with the background): the counts differ, the rest still pairs
+    blanked = images[1].copy()
+    p2 = np.asarray(target["correspondences"])[:, 1]
+    lo, hi = np.floor(p2.min(axis=0)).astype(int) - 30, np.ceil(p2.max(axis=0)).astype(int) + 30
+    blanked[max(lo[1], 0):hi[1], max(lo[0], 0):hi[0]] = int(np.median(images[1]))
+    res = analyze_pair([images[0], blanked], Ps, mode="dry-fiber")
+    assert res["view_objects"][0] != res["view_objects"][1]
+    again = next(o for o in res["objects"] if o["id"] == target["id"])
+    assert "centerline_um" not in again and "one view only" in again["reason"]
+    assert any(o["reason"] is None and "centerline_um" in o for o in res["objects"])
+    # both views cut through the middle of the fiber: its ends are unknown, no 3D curve is given
+    cut_u = int(np.median(np.asarray(target["path_px"])[:, 0]))
+    cut = analyze_pair([im[:, :cut_u] for im in images], Ps, mode="dry-fiber")["objects"]
+    near = [o for o in cut if o["class"] == "fiber" and o["touches_border"]]
+    assert near and all("centerline_um" not in o and "border" in o["reason"] for o in near)
