@@ -30,11 +30,18 @@ class RotaryAxis:
     radius_um: float
     rms_um: float
     angles_deg: tuple[float, ...]
+    # the followed particle's thickness, taken as its smaller width seen from above: the
+    # particle lies on the glass, so the glass is half of it below the centre
+    feature_height_um: float = 0.0
+
+    @property
+    def glass_z_um(self) -> float:
+        return float(self.centre_um[2] - self.feature_height_um / 2)
 
     def to_dict(self) -> dict:
         return {"centre_um": [round(v, 3) for v in self.centre_um], "direction": [round(v, 6) for v in self.direction],
                 "radius_um": round(self.radius_um, 3), "rms_um": round(self.rms_um, 3),
-                "angles_deg": list(self.angles_deg)}
+                "angles_deg": list(self.angles_deg), "feature_height_um": round(self.feature_height_um, 3)}
 
 
 def fit_circle_3d(points_um: np.ndarray, angles_deg=()) -> RotaryAxis:
@@ -83,6 +90,21 @@ def bright_blobs(image: np.ndarray, *, max_area_px: int = 2000, min_area_px: int
         if min_area_px <= area <= max_area_px and area >= 0.4 * w * h and max(w, h) <= 3 * min(w, h):
             out.append(centroids[i])
     return np.array(out).reshape(-1, 2)
+
+
+def blob_minor_axis_px(image: np.ndarray, point_px) -> float:
+    """The smaller full width (px) of the bright blob at ``point_px``, from its
+    second moments (a filled ellipse's full axis is four standard deviations)."""
+    small = image if image.dtype == np.uint8 else cv2.normalize(image, None, 0, 255, cv2.NORM_MINMAX, cv2.CV_8U)
+    _, mask = cv2.threshold(small, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    _n, labels = cv2.connectedComponents(mask, connectivity=8)
+    u, v = (int(round(c)) for c in point_px)
+    label = labels[v, u]
+    if label == 0:
+        return 0.0
+    rows, cols = np.nonzero(labels == label)
+    cov = np.cov(np.vstack([cols, rows]).astype(float)) if len(rows) > 2 else np.zeros((2, 2))
+    return float(4.0 * np.sqrt(max(np.linalg.eigvalsh(cov)[0], 0.0)))
 
 
 def follow(previous_px: np.ndarray, candidates_px: np.ndarray, max_step_px: float) -> np.ndarray | None:

@@ -21,7 +21,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -29,7 +29,7 @@ from fibrobot_core.calibration.camera_matrix import MIN_POINTS, dlt, project
 from fibrobot_core.calibration.jaw_tip import find_jaw_tip
 from fibrobot_core.calibration.marker_tracker import track_marker
 from fibrobot_core.calibration.robust import RadialDistortion, RobustSolve, estimate_radial_distortion, robust_dlt
-from fibrobot_core.calibration.rotary_axis import RotaryAxis, bright_blobs, fit_circle_3d, follow
+from fibrobot_core.calibration.rotary_axis import RotaryAxis, blob_minor_axis_px, bright_blobs, fit_circle_3d, follow
 from fibrobot_core.calibration.triangulation import backproject_to_plane, triangulate
 from fibrobot_core.errors import BadInputError, DeviceError, FibrobotError
 
@@ -364,7 +364,8 @@ class CalibrationRun:
                 self.progress("rotary axis", len(positions), len(angles))
             views = [np.array([p[k] for p in positions]) for k in range(len(cameras))]
             points = triangulate([c.P for c in cameras], views, refine=True)
-            return fit_circle_3d(points, angles), None
+            size_um = blob_minor_axis_px(images[0], first) * um_per_px
+            return replace(fit_circle_3d(points, angles), feature_height_um=size_um), None
         finally:
             rotary.move_to_deg(start_deg).wait()
 

@@ -67,12 +67,21 @@ class MoveStatus:
         self.axis.stop()
         self._finish()
 
-    def wait(self, timeout_s: float | None = None) -> float:
-        """Block until the move ends; returns the final position (µm or degrees)."""
+    def wait(self, timeout_s: float | None = None, *, check: Callable[[], None] | None = None) -> float:
+        """Block until the move ends; returns the final position (µm or degrees).
+        ``check`` is called at every poll and may raise to end the wait (cancel):
+        the axis is then stopped."""
         clock = self.axis.clock
         limit = self.timeout_s if timeout_s is None else timeout_s
         deadline = clock.now() + limit
         while not self.done:
+            if check is not None:
+                try:
+                    check()
+                except BaseException:
+                    self.axis.stop()
+                    self._finish()
+                    raise
             status = self.axis.controller.status(self.axis.channel)
             if status not in (1, 2, 4, 5, 6, 7):
                 self._finish()
@@ -116,6 +125,13 @@ class _McsAxis:
         """Send the axis's closed-loop speed to the controller (it forgets it
         at power-up); the move timeouts assume this speed."""
         self.controller.set_speed(self.channel, round(self.speed * self.scale))
+
+    def set_speed(self, speed: float) -> None:
+        """Change the closed-loop speed (µm/s or deg/s) for the moves that follow."""
+        if not math.isfinite(speed) or speed <= 0:
+            raise LimitError(f"{self.name}: speed must be a positive number, got {speed!r}")
+        self.speed = float(speed)
+        self.apply_speed()
 
     def move_to(self, target: float, *, current: float | None = None) -> MoveStatus:
         """``current``: the position just read, if the caller has it (saves a query)."""

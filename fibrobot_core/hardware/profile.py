@@ -83,6 +83,9 @@ class GripperSpec:
     jaw_thickness_um: float = 250.0  # the jaws' extent along the fiber when grasping
     tip_width_um: float = 250.0
     max_opening_um: float = 1000.0
+    # from the tracked marker dot to the jaw's tip, in the manipulator's frame: the
+    # nominal value for when a calibration has not measured it (Fibrobot I's one camera cannot)
+    marker_to_tip_um: tuple[float, float, float] | None = None
 
 
 LAYOUTS = ("stereo", "top")
@@ -98,6 +101,9 @@ class RigProfile:
     cameras: tuple[CameraSpec, ...] = (CameraSpec("camera 1"), CameraSpec("camera 2"))
     optics: OpticsSpec | None = OpticsSpec()
     gripper: GripperSpec = GripperSpec()
+    # the glass's height in each manipulator's frame (µm, the frame of its marker dot), measured
+    # once by touching down; used when the calibration has no rotary axis (which lies on the glass)
+    glass_z_um: dict = field(default_factory=dict)
     marker: MarkerPattern = MarkerPattern()
     source: str = "built-in"  # where the profile was read from
 
@@ -199,7 +205,7 @@ def _optics(data: dict, source: str) -> OpticsSpec | None:
 
 
 def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
-    known = {"name", "controllers", "axes", "keep_out", "layout", "cameras", "optics", "gripper", "marker"}
+    known = {"name", "controllers", "axes", "keep_out", "layout", "cameras", "optics", "gripper", "marker", "sample"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise ParameterError(f"{source}: unknown key {unknown[0]!r}; known: {', '.join(sorted(known))}")
@@ -255,12 +261,23 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
     layout = data.get("layout", "stereo")
     if layout not in LAYOUTS:
         raise ParameterError(f"{source}: layout = {layout!r}: allowed {', '.join(LAYOUTS)}")
-    g = _only(data.get("gripper", {}), {"model", "jaw_thickness_um", "tip_width_um", "max_opening_um"},
-              f"{source}: gripper")
+    g = _only(data.get("gripper", {}), {"model", "jaw_thickness_um", "tip_width_um", "max_opening_um",
+                                        "marker_to_tip_um"}, f"{source}: gripper")
+    tip = g.get("marker_to_tip_um")
+    if tip is not None and not (isinstance(tip, list) and len(tip) == 3
+                                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in tip)):
+        raise ParameterError(f"{source}: gripper.marker_to_tip_um must be [x, y, z] in µm, got {tip!r}")
     gripper = GripperSpec(model=str(g.get("model", GripperSpec.model)),
                           jaw_thickness_um=_number(g, "jaw_thickness_um", f"{source}: gripper", 250.0),
                           tip_width_um=_number(g, "tip_width_um", f"{source}: gripper", 250.0),
-                          max_opening_um=_number(g, "max_opening_um", f"{source}: gripper", 1000.0))
+                          max_opening_um=_number(g, "max_opening_um", f"{source}: gripper", 1000.0),
+                          marker_to_tip_um=None if tip is None else tuple(float(v) for v in tip))
+    sample = _only(data.get("sample", {}), {"glass_z_um"}, f"{source}: sample")
+    glass = sample.get("glass_z_um", {})
+    if not isinstance(glass, dict) or not all(k in ("N", "S", "W") and isinstance(v, (int, float))
+                                              and not isinstance(v, bool) for k, v in glass.items()):
+        raise ParameterError(f"{source}: sample.glass_z_um must map manipulators (N, S, W) to heights in µm, "
+                             f"got {glass!r}")
     m = _only(data.get("marker", {}), {"rows", "cols", "pitch_um", "dot_diameter_um"}, f"{source}: marker")
     where = f"{source}: marker"
     marker = MarkerPattern(rows=int(_number(m, "rows", where, 3, low=1)), cols=int(_number(m, "cols", where, 4, low=1)),
@@ -271,7 +288,8 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
                              f"({marker.pitch_um:g}), or the dots touch")
     return RigProfile(name=name, controllers=tuple(controllers), axes=tuple(axes), keep_out=tuple(keep_out),
                       layout=layout, cameras=_cameras(data, layout, source), optics=_optics(data, source),
-                      gripper=gripper, marker=marker, source=source)
+                      gripper=gripper, marker=marker, source=source,
+                      glass_z_um={k: float(v) for k, v in glass.items()})
 
 
 def load_profile(path: str | Path | None = None) -> RigProfile:

@@ -23,7 +23,7 @@ NOMINAL_EXPOSURE_US = 20_000.0
 
 
 class SimCamera(Camera):
-    def __init__(self, name: str, scene: FiberScene, *, clock, um_per_px: Callable[[], float] | float,
+    def __init__(self, name: str, scene: FiberScene | Callable[[], FiberScene], *, clock, um_per_px: Callable[[], float] | float,
                  geometry: PinholeCamera | Callable[[], PinholeCamera] | None = None,
                  stage: Callable[[], tuple[float, float, float]] | None = None,
                  axis_um: tuple[float, float] | None = None, image_shape: tuple[int, int] = (2056, 2452),
@@ -39,7 +39,7 @@ class SimCamera(Camera):
         default: the render settings' PSF).  ``marker_offset_px()`` shifts
         the jaw markers in this view per frame (simulated tracking noise)."""
         super().__init__(name, exposure_us=NOMINAL_EXPOSURE_US)
-        self.scene = scene
+        self._scene = scene if callable(scene) else (lambda: scene)  # a callable: the sample changes
         self.clock = clock
         self._um_per_px = um_per_px if callable(um_per_px) else (lambda: float(um_per_px))
         self._stage = stage or (lambda: (0.0, 0.0, 0.0))
@@ -61,6 +61,11 @@ class SimCamera(Camera):
         # background + sensor noise, made once (clipped at 0: the background is dark, not negative)
         self._noise = [np.clip(gradient + rng.normal(0.0, settings.noise_sigma, size=(h, w)), 0, 255).astype(np.uint8)
                        for _ in range(n_noise_frames)]
+
+    @property
+    def scene(self) -> FiberScene:
+        """The sample as it lies now."""
+        return self._scene()
 
     @property
     def geometry(self) -> PinholeCamera | None:

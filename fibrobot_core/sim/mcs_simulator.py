@@ -86,11 +86,14 @@ class McsSimulator:
     log: list[tuple[bytes, bytes | None]] = field(default_factory=list)  # (command, reply)
 
     def __post_init__(self):
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()  # re-entrant: settle callbacks may read other channels
         self._rng = random.Random(self.faults.seed)
         self._count = 0
         self.received: list[bytes] = []
         self.received_at: list[float] = []  # wall time of each received line (latency measurements)
+        # called as fn(channel index, read-out position) when a channel's move ends (the
+        # simulated rig's handling model watches the grippers); called with the lock held
+        self.on_settled: list = []
 
     # -- the wire ---------------------------------------------------------
     def handle(self, line: bytes) -> bytes | None:
@@ -112,6 +115,14 @@ class McsSimulator:
                 reply = b":E-1,150\n"
             self.log.append((line, reply))
             return reply
+
+    def read_channel(self, channel: int) -> float:
+        """The channel's read-out position now (nm or micro-degrees), off the wire:
+        the simulator's truth, for the simulated rig's own models."""
+        with self._lock:
+            ch = self.channels[channel]
+            self._advance(ch)
+            return ch.read()
 
     def power_cycle(self) -> None:
         """Positions read 0 and are unknown until referenced again."""
@@ -138,6 +149,10 @@ class McsSimulator:
                     ch.status = 0
                 else:
                     ch.status = 3 if ch.hold_ms else 0
+                    if self.on_settled:
+                        index = next(i for i, c in enumerate(self.channels) if c is ch)
+                        for fn in self.on_settled:
+                            fn(index, ch.read())
             else:
                 ch.phys += step if gap > 0 else -step
         elif ch.status == 6 and now >= ch.busy_until:

@@ -29,6 +29,12 @@ FAULT_OPTIONS = {"latency": "latency_s", "drop": "drop_reply", "garble": "garble
                  "disconnect_after": "disconnect_after", "seed": "seed"}
 
 
+def _virtual(clock) -> bool:
+    from fibrobot_core.sim.clock import VirtualClock
+
+    return isinstance(clock, VirtualClock)
+
+
 class Serial(InProcessSerial):
     """Written lines are handled at once; replies wait in an input buffer
     (or, with a baud rate, arrive when the line has carried them)."""
@@ -118,6 +124,11 @@ class Serial(InProcessSerial):
                     raise SerialException("device disconnected")
                 remaining = None if deadline is None else deadline - time.monotonic()
                 if remaining is not None and remaining <= 0:
+                    return b""
+                if next_arrival is None and self._timeout is not None and _virtual(self._sim.clock):
+                    # nothing in flight will ever arrive (replies are made at write time): on a
+                    # virtual clock the read timeout passes in simulated time, not wall time
+                    self._sim.clock.sleep(self._timeout)
                     return b""
                 wait = remaining if remaining is not None else 0.1
                 if next_arrival is not None:

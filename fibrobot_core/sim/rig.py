@@ -82,6 +82,7 @@ class SimulatedRig:
             raise ParameterError(f"rig profile {profile.source}: the simulated rig needs [optics] (motorized zoom)")
         self.profile = profile
         self.rig = Rig.open(profile, clock=clock)
+        self._axis_specs = {spec.name: spec for spec in profile.axes}
         self.clock = self.rig.clock
         self.focus = focus
         try:
@@ -94,6 +95,9 @@ class SimulatedRig:
             scene = (random_fiber_scene(seed, n_fibers=12, field_um=(4000.0, 3400.0), length_um=(800.0, 2600.0),
                                         min_gap_um=150.0) if top else random_dry_scene(seed))
         self.scene = scene
+        from fibrobot_core.sim.handling import HandlingModel
+
+        self.handling = HandlingModel(self, scene, seed=seed)
         self.field_centre_um = (scene.field_um[0] / 2, scene.field_um[1] / 2, 0.0)
         self._reference_um_per_px = self.um_per_px
         if top:
@@ -108,7 +112,7 @@ class SimulatedRig:
         self.set_marker_noise(0.0)
         self.pattern = profile.marker
         self.cameras = [
-            SimCamera(spec.name, scene, clock=self.clock, um_per_px=lambda: self.um_per_px,
+            SimCamera(spec.name, self.handling.visible_scene, clock=self.clock, um_per_px=lambda: self.um_per_px,
                       geometry=(lambda k=k: self.geometry[k]), stage=self._stage_pose,
                       axis_um=self.field_centre_um[:2], markers=self.markers,
                       calibration_light=lambda: self.rig.calibration_light.on,
@@ -203,6 +207,30 @@ class SimulatedRig:
         """Where the jaw's tip is now, in the stage frame (the truth)."""
         m = self.rig.manipulators[manipulator]
         return MOUNTS[manipulator].to_stage(np.array(m.position_um()) + np.asarray(MARKER_TO_TIP_UM))
+
+    def _true_axis(self, name: str, scale: float = 1000.0) -> float:
+        spec = self._axis_specs[name]
+        unit = self.rig.simulators[spec.controller]
+        return spec.direction * unit.read_channel(spec.channel) / scale
+
+    def true_tip_um(self, manipulator: str) -> np.ndarray:
+        """Where the jaw's tip is now (stage frame), read off the simulated
+        controllers rather than through the driver: the handling model's view."""
+        position = [self._true_axis(f"{manipulator}.{axis}") for axis in "xyz"]
+        return MOUNTS[manipulator].to_stage(np.array(position) + np.asarray(MARKER_TO_TIP_UM))
+
+    def true_stage_pose(self) -> tuple[float, float, float]:
+        """(x µm, y µm, angle deg) of the sample stage, off the simulated controllers."""
+        return tuple(self._true_axis(n, 1000.0 if n != "rotary" else 1e6) if n in self._axis_specs else 0.0
+                     for n in ("stage.x", "stage.y", "rotary"))
+
+    def load_scene(self, scene: FiberScene, *, seed: int = 0) -> None:
+        """Put a new sample on the stage (same rig, same cameras and calibration)."""
+        if tuple(scene.field_um) != tuple(self.scene.field_um):
+            raise ParameterError(f"the new sample's field {scene.field_um} µm differs from the rig's "
+                                 f"{self.scene.field_um} µm (the cameras look at its centre)")
+        self.scene = scene
+        self.handling.load(scene, seed=seed)
 
     def markers(self) -> list[JawMarker]:
         out = []

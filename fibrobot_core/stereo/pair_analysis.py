@@ -93,12 +93,41 @@ def pair_objects(P1, P2, objects1, objects2, *, max_pair_px: float = MAX_PAIR_PX
     return pairs
 
 
+def _obstacle_points(result, P, glass_z_um: float) -> list[tuple[int, np.ndarray]]:
+    """Each view-1 object's and debris particle's pixels (its mask, thinned out)
+    on the glass plane: (object id, (N, 2) XY µm); debris ids are negative."""
+    out = []
+    for o in list(result.objects) + list(result.debris):
+        rows, cols = np.nonzero(o.mask)
+        keep = slice(None, None, max(1, len(rows) // 400))
+        uv = np.column_stack([cols[keep] + o.bbox_px[0], rows[keep] + o.bbox_px[1]]).astype(float)
+        if len(uv):
+            out.append((o.id, backproject_to_plane(P, uv, glass_z_um)[:, :2]))
+    return out
+
+
+def _clearance_from(obstacles, own_id: int):
+    """``clearance_at(xy)``: the distance (µm, in the glass plane) to the nearest
+    pixel of any other object or particle, seen from view 1 (a lifted object's
+    pixels land up to its height x tan 15 degrees off: the clearance rule's
+    margin covers that)."""
+    from scipy.spatial import cKDTree
+
+    pts = [xy for oid, xy in obstacles if oid != own_id]
+    if not pts:
+        return lambda point: float("inf")
+    tree = cKDTree(np.vstack(pts))
+    return lambda point: float(tree.query(np.asarray(point, dtype=float)[:2])[0])
+
+
 def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict | None = None,
-                 frame: str = "N") -> dict:
+                 frame: str = "N", glass_z_um: float = 0.0) -> dict:
     """One stereo pair's JSON entry: ``{"objects": [...]}`` (see the README).
 
     ``matrices``: [P1, P2] in the chosen frame; ``calibrations``: stored
-    calibrations by manipulator, for the hand-off (optional)."""
+    calibrations by manipulator, for the hand-off (optional); ``glass_z_um``:
+    the glass's height in the matrices' frame (where the jaws' clearance from
+    other objects and debris is measured)."""
     from fibrobot_core.vision.pipeline import analyze_image
 
     P1, P2 = (np.asarray(P, dtype=np.float64) for P in matrices)
@@ -109,6 +138,7 @@ def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict
     objs1, objs2 = results[0].objects, results[1].objects
     pairs = pair_objects(P1, P2, objs1, objs2)
     paired1 = {i for i, _ in pairs}
+    obstacles = _obstacle_points(results[0], P1, glass_z_um)
     out = []
     for i, j in pairs:
         a, b = objs1[i], objs2[j]
@@ -116,7 +146,7 @@ def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict
         if a.touches_border or b.touches_border:
             entry["reason"] = f"cut by the image border in view {1 if a.touches_border else 2}: its ends are unknown"
         elif a.object_class == "fiber":
-            entry.update(_fiber_entry(P1, P2, a, b, mode, calibrations, frame))
+            entry.update(_fiber_entry(P1, P2, a, b, mode, calibrations, frame, _clearance_from(obstacles, a.id)))
         else:
             entry.update(_bond_entry(P1, P2, a, b, calibrations, frame))
         out.append(entry)
@@ -134,7 +164,7 @@ def _curve_keys(rec) -> dict:
             "correspondences": np.round(rec.correspondences, 2).tolist()}
 
 
-def _fiber_entry(P1, P2, a, b, mode, calibrations, frame) -> dict:
+def _fiber_entry(P1, P2, a, b, mode, calibrations, frame, clearance_at=None) -> dict:
     try:
         rec = reconstruct_curve(P1, P2, a.path_px.astype(float), b.path_px.astype(float))
     except BadInputError as exc:
@@ -142,7 +172,7 @@ def _fiber_entry(P1, P2, a, b, mode, calibrations, frame) -> dict:
     entry = {**_curve_keys(rec), "reason": rec.reason}
     if rec.reason is not None or mode != "dry-fiber":
         return entry
-    decision = inspect_dry_fiber(rec)
+    decision = inspect_dry_fiber(rec, clearance_at=clearance_at)
     entry["grasp"] = decision.to_dict()
     if not decision.graspable:
         entry["reason"] = f"not graspable: {decision.failed_rule}"

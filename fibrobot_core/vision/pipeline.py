@@ -78,6 +78,7 @@ class AnalysisResult:
     error: str | None = None
     warnings: list[str] = field(default_factory=list)
     timings_s: dict[str, float] = field(default_factory=dict)
+    debris: list[Obstacle] = field(default_factory=list, repr=False)  # particles set aside: obstacles for the jaws
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -164,9 +165,10 @@ def analyze_image(
             )
         )
     t3 = time.perf_counter()
+    particles = [Obstacle(-1 - i, (d.bbox[1], d.bbox[0], d.bbox[3] - 1, d.bbox[2] - 1), d.mask)
+                 for i, d in enumerate(debris)]
     if mode == "wet":
-        obstacles = objects + [Obstacle(-1 - i, (d.bbox[1], d.bbox[0], d.bbox[3] - 1, d.bbox[2] - 1), d.mask)
-                               for i, d in enumerate(debris)]
+        obstacles = objects + particles
         decisions = inspect_wet(objects, um_per_px=um_per_px, image_shape=(h, w), params=params.grasp_wet,
                                 obstacles=obstacles)
         for obj, decision in zip(objects, decisions):
@@ -178,6 +180,7 @@ def analyze_image(
         image_shape=(h, w),
         mode=mode,
         warnings=warnings,
+        debris=particles,
         timings_s={"check": t1 - t0, "segment": t2 - t1, "describe": t3 - t2, "inspect": t4 - t3,
                    "total": t4 - t0},
     )

@@ -1,0 +1,1 @@
+"""Automated grasp sequences, their safety checks, the run folder and the measurement record (no Qt)."""

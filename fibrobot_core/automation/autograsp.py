@@ -1,0 +1,257 @@
+"""Unattended grasp cycles on fresh simulated scenes (``fibrobot autograsp``).
+
+Each cycle gets a newly generated sample on the same simulated rig (same
+cameras, so one calibration serves the whole run): it is detected, one
+graspable target is attempted, and the outcome recorded.  Scenes in which
+nothing is judged graspable are counted and skipped.  The run stops when
+``trials`` targets have been attempted.
+
+The wet mode runs on Fibrobot I (one top camera), the others on
+Fibrobot II.  Calibrations: ``calibration`` (a store folder or file), else
+the simulated rig is calibrated first and the result kept in the run
+folder's ``calibrations/``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fibrobot_core.automation.control import SequenceControl
+from fibrobot_core.automation.frames import RigFrames
+from fibrobot_core.automation.motion import MotionParams, Phase, run_phase
+from fibrobot_core.automation.sequence import GraspCycle, SequenceEvents, ready_positions
+from fibrobot_core.errors import BadInputError, FibrobotError
+
+SCHEMA_VERSION = 1
+RIG_SEED = 0  # the simulated rig's cameras (their small misalignments): fixed, so calibrations carry over
+RESOURCES = Path(__file__).resolve().parents[2] / "resources" / "rigs"
+DEFAULT_PROFILES = {"wet": RESOURCES / "fibrobot1_sim.toml", "dry-fiber": RESOURCES / "fibrobot2_sim.toml",
+                    "bond": RESOURCES / "fibrobot2_sim.toml"}
+NEEDED = {"wet": ("N", "S"), "dry-fiber": ("N", "S"), "bond": ("N", "S", "W")}
+DEFAULT_ZOOM = 2.0
+
+
+def make_scene(mode: str, seed: int):
+    """The default scene mix of each mode."""
+    if mode == "wet":
+        from fibrobot_core.sim.scene import random_fiber_scene
+
+        return random_fiber_scene(seed, n_fibers=10, field_um=(4000.0, 3400.0), length_um=(1000.0, 2600.0),
+                                  min_gap_um=200.0)
+    from fibrobot_core.sim.dry_scene import random_dry_scene
+
+    if mode == "dry-fiber":
+        return random_dry_scene(seed, n_bonds=0, n_fibers=7, n_debris=4)
+    return random_dry_scene(seed, n_bonds=3, n_fibers=1, n_debris=3)
+
+
+@dataclass
+class CycleRow:
+    seed: int
+    outcome: str
+    cause: str | None
+    cycle_s: float
+    compute_s: float
+    result: object = field(repr=False, default=None)
+
+    def to_dict(self) -> dict:
+        return {"seed": self.seed, "outcome": self.outcome, "cause": self.cause, "cycle_s": round(self.cycle_s, 3),
+                "compute_s": round(self.compute_s, 4)}
+
+
+def cause_key(result) -> str:
+    """A short, countable name of why a cycle failed."""
+    cause = result.cause or result.outcome
+    if result.judge:
+        failed = sorted({f"{j['gripper']} {j['failed']}" for j in result.judge if not j["holds"]})
+        if failed and result.outcome == "failure" and "did not" in cause:
+            return ("bond not broken" if "bond" in cause else "not lifted") + ": " + ", ".join(failed)
+    for short in ("did not come up", "did not break", "lost the target", "outside the rotary",
+                  "would come within", "below the glass", "keep-out", "soft limits"):
+        if short in cause:
+            return short
+    if result.outcome == "fault":
+        return "fault: " + cause.split(":", 1)[0]
+    return cause.split(";")[0][:80]
+
+
+class Autograsp:
+    """The bench, its calibrations and the loop of cycles (usable from the GUI too)."""
+
+    def __init__(self, mode: str, *, profile=None, zoom: float = DEFAULT_ZOOM, calibration=None, run=None,
+                 progress=None, params: MotionParams = MotionParams(), supervisor=None,
+                 control: SequenceControl | None = None, events: SequenceEvents | None = None, realtime=False):
+        from fibrobot_core.hardware.bench import open_bench
+        from fibrobot_core.hardware.profile import load_profile
+
+        if mode not in NEEDED:
+            raise BadInputError(f"mode must be one of {', '.join(NEEDED)}; got {mode!r}")
+        self.mode, self.params, self.supervisor = mode, params, supervisor
+        self.progress = progress or (lambda message: None)
+        self.control = control or SequenceControl()
+        self.events = events or SequenceEvents()
+        self.run = run
+        self.profile = profile if profile is not None and not isinstance(profile, (str, Path)) else \
+            load_profile(profile or DEFAULT_PROFILES[mode])
+        if mode == "wet" and self.profile.layout != "top":
+            raise BadInputError("the wet mode runs on Fibrobot I's top camera: use a rig profile with layout = \"top\"")
+        if mode != "wet" and self.profile.layout != "stereo":
+            raise BadInputError(f"the {mode} mode needs Fibrobot II's two tilted cameras (layout = \"stereo\")")
+        self.bench = open_bench(self.profile, zoom=zoom, seed=RIG_SEED, scene=make_scene(mode, 0),
+                                realtime=realtime)
+        try:
+            self.calibrations = self._calibrations(calibration, zoom)
+            self.frames = RigFrames.from_calibrations(self.calibrations, self.profile)
+            self._prepare()
+        except BaseException:
+            self.bench.close()
+            raise
+        if self.run is not None:
+            self.run.write_setup(profile=self.profile, calibrations=self.calibrations, params=params, mode=mode)
+
+    def _calibrations(self, source, zoom: float) -> dict:
+        from fibrobot_core.calibration.store import CalibrationStore, check_calibration, load_calibration
+
+        needed = NEEDED[self.mode]
+        found = {}
+        if source is not None:
+            path = Path(source)
+            if path.is_file():
+                cal = load_calibration(path)
+                found[cal.manipulator] = cal
+            else:
+                store = CalibrationStore(path)
+                for name in needed:
+                    cal = store.latest(name, zoom=zoom)
+                    if cal is not None:
+                        found[name] = cal
+            for name, cal in found.items():
+                problems = check_calibration(cal, zoom=zoom, profile_name=self.profile.name)
+                if problems:
+                    raise BadInputError(f"calibration of {name} ({cal.path}): {'; '.join(problems)}")
+        missing = [n for n in needed if n not in found]
+        if missing and not self.bench.simulated:
+            raise BadInputError(f"no calibration of {', '.join(missing)} at zoom {zoom:g}: run fibrobot calibrate "
+                                "for each first, or give --calibration")
+        if missing:
+            found.update(self._calibrate(missing))
+        return found
+
+    def _calibrate(self, names) -> dict:
+        from fibrobot_core.calibration.run import CalibrationRun, CalibrationSettings
+        from fibrobot_core.calibration.store import CalibrationStore, calibration_document, calibration_from_document
+
+        folder = (self.run.folder / "calibrations") if self.run is not None else None
+        store = CalibrationStore(folder) if folder is not None else None
+        out = {}
+        for name in names:
+            self.progress(f"calibrating {name} on the simulated rig")
+            centre = self.bench.simulation.calibration_start(name)
+            cal = CalibrationRun(self.bench, name, CalibrationSettings(), centre_um=centre).run()
+            doc = calibration_document(cal, profile=self.profile)
+            path = store.save(doc) if store is not None else None
+            out[name] = calibration_from_document(doc, path)
+        return out
+
+    def _prepare(self) -> None:
+        """Lights for imaging, the sample in focus, the stage at 0, grippers waiting at their ready positions."""
+        rig = self.bench.rig
+        rig.calibration_light.set_intensity_percent(0.0)
+        rig.backlight.set_intensity_percent(100.0)
+        if self.bench.simulated:
+            from fibrobot_core.sim.rig import SAMPLE_HEIGHT_UM
+
+            sim = self.bench.simulation
+            rig.optics.move_focus(sim.focus.steps_for_plane(SAMPLE_HEIGHT_UM))
+            sim._optics_settle()
+        self.checker = GraspCycle(self.bench, self.frames, self.mode, params=self.params).checker
+        shape = self.bench.cameras[0].grab().image.shape
+        self.image_shape = shape
+        ready = ready_positions(rig, self.frames, self.checker, shape, self.params)
+        current = self.checker.current_positions()
+        up = {g: self.checker.glass_safe_position(g, current[g]) for g in ready}
+        run_phase(rig, self.checker, Phase("up", up, self.params.approach_speed_um_s))
+        run_phase(rig, self.checker, Phase("to ready", ready, self.params.approach_speed_um_s))
+        for g in NEEDED[self.mode]:
+            rig.grippers[g].open_to_um(self.params.opening_um).wait()
+
+    def new_sample(self, seed: int) -> None:
+        """A fresh generated sample on the stage, the stage turned back to 0."""
+        self.bench.simulation.load_scene(make_scene(self.mode, seed), seed=seed)
+        rotary = self.bench.rig.rotary
+        if rotary is not None and abs(rotary.angle_deg()) > 1e-3:
+            rotary.move_to_deg(0.0).wait()
+
+    def cycle(self, seed: int | None = None):
+        """One cycle on what lies on the stage now."""
+        self.control.reset()
+        cycle = GraspCycle(self.bench, self.frames, self.mode, params=self.params, control=self.control,
+                           events=self.events, supervisor=self.supervisor,
+                           recorder=None if self.run is None else self.run.cycle_recorder(seed))
+        result = cycle.run()
+        if self.run is not None:
+            self.run.record_cycle(result, seed=seed)
+        return result
+
+    def trials(self, n: int, *, seed: int = 0, max_scenes: int | None = None, before_cycle=None) -> dict:
+        rows, scenes, objects, graspable = [], 0, 0, 0
+        max_scenes = max_scenes or 5 * n + 10
+        attempted = 0
+        k = 0
+        while attempted < n and scenes < max_scenes:
+            s = seed + k
+            k += 1
+            self.new_sample(s)
+            if before_cycle is not None:
+                before_cycle(s)
+            result = self.cycle(s)
+            scenes += 1
+            objects += result.objects
+            graspable += result.graspable
+            row = CycleRow(s, result.outcome, result.cause, result.cycle_s, result.compute_s, result)
+            if result.outcome == "nothing":
+                self.progress(f"scene {s}: nothing graspable ({result.objects} objects), skipped")
+                continue
+            attempted += 1
+            rows.append(row)
+            self.progress(f"scene {s}: {result.outcome}{'' if not result.cause else ' - ' + result.cause} "
+                          f"({result.cycle_s:.1f} s, compute {result.compute_s:.2f} s) [{attempted}/{n}]")
+        return self.report(rows, scenes, objects, graspable, n)
+
+    def report(self, rows, scenes, objects, graspable, trials) -> dict:
+        successes = sum(r.outcome == "success" for r in rows)
+        failures: dict[str, int] = {}
+        for r in rows:
+            if r.outcome != "success":
+                key = cause_key(r.result)
+                failures[key] = failures.get(key, 0) + 1
+        return {
+            "schema_version": SCHEMA_VERSION, "mode": self.mode, "trials": trials, "scenes": scenes,
+            "graspable_fraction": round(graspable / objects, 4) if objects else 0.0,
+            "success_rate": round(successes / len(rows), 4) if rows else 0.0,
+            "successes": successes, "failures": failures,
+            "mean_cycle_s": round(float(np.mean([r.cycle_s for r in rows])), 3) if rows else 0.0,
+            "mean_compute_s": round(float(np.mean([r.compute_s for r in rows])), 4) if rows else 0.0,
+            "cycles": [r.to_dict() for r in rows],
+        }
+
+    def close(self) -> None:
+        self.bench.close()
+
+
+def run_autograsp(mode: str, trials: int, *, seed: int = 0, profile=None, run=None, calibration=None,
+                  zoom: float = DEFAULT_ZOOM, progress=None) -> dict:
+    t0 = time.perf_counter()
+    auto = Autograsp(mode, profile=profile, zoom=zoom, calibration=calibration, run=run, progress=progress)
+    try:
+        report = auto.trials(trials, seed=seed)
+    except FibrobotError:
+        raise
+    finally:
+        auto.close()
+    report["wall_s"] = round(time.perf_counter() - t0, 2)
+    return report

@@ -1,0 +1,119 @@
+"""The manipulators' frames as the calibrations give them (SPEC 2).
+
+Each manipulator's calibration holds one 3x4 matrix per camera, mapping its
+own positions (the marker dot's) to pixels.  From them:
+
+- ``transfer``: a point from one manipulator's frame to another's; with two
+  or more cameras by reprojection and triangulation, with Fibrobot I's one
+  top camera through the glass plane (the point keeps its height above the
+  glass);
+- ``command_for_tip``: the position to send a manipulator so that its jaw's
+  tip is at a point of its own frame (less the marker-to-tip offset);
+- ``glass_z_um``: the glass's height in each frame: the calibrated rotary
+  axis passes through a debris particle lying on the glass (less half its
+  thickness), else the rig
+  profile's touched-down value;
+- ``field_on_glass``: where the image's corners meet the glass.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fibrobot_core.calibration.camera_matrix import project
+from fibrobot_core.calibration.rotary_axis import RotaryAxis
+from fibrobot_core.calibration.triangulation import backproject_to_plane, transfer_point
+from fibrobot_core.errors import BadInputError
+
+
+@dataclass(frozen=True)
+class ManipulatorFrame:
+    name: str
+    matrices: tuple[np.ndarray, ...]  # one per camera, the calibration's camera order
+    marker_to_tip_um: np.ndarray
+    glass_z_um: float
+    rotary_axis: RotaryAxis | None
+
+    def tip_um(self, position_um) -> np.ndarray:
+        return np.asarray(position_um, dtype=np.float64) + self.marker_to_tip_um
+
+
+class RigFrames:
+    def __init__(self, frames: dict[str, ManipulatorFrame], camera_names: list[str]):
+        self.frames = frames
+        self.camera_names = camera_names
+
+    @classmethod
+    def from_calibrations(cls, calibrations: dict, profile) -> RigFrames:
+        """``calibrations``: manipulator -> :class:`~fibrobot_core.calibration.store.StoredCalibration`."""
+        frames, names = {}, None
+        for name, cal in calibrations.items():
+            if names is None:
+                names = cal.camera_names
+            elif cal.camera_names != names:
+                raise BadInputError(f"the calibrations of {next(iter(frames))} and {name} are of different cameras")
+            tip = cal.marker_to_tip_um
+            if tip is None:
+                tip = profile.gripper.marker_to_tip_um
+            if tip is None:
+                raise BadInputError(f"the calibration of {name} has no marker-to-tip offset and the rig profile "
+                                    "gives none ([gripper] marker_to_tip_um): measure it by calibrating again")
+            axis_doc = cal.document.get("rotary_axis")
+            axis = None if not axis_doc else RotaryAxis(
+                centre_um=tuple(axis_doc["centre_um"]), direction=tuple(axis_doc["direction"]),
+                radius_um=float(axis_doc.get("radius_um", 0.0)), rms_um=float(axis_doc.get("rms_um", 0.0)),
+                angles_deg=tuple(axis_doc.get("angles_deg", ())),
+                feature_height_um=float(axis_doc.get("feature_height_um", 0.0)))
+            if axis is not None:
+                glass = axis.glass_z_um
+            elif name in profile.glass_z_um:
+                glass = float(profile.glass_z_um[name])
+            else:
+                raise BadInputError(f"the glass's height in {name}'s frame is unknown: calibrate the rotary axis "
+                                    "(two cameras) or set [sample] glass_z_um in the rig profile")
+            frames[name] = ManipulatorFrame(name, tuple(np.asarray(P, dtype=np.float64) for P in cal.matrices),
+                                            np.asarray(tip, dtype=np.float64), glass, axis)
+        return cls(frames, names or [])
+
+    def __getitem__(self, name: str) -> ManipulatorFrame:
+        try:
+            return self.frames[name]
+        except KeyError:
+            raise BadInputError(f"no calibration of manipulator {name}: calibrate it first") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.frames
+
+    @property
+    def stereo(self) -> bool:
+        return len(self.camera_names) >= 2
+
+    def transfer(self, points_um, src: str, dst: str) -> np.ndarray:
+        """(N, 3) points of frame ``src`` in frame ``dst``."""
+        pts = np.atleast_2d(np.asarray(points_um, dtype=np.float64))
+        if src == dst:
+            return pts.copy()
+        a, b = self[src], self[dst]
+        if self.stereo:
+            return transfer_point(pts, list(a.matrices), list(b.matrices))
+        uv = project(a.matrices[0], pts)
+        return backproject_to_plane(b.matrices[0], uv, pts[:, 2] - a.glass_z_um + b.glass_z_um)
+
+    def command_for_tip(self, gripper: str, tip_um) -> np.ndarray:
+        """The manipulator position (its frame) that puts its tip at ``tip_um`` (its frame)."""
+        return np.asarray(tip_um, dtype=np.float64) - self[gripper].marker_to_tip_um
+
+    def field_on_glass(self, frame: str, image_shape: tuple[int, int], camera: int = 0) -> np.ndarray:
+        """(4, 3) corners of camera ``camera``'s image on the glass, in ``frame``:
+        top-left, top-right, bottom-right, bottom-left (north is the top row)."""
+        h, w = image_shape
+        uv = np.array([[0.0, 0.0], [w - 1.0, 0.0], [w - 1.0, h - 1.0], [0.0, h - 1.0]])
+        return backproject_to_plane(self[frame].matrices[camera], uv, self[frame].glass_z_um)
+
+    def backproject(self, frame: str, uv_px, height_above_glass_um, camera: int = 0) -> np.ndarray:
+        """Image points of one camera to ``frame`` at a height above the glass."""
+        f = self[frame]
+        uv = np.atleast_2d(np.asarray(uv_px, dtype=np.float64))
+        return backproject_to_plane(f.matrices[camera], uv, f.glass_z_um + np.asarray(height_above_glass_um))

@@ -1,0 +1,224 @@
+"""What happens to the sample when the simulated grippers act on it.
+
+The model watches the gripper channels of the simulated controllers (a
+callback when a gripper's move ends) and the manipulators' true tip
+positions:
+
+- a gripper that *closes* (opening falls below ``CLOSED_UM``) is judged by
+  :func:`~fibrobot_core.sim.grasp_judge.judge_grasp` at its tip: the true
+  tip point, the closing direction of its mount, the opening it closed from
+  and the jaw bottom's height; the verdict (holds, or the first condition
+  that failed) is kept;
+- a fiber held by two or more grippers whose tips have all risen
+  ``LIFT_UM`` above where they closed has come up: it leaves the glass and
+  is no longer seen (out of focus, off the sample);
+- a bond whose primary fiber is held (N and S) and whose secondary is held
+  by another gripper that has moved ``BREAK_PULL_UM`` away breaks: its
+  simulated break force is reported, and the secondary fiber follows that
+  gripper until released;
+- a gripper that opens lets go: a fiber that was lifted is gone for good
+  (it went to the tester), anything else stays where it now lies.
+
+Bond strengths are drawn per bond from a log-normal distribution (median
+``BOND_STRENGTH_MEDIAN_MN``; assumed, of the order reported for softwood
+kraft fiber bonds).
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from fibrobot_core.sim.grasp_judge import GraspCommand, JudgeParams, Verdict, judge_grasp
+from fibrobot_core.sim.scene import FiberScene
+from fibrobot_core.sim.stage import scene_on_stage
+
+CLOSED_UM = 60.0  # a gripper below this opening has closed (on a fiber, or on nothing)
+LIFT_UM = 100.0  # tips this far above where they closed: the fiber is off the glass
+BREAK_PULL_UM = 150.0  # the secondary's gripper this far (XY) from where it closed: the bond has broken
+BOND_STRENGTH_MEDIAN_MN = 4.0
+BOND_STRENGTH_SIGMA = 0.5  # of the log
+
+
+@dataclass
+class Grip:
+    gripper: str
+    verdict: Verdict
+    closed_tip_um: np.ndarray  # stage frame, where the tip was when the jaws closed
+
+    @property
+    def fiber(self) -> int | None:
+        return self.verdict.fiber if self.verdict.holds else None
+
+
+@dataclass
+class BondBreak:
+    bond: int
+    force_mN: float
+    time_s: float
+
+
+@dataclass
+class HandlingLog:
+    grasps: list[tuple[str, Verdict]] = field(default_factory=list)  # every close, in order
+    breaks: list[BondBreak] = field(default_factory=list)
+    lifted: list[int] = field(default_factory=list)  # fibers that came up
+
+
+class HandlingModel:
+    def __init__(self, sim, scene: FiberScene, *, seed: int = 0, judge: JudgeParams | None = None):
+        self.sim = sim
+        self.judge = judge or JudgeParams.for_gripper(sim.profile.gripper)
+        self._lock = threading.RLock()
+        self._grippers = self._gripper_channels()
+        for unit in {id(u): u for u, _ch in self._grippers.values()}.values():
+            unit.on_settled.append(lambda ch, pos, unit=unit: self._settled_on(unit, ch, pos))
+        self.load(scene, seed=seed)
+
+    def load(self, scene: FiberScene, *, seed: int = 0) -> None:
+        """A fresh sample: nothing held, nothing lifted or broken."""
+        with self._lock:
+            self.scene = scene
+            self.grips: dict[str, Grip] = {}
+            self.gone: set[int] = set()  # fibers lifted and released elsewhere
+            self.broken: set[int] = set()  # bonds
+            self.offsets: dict[int, np.ndarray] = {}  # fiber -> XY displacement after a break
+            self.log = HandlingLog()
+            rng = np.random.default_rng(10_000 + seed)
+            self.bond_strength_mN = [float(BOND_STRENGTH_MEDIAN_MN * np.exp(rng.normal(0.0, BOND_STRENGTH_SIGMA)))
+                                     for _ in scene.bonds]
+            self._opening = {g: self._opening_now(g) for g in self._grippers}
+
+    # -- the simulator's side ------------------------------------------------
+    def _gripper_channels(self) -> dict[str, tuple[object, int]]:
+        rig = self.sim.rig
+        out = {}
+        for spec in rig.profile.axes:
+            if spec.name.startswith("gripper.") and spec.controller in rig.simulators:
+                out[spec.name.split(".", 1)[1]] = (rig.simulators[spec.controller], spec.channel)
+        return out
+
+    def _opening_now(self, gripper: str) -> float:
+        unit, ch = self._grippers[gripper]
+        return unit.channels[ch].read() / 1000.0
+
+    def _read_tips(self) -> dict[str, np.ndarray]:
+        self._angle_deg = self.sim.true_stage_pose()[2]
+        return {g: self.sim.true_tip_um(g) for g in self._grippers if g in self.sim.rig.manipulators}
+
+    def _settled_on(self, unit, channel: int, position: float) -> None:
+        for name, (u, ch) in self._grippers.items():
+            if u is unit and ch == channel:
+                self._gripper_settled(name, position / 1000.0)
+                return
+
+    def _gripper_settled(self, gripper: str, opening_um: float) -> None:
+        tips = self._read_tips()
+        with self._lock:
+            self._tips = tips
+            before = self._opening.get(gripper, opening_um)
+            self._opening[gripper] = opening_um
+            if opening_um < CLOSED_UM <= before:
+                self._close(gripper, before)
+            elif opening_um >= CLOSED_UM > before:
+                self._release(gripper)
+
+    def _close(self, gripper: str, opening_um: float) -> None:
+        from fibrobot_core.sim.rig import MOUNTS
+
+        tip = self._tips[gripper]
+        present = self._scene_for_judging()
+        x, y, angle = self.sim.true_stage_pose()  # the judge sees the sample where the stages put it
+        present = scene_on_stage(present, angle_deg=angle, xy_um=(x, y), axis_um=self.sim.field_centre_um[:2])
+        cmd = GraspCommand(point_um=(float(tip[0]), float(tip[1])), closing_deg=MOUNTS[gripper].heading_deg,
+                           opening_um=float(opening_um), jaw_bottom_um=float(tip[2]))
+        verdict = judge_grasp(present, cmd, self.judge)
+        if verdict.fiber is not None:  # back to the sample's own fiber numbering
+            verdict = replace(verdict, fiber=self._present_index[verdict.fiber])
+        self.grips[gripper] = Grip(gripper, verdict, tip)
+        self.log.grasps.append((gripper, verdict))
+
+    def _release(self, gripper: str) -> None:
+        grip = self.grips.pop(gripper, None)
+        if grip is None or grip.fiber is None:
+            return
+        k = grip.fiber
+        if self._lifted(k, extra=grip):
+            self.gone.add(k)
+        elif self._broken_secondary(k):
+            self.offsets[k] = self._pull_offset(grip)
+
+    # -- what the cameras see --------------------------------------------------
+    def _holders(self, fiber: int, extra: Grip | None = None) -> list[Grip]:
+        grips = list(self.grips.values()) + ([extra] if extra is not None else [])
+        return [g for g in grips if g.fiber == fiber]
+
+    def _lifted(self, fiber: int, extra: Grip | None = None) -> bool:
+        holders = self._holders(fiber, extra)
+        if len(holders) < 2:
+            return False
+        return all(self._tips[g.gripper][2] - g.closed_tip_um[2] >= LIFT_UM for g in holders)
+
+    def _pull_offset(self, grip: Grip) -> np.ndarray:
+        """How far the gripper has moved the fiber since it closed, in the sample's
+        own frame (the stage may be turned: the tips move in the stage frame)."""
+        d = (self._tips[grip.gripper] - grip.closed_tip_um)[:2]
+        a = -np.radians(self._angle_deg)
+        return np.array([np.cos(a) * d[0] - np.sin(a) * d[1], np.sin(a) * d[0] + np.cos(a) * d[1]])
+
+    def _broken_secondary(self, fiber: int) -> bool:
+        return any(b.secondary == fiber and i in self.broken for i, b in enumerate(self.scene.bonds))
+
+    def _update_bonds(self) -> None:
+        for b, bond in enumerate(self.scene.bonds):
+            if b in self.broken:
+                continue
+            primary = {g.gripper for g in self._holders(bond.primary)}
+            secondary = self._holders(bond.secondary)
+            if len(primary) < 2 or not secondary:
+                continue
+            pull = np.hypot(*self._pull_offset(secondary[0]))
+            if pull >= BREAK_PULL_UM:
+                self.broken.add(b)
+                self.log.breaks.append(BondBreak(b, self.bond_strength_mN[b], self.sim.clock.now()))
+
+    def _scene_for_judging(self) -> FiberScene:
+        keep = [k for k in range(len(self.scene.fibers)) if k not in self.gone and not self._lifted(k)]
+        self._present_index = keep
+        fibers = tuple(self._moved(k) for k in keep)
+        return FiberScene(fibers=fibers, field_um=self.scene.field_um, debris=self.scene.debris)
+
+    def _moved(self, k: int):
+        fiber = self.scene.fibers[k]
+        offset = self.offsets.get(k)
+        if self._broken_secondary(k):
+            for g in self._holders(k):
+                offset = self._pull_offset(g)
+        if offset is None or not np.any(offset):
+            return fiber
+        return replace(fiber, centerline_um=fiber.centerline_um + np.array([offset[0], offset[1], 0.0]))
+
+    def visible_scene(self) -> FiberScene:
+        """The sample as the cameras see it now."""
+        tips = self._read_tips()  # before the lock: reading a channel takes its simulator's lock
+        with self._lock:
+            self._tips = tips
+            self._update_bonds()
+            for k in range(len(self.scene.fibers)):
+                if k not in self.log.lifted and self._lifted(k):
+                    self.log.lifted.append(k)
+            keep = [k for k in range(len(self.scene.fibers)) if k not in self.gone and not self._lifted(k)]
+            index = {k: i for i, k in enumerate(keep)}
+            bonds = tuple(replace(b, primary=index[b.primary], secondary=index[b.secondary])
+                          for i, b in enumerate(self.scene.bonds)
+                          if i not in self.broken and b.primary in index and b.secondary in index)
+            return FiberScene(fibers=tuple(self._moved(k) for k in keep), field_um=self.scene.field_um,
+                              bonds=bonds, debris=self.scene.debris)
+
+    def holds(self, gripper: str) -> Verdict | None:
+        """The verdict of the gripper's current grasp (None: not closed on anything)."""
+        with self._lock:
+            grip = self.grips.get(gripper)
+            return None if grip is None else grip.verdict
