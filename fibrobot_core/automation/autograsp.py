@@ -40,7 +40,7 @@ def make_scene(mode: str, seed: int):
     if mode == "wet":
         from fibrobot_core.sim.scene import random_fiber_scene
 
-        return random_fiber_scene(seed, n_fibers=10, field_um=(4000.0, 3400.0), length_um=(1000.0, 2600.0),
+        return random_fiber_scene(seed, n_fibers=8, field_um=(4000.0, 3400.0), length_um=(1000.0, 2600.0),
                                   min_gap_um=200.0)
     from fibrobot_core.sim.dry_scene import random_dry_scene
 

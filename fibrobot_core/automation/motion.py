@@ -41,8 +41,9 @@ class MotionParams:
     lift_um: float = 300.0  # how far a grasped fiber is raised
     pull_um: float = 300.0  # how far W pulls the secondary fiber of a bond
     pull_speed_um_s: float = 200.0
-    ready_outside_field_um: float = 400.0  # the waiting position: this far outside the view, on its own side
+    ready_outside_field_um: float = 100.0  # the waiting position: this far outside the view, on its own side
     opening_um: float = 250.0  # the jaws' opening for the approach
+    section_half_um: float = 100.0  # half the grasping section (SPEC 8: 200 µm along the fiber)
     jaw_bottom_below_fiber_um: float = 10.0  # the jaw bottom this much below the fiber's centerline
     jaw_bottom_range_um: tuple[float, float] = (3.0, 20.0)  # ... within this band above the glass (judge: 0-40)
     min_tip_above_glass_um: float = 0.0

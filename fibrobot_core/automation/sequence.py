@@ -35,6 +35,7 @@ from fibrobot_core.automation.motion import MotionChecker, MotionParams, Plan, P
 from fibrobot_core.automation.targets import (
     Candidate,
     carry_points,
+    crop_around,
     detect,
     find_again,
     project_to_view,
@@ -48,7 +49,7 @@ BOND_STEPS = FIBER_STEPS[:14] + ("pull", "verify", "release")
 
 #: each step's limit (s of clock time plus computation): motion steps from
 #: the longest travel at the approach speed with a margin
-STEP_TIMEOUT_S = {"acquire": 5.0, "detect": 10.0, "choose": 2.0, "reconstruct": 5.0, "grasp_points": 2.0,
+STEP_TIMEOUT_S = {"acquire": 5.0, "detect": 10.0, "choose": 20.0, "reconstruct": 5.0, "grasp_points": 2.0,
                   "supervise": 3600.0, "align": 20.0, "reimage": 15.0, "transfer": 2.0, "plan": 5.0,
                   "open": 5.0, "approach": 30.0, "descend": 20.0, "close": 10.0, "lift": 20.0, "pull": 20.0,
                   "verify": 10.0, "release": 40.0}
@@ -263,12 +264,19 @@ class GraspCycle:
         with self._computing():
             self.state["detection"] = detect(self.state["images"], self.frames, self.mode, params=self.vision_params)
         d = self.state["detection"]
-        self.result.objects, self.result.graspable = d.objects, len(d.candidates)
+        if not self.state.get("looked_again"):
+            self.result.objects = d.objects
+        self.result.graspable = max(self.result.graspable, min(len(d.candidates), self.result.objects))
         self._log("detected", objects=d.objects, graspable=len(d.candidates))
 
     def _choose(self):
+        """The graspable target that is quickest to reach (stage turn and travel
+        from the grippers' ready positions), and whose plan passes the checks."""
         d = self.state["detection"]
-        for i, c in enumerate(d.candidates):
+        with self._computing():
+            order = sorted(range(len(d.candidates)), key=lambda i: self._estimated_s(d.candidates[i]))
+        for i in order:
+            c = d.candidates[i]
             if i in self.state["rejected"] or self.exclude(c):
                 continue
             with self._computing():
@@ -280,20 +288,61 @@ class GraspCycle:
             self.state["index"], self.state["target"] = i, c
             self._log("chosen", target=c.entry["id"])
             return None
+        if d.flagged and not self.state.get("looked_again"):
+            # objects that run along the views' epipolar lines are not known in 3D: turn
+            # the stage so that the nearest-to-level one is seen across them, and look again
+            entry, turn, _c = min(d.flagged, key=lambda t: abs(t[1]))
+            self.state["looked_again"] = True
+            self._turn_stage(turn, why=f"to see object {entry['id']} across the epipolar lines")
+            return "acquire"
         self.result.outcome = "nothing"
         self.result.cause = "no graspable target" + ("" if d.candidates else " in view")
         return "done"
 
+    def _turn_stage(self, angle: float, *, why: str) -> None:
+        rotary = self.rig.rotary
+        if rotary is None or abs(angle) < 0.05:
+            return
+        start = rotary.angle_deg()
+        target = (start + angle + 180.0) % 360.0 - 180.0
+        lo, hi = rotary.limits.low, rotary.limits.high
+        if not lo <= target <= hi:
+            raise PlanRefused(f"the turn to {target:.1f} degrees is outside the rotary stage's limits")
+        rotary.move_to_deg(target).wait(check=self.control.checkpoint)
+        self._log("turned", angle_deg=round(angle, 3), stage_deg=round(target, 3), why=why)
+
+    def _points_after_turn(self, c: Candidate) -> tuple[float, np.ndarray]:
+        angle = self._turn_for(c, c.points_um)
+        axis = self.frames["N"].rotary_axis
+        if axis is None:
+            return angle, np.vstack(c.points_um)
+        from fibrobot_core.calibration.rotary_axis import rotate_about_axis
+
+        return angle, rotate_about_axis(np.vstack(c.points_um), axis.centre_um, axis.direction, angle)
+
+    def _estimated_s(self, c: Candidate) -> float:
+        try:
+            angle, after = self._points_after_turn(c)
+        except FibrobotError:
+            return float("inf")
+        rotary = self.rig.rotary
+        turn_s = abs(angle) / rotary.speed if rotary is not None else 0.0
+        if self.image_shape is None:
+            return turn_s
+        ready = ready_positions(self.rig, self.frames, self.checker, self.image_shape, self.params)
+        travel = 0.0
+        for g, p in self._assign(after).items():
+            if g in ready:
+                tip_ready = self.frames.transfer(self.frames[g].tip_um(ready[g]), g, "N")[0]
+                travel = max(travel, float(np.max(np.abs(tip_ready[:2] - p[:2]))))
+        return turn_s + 2 * travel / self.params.approach_speed_um_s
+
     def _plan_problem_before_turn(self, c: Candidate) -> str | None:
         """A cheap look ahead: the grasp points after the turn must be within
         reach, clear of each other's grippers (with the calibrated rotary axis)."""
-        axis = self.frames["N"].rotary_axis
-        if axis is None:
+        if self.frames["N"].rotary_axis is None:
             return None
-        from fibrobot_core.calibration.rotary_axis import rotate_about_axis
-
-        angle = self._turn_for(c, c.points_um)
-        after = rotate_about_axis(np.vstack(c.points_um), axis.centre_um, axis.direction, angle)
+        _angle, after = self._points_after_turn(c)
         points = self._assign(after)
         try:
             tips = self._tips_in_own_frames(points)
@@ -349,6 +398,12 @@ class GraspCycle:
         return order
 
     def _turn_for(self, c: Candidate, points) -> float:
+        """The stage turn.  A bond: SPEC 6.5 (the primary line along Y, the
+        supplementary turn keeping W's point west).  A fiber: the mean direction
+        of its two grasping sections along Y -- the jaws close across the
+        section they hold, so that is what has to run along Y (SPEC 6.5 turns
+        the line between the points, which the sections may leave by up to
+        the straightness tolerance on the same side)."""
         from fibrobot_core.grasp.alignment import align_bond, alignment_angle_deg
 
         if self.kind == "bond":
@@ -356,36 +411,43 @@ class GraspCycle:
             if axis is None:
                 raise BadInputError("a bond needs the calibrated rotary axis (its turn keeps W's point west)")
             return align_bond(np.vstack(points[:2]), points[2], c.bond_point_um, axis).angle_deg
-        return alignment_angle_deg(points[0], points[1])
+        line = alignment_angle_deg(points[0], points[1])
+        dirs = [section_direction_deg(c.centerline_um, p, self.params.section_half_um) for p in points[:2]]
+        if any(d is None for d in dirs):
+            return line
+        doubled = np.radians(2 * np.asarray(dirs))  # axial directions: average the doubled angles
+        mean = np.degrees(np.arctan2(np.sin(doubled).sum(), np.cos(doubled).sum())) / 2
+        return float((90.0 - mean + 90.0) % 180.0 - 90.0)
 
     def _align(self):
-        rotary = self.rig.rotary
         c = self.state["target"]
         angle = self._turn_for(c, self.state["points"])
         self.state["turn_deg"] = angle
-        if rotary is None or abs(angle) < 0.05:
-            return None
-        start = rotary.angle_deg()
-        target = (start + angle + 180.0) % 360.0 - 180.0
-        lo, hi = rotary.limits.low, rotary.limits.high
-        if not lo <= target <= hi:
-            raise PlanRefused(f"the turn to {target:.1f} degrees is outside the rotary stage's limits")
-        rotary.move_to_deg(target).wait(check=self.control.checkpoint)
-        self._log("turned", angle_deg=round(angle, 3), stage_deg=round(target, 3))
+        self._turn_stage(angle, why="alignment (SPEC 6.5)")
 
     def _reimage(self):
         c = self.state["target"]
         images = self._grab("after turn")
         with self._computing():
-            again = detect(images, self.frames, self.mode, params=self.vision_params)
             predicted = None
             axis = self.frames["N"].rotary_axis
-            if axis is not None:
+            if axis is not None:  # only where the target now lies, predicted by the calibrated axis
                 from fibrobot_core.calibration.rotary_axis import rotate_about_axis
 
-                predicted = rotate_about_axis(c.centroid_um[None], axis.centre_um, axis.direction,
-                                              self.state["turn_deg"])[0]
+                turn = self.state["turn_deg"]
+                moved = rotate_about_axis(c.centerline_um, axis.centre_um, axis.direction, turn)
+                predicted = moved.mean(axis=0)
+                whole = moved if c.secondary_um is None else np.vstack(
+                    [moved, rotate_about_axis(c.secondary_um, axis.centre_um, axis.direction, turn)])
+                crops, corners = crop_around(images, self.frames, "N", whole)
+                again = detect(crops, self.frames, self.mode, params=self.vision_params, corners=corners)
+            else:
+                again = detect(images, self.frames, self.mode, params=self.vision_params)
             found = find_again(c, again, self.state["turn_deg"], predicted_centroid_um=predicted)
+            if found is None and axis is not None and self._still_there(c, again, axis):
+                found = self._predicted(c, axis)  # seen where predicted, its 3D result flagged: trust the axis
+                self._log("predicted", target=c.entry["id"],
+                          why="re-imaged object flagged in 3D; grasp points predicted by the calibrated axis")
         if found is None:
             raise PlanRefused("lost the target after the stage turn: re-imaged, no graspable object matches it")
         if self.state.get("overridden"):
@@ -393,6 +455,29 @@ class GraspCycle:
         else:
             self.state["points"] = list(found.points_um)
         self.state["target"], self.state["images"] = found, images
+
+    def _still_there(self, c: Candidate, again, axis) -> bool:
+        """The target seen after the turn where the axis predicts it (a fiber's
+        centroid, a bond's bond point), as an object whose 3D result was flagged."""
+        from fibrobot_core.calibration.rotary_axis import rotate_about_axis
+
+        where = c.centroid_um if c.bond_point_um is None else c.bond_point_um
+        predicted = rotate_about_axis(where[None], axis.centre_um, axis.direction, self.state["turn_deg"])[0]
+        return any(np.linalg.norm(centre[:2] - predicted[:2]) < 100.0 for _e, _t, centre in again.flagged)
+
+    def _predicted(self, c: Candidate, axis) -> Candidate:
+        from dataclasses import replace
+
+        from fibrobot_core.calibration.rotary_axis import rotate_about_axis
+
+        turn = self.state["turn_deg"]
+
+        def rot(x):
+            return None if x is None else rotate_about_axis(np.atleast_2d(x), axis.centre_um, axis.direction, turn)
+
+        return replace(c, points_um=list(rot(np.vstack(c.points_um))), centerline_um=rot(c.centerline_um),
+                       secondary_um=rot(c.secondary_um),
+                       bond_point_um=None if c.bond_point_um is None else rot(c.bond_point_um)[0])
 
     def _assign(self, points: np.ndarray) -> dict[str, np.ndarray]:
         """Grippers for points (the analysis frame, after the turn): N the northern
@@ -509,8 +594,8 @@ class GraspCycle:
 
         sec = c.secondary_um
         w_point = self.state["points"][2]
-        if np.linalg.norm(sec[0] - w_point) < np.linalg.norm(sec[-1] - w_point):
-            sec = sec[::-1]
+        if np.linalg.norm(sec[-1] - w_point) < np.linalg.norm(sec[0] - w_point):
+            sec = sec[::-1]  # the far end last
         s = arc_length(sec[:, :2])
         return project_to_view(self.frames, "N", sec[s >= s[-1] - 150.0], 0)
 
@@ -549,6 +634,22 @@ class GraspCycle:
             failed = [f"{j['gripper']}: {j['failed']}" for j in self.result.judge if not j["holds"]]
             if failed:
                 self.result.cause += f" (grasp judge: {', '.join(failed)})"
+
+
+def section_direction_deg(centerline_um: np.ndarray, point_um, half_um: float) -> float | None:
+    """The direction (deg, in the glass plane) of the centerline over +-``half_um``
+    of arc around the point nearest ``point_um``."""
+    from fibrobot_core.stereo.curves import arc_length
+
+    xy = centerline_um[:, :2]
+    s = arc_length(xy)
+    k = int(np.argmin(np.linalg.norm(xy - np.asarray(point_um)[:2], axis=1)))
+    a, b = np.interp([s[k] - half_um, s[k] + half_um], s, np.arange(len(s)))
+    p, q = (np.array([np.interp(i, np.arange(len(s)), xy[:, j]) for j in range(2)]) for i in (a, b))
+    d = q - p
+    if np.hypot(*d) < 1e-6:
+        return None
+    return float(np.degrees(np.arctan2(d[1], d[0])))
 
 
 def _geometry(c: Candidate) -> dict:

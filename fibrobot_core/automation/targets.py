@@ -49,6 +49,9 @@ class Detection:
     objects: int  # objects of the mode's class seen (fibers or bonds)
     rejected: list[dict] = field(default_factory=list)  # {"id", "reason"} of the others
     um_per_px: float = 0.0
+    # objects whose 3D result is flagged because they run along the epipolar lines, with
+    # the stage turn that would show them better: (entry, turn_deg, centroid_um)
+    flagged: list[tuple[dict, float, np.ndarray]] = field(default_factory=list)
 
 
 def pixel_size_on_glass(P: np.ndarray, image_shape, glass_z_um: float) -> float:
@@ -60,21 +63,43 @@ def pixel_size_on_glass(P: np.ndarray, image_shape, glass_z_um: float) -> float:
     return float(np.linalg.norm(pts[1] - pts[0]) / 100.0)
 
 
-def detect(images, frames, mode: str, *, frame: str = "N", params=None) -> Detection:
+def crop_around(images, frames, frame: str, points_um, margin_px: int = 120):
+    """Each view cut down to the projection of ``points_um`` plus a margin:
+    (crops, corners (u0, v0) per view)."""
+    crops, corners = [], []
+    for k, image in enumerate(images):
+        uv = project(frames[frame].matrices[k], np.atleast_2d(points_um))
+        h, w = image.shape
+        u0, v0 = np.maximum(np.floor(uv.min(axis=0)).astype(int) - margin_px, 0)
+        u1, v1 = np.minimum(np.ceil(uv.max(axis=0)).astype(int) + margin_px + 1, [w, h])
+        crops.append(image[v0:v1, u0:u1])
+        corners.append((int(u0), int(v0)))
+    return crops, corners
+
+
+def _shift(P: np.ndarray, corner) -> np.ndarray:
+    """The matrix of a crop starting at pixel ``corner`` (u0, v0)."""
+    T = np.array([[1.0, 0.0, -corner[0]], [0.0, 1.0, -corner[1]], [0.0, 0.0, 1.0]])
+    return T @ P
+
+
+def detect(images, frames, mode: str, *, frame: str = "N", params=None, corners=None) -> Detection:
     """Graspable candidates of ``mode`` in ``images`` (one per camera, the
-    calibration's order); the points are in ``frame``'s coordinates."""
+    calibration's order); the points are in ``frame``'s coordinates.
+    ``corners``: the images are crops starting at these pixels (u0, v0)."""
     if mode not in MODES:
         raise BadInputError(f"mode must be one of {', '.join(MODES)}; got {mode!r}")
     f = frames[frame]
+    matrices = list(f.matrices) if corners is None else [_shift(P, c) for P, c in zip(f.matrices, corners)]
     if mode == "wet":
-        return _detect_wet(images[0], frames, frame, params)
+        return _detect_wet(images[0], frames, frame, params, matrices[0])
     if len(images) < 2 or len(f.matrices) < 2:
         raise BadInputError(f"{mode} needs two calibrated camera views")
     from fibrobot_core.stereo.pair_analysis import analyze_pair
 
-    res = analyze_pair(images[:2], f.matrices[:2], mode=mode, params=params, glass_z_um=f.glass_z_um)
+    res = analyze_pair(images[:2], matrices[:2], mode=mode, params=params, glass_z_um=f.glass_z_um)
     kind = "fiber" if mode == "dry-fiber" else "bond"
-    out, rejected, seen = [], [], 0
+    out, rejected, seen, flagged = [], [], 0, []
     for e in res["objects"]:
         if e["class"] != kind:
             continue
@@ -82,12 +107,16 @@ def detect(images, frames, mode: str, *, frame: str = "N", params=None) -> Detec
         grasp = e.get("grasp") or {}
         if e.get("reason") is not None or not grasp.get("graspable"):
             rejected.append({"id": e["id"], "reason": e.get("reason") or "not graspable"})
+            turn = _better_view_turn(e) if "epipolar" in (e.get("reason") or "") else None
+            if turn is not None:
+                out_c = np.asarray(e["centerline_um"]) if kind == "fiber" else np.asarray(e["bond_point_um"])[None]
+                flagged.append((e, turn, out_c.mean(axis=0)))
             continue
         corr = np.asarray(e["correspondences"]) if kind == "fiber" else None
         if kind == "fiber":
             pts = [np.asarray(p) for p in grasp["grasp_points_3d_um"]]
             c = np.asarray(e["centerline_um"])
-            paths = [corr[:, 0], corr[:, 1]]
+            paths = [corr[:, 0], corr[:, 1]] if corners is None else [corr[:, 0] + corners[0], corr[:, 1] + corners[1]]
             out.append(Candidate("fiber", e, pts, c, paths, width_um=e["width_um"], length_um=e["length_um"]))
         else:
             primary = grasp["primary"]
@@ -97,14 +126,39 @@ def detect(images, frames, mode: str, *, frame: str = "N", params=None) -> Detec
             out.append(Candidate("bond", e, pts, fibers[primary], paths, secondary_um=fibers[1 - primary],
                                  bond_point_um=np.asarray(e["bond_point_um"]), width_um=e["width_um"],
                                  length_um=e["length_um"]))
-    return Detection(out, seen, rejected, float(res["um_per_px"][0]))
+    return Detection(out, seen, rejected, float(res["um_per_px"][0]), flagged)
 
 
-def _detect_wet(image, frames, frame, params) -> Detection:
+def _direction_deg(c: np.ndarray) -> float:
+    d = c[-1, :2] - c[0, :2]
+    return float(np.degrees(np.arctan2(d[1], d[0])))
+
+
+def _better_view_turn(entry: dict) -> float | None:
+    """The stage turn (deg, in (-90, 90]) that takes an object away from the
+    epipolar direction (the image rows, x): a fiber to run along y; a bond to
+    have the bisector of its fibers' crossing along y, both fibers then at
+    least 45 degrees off the rows."""
+    try:
+        if "fibers" in entry:
+            a, b = (_direction_deg(np.asarray(f["centerline_um"])) for f in entry["fibers"])
+            if abs(((a - b) + 90.0) % 180.0 - 90.0) > 90.0 - 1e-9:
+                return None
+            diff = ((b - a) + 90.0) % 180.0 - 90.0  # b relative to a, as lines
+            direction = a + diff / 2
+        else:
+            direction = _direction_deg(np.asarray(entry["centerline_um"]))
+    except (KeyError, IndexError, ValueError):
+        return None
+    return float(((90.0 - direction) + 90.0) % 180.0 - 90.0)
+
+
+def _detect_wet(image, frames, frame, params, P) -> Detection:
+    from fibrobot_core.calibration.triangulation import backproject_to_plane
     from fibrobot_core.vision import analyze_image
 
     f = frames[frame]
-    um_per_px = pixel_size_on_glass(f.matrices[0], image.shape, f.glass_z_um)
+    um_per_px = pixel_size_on_glass(P, image.shape, f.glass_z_um)
     result = analyze_image(image, um_per_px=um_per_px, params=params, mode="wet")
     out, rejected, seen = [], [], 0
     for o in result.objects:
@@ -116,8 +170,8 @@ def _detect_wet(image, frames, frame, params) -> Detection:
             rejected.append({"id": o.id, "reason": o.reason if g is None else f"not graspable: {g.failed_rule}"})
             continue
         height = o.width_um / 2  # a wet fiber lies on the glass
-        pts = frames.backproject(frame, g.grasp_points_px, height)
-        c = frames.backproject(frame, o.path_px.astype(float), height)
+        pts = backproject_to_plane(P, np.asarray(g.grasp_points_px, dtype=float), f.glass_z_um + height)
+        c = backproject_to_plane(P, o.path_px.astype(float), f.glass_z_um + height)
         out.append(Candidate("fiber", o.to_dict(), [pts[0], pts[1]], c, [o.path_px.astype(float)],
                              width_um=o.width_um, length_um=o.length_um))
     return Detection(out, seen, rejected, um_per_px)

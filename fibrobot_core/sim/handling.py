@@ -84,6 +84,7 @@ class HandlingModel:
             self.grips: dict[str, Grip] = {}
             self.gone: set[int] = set()  # fibers lifted and released elsewhere
             self.broken: set[int] = set()  # bonds
+            self.pulled: dict[int, int] = {}  # broken bond -> the fiber pulled away from it
             self.offsets: dict[int, np.ndarray] = {}  # fiber -> XY displacement after a break
             self.log = HandlingLog()
             rng = np.random.default_rng(10_000 + seed)
@@ -169,20 +170,23 @@ class HandlingModel:
         return np.array([np.cos(a) * d[0] - np.sin(a) * d[1], np.sin(a) * d[0] + np.cos(a) * d[1]])
 
     def _broken_secondary(self, fiber: int) -> bool:
-        return any(b.secondary == fiber and i in self.broken for i, b in enumerate(self.scene.bonds))
+        """Whether the fiber was pulled off a bond that broke (it follows its gripper)."""
+        return fiber in self.pulled.values()
 
     def _update_bonds(self) -> None:
         for b, bond in enumerate(self.scene.bonds):
             if b in self.broken:
                 continue
-            primary = {g.gripper for g in self._holders(bond.primary)}
-            secondary = self._holders(bond.secondary)
-            if len(primary) < 2 or not secondary:
-                continue
-            pull = np.hypot(*self._pull_offset(secondary[0]))
-            if pull >= BREAK_PULL_UM:
-                self.broken.add(b)
-                self.log.breaks.append(BondBreak(b, self.bond_strength_mN[b], self.sim.clock.now()))
+            for held, pulled in ((bond.primary, bond.secondary), (bond.secondary, bond.primary)):
+                # either fiber may be the one held on both sides of the bond (the analysis picks)
+                holders, pullers = self._holders(held), self._holders(pulled)
+                if len(holders) < 2 or not pullers:
+                    continue
+                if np.hypot(*self._pull_offset(pullers[0])) >= BREAK_PULL_UM:
+                    self.broken.add(b)
+                    self.pulled[b] = pulled
+                    self.log.breaks.append(BondBreak(b, self.bond_strength_mN[b], self.sim.clock.now()))
+                    break
 
     def _scene_for_judging(self) -> FiberScene:
         keep = [k for k in range(len(self.scene.fibers)) if k not in self.gone and not self._lifted(k)]

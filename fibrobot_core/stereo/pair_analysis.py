@@ -55,10 +55,11 @@ def _object_points(obj) -> np.ndarray:
     return np.column_stack([cols + obj.bbox_px[0], rows + obj.bbox_px[1]]).astype(float)
 
 
-def _epipolar_score(F: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+def _epipolar_score(F: np.ndarray, a: np.ndarray, b: np.ndarray, *, ordered: bool = True) -> float:
     """Median distance (px) of b's points from the epipolar lines of a's points
-    (each a-point's line to its nearest b-point)."""
-    a = resample(a, 4.0) if len(a) > 1 else a
+    (each a-point's line to its nearest b-point).  ``ordered``: ``a`` is a path
+    (resampled every 4 px); else a set of pixels (thinned out)."""
+    a = resample(a, 4.0) if ordered and len(a) > 1 else a[:: max(1, len(a) // 400)]
     b = b[:: max(1, len(b) // 400)]
     lines = np.column_stack([a, np.ones(len(a))]) @ F.T
     lines /= np.hypot(lines[:, 0], lines[:, 1])[:, None] + 1e-300
@@ -80,7 +81,8 @@ def pair_objects(P1, P2, objects1, objects2, *, max_pair_px: float = MAX_PAIR_PX
             if b.object_class != a.object_class:
                 continue
             pb = points2[j]
-            epi = max(_epipolar_score(F, pa, pb), _epipolar_score(F.T, pb, pa))
+            ordered = a.object_class == "fiber"
+            epi = max(_epipolar_score(F, pa, pb, ordered=ordered), _epipolar_score(F.T, pb, pa, ordered=ordered))
             if epi <= max_pair_px:
                 cost[i, j] = np.linalg.norm(pa.mean(axis=0) - pb.mean(axis=0)) + EPIPOLAR_WEIGHT * epi
     pairs = []
