@@ -44,8 +44,8 @@ class MotionParams:
     ready_outside_field_um: float = 100.0  # the waiting position: this far outside the view, on its own side
     opening_um: float = 250.0  # the jaws' opening for the approach
     section_half_um: float = 100.0  # half the grasping section (SPEC 8: 200 µm along the fiber)
-    jaw_bottom_below_fiber_um: float = 10.0  # the jaw bottom this much below the fiber's centerline
-    jaw_bottom_range_um: tuple[float, float] = (3.0, 20.0)  # ... within this band above the glass (judge: 0-40)
+    jaw_bottom_below_fiber_um: float = 8.0  # the jaw bottom this much below the fiber's centerline
+    jaw_bottom_range_um: tuple[float, float] = (5.0, 20.0)  # ... within this band above the glass (judge: 0-40)
     min_tip_above_glass_um: float = 0.0
     body_radius_um: float = 150.0
     body_length_um: float = 4000.0

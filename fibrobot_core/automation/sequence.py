@@ -340,9 +340,20 @@ class GraspCycle:
     def _plan_problem_before_turn(self, c: Candidate) -> str | None:
         """A cheap look ahead: the grasp points after the turn must be within
         reach, clear of each other's grippers (with the calibrated rotary axis)."""
-        if self.frames["N"].rotary_axis is None:
+        axis = self.frames["N"].rotary_axis
+        if axis is None:
             return None
-        _angle, after = self._points_after_turn(c)
+        angle, after = self._points_after_turn(c)
+        if self.image_shape is not None:
+            from fibrobot_core.calibration.rotary_axis import rotate_about_axis
+
+            whole = c.centerline_um if c.secondary_um is None else np.vstack([c.centerline_um, c.secondary_um])
+            moved = rotate_about_axis(whole, axis.centre_um, axis.direction, angle)
+            h, w = self.image_shape
+            for k in range(len(self.frames["N"].matrices)):
+                uv = project_to_view(self.frames, "N", moved, k)
+                if uv.min() < 10 or uv[:, 0].max() > w - 11 or uv[:, 1].max() > h - 11:
+                    return f"the turn of {angle:.0f} degrees would take part of it out of view {k + 1}"
         points = self._assign(after)
         try:
             tips = self._tips_in_own_frames(points)
@@ -398,26 +409,32 @@ class GraspCycle:
         return order
 
     def _turn_for(self, c: Candidate, points) -> float:
-        """The stage turn.  A bond: SPEC 6.5 (the primary line along Y, the
-        supplementary turn keeping W's point west).  A fiber: the mean direction
-        of its two grasping sections along Y -- the jaws close across the
-        section they hold, so that is what has to run along Y (SPEC 6.5 turns
-        the line between the points, which the sections may leave by up to
-        the straightness tolerance on the same side)."""
+        """The stage turn.  SPEC 6.5 turns the line between N's and S's points
+        along Y (a bond: the primary line, by the supplementary angle if W's
+        point would land east).  The jaws, though, close across the sections
+        they hold, which the rules let deviate from that line by up to their
+        straightness tolerance; so the turn is then refined, within 20 degrees
+        of SPEC 6.5's, to the one that brings the worst section nearest its
+        jaws' perpendicular (N and S: along Y; W: along X)."""
         from fibrobot_core.grasp.alignment import align_bond, alignment_angle_deg
 
         if self.kind == "bond":
             axis = self.frames["N"].rotary_axis
             if axis is None:
                 raise BadInputError("a bond needs the calibrated rotary axis (its turn keeps W's point west)")
-            return align_bond(np.vstack(points[:2]), points[2], c.bond_point_um, axis).angle_deg
-        line = alignment_angle_deg(points[0], points[1])
-        dirs = [section_direction_deg(c.centerline_um, p, self.params.section_half_um) for p in points[:2]]
-        if any(d is None for d in dirs):
-            return line
-        doubled = np.radians(2 * np.asarray(dirs))  # axial directions: average the doubled angles
-        mean = np.degrees(np.arctan2(np.sin(doubled).sum(), np.cos(doubled).sum())) / 2
-        return float((90.0 - mean + 90.0) % 180.0 - 90.0)
+            base = align_bond(np.vstack(points[:2]), points[2], c.bond_point_um, axis).angle_deg
+            sections = [(c.centerline_um, points[0], 90.0), (c.centerline_um, points[1], 90.0),
+                        (c.secondary_um, points[2], 0.0)]
+        else:
+            base = alignment_angle_deg(points[0], points[1])
+            sections = [(c.centerline_um, points[0], 90.0), (c.centerline_um, points[1], 90.0)]
+        dirs = [(section_direction_deg(curve, p, self.params.section_half_um), want) for curve, p, want in sections]
+        if any(d is None for d, _w in dirs):
+            return base
+        trial = base + np.arange(-20.0, 20.01, 0.5)
+        worst = np.max([np.abs((d + trial - want + 90.0) % 180.0 - 90.0) for d, want in dirs], axis=0)
+        best = trial[int(np.argmin(worst + 1e-3 * np.abs(trial - base)))]
+        return float((best + 180.0) % 360.0 - 180.0)
 
     def _align(self):
         c = self.state["target"]
@@ -447,7 +464,7 @@ class GraspCycle:
             if found is None and axis is not None and self._still_there(c, again, axis):
                 found = self._predicted(c, axis)  # seen where predicted, its 3D result flagged: trust the axis
                 self._log("predicted", target=c.entry["id"],
-                          why="re-imaged object flagged in 3D; grasp points predicted by the calibrated axis")
+                          why="re-imaged object not graspable as seen now; grasp points predicted by the calibrated axis")
         if found is None:
             raise PlanRefused("lost the target after the stage turn: re-imaged, no graspable object matches it")
         if self.state.get("overridden"):
@@ -458,12 +475,13 @@ class GraspCycle:
 
     def _still_there(self, c: Candidate, again, axis) -> bool:
         """The target seen after the turn where the axis predicts it (a fiber's
-        centroid, a bond's bond point), as an object whose 3D result was flagged."""
+        centroid, a bond's bond point), as an object whose 3D result or grasp
+        decision came out differently this time."""
         from fibrobot_core.calibration.rotary_axis import rotate_about_axis
 
         where = c.centroid_um if c.bond_point_um is None else c.bond_point_um
         predicted = rotate_about_axis(where[None], axis.centre_um, axis.direction, self.state["turn_deg"])[0]
-        return any(np.linalg.norm(centre[:2] - predicted[:2]) < 100.0 for _e, _t, centre in again.flagged)
+        return any(np.linalg.norm(centre[:2] - predicted[:2]) < 100.0 for centre in again.seen_at)
 
     def _predicted(self, c: Candidate, axis) -> Candidate:
         from dataclasses import replace

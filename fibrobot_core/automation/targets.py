@@ -52,6 +52,7 @@ class Detection:
     # objects whose 3D result is flagged because they run along the epipolar lines, with
     # the stage turn that would show them better: (entry, turn_deg, centroid_um)
     flagged: list[tuple[dict, float, np.ndarray]] = field(default_factory=list)
+    seen_at: list[np.ndarray] = field(default_factory=list)  # every object's centre (fiber) or bond point, µm
 
 
 def pixel_size_on_glass(P: np.ndarray, image_shape, glass_z_um: float) -> float:
@@ -99,11 +100,14 @@ def detect(images, frames, mode: str, *, frame: str = "N", params=None, corners=
 
     res = analyze_pair(images[:2], matrices[:2], mode=mode, params=params, glass_z_um=f.glass_z_um)
     kind = "fiber" if mode == "dry-fiber" else "bond"
-    out, rejected, seen, flagged = [], [], 0, []
+    out, rejected, seen, flagged, seen_at = [], [], 0, [], []
     for e in res["objects"]:
         if e["class"] != kind:
             continue
         seen += 1
+        where = e.get("bond_point_um") if kind == "bond" else e.get("centerline_um")
+        if where is not None:
+            seen_at.append(np.atleast_2d(np.asarray(where, dtype=float)).mean(axis=0))
         grasp = e.get("grasp") or {}
         if e.get("reason") is not None or not grasp.get("graspable"):
             rejected.append({"id": e["id"], "reason": e.get("reason") or "not graspable"})
@@ -126,7 +130,7 @@ def detect(images, frames, mode: str, *, frame: str = "N", params=None, corners=
             out.append(Candidate("bond", e, pts, fibers[primary], paths, secondary_um=fibers[1 - primary],
                                  bond_point_um=np.asarray(e["bond_point_um"]), width_um=e["width_um"],
                                  length_um=e["length_um"]))
-    return Detection(out, seen, rejected, float(res["um_per_px"][0]), flagged)
+    return Detection(out, seen, rejected, float(res["um_per_px"][0]), flagged, seen_at)
 
 
 def _direction_deg(c: np.ndarray) -> float:

@@ -196,13 +196,23 @@ def _bond_entry(P1, P2, a, b, calibrations=None, frame="N") -> dict:
         return {"reason": str(exc)}
     entry = {"fibers": [_curve_keys(f) for f in rec.fibers], "bond_point_um": np.round(rec.bond_point_um, 3).tolist(),
              "upper_fiber": rec.upper, "reason": rec.reason}
-    if rec.reason is not None:
-        return entry
+    if rec.reason is not None and any(f.matched_share < 0.8 or f.residual_px > 1.0 for f in rec.fibers):
+        return entry  # the views do not agree: nothing here is to be trusted
     decision = inspect_bond((rec.fibers[0].centerline_um, rec.fibers[1].centerline_um), rec.bond_point_um)
+    if decision.graspable:
+        # a fiber of a bond is rarely certain all along (curly fibers have stretches along the
+        # epipolar lines); what the grippers need is certainty where they close and at the bond
+        certainty = _bond_certainty(rec, decision)
+        decision.rules.append(certainty)
+        if not certainty.passed:
+            decision.graspable, decision.failed_rule = False, "certainty"
     entry["grasp"] = decision.to_dict()
     if not decision.graspable:
-        entry["reason"] = f"not graspable: {decision.failed_rule}"
+        entry["reason"] = f"not graspable: {decision.failed_rule}" + (f" ({rec.reason})" if rec.reason else "")
         return entry
+    if rec.reason is not None:
+        entry["reconstruction_note"] = rec.reason
+        entry["reason"] = None  # certain where it matters: at the three grasp points and the bond
     points = {**assign_fiber_grippers(decision.primary_points_um), "W": decision.secondary_point_um}
     entry["grasp_points_um"] = {k: np.round(v, 3).tolist() for k, v in points.items()}
     axis = _rotary_axis(calibrations, frame)
@@ -212,6 +222,24 @@ def _bond_entry(P1, P2, a, b, calibrations=None, frame="N") -> dict:
         after = {**assign_fiber_grippers(al.points_after_um[:2]), "W": al.points_after_um[2]}
         _hand_off_into(entry, after, frame, calibrations)
     return entry
+
+
+MAX_GRASP_UNCERTAINTY_UM = 15.0  # as DryGraspParams.max_uncertainty_um
+
+
+def _bond_certainty(rec, decision):
+    """The reconstruction's largest uncertainty at the bond's grasp points and
+    its bond point (each the nearest centerline point of the fiber it is on)."""
+    from fibrobot_core.grasp.rules import RuleResult
+
+    primary, secondary = rec.fibers[decision.primary], rec.fibers[1 - decision.primary]
+    worst = 0.0
+    for fiber, points in ((primary, list(decision.primary_points_um) + [rec.bond_point_um]),
+                          (secondary, [decision.secondary_point_um, rec.bond_point_um])):
+        for p in points:
+            k = int(np.argmin(np.linalg.norm(fiber.centerline_um - np.asarray(p), axis=1)))
+            worst = max(worst, float(fiber.uncertainty_um[k]))
+    return RuleResult("certainty", worst <= MAX_GRASP_UNCERTAINTY_UM, worst, "µm")
 
 
 def _rotary_axis(calibrations, frame):
