@@ -122,6 +122,25 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("--zoom", type=_positive_float, default=2.0, help="optics zoom factor (default 2)")
     sc.add_argument("--rig", metavar="P.toml", help="simulated rig profile (default: Fibrobot II; "
                                                     "Fibrobot I's gives one top view of wet fibers)")
+    ag = sub.add_parser("autograsp", help="unattended grasp cycles on generated scenes of the simulated rig")
+    add_rig_arguments(ag, sim_flag_required=True)
+    ag.add_argument("--mode", choices=("wet", "dry-fiber", "bond"), required=True,
+                    help="wet: Fibrobot I's top camera; dry-fiber, bond: Fibrobot II's two views")
+    ag.add_argument("--trials", type=int, required=True, help="graspable targets to attempt")
+    ag.add_argument("--seed", type=int, default=0, help="first scene's seed; each cycle takes the next (default 0)")
+    ag.add_argument("--run-dir", metavar="DIR", default="runs",
+                    help="where the run folder goes, and the measurement record DIR/record.sqlite (default runs)")
+    ag.add_argument("--json", metavar="OUT", help="write the report here (default: standard output)")
+    ag.add_argument("--calibration", metavar="CAL", help="calibration store folder or file (default: calibrate "
+                                                         "the simulated rig first, into the run folder)")
+    ag.add_argument("--zoom", type=_positive_float, default=2.0, help="optics zoom factor (default 2)")
+    rec = sub.add_parser("record", help="the measurement record: summary statistics or CSV export")
+    rec.add_argument("action", choices=("summary", "export"))
+    rec.add_argument("database", metavar="RECORD.sqlite")
+    rec.add_argument("--csv", metavar="OUT", help="export: the CSV file to write")
+    rec.add_argument("--run", type=int, help="only this run (its id)")
+    rp = sub.add_parser("replay", help="re-make a run's decisions offline from its folder")
+    rp.add_argument("folder", metavar="RUN_FOLDER")
     ss = sub.add_parser("sim-serve", help="serve a simulated SmarAct MCS unit over TCP on 127.0.0.1")
     ss.add_argument("--port", type=int, required=True, help="TCP port (the real controller uses 5000)")
     ss.add_argument("--unit", type=int, default=0, choices=(0, 1),
@@ -456,6 +475,12 @@ def _run(argv: list[str] | None) -> int:
         return _calibrate(args)
     if args.command == "params":
         return _print_params()
+    if args.command in ("autograsp", "record", "replay"):
+        from fibrobot_core.automation import command
+
+        run = {"autograsp": command.run_autograsp_command, "record": command.run_record_command,
+               "replay": command.run_replay_command}[args.command]
+        return run(args)
     parser.print_help()
     return 0
 

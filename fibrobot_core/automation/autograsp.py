@@ -105,6 +105,9 @@ class Autograsp:
         self.run = run
         self.profile = profile if profile is not None and not isinstance(profile, (str, Path)) else \
             load_profile(profile or DEFAULT_PROFILES[mode])
+        if not self.profile.simulated:
+            raise BadInputError(f"rig profile {self.profile.source} names real devices: unattended cycles on "
+                                "generated scenes run on the simulated rig only")
         if mode == "wet" and self.profile.layout != "top":
             raise BadInputError("the wet mode runs on Fibrobot I's top camera: use a rig profile with layout = \"top\"")
         if mode != "wet" and self.profile.layout != "stereo":

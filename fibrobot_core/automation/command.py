@@ -1,0 +1,104 @@
+"""``fibrobot autograsp``, ``fibrobot record`` and ``fibrobot replay``.
+
+autograsp JSON (schema_version 1)::
+
+    {"schema_version": 1, "mode", "trials", "scenes", "graspable_fraction",
+     "success_rate", "successes", "failures": {CAUSE: COUNT}, "mean_cycle_s",
+     "mean_compute_s", "cycles": [{"seed", "outcome", "cause", "cycle_s", "compute_s"}],
+     "run_folder", "record", "wall_s"}
+
+``success_rate`` = successes / attempted graspable targets; ``mean_cycle_s``
+= simulated hardware time plus computation per attempted cycle;
+``mean_compute_s`` the computation alone; ``graspable_fraction`` = share of
+the scenes' objects (fibers, or bonds) judged graspable.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from fibrobot_core.errors import FibrobotError
+from fibrobot_core.files import write_text_atomically
+
+
+def run_autograsp_command(args) -> int:
+    from fibrobot_core.automation.autograsp import Autograsp
+    from fibrobot_core.automation.run_folder import RunFolder
+
+    if not args.sim:
+        print("fibrobot: error: autograsp runs unattended cycles on generated scenes: it needs --sim "
+              "(on real hardware use the application)", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    run = RunFolder(Path(args.run_dir), args.mode)
+    auto = None
+    try:
+        auto = Autograsp(args.mode, profile=args.rig, zoom=args.zoom, calibration=args.calibration, run=run,
+                         progress=lambda m: print(m, file=sys.stderr, flush=True), realtime=args.realtime)
+        report = auto.trials(args.trials, seed=args.seed)
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if auto is not None:
+            auto.close()
+        run.close()
+    report["run_folder"] = str(run.folder)
+    report["record"] = str(run.record.path)
+    report["wall_s"] = round(time.perf_counter() - t0, 2)
+    text = json.dumps(report, indent=1, ensure_ascii=False)
+    if args.json:
+        write_text_atomically(Path(args.json), text)
+    else:
+        print(text)
+    print(f"{report['successes']} of {len(report['cycles'])} attempted ({100 * report['success_rate']:.0f}%), "
+          f"{report['scenes']} scenes, graspable fraction {report['graspable_fraction']:.2f}, "
+          f"mean cycle {report['mean_cycle_s']:.1f} s (compute {report['mean_compute_s']:.2f} s); "
+          f"run folder {run.folder}", file=sys.stderr)
+    return 0
+
+
+def run_record_command(args) -> int:
+    from fibrobot_core.automation.record import MeasurementRecord
+
+    if not Path(args.database).is_file():
+        print(f"fibrobot: error: no measurement record at {args.database}", file=sys.stderr)
+        return 2
+    try:
+        record = MeasurementRecord(args.database)
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        if args.action == "export":
+            if not args.csv:
+                print("fibrobot: error: record export needs --csv OUT", file=sys.stderr)
+                return 2
+            n = record.export_csv(args.csv, run_id=args.run)
+            print(f"{n} rows written to {args.csv}", file=sys.stderr)
+        else:
+            print(json.dumps(record.summary(run_id=args.run), indent=1, ensure_ascii=False))
+    finally:
+        record.close()
+    return 0
+
+
+def run_replay_command(args) -> int:
+    from fibrobot_core.automation.run_folder import replay_run
+
+    try:
+        rows = replay_run(args.folder)
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return 2
+    same = 0
+    for r in rows:
+        agree = r["logged"] is not None and tuple(r["logged"]) == tuple(r["replayed"])
+        same += agree
+        print(f"cycle {r['cycle']}: logged {r['logged']} (objects, graspable), replayed {r['replayed']}, chosen "
+              f"{r['chosen']} graspable again: {r['chosen_graspable_again']}{'' if agree else '  DIFFERS'}")
+    print(f"{same} of {len(rows)} decisions replayed the same", file=sys.stderr)
+    return 0 if same == len(rows) else 1

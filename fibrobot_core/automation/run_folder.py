@@ -1,0 +1,188 @@
+"""The run folder: what each run of the application or the CLI leaves behind.
+
+``<base>/<YYYYmmddTHHMMSS>_<mode>/`` holds::
+
+    run.json            what ran: mode, rig, command, software version, start time
+    rig_profile.toml    the rig profile in force (a copy)
+    params.json         the motion and vision parameters
+    calibrations/       the calibrations in force (one JSON document each)
+    events.jsonl        every event, one JSON object a line, flushed as it happens
+    cycles.jsonl        each cycle's result
+    frames/             the frames each decision was made on: c0001_01_detect_camera-1.tiff, ...
+                        (TIFF with the metadata as JSON in the ImageDescription: exposure,
+                        zoom, stage and manipulator positions, time)
+
+and ``<base>/record.sqlite`` is the measurement record shared by the runs
+(:mod:`~fibrobot_core.automation.record`).  ``replay_run`` re-makes a run's
+decisions offline from its frames, calibrations and parameters.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import json
+import os
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fibrobot_core.automation.record import MeasurementRecord
+from fibrobot_core.errors import BadInputError
+from fibrobot_core.files import write_text_atomically
+
+SCHEMA_VERSION = 1
+
+
+def _jsonable(x):
+    if dataclasses.is_dataclass(x):
+        return {f.name: _jsonable(getattr(x, f.name)) for f in dataclasses.fields(x)}
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple, set)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, Path):
+        return str(x)
+    return x
+
+
+class RunFolder:
+    def __init__(self, base: str | Path, mode: str, *, record: MeasurementRecord | None = None):
+        base = Path(base)
+        stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%dT%H%M%S")
+        folder = base / f"{stamp}_{mode}"
+        n = 1
+        while folder.exists():
+            n += 1
+            folder = base / f"{stamp}_{mode}_{n}"
+        try:
+            (folder / "frames").mkdir(parents=True)
+        except OSError as exc:
+            raise BadInputError(f"cannot make the run folder {folder}: {exc.strerror or exc}") from exc
+        self.folder, self.mode = folder, mode
+        self.record = record if record is not None else MeasurementRecord(base / "record.sqlite")
+        self._events = open(folder / "events.jsonl", "a", encoding="utf-8")
+        self._cycles = open(folder / "cycles.jsonl", "a", encoding="utf-8")
+        self.cycle_number = 0
+        self.run_id = self.record.start_run(mode=mode, folder=str(folder))
+        self._frame_count = 0
+
+    def write_setup(self, *, profile, calibrations: dict, params, mode: str, vision_params=None) -> None:
+        from fibrobot_core import __version__
+
+        write_text_atomically(self.folder / "run.json", json.dumps({
+            "schema_version": SCHEMA_VERSION, "mode": mode, "started": dt.datetime.now(dt.UTC).isoformat(),
+            "rig": profile.name, "rig_profile": str(profile.source), "fibrobot": __version__,
+            "command": sys.argv, "record": str(self.record.path), "run_id": self.run_id}, indent=1))
+        source = Path(str(profile.source))
+        if source.is_file():
+            write_text_atomically(self.folder / "rig_profile.toml", source.read_text(encoding="utf-8"))
+        write_text_atomically(self.folder / "params.json", json.dumps(
+            {"motion": _jsonable(params), "vision": None if vision_params is None else _jsonable(vision_params)},
+            indent=1))
+        (self.folder / "calibrations").mkdir(exist_ok=True)
+        for name, cal in calibrations.items():
+            write_text_atomically(self.folder / "calibrations" / f"{name}.json", json.dumps(cal.document, indent=1))
+
+    # -- during the run -------------------------------------------------------
+    def event(self, doc: dict) -> None:
+        self._events.write(json.dumps(_jsonable({"cycle": self.cycle_number, **doc}), ensure_ascii=False) + "\n")
+        self._events.flush()  # in the OS's hands: survives the process being killed
+
+    def cycle_recorder(self, seed=None) -> RunFolder:
+        self.cycle_number += 1
+        self._frame_count = 0
+        return self
+
+    def frames(self, why: str, images, metadata: dict) -> None:
+        import tifffile
+
+        tag = re.sub(r"[^a-z0-9]+", "-", why.lower()).strip("-")
+        self._frame_count += 1
+        for k, image in enumerate(images):
+            name = f"c{self.cycle_number:04d}_{self._frame_count:02d}_{tag}_camera-{k + 1}.tiff"
+            meta = {"cycle": self.cycle_number, "decision": why, "camera": k + 1, **_jsonable(metadata)}
+            path = self.folder / "frames" / name
+            tmp = path.with_suffix(".tiff.part")
+            tifffile.imwrite(tmp, image, description=json.dumps(meta), metadata=None)
+            os.replace(tmp, path)
+        self.event({"event": "frames", "decision": why, "files": len(images)})
+
+    def record_cycle(self, result, *, seed=None) -> None:
+        self._cycles.write(json.dumps(_jsonable({"cycle": self.cycle_number, "seed": seed, **result.to_dict()}),
+                                      ensure_ascii=False) + "\n")
+        self._cycles.flush()
+        os.fsync(self._cycles.fileno())
+        if result.outcome != "nothing":
+            self.record.add(self.run_id, self.cycle_number, result, seed=seed)
+
+    def close(self) -> None:
+        for f in (self._events, self._cycles):
+            try:
+                f.close()
+            except OSError:
+                pass
+        self.record.close()
+
+
+def read_frame_metadata(path: str | Path) -> dict:
+    import tifffile
+
+    with tifffile.TiffFile(path) as tif:
+        return json.loads(tif.pages[0].description)
+
+
+def replay_run(folder: str | Path) -> list[dict]:
+    """Re-make each cycle's detection offline from the run's frames, with the
+    run's calibrations and parameters; per cycle: the logged and the replayed
+    counts of objects and graspable targets, and whether the chosen target
+    is graspable again."""
+    import tifffile
+
+    from fibrobot_core.automation.frames import RigFrames
+    from fibrobot_core.automation.targets import detect
+    from fibrobot_core.calibration.store import calibration_from_document
+    from fibrobot_core.files import read_json
+    from fibrobot_core.hardware.profile import load_profile
+
+    folder = Path(folder)
+    run = read_json(folder / "run.json", "run description")
+    profile = load_profile(folder / "rig_profile.toml") if (folder / "rig_profile.toml").is_file() else \
+        load_profile(run.get("rig_profile"))
+    cals = {p.stem: calibration_from_document(read_json(p, "calibration"), p)
+            for p in sorted((folder / "calibrations").glob("*.json"))}
+    frames = RigFrames.from_calibrations(cals, profile)
+    logged: dict[int, dict] = {}
+    with open(folder / "events.jsonl", encoding="utf-8") as f:
+        for line in f:
+            try:
+                e = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a last line cut short by a crash
+            c = logged.setdefault(e.get("cycle", 0), {})
+            if e.get("event") == "detected" and "detected" not in c:
+                c["detected"] = (e["objects"], e["graspable"])
+            if e.get("event") == "chosen" and "chosen" not in c:
+                c["chosen"] = e["target"]
+    out = []
+    for cycle in sorted(k for k in logged if k):
+        first = sorted((folder / "frames").glob(f"c{cycle:04d}_*_detect_camera-1.tiff"))
+        if not first:
+            continue
+        paths = sorted((folder / "frames").glob(first[0].name.replace("camera-1.tiff", "camera-*.tiff")))
+        if not paths:
+            continue
+        images = [tifffile.imread(p) for p in paths]
+        d = detect(images, frames, run["mode"])
+        ids = [c.entry["id"] for c in d.candidates]
+        rec = logged[cycle]
+        out.append({"cycle": cycle, "logged": rec.get("detected"), "replayed": (d.objects, len(d.candidates)),
+                    "chosen": rec.get("chosen"), "chosen_graspable_again": rec.get("chosen") in ids
+                    if rec.get("chosen") is not None else None})
+    return out
