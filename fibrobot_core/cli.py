@@ -134,6 +134,8 @@ def build_parser() -> argparse.ArgumentParser:
     ag.add_argument("--calibration", metavar="CAL", help="calibration store folder or file (default: calibrate "
                                                          "the simulated rig first, into the run folder)")
     ag.add_argument("--zoom", type=_positive_float, default=2.0, help="optics zoom factor (default 2)")
+    ag.add_argument("--supervised", action="store_true",
+                    help="stop before each first motion: accept, reject or override the grasp points on the terminal")
     rec = sub.add_parser("record", help="the measurement record: summary statistics or CSV export")
     rec.add_argument("action", choices=("summary", "export"))
     rec.add_argument("database", metavar="RECORD.sqlite")

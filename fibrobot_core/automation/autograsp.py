@@ -92,7 +92,8 @@ class Autograsp:
 
     def __init__(self, mode: str, *, profile=None, zoom: float = DEFAULT_ZOOM, calibration=None, run=None,
                  progress=None, params: MotionParams = MotionParams(), supervisor=None,
-                 control: SequenceControl | None = None, events: SequenceEvents | None = None, realtime=False):
+                 control: SequenceControl | None = None, events: SequenceEvents | None = None, realtime=False,
+                 calibration_settings=None):
         from fibrobot_core.hardware.bench import open_bench
         from fibrobot_core.hardware.profile import load_profile
 
@@ -103,6 +104,8 @@ class Autograsp:
         self.control = control or SequenceControl()
         self.events = events or SequenceEvents()
         self.run = run
+        self.calibration_settings = calibration_settings
+        self._last = None
         self.profile = profile if profile is not None and not isinstance(profile, (str, Path)) else \
             load_profile(profile or DEFAULT_PROFILES[mode])
         if not self.profile.simulated:
@@ -162,7 +165,8 @@ class Autograsp:
         for name in names:
             self.progress(f"calibrating {name} on the simulated rig")
             centre = self.bench.simulation.calibration_start(name)
-            cal = CalibrationRun(self.bench, name, CalibrationSettings(), centre_um=centre).run()
+            cal = CalibrationRun(self.bench, name, self.calibration_settings or CalibrationSettings(),
+                                 centre_um=centre).run()
             doc = calibration_document(cal, profile=self.profile)
             path = store.save(doc) if store is not None else None
             out[name] = calibration_from_document(doc, path)
@@ -197,13 +201,40 @@ class Autograsp:
         if rotary is not None and abs(rotary.angle_deg()) > 1e-3:
             rotary.move_to_deg(0.0).wait()
 
+    def recover(self) -> list[str]:
+        """After a fault: reconnect lost controllers, reach the safe state, grippers back to ready.
+        Returns what was done (for the log)."""
+        from fibrobot_core.automation.motion import retract_to_safe_state
+        from fibrobot_core.errors import Disconnected
+
+        rig, done = self.bench.rig, []
+        for name, ctl in rig.controllers.items():
+            try:
+                ctl.status(0)
+            except FibrobotError:
+                try:
+                    lost = ctl.reconnect()
+                    done.append(f"{name}: reconnected" + (f"; channels {lost} lost their reference" if lost else ""))
+                except (Disconnected, FibrobotError) as exc:
+                    raise FibrobotError(f"{name}: cannot reconnect ({exc}): check the cable and the controller") \
+                        from exc
+        done += retract_to_safe_state(rig, self.checker)
+        ready = ready_positions(rig, self.frames, self.checker, self.image_shape, self.params)
+        run_phase(rig, self.checker, Phase("to ready", {g: ready[g] for g in NEEDED[self.mode]},
+                                           self.params.approach_speed_um_s))
+        return done
+
     def cycle(self, seed: int | None = None):
-        """One cycle on what lies on the stage now."""
+        """One cycle on what lies on the stage now (after recovering from a fault in the previous one)."""
+        if self._last is not None and self._last.outcome in ("fault", "aborted"):
+            for line in self.recover():
+                self.progress(f"recovery: {line}")
         self.control.reset()
         cycle = GraspCycle(self.bench, self.frames, self.mode, params=self.params, control=self.control,
                            events=self.events, supervisor=self.supervisor,
                            recorder=None if self.run is None else self.run.cycle_recorder(seed))
         result = cycle.run()
+        self._last = result
         if self.run is not None:
             self.run.record_cycle(result, seed=seed)
         return result

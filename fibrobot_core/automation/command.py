@@ -38,6 +38,10 @@ def run_autograsp_command(args) -> int:
     try:
         auto = Autograsp(args.mode, profile=args.rig, zoom=args.zoom, calibration=args.calibration, run=run,
                          progress=lambda m: print(m, file=sys.stderr, flush=True), realtime=args.realtime)
+        if args.supervised:
+            from fibrobot_core.automation.override import TerminalSupervisor
+
+            auto.supervisor = TerminalSupervisor(auto.frames)
         report = auto.trials(args.trials, seed=args.seed)
     except FibrobotError as exc:
         print(f"fibrobot: error: {exc}", file=sys.stderr)

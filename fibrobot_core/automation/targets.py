@@ -239,14 +239,19 @@ def find_again(before: Candidate, detection: Detection, angle_deg: float, *, pre
     return None if best is None else best[1]
 
 
-def carry_points(points_um, before: Candidate, after: Candidate) -> list[np.ndarray]:
+def carry_points(points_um, before: Candidate, after: Candidate, *, off_curve_um: float = 30.0) -> list[np.ndarray]:
     """Points on ``before`` (e.g. the operator's overrides) moved with the fiber
-    to ``after`` and snapped onto its centerline (3D)."""
+    to ``after`` and snapped onto its centerline (3D); a point that was not on
+    the fiber (forced there) is only moved."""
     R, t, _ = curve_transform(before.centerline_um, after.centerline_um)
     out = []
-    for p in points_um:
+    for i, p in enumerate(points_um):
         xy = np.asarray(p, dtype=float)[:2] @ R.T + t
-        c = after.centerline_um
+        c = after.secondary_um if (after.kind == "bond" and i == 2) else after.centerline_um  # W's is on the secondary
+        was = before.secondary_um if (before.kind == "bond" and i == 2) else before.centerline_um
+        if np.min(np.linalg.norm(was - np.asarray(p), axis=1)) > off_curve_um:  # a forced point off the fiber
+            out.append(np.array([xy[0], xy[1], float(p[2])]))  # stays where it was put, turned with the stage
+            continue
         k = int(np.argmin(np.linalg.norm(c[:, :2] - xy, axis=1)))
         out.append(c[k].copy())
     return out
