@@ -48,6 +48,7 @@ class OverrideRules:
     d_p_um: float = 100.0  # bonds (Table V): primary points from the bond
     d_s_um: float = 350.0  # ... the secondary point from the bond
     off_curve_um: float = 30.0  # a 3D point this far from the centerline is off the fiber
+    tolerance_um: float = 5.0  # lengths re-measured here on the 3D centerline: what they may fall short by
 
 
 @dataclass
@@ -122,13 +123,13 @@ class OverrideSession:
             ka, kb = (int(np.argmin(np.linalg.norm(c.centerline_um - q, axis=1))) for q in (a, b))
             for g, k in (("N", ka), ("S", kb)):
                 ending = min(s[k], s[-1] - s[k])
-                if ending < r.e_min_um:
+                if ending < r.e_min_um - r.tolerance_um:
                     out.append(f"{g}: ending {ending:.0f} µm (at least {r.e_min_um:g})")
-            if abs(s[ka] - s[kb]) < r.l_min_um:
+            if abs(s[ka] - s[kb]) < r.l_min_um - r.tolerance_um:
                 out.append(f"fiber between the points {abs(s[ka] - s[kb]):.0f} µm (at least {r.l_min_um:g})")
             line = b[:2] - a[:2]
             for g, k in (("N", ka), ("S", kb)):
-                t = _tangent(c.centerline_um, k)
+                t = _section(c.centerline_um, k)
                 ang = _axial_angle(t, line)
                 if ang > r.straightness_deg:
                     out.append(f"{g}: the fiber runs {ang:.0f} degrees off the grasp line "
@@ -167,9 +168,12 @@ class OverrideSession:
         return Decision("override", {g: p.copy() for g, p in self.points.items()}, records)
 
 
-def _tangent(curve: np.ndarray, k: int, reach: int = 5) -> np.ndarray:
-    a, b = max(0, k - reach), min(len(curve) - 1, k + reach)
-    return curve[b, :2] - curve[a, :2]
+def _section(curve: np.ndarray, k: int, half_um: float = 100.0) -> np.ndarray:
+    """The chord of the grasping section (+-``half_um`` of arc) around point ``k``."""
+    s = arc_length(curve[:, :2])
+    a = int(np.searchsorted(s, s[k] - half_um))
+    b = min(len(curve) - 1, int(np.searchsorted(s, s[k] + half_um)))
+    return curve[b, :2] - curve[min(a, b), :2]
 
 
 def _axial_angle(u: np.ndarray, v: np.ndarray) -> float:

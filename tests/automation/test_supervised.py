@@ -1,0 +1,107 @@
+"""Supervised mode: accept, reject (next target), override in 2D or 3D with rule warnings, forced points."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from fibrobot_core.automation.override import OverrideRefused, OverrideSession, QueueSupervisor
+from fibrobot_core.automation.sequence import Decision
+
+
+def test_reject_moves_on_to_the_next_target(wet_rig):
+    auto = wet_rig
+    seen = []
+
+    def supervisor(proposal):
+        seen.append(proposal.candidate.entry["id"])
+        return Decision("reject") if len(seen) == 1 else Decision("accept")
+    auto.supervisor = supervisor
+    auto.new_sample(310)
+    result = auto.cycle(310)
+    assert len(seen) == 2 and seen[0] != seen[1]
+    assert result.outcome == "success" and result.target["id"] == seen[1]
+
+
+def test_a_pixel_in_either_view_snaps_to_the_skeleton_and_the_rules_are_checked(dry_rig):
+    auto = dry_rig
+    captured = {}
+
+    def supervisor(proposal):
+        session = OverrideSession(proposal, auto.frames)
+        c = proposal.candidate
+        # a pixel 3 px beside the fiber, in view 2, halfway between the proposed points
+        from fibrobot_core.automation.targets import project_to_view
+
+        uv = project_to_view(auto.frames, "N", c.centerline_um, 1)
+        k = len(uv) // 2
+        near = uv[k] + [3.0, 0.0]
+        warnings = session.move("N", view=1, uv_px=near)
+        snapped = session.points["N"]
+        captured["off_curve_um"] = float(np.min(np.linalg.norm(c.centerline_um - snapped, axis=1)))
+        captured["warnings_2d"] = warnings
+        # a 3D point far from the fiber: warned, refused unless forced
+        session.move("S", point_um=proposal.points_um["S"] + np.array([0.0, 0.0, 0.0]))
+        far = session.move("S", point_um=proposal.points_um["S"] + np.array([200.0, 0.0, 0.0]))
+        captured["warnings_3d"] = far
+        with pytest.raises(OverrideRefused, match="off the fiber"):
+            session.decision()
+        session.reset()
+        session.move("N", point_um=proposal.points_um["N"] + np.array([0.0, 0.0, 5.0]))
+        decision = session.decision()
+        captured["overrides"] = decision.overrides
+        return decision
+    auto.supervisor = supervisor
+    auto.new_sample(301)
+    result = auto.cycle(301)
+    assert captured["off_curve_um"] < 1e-6  # on the centerline
+    assert any("off the fiber" in w for w in captured["warnings_3d"])
+    (o,) = captured["overrides"]
+    assert o["gripper"] == "N" and o["displacement_um"] == pytest.approx(5.0, abs=1e-6) and not o["forced"]
+    assert result.overrides == captured["overrides"] and result.outcome == "success"
+
+
+def test_a_forced_point_is_marked_and_recorded(wet_rig, tmp_path):
+    from fibrobot_core.automation.record import MeasurementRecord
+
+    auto = wet_rig
+
+    def supervisor(proposal):
+        session = OverrideSession(proposal, auto.frames)
+        session.move("N", point_um=proposal.points_um["N"] + np.array([0.0, 150.0, 0.0]))
+        return session.decision(force=True)
+    auto.supervisor = supervisor
+    auto.new_sample(311)
+    result = auto.cycle(311)
+    (o,) = result.overrides
+    assert o["forced"] and o["displacement_um"] == pytest.approx(150.0, abs=1e-6) and o["warnings"]
+    record = MeasurementRecord(tmp_path / "r.sqlite")
+    run = record.start_run(mode="wet")
+    handled = record.add(run, 1, result)
+    row = record.db.execute("SELECT gripper, displacement_um, forced FROM overrides WHERE handled_id = ?",
+                            (handled,)).fetchone()
+    assert row == ("N", pytest.approx(150.0, abs=1e-3), 1)
+    record.close()
+
+
+def test_the_queue_supervisor_waits_for_another_thread_and_abort_still_works(wet_rig):
+    auto = wet_rig
+    sup = QueueSupervisor(auto.control)
+    auto.supervisor = sup
+
+    def answer():
+        while sup.pending is None:
+            threading.Event().wait(0.01)
+        sup.submit(Decision("accept"))
+    t = threading.Thread(target=answer)
+    t.start()
+    auto.new_sample(312)
+    assert auto.cycle(312).outcome == "success"
+    t.join()
+    # nobody answers: abort gets the sequence out
+    threading.Timer(0.3, auto.control.abort).start()
+    auto.new_sample(313)
+    result = auto.cycle(313)
+    assert result.outcome == "aborted"
