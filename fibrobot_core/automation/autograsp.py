@@ -131,6 +131,7 @@ class Autograsp:
         from fibrobot_core.calibration.store import CalibrationStore, check_calibration, load_calibration
 
         needed = NEEDED[self.mode]
+        wanted = [m for m in self.bench.rig.manipulators]  # all that are calibrated: the others' bodies are checked too
         found = {}
         if source is not None:
             path = Path(source)
@@ -139,7 +140,7 @@ class Autograsp:
                 found[cal.manipulator] = cal
             else:
                 store = CalibrationStore(path)
-                for name in needed:
+                for name in wanted:
                     cal = store.latest(name, zoom=zoom)
                     if cal is not None:
                         found[name] = cal
@@ -186,6 +187,7 @@ class Autograsp:
         self.checker = GraspCycle(self.bench, self.frames, self.mode, params=self.params).checker
         shape = self.bench.cameras[0].grab().image.shape
         self.image_shape = shape
+        # every calibrated gripper waits outside the view, also those this mode does not use
         ready = ready_positions(rig, self.frames, self.checker, shape, self.params)
         current = self.checker.current_positions()
         up = {g: self.checker.glass_safe_position(g, current[g]) for g in ready}
@@ -193,6 +195,23 @@ class Autograsp:
         run_phase(rig, self.checker, Phase("to ready", ready, self.params.approach_speed_um_s))
         for g in NEEDED[self.mode]:
             rig.grippers[g].open_to_um(self.params.opening_um).wait()
+        self._park_uncalibrated()
+
+    def _park_uncalibrated(self) -> None:
+        """A manipulator without a calibration cannot be checked against the others:
+        it goes up and back to the calibration's parking position, out of the way."""
+        from fibrobot_core.calibration.run import CalibrationSettings
+
+        rig = self.bench.rig
+        park = CalibrationSettings().park_um
+        for name, m in rig.manipulators.items():
+            if name in self.frames:
+                continue
+            self.progress(f"{name} is not calibrated: parked at {park} µm (its own frame), out of the way")
+            x, y, z = m.position_um()
+            m.z.move_to_um(max(z, park[2])).wait()
+            for st in m.move_to_um((park[0], park[1], max(z, park[2]))):
+                st.wait()
 
     def new_sample(self, seed: int) -> None:
         """A fresh generated sample on the stage, the stage turned back to 0."""

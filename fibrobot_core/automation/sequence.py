@@ -41,7 +41,7 @@ from fibrobot_core.automation.targets import (
     project_to_view,
     share_still_lying,
 )
-from fibrobot_core.errors import BadInputError, FibrobotError
+from fibrobot_core.errors import BadInputError, Disconnected, FibrobotError
 
 FIBER_STEPS = ("acquire", "detect", "choose", "reconstruct", "grasp_points", "supervise", "align", "reimage",
                "transfer", "plan", "open", "approach", "descend", "close", "lift", "verify", "release")
@@ -189,6 +189,8 @@ class GraspCycle:
                 name = nxt
         except Aborted as exc:
             self._fail("aborted", str(exc))
+        except Disconnected as exc:
+            self._fail("fault", f"{name}: connection lost ({exc}): reconnect the controller")
         except (StepTimeout, FibrobotError) as exc:
             self._fail("fault" if not isinstance(exc, (PlanRefused, BadInputError)) else "failure",
                        f"{name}: {exc}")
