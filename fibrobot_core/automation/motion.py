@@ -37,7 +37,8 @@ class MotionParams:
     approach_speed_um_s: float = 1000.0  # SPEC 8: approach at 1 mm/s
     final_speed_um_s: float = 100.0  # SPEC 8: the last 100 µm at 0.1 mm/s
     final_approach_um: float = 100.0
-    safe_height_um: float = 1000.0  # tip above the glass while travelling (SPEC 8)
+    safe_height_um: float = 1000.0  # tip above the glass while travelling to a target (SPEC 8)
+    clear_height_um: float = 300.0  # leaving a target: straight up this far (above any lifted fiber), then on
     lift_um: float = 300.0  # how far a grasped fiber is raised
     pull_um: float = 300.0  # how far W pulls the secondary fiber of a bond
     pull_speed_um_s: float = 200.0
@@ -94,11 +95,12 @@ class MotionChecker:
         M = self._to_common[name]
         return pts @ M[:, :3].T + M[:, 3]
 
-    def glass_safe_position(self, name: str, position_um) -> np.ndarray:
-        """``position_um`` raised (if need be) so that the tip is at the safe height."""
+    def glass_safe_position(self, name: str, position_um, height_um: float | None = None) -> np.ndarray:
+        """``position_um`` raised (if need be) so that the tip is at the safe height (or ``height_um``)."""
         f = self.frames[name]
         p = np.array(position_um, dtype=np.float64)
-        safe_z = f.glass_z_um + self.params.safe_height_um - f.marker_to_tip_um[2]
+        height = self.params.safe_height_um if height_um is None else height_um
+        safe_z = f.glass_z_um + height - f.marker_to_tip_um[2]
         p[2] = max(p[2], safe_z)
         return p
 

@@ -48,11 +48,12 @@ FIBER_STEPS = ("acquire", "detect", "choose", "reconstruct", "grasp_points", "su
 BOND_STEPS = FIBER_STEPS[:14] + ("pull", "verify", "release")
 
 #: each step's limit (s of clock time plus computation): motion steps from
-#: the longest travel at the approach speed with a margin
-STEP_TIMEOUT_S = {"acquire": 5.0, "detect": 10.0, "choose": 20.0, "reconstruct": 5.0, "grasp_points": 2.0,
+#: the longest travel at the approach speed with a margin; imaging steps
+#: leave room for a few lost replies (1 s each) while the positions are read
+STEP_TIMEOUT_S = {"acquire": 15.0, "detect": 10.0, "choose": 20.0, "reconstruct": 5.0, "grasp_points": 2.0,
                   "supervise": 3600.0, "align": 20.0, "reimage": 15.0, "transfer": 2.0, "plan": 5.0,
                   "open": 5.0, "approach": 30.0, "descend": 20.0, "close": 10.0, "lift": 20.0, "pull": 20.0,
-                  "verify": 10.0, "release": 40.0}
+                  "verify": 15.0, "release": 40.0}
 
 GRIPPERS = {"fiber": ("N", "S"), "bond": ("N", "S", "W")}
 
@@ -633,9 +634,11 @@ class GraspCycle:
         current = self.checker.current_positions()
         from fibrobot_core.automation.motion import Phase
 
-        up = Phase("retract", {g: self.checker.glass_safe_position(g, current[g]) for g in self.grippers},
-                   p.approach_speed_um_s)
-        run_phase(self.rig, self.checker, up, control=self.control)
+        # straight up clear of the sample, then on to the waiting positions (rising to the safe height on the way)
+        up = Phase("retract", {g: self.checker.glass_safe_position(g, current[g], p.clear_height_um)
+                               for g in self.grippers}, p.approach_speed_um_s)
+        if any(np.any(up.targets[g] != current[g]) for g in self.grippers):
+            run_phase(self.rig, self.checker, up, control=self.control)
         ready = ready_positions(self.rig, self.frames, self.checker, self.image_shape, p)
         run_phase(self.rig, self.checker, Phase("to ready", {g: ready[g] for g in self.grippers},
                                                 p.approach_speed_um_s), control=self.control)

@@ -1,42 +1,9 @@
-"""Calibrated simulated rigs for the sequence tests: each rig is calibrated
-once per session (with a smaller grid than the default, for speed) and the
-calibrations kept in a store folder that every test's bench loads."""
+"""Benches for the sequence tests, each on a calibrated simulated rig
+(the calibrations: ``top_calibration`` and ``stereo_calibration`` in tests/conftest.py)."""
 
 from __future__ import annotations
 
 import pytest
-
-from fibrobot_core.calibration.run import CalibrationSettings
-
-FAST_CALIBRATION = CalibrationSettings(grid=(3, 3, 3), validation=(3, 3, 2),
-                                       rotary_angles_deg=(-20.0, -10.0, 0.0, 10.0, 20.0))
-
-
-def _calibrated(tmp_path_factory, mode: str):
-    from fibrobot_core.automation.autograsp import Autograsp
-    from fibrobot_core.calibration.store import CalibrationStore
-
-    folder = tmp_path_factory.mktemp(f"cal-{mode}")
-    auto = Autograsp(mode, calibration_settings=FAST_CALIBRATION)
-    try:
-        store = CalibrationStore(folder)
-        for cal in auto.calibrations.values():
-            store.save(cal.document)
-    finally:
-        auto.close()
-    return folder
-
-
-@pytest.fixture(scope="session")
-def top_calibration(tmp_path_factory):
-    """Fibrobot I (one top camera): N and S."""
-    return _calibrated(tmp_path_factory, "wet")
-
-
-@pytest.fixture(scope="session")
-def stereo_calibration(tmp_path_factory):
-    """Fibrobot II (two tilted cameras): N, S and W, with the rotary axis."""
-    return _calibrated(tmp_path_factory, "bond")
 
 
 @pytest.fixture

@@ -105,3 +105,33 @@ def test_the_queue_supervisor_waits_for_another_thread_and_abort_still_works(wet
     auto.new_sample(313)
     result = auto.cycle(313)
     assert result.outcome == "aborted"
+
+
+def test_a_bond_runs_supervised_with_w_moved_along_its_fiber(bond_rig):
+    """W's point dragged (in view 1) 80 µm further out along the secondary fiber: checked, accepted,
+    grasped and pulled apart; the override carries through the stage turn onto the secondary."""
+    from fibrobot_core.automation.targets import project_to_view
+    from fibrobot_core.stereo.curves import arc_length
+
+    auto = bond_rig
+    moved = {}
+
+    def supervisor(proposal):
+        session = OverrideSession(proposal, auto.frames)
+        sec = proposal.candidate.secondary_um
+        k = int(np.argmin(np.linalg.norm(sec - proposal.points_um["W"], axis=1)))
+        s = arc_length(sec[:, :2])
+        outward = 1 if s[k] > s[-1] / 2 else -1  # towards W's end of the secondary
+        j = int(np.argmin(np.abs(s - (s[k] + outward * 80.0))))
+        uv = project_to_view(auto.frames, "N", sec[j], 0)[0]
+        warnings = session.move("W", view=0, uv_px=uv)
+        moved["warnings"] = warnings
+        decision = session.decision()
+        moved["d"] = decision.overrides[0]["displacement_um"]
+        return decision
+    auto.supervisor = supervisor
+    auto.new_sample(105)
+    result = auto.cycle(105)
+    assert moved["warnings"] == [] and 60.0 < moved["d"] < 100.0
+    assert result.outcome == "success", result.cause
+    assert result.overrides and result.overrides[0]["gripper"] == "W"

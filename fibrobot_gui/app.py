@@ -1,0 +1,46 @@
+"""``fibrobot`` with no arguments (or ``fibrobot gui``): the operator application on the simulated rig."""
+
+from __future__ import annotations
+
+import sys
+
+
+def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibration=None, seed: int = 0,
+            screenshot: str | None = None, quit_after_s: float | None = None) -> int:
+    try:
+        from PySide6.QtCore import QTimer
+        from PySide6.QtWidgets import QApplication
+    except ImportError:
+        print("fibrobot: error: the application needs the GUI packages: pip install -e \".[gui]\"", file=sys.stderr)
+        return 2
+    from fibrobot_core.calibration.store import default_store_folder
+    from fibrobot_core.hardware.profile import load_profile
+    from fibrobot_gui.main_window import MainWindow
+    from fibrobot_gui.session import RigSession
+
+    app = QApplication.instance() or QApplication(argv or sys.argv[:1])
+    from fibrobot_core.automation.autograsp import DEFAULT_PROFILES
+
+    store = default_store_folder(load_profile(DEFAULT_PROFILES[mode])) / "zoom-2x"
+    from fibrobot_core.calibration.run import CalibrationSettings
+
+    # first start on the simulated rig: calibrated with a smaller grid (about 15 s instead of 60),
+    # kept in the rig's calibration store for the next start
+    quick = CalibrationSettings(grid=(4, 4, 3), validation=(4, 4, 2),
+                                rotary_angles_deg=(-20.0, -10.0, 0.0, 10.0, 20.0))
+    session = RigSession(mode=mode, calibration=calibration, store_folder=store, seed=seed,
+                         calibration_settings=quick)
+    window = MainWindow(session)
+    window.show()
+    session.start()
+    if screenshot:
+        def shoot():
+            # the screen's pixels: the 3D view draws with OpenGL, which a widget grab does not see
+            shot = window.screen().grabWindow(window.winId())
+            (shot if not shot.isNull() else window.grab()).save(screenshot)
+            print(f"screenshot saved to {screenshot}", file=sys.stderr)
+        session.opened.connect(lambda *_: QTimer.singleShot(3000, lambda: (session.detect(),
+                                                                          QTimer.singleShot(2500, shoot))))
+    if quit_after_s:
+        QTimer.singleShot(int(quit_after_s * 1000), window.close)
+    return app.exec()

@@ -1,0 +1,175 @@
+"""The operator's main window: both camera views, the 3D view, the control
+panel, device positions, results and the log, in docks (layout remembered)."""
+
+from __future__ import annotations
+
+import numpy as np
+from PySide6.QtCore import QSettings, Qt
+from PySide6.QtWidgets import (
+    QDockWidget,
+    QHBoxLayout,
+    QMainWindow,
+    QPlainTextEdit,
+    QTableWidget,
+    QTableWidgetItem,
+    QWidget,
+)
+
+from fibrobot_gui.session import RigSession, centerlines_of
+from fibrobot_gui.widgets.camera_view import CameraView
+from fibrobot_gui.widgets.control_panel import ControlPanel
+from fibrobot_gui.widgets.view3d import View3D
+
+DEFAULT_SIZE = (1600, 1000)
+SKELETON_COLOURS = {"fiber": (60, 230, 110), "bond": (70, 210, 240)}
+
+
+class MainWindow(QMainWindow):
+    def __init__(self, session: RigSession, *, remember_layout: bool = True):
+        super().__init__()
+        self.session = session
+        self.setWindowTitle("Fibrobot — simulated rig")
+        self.resize(*DEFAULT_SIZE)
+        self.rig_frames = None
+        self.results: list = []
+        centre = QWidget()
+        row = QHBoxLayout(centre)
+        n_views = 1 if session.mode == "wet" else 2
+        self.views = [CameraView(k, f"camera {k + 1}" if n_views > 1 else "top camera") for k in range(n_views)]
+        for v in self.views:
+            row.addWidget(v)
+        self.setCentralWidget(centre)
+        self.controls = ControlPanel(session.mode)
+        self._dock("Control", self.controls, Qt.DockWidgetArea.RightDockWidgetArea)
+        self.view3d = View3D()
+        self._dock("3D", self.view3d, Qt.DockWidgetArea.RightDockWidgetArea)
+        self.positions = QTableWidget(0, 2)
+        self.positions.setHorizontalHeaderLabels(["axis", "position (µm / deg)"])
+        self.positions.horizontalHeader().setStretchLastSection(True)
+        self._dock("Devices", self.positions, Qt.DockWidgetArea.LeftDockWidgetArea)
+        self.table = QTableWidget(0, 6)
+        self.table.setHorizontalHeaderLabels(["cycle", "kind", "outcome", "cause", "length µm", "cycle s"])
+        self.table.horizontalHeader().setStretchLastSection(True)
+        self._dock("Results", self.table, Qt.DockWidgetArea.BottomDockWidgetArea)
+        self.log = QPlainTextEdit()
+        self.log.setReadOnly(True)
+        self.log.setMaximumBlockCount(5000)
+        self._dock("Log", self.log, Qt.DockWidgetArea.BottomDockWidgetArea)
+        self.statusBar().showMessage("starting…")
+        self.settings = QSettings("Fibrobot", "operator") if remember_layout else None
+        if self.settings is not None and self.settings.value("geometry") is not None:
+            self.restoreGeometry(self.settings.value("geometry"))
+            self.restoreState(self.settings.value("state"))
+        c = self.controls
+        c.detect.connect(session.detect)
+        c.autograsp.connect(self._autograsp)
+        c.stop_all.connect(self._stop_all)
+        c.abort.connect(session.abort)
+        c.pause.connect(session.pause)
+        c.live.connect(lambda on: setattr(session, "live_analysis", on))
+        c.supervised.connect(lambda on: setattr(session, "supervised", on))
+        session.opened.connect(self._opened)
+        session.frames.connect(self._frames)
+        session.detection.connect(self._detection)
+        session.step.connect(c.on_step)
+        session.finished.connect(self._finished)
+        session.positions.connect(self._positions)
+        session.status.connect(self._status)
+        session.error.connect(self._error)
+        session.event.connect(lambda d: self._log(f"{d.get('event')}: " + ", ".join(
+            f"{k}={v}" for k, v in d.items() if k not in ("event", "mode", "tips_um"))))
+
+    def _dock(self, title: str, widget, area) -> QDockWidget:
+        d = QDockWidget(title, self)
+        d.setObjectName(title)
+        d.setWidget(widget)
+        self.addDockWidget(area, d)
+        return d
+
+    # -- session -> window ----------------------------------------------------
+    def _opened(self, frames, image_shape) -> None:
+        from fibrobot_core.automation.targets import pixel_size_on_glass
+
+        self.rig_frames = frames
+        for k, v in enumerate(self.views):
+            v.frames = frames
+            v.set_pixel_size(pixel_size_on_glass(frames["N"].matrices[k], image_shape, frames["N"].glass_z_um))
+        self.controls.set_ready(True)
+        self._log("rig ready")
+
+    def _frames(self, images: list) -> None:
+        for v, image in zip(self.views, images):
+            v.set_frame(image)
+
+    def _detection(self, detection, seconds: float) -> None:
+        from fibrobot_core.automation.targets import project_to_view
+
+        if self.rig_frames is None:
+            return
+        for k, v in enumerate(self.views):
+            skeletons, points = [], {}
+            for c in detection.candidates:
+                skeletons.append((project_to_view(self.rig_frames, "N", c.centerline_um, k), SKELETON_COLOURS["fiber"]))
+                if c.secondary_um is not None:
+                    skeletons.append((project_to_view(self.rig_frames, "N", c.secondary_um, k),
+                                      SKELETON_COLOURS["bond"]))
+            if detection.candidates:
+                first = detection.candidates[0]
+                names = ("N", "S", "W")
+                for g, p in zip(names, first.points_um):
+                    points[g] = project_to_view(self.rig_frames, "N", p, k)[0]
+            v.set_overlay(skeletons, points)
+        first = detection.candidates[0] if detection.candidates else None
+        self.view3d.show_scene(centerlines_of(detection),
+                               None if first is None else dict(zip(("N", "S", "W"), first.points_um)),
+                               self.rig_frames["N"].glass_z_um)
+        self.statusBar().showMessage(f"{detection.objects} objects, {len(detection.candidates)} graspable "
+                                     f"({1000 * seconds:.0f} ms)")
+
+    def _autograsp(self) -> None:
+        self.controls.cycle_started()
+        self.session.autograsp(True)
+
+    def _finished(self, result) -> None:
+        self.controls.cycle_finished(result)
+        self.results.append(result)
+        r = self.table.rowCount()
+        self.table.insertRow(r)
+        t = result.target or {}
+        for col, value in enumerate([r + 1, t.get("kind", ""), result.outcome, result.cause or "",
+                                     f"{t.get('length_um', float('nan')):.0f}", f"{result.cycle_s:.1f}"]):
+            self.table.setItem(r, col, QTableWidgetItem(str(value)))
+        self._log(f"cycle {r + 1}: {result.outcome}" + (f" ({result.cause})" if result.cause else ""))
+
+    def _positions(self, positions: dict) -> None:
+        self.positions.setRowCount(len(positions))
+        for i, (k, v) in enumerate(sorted(positions.items())):
+            self.positions.setItem(i, 0, QTableWidgetItem(k))
+            self.positions.setItem(i, 1, QTableWidgetItem(f"{v:.2f}"))
+
+    def _stop_all(self) -> None:
+        problems = self.session.stop_all()
+        self._log("STOP ALL: every axis stopped" + (f"; problems: {'; '.join(problems)}" if problems else ""))
+        self.statusBar().showMessage("all axes stopped")
+
+    def _status(self, text: str) -> None:
+        self.statusBar().showMessage(text)
+        self._log(text)
+
+    def _error(self, text: str) -> None:
+        self.statusBar().showMessage("error: " + text.splitlines()[0])
+        self._log("ERROR: " + text)
+
+    def _log(self, text: str) -> None:
+        self.log.appendPlainText(text)
+
+    def closeEvent(self, event) -> None:  # noqa: N802 (Qt's name)
+        if self.settings is not None:
+            self.settings.setValue("geometry", self.saveGeometry())
+            self.settings.setValue("state", self.saveState())
+        self.session.shutdown()
+        super().closeEvent(event)
+
+
+def overlay_total(window: MainWindow) -> int:
+    return int(np.sum([v.overlay_counts()[0] for v in window.views]))

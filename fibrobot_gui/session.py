@@ -1,0 +1,248 @@
+"""The rig session: the core's bench, calibrations and sequences behind Qt signals.
+
+Everything that touches the hardware or computes runs on one worker thread
+(the UI thread only draws what the signals bring); Stop-all is the exception:
+it goes straight from the UI thread to the controllers (the transport lets a
+stop ahead of anything queued) and aborts the sequence.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from pathlib import Path
+
+import numpy as np
+from PySide6.QtCore import QObject, QThread, QTimer, Signal, Slot
+
+from fibrobot_core.automation.control import SequenceControl
+from fibrobot_core.automation.sequence import SequenceEvents
+from fibrobot_core.errors import FibrobotError
+
+
+class _Recorder:
+    """The cycle's recorder: frames and events go to the UI (and the run folder, if any)."""
+
+    def __init__(self, session: RigSession, run=None):
+        self.session, self.run = session, run
+
+    def event(self, doc: dict) -> None:
+        self.session.event.emit(doc)
+        if self.run is not None:
+            self.run.event(doc)
+
+    def frames(self, why: str, images, metadata: dict) -> None:
+        self.session.frames.emit(list(images))
+        if self.run is not None:
+            self.run.frames(why, images, metadata)
+
+
+class Worker(QObject):
+    """Lives on the session's thread; its slots run there."""
+
+    def __init__(self, session: RigSession):
+        super().__init__()
+        self.s = session
+        self.auto = None
+        self.timer: QTimer | None = None
+
+    @Slot(str, object)
+    def open(self, mode: str, calibration) -> None:
+        from fibrobot_core.automation.autograsp import Autograsp
+
+        s = self.s
+        try:
+            s.status.emit(f"opening the simulated rig ({mode}); calibrating it if no calibration is stored…")
+            t = time.perf_counter()
+            self.auto = Autograsp(mode, calibration=calibration, control=s.control, events=s.events,
+                                  progress=lambda m: s.status.emit(m), calibration_settings=s.calibration_settings)
+            if calibration is None and s.store_folder is not None:
+                from fibrobot_core.calibration.store import CalibrationStore
+
+                store = CalibrationStore(s.store_folder)
+                for cal in self.auto.calibrations.values():
+                    if cal.path is None:
+                        store.save(cal.document)
+            self.auto.new_sample(s.seed)
+            s.status.emit(f"rig ready in {time.perf_counter() - t:.1f} s")
+            s.opened.emit(self.auto.frames, self.auto.image_shape)
+            self.timer = QTimer()
+            self.timer.timeout.connect(self.grab)
+            self.timer.start(int(1000 / s.live_hz))
+            self.positions()
+        except FibrobotError as exc:
+            s.error.emit(str(exc))
+        except Exception as exc:  # noqa: BLE001 -- an unexpected fault is shown, not a dead window
+            s.error.emit(f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}")
+
+    @Slot()
+    def grab(self) -> None:
+        if self.auto is None or self.s.busy:
+            return
+        try:
+            images = [cam.grab().image for cam in self.auto.bench.cameras]
+            self.s.frames.emit(images)
+            if self.s.live_analysis:
+                self.detect(images)
+        except FibrobotError as exc:
+            self.s.error.emit(str(exc))
+
+    @Slot()
+    def detect_now(self) -> None:
+        if self.auto is None:
+            return
+        images = [cam.grab().image for cam in self.auto.bench.cameras]
+        self.s.frames.emit(images)
+        self.detect(images)
+
+    def detect(self, images) -> None:
+        from fibrobot_core.automation.targets import detect
+
+        try:
+            t = time.perf_counter()
+            d = detect(images, self.auto.frames, self.auto.mode)
+            self.s.detection.emit(d, time.perf_counter() - t)
+        except FibrobotError as exc:
+            self.s.error.emit(f"detection: {exc}")
+
+    @Slot(bool)
+    def autograsp(self, new_sample: bool) -> None:
+        if self.auto is None:
+            return
+        s = self.s
+        s.busy = True
+        try:
+            if new_sample:
+                s.seed += 1
+                self.auto.new_sample(s.seed)
+            from fibrobot_core.automation.sequence import GraspCycle
+
+            self.auto.control.reset()
+            if self.auto._last is not None and self.auto._last.outcome in ("fault", "aborted"):
+                for line in self.auto.recover():
+                    s.status.emit(f"recovery: {line}")
+            cycle = GraspCycle(self.auto.bench, self.auto.frames, self.auto.mode, params=self.auto.params,
+                               control=self.auto.control, events=self.auto.events,
+                               supervisor=s.supervisor if s.supervised else None,
+                               recorder=_Recorder(s, s.run))
+            result = cycle.run()
+            self.auto._last = result
+            if s.run is not None:
+                s.run.record_cycle(result, seed=s.seed)
+            s.finished.emit(result)
+        except FibrobotError as exc:
+            s.error.emit(str(exc))
+        finally:
+            s.busy = False
+            self.positions()
+
+    def positions(self) -> None:
+        try:
+            self.s.positions.emit(self.auto.bench.rig.positions())
+        except FibrobotError as exc:
+            self.s.error.emit(f"positions: {exc}")
+
+    @Slot(str, float)
+    def jog(self, axis: str, step: float) -> None:
+        try:
+            self.auto.bench.rig.axes[axis].move_by(step).wait()
+        except FibrobotError as exc:
+            self.s.error.emit(f"jog {axis}: {exc}")
+        self.positions()
+
+    @Slot()
+    def close(self) -> None:
+        if self.timer is not None:
+            self.timer.stop()
+            self.timer = None  # released here, on the thread it belongs to
+        if self.auto is not None:
+            self.auto.close()
+            self.auto = None
+
+
+class RigSession(QObject):
+    opened = Signal(object, object)  # RigFrames, image shape
+    frames = Signal(list)  # one image per camera
+    detection = Signal(object, float)  # Detection, seconds
+    finished = Signal(object)  # CycleResult
+    positions = Signal(dict)
+    event = Signal(dict)
+    step = Signal(str, int, int)
+    status = Signal(str)
+    error = Signal(str)
+
+    _open = Signal(str, object)
+    _detect = Signal()
+    _autograsp = Signal(bool)
+    _jog = Signal(str, float)
+    _close = Signal()
+
+    def __init__(self, *, mode: str = "dry-fiber", calibration=None, store_folder: Path | None = None,
+                 seed: int = 0, live_hz: float = 4.0, calibration_settings=None):
+        super().__init__()
+        self.mode, self.calibration, self.store_folder = mode, calibration, store_folder
+        self.seed, self.live_hz, self.calibration_settings = seed, live_hz, calibration_settings
+        self.control = SequenceControl()
+        self.events = SequenceEvents()
+        self.events.step.connect(lambda n, i, t: self.step.emit(n, i, t))
+        self.live_analysis = False
+        self.supervised = False
+        self.supervisor = None
+        self.run = None
+        self.busy = False
+        self.thread = QThread()
+        self.thread.setObjectName("fibrobot-rig")
+        self.worker = Worker(self)
+        self.worker.moveToThread(self.thread)
+        self._open.connect(self.worker.open)
+        self._detect.connect(self.worker.detect_now)
+        self._autograsp.connect(self.worker.autograsp)
+        self._jog.connect(self.worker.jog)
+        self._close.connect(self.worker.close)
+        self.thread.start()
+
+    def start(self) -> None:
+        calibration = self.calibration
+        if calibration is None and self.store_folder is not None and Path(self.store_folder).is_dir() \
+                and any(Path(self.store_folder).glob("*.json")):
+            calibration = self.store_folder
+        self._open.emit(self.mode, calibration)
+
+    def detect(self) -> None:
+        self._detect.emit()
+
+    def autograsp(self, new_sample: bool = True) -> None:
+        self._autograsp.emit(new_sample)
+
+    def jog(self, axis: str, step: float) -> None:
+        self._jog.emit(axis, step)
+
+    def stop_all(self) -> list[str]:
+        """From the UI thread, at once: stop every axis, abort the sequence."""
+        self.control.abort("Stop all pressed")
+        auto = self.worker.auto
+        if auto is None:
+            return []
+        return auto.bench.rig.stop_all()
+
+    def pause(self, on: bool) -> None:
+        (self.control.pause if on else self.control.resume)()
+
+    def abort(self) -> None:
+        self.control.abort("Abort pressed")
+
+    def shutdown(self, timeout_ms: int = 10000) -> None:
+        self.control.abort("the application is closing")
+        self._close.emit()
+        self.thread.quit()
+        self.thread.wait(timeout_ms)
+
+
+def centerlines_of(detection) -> list[tuple[np.ndarray, float, str]]:
+    """(centerline µm, width µm, kind) of each candidate and each bond's second fiber."""
+    out = []
+    for c in detection.candidates:
+        out.append((c.centerline_um, c.width_um, c.kind))
+        if c.secondary_um is not None:
+            out.append((c.secondary_um, c.width_um, "bond"))
+    return out

@@ -1,0 +1,116 @@
+"""A live camera view (pyqtgraph): the frame, and what the analysis saw drawn on it.
+
+Overlays (each can be switched off): the skeletons of the graspable targets
+(green; a bond's fibers cyan), the grasp points labelled N / S / W, a scale
+bar in µm, and the cursor's pixel, grey value and (with a calibration) its
+position on the glass.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Signal
+from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
+
+GRIPPER_COLOURS = {"N": (255, 80, 80), "S": (80, 160, 255), "W": (255, 200, 40)}
+
+
+class CameraView(QWidget):
+    cursor = Signal(int, float, float)  # camera index, u, v
+
+    def __init__(self, index: int, name: str, parent=None):
+        super().__init__(parent)
+        self.index, self.name = index, name
+        self.um_per_px = None
+        self.frames = None  # RigFrames, for the cursor's glass position
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        self.plot = pg.PlotWidget()
+        self.plot.setAspectLocked(True)
+        self.plot.invertY(True)
+        self.plot.hideAxis("bottom")
+        self.plot.hideAxis("left")
+        self.plot.setTitle(name)
+        self.image = pg.ImageItem(axisOrder="row-major")
+        self.plot.addItem(self.image)
+        self.skeleton = pg.ScatterPlotItem(size=2, pen=None)
+        self.plot.addItem(self.skeleton)
+        self.points = pg.ScatterPlotItem(size=12, pen=pg.mkPen("w", width=1.5))
+        self.plot.addItem(self.points)
+        self.labels: list[pg.TextItem] = []
+        self.scale = pg.PlotDataItem(pen=pg.mkPen((255, 255, 255), width=3))
+        self.plot.addItem(self.scale)
+        self.scale_text = pg.TextItem(color=(255, 255, 255), anchor=(0.5, 1.2))
+        self.plot.addItem(self.scale_text)
+        self.readout = QLabel(" ")
+        layout.addWidget(self.plot)
+        layout.addWidget(self.readout)
+        self.show_overlays = True
+        self._last = None
+        self.plot.scene().sigMouseMoved.connect(self._moved)
+
+    def set_frame(self, image: np.ndarray) -> None:
+        first = self._last is None
+        self._last = image
+        self.image.setImage(image, autoLevels=False, levels=(0, 255 if image.dtype == np.uint8 else 65535))
+        if first:
+            h, w = image.shape
+            self.plot.setRange(xRange=(0, w), yRange=(0, h), padding=0.02)
+            self._draw_scale()
+
+    def set_pixel_size(self, um_per_px: float) -> None:
+        self.um_per_px = um_per_px
+        self._draw_scale()
+
+    def _draw_scale(self) -> None:
+        if self._last is None or not self.um_per_px:
+            return
+        h, w = self._last.shape
+        length_um = 500.0
+        px = length_um / self.um_per_px
+        x0, y0 = w - px - 60, h - 60
+        self.scale.setData([x0, x0 + px], [y0, y0])
+        self.scale_text.setText(f"{length_um:.0f} µm")
+        self.scale_text.setPos(x0 + px / 2, y0)
+
+    def set_overlay(self, skeletons: list[tuple[np.ndarray, tuple]], grasp_points: dict[str, np.ndarray]) -> None:
+        """``skeletons``: (points (N, 2) u, v; colour); ``grasp_points``: gripper -> (u, v)."""
+        for t in self.labels:
+            self.plot.removeItem(t)
+        self.labels = []
+        if not self.show_overlays:
+            self.skeleton.setData([], [])
+            self.points.setData([], [])
+            return
+        spots = []
+        for pts, colour in skeletons:
+            pts = np.asarray(pts)[::2]
+            spots.extend({"pos": (float(u), float(v)), "brush": pg.mkBrush(*colour)} for u, v in pts)
+        self.skeleton.setData(spots)
+        marks = []
+        for g, uv in grasp_points.items():
+            marks.append({"pos": (float(uv[0]), float(uv[1])), "brush": pg.mkBrush(*GRIPPER_COLOURS.get(g, (255,) * 3))})
+            label = pg.TextItem(g, color=GRIPPER_COLOURS.get(g, (255, 255, 255)), anchor=(-0.3, 1.0))
+            label.setPos(float(uv[0]), float(uv[1]))
+            self.plot.addItem(label)
+            self.labels.append(label)
+        self.points.setData(marks)
+
+    def overlay_counts(self) -> tuple[int, int]:
+        """(skeleton pixels drawn, grasp points drawn)."""
+        return len(self.skeleton.data), len(self.points.data)
+
+    def _moved(self, pos) -> None:
+        if self._last is None:
+            return
+        p = self.image.mapFromScene(pos)
+        u, v = p.x(), p.y()
+        h, w = self._last.shape
+        if 0 <= u < w and 0 <= v < h:
+            text = f"{self.name}: u {u:.0f}, v {v:.0f}, grey {int(self._last[int(v), int(u)])}"
+            if self.frames is not None:
+                xyz = self.frames.backproject("N", [u, v], 0.0, camera=self.index)[0]
+                text += f"; on the glass x {xyz[0]:.0f}, y {xyz[1]:.0f} µm (N's frame)"
+            self.readout.setText(text)
+            self.cursor.emit(self.index, u, v)

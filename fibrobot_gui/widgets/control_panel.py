@@ -1,0 +1,107 @@
+"""Mode, Detect once, Live analysis, Auto-grasp, Supervised, Pause, Abort and
+Stop all (Esc: stops every axis at once, whatever else is running); the
+current step, its progress and the elapsed time."""
+
+from __future__ import annotations
+
+import time
+
+from PySide6.QtCore import Qt, QTimer, Signal
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QGridLayout,
+    QLabel,
+    QProgressBar,
+    QPushButton,
+    QWidget,
+)
+
+
+class ControlPanel(QWidget):
+    detect = Signal()
+    autograsp = Signal()
+    stop_all = Signal()
+    abort = Signal()
+    pause = Signal(bool)
+    live = Signal(bool)
+    supervised = Signal(bool)
+
+    def __init__(self, mode: str, parent=None):
+        super().__init__(parent)
+        g = QGridLayout(self)
+        self.mode = QComboBox()
+        self.mode.addItems(["wet", "dry-fiber", "bond"])
+        self.mode.setCurrentText(mode)
+        self.mode.setEnabled(False)  # the rig is opened for one mode (its profile); chosen at start
+        g.addWidget(QLabel("Mode"), 0, 0)
+        g.addWidget(self.mode, 0, 1)
+        self.detect_button = QPushButton("Detect once")
+        self.live_box = QCheckBox("Live analysis")
+        self.auto_button = QPushButton("Auto-grasp")
+        self.auto_button.setStyleSheet("font-weight: bold; padding: 6px;")
+        self.supervised_box = QCheckBox("Supervised")
+        self.pause_button = QPushButton("Pause")
+        self.pause_button.setCheckable(True)
+        self.abort_button = QPushButton("Abort")
+        self.stop_button = QPushButton("STOP ALL (Esc)")
+        self.stop_button.setStyleSheet("background: #b00020; color: white; font-weight: bold; padding: 10px;")
+        self.stop_button.setShortcut(Qt.Key.Key_Escape)
+        g.addWidget(self.detect_button, 1, 0)
+        g.addWidget(self.live_box, 1, 1)
+        g.addWidget(self.auto_button, 2, 0)
+        g.addWidget(self.supervised_box, 2, 1)
+        g.addWidget(self.pause_button, 3, 0)
+        g.addWidget(self.abort_button, 3, 1)
+        g.addWidget(self.stop_button, 4, 0, 1, 2)
+        self.step_label = QLabel("idle")
+        self.progress = QProgressBar()
+        self.elapsed = QLabel("")
+        self.outcome = QLabel("")
+        self.outcome.setWordWrap(True)
+        g.addWidget(self.step_label, 5, 0, 1, 2)
+        g.addWidget(self.progress, 6, 0, 1, 2)
+        g.addWidget(self.elapsed, 7, 0, 1, 2)
+        g.addWidget(self.outcome, 8, 0, 1, 2)
+        g.setRowStretch(9, 1)
+        self.detect_button.clicked.connect(self.detect)
+        self.auto_button.clicked.connect(self.autograsp)
+        self.stop_button.clicked.connect(self.stop_all)
+        self.abort_button.clicked.connect(self.abort)
+        self.pause_button.toggled.connect(self.pause)
+        self.live_box.toggled.connect(self.live)
+        self.supervised_box.toggled.connect(self.supervised)
+        self._t0 = None
+        self._tick = QTimer(self)
+        self._tick.timeout.connect(self._show_elapsed)
+        self.set_ready(False)
+
+    def set_ready(self, ready: bool) -> None:
+        for w in (self.detect_button, self.auto_button, self.live_box):
+            w.setEnabled(ready)
+
+    def cycle_started(self) -> None:
+        self._t0 = time.monotonic()
+        self._tick.start(200)
+        self.auto_button.setEnabled(False)
+        self.outcome.setText("")
+
+    def on_step(self, name: str, index: int, total: int) -> None:
+        self.step_label.setText(f"step {index + 1}/{total}: {name}")
+        self.progress.setMaximum(total)
+        self.progress.setValue(index + 1)
+
+    def cycle_finished(self, result) -> None:
+        self._tick.stop()
+        self._show_elapsed()
+        self.auto_button.setEnabled(True)
+        self.progress.setValue(self.progress.maximum())
+        colour = {"success": "#2e7d32", "nothing": "#555"}.get(result.outcome, "#b00020")
+        text = f"{result.outcome.upper()}" + (f": {result.cause}" if result.cause else "")
+        text += f" — {result.cycle_s:.1f} s (compute {result.compute_s:.2f} s)"
+        self.outcome.setText(f"<span style='color:{colour}; font-weight:bold'>{text}</span>")
+        self.step_label.setText("idle")
+
+    def _show_elapsed(self) -> None:
+        if self._t0 is not None:
+            self.elapsed.setText(f"elapsed {time.monotonic() - self._t0:.1f} s (wall)")

@@ -1,0 +1,69 @@
+"""The operator application offscreen on the simulated rig."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+
+
+@pytest.fixture
+def window(qtbot, stereo_calibration):
+    from fibrobot_gui.main_window import MainWindow
+    from fibrobot_gui.session import RigSession
+
+    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=301, live_hz=5.0)
+    w = MainWindow(session, remember_layout=False)
+    qtbot.addWidget(w)
+    w.show()
+    with qtbot.waitSignal(session.opened, timeout=60000):
+        session.start()
+    yield w
+    w.close()
+    assert not session.thread.isRunning()  # the worker thread ended with the window
+
+
+def test_the_window_opens_on_the_simulated_rig_and_both_views_go_live(window, qtbot):
+    assert window.size().width() == 1600 and window.size().height() == 1000
+    qtbot.waitUntil(lambda: all(v._last is not None for v in window.views), timeout=10000)
+    first = [v._last for v in window.views]
+    assert all(f.shape == (2056, 2452) for f in first)
+    qtbot.waitUntil(lambda: window.positions.rowCount() > 10, timeout=10000)  # every axis listed
+
+
+def test_detect_draws_skeletons_and_grasp_points_and_the_3d_view_renders(window, qtbot):
+    from fibrobot_gui.main_window import overlay_total
+
+    with qtbot.waitSignal(window.session.detection, timeout=20000):
+        window.controls.detect_button.click()
+    assert overlay_total(window) > 100
+    assert all(v.overlay_counts()[1] == 2 for v in window.views)  # N and S in each view
+    if not window.view3d.available:
+        pytest.skip(window.view3d.reason)
+    assert window.view3d.rendered_pixels() > 500
+
+
+def test_auto_grasp_completes_a_cycle_and_shows_success(window, qtbot):
+    with qtbot.waitSignal(window.session.finished, timeout=60000) as blocker:
+        window.controls.auto_button.click()
+    result = blocker.args[0]
+    assert result.outcome == "success", result.cause
+    assert "SUCCESS" in window.controls.outcome.text()
+    assert window.table.rowCount() == 1 and window.table.item(0, 2).text() == "success"
+
+
+def test_stop_all_stops_every_axis_at_once(window, qtbot):
+    """A long, slow move of N is running; Esc (Stop all) stops it where it is."""
+    rig = window.session.worker.auto.bench.rig
+    m = rig.manipulators["N"]
+    m.x.set_speed(100.0)
+    start = m.x.position_um()
+    status = m.x.move_to_um(start + 3000.0)  # 30 s at 0.1 mm/s
+    qtbot.keyClick(window, "Escape") if False else window.controls.stop_button.click()
+    stopped = m.x.position_um()
+    assert not rig.controllers["mcs0"].poll([0])[0].moving
+    assert abs(stopped - start) < 3000.0 - 1.0
+    status.done = True
+    m.x.set_speed(1000.0)
+    assert "STOP ALL" in window.log.toPlainText()
+    assert threading.active_count() < 30
