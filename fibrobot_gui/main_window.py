@@ -95,7 +95,6 @@ class MainWindow(QMainWindow):
             v.frames = frames
             v.set_pixel_size(pixel_size_on_glass(frames["N"].matrices[k], image_shape, frames["N"].glass_z_um))
         self.controls.set_ready(True)
-        self._log("rig ready")
 
     def _frames(self, images: list) -> None:
         for v, image in zip(self.views, images):

@@ -13,7 +13,7 @@ import traceback
 from pathlib import Path
 
 import numpy as np
-from PySide6.QtCore import QObject, QThread, QTimer, Signal, Slot
+from PySide6.QtCore import QObject, Qt, QThread, QTimer, Signal, Slot
 
 from fibrobot_core.automation.control import SequenceControl
 from fibrobot_core.automation.sequence import SequenceEvents
@@ -198,7 +198,8 @@ class RigSession(QObject):
         self._detect.connect(self.worker.detect_now)
         self._autograsp.connect(self.worker.autograsp)
         self._jog.connect(self.worker.jog)
-        self._close.connect(self.worker.close)
+        # closing waits for the worker to let go of the rig (an abort first ends any cycle)
+        self._close.connect(self.worker.close, Qt.ConnectionType.BlockingQueuedConnection)
         self.thread.start()
 
     def start(self) -> None:
@@ -232,6 +233,8 @@ class RigSession(QObject):
         self.control.abort("Abort pressed")
 
     def shutdown(self, timeout_ms: int = 10000) -> None:
+        if not self.thread.isRunning():
+            return
         self.control.abort("the application is closing")
         self._close.emit()
         self.thread.quit()

@@ -48,9 +48,13 @@ class View3D(QWidget):
         self.actors: list = []
         self.axes = vtk.vtkCubeAxesActor()
         self.axes.SetCamera(self.renderer.GetActiveCamera())
-        self.axes.SetXTitle("x (µm)")
-        self.axes.SetYTitle("y (µm)")
-        self.axes.SetZTitle("z (µm)")
+        self.axes.SetXTitle("x (um)")  # VTK's fonts have no µ
+        self.axes.SetYTitle("y (um)")
+        self.axes.SetZTitle("z (um)")
+        self.axes.SetLabelScaling(False, 0, 0, 0)  # plain µm on the labels, no x10^3
+        self.axes.SetXLabelFormat("%.0f")
+        self.axes.SetYLabelFormat("%.0f")
+        self.axes.SetZLabelFormat("%.0f")
         self.renderer.AddActor(self.axes)
         marker = vtk.vtkAxesActor()
         self.orientation = vtk.vtkOrientationMarkerWidget()
@@ -96,7 +100,7 @@ class View3D(QWidget):
         for g, p in (grasp_points or {}).items():
             s = vtk.vtkSphereSource()
             s.SetCenter(*map(float, p))
-            s.SetRadius(30.0)
+            s.SetRadius(40.0)
             m = vtk.vtkPolyDataMapper()
             m.SetInputConnection(s.GetOutputPort())
             a = vtk.vtkActor()

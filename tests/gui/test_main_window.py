@@ -67,3 +67,23 @@ def test_stop_all_stops_every_axis_at_once(window, qtbot):
     m.x.set_speed(1000.0)
     assert "STOP ALL" in window.log.toPlainText()
     assert threading.active_count() < 30
+
+
+def test_closing_the_window_lets_go_of_the_rig(qtbot, stereo_calibration):
+    from fibrobot_gui.main_window import MainWindow
+    from fibrobot_gui.session import RigSession
+
+    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=302)
+    w = MainWindow(session, remember_layout=False)
+    qtbot.addWidget(w)
+    w.show()
+    with qtbot.waitSignal(session.opened, timeout=60000):
+        session.start()
+    from fibrobot_core.sim.protocol_mcssim import _REGISTRY
+
+    rig = session.worker.auto.bench.rig
+    lines = [name for _unregister, name in rig._registrations if _REGISTRY.get(name) is not None]
+    assert lines  # the simulated controllers' lines are open while the window is
+    w.close()
+    assert not session.thread.isRunning() and session.worker.auto is None and session.worker.timer is None
+    assert all(_REGISTRY.get(name) is None for name in lines)  # and closed with it
