@@ -18,6 +18,8 @@ from PySide6.QtWidgets import (
 from fibrobot_gui.session import RigSession, centerlines_of
 from fibrobot_gui.widgets.camera_view import CameraView
 from fibrobot_gui.widgets.control_panel import ControlPanel
+from fibrobot_gui.widgets.devices_panel import DevicesPanel
+from fibrobot_gui.widgets.override_panel import OverridePanel
 from fibrobot_gui.widgets.view3d import View3D
 
 DEFAULT_SIZE = (1600, 1000)
@@ -41,12 +43,13 @@ class MainWindow(QMainWindow):
         self.setCentralWidget(centre)
         self.controls = ControlPanel(session.mode)
         self._dock("Control", self.controls, Qt.DockWidgetArea.RightDockWidgetArea)
+        self.override = OverridePanel()
+        self._dock("Supervised", self.override, Qt.DockWidgetArea.RightDockWidgetArea)
         self.view3d = View3D()
         self._dock("3D", self.view3d, Qt.DockWidgetArea.RightDockWidgetArea)
-        self.positions = QTableWidget(0, 2)
-        self.positions.setHorizontalHeaderLabels(["axis", "position (µm / deg)"])
-        self.positions.horizontalHeader().setStretchLastSection(True)
-        self._dock("Devices", self.positions, Qt.DockWidgetArea.LeftDockWidgetArea)
+        self.devices = DevicesPanel()
+        self.positions = self.devices.table
+        self._dock("Devices", self.devices, Qt.DockWidgetArea.LeftDockWidgetArea)
         self.table = QTableWidget(0, 6)
         self.table.setHorizontalHeaderLabels(["cycle", "kind", "outcome", "cause", "length µm", "cycle s"])
         self.table.horizontalHeader().setStretchLastSection(True)
@@ -68,12 +71,22 @@ class MainWindow(QMainWindow):
         c.pause.connect(session.pause)
         c.live.connect(lambda on: setattr(session, "live_analysis", on))
         c.supervised.connect(lambda on: setattr(session, "supervised", on))
+        session.proposal.connect(self._proposal)
+        self.override.points_changed.connect(self._proposal_points)
+        self.override.decided.connect(self._decided)
+        for v in self.views:
+            v.dragged.connect(self.override.drop)
         session.opened.connect(self._opened)
         session.frames.connect(self._frames)
         session.detection.connect(self._detection)
         session.step.connect(c.on_step)
         session.finished.connect(self._finished)
-        session.positions.connect(self._positions)
+        session.positions.connect(self.devices.set_positions)
+        session.connections.connect(self.devices.set_connections)
+        self.devices.jog.connect(session.jog)
+        self.devices.move_to.connect(session.move_to)
+        self.devices.gripper.connect(session.gripper)
+        self.devices.reconnect.connect(session.reconnect)
         session.status.connect(self._status)
         session.error.connect(self._error)
         session.event.connect(lambda d: self._log(f"{d.get('event')}: " + ", ".join(
@@ -125,6 +138,29 @@ class MainWindow(QMainWindow):
         self.statusBar().showMessage(f"{detection.objects} objects, {len(detection.candidates)} graspable "
                                      f"({1000 * seconds:.0f} ms)")
 
+    def _proposal(self, proposal) -> None:
+        self.override.show_proposal(proposal, self.rig_frames)
+        self.statusBar().showMessage("supervised: accept, reject or drag the grasp points")
+        c = proposal.candidate
+        fibers = [(c.centerline_um, c.width_um, c.kind)] + (
+            [] if c.secondary_um is None else [(c.secondary_um, c.width_um, "bond")])
+        self._proposed = fibers
+
+    def _proposal_points(self, uv: dict, forced: set) -> None:
+        for k, v in enumerate(self.views):
+            v.show_proposal({g: pts[k] for g, pts in uv.items()}, forced)
+        if self.override.session is not None:
+            self.view3d.show_scene(getattr(self, "_proposed", []), dict(self.override.session.points),
+                                   self.rig_frames["N"].glass_z_um)
+
+    def _decided(self, decision) -> None:
+        for v in self.views:
+            v.clear_proposal()
+        self._log(f"operator: {decision.action}" + "".join(
+            f"; {o['gripper']} moved {o['displacement_um']:.0f} µm{' (forced)' if o['forced'] else ''}"
+            for o in decision.overrides))
+        self.session.submit(decision)
+
     def _autograsp(self) -> None:
         self.controls.cycle_started()
         self.session.autograsp(True)
@@ -139,12 +175,6 @@ class MainWindow(QMainWindow):
                                      f"{t.get('length_um', float('nan')):.0f}", f"{result.cycle_s:.1f}"]):
             self.table.setItem(r, col, QTableWidgetItem(str(value)))
         self._log(f"cycle {r + 1}: {result.outcome}" + (f" ({result.cause})" if result.cause else ""))
-
-    def _positions(self, positions: dict) -> None:
-        self.positions.setRowCount(len(positions))
-        for i, (k, v) in enumerate(sorted(positions.items())):
-            self.positions.setItem(i, 0, QTableWidgetItem(k))
-            self.positions.setItem(i, 1, QTableWidgetItem(f"{v:.2f}"))
 
     def _stop_all(self) -> None:
         problems = self.session.stop_all()

@@ -137,8 +137,17 @@ class Worker(QObject):
             self.positions()
 
     def positions(self) -> None:
+        rig = self.auto.bench.rig
+        states = {}
+        for name, ctl in rig.controllers.items():
+            try:
+                ctl.status(0)
+                states[name] = True
+            except FibrobotError:
+                states[name] = False
+        self.s.connections.emit(states)
         try:
-            self.s.positions.emit(self.auto.bench.rig.positions())
+            self.s.positions.emit(rig.positions())
         except FibrobotError as exc:
             self.s.error.emit(f"positions: {exc}")
 
@@ -148,6 +157,32 @@ class Worker(QObject):
             self.auto.bench.rig.axes[axis].move_by(step).wait()
         except FibrobotError as exc:
             self.s.error.emit(f"jog {axis}: {exc}")
+        self.positions()
+
+    @Slot(str, float)
+    def move_to(self, axis: str, target: float) -> None:
+        try:
+            self.auto.bench.rig.axes[axis].move_to(target).wait()
+        except FibrobotError as exc:
+            self.s.error.emit(f"move {axis}: {exc}")
+        self.positions()
+
+    @Slot(str, bool)
+    def gripper(self, name: str, open_: bool) -> None:
+        try:
+            g = self.auto.bench.rig.grippers[name]
+            (g.open_to_um(self.auto.params.opening_um) if open_ else g.close()).wait()
+        except (FibrobotError, KeyError) as exc:
+            self.s.error.emit(f"gripper {name}: {exc}")
+        self.positions()
+
+    @Slot()
+    def reconnect(self) -> None:
+        try:
+            for line in self.auto.recover():
+                self.s.status.emit(f"reconnect: {line}")
+        except FibrobotError as exc:
+            self.s.error.emit(f"reconnect: {exc}")
         self.positions()
 
     @Slot()
@@ -166,8 +201,10 @@ class RigSession(QObject):
     detection = Signal(object, float)  # Detection, seconds
     finished = Signal(object)  # CycleResult
     positions = Signal(dict)
+    connections = Signal(dict)  # controller -> connected
     event = Signal(dict)
     step = Signal(str, int, int)
+    proposal = Signal(object)  # supervised mode: a Proposal waiting for accept / reject / override
     status = Signal(str)
     error = Signal(str)
 
@@ -175,6 +212,9 @@ class RigSession(QObject):
     _detect = Signal()
     _autograsp = Signal(bool)
     _jog = Signal(str, float)
+    _move_to = Signal(str, float)
+    _gripper = Signal(str, bool)
+    _reconnect = Signal()
     _close = Signal()
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, store_folder: Path | None = None,
@@ -187,7 +227,10 @@ class RigSession(QObject):
         self.events.step.connect(lambda n, i, t: self.step.emit(n, i, t))
         self.live_analysis = False
         self.supervised = False
-        self.supervisor = None
+        from fibrobot_core.automation.override import QueueSupervisor
+
+        self.supervisor = QueueSupervisor(self.control)  # answered from the UI thread (submit)
+        self.events.proposal.connect(lambda p: self.proposal.emit(p))
         self.run = None
         self.busy = False
         self.thread = QThread()
@@ -198,6 +241,9 @@ class RigSession(QObject):
         self._detect.connect(self.worker.detect_now)
         self._autograsp.connect(self.worker.autograsp)
         self._jog.connect(self.worker.jog)
+        self._move_to.connect(self.worker.move_to)
+        self._gripper.connect(self.worker.gripper)
+        self._reconnect.connect(self.worker.reconnect)
         # closing waits for the worker to let go of the rig (an abort first ends any cycle)
         self._close.connect(self.worker.close, Qt.ConnectionType.BlockingQueuedConnection)
         self.thread.start()
@@ -218,6 +264,15 @@ class RigSession(QObject):
     def jog(self, axis: str, step: float) -> None:
         self._jog.emit(axis, step)
 
+    def move_to(self, axis: str, target: float) -> None:
+        self._move_to.emit(axis, target)
+
+    def gripper(self, name: str, open_: bool) -> None:
+        self._gripper.emit(name, open_)
+
+    def reconnect(self) -> None:
+        self._reconnect.emit()
+
     def stop_all(self) -> list[str]:
         """From the UI thread, at once: stop every axis, abort the sequence."""
         self.control.abort("Stop all pressed")
@@ -225,6 +280,10 @@ class RigSession(QObject):
         if auto is None:
             return []
         return auto.bench.rig.stop_all()
+
+    def submit(self, decision) -> None:
+        """The operator's answer to the waiting proposal."""
+        self.supervisor.submit(decision)
 
     def pause(self, on: bool) -> None:
         (self.control.pause if on else self.control.resume)()

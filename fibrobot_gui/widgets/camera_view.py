@@ -18,6 +18,7 @@ GRIPPER_COLOURS = {"N": (255, 80, 80), "S": (80, 160, 255), "W": (255, 200, 40)}
 
 class CameraView(QWidget):
     cursor = Signal(int, float, float)  # camera index, u, v
+    dragged = Signal(int, str, float, float)  # camera index, gripper, u, v: a grasp point dropped here
 
     def __init__(self, index: int, name: str, parent=None):
         super().__init__(parent)
@@ -47,6 +48,7 @@ class CameraView(QWidget):
         layout.addWidget(self.plot)
         layout.addWidget(self.readout)
         self.show_overlays = True
+        self.targets: dict[str, pg.TargetItem] = {}  # the proposal's grasp points, draggable
         self._last = None
         self.plot.scene().sigMouseMoved.connect(self._moved)
 
@@ -96,6 +98,33 @@ class CameraView(QWidget):
             self.plot.addItem(label)
             self.labels.append(label)
         self.points.setData(marks)
+
+    def show_proposal(self, points_uv: dict[str, np.ndarray], forced: set[str] = frozenset()) -> None:
+        """Draggable grasp points (supervised mode); a forced one is drawn hollow."""
+        for g, uv in points_uv.items():
+            colour = GRIPPER_COLOURS.get(g, (255, 255, 255))
+            t = self.targets.get(g)
+            if t is None:
+                t = pg.TargetItem(pos=(float(uv[0]), float(uv[1])), size=18, symbol="o", movable=True,
+                                  pen=pg.mkPen(colour, width=2), brush=pg.mkBrush(*colour, 120),
+                                  label=g, labelOpts={"color": colour, "offset": (12, -12)})
+                t.sigPositionChangeFinished.connect(lambda item, g=g: self._drop(g, item))
+                self.plot.addItem(t)
+                self.targets[g] = t
+            else:
+                t.blockSignals(True)
+                t.setPos(float(uv[0]), float(uv[1]))
+                t.blockSignals(False)
+            t.setBrush(pg.mkBrush(0, 0, 0, 0) if g in forced else pg.mkBrush(*colour, 120))
+
+    def clear_proposal(self) -> None:
+        for t in self.targets.values():
+            self.plot.removeItem(t)
+        self.targets = {}
+
+    def _drop(self, gripper: str, item) -> None:
+        p = item.pos()
+        self.dragged.emit(self.index, gripper, float(p.x()), float(p.y()))
 
     def overlay_counts(self) -> tuple[int, int]:
         """(skeleton pixels drawn, grasp points drawn)."""

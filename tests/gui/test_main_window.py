@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import threading
 
+from PySide6.QtCore import Qt
+
 import pytest
 
 
@@ -87,3 +89,53 @@ def test_closing_the_window_lets_go_of_the_rig(qtbot, stereo_calibration):
     w.close()
     assert not session.thread.isRunning() and session.worker.auto is None and session.worker.timer is None
     assert all(_REGISTRY.get(name) is None for name in lines)  # and closed with it
+
+
+def test_dragging_a_grasp_point_in_supervised_mode_changes_the_plan(window, qtbot):
+    """Supervised: the proposal shows draggable points; N dropped beside the
+    skeleton in camera 2 snaps onto it, camera 1 follows, and accepting sends
+    the moved point: the cycle's override records it and the fiber comes up."""
+    import numpy as np
+
+    window.controls.supervised_box.setChecked(True)
+    with qtbot.waitSignal(window.session.proposal, timeout=60000):
+        window.controls.auto_button.click()
+    view1, view2 = window.views
+    qtbot.waitUntil(lambda: set(view2.targets) == {"N", "S"}, timeout=5000)
+    before1 = np.array(view1.targets["N"].pos())
+    session = window.override.session
+    c = session.proposal.candidate
+    from fibrobot_core.automation.targets import project_to_view
+
+    uv = project_to_view(window.rig_frames, "N", c.centerline_um, 1)
+    k = int(np.argmin(np.linalg.norm(c.centerline_um - session.points["N"], axis=1)))
+    target = uv[min(len(uv) - 1, k + 15)] + [2.5, 0.0]  # further along the fiber, a little beside it
+    view2.targets["N"].setPos(*target)
+    view2.targets["N"].sigPositionChangeFinished.emit(view2.targets["N"])
+    moved = session.points["N"]
+    assert np.min(np.linalg.norm(c.centerline_um - moved, axis=1)) < 1e-6  # snapped to the skeleton
+    assert np.linalg.norm(np.array(view1.targets["N"].pos()) - before1) > 3.0  # the other view followed
+    with qtbot.waitSignal(window.session.finished, timeout=60000) as blocker:
+        window.override.accept_button.click()
+    result = blocker.args[0]
+    assert result.overrides and result.overrides[0]["gripper"] == "N" and result.overrides[0]["displacement_um"] > 10
+    assert result.outcome == "success", result.cause
+    assert "N moved" in window.log.toPlainText()
+
+
+def test_jogging_moves_through_the_core_and_refuses_a_target_past_the_limits(window, qtbot):
+    d = window.devices
+    qtbot.waitUntil(lambda: d.axis.count() > 10, timeout=10000)
+    rig = window.session.worker.auto.bench.rig
+    d.axis.setCurrentText("N.x")
+    d.step.setCurrentText("10")
+    start = rig.manipulators["N"].x.position_um()
+    with qtbot.waitSignal(window.session.positions, timeout=10000):
+        d.setFocus()
+        qtbot.keyClick(d, Qt.Key.Key_Right)
+    assert rig.manipulators["N"].x.position_um() == pytest.approx(start + 10.0, abs=0.01)
+    with qtbot.waitSignal(window.session.error, timeout=10000) as err:
+        d.move_to.emit("N.x", 15000.0)  # past the soft limit (10000 µm)
+    assert "soft limits" in err.args[0]
+    assert rig.manipulators["N"].x.position_um() == pytest.approx(start + 10.0, abs=0.01)
+    assert "connected" in d.connection.text()

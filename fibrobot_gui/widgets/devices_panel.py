@@ -1,0 +1,101 @@
+"""Devices: each controller's connection, every axis's live position (µm,
+degrees), jogging (buttons with a step size, or the keyboard: arrows move
+the chosen manipulator in x / y, Page Up / Down in z), absolute moves,
+gripper open / close, the backlight.  Every move goes through the core,
+which checks it against the soft limits and keep-out zones first."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtWidgets import (
+    QComboBox,
+    QDoubleSpinBox,
+    QGridLayout,
+    QLabel,
+    QPushButton,
+    QTableWidget,
+    QTableWidgetItem,
+    QWidget,
+)
+
+STEPS = ("1", "10", "100", "1000")
+
+
+class DevicesPanel(QWidget):
+    jog = Signal(str, float)  # axis, step (µm or deg)
+    move_to = Signal(str, float)  # axis, target
+    gripper = Signal(str, bool)  # gripper, open
+    reconnect = Signal()
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        g = QGridLayout(self)
+        self.connection = QLabel("controllers: -")
+        g.addWidget(self.connection, 0, 0, 1, 4)
+        self.table = QTableWidget(0, 2)
+        self.table.setHorizontalHeaderLabels(["axis", "position (µm / deg)"])
+        self.table.horizontalHeader().setStretchLastSection(True)
+        self.table.verticalHeader().setVisible(False)
+        g.addWidget(self.table, 1, 0, 1, 4)
+        self.axis = QComboBox()
+        self.step = QComboBox()
+        self.step.addItems(STEPS)
+        self.step.setCurrentText("100")
+        minus, plus = QPushButton("−"), QPushButton("+")
+        g.addWidget(QLabel("jog"), 2, 0)
+        g.addWidget(self.axis, 2, 1)
+        g.addWidget(self.step, 2, 2)
+        row = QGridLayout()
+        row.addWidget(minus, 0, 0)
+        row.addWidget(plus, 0, 1)
+        g.addLayout(row, 2, 3)
+        self.target = QDoubleSpinBox()
+        self.target.setRange(-20000.0, 20000.0)
+        self.target.setDecimals(2)
+        go = QPushButton("Go to")
+        g.addWidget(self.target, 3, 1, 1, 2)
+        g.addWidget(go, 3, 3)
+        self.which_gripper = QComboBox()
+        self.which_gripper.addItems(["N", "S", "W"])
+        open_b, close_b = QPushButton("Open"), QPushButton("Close")
+        g.addWidget(QLabel("gripper"), 4, 0)
+        g.addWidget(self.which_gripper, 4, 1)
+        g.addWidget(open_b, 4, 2)
+        g.addWidget(close_b, 4, 3)
+        rec = QPushButton("Reconnect")
+        g.addWidget(rec, 5, 3)
+        minus.clicked.connect(lambda: self.jog.emit(self.axis.currentText(), -float(self.step.currentText())))
+        plus.clicked.connect(lambda: self.jog.emit(self.axis.currentText(), float(self.step.currentText())))
+        go.clicked.connect(lambda: self.move_to.emit(self.axis.currentText(), self.target.value()))
+        open_b.clicked.connect(lambda: self.gripper.emit(self.which_gripper.currentText(), True))
+        close_b.clicked.connect(lambda: self.gripper.emit(self.which_gripper.currentText(), False))
+        rec.clicked.connect(self.reconnect)
+        self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
+
+    def set_positions(self, positions: dict) -> None:
+        names = sorted(positions)
+        if [self.axis.itemText(i) for i in range(self.axis.count())] != names:
+            current = self.axis.currentText()
+            self.axis.clear()
+            self.axis.addItems(names)
+            if current in names:
+                self.axis.setCurrentText(current)
+        self.table.setRowCount(len(names))
+        for i, k in enumerate(names):
+            self.table.setItem(i, 0, QTableWidgetItem(k))
+            self.table.setItem(i, 1, QTableWidgetItem(f"{positions[k]:.2f}"))
+
+    def set_connections(self, states: dict[str, bool]) -> None:
+        self.connection.setText("controllers: " + ", ".join(
+            f"{k} {'connected' if ok else 'LOST'}" for k, ok in sorted(states.items())))
+
+    def keyPressEvent(self, event) -> None:  # noqa: N802 (Qt's name)
+        """Arrows: x / y of the manipulator of the chosen axis; Page Up / Down: its z."""
+        name = self.axis.currentText().split(".")[0]
+        keys = {Qt.Key.Key_Left: ("x", -1), Qt.Key.Key_Right: ("x", 1), Qt.Key.Key_Up: ("y", -1),
+                Qt.Key.Key_Down: ("y", 1), Qt.Key.Key_PageUp: ("z", 1), Qt.Key.Key_PageDown: ("z", -1)}
+        if name in ("N", "S", "W") and event.key() in keys:
+            axis, sign = keys[event.key()]
+            self.jog.emit(f"{name}.{axis}", sign * float(self.step.currentText()))
+            return
+        super().keyPressEvent(event)
