@@ -5,6 +5,14 @@ from __future__ import annotations
 import sys
 
 
+def quick_calibration():
+    """The first start on the simulated rig is calibrated with a smaller grid (about 15 s instead
+    of 60), kept in the rig's calibration store for the next start."""
+    from fibrobot_core.calibration.run import CalibrationSettings
+
+    return CalibrationSettings(grid=(4, 4, 3), validation=(4, 4, 2))  # the rotary axis as usual: -30..30 by 5
+
+
 def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibration=None, seed: int = 0,
             screenshot: str | None = None, quit_after_s: float | None = None) -> int:
     try:
@@ -22,14 +30,8 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
     from fibrobot_core.automation.autograsp import DEFAULT_PROFILES
 
     store = default_store_folder(load_profile(DEFAULT_PROFILES[mode])) / "zoom-2x"
-    from fibrobot_core.calibration.run import CalibrationSettings
-
-    # first start on the simulated rig: calibrated with a smaller grid (about 15 s instead of 60),
-    # kept in the rig's calibration store for the next start
-    quick = CalibrationSettings(grid=(4, 4, 3), validation=(4, 4, 2),
-                                rotary_angles_deg=(-20.0, -10.0, 0.0, 10.0, 20.0))
     session = RigSession(mode=mode, calibration=calibration, store_folder=store, seed=seed,
-                         calibration_settings=quick)
+                         calibration_settings=quick_calibration())
     window = MainWindow(session)
     window.show()
     session.start()

@@ -107,11 +107,12 @@ class MainWindow(QMainWindow):
         for k, v in enumerate(self.views):
             v.frames = frames
             v.set_pixel_size(pixel_size_on_glass(frames["N"].matrices[k], image_shape, frames["N"].glass_z_um))
+        self.view3d.warm_up()
         self.controls.set_ready(True)
 
-    def _frames(self, images: list) -> None:
+    def _frames(self, images: list, step: int) -> None:
         for v, image in zip(self.views, images):
-            v.set_frame(image)
+            v.set_frame(image, step)
 
     def _detection(self, detection, seconds: float) -> None:
         from fibrobot_core.automation.targets import project_to_view
@@ -132,9 +133,14 @@ class MainWindow(QMainWindow):
                     points[g] = project_to_view(self.rig_frames, "N", p, k)[0]
             v.set_overlay(skeletons, points)
         first = detection.candidates[0] if detection.candidates else None
-        self.view3d.show_scene(centerlines_of(detection),
-                               None if first is None else dict(zip(("N", "S", "W"), first.points_um)),
-                               self.rig_frames["N"].glass_z_um)
+        # the 3D scene is rebuilt when the targets change (not for every live analysis of the same
+        # sample: rendering, in software without a GPU, would hold up the UI thread)
+        key = tuple((c.entry["id"], round(float(c.length_um))) for c in detection.candidates)
+        if key != getattr(self, "_scene_key", None):
+            self._scene_key = key
+            self.view3d.show_scene(centerlines_of(detection),
+                                   None if first is None else dict(zip(("N", "S", "W"), first.points_um)),
+                                   self.rig_frames["N"].glass_z_um)
         self.statusBar().showMessage(f"{detection.objects} objects, {len(detection.candidates)} graspable "
                                      f"({1000 * seconds:.0f} ms)")
 

@@ -32,7 +32,7 @@ class _Recorder:
             self.run.event(doc)
 
     def frames(self, why: str, images, metadata: dict) -> None:
-        self.session.frames.emit(list(images))
+        self.session.show_frames(images)
         if self.run is not None:
             self.run.frames(why, images, metadata)
 
@@ -81,7 +81,7 @@ class Worker(QObject):
             return
         try:
             images = [cam.grab().image for cam in self.auto.bench.cameras]
-            self.s.frames.emit(images)
+            self.s.show_frames(images)
             if self.s.live_analysis:
                 self.detect(images)
         except FibrobotError as exc:
@@ -92,7 +92,7 @@ class Worker(QObject):
         if self.auto is None:
             return
         images = [cam.grab().image for cam in self.auto.bench.cameras]
-        self.s.frames.emit(images)
+        self.s.show_frames(images)
         self.detect(images)
 
     def detect(self, images) -> None:
@@ -197,7 +197,7 @@ class Worker(QObject):
 
 class RigSession(QObject):
     opened = Signal(object, object)  # RigFrames, image shape
-    frames = Signal(list)  # one image per camera
+    frames = Signal(list, int)  # one image per camera, shown at every n-th pixel (n: the second argument)
     detection = Signal(object, float)  # Detection, seconds
     finished = Signal(object)  # CycleResult
     positions = Signal(dict)
@@ -254,6 +254,14 @@ class RigSession(QObject):
                 and any(Path(self.store_folder).glob("*.json")):
             calibration = self.store_folder
         self._open.emit(self.mode, calibration)
+
+    DISPLAY_STEP = 2  # frames go to the screen at every 2nd pixel: a quarter of the UI thread's drawing
+
+    def show_frames(self, images) -> None:
+        """Called on the worker thread: the frames thinned out for the screen (the views keep full-frame
+        pixel coordinates)."""
+        n = self.DISPLAY_STEP
+        self.frames.emit([np.ascontiguousarray(im[::n, ::n]) for im in images], n)
 
     def detect(self) -> None:
         self._detect.emit()

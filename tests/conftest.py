@@ -24,8 +24,7 @@ def shared_data() -> Path:
 
 # -- calibrated simulated rigs (sequence and GUI tests): calibrated once per session, with a
 # smaller grid than the default for speed, into store folders each test's bench loads
-FAST_CALIBRATION = CalibrationSettings(grid=(3, 3, 3), validation=(3, 3, 2),
-                                       rotary_angles_deg=(-20.0, -10.0, 0.0, 10.0, 20.0))
+FAST_CALIBRATION = CalibrationSettings(grid=(3, 3, 3), validation=(3, 3, 2))
 
 
 def _calibrated(tmp_path_factory, mode: str):

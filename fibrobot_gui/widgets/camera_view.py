@@ -35,8 +35,7 @@ class CameraView(QWidget):
         self.plot.setTitle(name)
         self.image = pg.ImageItem(axisOrder="row-major")
         self.plot.addItem(self.image)
-        self.skeleton = pg.ScatterPlotItem(size=2, pen=None)
-        self.plot.addItem(self.skeleton)
+        self.skeletons: list[pg.PlotDataItem] = []  # one polyline item per colour
         self.points = pg.ScatterPlotItem(size=12, pen=pg.mkPen("w", width=1.5))
         self.plot.addItem(self.points)
         self.labels: list[pg.TextItem] = []
@@ -52,12 +51,15 @@ class CameraView(QWidget):
         self._last = None
         self.plot.scene().sigMouseMoved.connect(self._moved)
 
-    def set_frame(self, image: np.ndarray) -> None:
+    def set_frame(self, image: np.ndarray, step: int = 1) -> None:
+        """``image`` shown; it holds every ``step``-th pixel of the frame (coordinates stay the frame's)."""
         first = self._last is None
-        self._last = image
+        self._last, self.step = image, step
+        self.frame_shape = (image.shape[0] * step, image.shape[1] * step)
         self.image.setImage(image, autoLevels=False, levels=(0, 255 if image.dtype == np.uint8 else 65535))
+        h, w = self.frame_shape
+        self.image.setRect(0, 0, w, h)
         if first:
-            h, w = image.shape
             self.plot.setRange(xRange=(0, w), yRange=(0, h), padding=0.02)
             self._draw_scale()
 
@@ -68,7 +70,7 @@ class CameraView(QWidget):
     def _draw_scale(self) -> None:
         if self._last is None or not self.um_per_px:
             return
-        h, w = self._last.shape
+        h, w = self.frame_shape
         length_um = 500.0
         px = length_um / self.um_per_px
         x0, y0 = w - px - 60, h - 60
@@ -81,15 +83,22 @@ class CameraView(QWidget):
         for t in self.labels:
             self.plot.removeItem(t)
         self.labels = []
+        for item in self.skeletons:
+            self.plot.removeItem(item)
+        self.skeletons = []
+        self._skeleton_points = 0
         if not self.show_overlays:
-            self.skeleton.setData([], [])
             self.points.setData([], [])
             return
-        spots = []
+        by_colour: dict[tuple, list[np.ndarray]] = {}
         for pts, colour in skeletons:
-            pts = np.asarray(pts)[::2]
-            spots.extend({"pos": (float(u), float(v)), "brush": pg.mkBrush(*colour)} for u, v in pts)
-        self.skeleton.setData(spots)
+            by_colour.setdefault(tuple(colour), []).append(np.asarray(pts, dtype=float))
+        for colour, lines in by_colour.items():  # polylines, NaN between objects: one item, drawn at once
+            xy = np.vstack([np.vstack([ln, [np.nan, np.nan]]) for ln in lines])
+            item = pg.PlotDataItem(xy[:, 0], xy[:, 1], pen=pg.mkPen(colour, width=2), connect="finite")
+            self.plot.addItem(item)
+            self.skeletons.append(item)
+            self._skeleton_points += int(np.isfinite(xy[:, 0]).sum())
         marks = []
         for g, uv in grasp_points.items():
             marks.append({"pos": (float(uv[0]), float(uv[1])), "brush": pg.mkBrush(*GRIPPER_COLOURS.get(g, (255,) * 3))})
@@ -127,17 +136,19 @@ class CameraView(QWidget):
         self.dragged.emit(self.index, gripper, float(p.x()), float(p.y()))
 
     def overlay_counts(self) -> tuple[int, int]:
-        """(skeleton pixels drawn, grasp points drawn)."""
-        return len(self.skeleton.data), len(self.points.data)
+        """(skeleton points drawn, grasp points drawn)."""
+        return getattr(self, "_skeleton_points", 0), len(self.points.data)
 
     def _moved(self, pos) -> None:
         if self._last is None:
             return
-        p = self.image.mapFromScene(pos)
+        p = self.plot.getViewBox().mapSceneToView(pos)
         u, v = p.x(), p.y()
-        h, w = self._last.shape
+        h, w = self.frame_shape
         if 0 <= u < w and 0 <= v < h:
-            text = f"{self.name}: u {u:.0f}, v {v:.0f}, grey {int(self._last[int(v), int(u)])}"
+            grey = int(self._last[min(int(v) // self.step, self._last.shape[0] - 1),
+                                  min(int(u) // self.step, self._last.shape[1] - 1)])
+            text = f"{self.name}: u {u:.0f}, v {v:.0f}, grey {grey}"
             if self.frames is not None:
                 xyz = self.frames.backproject("N", [u, v], 0.0, camera=self.index)[0]
                 text += f"; on the glass x {xyz[0]:.0f}, y {xyz[1]:.0f} µm (N's frame)"

@@ -75,9 +75,12 @@ class View3D(QWidget):
             self.renderer.RemoveActor(a)
         self.actors = []
         bounds = []
+        from fibrobot_core.stereo.curves import resample
+
         for line, width, kind in fibers:
             if len(line) < 2:
                 continue
+            line = resample(np.asarray(line, dtype=float), 25.0)  # a point every 25 µm is smooth enough to see
             pts = vtk.vtkPoints()
             for p in line:
                 pts.InsertNextPoint(*map(float, p))
@@ -88,7 +91,7 @@ class View3D(QWidget):
             tube = vtk.vtkTubeFilter()
             tube.SetInputConnection(poly.GetOutputPort())
             tube.SetRadius(max(float(width) / 2, 2.0))
-            tube.SetNumberOfSides(12)
+            tube.SetNumberOfSides(8)
             mapper = vtk.vtkPolyDataMapper()
             mapper.SetInputConnection(tube.GetOutputPort())
             actor = vtk.vtkActor()
@@ -127,6 +130,15 @@ class View3D(QWidget):
             self.axes.SetBounds(lo[0] - 200, hi[0] + 200, lo[1] - 200, hi[1] + 200, z0, max(hi[2], z0 + 300))
         self.preset("top", render=False)
         self.window.Render()
+
+    def warm_up(self) -> None:
+        """Draw a tube once and clear it: the first draw compiles the shaders (half a second in software),
+        better at start than in the middle of the operator's work."""
+        if not self.available:
+            return
+        line = np.array([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0], [200.0, 50.0, 0.0]])
+        self.show_scene([(line, 20.0, "fiber")], {"N": line[0]}, 0.0)
+        self.show_scene([], None)
 
     def preset(self, name: str, render: bool = True) -> None:
         if not self.available:

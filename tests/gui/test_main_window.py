@@ -28,8 +28,7 @@ def window(qtbot, stereo_calibration):
 def test_the_window_opens_on_the_simulated_rig_and_both_views_go_live(window, qtbot):
     assert window.size().width() == 1600 and window.size().height() == 1000
     qtbot.waitUntil(lambda: all(v._last is not None for v in window.views), timeout=10000)
-    first = [v._last for v in window.views]
-    assert all(f.shape == (2056, 2452) for f in first)
+    assert all(v.frame_shape == (2056, 2452) for v in window.views)  # full-frame coordinates
     qtbot.waitUntil(lambda: window.positions.rowCount() > 10, timeout=10000)  # every axis listed
 
 

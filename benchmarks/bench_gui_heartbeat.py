@@ -1,0 +1,92 @@
+"""How long the UI thread is ever kept from its event loop (issue 8: at most 50 ms).
+
+    QT_QPA_PLATFORM=offscreen python benchmarks/bench_gui_heartbeat.py [--cycles 3]
+
+The main window on the simulated rig with both camera views live (5 Hz), live
+analysis on, and auto-grasp cycles running; a 10 ms timer on the UI thread
+records the gaps between its ticks.  Prints the largest gaps and the share
+over 50 ms, with the frame and analysis rates reached.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkOSOpenGLRenderWindow")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+from PySide6.QtCore import QElapsedTimer, QTimer  # noqa: E402
+from PySide6.QtWidgets import QApplication  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cycles", type=int, default=3)
+    args = ap.parse_args()
+    from fibrobot_gui.app import quick_calibration
+    from fibrobot_gui.main_window import MainWindow
+    from fibrobot_gui.session import RigSession
+
+    app = QApplication.instance() or QApplication([])
+    tmp = tempfile.TemporaryDirectory()
+    quick = quick_calibration()
+    session = RigSession(mode="dry-fiber", store_folder=Path(tmp.name), seed=400, live_hz=5.0,
+                         calibration_settings=quick)
+    window = MainWindow(session, remember_layout=False)
+    window.show()
+    gaps: list[float] = []
+    counts = {"frames": 0, "detections": 0, "cycles": 0}
+    clock = QElapsedTimer()
+    beat = QTimer()
+    beat.setInterval(10)
+    last = [None]
+
+    def tick():
+        now = clock.elapsed()
+        if last[0] is not None:
+            gaps.append(now - last[0])
+        last[0] = now
+    beat.timeout.connect(tick)
+    session.frames.connect(lambda *_: counts.__setitem__("frames", counts["frames"] + 1))
+    session.detection.connect(lambda *_: counts.__setitem__("detections", counts["detections"] + 1))
+    t_start = [0.0]
+
+    def opened(*_):
+        session.live_analysis = True
+        gaps.clear()
+        clock.start()
+        beat.start()
+        t_start[0] = time.perf_counter()
+        QTimer.singleShot(3000, window.controls.auto_button.click)
+
+    def finished(result):
+        counts["cycles"] += 1
+        print(f"cycle {counts['cycles']}: {result.outcome} {result.cause or ''}", flush=True)
+        if counts["cycles"] < args.cycles:
+            QTimer.singleShot(500, window.controls.auto_button.click)
+        else:
+            QTimer.singleShot(2000, app.quit)
+    session.status.connect(lambda m: print("status:", m, flush=True))
+    session.error.connect(lambda m: (print("error:", m, flush=True), app.quit() if not gaps else None))
+    session.opened.connect(opened)
+    session.finished.connect(finished)
+    session.start()
+    app.exec()
+    wall = time.perf_counter() - t_start[0]
+    window.close()
+    g = np.array(gaps)
+    print(f"UI heartbeat over {wall:.0f} s (live view 5 Hz on both cameras, live analysis, {counts['cycles']} "
+          f"auto-grasp cycles): gap median {np.median(g):.1f} ms, p99 {np.percentile(g, 99):.1f} ms, "
+          f"max {g.max():.0f} ms; {np.mean(g > 50) * 100:.2f}% of gaps over 50 ms (target: none)")
+    print(f"frame pairs shown {counts['frames'] / wall:.1f} /s, analyses {counts['detections'] / wall:.1f} /s")
+
+
+if __name__ == "__main__":
+    main()
