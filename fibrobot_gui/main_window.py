@@ -3,6 +3,8 @@ panel, device positions, results and the log, in docks (layout remembered)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from PySide6.QtCore import QSettings, Qt
 from PySide6.QtWidgets import (
@@ -59,6 +61,7 @@ class MainWindow(QMainWindow):
         self.log.setMaximumBlockCount(5000)
         self._dock("Log", self.log, Qt.DockWidgetArea.BottomDockWidgetArea)
         self.statusBar().showMessage("starting…")
+        self._menus()
         self.settings = QSettings("Fibrobot", "operator") if remember_layout else None
         if self.settings is not None and self.settings.value("geometry") is not None:
             self.restoreGeometry(self.settings.value("geometry"))
@@ -91,6 +94,58 @@ class MainWindow(QMainWindow):
         session.error.connect(self._error)
         session.event.connect(lambda d: self._log(f"{d.get('event')}: " + ", ".join(
             f"{k}={v}" for k, v in d.items() if k not in ("event", "mode", "tips_um"))))
+
+    def _menus(self) -> None:
+        m = self.menuBar().addMenu("&File")
+        m.addAction("Export results as CSV…", self.export_csv)
+        m.addAction("Save screenshot…", self.save_screenshot)
+        m.addSeparator()
+        m.addAction("Quit", self.close)
+        r = self.menuBar().addMenu("&Rig")
+        r.addAction("Calibrate a manipulator…", self.calibrate)
+
+    def calibrate(self):
+        from fibrobot_gui.widgets.calibration_wizard import CalibrationWizard
+
+        if self.session.worker.auto is None:
+            self._error("the rig is not open yet")
+            return None
+        folder = self.session.store_folder or Path("calibrations")
+        self.wizard = CalibrationWizard(self.session, folder, self)
+        self.wizard.finished.connect(lambda code: self._log(
+            f"calibration saved to {self.wizard.saved_to}" if self.wizard.saved_to else "calibration not saved"))
+        self.wizard.show()
+        return self.wizard
+
+    def export_csv(self, path: str | None = None) -> None:
+        import csv
+
+        if path is None:
+            from PySide6.QtWidgets import QFileDialog
+
+            path, _ = QFileDialog.getSaveFileName(self, "Export results", "results.csv", "CSV (*.csv)")
+            if not path:
+                return
+        with open(path, "w", newline="", encoding="utf-8") as f:
+            w = csv.writer(f)
+            w.writerow(["cycle", "kind", "outcome", "cause", "length_um", "width_um", "cycle_s", "compute_s",
+                        "overrides"])
+            for i, r in enumerate(self.results):
+                t = r.target or {}
+                w.writerow([i + 1, t.get("kind"), r.outcome, r.cause, t.get("length_um"), t.get("width_um"),
+                            round(r.cycle_s, 3), round(r.compute_s, 4), len(r.overrides)])
+        self._log(f"results written to {path}")
+
+    def save_screenshot(self, path: str | None = None) -> None:
+        if path is None:
+            from PySide6.QtWidgets import QFileDialog
+
+            path, _ = QFileDialog.getSaveFileName(self, "Save screenshot", "fibrobot.png", "PNG (*.png)")
+            if not path:
+                return
+        shot = self.screen().grabWindow(self.winId())
+        (shot if not shot.isNull() else self.grab()).save(path)
+        self._log(f"screenshot saved to {path}")
 
     def _dock(self, title: str, widget, area) -> QDockWidget:
         d = QDockWidget(title, self)
