@@ -55,7 +55,26 @@ class MainWindow(QMainWindow):
         self.table = QTableWidget(0, 6)
         self.table.setHorizontalHeaderLabels(["cycle", "kind", "outcome", "cause", "length µm", "cycle s"])
         self.table.horizontalHeader().setStretchLastSection(True)
-        self._dock("Results", self.table, Qt.DockWidgetArea.BottomDockWidgetArea)
+        results_dock = self._dock("Results", self.table, Qt.DockWidgetArea.BottomDockWidgetArea)
+        import pyqtgraph as pg
+
+        self.histograms = pg.GraphicsLayoutWidget()
+        self.hist_plots = {}
+        for k, (key, label) in enumerate((("length_um", "length (µm)"), ("width_um", "width (µm)"),
+                                          ("curl", "curl"))):
+            plot = self.histograms.addPlot(row=0, col=k, title=f"handled fibers: {label}")
+            self.hist_plots[key] = plot
+        hist_dock = self._dock("Histograms", self.histograms, Qt.DockWidgetArea.BottomDockWidgetArea)
+        self.tabifyDockWidget(results_dock, hist_dock)
+        results_dock.raise_()
+        from fibrobot_core.vision.params import VisionParams
+        from fibrobot_gui.widgets.parameters_panel import ParametersPanel
+
+        self.parameters = ParametersPanel(VisionParams)
+        self.parameters.applied.connect(lambda p: (setattr(self.session, "vision_params", p),
+                                                    self._log("vision parameters applied")))
+        params_dock = self._dock("Parameters", self.parameters, Qt.DockWidgetArea.LeftDockWidgetArea)
+        self.tabifyDockWidget(self.findChild(QDockWidget, "Devices"), params_dock)
         self.log = QPlainTextEdit()
         self.log.setReadOnly(True)
         self.log.setMaximumBlockCount(5000)
@@ -79,6 +98,7 @@ class MainWindow(QMainWindow):
         self.override.decided.connect(self._decided)
         for v in self.views:
             v.dragged.connect(self.override.drop)
+            v.cursor.connect(self._cursor)
         session.opened.connect(self._opened)
         session.frames.connect(self._frames)
         session.detection.connect(self._detection)
@@ -199,6 +219,17 @@ class MainWindow(QMainWindow):
         self.statusBar().showMessage(f"{detection.objects} objects, {len(detection.candidates)} graspable "
                                      f"({1000 * seconds:.0f} ms)")
 
+    def _cursor(self, index: int, u: float, v: float) -> None:
+        """The cursor's epipolar line in the other view (two cameras, calibrated)."""
+        if self.rig_frames is None or len(self.views) < 2:
+            return
+        from fibrobot_core.stereo.epipolar import fundamental_matrix
+
+        P = self.rig_frames["N"].matrices
+        other = 1 - index
+        F = fundamental_matrix(P[index], P[other])
+        self.views[other].show_epipolar_line(F @ np.array([u, v, 1.0]))
+
     def _proposal(self, proposal) -> None:
         self.override.show_proposal(proposal, self.rig_frames)
         self.statusBar().showMessage("supervised: accept, reject or drag the grasp points")
@@ -236,6 +267,18 @@ class MainWindow(QMainWindow):
                                      f"{t.get('length_um', float('nan')):.0f}", f"{result.cycle_s:.1f}"]):
             self.table.setItem(r, col, QTableWidgetItem(str(value)))
         self._log(f"cycle {r + 1}: {result.outcome}" + (f" ({result.cause})" if result.cause else ""))
+        self._update_histograms()
+
+    def _update_histograms(self) -> None:
+        import pyqtgraph as pg
+
+        done = [r.target for r in self.results if r.outcome == "success" and r.target]
+        for key, plot in self.hist_plots.items():
+            values = np.array([t[key] for t in done if t.get(key) is not None], dtype=float)
+            plot.clear()
+            if len(values):
+                counts, edges = np.histogram(values, bins=min(12, max(1, len(values))))
+                plot.addItem(pg.BarGraphItem(x0=edges[:-1], x1=edges[1:], height=counts, brush=(80, 160, 230)))
 
     def _stop_all(self) -> None:
         problems = self.session.stop_all()

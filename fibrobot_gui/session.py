@@ -100,7 +100,7 @@ class Worker(QObject):
 
         try:
             t = time.perf_counter()
-            d = detect(images, self.auto.frames, self.auto.mode)
+            d = detect(images, self.auto.frames, self.auto.mode, params=self.s.vision_params)
             self.s.detection.emit(d, time.perf_counter() - t)
         except FibrobotError as exc:
             self.s.error.emit(f"detection: {exc}")
@@ -122,6 +122,7 @@ class Worker(QObject):
                 for line in self.auto.recover():
                     s.status.emit(f"recovery: {line}")
             cycle = GraspCycle(self.auto.bench, self.auto.frames, self.auto.mode, params=self.auto.params,
+                               vision_params=s.vision_params,
                                control=self.auto.control, events=self.auto.events,
                                supervisor=s.supervisor if s.supervised else None,
                                recorder=_Recorder(s, s.run))
@@ -226,6 +227,7 @@ class RigSession(QObject):
         self.events = SequenceEvents()
         self.events.step.connect(lambda n, i, t: self.step.emit(n, i, t))
         self.live_analysis = False
+        self.vision_params = None  # the core's defaults until the operator applies others
         self.supervised = False
         from fibrobot_core.automation.override import QueueSupervisor
 

@@ -43,6 +43,8 @@ class CameraView(QWidget):
         self.plot.addItem(self.scale)
         self.scale_text = pg.TextItem(color=(255, 255, 255), anchor=(0.5, 1.2))
         self.plot.addItem(self.scale_text)
+        self.epipolar = pg.PlotDataItem(pen=pg.mkPen((255, 0, 255), width=1, style=pg.QtCore.Qt.PenStyle.DashLine))
+        self.plot.addItem(self.epipolar)  # the line the other view's cursor lies on
         self.readout = QLabel(" ")
         layout.addWidget(self.plot)
         layout.addWidget(self.readout)
@@ -107,6 +109,21 @@ class CameraView(QWidget):
             self.plot.addItem(label)
             self.labels.append(label)
         self.points.setData(marks)
+
+    def show_epipolar_line(self, line_abc) -> None:
+        """The epipolar line a*u + b*v + c = 0 of the other view's cursor (None: hide)."""
+        if line_abc is None or self._last is None:
+            self.epipolar.setData([], [])
+            return
+        a, b, c = line_abc
+        h, w = self.frame_shape
+        if abs(b) > abs(a):
+            u = np.array([0.0, w])
+            v = -(a * u + c) / b
+        else:
+            v = np.array([0.0, h])
+            u = -(b * v + c) / a
+        self.epipolar.setData(u, v)
 
     def show_proposal(self, points_uv: dict[str, np.ndarray], forced: set[str] = frozenset()) -> None:
         """Draggable grasp points (supervised mode); a forced one is drawn hollow."""

@@ -173,3 +173,41 @@ def test_results_export_and_screenshot(window, qtbot, tmp_path):
     assert lines[0].startswith("cycle,kind,outcome") and len(lines) == 2
     window.save_screenshot(str(tmp_path / "s.png"))
     assert (tmp_path / "s.png").stat().st_size > 10000
+
+
+def test_parameters_apply_validate_and_round_trip_as_toml(window, tmp_path):
+    from fibrobot_core.vision.params import VisionParams
+
+    p = window.parameters
+    spur = p.editors[("skeleton", "max_spur_um")]
+    spur.setValue(spur.value() + 5.0)
+    applied = p.apply()
+    assert applied is not None and window.session.vision_params == applied
+    assert applied.skeleton.max_spur_um == VisionParams().skeleton.max_spur_um + 5.0
+    p.save(str(tmp_path / "v.toml"))
+    p.reset()
+    assert p.current() == VisionParams()
+    p.load(str(tmp_path / "v.toml"))
+    assert p.current() == applied
+    (tmp_path / "bad.toml").write_text("[skeleton]\nmax_spur_um = -3\n", encoding="utf-8")
+    p.load(str(tmp_path / "bad.toml"))
+    assert "not loaded" in p.message.text() and "max_spur_um" in p.message.text()
+
+
+def test_the_cursor_shows_its_epipolar_line_in_the_other_view(window, qtbot):
+    import numpy as np
+
+    qtbot.waitUntil(lambda: all(v._last is not None for v in window.views), timeout=10000)
+    window._cursor(0, 1200.0, 1000.0)
+    u, v = window.views[1].epipolar.getData()
+    assert len(u) == 2 and np.all(np.isfinite(v))
+    # the point seen at (1200, 1000) in view 1 lies, at any height, on that line in view 2
+    from fibrobot_core.calibration.camera_matrix import project
+    from fibrobot_core.calibration.triangulation import backproject_to_plane
+
+    P1, P2 = window.rig_frames["N"].matrices
+    for z in (-300.0, -100.0):
+        X = backproject_to_plane(P1, np.array([[1200.0, 1000.0]]), z)
+        uv2 = project(P2, X)[0]
+        line_v = np.interp(uv2[0], u, v)
+        assert abs(line_v - uv2[1]) < 1.0
