@@ -28,7 +28,7 @@ from PySide6.QtWidgets import QApplication  # noqa: E402
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cycles", type=int, default=3)
+    ap.add_argument("--cycles", type=int, default=3, help="auto-grasp cycles (0: live view and analysis only, 10 s)")
     args = ap.parse_args()
     from fibrobot_gui.app import quick_calibration
     from fibrobot_gui.main_window import MainWindow
@@ -55,7 +55,7 @@ def main() -> None:
         last[0] = now
     beat.timeout.connect(tick)
     session.frames.connect(lambda *_: counts.__setitem__("frames", counts["frames"] + 1))
-    session.detection.connect(lambda *_: counts.__setitem__("detections", counts["detections"] + 1))
+    session.live_objects.connect(lambda *_: counts.__setitem__("detections", counts["detections"] + 1))
     t_start = [0.0]
 
     def opened(*_):
@@ -64,7 +64,10 @@ def main() -> None:
         clock.start()
         beat.start()
         t_start[0] = time.perf_counter()
-        QTimer.singleShot(3000, window.controls.auto_button.click)
+        if args.cycles:
+            QTimer.singleShot(3000, window.controls.auto_button.click)
+        else:  # live view and live analysis alone
+            QTimer.singleShot(10000, app.quit)
 
     def finished(result):
         counts["cycles"] += 1
@@ -85,7 +88,8 @@ def main() -> None:
     print(f"UI heartbeat over {wall:.0f} s (live view 5 Hz on both cameras, live analysis, {counts['cycles']} "
           f"auto-grasp cycles): gap median {np.median(g):.1f} ms, p99 {np.percentile(g, 99):.1f} ms, "
           f"max {g.max():.0f} ms; {np.mean(g > 50) * 100:.2f}% of gaps over 50 ms (target: none)")
-    print(f"frame pairs shown {counts['frames'] / wall:.1f} /s, analyses {counts['detections'] / wall:.1f} /s")
+    print(f"frame pairs shown {counts['frames'] / wall:.1f} /s; live analyses {counts['detections'] / wall:.1f} /s "
+          "per camera (both cameras each time, in parallel; none while a cycle runs: it has the cameras)")
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
     store = default_store_folder(load_profile(DEFAULT_PROFILES[mode])) / "zoom-2x"
     session = RigSession(mode=mode, calibration=calibration, store_folder=store, seed=seed,
                          calibration_settings=quick_calibration())
-    window = MainWindow(session)
+    window = MainWindow(session, remember_layout=not screenshot)  # screenshots: the default 1600 x 1000 layout
     window.show()
     session.start()
     if screenshot:
@@ -41,8 +41,10 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
             shot = window.screen().grabWindow(window.winId())
             (shot if not shot.isNull() else window.grab()).save(screenshot)
             print(f"screenshot saved to {screenshot}", file=sys.stderr)
-        session.opened.connect(lambda *_: QTimer.singleShot(3000, lambda: (session.detect(),
-                                                                          QTimer.singleShot(2500, shoot))))
+        # once open: one auto-grasp cycle, then a detection on the next sample, then the picture
+        session.opened.connect(lambda *_: QTimer.singleShot(1500, window.controls.auto_button.click))
+        session.finished.connect(lambda *_: QTimer.singleShot(500, lambda: (session.detect(),
+                                                                           QTimer.singleShot(3000, shoot))))
     if quit_after_s:
         QTimer.singleShot(int(quit_after_s * 1000), window.close)
     return app.exec()

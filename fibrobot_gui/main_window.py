@@ -51,7 +51,7 @@ class MainWindow(QMainWindow):
         self._dock("3D", self.view3d, Qt.DockWidgetArea.RightDockWidgetArea)
         self.devices = DevicesPanel()
         self.positions = self.devices.table
-        self._dock("Devices", self.devices, Qt.DockWidgetArea.LeftDockWidgetArea)
+        devices_dock = self._dock("Devices", self.devices, Qt.DockWidgetArea.LeftDockWidgetArea)
         self.table = QTableWidget(0, 6)
         self.table.setHorizontalHeaderLabels(["cycle", "kind", "outcome", "cause", "length µm", "cycle s"])
         self.table.horizontalHeader().setStretchLastSection(True)
@@ -74,7 +74,8 @@ class MainWindow(QMainWindow):
         self.parameters.applied.connect(lambda p: (setattr(self.session, "vision_params", p),
                                                     self._log("vision parameters applied")))
         params_dock = self._dock("Parameters", self.parameters, Qt.DockWidgetArea.LeftDockWidgetArea)
-        self.tabifyDockWidget(self.findChild(QDockWidget, "Devices"), params_dock)
+        self.tabifyDockWidget(devices_dock, params_dock)
+        devices_dock.raise_()
         self.log = QPlainTextEdit()
         self.log.setReadOnly(True)
         self.log.setMaximumBlockCount(5000)
@@ -102,6 +103,7 @@ class MainWindow(QMainWindow):
         session.opened.connect(self._opened)
         session.frames.connect(self._frames)
         session.detection.connect(self._detection)
+        session.live_objects.connect(self._live_objects)
         session.step.connect(c.on_step)
         session.finished.connect(self._finished)
         session.positions.connect(self.devices.set_positions)
@@ -218,6 +220,21 @@ class MainWindow(QMainWindow):
                                    self.rig_frames["N"].glass_z_um)
         self.statusBar().showMessage(f"{detection.objects} objects, {len(detection.candidates)} graspable "
                                      f"({1000 * seconds:.0f} ms)")
+
+    def _live_objects(self, results: list, seconds: float) -> None:
+        """Each view's live 2D analysis: skeletons coloured by class."""
+        colours = {"fiber": (60, 230, 110), "bond": (70, 210, 240)}
+        for v, r in zip(self.views, results):
+            skeletons = []
+            for o in r.objects:
+                if len(o.path_px):
+                    skeletons.append((o.path_px, colours.get(o.object_class, (230, 90, 90))))
+                else:
+                    rows, cols = np.nonzero(o.skeleton)
+                    pts = np.column_stack([cols + o.bbox_px[0], rows + o.bbox_px[1]]).astype(float)
+                    skeletons.append((pts[np.argsort(pts[:, 0])], colours.get(o.object_class, (230, 90, 90))))
+            v.set_overlay(skeletons, v.last_points)
+        self.live_rate = 1.0 / max(seconds, 1e-3)
 
     def _cursor(self, index: int, u: float, v: float) -> None:
         """The cursor's epipolar line in the other view (two cameras, calibrated)."""

@@ -83,9 +83,29 @@ class Worker(QObject):
             images = [cam.grab().image for cam in self.auto.bench.cameras]
             self.s.show_frames(images)
             if self.s.live_analysis:
-                self.detect(images)
+                self.analyze_views(images)
         except FibrobotError as exc:
             self.s.error.emit(str(exc))
+
+    def analyze_views(self, images) -> None:
+        """Live analysis: each camera's 2D analysis, the views in parallel (the compiled kernels
+        release the GIL), for the overlays; the 3D decision is Detect's."""
+        from fibrobot_core.automation.targets import pixel_size_on_glass
+        from fibrobot_core.vision import analyze_image
+
+        f = self.auto.frames["N"]
+        mode = "wet" if self.auto.mode == "wet" else ("bond" if self.auto.mode == "bond" else "dry-fiber")
+
+        def one(k):
+            um = pixel_size_on_glass(f.matrices[k], images[k].shape, f.glass_z_um)
+            return analyze_image(images[k], um_per_px=um, params=self.s.vision_params, mode=mode)
+        t = time.perf_counter()
+        try:
+            results = list(self.s.pool.map(one, range(len(images))))
+        except FibrobotError as exc:
+            self.s.error.emit(f"live analysis: {exc}")
+            return
+        self.s.live_objects.emit(results, time.perf_counter() - t)
 
     @Slot()
     def detect_now(self) -> None:
@@ -200,6 +220,7 @@ class RigSession(QObject):
     opened = Signal(object, object)  # RigFrames, image shape
     frames = Signal(list, int)  # one image per camera, shown at every n-th pixel (n: the second argument)
     detection = Signal(object, float)  # Detection, seconds
+    live_objects = Signal(list, float)  # each camera's AnalysisResult (2D), seconds
     finished = Signal(object)  # CycleResult
     positions = Signal(dict)
     connections = Signal(dict)  # controller -> connected
@@ -235,6 +256,9 @@ class RigSession(QObject):
         self.events.proposal.connect(lambda p: self.proposal.emit(p))
         self.run = None
         self.busy = False
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="fibrobot-analysis")
         self.thread = QThread()
         self.thread.setObjectName("fibrobot-rig")
         self.worker = Worker(self)
@@ -308,6 +332,7 @@ class RigSession(QObject):
         self._close.emit()
         self.thread.quit()
         self.thread.wait(timeout_ms)
+        self.pool.shutdown(wait=True)
 
 
 def centerlines_of(detection) -> list[tuple[np.ndarray, float, str]]:

@@ -50,6 +50,7 @@ class CameraView(QWidget):
         layout.addWidget(self.readout)
         self.show_overlays = True
         self.targets: dict[str, pg.TargetItem] = {}  # the proposal's grasp points, draggable
+        self.last_points: dict = {}
         self._last = None
         self.plot.scene().sigMouseMoved.connect(self._moved)
 
@@ -82,6 +83,7 @@ class CameraView(QWidget):
 
     def set_overlay(self, skeletons: list[tuple[np.ndarray, tuple]], grasp_points: dict[str, np.ndarray]) -> None:
         """``skeletons``: (points (N, 2) u, v; colour); ``grasp_points``: gripper -> (u, v)."""
+        self.last_points = dict(grasp_points)
         for t in self.labels:
             self.plot.removeItem(t)
         self.labels = []

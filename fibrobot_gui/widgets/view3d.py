@@ -111,6 +111,7 @@ class View3D(QWidget):
             a.GetProperty().SetColor(*GRIPPER_RGB.get(g, (1, 1, 1)))
             self.renderer.AddActor(a)
             self.actors.append(a)
+        self.axes.SetVisibility(bool(bounds))
         if bounds:
             allp = np.vstack(bounds)
             lo, hi = allp.min(axis=0), allp.max(axis=0)

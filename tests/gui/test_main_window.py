@@ -211,3 +211,12 @@ def test_the_cursor_shows_its_epipolar_line_in_the_other_view(window, qtbot):
         uv2 = project(P2, X)[0]
         line_v = np.interp(uv2[0], u, v)
         assert abs(line_v - uv2[1]) < 1.0
+
+
+def test_live_analysis_draws_each_views_skeletons(window, qtbot):
+    with qtbot.waitSignal(window.session.live_objects, timeout=20000) as blocker:
+        window.controls.live_box.setChecked(True)
+    results, seconds = blocker.args
+    assert len(results) == 2 and all(r.objects for r in results) and seconds > 0
+    qtbot.waitUntil(lambda: all(v.overlay_counts()[0] > 100 for v in window.views), timeout=5000)
+    window.controls.live_box.setChecked(False)
