@@ -70,16 +70,7 @@ def _pixel_size(text: str) -> float:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="fibrobot", description="Fibrobot operator software")
     parser.add_argument("--version", action="version", version=f"fibrobot {__version__}")
-    parser.add_argument("--sim", action="store_true", help="with no command: the application on the simulated rig "
-                                                          "(also the default)")
     sub = parser.add_subparsers(dest="command")
-    gui = sub.add_parser("gui", help="the operator application (default when no command is given)")
-    gui.add_argument("--mode", choices=("wet", "dry-fiber", "bond"), default="dry-fiber",
-                     help="wet: Fibrobot I; dry-fiber, bond: Fibrobot II (default dry-fiber)")
-    gui.add_argument("--calibration", metavar="CAL", help="calibration store folder (default: the rig's; the "
-                                                          "simulated rig is calibrated on first start)")
-    gui.add_argument("--screenshot", metavar="PNG", help="save a screenshot of the window once it shows a detection")
-    gui.add_argument("--quit-after", type=_positive_float, metavar="S", help="close the window after S seconds")
     an = sub.add_parser("analyze", help="2D analysis of fiber images: JSON and overlays")
     an.add_argument("images", nargs="+", metavar="IMAGE", help="TIFF, PNG, JPEG or BMP files")
     an.add_argument("--um-per-px", type=_pixel_size, help="pixel size in µm (one-view modes; stereo: from the "
@@ -472,11 +463,6 @@ def main(argv: list[str] | None = None) -> int:
 def _run(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command in (None, "gui"):
-        from fibrobot_gui.app import run_app
-
-        return run_app(mode=getattr(args, "mode", "dry-fiber"), calibration=getattr(args, "calibration", None),
-                       screenshot=getattr(args, "screenshot", None), quit_after_s=getattr(args, "quit_after", None))
     if args.command == "analyze":
         return _analyze(args)
     if args.command == "evaluate":
