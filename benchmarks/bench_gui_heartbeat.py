@@ -38,7 +38,7 @@ def main() -> None:
     tmp = tempfile.TemporaryDirectory()
     quick = quick_calibration()
     session = RigSession(mode="dry-fiber", store_folder=Path(tmp.name), seed=400, live_hz=5.0,
-                         calibration_settings=quick)
+                         calibration_settings=quick, run_dir=Path(tmp.name) / "runs")
     window = MainWindow(session, remember_layout=False)
     window.show()
     gaps: list[float] = []

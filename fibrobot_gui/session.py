@@ -63,6 +63,13 @@ class Worker(QObject):
                 for cal in self.auto.calibrations.values():
                     if cal.path is None:
                         store.save(cal.document)
+            if s.run_dir is not None:  # every run of the application leaves its run folder
+                from fibrobot_core.automation.run_folder import RunFolder
+
+                s.run = RunFolder(Path(s.run_dir), mode)
+                s.run.write_setup(profile=self.auto.profile, calibrations=self.auto.calibrations,
+                                  params=self.auto.params, mode=mode)
+                s.status.emit(f"run folder {s.run.folder}")
             self.auto.new_sample(s.seed)
             s.status.emit(f"rig ready in {time.perf_counter() - t:.1f} s")
             s.opened.emit(self.auto.frames, self.auto.image_shape)
@@ -137,6 +144,8 @@ class Worker(QObject):
                 self.auto.new_sample(s.seed)
             from fibrobot_core.automation.sequence import GraspCycle
 
+            if s.run is not None:
+                s.run.cycle_recorder(s.seed)  # the next cycle number for its frames and events
             self.auto.control.reset()
             if self.auto._last is not None and self.auto._last.outcome in ("fault", "aborted"):
                 for line in self.auto.recover():
@@ -214,6 +223,9 @@ class Worker(QObject):
         if self.auto is not None:
             self.auto.close()
             self.auto = None
+        if self.s.run is not None:
+            self.s.run.close()
+            self.s.run = None
 
 
 class RigSession(QObject):
@@ -240,8 +252,9 @@ class RigSession(QObject):
     _close = Signal()
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, store_folder: Path | None = None,
-                 seed: int = 0, live_hz: float = 4.0, calibration_settings=None):
+                 seed: int = 0, live_hz: float = 4.0, calibration_settings=None, run_dir: Path | None = Path("runs")):
         super().__init__()
+        self.run_dir = run_dir  # None: no run folder (and no record)
         self.mode, self.calibration, self.store_folder = mode, calibration, store_folder
         self.seed, self.live_hz, self.calibration_settings = seed, live_hz, calibration_settings
         self.control = SequenceControl()

@@ -10,11 +10,12 @@ import pytest
 
 
 @pytest.fixture
-def window(qtbot, stereo_calibration):
+def window(qtbot, stereo_calibration, tmp_path):
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
 
-    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=301, live_hz=5.0)
+    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=301, live_hz=5.0,
+                         run_dir=tmp_path / "runs")
     w = MainWindow(session, remember_layout=False)
     qtbot.addWidget(w)
     w.show()
@@ -51,6 +52,9 @@ def test_auto_grasp_completes_a_cycle_and_shows_success(window, qtbot):
     assert result.outcome == "success", result.cause
     assert "SUCCESS" in window.controls.outcome.text()
     assert window.table.rowCount() == 1 and window.table.item(0, 2).text() == "success"
+    run = window.session.run  # the application's run folder and record have the cycle
+    assert run.record.db.execute("SELECT outcome FROM handled").fetchall() == [("success",)]
+    assert any(run.folder.glob("frames/c0001_*_verify_camera-2.tiff"))
 
 
 def test_stop_all_stops_every_axis_at_once(window, qtbot):
@@ -74,7 +78,7 @@ def test_closing_the_window_lets_go_of_the_rig(qtbot, stereo_calibration):
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
 
-    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=302)
+    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=302, run_dir=None)
     w = MainWindow(session, remember_layout=False)
     qtbot.addWidget(w)
     w.show()
