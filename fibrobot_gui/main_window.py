@@ -107,6 +107,7 @@ class MainWindow(QMainWindow):
         session.step.connect(c.on_step)
         session.finished.connect(self._finished)
         session.positions.connect(self.devices.set_positions)
+        session.positions.connect(self._tips)
         session.connections.connect(self.devices.set_connections)
         self.devices.jog.connect(session.jog)
         self.devices.move_to.connect(session.move_to)
@@ -220,6 +221,21 @@ class MainWindow(QMainWindow):
                                    self.rig_frames["N"].glass_z_um)
         self.statusBar().showMessage(f"{detection.objects} objects, {len(detection.candidates)} graspable "
                                      f"({1000 * seconds:.0f} ms)")
+
+    def _tips(self, positions: dict) -> None:
+        """Each calibrated gripper's jaw tip, from its live position, drawn in every view."""
+        from fibrobot_core.automation.targets import project_to_view
+
+        if self.rig_frames is None:
+            return
+        tips = {}
+        for g in ("N", "S", "W"):
+            if g in self.rig_frames and all(f"{g}.{a}" in positions for a in "xyz"):
+                own = self.rig_frames[g].tip_um([positions[f"{g}.{a}"] for a in "xyz"])
+                tips[g] = self.rig_frames.transfer(own, g, "N")[0]
+        self.tip_points_um = tips
+        for k, v in enumerate(self.views):
+            v.show_tips({g: project_to_view(self.rig_frames, "N", p, k)[0] for g, p in tips.items()})
 
     def _live_objects(self, results: list, seconds: float) -> None:
         """Each view's live 2D analysis: skeletons coloured by class."""

@@ -87,6 +87,10 @@ class Worker(QObject):
         if self.auto is None or self.s.busy:
             return
         try:
+            now = time.monotonic()
+            if now - getattr(self, "_positions_at", 0.0) > 0.5:  # the positions at 2 Hz beside the frames
+                self._positions_at = now
+                self.positions()
             images = [cam.grab().image for cam in self.auto.bench.cameras]
             self.s.show_frames(images)
             if self.s.live_analysis:

@@ -43,6 +43,9 @@ class CameraView(QWidget):
         self.plot.addItem(self.scale)
         self.scale_text = pg.TextItem(color=(255, 255, 255), anchor=(0.5, 1.2))
         self.plot.addItem(self.scale_text)
+        self.tips = pg.ScatterPlotItem(size=14, symbol="+", pen=pg.mkPen("w", width=2))
+        self.plot.addItem(self.tips)  # the grippers' jaw tips, from the calibration and the live positions
+        self.tip_labels: list[pg.TextItem] = []
         self.epipolar = pg.PlotDataItem(pen=pg.mkPen((255, 0, 255), width=1, style=pg.QtCore.Qt.PenStyle.DashLine))
         self.plot.addItem(self.epipolar)  # the line the other view's cursor lies on
         self.readout = QLabel(" ")
@@ -111,6 +114,20 @@ class CameraView(QWidget):
             self.plot.addItem(label)
             self.labels.append(label)
         self.points.setData(marks)
+
+    def show_tips(self, tips_uv: dict[str, np.ndarray]) -> None:
+        for t in self.tip_labels:
+            self.plot.removeItem(t)
+        self.tip_labels = []
+        spots = []
+        for g, uv in tips_uv.items():
+            colour = GRIPPER_COLOURS.get(g, (255, 255, 255))
+            spots.append({"pos": (float(uv[0]), float(uv[1])), "pen": pg.mkPen(colour, width=2)})
+            label = pg.TextItem(f"{g} tip", color=colour, anchor=(0.0, 0.0))
+            label.setPos(float(uv[0]) + 8, float(uv[1]) + 8)
+            self.plot.addItem(label)
+            self.tip_labels.append(label)
+        self.tips.setData(spots)
 
     def show_epipolar_line(self, line_abc) -> None:
         """The epipolar line a*u + b*v + c = 0 of the other view's cursor (None: hide)."""

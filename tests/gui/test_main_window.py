@@ -224,3 +224,16 @@ def test_live_analysis_draws_each_views_skeletons(window, qtbot):
     assert len(results) == 2 and all(r.objects for r in results) and seconds > 0
     qtbot.waitUntil(lambda: all(v.overlay_counts()[0] > 100 for v in window.views), timeout=5000)
     window.controls.live_box.setChecked(False)
+
+
+def test_the_grippers_tips_are_drawn_where_the_calibration_puts_them(window, qtbot):
+    import numpy as np
+
+    qtbot.waitUntil(lambda: len(window.views[0].tips.data) == 3, timeout=10000)
+    sim = window.session.worker.auto.bench.simulation
+    # the drawn tip of N against where the simulator's camera sees the true tip
+    true_tip = sim.true_tip_um("N")
+    for k, v in enumerate(window.views):
+        seen = sim.geometry[k].project(true_tip[None])[0]
+        drawn = np.array([[p.pos().x(), p.pos().y()] for p in v.tips.points()])
+        assert np.min(np.linalg.norm(drawn - seen, axis=1)) < 5.0, (k, drawn, seen)  # within 5 px
