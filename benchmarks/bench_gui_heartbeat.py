@@ -22,7 +22,7 @@ os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkOSOpenGLRenderWindow")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
-from PySide6.QtCore import QElapsedTimer, QTimer  # noqa: E402
+from PySide6.QtCore import QElapsedTimer, QObject, QTimer, Slot  # noqa: E402
 from PySide6.QtWidgets import QApplication  # noqa: E402
 
 
@@ -54,32 +54,51 @@ def main() -> None:
             gaps.append(now - last[0])
         last[0] = now
     beat.timeout.connect(tick)
-    session.frames.connect(lambda *_: counts.__setitem__("frames", counts["frames"] + 1))
-    session.live_objects.connect(lambda *_: counts.__setitem__("detections", counts["detections"] + 1))
     t_start = [0.0]
 
-    def opened(*_):
-        session.live_analysis = True
-        gaps.clear()
-        clock.start()
-        beat.start()
-        t_start[0] = time.perf_counter()
-        if args.cycles:
-            QTimer.singleShot(3000, window.controls.auto_button.click)
-        else:  # live view and live analysis alone
-            QTimer.singleShot(10000, app.quit)
+    class Driver(QObject):
+        """Slots on the UI thread: the session's signals come from its worker thread."""
 
-    def finished(result):
-        counts["cycles"] += 1
-        print(f"cycle {counts['cycles']}: {result.outcome} {result.cause or ''}", flush=True)
-        if counts["cycles"] < args.cycles:
-            QTimer.singleShot(500, window.controls.auto_button.click)
-        else:
-            QTimer.singleShot(2000, app.quit)
-    session.status.connect(lambda m: print("status:", m, flush=True))
-    session.error.connect(lambda m: (print("error:", m, flush=True), app.quit() if not gaps else None))
-    session.opened.connect(opened)
-    session.finished.connect(finished)
+        @Slot(object, object)
+        def opened(self, *_):
+            session.live_analysis = True
+            gaps.clear()
+            clock.start()
+            beat.start()
+            t_start[0] = time.perf_counter()
+            if args.cycles:
+                QTimer.singleShot(3000, window.controls.auto_button.click)
+            else:  # live view and live analysis alone
+                QTimer.singleShot(10000, app.quit)
+
+        @Slot(object)
+        def finished(self, result):
+            counts["cycles"] += 1
+            print(f"cycle {counts['cycles']}: {result.outcome} {result.cause or ''}", flush=True)
+            if counts["cycles"] < args.cycles:
+                QTimer.singleShot(500, window.controls.auto_button.click)
+            else:
+                QTimer.singleShot(2000, app.quit)
+
+        @Slot(str)
+        def error(self, message):
+            print("error:", message, flush=True)
+            if not gaps:
+                app.quit()
+
+        @Slot(list, int)
+        def frame(self, *_):
+            counts["frames"] += 1
+
+        @Slot(list, float)
+        def analysed(self, *_):
+            counts["detections"] += 1
+    driver = Driver()
+    session.opened.connect(driver.opened)
+    session.finished.connect(driver.finished)
+    session.error.connect(driver.error)
+    session.frames.connect(driver.frame)
+    session.live_objects.connect(driver.analysed)
     session.start()
     app.exec()
     wall = time.perf_counter() - t_start[0]

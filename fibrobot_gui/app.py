@@ -5,6 +5,37 @@ from __future__ import annotations
 import sys
 
 
+class _Screenshot:
+    """Once the rig is open: one auto-grasp cycle, a detection on the next sample, then the picture.
+    Its slots are methods of a QObject living on the UI thread, so the session's signals (emitted on
+    the worker thread) are delivered here, queued."""
+
+    def __new__(cls, window, session, path):
+        from PySide6.QtCore import QObject, QTimer, Slot
+
+        class Shooter(QObject):
+            @Slot(object, object)
+            def opened(self, *_):
+                QTimer.singleShot(1500, window.controls.auto_button.click)
+
+            @Slot(object)
+            def finished(self, *_):
+                QTimer.singleShot(500, session.detect)
+                QTimer.singleShot(3500, self.shoot)
+
+            @Slot()
+            def shoot(self):
+                # the screen's pixels: the 3D view draws with OpenGL, which a widget grab does not see
+                shot = window.screen().grabWindow(window.winId())
+                (shot if not shot.isNull() else window.grab()).save(path)
+                print(f"screenshot saved to {path}", file=sys.stderr)
+
+        shooter = Shooter(window)
+        session.opened.connect(shooter.opened)
+        session.finished.connect(shooter.finished)
+        return shooter
+
+
 def quick_calibration():
     """The first start on the simulated rig is calibrated with a smaller grid (about 15 s instead
     of 60), kept in the rig's calibration store for the next start."""
@@ -36,15 +67,8 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
     window.show()
     session.start()
     if screenshot:
-        def shoot():
-            # the screen's pixels: the 3D view draws with OpenGL, which a widget grab does not see
-            shot = window.screen().grabWindow(window.winId())
-            (shot if not shot.isNull() else window.grab()).save(screenshot)
-            print(f"screenshot saved to {screenshot}", file=sys.stderr)
-        # once open: one auto-grasp cycle, then a detection on the next sample, then the picture
-        session.opened.connect(lambda *_: QTimer.singleShot(1500, window.controls.auto_button.click))
-        session.finished.connect(lambda *_: QTimer.singleShot(500, lambda: (session.detect(),
-                                                                           QTimer.singleShot(3000, shoot))))
+        shooter = _Screenshot(window, session, screenshot)  # noqa: F841 (kept alive by the connections' owner)
+        window._shooter = shooter
     if quit_after_s:
         QTimer.singleShot(int(quit_after_s * 1000), window.close)
     return app.exec()

@@ -44,11 +44,11 @@ class MainWindow(QMainWindow):
             row.addWidget(v)
         self.setCentralWidget(centre)
         self.controls = ControlPanel(session.mode)
-        self._dock("Control", self.controls, Qt.DockWidgetArea.RightDockWidgetArea)
+        control_dock = self._dock("Control", self.controls, Qt.DockWidgetArea.RightDockWidgetArea)
         self.override = OverridePanel()
-        self._dock("Supervised", self.override, Qt.DockWidgetArea.RightDockWidgetArea)
+        supervised_dock = self._dock("Supervised", self.override, Qt.DockWidgetArea.RightDockWidgetArea)
         self.view3d = View3D()
-        self._dock("3D", self.view3d, Qt.DockWidgetArea.RightDockWidgetArea)
+        view3d_dock = self._dock("3D", self.view3d, Qt.DockWidgetArea.RightDockWidgetArea)
         self.devices = DevicesPanel()
         self.positions = self.devices.table
         devices_dock = self._dock("Devices", self.devices, Qt.DockWidgetArea.LeftDockWidgetArea)
@@ -79,7 +79,13 @@ class MainWindow(QMainWindow):
         self.log = QPlainTextEdit()
         self.log.setReadOnly(True)
         self.log.setMaximumBlockCount(5000)
-        self._dock("Log", self.log, Qt.DockWidgetArea.BottomDockWidgetArea)
+        log_dock = self._dock("Log", self.log, Qt.DockWidgetArea.BottomDockWidgetArea)
+        self.splitDockWidget(results_dock, log_dock, Qt.Orientation.Horizontal)
+        # the default layout: the 3D view gets the right column's room, the bottom row a strip
+        self.resizeDocks([control_dock, supervised_dock, view3d_dock], [290, 140, 430], Qt.Orientation.Vertical)
+        self.resizeDocks([results_dock], [210], Qt.Orientation.Vertical)
+        self.resizeDocks([results_dock, log_dock], [800, 800], Qt.Orientation.Horizontal)
+        self.resizeDocks([control_dock], [380], Qt.Orientation.Horizontal)
         self.statusBar().showMessage("starting…")
         self._menus()
         self.settings = QSettings("Fibrobot", "operator") if remember_layout else None
@@ -115,8 +121,7 @@ class MainWindow(QMainWindow):
         self.devices.reconnect.connect(session.reconnect)
         session.status.connect(self._status)
         session.error.connect(self._error)
-        session.event.connect(lambda d: self._log(f"{d.get('event')}: " + ", ".join(
-            f"{k}={v}" for k, v in d.items() if k not in ("event", "mode", "tips_um"))))
+        session.event.connect(self._event)  # a method: delivered on the UI thread (a lambda would run on the worker)
 
     def _menus(self) -> None:
         m = self.menuBar().addMenu("&File")
@@ -169,6 +174,10 @@ class MainWindow(QMainWindow):
         shot = self.screen().grabWindow(self.winId())
         (shot if not shot.isNull() else self.grab()).save(path)
         self._log(f"screenshot saved to {path}")
+
+    def _event(self, d: dict) -> None:
+        self._log(f"{d.get('event')}: " + ", ".join(f"{k}={v}" for k, v in d.items()
+                                                    if k not in ("event", "mode", "tips_um")))
 
     def _dock(self, title: str, widget, area) -> QDockWidget:
         d = QDockWidget(title, self)

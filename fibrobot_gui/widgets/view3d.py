@@ -52,6 +52,7 @@ class View3D(QWidget):
         self.axes.SetYTitle("y (um)")
         self.axes.SetZTitle("z (um)")
         self.axes.SetLabelScaling(False, 0, 0, 0)  # plain µm on the labels, no x10^3
+        self.axes.SetScreenSize(7.0)  # smaller labels: the dock is narrow
         self.axes.SetXLabelFormat("%.0f")
         self.axes.SetYLabelFormat("%.0f")
         self.axes.SetZLabelFormat("%.0f")
