@@ -8,12 +8,16 @@ from pathlib import Path
 import numpy as np
 from PySide6.QtCore import QSettings, Qt
 from PySide6.QtWidgets import (
+    QComboBox,
     QDockWidget,
     QHBoxLayout,
+    QLabel,
+    QLineEdit,
     QMainWindow,
     QPlainTextEdit,
     QTableWidget,
     QTableWidgetItem,
+    QVBoxLayout,
     QWidget,
 )
 
@@ -79,7 +83,23 @@ class MainWindow(QMainWindow):
         self.log = QPlainTextEdit()
         self.log.setReadOnly(True)
         self.log.setMaximumBlockCount(5000)
-        log_dock = self._dock("Log", self.log, Qt.DockWidgetArea.BottomDockWidgetArea)
+        self.log_lines: list[tuple[str, str]] = []  # (level, text), all of them, for the filter
+        log_box = QWidget()
+        log_layout = QVBoxLayout(log_box)
+        log_layout.setContentsMargins(0, 0, 0, 0)
+        filters = QHBoxLayout()
+        self.log_level = QComboBox()
+        self.log_level.addItems(["all", "info", "warning", "error"])
+        self.log_filter = QLineEdit()
+        self.log_filter.setPlaceholderText("filter text")
+        filters.addWidget(QLabel("level"))
+        filters.addWidget(self.log_level)
+        filters.addWidget(self.log_filter)
+        log_layout.addLayout(filters)
+        log_layout.addWidget(self.log)
+        self.log_level.currentTextChanged.connect(self._refilter)
+        self.log_filter.textChanged.connect(self._refilter)
+        log_dock = self._dock("Log", log_box, Qt.DockWidgetArea.BottomDockWidgetArea)
         self.splitDockWidget(results_dock, log_dock, Qt.Orientation.Horizontal)
         # the default layout: the 3D view gets the right column's room, the bottom row a strip
         self.resizeDocks([control_dock, supervised_dock, view3d_dock], [290, 140, 430], Qt.Orientation.Vertical)
@@ -335,8 +355,22 @@ class MainWindow(QMainWindow):
         self.statusBar().showMessage("error: " + text.splitlines()[0])
         self._log("ERROR: " + text)
 
-    def _log(self, text: str) -> None:
-        self.log.appendPlainText(text)
+    LEVELS = {"all": 0, "info": 1, "warning": 2, "error": 3}
+
+    def _log(self, text: str, level: str | None = None) -> None:
+        if level is None:
+            level = "error" if text.startswith("ERROR") else "warning" if (
+                "warning" in text.lower() or "STOP ALL" in text) else "info"
+        self.log_lines.append((level, text))
+        if self._shown(level, text):
+            self.log.appendPlainText(f"[{level}] {text}")
+
+    def _shown(self, level: str, text: str) -> bool:
+        return (self.LEVELS[level] >= self.LEVELS[self.log_level.currentText()]
+                and self.log_filter.text().lower() in text.lower())
+
+    def _refilter(self, *_) -> None:
+        self.log.setPlainText("\n".join(f"[{lv}] {t}" for lv, t in self.log_lines[-5000:] if self._shown(lv, t)))
 
     def closeEvent(self, event) -> None:  # noqa: N802 (Qt's name)
         if self.settings is not None:

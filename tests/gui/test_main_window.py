@@ -237,3 +237,14 @@ def test_the_grippers_tips_are_drawn_where_the_calibration_puts_them(window, qtb
         seen = sim.geometry[k].project(true_tip[None])[0]
         drawn = np.array([[p.pos().x(), p.pos().y()] for p in v.tips.points()])
         assert np.min(np.linalg.norm(drawn - seen, axis=1)) < 5.0, (k, drawn, seen)  # within 5 px
+
+
+def test_the_log_filters_by_level_and_text(window):
+    window._log("ERROR: a controller did not answer")
+    window._log("step: approach")
+    window.log_level.setCurrentText("error")
+    text = window.log.toPlainText()
+    assert "did not answer" in text and "step: approach" not in text
+    window.log_level.setCurrentText("all")
+    window.log_filter.setText("approach")
+    assert "step: approach" in window.log.toPlainText() and "did not answer" not in window.log.toPlainText()
