@@ -146,23 +146,9 @@ class Worker(QObject):
             if new_sample:
                 s.seed += 1
                 self.auto.new_sample(s.seed)
-            from fibrobot_core.automation.sequence import GraspCycle
-
-            if s.run is not None:
-                s.run.cycle_recorder(s.seed)  # the next cycle number for its frames and events
-            self.auto.control.reset()
-            if self.auto._last is not None and self.auto._last.outcome in ("fault", "aborted"):
-                for line in self.auto.recover():
-                    s.status.emit(f"recovery: {line}")
-            cycle = GraspCycle(self.auto.bench, self.auto.frames, self.auto.mode, params=self.auto.params,
-                               vision_params=s.vision_params,
-                               control=self.auto.control, events=self.auto.events,
-                               supervisor=s.supervisor if s.supervised else None,
-                               recorder=_Recorder(s, s.run))
-            result = cycle.run()
-            self.auto._last = result
-            if s.run is not None:
-                s.run.record_cycle(result, seed=s.seed)
+            self.auto.run = s.run  # the cycle's frames, events and record go to the application's run folder
+            result = self.auto.cycle(s.seed, supervisor=s.supervisor if s.supervised else None,
+                                     recorder=_Recorder(s, s.run), vision_params=s.vision_params)
             s.finished.emit(result)
         except FibrobotError as exc:
             s.error.emit(str(exc))

@@ -33,6 +33,7 @@ DEFAULT_PROFILES = {"wet": RESOURCES / "fibrobot1_sim.toml", "dry-fiber": RESOUR
                     "bond": RESOURCES / "fibrobot2_sim.toml"}
 NEEDED = {"wet": ("N", "S"), "dry-fiber": ("N", "S"), "bond": ("N", "S", "W")}
 DEFAULT_ZOOM = 2.0
+_OWN = object()  # "this run's own" (supervisor), where None means none
 
 
 def make_scene(mode: str, seed: int):
@@ -243,15 +244,20 @@ class Autograsp:
                                            self.params.approach_speed_um_s))
         return done
 
-    def cycle(self, seed: int | None = None):
-        """One cycle on what lies on the stage now (after recovering from a fault in the previous one)."""
+    def cycle(self, seed: int | None = None, *, supervisor=_OWN, recorder=None, vision_params=None):
+        """One cycle on what lies on the stage now (after recovering from a fault in the previous one).
+        ``supervisor`` (default: this run's), ``recorder`` (default: the run folder) and ``vision_params``
+        are for callers such as the application, which shows the frames as they are taken."""
         if self._last is not None and self._last.outcome in ("fault", "aborted"):
             for line in self.recover():
                 self.progress(f"recovery: {line}")
         self.control.reset()
-        cycle = GraspCycle(self.bench, self.frames, self.mode, params=self.params, control=self.control,
-                           events=self.events, supervisor=self.supervisor,
-                           recorder=None if self.run is None else self.run.cycle_recorder(seed))
+        if self.run is not None:
+            self.run.cycle_recorder(seed)  # the next cycle number for its frames and events
+        cycle = GraspCycle(self.bench, self.frames, self.mode, params=self.params, vision_params=vision_params,
+                           control=self.control, events=self.events,
+                           supervisor=self.supervisor if supervisor is _OWN else supervisor,
+                           recorder=self.run if recorder is None else recorder)
         result = cycle.run()
         self._last = result
         if self.run is not None:

@@ -22,6 +22,7 @@ to the safe height) with the error named as the cycle's cause; an abort too.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -217,16 +218,14 @@ class GraspCycle:
             except FibrobotError as exc:
                 self.result.safe_state.append(f"gripper {g}: {exc}")
 
+    @contextlib.contextmanager
     def _computing(self):
-        cycle = self
-
-        class _Timer:
-            def __enter__(self):
-                self.t = time.perf_counter()
-
-            def __exit__(self, *exc):
-                cycle._compute_s += time.perf_counter() - self.t
-        return _Timer()
+        """Counts the wall time inside as computation (the cycle's compute_s)."""
+        t = time.perf_counter()
+        try:
+            yield
+        finally:
+            self._compute_s += time.perf_counter() - t
 
     def _log(self, event: str, **data) -> None:
         doc = {"event": event, "mode": self.mode, "t_s": round(self.bench.clock.now(), 4), **data}
@@ -277,7 +276,9 @@ class GraspCycle:
         from the grippers' ready positions), and whose plan passes the checks."""
         d = self.state["detection"]
         with self._computing():
-            order = sorted(range(len(d.candidates)), key=lambda i: self._estimated_s(d.candidates[i]))
+            ready = None if self.image_shape is None else ready_positions(
+                self.rig, self.frames, self.checker, self.image_shape, self.params)
+            order = sorted(range(len(d.candidates)), key=lambda i: self._estimated_s(d.candidates[i], ready))
         for i in order:
             c = d.candidates[i]
             if i in self.state["rejected"] or self.exclude(c):
@@ -323,16 +324,15 @@ class GraspCycle:
 
         return angle, rotate_about_axis(np.vstack(c.points_um), axis.centre_um, axis.direction, angle)
 
-    def _estimated_s(self, c: Candidate) -> float:
+    def _estimated_s(self, c: Candidate, ready: dict | None) -> float:
         try:
             angle, after = self._points_after_turn(c)
         except FibrobotError:
             return float("inf")
         rotary = self.rig.rotary
         turn_s = abs(angle) / rotary.speed if rotary is not None else 0.0
-        if self.image_shape is None:
+        if ready is None:
             return turn_s
-        ready = ready_positions(self.rig, self.frames, self.checker, self.image_shape, self.params)
         travel = 0.0
         for g, p in self._assign(after).items():
             if g in ready:

@@ -137,9 +137,21 @@ def test_jogging_moves_through_the_core_and_refuses_a_target_past_the_limits(win
         d.setFocus()
         qtbot.keyClick(d, Qt.Key.Key_Right)
     assert rig.manipulators["N"].x.position_um() == pytest.approx(start + 10.0, abs=0.01)
-    with qtbot.waitSignal(window.session.error, timeout=10000) as err:
-        d.move_to.emit("N.x", 15000.0)  # past the soft limit (10000 µm)
-    assert "soft limits" in err.args[0]
+    from PySide6.QtCore import QObject, Slot
+
+    class Errors(QObject):  # a receiver on the UI thread (the error comes from the worker thread)
+        def __init__(self):
+            super().__init__()
+            self.seen = []
+
+        @Slot(str)
+        def error(self, message):
+            self.seen.append(message)
+    errors = Errors()
+    window.session.error.connect(errors.error)
+    d.move_to.emit("N.x", 15000.0)  # past the soft limit (10000 µm)
+    qtbot.waitUntil(lambda: bool(errors.seen), timeout=10000)
+    assert "soft limits" in errors.seen[0]
     assert rig.manipulators["N"].x.position_um() == pytest.approx(start + 10.0, abs=0.01)
     assert "connected" in d.connection.text()
 
