@@ -12,3 +12,54 @@ import pytest  # noqa: E402
 
 pytest.importorskip("PySide6")
 pytest.importorskip("pytestqt")
+
+
+class _Catcher:
+    """Waits for a signal the session's worker thread emits. pytest-qt's ``waitSignal`` connects a
+    plain callable, which PySide6 wraps in a receiver it deletes on disconnect while a queued
+    emission may still be pending: a use-after-free (CI's segmentation fault). This receiver is a
+    QObject living on the UI thread, kept alive until the test ends and never disconnected."""
+
+    def __new__(cls, qtbot, signal):
+        from PySide6.QtCore import QObject
+
+        class Catcher(QObject):
+            def __init__(self):
+                super().__init__()
+                self.seen: list[tuple] = []
+
+            def hit(self, *args):
+                self.seen.append(args)
+
+            def wait(self, timeout_ms: int = 10000, after: int = 0):
+                """The arguments of the first emission after ``after`` emissions."""
+                qtbot.waitUntil(lambda: len(self.seen) > after, timeout=timeout_ms)
+                return self.seen[after]
+
+        catcher = Catcher()
+        signal.connect(catcher.hit)
+        return catcher
+
+
+@pytest.fixture
+def catch(qtbot):
+    """``with catch(session.finished, 60000) as got: ...`` then ``got.args``: like qtbot.waitSignal,
+    safe for signals from other threads."""
+    import contextlib
+
+    kept = []
+
+    @contextlib.contextmanager
+    def waiting(signal, timeout_ms=10000):
+        catcher = _Catcher(qtbot, signal)
+        kept.append(catcher)
+
+        class Got:
+            args: list = []
+
+        got = Got()
+        yield got
+        got.args = list(catcher.wait(timeout_ms))
+
+    yield waiting
+    kept.clear()

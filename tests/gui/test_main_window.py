@@ -10,7 +10,7 @@ import pytest
 
 
 @pytest.fixture
-def window(qtbot, stereo_calibration, tmp_path):
+def window(qtbot, stereo_calibration, tmp_path, catch):
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
 
@@ -19,7 +19,7 @@ def window(qtbot, stereo_calibration, tmp_path):
     w = MainWindow(session, remember_layout=False)
     qtbot.addWidget(w)
     w.show()
-    with qtbot.waitSignal(session.opened, timeout=60000):
+    with catch(session.opened, 60000):
         session.start()
     yield w
     w.close()
@@ -33,10 +33,10 @@ def test_the_window_opens_on_the_simulated_rig_and_both_views_go_live(window, qt
     qtbot.waitUntil(lambda: window.positions.rowCount() > 10, timeout=10000)  # every axis listed
 
 
-def test_detect_draws_skeletons_and_grasp_points_and_the_3d_view_renders(window, qtbot):
+def test_detect_draws_skeletons_and_grasp_points_and_the_3d_view_renders(window, qtbot, catch):
     from fibrobot_gui.main_window import overlay_total
 
-    with qtbot.waitSignal(window.session.detection, timeout=20000):
+    with catch(window.session.detection, 20000):
         window.controls.detect_button.click()
     assert overlay_total(window) > 100
     assert all(v.overlay_counts()[1] == 2 for v in window.views)  # N and S in each view
@@ -45,8 +45,8 @@ def test_detect_draws_skeletons_and_grasp_points_and_the_3d_view_renders(window,
     assert window.view3d.rendered_pixels() > 500
 
 
-def test_auto_grasp_completes_a_cycle_and_shows_success(window, qtbot):
-    with qtbot.waitSignal(window.session.finished, timeout=60000) as blocker:
+def test_auto_grasp_completes_a_cycle_and_shows_success(window, qtbot, catch):
+    with catch(window.session.finished, 60000) as blocker:
         window.controls.auto_button.click()
     result = blocker.args[0]
     assert result.outcome == "success", result.cause
@@ -74,7 +74,7 @@ def test_stop_all_stops_every_axis_at_once(window, qtbot):
     assert threading.active_count() < 30
 
 
-def test_closing_the_window_lets_go_of_the_rig(qtbot, stereo_calibration):
+def test_closing_the_window_lets_go_of_the_rig(qtbot, stereo_calibration, catch):
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
 
@@ -82,7 +82,7 @@ def test_closing_the_window_lets_go_of_the_rig(qtbot, stereo_calibration):
     w = MainWindow(session, remember_layout=False)
     qtbot.addWidget(w)
     w.show()
-    with qtbot.waitSignal(session.opened, timeout=60000):
+    with catch(session.opened, 60000):
         session.start()
     from fibrobot_core.sim.protocol_mcssim import _REGISTRY
 
@@ -94,14 +94,14 @@ def test_closing_the_window_lets_go_of_the_rig(qtbot, stereo_calibration):
     assert all(_REGISTRY.get(name) is None for name in lines)  # and closed with it
 
 
-def test_dragging_a_grasp_point_in_supervised_mode_changes_the_plan(window, qtbot):
+def test_dragging_a_grasp_point_in_supervised_mode_changes_the_plan(window, qtbot, catch):
     """Supervised: the proposal shows draggable points; N dropped beside the
     skeleton in camera 2 snaps onto it, camera 1 follows, and accepting sends
     the moved point: the cycle's override records it and the fiber comes up."""
     import numpy as np
 
     window.controls.supervised_box.setChecked(True)
-    with qtbot.waitSignal(window.session.proposal, timeout=60000):
+    with catch(window.session.proposal, 60000):
         window.controls.auto_button.click()
     view1, view2 = window.views
     qtbot.waitUntil(lambda: set(view2.targets) == {"N", "S"}, timeout=5000)
@@ -118,7 +118,7 @@ def test_dragging_a_grasp_point_in_supervised_mode_changes_the_plan(window, qtbo
     moved = session.points["N"]
     assert np.min(np.linalg.norm(c.centerline_um - moved, axis=1)) < 1e-6  # snapped to the skeleton
     assert np.linalg.norm(np.array(view1.targets["N"].pos()) - before1) > 3.0  # the other view followed
-    with qtbot.waitSignal(window.session.finished, timeout=60000) as blocker:
+    with catch(window.session.finished, 60000) as blocker:
         window.override.accept_button.click()
     result = blocker.args[0]
     assert result.overrides and result.overrides[0]["gripper"] == "N" and result.overrides[0]["displacement_um"] > 10
@@ -126,14 +126,14 @@ def test_dragging_a_grasp_point_in_supervised_mode_changes_the_plan(window, qtbo
     assert "N moved" in window.log.toPlainText()
 
 
-def test_jogging_moves_through_the_core_and_refuses_a_target_past_the_limits(window, qtbot):
+def test_jogging_moves_through_the_core_and_refuses_a_target_past_the_limits(window, qtbot, catch):
     d = window.devices
     qtbot.waitUntil(lambda: d.axis.count() > 10, timeout=10000)
     rig = window.session.worker.auto.bench.rig
     d.axis.setCurrentText("N.x")
     d.step.setCurrentText("10")
     start = rig.manipulators["N"].x.position_um()
-    with qtbot.waitSignal(window.session.positions, timeout=10000):
+    with catch(window.session.positions, 10000):
         d.setFocus()
         qtbot.keyClick(d, Qt.Key.Key_Right)
     assert rig.manipulators["N"].x.position_um() == pytest.approx(start + 10.0, abs=0.01)
@@ -156,7 +156,7 @@ def test_jogging_moves_through_the_core_and_refuses_a_target_past_the_limits(win
     assert "connected" in d.connection.text()
 
 
-def test_the_calibration_wizard_runs_end_to_end_and_saves(window, qtbot, tmp_path):
+def test_the_calibration_wizard_runs_end_to_end_and_saves(window, qtbot, tmp_path, catch):
     from fibrobot_core.calibration.store import CalibrationStore
 
     window.session.store_folder = tmp_path / "store"
@@ -176,13 +176,13 @@ def test_the_calibration_wizard_runs_end_to_end_and_saves(window, qtbot, tmp_pat
     saved = CalibrationStore(tmp_path / "store").history("S")
     assert len(saved) == 1 and saved[0].path == wizard.saved_to
     # and the rig is ready for sequences again
-    with qtbot.waitSignal(window.session.finished, timeout=60000) as blocker:
+    with catch(window.session.finished, 60000) as blocker:
         window.controls.auto_button.click()
     assert blocker.args[0].outcome in ("success", "failure", "nothing")
 
 
-def test_results_export_and_screenshot(window, qtbot, tmp_path):
-    with qtbot.waitSignal(window.session.finished, timeout=60000):
+def test_results_export_and_screenshot(window, qtbot, tmp_path, catch):
+    with catch(window.session.finished, 60000):
         window.controls.auto_button.click()
     window.export_csv(str(tmp_path / "r.csv"))
     lines = (tmp_path / "r.csv").read_text(encoding="utf-8").splitlines()
@@ -229,8 +229,8 @@ def test_the_cursor_shows_its_epipolar_line_in_the_other_view(window, qtbot):
         assert abs(line_v - uv2[1]) < 1.0
 
 
-def test_live_analysis_draws_each_views_skeletons(window, qtbot):
-    with qtbot.waitSignal(window.session.live_objects, timeout=20000) as blocker:
+def test_live_analysis_draws_each_views_skeletons(window, qtbot, catch):
+    with catch(window.session.live_objects, 20000) as blocker:
         window.controls.live_box.setChecked(True)
     results, seconds = blocker.args
     assert len(results) == 2 and all(r.objects for r in results) and seconds > 0
