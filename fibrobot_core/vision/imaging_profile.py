@@ -1,0 +1,196 @@
+"""Imaging profiles: per zoom level, the exposure, gain, backlight and vision
+parameters tuned for it.
+
+The thesis found that the thresholds, debris size and spur length depend on
+zoom and exposure and must be tuned per zoom level (SPEC 3).  The imaging
+setup wizard saves one profile per zoom; the application applies it whenever
+the optics reach that zoom.  Files are TOML, one per zoom, named
+``zoom-<z>x.toml`` in the rig's ``imaging/`` folder (beside its calibration
+store), written atomically so a crash never leaves half a profile.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tomllib
+from dataclasses import dataclass, field, replace
+from datetime import datetime, timezone
+from pathlib import Path
+
+import tomli_w
+
+from fibrobot_core.errors import ParameterError
+from fibrobot_core.hardware.cameras import EXPOSURE_RANGE_US, GAIN_RANGE_DB
+from fibrobot_core.params import params_from_mapping, params_to_mapping
+from fibrobot_core.vision.params import VisionParams
+
+ZOOM_TOLERANCE = 0.005  # two zoom readings closer than this are the same zoom level
+
+
+@dataclass(frozen=True)
+class ImagingProfile:
+    zoom: float
+    exposure_us: float
+    gain_db: float
+    backlight_percent: float
+    um_per_px: float  # the pixel footprint on the sample as checked in the wizard
+    vision: VisionParams = field(default_factory=VisionParams)
+    saved_at: str = ""  # UTC, ISO 8601
+    notes: str = ""
+
+    def check(self) -> None:
+        """Raise ParameterError naming the first field out of its range."""
+        def need(ok: bool, message: str) -> None:
+            if not ok:
+                raise ParameterError(f"imaging profile: {message}")
+        need(isinstance(self.zoom, (int, float)) and math.isfinite(self.zoom) and self.zoom > 0,
+             f"zoom must be a positive number, got {self.zoom!r}")
+        lo, hi = EXPOSURE_RANGE_US
+        need(isinstance(self.exposure_us, (int, float)) and lo <= self.exposure_us <= hi,
+             f"exposure_us must be {lo:g} .. {hi:g} µs, got {self.exposure_us!r}")
+        lo, hi = GAIN_RANGE_DB
+        need(isinstance(self.gain_db, (int, float)) and lo <= self.gain_db <= hi,
+             f"gain_db must be {lo:g} .. {hi:g} dB, got {self.gain_db!r}")
+        need(isinstance(self.backlight_percent, (int, float)) and 0 <= self.backlight_percent <= 100,
+             f"backlight_percent must be 0 .. 100 %, got {self.backlight_percent!r}")
+        need(isinstance(self.um_per_px, (int, float)) and math.isfinite(self.um_per_px) and self.um_per_px > 0,
+             f"um_per_px must be a positive number, got {self.um_per_px!r}")
+        need(isinstance(self.vision, VisionParams), "vision must be a VisionParams")
+
+    def to_document(self) -> dict:
+        return {"zoom": float(self.zoom), "exposure_us": float(self.exposure_us), "gain_db": float(self.gain_db),
+                "backlight_percent": float(self.backlight_percent), "um_per_px": float(self.um_per_px),
+                "saved_at": self.saved_at, "notes": self.notes, "vision": params_to_mapping(self.vision)}
+
+    @classmethod
+    def from_document(cls, doc: dict, where: str = "imaging profile") -> ImagingProfile:
+        if not isinstance(doc, dict):
+            raise ParameterError(f"{where}: not a table")
+        known = {"zoom", "exposure_us", "gain_db", "backlight_percent", "um_per_px", "saved_at", "notes", "vision"}
+        unknown = sorted(set(doc) - known)
+        if unknown:
+            raise ParameterError(f"{where}: unknown key {unknown[0]!r}; known: {', '.join(sorted(known))}")
+        missing = [k for k in ("zoom", "exposure_us", "gain_db", "backlight_percent", "um_per_px") if k not in doc]
+        if missing:
+            raise ParameterError(f"{where}: missing {', '.join(missing)}")
+        try:
+            vision = params_from_mapping(VisionParams, doc.get("vision", {}), "vision")
+        except ParameterError as exc:
+            raise ParameterError(f"{where}: {exc}") from exc
+        profile = cls(zoom=doc["zoom"], exposure_us=doc["exposure_us"], gain_db=doc["gain_db"],
+                      backlight_percent=doc["backlight_percent"], um_per_px=doc["um_per_px"], vision=vision,
+                      saved_at=str(doc.get("saved_at", "")), notes=str(doc.get("notes", "")))
+        try:
+            profile.check()
+        except ParameterError as exc:
+            raise ParameterError(f"{where}: {exc}") from exc
+        return profile
+
+
+def zoom_file_name(zoom: float) -> str:
+    return "zoom-" + f"{zoom:.2f}".rstrip("0").rstrip(".") + "x.toml"
+
+
+class ImagingProfileStore:
+    """A folder of imaging profiles, one per zoom level."""
+
+    def __init__(self, folder: str | Path):
+        self.folder = Path(folder)
+
+    def save(self, profile: ImagingProfile) -> Path:
+        profile.check()
+        if not profile.saved_at:
+            profile = replace(profile, saved_at=datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"))
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            path = self.folder / zoom_file_name(profile.zoom)
+            tmp = path.with_suffix(".toml.tmp")
+            with open(tmp, "wb") as f:
+                f.write(tomli_w.dumps(profile.to_document()).encode("utf-8"))
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise ParameterError(f"cannot save the imaging profile in {self.folder}: {exc.strerror or exc}") from exc
+        return path
+
+    def load(self, path: str | Path) -> ImagingProfile:
+        path = Path(path)
+        try:
+            doc = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+        except OSError as exc:
+            raise ParameterError(f"cannot read imaging profile {path}: {exc.strerror or exc}") from exc
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ParameterError(f"imaging profile {path} is not valid TOML: {exc}; fix or delete it "
+                                 "and save it again from the imaging setup wizard") from exc
+        return ImagingProfile.from_document(doc, where=str(path))
+
+    def profiles(self) -> list[ImagingProfile]:
+        """Every readable profile, by zoom (a broken file raises, naming it)."""
+        if not self.folder.is_dir():
+            return []
+        files = sorted(p for p in self.folder.glob("zoom-*x.toml") if re.match(r"zoom-[0-9.]+x\.toml$", p.name))
+        return sorted((self.load(p) for p in files), key=lambda p: p.zoom)
+
+    def for_zoom(self, zoom: float) -> ImagingProfile | None:
+        """The profile saved for this zoom level, or None."""
+        path = self.folder / zoom_file_name(zoom)
+        if path.is_file():
+            return self.load(path)
+        for profile in self.profiles():  # a file named with other rounding
+            if abs(profile.zoom - zoom) <= ZOOM_TOLERANCE:
+                return profile
+        return None
+
+
+@dataclass(frozen=True)
+class SegmentationPreview:
+    """What the imaging setup wizard shows for one camera."""
+
+    objects: int  # objects segmented (debris set aside)
+    fibers: int  # of those, single fibers (the others: bonds, networks, clutter)
+    bonds: int
+    debris: int  # particles below the debris size
+    broken: int  # objects at T_low that fall apart into several objects at the thresholds used
+    border: int  # objects cut by the image border
+
+    def summary(self) -> str:
+        return (f"{self.objects} objects ({self.fibers} fibers, {self.bonds} bonds), {self.debris} debris, "
+                f"{self.broken} broken, {self.border} at the border")
+
+
+def preview_counts(image, result, params: VisionParams) -> SegmentationPreview:
+    """The counts the operator tunes by: how many objects ``result`` (the
+    analysis of ``image`` with ``params``) found, and how many of the objects
+    that stand whole at T_low were broken into several objects by the
+    thresholds used (too high a threshold breaks a dim fiber; SPEC 3.1: the
+    iterative method avoids it, a global threshold does not)."""
+    import cv2
+    import numpy as np
+
+    from fibrobot_core.vision.frames import as_grey_frame
+    from fibrobot_core.vision.segmentation import grey_scale_factor, smooth
+
+    frame, _warnings = as_grey_frame(image)
+    seg = params.segmentation
+    h, w = frame.shape
+    labels = np.zeros((h, w), dtype=np.int32)
+    for o in result.objects:  # each detected object painted with its id
+        u0, v0, u1, v1 = o.bbox_px
+        crop = labels[v0:v1 + 1, u0:u1 + 1]
+        crop[o.mask[: crop.shape[0], : crop.shape[1]]] = o.id
+    broken = 0
+    inside = labels > 0
+    if inside.any():
+        low = min(seg.t_low, seg.global_threshold) * grey_scale_factor(frame, seg)
+        whole = np.greater_equal(smooth(frame, seg.denoise_px), low).view(np.uint8)
+        n, low_labels = cv2.connectedComponents(whole, connectivity=8)
+        pairs = np.unique(np.stack([low_labels[inside], labels[inside]], axis=1), axis=0)
+        pairs = pairs[pairs[:, 0] > 0]
+        broken = int(np.sum(np.bincount(pairs[:, 0], minlength=n) > 1))
+    kinds = [o.object_class for o in result.objects]
+    return SegmentationPreview(objects=len(kinds), fibers=kinds.count("fiber"), bonds=kinds.count("bond"),
+                               debris=len(result.debris), broken=broken,
+                               border=sum(1 for o in result.objects if o.touches_border))
