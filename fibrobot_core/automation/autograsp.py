@@ -25,6 +25,7 @@ from fibrobot_core.automation.frames import RigFrames
 from fibrobot_core.automation.motion import MotionParams, Phase, run_phase
 from fibrobot_core.automation.sequence import GraspCycle, SequenceEvents, ready_positions
 from fibrobot_core.errors import BadInputError, FibrobotError
+from fibrobot_core.vision.imaging_profile import ZOOM_TOLERANCE
 
 SCHEMA_VERSION = 1
 RIG_SEED = 0  # the simulated rig's cameras (their small misalignments): fixed, so calibrations carry over
@@ -101,6 +102,7 @@ class Autograsp:
         if mode not in NEEDED:
             raise BadInputError(f"mode must be one of {', '.join(NEEDED)}; got {mode!r}")
         self.mode, self.params, self.supervisor = mode, params, supervisor
+        self.zoom = float(zoom)  # the zoom the calibrations hold for
         self.progress = progress or (lambda message: None)
         self.control = control or SequenceControl()
         self.events = events or SequenceEvents()
@@ -251,6 +253,7 @@ class Autograsp:
         if self._last is not None and self._last.outcome in ("fault", "aborted"):
             for line in self.recover():
                 self.progress(f"recovery: {line}")
+        self.check_zoom()
         self.control.reset()
         if self.run is not None:
             self.run.cycle_recorder(seed)  # the next cycle number for its frames and events
@@ -263,6 +266,17 @@ class Autograsp:
         if self.run is not None:
             self.run.record_cycle(result, seed=seed)
         return result
+
+    def check_zoom(self) -> None:
+        """Refuse to run on calibrations made at another zoom than the optics' (an operator may have
+        zoomed in to look closer): every pixel-to-µm mapping would be wrong."""
+        optics = self.bench.rig.optics
+        if optics is None:
+            return
+        now = optics.zoom()
+        if abs(now - self.zoom) > ZOOM_TOLERANCE:
+            raise BadInputError(f"the optics are at zoom {now:.2f} but the calibrations are for zoom {self.zoom:g}: "
+                                f"set the zoom back to {self.zoom:g} (Devices) or calibrate at {now:.2f}")
 
     def trials(self, n: int, *, seed: int = 0, max_scenes: int | None = None, before_cycle=None) -> dict:
         rows, scenes, objects, graspable = [], 0, 0, 0

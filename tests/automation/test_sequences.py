@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from fibrobot_core.automation.sequence import BOND_STEPS, FIBER_STEPS
+from fibrobot_core.errors import BadInputError
 
 
 def _tips_above_glass(auto, names):
@@ -78,3 +79,17 @@ def test_nothing_graspable_is_said_and_nothing_moves(wet_rig):
     assert result.outcome == "nothing" and "no graspable target" in result.cause
     after = auto.bench.rig.positions()
     assert all(abs(after[k] - before[k]) < 1e-3 for k in before)
+
+
+def test_a_cycle_is_refused_at_another_zoom_than_the_calibrations(wet_rig):
+    """An operator zoomed in to look closer: every pixel-to-µm mapping would be wrong."""
+    optics = wet_rig.bench.rig.optics
+    start = {m: wet_rig.bench.rig.manipulators[m].position_um() for m in ("N", "S")}
+    optics.set_zoom(3.0)
+    wet_rig.bench.simulation._optics_settle()
+    with pytest.raises(BadInputError, match=r"zoom 3\.00 but the calibrations are for zoom 2.*calibrate at 3\.00"):
+        wet_rig.cycle(1)
+    assert {m: wet_rig.bench.rig.manipulators[m].position_um() for m in ("N", "S")} == start  # nothing moved
+    optics.set_zoom(2.0)
+    wet_rig.bench.simulation._optics_settle()
+    wet_rig.check_zoom()  # back at the calibrated zoom: cycles run again
