@@ -71,6 +71,8 @@ class Worker(QObject):
                                   params=self.auto.params, mode=mode)
                 s.status.emit(f"run folder {s.run.folder}")
             self.auto.new_sample(s.seed)
+            self.apply_zoom_profile()
+            self.imaging_state()
             s.status.emit(f"rig ready in {time.perf_counter() - t:.1f} s")
             s.opened.emit(self.auto.frames, self.auto.image_shape)
             self.timer = QTimer()
@@ -152,6 +154,7 @@ class Worker(QObject):
             s.finished.emit(result)
         except FibrobotError as exc:
             s.error.emit(str(exc))
+            s.refused.emit(str(exc))
         finally:
             s.busy = False
             self.positions()
@@ -196,6 +199,82 @@ class Worker(QObject):
             self.s.error.emit(f"gripper {name}: {exc}")
         self.positions()
 
+    @Slot(dict)
+    def set_imaging(self, changes: dict) -> None:
+        """Exposure and gain (every camera), backlight, zoom and focus.  Reaching a zoom applies the
+        imaging profile saved for it (its exposure, gain, backlight and vision parameters)."""
+        if self.auto is None:
+            return
+        bench = self.auto.bench
+        rig = bench.rig
+        try:
+            if "zoom" in changes:
+                if rig.optics is None:
+                    raise FibrobotError("this rig has no motorized zoom (no [optics] in its profile)")
+                rig.optics.set_zoom(float(changes["zoom"]))
+                rig.optics.wait_idle(bench.clock)
+                self.apply_zoom_profile()
+                if abs(rig.optics.zoom() - self.auto.zoom) > 0.005:
+                    self.s.error.emit(f"zoom {rig.optics.zoom():.2f}: the calibrations are for zoom "
+                                      f"{self.auto.zoom:g}; sequences are refused until the zoom is back or the "
+                                      "rig is calibrated at this zoom")
+            if "focus_steps" in changes:
+                if rig.optics is None:
+                    raise FibrobotError("this rig has no motorized focus (no [optics] in its profile)")
+                rig.optics.move_focus(int(changes["focus_steps"]))
+                rig.optics.wait_idle(bench.clock)
+            self._apply_settings(changes)
+        except FibrobotError as exc:
+            self.s.error.emit(f"imaging: {exc}")
+        self.imaging_state()
+
+    def _apply_settings(self, settings: dict) -> None:
+        rig, cameras = self.auto.bench.rig, self.auto.bench.cameras
+        if "exposure_us" in settings:
+            for cam in cameras:
+                cam.set_exposure_us(float(settings["exposure_us"]))
+        if "gain_db" in settings:
+            for cam in cameras:
+                cam.set_gain_db(float(settings["gain_db"]))
+        if "backlight_percent" in settings:
+            rig.backlight.set_intensity_percent(float(settings["backlight_percent"]))
+
+    def apply_zoom_profile(self) -> None:
+        """The imaging profile of the optics' zoom, if one is saved: applied, and said."""
+        optics = self.auto.bench.rig.optics
+        store = self.s.imaging_store
+        if optics is None or store is None:
+            return
+        zoom = optics.zoom()
+        try:
+            profile = store.for_zoom(zoom)
+        except FibrobotError as exc:  # a broken file: said, and the settings kept
+            self.s.error.emit(f"imaging profile: {exc}")
+            return
+        if profile is None:
+            self.s.status.emit(f"zoom {zoom:.2f}: no imaging profile saved (Rig > Imaging setup); settings kept")
+            return
+        self._apply_settings({"exposure_us": profile.exposure_us, "gain_db": profile.gain_db,
+                              "backlight_percent": profile.backlight_percent})
+        self.s.vision_params = profile.vision
+        self.s.vision_applied.emit(profile.vision)
+        self.s.status.emit(f"zoom {zoom:.2f}: imaging profile of {profile.saved_at or 'unknown date'} applied "
+                           f"(exposure {profile.exposure_us:g} µs, gain {profile.gain_db:g} dB, backlight "
+                           f"{profile.backlight_percent:g} %)")
+
+    def imaging_state(self) -> None:
+        bench = self.auto.bench
+        rig, cam = bench.rig, bench.cameras[0]
+        state = {"exposure_us": cam.exposure_us, "gain_db": cam.gain_db,
+                 "backlight_percent": rig.backlight.intensity_percent, "calibrated_zoom": self.auto.zoom}
+        try:
+            if rig.optics is not None:
+                state.update(zoom=rig.optics.zoom(), um_per_px=rig.optics.um_per_px(),
+                             focus_steps=rig.optics.focus_steps(), zoom_range=rig.optics.zoom_range())
+        except FibrobotError as exc:
+            self.s.error.emit(f"optics: {exc}")
+        self.s.imaging.emit(state)
+
     @Slot()
     def reconnect(self) -> None:
         try:
@@ -224,6 +303,7 @@ class RigSession(QObject):
     detection = Signal(object, float)  # Detection, seconds
     live_objects = Signal(list, float)  # each camera's AnalysisResult (2D), seconds
     finished = Signal(object)  # CycleResult
+    refused = Signal(str)  # an auto-grasp that could not start (why)
     positions = Signal(dict)
     connections = Signal(dict)  # controller -> connected
     event = Signal(dict)
@@ -231,6 +311,8 @@ class RigSession(QObject):
     proposal = Signal(object)  # supervised mode: a Proposal waiting for accept / reject / override
     status = Signal(str)
     error = Signal(str)
+    imaging = Signal(dict)  # zoom, um_per_px, focus_steps, exposure_us, gain_db, backlight_percent, ...
+    vision_applied = Signal(object)  # VisionParams an imaging profile brought
 
     _open = Signal(str, object)
     _detect = Signal()
@@ -239,11 +321,17 @@ class RigSession(QObject):
     _move_to = Signal(str, float)
     _gripper = Signal(str, bool)
     _reconnect = Signal()
+    _imaging = Signal(dict)
     _close = Signal()
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, store_folder: Path | None = None,
-                 seed: int = 0, live_hz: float = 4.0, calibration_settings=None, run_dir: Path | None = Path("runs")):
+                 seed: int = 0, live_hz: float = 4.0, calibration_settings=None, run_dir: Path | None = Path("runs"),
+                 imaging_folder: Path | None = None):
         super().__init__()
+        from fibrobot_core.vision.imaging_profile import ImagingProfileStore
+
+        # imaging profiles per zoom (None: none are applied or saved)
+        self.imaging_store = ImagingProfileStore(imaging_folder) if imaging_folder is not None else None
         self.run_dir = run_dir  # None: no run folder (and no record)
         self.mode, self.calibration, self.store_folder = mode, calibration, store_folder
         self.seed, self.live_hz, self.calibration_settings = seed, live_hz, calibration_settings
@@ -273,6 +361,7 @@ class RigSession(QObject):
         self._move_to.connect(self.worker.move_to)
         self._gripper.connect(self.worker.gripper)
         self._reconnect.connect(self.worker.reconnect)
+        self._imaging.connect(self.worker.set_imaging)
         # closing waits for the worker to let go of the rig (an abort first ends any cycle)
         self._close.connect(self.worker.close, Qt.ConnectionType.BlockingQueuedConnection)
         self.thread.start()
@@ -309,6 +398,10 @@ class RigSession(QObject):
 
     def reconnect(self) -> None:
         self._reconnect.emit()
+
+    def set_imaging(self, changes: dict | None = None, **more) -> None:
+        """zoom, focus_steps, exposure_us, gain_db, backlight_percent: set on the worker thread."""
+        self._imaging.emit({**(changes or {}), **more})
 
     def stop_all(self) -> list[str]:
         """From the UI thread, at once: stop every axis, abort the sequence."""

@@ -89,3 +89,19 @@ class ZoomFocus:
 
     def move_focus(self, steps: int) -> None:
         self.navitar.move(self.navitar.focus_motor, int(steps))
+
+    def zoom_range(self) -> tuple[float, float]:
+        table = self.navitar.table
+        return (float(min(table.zoom)), float(max(table.zoom)))
+
+    def wait_idle(self, clock, timeout_s: float = 10.0) -> None:
+        """Until both motors stand (a zoom or focus move takes up to seconds)."""
+        from fibrobot_core.errors import CommTimeout
+
+        deadline = clock.now() + timeout_s
+        motors = (self.navitar.zoom_motor, self.navitar.focus_motor)
+        while not all(self.navitar.is_idle(m) for m in motors):
+            if clock.now() > deadline:
+                raise CommTimeout(f"the Navitar optics did not stop moving within {timeout_s:g} s: check the "
+                                    "controller's power and cable, then try again")
+            clock.sleep(0.02)

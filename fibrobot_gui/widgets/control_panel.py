@@ -102,6 +102,13 @@ class ControlPanel(QWidget):
         self.outcome.setText(f"<span style='color:{colour}; font-weight:bold'>{text}</span>")
         self.step_label.setText("idle")
 
+    def cycle_refused(self, why: str) -> None:
+        """The cycle could not start (e.g. the zoom differs from the calibrations'): ready again, and why."""
+        self._tick.stop()
+        self.auto_button.setEnabled(True)
+        self.step_label.setText("idle")
+        self.outcome.setText(f"<span style='color:#b00020; font-weight:bold'>REFUSED: {why}</span>")
+
     def _show_elapsed(self) -> None:
         if self._t0 is not None:
             self.elapsed.setText(f"elapsed {time.monotonic() - self._t0:.1f} s (wall)")

@@ -1,8 +1,9 @@
 """Devices: each controller's connection, every axis's live position (µm,
 degrees), jogging (buttons with a step size, or the keyboard: arrows move
 the chosen manipulator in x / y, Page Up / Down in z), absolute moves,
-gripper open / close, the backlight.  Every move goes through the core,
-which checks it against the soft limits and keep-out zones first."""
+gripper open / close; zoom, focus, backlight, exposure and gain.  Every
+move goes through the core, which checks it against the soft limits and
+keep-out zones first."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from PySide6.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
     QGridLayout,
+    QGroupBox,
     QLabel,
     QPushButton,
     QTableWidget,
@@ -26,6 +28,7 @@ class DevicesPanel(QWidget):
     move_to = Signal(str, float)  # axis, target
     gripper = Signal(str, bool)  # gripper, open
     reconnect = Signal()
+    imaging = Signal(dict)  # one setting changed: zoom, focus_steps, exposure_us, gain_db or backlight_percent
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -64,6 +67,7 @@ class DevicesPanel(QWidget):
         g.addWidget(close_b, 4, 3)
         rec = QPushButton("Reconnect")
         g.addWidget(rec, 5, 3)
+        g.addWidget(self._imaging_box(), 6, 0, 1, 4)
         minus.clicked.connect(lambda: self.jog.emit(self.axis.currentText(), -float(self.step.currentText())))
         plus.clicked.connect(lambda: self.jog.emit(self.axis.currentText(), float(self.step.currentText())))
         go.clicked.connect(lambda: self.move_to.emit(self.axis.currentText(), self.target.value()))
@@ -71,6 +75,49 @@ class DevicesPanel(QWidget):
         close_b.clicked.connect(lambda: self.gripper.emit(self.which_gripper.currentText(), False))
         rec.clicked.connect(self.reconnect)
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
+
+    def _imaging_box(self) -> QGroupBox:
+        box = QGroupBox("optics and light")
+        g = QGridLayout(box)
+
+        def spin(row, col, label, lo, hi, decimals, unit, key):
+            w = QDoubleSpinBox()
+            w.setRange(lo, hi)
+            w.setDecimals(decimals)
+            w.setSuffix(f" {unit}" if unit else "")
+            w.setKeyboardTracking(False)  # one command per value entered, not per key typed
+            w.valueChanged.connect(lambda v, key=key: self.imaging.emit({key: v}))
+            g.addWidget(QLabel(label), row, col)
+            g.addWidget(w, row, col + 1)
+            return w
+        self.zoom = spin(0, 0, "zoom", 0.58, 7.0, 2, "X", "zoom")
+        self.focus = spin(0, 2, "focus", 0, 1_000_000, 0, "steps", "focus_steps")
+        self.backlight = spin(1, 0, "backlight", 0, 100, 0, "%", "backlight_percent")
+        self.exposure = spin(1, 2, "exposure", 10, 10_000_000, 0, "µs", "exposure_us")
+        self.gain = spin(2, 0, "gain", 0, 40, 1, "dB", "gain_db")
+        self.scale = QLabel("")
+        g.addWidget(self.scale, 2, 2, 1, 2)
+        return box
+
+    def set_imaging(self, state: dict) -> None:
+        """The optics' and cameras' settings as the worker read them back (no command sent)."""
+        pairs = [(self.zoom, "zoom"), (self.focus, "focus_steps"), (self.backlight, "backlight_percent"),
+                 (self.exposure, "exposure_us"), (self.gain, "gain_db")]
+        if "zoom_range" in state:
+            self.zoom.blockSignals(True)
+            self.zoom.setRange(*state["zoom_range"])
+            self.zoom.blockSignals(False)
+        for w, key in pairs:
+            w.setEnabled(key in state)
+            if key in state:
+                w.blockSignals(True)
+                w.setValue(float(state[key]))
+                w.blockSignals(False)
+        if "um_per_px" in state:
+            warn = abs(state["zoom"] - state["calibrated_zoom"]) > 0.005
+            self.scale.setText(f"{state['um_per_px']:.3f} µm/px" + (
+                f"  (calibrated at {state['calibrated_zoom']:g}X)" if warn else ""))
+            self.scale.setStyleSheet("color: #c0392b" if warn else "")
 
     def set_positions(self, positions: dict) -> None:
         names = sorted(positions)

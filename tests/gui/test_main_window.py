@@ -15,7 +15,7 @@ def window(qtbot, stereo_calibration, tmp_path, catch):
     from fibrobot_gui.session import RigSession
 
     session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=301, live_hz=5.0,
-                         run_dir=tmp_path / "runs")
+                         run_dir=tmp_path / "runs", imaging_folder=tmp_path / "imaging")
     w = MainWindow(session, remember_layout=False)
     qtbot.addWidget(w)
     w.show()
@@ -260,3 +260,35 @@ def test_the_log_filters_by_level_and_text(window):
     window.log_level.setCurrentText("all")
     window.log_filter.setText("approach")
     assert "step: approach" in window.log.toPlainText() and "did not answer" not in window.log.toPlainText()
+
+
+def test_optics_and_light_settings_go_to_the_devices_and_a_zoom_brings_its_imaging_profile(window, qtbot, catch):
+    from fibrobot_core.vision import SegmentationParams, VisionParams
+    from fibrobot_core.vision.imaging_profile import ImagingProfile
+
+    d = window.devices
+    bench = window.session.worker.auto.bench
+    qtbot.waitUntil(lambda: d.zoom.isEnabled() and d.zoom.value() == pytest.approx(2.0, abs=0.01), timeout=10000)
+    with catch(window.session.imaging, 10000):
+        d.exposure.setValue(30000.0)
+    assert all(cam.exposure_us == 30000.0 for cam in bench.cameras)
+    with catch(window.session.imaging, 10000):
+        d.backlight.setValue(40.0)
+    assert bench.rig.backlight.intensity_percent == 40.0
+    # a profile saved for 3X comes with the zoom: its exposure, backlight and vision parameters
+    vision = VisionParams(segmentation=SegmentationParams(t_low=33, t_high=150))
+    window.session.imaging_store.save(ImagingProfile(zoom=3.3, exposure_us=12000.0, gain_db=2.0,
+                                                     backlight_percent=90.0, um_per_px=1.11, vision=vision))
+    with catch(window.session.error, 20000) as got:
+        d.zoom.setValue(3.3)
+    assert "calibrations are for zoom 2" in got.args[0]  # and sequences are refused until it is back
+    qtbot.waitUntil(lambda: bench.cameras[0].exposure_us == 12000.0, timeout=10000)
+    assert bench.rig.optics.zoom() == pytest.approx(3.3, abs=0.01) and bench.rig.backlight.intensity_percent == 90.0
+    assert window.session.vision_params.segmentation.t_low == 33
+    qtbot.waitUntil(lambda: window.parameters.editors[("segmentation", "t_low")].value() == 33, timeout=5000)
+    qtbot.waitUntil(lambda: "calibrated at 2X" in d.scale.text(), timeout=5000)
+    with catch(window.session.error, 20000) as got:
+        window.controls.auto_button.click()
+    assert "set the zoom back to 2" in got.args[0]
+    qtbot.waitUntil(lambda: "REFUSED" in window.controls.outcome.text(), timeout=5000)
+    assert window.controls.auto_button.isEnabled()  # ready for the next try
