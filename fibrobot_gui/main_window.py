@@ -127,6 +127,7 @@ class MainWindow(QMainWindow):
             v.dragged.connect(self.override.drop)
             v.cursor.connect(self._cursor)
         session.opened.connect(self._opened)
+        session.opened.connect(self.view3d.set_rig)  # the display map, camera presets and sample holder
         session.frames.connect(self._frames)
         session.detection.connect(self._detection)
         session.live_objects.connect(self._live_objects)
@@ -163,7 +164,7 @@ class MainWindow(QMainWindow):
             self._error("the rig is not open yet")
             return None
         folder = self.session.store_folder or Path("calibrations")
-        self.wizard = CalibrationWizard(self.session, folder, self)
+        self.wizard = CalibrationWizard(self.session, folder, self, view3d=self.view3d, frames=self.rig_frames)
         self.wizard.finished.connect(lambda code: self._log(
             f"calibration saved to {self.wizard.saved_to}" if self.wizard.saved_to else "calibration not saved"))
         self.wizard.show()
@@ -256,19 +257,19 @@ class MainWindow(QMainWindow):
                                      f"({1000 * seconds:.0f} ms)")
 
     def _tips(self, positions: dict) -> None:
-        """Each calibrated gripper's jaw tip, from its live position, drawn in every view."""
+        """Each calibrated gripper's jaw tip, from its live position, drawn in every view; its jaws in the
+        3D view (moved, not rebuilt; re-drawn at most at 2 Hz)."""
         from fibrobot_core.automation.targets import project_to_view
+        from fibrobot_gui.widgets.view3d import jaw_poses
 
         if self.rig_frames is None:
             return
-        tips = {}
-        for g in ("N", "S", "W"):
-            if g in self.rig_frames and all(f"{g}.{a}" in positions for a in "xyz"):
-                own = self.rig_frames[g].tip_um([positions[f"{g}.{a}"] for a in "xyz"])
-                tips[g] = self.rig_frames.transfer(own, g, "N")[0]
+        poses = jaw_poses(self.rig_frames, positions)
+        tips = {g: pose.tip_um for g, pose in poses.items()}
         self.tip_points_um = tips
         for k, v in enumerate(self.views):
             v.show_tips({g: project_to_view(self.rig_frames, "N", p, k)[0] for g, p in tips.items()})
+        self.view3d.show_jaws(poses)
 
     def _live_objects(self, results: list, seconds: float) -> None:
         """Each view's live 2D analysis: skeletons coloured by class."""

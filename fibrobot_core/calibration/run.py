@@ -142,6 +142,16 @@ class CalibrationRun:
         self._validation_plan = grid_points(self.centre_um, self.span_um(), settings.validation, inset=0.5)
 
     # -- the volume -------------------------------------------------------
+    @property
+    def plan_um(self) -> np.ndarray:
+        """(N, 3) the calibration positions the run will visit, in order (the manipulator's frame)."""
+        return self._plan.copy()
+
+    @property
+    def validation_plan_um(self) -> np.ndarray:
+        """(M, 3) the validation cuboid's positions, in order (the manipulator's frame)."""
+        return self._validation_plan.copy()
+
     def _zoom(self) -> float | None:
         optics = self.rig.optics
         return optics.zoom() if optics is not None else None

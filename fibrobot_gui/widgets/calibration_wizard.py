@@ -2,22 +2,34 @@
 
 1. choose the manipulator (the zoom is the optics' current one);
 2. check that its marker is found in every view (under the calibration light);
-3. run: the jaw through the grid, with progress and Cancel;
-4. results: per camera the RMS and largest reprojection error and the points
-   rejected, the validation error, the marker-to-tip offset and the rotary
-   axis; Finish saves it to the calibration store, whose history is listed.
+3. preview: the grid and the validation cuboid the run will visit, drawn in
+   the main window's 3D view (in N's frame if the manipulator is calibrated
+   already, else in its own frame, labelled so);
+4. run: the jaw through the grid, with progress, the tracked marker drawn as
+   it is found, and Cancel;
+5. results: per camera the RMS and largest reprojection error, a residual
+   plot (every measured position, the rejected ones in red), the validation
+   error; rejected points are either accepted (the matrices are solved
+   without them) or the whole run is redone (the core re-measures runs, not
+   single points) and its result replaces the first;
+6. the marker-to-tip offset (against the previous calibration's) and the
+   rotary axis; Finish saves to the calibration store, whose history is listed.
 
 The run itself goes on the rig session's worker thread (the UI stays live);
-progress comes back as Qt signals.
+progress comes back as Qt signals to QObjects of the UI thread.
 """
 
 from __future__ import annotations
 
 import threading
+import time
 
-from PySide6.QtCore import QObject, Signal
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import QObject, Qt, Signal
 from PySide6.QtWidgets import (
     QComboBox,
+    QHBoxLayout,
     QLabel,
     QListWidget,
     QProgressBar,
@@ -27,18 +39,29 @@ from PySide6.QtWidgets import (
     QWizardPage,
 )
 
+LIVE_FRAME_STEP = 4  # the run page's live frames: every 4th pixel (the marker positions stay full-frame)
+LIVE_FRAME_INTERVAL_S = 0.5  # an extra frame for the run page at most this often (~25 ms a grab)
+INLIER_BRUSH = (80, 200, 120)
+REJECTED_BRUSH = (240, 60, 60)
+
 
 class CalibrationJob(QObject):
-    """Runs on the worker thread (``run`` is connected with a queued connection)."""
+    """Runs on the worker thread (its slots are connected with queued connections)."""
 
     progress = Signal(str, int, int)
     marker = Signal(list)  # per camera: (u, v) or None
+    plan = Signal(object)  # dict: the positions the run will visit (see check_marker)
+    tracked = Signal(str, int, list, object)  # phase, point index, per camera (u, v) or None, thinned frames or None
     done = Signal(object, object)  # ManipulatorCalibration or None, error text or None
 
     def __init__(self, session):
         super().__init__()
         self.session = session
         self.cancel = threading.Event()
+        self.centres: dict[str, tuple] = {}  # manipulator -> the previewed grid's centre: the run visits that grid
+
+    def _settings(self):
+        return self.session.calibration_settings or _default_settings()
 
     def check_marker(self, name: str) -> None:
         from fibrobot_core.calibration.marker_tracker import track_marker
@@ -52,8 +75,10 @@ class CalibrationJob(QObject):
         try:
             # as the run will: the other manipulators parked, the calibration light on
             centre = bench.simulation.calibration_start(name) if bench.simulated else None
-            CalibrationRun(bench, name, self.session.calibration_settings or _default_settings(),
-                           centre_um=centre)._prepare()
+            run = CalibrationRun(bench, name, self._settings(), centre_um=centre)
+            run._prepare()
+            self.centres[name] = run.centre_um
+            self.plan.emit(self._plan_of(run))
             if centre is not None:
                 for st in rig.manipulators[name].move_to_um(centre):
                     st.wait()
@@ -67,21 +92,58 @@ class CalibrationJob(QObject):
             rig.backlight.set_intensity_percent(100.0)
         self.marker.emit(found)
 
+    def _plan_of(self, run) -> dict:
+        """The run's planned positions, also in N's frame (the 3D view's) when the rig's calibrations
+        can place this manipulator's frame."""
+        frames = self.session.worker.auto.frames
+        grid, validation = run.plan_um, run.validation_plan_um
+        plan = {"manipulator": run.name, "centre_um": run.centre_um, "span_um": run.span_um(),
+                "grid": run.settings.grid, "validation_grid": run.settings.validation,
+                "grid_um": grid, "validation_um": validation, "zoom": run._zoom(), "frame": run.name}
+        if frames is not None and run.name in frames and "N" in frames:
+            plan["grid_um"] = frames.transfer(grid, run.name, "N")
+            plan["validation_um"] = frames.transfer(validation, run.name, "N")
+            plan["frame"] = "N"
+        return plan
+
     def run(self, name: str) -> None:
         from fibrobot_core.calibration.run import CalibrationRun
         from fibrobot_core.errors import FibrobotError
 
         auto = self.session.worker.auto
         bench = auto.bench
+        last_frame = [0.0]
+        run = None
+
+        def report(phase: str, k: int, n: int) -> None:
+            self.progress.emit(phase, k, n)
+            obs = {"calibration": run.observations, "validation": run.validation_observations}.get(phase)
+            if not obs:
+                return
+            uv = [None if p is None else (float(p[0]), float(p[1])) for p in obs[-1].image_px]
+            images = None
+            now = time.monotonic()
+            if now - last_frame[0] >= LIVE_FRAME_INTERVAL_S:  # where the jaw is now, for the operator's eye
+                last_frame[0] = now
+                try:
+                    images = [np.ascontiguousarray(cam.grab().image[::LIVE_FRAME_STEP, ::LIVE_FRAME_STEP])
+                              for cam in bench.cameras]
+                except FibrobotError:
+                    images = None  # the run's own grab will say what is wrong
+            self.tracked.emit(phase, k - 1, uv, images)
+
         try:
-            centre = bench.simulation.calibration_start(name) if bench.simulated else None
-            run = CalibrationRun(bench, name, self.session.calibration_settings or _default_settings(),
-                                 centre_um=centre, cancel=self.cancel,
-                                 progress=lambda phase, k, n: self.progress.emit(phase, k, n))
+            centre = self.centres.get(name)
+            if centre is None and bench.simulated:
+                centre = bench.simulation.calibration_start(name)
+            run = CalibrationRun(bench, name, self._settings(), centre_um=centre, cancel=self.cancel,
+                                 progress=report)
             cal = run.run()
             self.done.emit(cal, None)
         except FibrobotError as exc:
             self.done.emit(None, str(exc))
+        except Exception as exc:  # noqa: BLE001 -- said in the wizard, not a traceback in the operator's face
+            self.done.emit(None, f"{type(exc).__name__}: {exc}")
         finally:
             try:
                 auto.recover()  # the grippers back to where the sequences expect them
@@ -93,6 +155,28 @@ def _default_settings():
     from fibrobot_core.calibration.run import CalibrationSettings
 
     return CalibrationSettings()
+
+
+def residuals_of(cal) -> list[dict]:
+    """Per camera: the reprojection residual (px) of every calibration position the camera saw, split into
+    those the solve kept and those it rejected: ``{"inliers": (indices, px), "rejected": (indices, px),
+    "vectors": (N, 2) du, dv px}`` (indices into the run's observations)."""
+    from fibrobot_core.calibration.camera_matrix import project
+
+    out = []
+    for k, c in enumerate(cal.cameras):
+        seen = [(i, o) for i, o in enumerate(cal.observations) if o.image_px[k] is not None]
+        idx = np.array([i for i, _o in seen], dtype=int)
+        if len(seen):
+            uv = np.array([o.image_px[k] for _i, o in seen], dtype=float)
+            xyz = np.array([o.measured_um for _i, o in seen], dtype=float)
+            vec = uv - project(c.P, xyz)
+        else:
+            vec = np.zeros((0, 2))
+        px = np.linalg.norm(vec, axis=1)
+        bad = np.isin(idx, np.asarray(c.solve.rejected, dtype=int))
+        out.append({"inliers": (idx[~bad], px[~bad]), "rejected": (idx[bad], px[bad]), "vectors": vec})
+    return out
 
 
 class _ChoosePage(QWizardPage):
@@ -124,6 +208,7 @@ class _MarkerPage(QWizardPage):
 
     def initializePage(self) -> None:  # noqa: N802 (Qt's name)
         self.ok = False
+        self.wiz.plan = None
         self.result.setText("checking…")
         self.completeChanged.emit()
         self.wiz.request_marker.emit(self.wiz.manipulator())
@@ -131,7 +216,8 @@ class _MarkerPage(QWizardPage):
     def show_found(self, found: list) -> None:
         lines = [f"camera {k + 1}: " + ("not found" if p is None else p if isinstance(p, str) else
                                         f"designated dot at ({p[0]:.1f}, {p[1]:.1f}) px") for k, p in enumerate(found)]
-        self.ok = bool(found) and all(p is not None and not isinstance(p, str) for p in found)
+        self.ok = bool(found) and all(p is not None and not isinstance(p, str) for p in found) \
+            and self.wiz.plan is not None
         self.result.setText("\n".join(lines) + ("" if self.ok else "\n\nMove the jaw into both views and check again."))
         self.completeChanged.emit()
 
@@ -139,26 +225,139 @@ class _MarkerPage(QWizardPage):
         return self.ok
 
 
+class _PreviewPage(QWizardPage):
+    """The planned positions in the main window's 3D view."""
+
+    def __init__(self, wizard):
+        super().__init__()
+        self.wiz = wizard
+        self.setTitle("Trajectory")
+        self.setSubTitle("The positions the jaw will visit, drawn in the main window's 3D view: the calibration "
+                         "grid joined in its order (orange) and the validation cuboid (violet).")
+        lay = QVBoxLayout(self)
+        self.text = QLabel("")
+        self.text.setWordWrap(True)
+        again = QPushButton("Show it again in the 3D view")
+        again.clicked.connect(self.initializePage)
+        # the same plan seen from above here too (the wizard may cover the main window)
+        self.plot = pg.PlotWidget(title="seen from above")
+        self.plot.setAspectLocked(True)
+        self.plot.invertY(True)  # y down, as the camera images have it
+        self.plot.addLegend(offset=(5, 5))
+        for side in ("bottom", "left"):
+            self.plot.getAxis(side).enableAutoSIPrefix(False)  # µm, not kµm
+        self.grid_item = pg.PlotDataItem([], [], pen=pg.mkPen((255, 140, 25), width=1), symbol="o", symbolSize=6,
+                                         symbolPen=None, symbolBrush=(255, 140, 25), name="calibration grid")
+        self.validation_item = pg.PlotDataItem([], [], pen=None, symbol="o", symbolSize=4, symbolPen=None,
+                                               symbolBrush=(190, 120, 255), name="validation cuboid")
+        self.plot.addItem(self.grid_item)
+        self.plot.addItem(self.validation_item)
+        lay.addWidget(self.text)
+        lay.addWidget(again)
+        lay.addWidget(self.plot, 1)
+
+    def initializePage(self) -> None:  # noqa: N802
+        p = self.wiz.plan
+        if p is None:
+            self.text.setText("No plan: check the marker again.")
+            return
+        name = p["manipulator"]
+        g, v = p["grid"], p["validation_grid"]
+        span = p["span_um"]
+        if p["frame"] == "N":
+            where = "in N's frame (the 3D view's), placed by the current calibrations"
+            label = f"calibration of {name}: planned positions (N's frame, um)"
+        else:
+            where = (f"in {name}'s own frame: {name} is not calibrated yet, so its frame cannot be placed among "
+                     "the others; the 3D view shows the plan alone")
+            label = f"calibration of {name}: planned positions in {name}'s OWN frame (um), not placed in the scene"
+        zoom = p["zoom"]
+        self.text.setText(
+            f"{name}: {g[0]} x {g[1]} x {g[2]} = {len(p['grid_um'])} calibration positions over "
+            f"{span[0]:.0f} x {span[1]:.0f} x {span[2]:.0f} µm about ("
+            + ", ".join(f"{c:.0f}" for c in p["centre_um"]) + f") µm of {name}'s frame"
+            + (f" at zoom {zoom:g}" if zoom is not None else "")
+            + f", then the validation cuboid: {v[0]} x {v[1]} x {v[2]} = {len(p['validation_um'])} positions "
+            f"inside it.\nDrawn {where}.")
+        grid, validation = np.asarray(p["grid_um"]), np.asarray(p["validation_um"])
+        self.grid_item.setData(grid[:, 0], grid[:, 1])
+        self.validation_item.setData(validation[:, 0], validation[:, 1])
+        self.plot.setLabel("bottom", f"x ({p['frame']}'s frame)", units="µm")
+        self.plot.setLabel("left", f"y ({p['frame']}'s frame)", units="µm")
+        view = self.wiz.view3d
+        if view is None or not view.available:
+            self.text.setText(self.text.text() + "\n(No 3D view: " + (view.reason if view is not None else "none")
+                              + ")")
+            return
+        view.show_trajectory(p["grid_um"], p["validation_um"], label=label, common_frame=p["frame"] == "N")
+
+
 class _RunPage(QWizardPage):
     def __init__(self, wizard):
         super().__init__()
         self.wiz = wizard
         self.setTitle("Calibration run")
-        self.setSubTitle("The jaw moves through the calibration grid, then the validation cuboid, the tip and the "
-                         "rotary axis are measured.")
+        self.setSubTitle("The jaw moves through the calibration grid, then the validation cuboid; then the tip "
+                         "and the rotary axis are measured. Below: each view with the marker as tracked.")
         lay = QVBoxLayout(self)
         self.phase = QLabel("")
+        self.phase.setWordWrap(True)
         self.bar = QProgressBar()
+        buttons = QHBoxLayout()
         self.cancel = QPushButton("Cancel the run")
-        self.cancel.clicked.connect(lambda: self.wiz.job.cancel.set())
+        self.cancel.clicked.connect(lambda: self.wiz.job.cancel.set())  # an Event: safe from any thread
+        self.again = QPushButton("Run again")
+        self.again.clicked.connect(self.start)
+        self.again.setEnabled(False)
+        buttons.addWidget(self.cancel)
+        buttons.addWidget(self.again)
+        self.views = pg.GraphicsLayoutWidget()
+        self.images, self.track, self.current = [], [], []
+        for k in range(len(wizard.session.worker.auto.bench.cameras)):
+            plot = self.views.addPlot(row=0, col=k, title=f"camera {k + 1}: tracked marker")
+            plot.setAspectLocked(True)
+            plot.invertY(True)
+            img = pg.ImageItem(axisOrder="row-major")
+            plot.addItem(img)
+            track = {"calibration": pg.ScatterPlotItem(size=5, pen=None, brush=pg.mkBrush(255, 150, 30)),
+                     "validation": pg.ScatterPlotItem(size=4, pen=None, brush=pg.mkBrush(190, 120, 255))}
+            for item in track.values():
+                plot.addItem(item)
+            cur = pg.ScatterPlotItem(size=22, symbol="+", pen=pg.mkPen((255, 255, 0), width=2), brush=None)
+            plot.addItem(cur)
+            self.images.append(img)
+            self.track.append(track)
+            self.current.append(cur)
+        self.tracked_px: list[dict[str, list]] = []  # per camera, per phase: the (u, v) tracked so far
         lay.addWidget(self.phase)
         lay.addWidget(self.bar)
-        lay.addWidget(self.cancel)
+        lay.addLayout(buttons)
+        lay.addWidget(self.views, 1)
         self.finished_run = False
+        self.running = False
 
     def initializePage(self) -> None:  # noqa: N802
+        self.start()
+
+    def start(self) -> None:
+        """A new run (the first, or again): its result replaces any earlier one."""
+        if self.running:
+            return
+        self.running = True
         self.finished_run = False
+        self.wiz.result = (None, None)
+        self.completeChanged.emit()
         self.wiz.job.cancel.clear()
+        self.cancel.setEnabled(True)
+        self.again.setEnabled(False)
+        self.phase.setText("starting…")
+        self.bar.setValue(0)
+        self.tracked_px = [{"calibration": [], "validation": []} for _ in self.track]
+        for track, cur in zip(self.track, self.current):
+            for item in track.values():
+                item.setData([], [])
+            cur.setData([], [])
+        self.wiz.runs_started += 1
         self.wiz.request_run.emit(self.wiz.manipulator())
 
     def on_progress(self, phase: str, k: int, n: int) -> None:
@@ -166,8 +365,32 @@ class _RunPage(QWizardPage):
         self.bar.setMaximum(max(n, 1))
         self.bar.setValue(k)
 
-    def on_done(self) -> None:
-        self.finished_run = True
+    def on_tracked(self, phase: str, index: int, uv: list, images) -> None:
+        """The marker as the run found it at its latest position (and, now and then, the views)."""
+        if images is not None:
+            for img, im in zip(self.images, images):
+                img.setImage(im, autoLevels=False, levels=(0, 255 if im.dtype == np.uint8 else 65535))
+                h, w = im.shape[:2]
+                img.setRect(0, 0, w * LIVE_FRAME_STEP, h * LIVE_FRAME_STEP)
+        for k, p in enumerate(uv):
+            if k >= len(self.track):
+                break
+            if p is None:
+                self.current[k].setData([], [])
+                continue
+            pts = self.tracked_px[k].setdefault(phase, [])
+            pts.append(p)
+            a = np.asarray(pts)
+            self.track[k][phase].setData(a[:, 0], a[:, 1])
+            self.current[k].setData([p[0]], [p[1]])
+
+    def on_done(self, cal, error) -> None:
+        self.running = False
+        self.finished_run = cal is not None
+        self.cancel.setEnabled(False)
+        self.again.setEnabled(True)
+        if cal is None:
+            self.phase.setText(f"The run stopped: {error}\n\nFix the cause and press Run again, or go back.")
         self.completeChanged.emit()
 
     def isComplete(self) -> bool:  # noqa: N802
@@ -182,45 +405,171 @@ class _ResultPage(QWizardPage):
         lay = QVBoxLayout(self)
         self.text = QLabel("")
         self.text.setWordWrap(True)
-        self.history = QListWidget()
+        self.plots = pg.GraphicsLayoutWidget()
+        self.residual_plots, self.residual_items = [], []
+        for k in range(len(wizard.session.worker.auto.bench.cameras)):
+            plot = self.plots.addPlot(row=0, col=k, title=f"camera {k + 1}: reprojection residual")
+            plot.setLogMode(y=True)
+            plot.setLabel("left", "residual", units="px")
+            plot.setLabel("bottom", "calibration point")
+            plot.showGrid(y=True, alpha=0.3)
+            plot.addLegend(offset=(5, 5))
+            kept = pg.PlotDataItem([], [], pen=None, symbol="o", symbolSize=6, symbolPen=None,
+                                   symbolBrush=INLIER_BRUSH, name="kept")
+            rejected = pg.PlotDataItem([], [], pen=None, symbol="x", symbolSize=11,
+                                       symbolPen=pg.mkPen(REJECTED_BRUSH, width=2), symbolBrush=REJECTED_BRUSH,
+                                       name="rejected")
+            plot.addItem(kept)
+            plot.addItem(rejected)
+            self.residual_plots.append(plot)
+            self.residual_items.append({"inliers": kept, "rejected": rejected})
+        self.validation_plot = self.plots.addPlot(row=0, col=len(self.residual_plots),
+                                                  title="validation: position error")
+        self.validation_plot.setLabel("left", "error", units="µm")
+        self.validation_plot.setLabel("bottom", "validation point")
+        self.validation_plot.getAxis("left").enableAutoSIPrefix(False)
+        self.validation_item = pg.PlotDataItem([], [], pen=None, symbol="o", symbolSize=5, symbolPen=None,
+                                               symbolBrush=(190, 120, 255))
+        self.validation_plot.addItem(self.validation_item)
+        self.rejected_text = QLabel("")
+        self.rejected_text.setWordWrap(True)
+        row = QHBoxLayout()
+        self.accept_button = QPushButton("Accept without the rejected points")
+        self.accept_button.clicked.connect(self.accept_rejected)
+        self.redo_button = QPushButton("Redo the run")
+        self.redo_button.clicked.connect(self.wiz.redo)
+        row.addWidget(self.accept_button)
+        row.addWidget(self.redo_button)
+        row.addStretch(1)
         lay.addWidget(self.text)
-        lay.addWidget(QLabel("Calibrations in the store (Finish saves this one):"))
-        lay.addWidget(self.history)
+        lay.addWidget(self.plots, 1)
+        lay.addWidget(self.rejected_text)
+        lay.addLayout(row)
+        self.accepted = False
+        self.residuals: list[dict] = []
 
     def initializePage(self) -> None:  # noqa: N802
         cal, error = self.wiz.result
+        self.accepted = False
+        self.residuals = []
         if cal is None:
             self.text.setText(f"The run failed: {error}")
+            return
+        scale = f" (zoom {cal.zoom:g}, {cal.um_per_px:.2f} µm/px)" if cal.zoom and cal.um_per_px else ""
+        lines = [f"{c.name}: {c.solve.error.rms_px:.3f} px RMS, max {c.solve.error.max_px:.2f} px, "
+                 f"{len(c.solve.rejected)} points rejected" for c in cal.cameras]
+        v = cal.validation
+        if v is not None:
+            lines.append(f"validation ({v.points} points, {v.method}): mean {v.mean_um:.2f} µm, "
+                         f"max {v.max_um:.2f} µm{scale}" + (f"; {v.missed} missed" if v.missed else ""))
+        self.text.setText("\n".join(lines))
+        self.residuals = residuals_of(cal)
+        for items, r in zip(self.residual_items, self.residuals):
+            for key in ("inliers", "rejected"):
+                idx, px = r[key]
+                items[key].setData(idx.astype(float), np.maximum(px, 1e-3))  # log axis: no zero
+        if v is not None:
+            self.validation_item.setData(np.arange(len(v.errors_um), dtype=float), np.asarray(v.errors_um))
         else:
-            lines = [f"{c.name}: {c.solve.error.rms_px:.3f} px RMS, max {c.solve.error.max_px:.2f} px, "
-                     f"{len(c.solve.rejected)} points rejected" for c in cal.cameras]
-            v = cal.validation
-            if v is not None:
-                lines.append(f"validation ({v.points} points): mean {v.mean_um:.2f} µm, max {v.max_um:.2f} µm")
-            if cal.marker_to_tip_um is not None:
-                lines.append("marker-to-tip offset: " + ", ".join(f"{x:.1f}" for x in cal.marker_to_tip_um) + " µm")
-            if cal.rotary_axis is not None:
-                lines.append("rotary axis through " + ", ".join(f"{x:.0f}" for x in cal.rotary_axis.centre_um) + " µm")
-            lines += [f"note: {n}" for n in cal.notes]
-            self.text.setText("\n".join(lines))
-        self.history.clear()
-        for c in self.wiz.store().history(self.wiz.manipulator()):
-            self.history.addItem(f"{c.created:%Y-%m-%d %H:%M} zoom {c.zoom} ({c.path.name})")
+            self.validation_item.setData([], [])
+        rejected = self.rejected()
+        if rejected:
+            self.rejected_text.setText(
+                "Rejected (the matrices are solved without them): " + "; ".join(
+                    f"{cal.cameras[k].name}: " + ", ".join(f"#{i} ({px:.1f} px)" for i, px in pts)
+                    for k, pts in rejected.items())
+                + ".\nAccept the calibration without them, or redo the run.")
+        else:
+            self.rejected_text.setText("No point was rejected.")
+        self.accept_button.setEnabled(bool(rejected))
+        self.redo_button.setEnabled(True)
+        self.completeChanged.emit()
+
+    def rejected(self) -> dict[int, list[tuple[int, float]]]:
+        """camera index -> [(point index, residual px)] of the rejected points."""
+        out = {}
+        for k, r in enumerate(self.residuals):
+            idx, px = r["rejected"]
+            if len(idx):
+                out[k] = [(int(i), float(p)) for i, p in zip(idx, px)]
+        return out
+
+    def accept_rejected(self) -> None:
+        """The operator takes the calibration as solved without the rejected points: on to the tip and save."""
+        if self.wiz.result[0] is None:
+            return
+        self.accepted = True
+        self.completeChanged.emit()
+        self.wiz.next()
 
     def isComplete(self) -> bool:  # noqa: N802
-        return self.wiz.result[0] is not None
+        return self.wiz.result[0] is not None and (self.accepted or not self.rejected())
+
+    def validatePage(self) -> bool:  # noqa: N802 -- also for a programmatic next(): rejected points need a decision
+        return self.isComplete()
+
+
+class _SavePage(QWizardPage):
+    def __init__(self, wizard):
+        super().__init__()
+        self.wiz = wizard
+        self.setTitle("Tip and save")
+        lay = QVBoxLayout(self)
+        self.text = QLabel("")
+        self.text.setWordWrap(True)
+        self.history = QListWidget()
+        self.history.setMaximumHeight(220)
+        lay.addWidget(self.text)
+        lay.addWidget(QLabel("Calibrations of this manipulator in the store (Finish saves this one):"))
+        lay.addWidget(self.history)
+        self.folder = QLabel("")
+        self.folder.setWordWrap(True)
+        lay.addWidget(self.folder)
+        lay.addStretch(1)
+
+    def initializePage(self) -> None:  # noqa: N802
+        cal = self.wiz.result[0]
+        previous = self.wiz.store().latest(self.wiz.manipulator())
+        lines = []
+        if cal.marker_to_tip_um is not None:
+            tip = np.asarray(cal.marker_to_tip_um)
+            lines.append("marker-to-tip offset (measured at the grid's centre): "
+                         + ", ".join(f"{x:.1f}" for x in tip) + f" µm in {cal.manipulator}'s frame")
+            if previous is not None and previous.marker_to_tip_um is not None:
+                d = float(np.linalg.norm(tip - previous.marker_to_tip_um))
+                lines.append(f"  {d:.1f} µm from the previous calibration's ({previous.created:%Y-%m-%d %H:%M})"
+                             + (": has the pattern or the jaw moved?" if d > 20.0 else ""))
+        else:
+            lines.append("marker-to-tip offset not measured: the rig profile's value ([gripper] marker_to_tip_um) "
+                         "will be used, if it gives one")
+        if cal.rotary_axis is not None:
+            lines.append("rotary axis through " + ", ".join(f"{x:.0f}" for x in cal.rotary_axis.centre_um) + " µm")
+        lines += [f"note: {n}" for n in cal.notes]
+        self.text.setText("\n".join(lines))
+        self.history.clear()
+        for c in self.wiz.store().history(self.wiz.manipulator()):
+            v = (c.document.get("validation") or {}).get("mean_um")
+            self.history.addItem(f"{c.created:%Y-%m-%d %H:%M} zoom {c.zoom}"
+                                 + (f", validation mean {v:.2f} µm" if v is not None else "") + f" ({c.path.name})")
+        if not self.history.count():
+            self.history.addItem("(none yet)")
+        self.folder.setText(f"store: {self.wiz.store().folder}")
 
 
 class CalibrationWizard(QWizard):
     request_marker = Signal(str)
     request_run = Signal(str)
 
-    def __init__(self, session, store_folder, parent=None):
+    def __init__(self, session, store_folder, parent=None, *, view3d=None, frames=None):
         super().__init__(parent)
-        from PySide6.QtCore import Qt
-
         self.setWindowTitle("Calibrate a manipulator")
+        self.resize(1000, 720)
         self.session, self.store_folder = session, store_folder
+        self.view3d, self.frames = view3d, frames
+        self.plan = None
+        self.runs_started = 0
+        self.result = (None, None)
+        self.saved_to = None
         self.job = CalibrationJob(session)
         self.job.moveToThread(session.thread)
         self.request_marker.connect(self.job.check_marker, Qt.ConnectionType.QueuedConnection)
@@ -228,15 +577,18 @@ class CalibrationWizard(QWizard):
         names = list(session.worker.auto.bench.rig.manipulators)
         self.choose = _ChoosePage(names)
         self.marker_page = _MarkerPage(self)
+        self.preview_page = _PreviewPage(self)
         self.run_page = _RunPage(self)
         self.result_page = _ResultPage(self)
-        for p in (self.choose, self.marker_page, self.run_page, self.result_page):
+        self.save_page = _SavePage(self)
+        for p in (self.choose, self.marker_page, self.preview_page, self.run_page, self.result_page,
+                  self.save_page):
             self.addPage(p)
+        self.job.plan.connect(self._plan)
         self.job.marker.connect(self.marker_page.show_found)
         self.job.progress.connect(self.run_page.on_progress)
+        self.job.tracked.connect(self.run_page.on_tracked)
         self.job.done.connect(self._done)
-        self.result = (None, None)
-        self.saved_to = None
 
     def manipulator(self) -> str:
         return self.choose.combo.currentText()
@@ -246,16 +598,40 @@ class CalibrationWizard(QWizard):
 
         return CalibrationStore(self.store_folder)
 
+    def _plan(self, plan: dict) -> None:
+        self.plan = plan
+
     def _done(self, cal, error) -> None:
         self.result = (cal, error)
-        self.run_page.on_done()
-        if cal is not None:
+        self.run_page.on_done(cal, error)
+        if cal is not None and self.currentPage() is self.run_page:
             self.next()
+
+    def redo(self) -> None:
+        """Back to the run page and the whole run again (same grid); its result replaces this one."""
+        if self.currentPage() is self.result_page:
+            self.back()
+        if self.currentPage() is self.run_page:
+            self.run_page.start()
 
     def accept(self) -> None:
         from fibrobot_core.calibration.store import calibration_document
 
         cal = self.result[0]
         if cal is not None:
+            rejected = self.result_page.rejected()
+            if rejected:
+                cal.notes.append("accepted by the operator without the rejected points: " + "; ".join(
+                    f"{cal.cameras[k].name} " + ", ".join(f"#{i}" for i, _px in pts) for k, pts in rejected.items()))
             self.saved_to = self.store().save(calibration_document(cal, profile=self.session.worker.auto.profile))
+        self._leave()
         super().accept()
+
+    def reject(self) -> None:
+        self.job.cancel.set()  # a run going on stops at its next point
+        self._leave()
+        super().reject()
+
+    def _leave(self) -> None:
+        if self.view3d is not None:
+            self.view3d.clear_trajectory()

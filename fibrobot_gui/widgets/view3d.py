@@ -1,24 +1,108 @@
 """The 3D view (VTK): fiber centerlines as tubes of their width, grasp points,
-the glass, axes with a µm scale; presets top / camera 1 / camera 2.
+the grippers' jaws at their live positions, the sample holder (the glass),
+a planned calibration trajectory, axes with a µm scale; presets top /
+camera 1 / camera 2.
+
+Everything is in N's frame (µm), the frame the detection and the camera
+views use.  The rig's frames are left-handed as the cameras see them
+(x along the image's u, y along v, z up towards the cameras), VTK's world
+is right-handed: points go through a *display map* (a signed permutation,
+``data_to_display``) chosen from the calibration so that the top preset
+shows u to the right and v down like the camera images, without mirroring
+the scene's depth (what is higher stays nearer the viewer).
+
+Live updates (the jaws) only move actors and re-render at most at
+``RENDER_INTERVAL_S`` (software OpenGL costs ~35 ms a render).
 
 Without a working OpenGL (or without VTK) it shows a message instead and
 the rest of the application works."""
 
 from __future__ import annotations
 
+import time
+from dataclasses import dataclass
+
 import numpy as np
+from PySide6.QtCore import QTimer
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QPushButton, QVBoxLayout, QWidget
 
 GRIPPER_RGB = {"N": (1.0, 0.3, 0.3), "S": (0.3, 0.6, 1.0), "W": (1.0, 0.8, 0.15)}
+BACKGROUND_RGB = (0.08, 0.09, 0.11)
+JAW_LENGTH_UM = 1500.0  # how much of each jaw is drawn, back from its tip
+JAW_THICKNESS_UM = 250.0  # SG-1730-M (the profile's [gripper] jaw_thickness_um)
+JAW_HEIGHT_UM = 250.0
+SLIDE_THICKNESS_UM = 1000.0  # a microscope slide
+HOLDER_MARGIN_UM = 1500.0  # the holder drawn beyond the cameras' fields, where the jaws come in
+
+
+@dataclass(frozen=True)
+class JawPose:
+    """A gripper as the calibration and its live position put it, in N's frame (µm)."""
+
+    tip_um: np.ndarray  # (3,) the jaw tip: the grip point
+    direction: np.ndarray  # (3,) unit, from the marker dot towards the tip: the jaw's approach direction
+    opening_um: float
+
+
+def jaw_poses(frames, positions: dict) -> dict[str, JawPose]:
+    """Each calibrated gripper's jaw pose from the live axis positions (``"N.x"`` …, ``"gripper.N"``)."""
+    out = {}
+    for g in ("N", "S", "W"):
+        if g not in frames or not all(f"{g}.{a}" in positions for a in "xyz"):
+            continue
+        own = np.array([positions[f"{g}.{a}"] for a in "xyz"], dtype=float)
+        marker, tip = frames.transfer(np.vstack([own, frames[g].tip_um(own)]), g, "N")
+        d = tip - marker
+        n = np.linalg.norm(d)
+        out[g] = JawPose(tip, d / n if n > 0 else np.array([1.0, 0.0, 0.0]),
+                         float(positions.get(f"gripper.{g}", 0.0)))
+    return out
+
+
+def _image_axes(P: np.ndarray, glass_z_um: float, image_shape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Camera ``P``'s image directions u and v on the glass and its ray towards the camera (unit, N's frame)."""
+    from fibrobot_core.calibration.triangulation import backproject_to_plane
+
+    h, w = image_shape
+    c = np.array([[w / 2, h / 2], [w / 2 + 100.0, h / 2], [w / 2, h / 2 + 100.0]])
+    on_glass = backproject_to_plane(P, c, glass_z_um)
+    above = backproject_to_plane(P, c[:1], glass_z_um + 500.0)[0]
+    unit = [(v / np.linalg.norm(v)) for v in (on_glass[1] - on_glass[0], on_glass[2] - on_glass[0],
+                                              above - on_glass[0])]
+    return unit[0], unit[1], unit[2]
+
+
+def display_map(e_u: np.ndarray, e_v: np.ndarray) -> np.ndarray:
+    """The signed permutation (3x3) taking N's frame to VTK's world so that, seen from +z, the image's
+    u points right and v down (u -> +x, v -> -y), z staying up."""
+    A = np.zeros((3, 3))
+    i = int(np.argmax(np.abs(e_u[:2])))
+    j = 1 - i
+    A[0, i] = np.sign(e_u[i]) or 1.0
+    A[1, j] = -(np.sign(e_v[j]) or 1.0)
+    A[2, 2] = 1.0
+    return A
 
 
 class View3D(QWidget):
+    RENDER_INTERVAL_S = 0.5  # live updates re-render at most at 2 Hz
+
     def __init__(self, parent=None):
         super().__init__(parent)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         self.available = False
         self.reason = ""
+        self.frames = None  # RigFrames, from set_rig
+        self.A = np.diag([1.0, -1.0, 1.0])  # data -> display; SPEC 2's convention (v along +y) until set_rig
+        self.camera_axes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # per camera: e_u, e_v, ray up
+        self.poses: dict[str, JawPose] = {}
+        self.renders = 0  # how many times the view was drawn (the throttle's check)
+        self._last_render = 0.0
+        self._render_timer = QTimer(self)
+        self._render_timer.setSingleShot(True)
+        self._render_timer.timeout.connect(self._render_now)
+        self.current_preset = "top"
         try:
             import vtk  # noqa: F401
             from vtkmodules.qt.QVTKRenderWindowInteractor import QVTKRenderWindowInteractor
@@ -38,33 +122,121 @@ class View3D(QWidget):
             row.addWidget(b)
         layout.addLayout(row)
 
+    # -- coordinates ----------------------------------------------------------
+    def to_display(self, points_um) -> np.ndarray:
+        return np.atleast_2d(np.asarray(points_um, dtype=float)) @ self.A.T
+
+    def from_display(self, points) -> np.ndarray:
+        return np.atleast_2d(np.asarray(points, dtype=float)) @ self.A  # A is orthogonal
+
     def _setup(self) -> None:
         import vtk
 
         self.renderer = vtk.vtkRenderer()
-        self.renderer.SetBackground(0.08, 0.09, 0.11)
+        self.renderer.SetBackground(*BACKGROUND_RGB)
         self.window = self.vtk_widget.GetRenderWindow()
         self.window.AddRenderer(self.renderer)
-        self.actors: list = []
+        self.actors: list = []  # the scene's (fibers, grasp points): rebuilt by show_scene
+        self.trajectory_actors: list = []
+        self.jaw_actors: dict[str, list] = {}
+        self.focus_bounds: tuple | None = None  # what the presets frame
         self.axes = vtk.vtkCubeAxesActor()
         self.axes.SetCamera(self.renderer.GetActiveCamera())
-        self.axes.SetXTitle("x (um)")  # VTK's fonts have no µ
-        self.axes.SetYTitle("y (um)")
-        self.axes.SetZTitle("z (um)")
         self.axes.SetLabelScaling(False, 0, 0, 0)  # plain µm on the labels, no x10^3
         self.axes.SetScreenSize(7.0)  # smaller labels: the dock is narrow
-        self.axes.SetXLabelFormat("%.0f")
-        self.axes.SetYLabelFormat("%.0f")
-        self.axes.SetZLabelFormat("%.0f")
+        for k in range(3):
+            getattr(self.axes, f"Set{'XYZ'[k]}LabelFormat")("%.0f")
+        self.axes.SetVisibility(False)
         self.renderer.AddActor(self.axes)
-        marker = vtk.vtkAxesActor()
+        self._label_axes()
+        self.holder = vtk.vtkCubeSource()
+        holder_mapper = vtk.vtkPolyDataMapper()
+        holder_mapper.SetInputConnection(self.holder.GetOutputPort())
+        self.holder_actor = vtk.vtkActor()
+        self.holder_actor.SetMapper(holder_mapper)
+        self.holder_actor.GetProperty().SetColor(0.55, 0.65, 0.8)
+        self.holder_actor.GetProperty().SetOpacity(0.22)
+        self.holder_actor.SetVisibility(False)
+        self.renderer.AddActor(self.holder_actor)
+        self.label = vtk.vtkTextActor()
+        self.label.GetTextProperty().SetFontSize(13)
+        self.label.GetTextProperty().SetColor(0.9, 0.9, 0.9)
+        self.label.SetPosition(8, 8)
+        self.renderer.AddViewProp(self.label)
+        self.marker = vtk.vtkAxesActor()
         self.orientation = vtk.vtkOrientationMarkerWidget()
-        self.orientation.SetOrientationMarker(marker)
+        self.orientation.SetOrientationMarker(self.marker)
         self.orientation.SetInteractor(self.vtk_widget)
         self.orientation.SetViewport(0.0, 0.0, 0.18, 0.18)
         self.orientation.EnabledOn()
         self.orientation.InteractiveOff()
+        self._orient_marker()
 
+    def _label_axes(self) -> None:
+        """Titles and label ranges of the cube axes in N's frame's terms (the display map permutes and
+        flips)."""
+        for k in range(3):
+            j = int(np.argmax(np.abs(self.A[k])))
+            getattr(self.axes, f"Set{'XYZ'[k]}Title")(f"{'xyz'[j]} (um)")  # VTK's fonts have no µ
+
+    def _orient_marker(self) -> None:
+        """The corner axes show N's frame's x, y, z as drawn."""
+        import vtk
+
+        m = vtk.vtkMatrix4x4()
+        for r in range(3):
+            for c in range(3):
+                m.SetElement(r, c, float(self.A[r, c]))
+        self.marker.SetUserMatrix(m)
+
+    def set_rig(self, frames, image_shape) -> None:
+        """The calibrations: the display map, the camera presets and the sample holder follow from them.
+        A slot of the session's ``opened`` (a method: runs on the UI thread)."""
+        self.frames = frames
+        if not self.available or frames is None or "N" not in frames:
+            return
+        f = frames["N"]
+        self.camera_axes = [_image_axes(P, f.glass_z_um, image_shape) for P in f.matrices]
+        self.A = display_map(*self.camera_axes[0][:2])
+        self._label_axes()
+        self._orient_marker()
+        corners = np.vstack([frames.field_on_glass("N", image_shape, k) for k in range(len(f.matrices))])
+        lo, hi = corners.min(axis=0)[:2], corners.max(axis=0)[:2]
+        self.field_um = (lo, hi)
+        self._place_holder(f.glass_z_um, lo - HOLDER_MARGIN_UM, hi + HOLDER_MARGIN_UM)
+        self.field_bounds = self._bounds_of(np.array([[*lo, f.glass_z_um], [*hi, f.glass_z_um + 500.0]]))
+        if self.focus_bounds is None or not self.actors:
+            self.focus_bounds = self.field_bounds
+        self._set_axes_bounds(self.focus_bounds)
+        for g, pose in list(self.poses.items()):  # jaws drawn before: in the new display map
+            self.poses.pop(g)
+            self.show_jaws({g: pose})
+        self.preset(self.current_preset, render=False)
+        self.request_render()
+
+    def _bounds_of(self, points_um, margin_um: float = 0.0) -> tuple:
+        d = self.to_display(points_um)
+        lo, hi = d.min(axis=0) - margin_um, d.max(axis=0) + margin_um
+        return (lo[0], hi[0], lo[1], hi[1], lo[2], hi[2])
+
+    def _set_axes_bounds(self, bounds: tuple) -> None:
+        self.axes.SetBounds(*bounds)
+        for k in range(3):
+            j = int(np.argmax(np.abs(self.A[k])))
+            s = self.A[k, j]
+            getattr(self.axes, f"Set{'XYZ'[k]}AxisRange")(s * bounds[2 * k], s * bounds[2 * k + 1])
+        self.axes.SetVisibility(True)
+
+    def _place_holder(self, glass_z_um: float, lo_xy, hi_xy) -> None:
+        """The sample holder: a slide-thick translucent box whose top face is the glass."""
+        b = self._bounds_of(np.array([[lo_xy[0], lo_xy[1], glass_z_um - SLIDE_THICKNESS_UM],
+                                      [hi_xy[0], hi_xy[1], glass_z_um]]))
+        self.holder.SetBounds(*b)
+        self.holder.Modified()
+        self.holder_actor.SetVisibility(True)
+        self.holder_z_um = float(glass_z_um)
+
+    # -- the scene ------------------------------------------------------------
     def show_scene(self, fibers: list[tuple[np.ndarray, float, str]], grasp_points: dict | None = None,
                    glass_z_um: float | None = None) -> None:
         """``fibers``: (centerline (N, 3) µm, width µm, kind); ``grasp_points``: gripper -> (3,) µm."""
@@ -82,12 +254,10 @@ class View3D(QWidget):
             if len(line) < 2:
                 continue
             line = resample(np.asarray(line, dtype=float), 25.0)  # a point every 25 µm is smooth enough to see
-            pts = vtk.vtkPoints()
-            for p in line:
-                pts.InsertNextPoint(*map(float, p))
+            shown = self.to_display(line)
             poly = vtk.vtkPolyLineSource()
-            poly.SetNumberOfPoints(len(line))
-            for i, p in enumerate(line):
+            poly.SetNumberOfPoints(len(shown))
+            for i, p in enumerate(shown):
                 poly.SetPoint(i, *map(float, p))
             tube = vtk.vtkTubeFilter()
             tube.SetInputConnection(poly.GetOutputPort())
@@ -103,7 +273,7 @@ class View3D(QWidget):
             bounds.append(line)
         for g, p in (grasp_points or {}).items():
             s = vtk.vtkSphereSource()
-            s.SetCenter(*map(float, p))
+            s.SetCenter(*map(float, self.to_display(p)[0]))
             s.SetRadius(40.0)
             m = vtk.vtkPolyDataMapper()
             m.SetInputConnection(s.GetOutputPort())
@@ -112,26 +282,23 @@ class View3D(QWidget):
             a.GetProperty().SetColor(*GRIPPER_RGB.get(g, (1, 1, 1)))
             self.renderer.AddActor(a)
             self.actors.append(a)
-        self.axes.SetVisibility(bool(bounds))
         if bounds:
             allp = np.vstack(bounds)
             lo, hi = allp.min(axis=0), allp.max(axis=0)
             z0 = float(glass_z_um) if glass_z_um is not None else float(lo[2])
-            plane = vtk.vtkPlaneSource()
-            plane.SetOrigin(lo[0] - 200, lo[1] - 200, z0)
-            plane.SetPoint1(hi[0] + 200, lo[1] - 200, z0)
-            plane.SetPoint2(lo[0] - 200, hi[1] + 200, z0)
-            pm = vtk.vtkPolyDataMapper()
-            pm.SetInputConnection(plane.GetOutputPort())
-            glass = vtk.vtkActor()
-            glass.SetMapper(pm)
-            glass.GetProperty().SetColor(0.25, 0.28, 0.35)
-            glass.GetProperty().SetOpacity(0.5)
-            self.renderer.AddActor(glass)
-            self.actors.append(glass)
-            self.axes.SetBounds(lo[0] - 200, hi[0] + 200, lo[1] - 200, hi[1] + 200, z0, max(hi[2], z0 + 300))
-        self.preset("top", render=False)
-        self.window.Render()
+            if self.frames is None and glass_z_um is not None:  # no rig: the holder under these fibers
+                self._place_holder(z0, lo[:2] - 200, hi[:2] + 200)
+            box = np.array([[lo[0] - 200, lo[1] - 200, z0], [hi[0] + 200, hi[1] + 200, max(hi[2], z0 + 300)]])
+            self.focus_bounds = self._bounds_of(box)
+            self._set_axes_bounds(self.focus_bounds)
+        else:  # nothing detected: the cameras' field on the glass, if known
+            self.focus_bounds = getattr(self, "field_bounds", None)
+            if self.focus_bounds is not None:
+                self._set_axes_bounds(self.focus_bounds)
+            else:
+                self.axes.SetVisibility(False)
+        self.preset(self.current_preset, render=False)
+        self._render_now()
 
     def warm_up(self) -> None:
         """Draw a tube once and clear it: the first draw compiles the shaders (half a second in software),
@@ -139,23 +306,207 @@ class View3D(QWidget):
         if not self.available:
             return
         line = np.array([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0], [200.0, 50.0, 0.0]])
-        self.show_scene([(line, 20.0, "fiber")], {"N": line[0]}, 0.0)
+        self.show_scene([(line, 20.0, "fiber")], {"N": line[0]}, None)
         self.show_scene([], None)
 
-    def preset(self, name: str, render: bool = True) -> None:
+    # -- the jaws -------------------------------------------------------------
+    def _jaw_matrices(self, pose: JawPose) -> list:
+        """Each jaw's placement: its local x along the approach (the tip at x = 0, the jaw behind it),
+        y across (the jaws either side of the tip, apart by the opening), z up."""
+        import vtk
+
+        d = self.to_display(pose.direction)[0]
+        side = np.cross([0.0, 0.0, 1.0], d)
+        side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([0.0, 1.0, 0.0])
+        up = np.cross(d, side)
+        tip = self.to_display(pose.tip_um)[0]
+        out = []
+        for s in (-1.0, 1.0):
+            centre = tip + s * (pose.opening_um / 2 + JAW_THICKNESS_UM / 2) * side
+            m = vtk.vtkMatrix4x4()
+            for r in range(3):
+                m.SetElement(r, 0, float(d[r]))
+                m.SetElement(r, 1, float(side[r]))
+                m.SetElement(r, 2, float(up[r]))
+                m.SetElement(r, 3, float(centre[r]))
+            out.append(m)
+        return out
+
+    def _jaw_actors(self, gripper: str) -> list:
+        import vtk
+
+        if gripper not in self.jaw_actors:
+            actors = []
+            for _ in range(2):
+                box = vtk.vtkCubeSource()
+                box.SetBounds(-JAW_LENGTH_UM, 0.0, -JAW_THICKNESS_UM / 2, JAW_THICKNESS_UM / 2,
+                              -JAW_HEIGHT_UM / 2, JAW_HEIGHT_UM / 2)
+                mapper = vtk.vtkPolyDataMapper()
+                mapper.SetInputConnection(box.GetOutputPort())
+                a = vtk.vtkActor()
+                a.SetMapper(mapper)
+                a.GetProperty().SetColor(*GRIPPER_RGB.get(gripper, (0.8, 0.8, 0.8)))
+                a.GetProperty().SetOpacity(0.85)
+                self.renderer.AddActor(a)
+                actors.append(a)
+            self.jaw_actors[gripper] = actors
+        return self.jaw_actors[gripper]
+
+    def show_jaws(self, poses: dict[str, JawPose]) -> bool:
+        """Move each gripper's jaws to its pose (actors' matrices only); re-render, throttled, only if
+        something moved by 0.5 µm or more.  Returns whether anything changed."""
+        if not self.available:
+            return False
+        changed = False
+        for g, pose in poses.items():
+            old = self.poses.get(g)
+            if old is not None and np.linalg.norm(old.tip_um - pose.tip_um) < 0.5 and \
+                    np.linalg.norm(old.direction - pose.direction) * JAW_LENGTH_UM < 0.5 and \
+                    abs(old.opening_um - pose.opening_um) < 0.5:
+                continue
+            self.poses[g] = pose
+            for actor, m in zip(self._jaw_actors(g), self._jaw_matrices(pose)):
+                actor.SetUserMatrix(m)
+            changed = True
+        if changed:
+            self.request_render()
+        return changed
+
+    def jaw_tip_positions_um(self, gripper: str) -> np.ndarray:
+        """(2, 3) where the two jaw actors' tip ends are drawn, mapped back to N's frame (µm): read off
+        the actors, for checking."""
+        out = []
+        for a in self.jaw_actors[gripper]:
+            m = a.GetUserMatrix()
+            out.append([m.GetElement(r, 3) for r in range(3)])
+        return self.from_display(np.array(out))
+
+    # -- a planned trajectory -------------------------------------------------
+    def show_trajectory(self, points_um, validation_um=None, *, label: str = "", common_frame: bool = True) -> None:
+        """The positions a calibration run will visit, joined in their order, and the validation cuboid's
+        in another colour.  ``common_frame`` False: the points are in a manipulator's own frame, not
+        placeable among the rest: the rest is hidden while they are shown."""
         if not self.available:
             return
-        self.renderer.ResetCamera()
+        import vtk
+
+        self.clear_trajectory(render=False)
+        pts = np.asarray(points_um, dtype=float)
+        groups = [(pts, (1.0, 0.55, 0.1), True)]
+        if validation_um is not None and len(validation_um):
+            groups.append((np.asarray(validation_um, dtype=float), (0.75, 0.45, 1.0), False))
+        for group, colour, joined in groups:
+            shown = self.to_display(group)
+            vp = vtk.vtkPoints()
+            for p in shown:
+                vp.InsertNextPoint(*map(float, p))
+            poly = vtk.vtkPolyData()
+            poly.SetPoints(vp)
+            verts = vtk.vtkCellArray()
+            for i in range(len(shown)):
+                verts.InsertNextCell(1)
+                verts.InsertCellPoint(i)
+            poly.SetVerts(verts)
+            if joined and len(shown) > 1:
+                line = vtk.vtkCellArray()
+                line.InsertNextCell(len(shown))
+                for i in range(len(shown)):
+                    line.InsertCellPoint(i)
+                poly.SetLines(line)
+            mapper = vtk.vtkPolyDataMapper()
+            mapper.SetInputData(poly)
+            actor = vtk.vtkActor()
+            actor.SetMapper(mapper)
+            prop = actor.GetProperty()
+            prop.SetColor(*colour)
+            prop.SetPointSize(7.0 if joined else 5.0)
+            prop.SetRenderPointsAsSpheres(True)
+            prop.SetLineWidth(1.5)
+            self.renderer.AddActor(actor)
+            self.trajectory_actors.append(actor)
+        self.trajectory_points = len(pts)
+        self._hidden_for_trajectory = []
+        if not common_frame:
+            for a in [self.holder_actor, *self.actors, *[x for v in self.jaw_actors.values() for x in v]]:
+                if a.GetVisibility():
+                    a.SetVisibility(False)
+                    self._hidden_for_trajectory.append(a)
+        self.label.SetInput(label)
+        allp = pts if validation_um is None or not len(validation_um) else np.vstack([pts, validation_um])
+        self._focus_before_trajectory = self.focus_bounds
+        self.focus_bounds = self._bounds_of(allp, margin_um=100.0)
+        self._set_axes_bounds(self.focus_bounds)
+        self.preset("top")
+
+    def clear_trajectory(self, render: bool = True) -> None:
+        if not self.available or not self.trajectory_actors:
+            return
+        for a in self.trajectory_actors:
+            self.renderer.RemoveActor(a)
+        self.trajectory_actors = []
+        for a in getattr(self, "_hidden_for_trajectory", []):
+            a.SetVisibility(True)
+        self._hidden_for_trajectory = []
+        self.label.SetInput("")
+        self.focus_bounds = getattr(self, "_focus_before_trajectory", self.focus_bounds)
+        if self.focus_bounds is not None:
+            self._set_axes_bounds(self.focus_bounds)
+        if render:
+            self.preset(self.current_preset, render=False)
+            self.request_render()
+
+    # -- the camera -----------------------------------------------------------
+    def preset(self, name: str, render: bool = True) -> None:
+        """``top``: straight down, the image's u to the right and v down as in camera 1's view;
+        ``camera k``: along that camera's line of sight, its image's orientation."""
+        if not self.available:
+            return
+        self.current_preset = name
+        if self.focus_bounds is not None:
+            self.renderer.ResetCamera(*self.focus_bounds)
+        else:
+            self.renderer.ResetCamera()
         cam = self.renderer.GetActiveCamera()
-        fx, fy, fz = cam.GetFocalPoint()
+        focal = np.array(cam.GetFocalPoint())
         d = cam.GetDistance()
-        tilt = {"top": 0.0, "camera 1": -15.0, "camera 2": 15.0}[name]
-        a = np.radians(tilt)
-        cam.SetPosition(fx + d * np.sin(a), fy, fz + d * np.cos(a))
-        cam.SetViewUp(0.0, -1.0, 0.0)  # north (smaller y) at the top, as in the camera views
+        k = {"top": 0, "camera 1": 0, "camera 2": 1}[name]
+        if k < len(self.camera_axes):
+            _e_u, e_v, ray = (self.to_display(v)[0] for v in self.camera_axes[k])
+        else:  # no calibration: the SPEC's convention, cameras tilted 15 degrees either side
+            e_v = self.to_display([0.0, 1.0, 0.0])[0]
+            a = np.radians({"top": 0.0, "camera 1": -15.0, "camera 2": 15.0}[name])
+            ray = np.array([np.sin(a), 0.0, np.cos(a)])
+        if name == "top":
+            ray = np.array([0.0, 0.0, 1.0])
+        up = -e_v - np.dot(-e_v, ray) * ray  # v down on the screen
+        cam.SetPosition(*(focal + d * ray))
+        cam.SetViewUp(*(up / np.linalg.norm(up)))
         self.renderer.ResetCameraClippingRange()
         if render:
-            self.window.Render()
+            self._render_now()
+
+    # -- drawing --------------------------------------------------------------
+    def request_render(self) -> None:
+        """Draw soon: at once if the last draw is ``RENDER_INTERVAL_S`` old, else when it will be."""
+        if not self.available or self._render_timer.isActive():
+            return
+        wait_s = self.RENDER_INTERVAL_S - (time.monotonic() - self._last_render)
+        self._render_timer.start(max(0, int(1000 * wait_s)))
+
+    def _render_now(self) -> None:
+        self._render_timer.stop()
+        self.window.Render()
+        self.renders += 1
+        self._last_render = time.monotonic()
+
+    def world_to_screen(self, points_um) -> np.ndarray:
+        """(N, 2) where points of N's frame land on the view (VTK display pixels: x right, y up)."""
+        out = []
+        for p in self.to_display(points_um):
+            self.renderer.SetWorldPoint(*map(float, p), 1.0)
+            self.renderer.WorldToDisplay()
+            out.append(self.renderer.GetDisplayPoint()[:2])
+        return np.array(out)
 
     def rendered_pixels(self) -> int:
         """How many pixels differ from the background (a check that it draws)."""
@@ -164,12 +515,12 @@ class View3D(QWidget):
         import vtk
         from vtkmodules.util.numpy_support import vtk_to_numpy
 
-        self.window.Render()
+        self._render_now()
         grab = vtk.vtkWindowToImageFilter()
         grab.SetInput(self.window)
         grab.Update()
         img = grab.GetOutput()
         w, h, _ = img.GetDimensions()
         arr = vtk_to_numpy(img.GetPointData().GetScalars()).reshape(h, w, -1)
-        bg = np.array([0.08, 0.09, 0.11]) * 255
+        bg = np.array(BACKGROUND_RGB) * 255
         return int(np.sum(np.abs(arr[..., :3].astype(float) - bg).sum(axis=2) > 30))

@@ -156,31 +156,6 @@ def test_jogging_moves_through_the_core_and_refuses_a_target_past_the_limits(win
     assert "connected" in d.connection.text()
 
 
-def test_the_calibration_wizard_runs_end_to_end_and_saves(window, qtbot, tmp_path, catch):
-    from fibrobot_core.calibration.store import CalibrationStore
-
-    window.session.store_folder = tmp_path / "store"
-    wizard = window.calibrate()
-    qtbot.addWidget(wizard)
-    wizard.choose.combo.setCurrentText("S")
-    wizard.next()  # -> marker check
-    qtbot.waitUntil(lambda: wizard.marker_page.isComplete(), timeout=30000)
-    assert "designated dot" in wizard.marker_page.result.text()
-    wizard.next()  # -> the run
-    qtbot.waitUntil(lambda: wizard.result[0] is not None or wizard.result[1] is not None, timeout=120000)
-    cal, error = wizard.result
-    assert error is None and cal.manipulator == "S"
-    assert wizard.run_page.bar.value() > 0
-    assert "px RMS" in wizard.result_page.text.text()
-    wizard.accept()
-    saved = CalibrationStore(tmp_path / "store").history("S")
-    assert len(saved) == 1 and saved[0].path == wizard.saved_to
-    # and the rig is ready for sequences again
-    with catch(window.session.finished, 60000) as blocker:
-        window.controls.auto_button.click()
-    assert blocker.args[0].outcome in ("success", "failure", "nothing")
-
-
 def test_results_export_and_screenshot(window, qtbot, tmp_path, catch):
     with catch(window.session.finished, 60000):
         window.controls.auto_button.click()

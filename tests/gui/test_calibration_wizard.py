@@ -1,0 +1,167 @@
+"""The calibration wizard on the simulated rig: marker check, trajectory preview in the 3D view, the run with
+the tracked marker drawn live, the residual plot, accept / redo of rejected points, tip and save."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.conftest import FAST_CALIBRATION
+
+
+@pytest.fixture
+def window(qtbot, stereo_calibration, tmp_path, catch):
+    from fibrobot_gui.main_window import MainWindow
+    from fibrobot_gui.session import RigSession
+
+    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=321, live_hz=5.0,
+                         run_dir=tmp_path / "runs")
+    w = MainWindow(session, remember_layout=False)
+    qtbot.addWidget(w)
+    w.show()
+    with catch(session.opened, 60000):
+        session.start()
+    session.store_folder = tmp_path / "store"
+    session.calibration_settings = FAST_CALIBRATION  # the wizard's runs: a 3 x 3 x 3 grid
+    yield w
+    w.close()
+    assert not session.thread.isRunning()
+
+
+def _to_preview(wizard, qtbot, name: str):
+    wizard.choose.combo.setCurrentText(name)
+    wizard.next()  # -> marker check
+    qtbot.waitUntil(lambda: wizard.marker_page.isComplete(), timeout=30000)
+    assert "designated dot" in wizard.marker_page.result.text()
+    wizard.next()  # -> the trajectory preview
+
+
+def _wait_result(wizard, qtbot, not_this=None):
+    qtbot.waitUntil(lambda: (wizard.result[0] is not None and wizard.result[0] is not not_this)
+                    or wizard.result[1] is not None, timeout=120000)
+    cal, error = wizard.result
+    assert error is None, error
+    return cal
+
+
+def test_the_wizard_previews_runs_shows_residuals_redoes_accepts_and_saves(window, qtbot, catch):
+    from fibrobot_core.calibration.camera_matrix import project
+    from fibrobot_core.calibration.store import CalibrationStore
+
+    sim = window.session.worker.auto.bench.simulation
+    # a marker misfound in some frames (as a vibrating jaw would give): the robust solve rejects those points
+    sim.set_marker_noise(0.1, outlier_fraction=0.15, outlier_px=(4.0, 15.0), seed=7)
+    wizard = window.calibrate()
+    qtbot.addWidget(wizard)
+    _to_preview(wizard, qtbot, "S")
+
+    # the preview: S is calibrated, so its 27 planned positions are drawn in N's frame, where the
+    # calibrations put them: each projects in every camera as S's own position does through S's matrices
+    plan = wizard.plan
+    assert plan["frame"] == "N" and len(plan["grid_um"]) == 27 and len(plan["validation_um"]) == 18
+    frames = window.rig_frames
+    view = window.view3d
+    assert view.available, view.reason
+    drawn = view.trajectory_actors[0].GetMapper().GetInput().GetPoints()
+    drawn_um = view.from_display(np.array([drawn.GetPoint(i) for i in range(drawn.GetNumberOfPoints())]))
+    assert np.allclose(drawn_um, plan["grid_um"], atol=0.01)
+    own = frames.transfer(plan["grid_um"], "N", "S")  # back to S's frame: the grid about the planned centre
+    assert np.allclose(own.mean(axis=0), plan["centre_um"], atol=1.0)
+    for k in range(2):
+        assert np.max(np.linalg.norm(project(frames["N"].matrices[k], plan["grid_um"])
+                                     - project(frames["S"].matrices[k], own), axis=1)) < 0.5
+    assert "N's frame" in view.label.GetInput()
+
+    wizard.next()  # -> the run
+    first = _wait_result(wizard, qtbot)
+    assert first.manipulator == "S" and wizard.currentPage() is wizard.result_page
+    # the run page drew the marker as the run tracked it, at every position where a camera found it
+    calibration_points = first.observations
+    for k in range(2):
+        seen = [o.image_px[k] for o in calibration_points if o.image_px[k] is not None]
+        x, y = wizard.run_page.track[k]["calibration"].getData()
+        assert len(x) == len(seen) and np.allclose(np.column_stack([x, y]), seen)
+        assert len(wizard.run_page.track[k]["validation"].getData()[0]) > 0
+        assert wizard.run_page.images[k].image is not None  # the live view of the jaw
+
+    # the residual plot: one point per measured position per camera, the rejected in their own item
+    page = wizard.result_page
+    assert "px RMS" in page.text.text() and "validation" in page.text.text()
+    rejected_any = 0
+    for k, cam in enumerate(first.cameras):
+        kept, rejected = page.residual_items[k]["inliers"], page.residual_items[k]["rejected"]
+        seen = [i for i, o in enumerate(first.observations) if o.image_px[k] is not None]
+        assert len(kept.xData) + len(rejected.xData) == len(seen)
+        assert sorted(rejected.xData.astype(int).tolist()) == sorted(cam.solve.rejected)
+        assert sorted(np.concatenate([kept.xData, rejected.xData]).astype(int).tolist()) == seen
+        # the kept points' residuals are the ones the solve reports
+        kept_px = np.array([cam.residuals_px[int(i)] for i in kept.xData])
+        assert np.allclose(np.maximum(kept_px, 1e-3), kept.yData, atol=1e-6)
+        if len(rejected.xData):
+            assert rejected.yData.min() > FAST_CALIBRATION.threshold_px
+        rejected_any += len(rejected.xData)
+    assert rejected_any > 0  # the noise did make outliers: the accept / redo decision is asked for
+    assert len(page.validation_item.xData) == first.validation.points
+    assert not page.isComplete() and not wizard.validateCurrentPage()  # a decision is needed
+    assert "Rejected" in page.rejected_text.text()
+
+    # redo: the whole run again; its result replaces the first and the plot follows it
+    page.redo_button.click()
+    assert wizard.currentPage() is wizard.run_page
+    second = _wait_result(wizard, qtbot, not_this=first)
+    assert wizard.runs_started == 2 and second is not first
+    assert wizard.currentPage() is wizard.result_page
+    for k, cam in enumerate(second.cameras):
+        assert sorted(page.residual_items[k]["rejected"].xData.astype(int).tolist()) == sorted(cam.solve.rejected)
+
+    # accept (without the rejected points, if any) and on to the tip and the save
+    if page.rejected():
+        page.accept_button.click()
+    else:
+        wizard.next()
+    assert wizard.currentPage() is wizard.save_page
+    assert "marker-to-tip offset" in wizard.save_page.text.text()
+    wizard.accept()
+    saved = CalibrationStore(window.session.store_folder).history("S")
+    assert len(saved) == 1 and saved[0].path == wizard.saved_to
+    assert np.allclose(saved[0].matrices[0], second.cameras[0].P, atol=1e-6)  # the redone run's, not the first's
+    if any(c.solve.rejected for c in second.cameras):
+        assert any("accepted by the operator" in n for n in saved[0].document["notes"])
+    assert not view.trajectory_actors  # the preview is gone with the wizard
+    sim.set_marker_noise(0.0)
+    with catch(window.session.finished, 60000) as blocker:  # and the rig is ready for sequences again
+        window.controls.auto_button.click()
+    assert blocker.args[0].outcome in ("success", "failure", "nothing")
+
+
+def test_cancel_stops_the_run_and_run_again_is_offered(window, qtbot):
+    wizard = window.calibrate()
+    qtbot.addWidget(wizard)
+    _to_preview(wizard, qtbot, "N")
+    assert wizard.plan["frame"] == "N"
+    wizard.next()  # -> the run, cancelled at once: it stops at its next point
+    wizard.run_page.cancel.click()
+    qtbot.waitUntil(lambda: wizard.result[1] is not None, timeout=60000)
+    assert "cancelled" in wizard.result[1]
+    assert wizard.currentPage() is wizard.run_page and not wizard.run_page.isComplete()
+    assert "Run again" in wizard.run_page.phase.text() and wizard.run_page.again.isEnabled()
+    wizard.reject()
+
+
+def test_an_uncalibrated_manipulators_plan_is_drawn_in_its_own_frame(window, qtbot, monkeypatch):
+    from fibrobot_core.automation.frames import RigFrames
+
+    auto = window.session.worker.auto
+    frames = auto.frames
+    monkeypatch.setattr(auto, "frames", RigFrames({g: frames[g] for g in ("N", "S")}, frames.camera_names))
+    wizard = window.calibrate()
+    qtbot.addWidget(wizard)
+    _to_preview(wizard, qtbot, "W")
+    plan = wizard.plan
+    assert plan["frame"] == "W"
+    assert np.allclose(np.asarray(plan["grid_um"]).mean(axis=0), plan["centre_um"], atol=1e-6)  # W's own frame
+    view = window.view3d
+    assert "OWN frame" in view.label.GetInput() and "W's own frame" in wizard.preview_page.text.text()
+    assert not view.holder_actor.GetVisibility()  # not mixed with N's frame's scene
+    wizard.reject()
+    assert not view.trajectory_actors and view.holder_actor.GetVisibility()
