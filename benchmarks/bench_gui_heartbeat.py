@@ -90,7 +90,7 @@ def main() -> None:
         def frame(self, *_):
             counts["frames"] += 1
 
-        @Slot(list, float)
+        @Slot(list, list, float)
         def analysed(self, *_):
             counts["detections"] += 1
     driver = Driver()

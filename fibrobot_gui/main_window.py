@@ -154,8 +154,18 @@ class MainWindow(QMainWindow):
         m.addAction("Save screenshot…", self.save_screenshot)
         m.addSeparator()
         m.addAction("Quit", self.close)
+        v = self.menuBar().addMenu("&View")
+        self.overlay_actions = {}
+        for name in ("outlines", "skeletons", "end and branch points", "rules", "grasp points", "gripper tips",
+                     "scale bar", "epipolar line"):
+            a = v.addAction(f"Show {name}")
+            a.setCheckable(True)
+            a.setChecked(True)
+            a.toggled.connect(lambda on, name=name: [view.set_layer(name, on) for view in self.views])
+            self.overlay_actions[name] = a
         r = self.menuBar().addMenu("&Rig")
         r.addAction("Calibrate a manipulator…", self.calibrate)
+        r.addAction("Imaging setup for this zoom…", self.imaging_setup)
 
     def calibrate(self):
         from fibrobot_gui.widgets.calibration_wizard import CalibrationWizard
@@ -169,6 +179,21 @@ class MainWindow(QMainWindow):
             f"calibration saved to {self.wizard.saved_to}" if self.wizard.saved_to else "calibration not saved"))
         self.wizard.show()
         return self.wizard
+
+    def imaging_setup(self):
+        from fibrobot_gui.widgets.imaging_wizard import ImagingWizard
+
+        if self.session.worker.auto is None:
+            self._error("the rig is not open yet")
+            return None
+        self.imaging_wizard = ImagingWizard(self.session, self)
+        self.imaging_wizard.finished.connect(self._imaging_done)
+        self.imaging_wizard.show()
+        return self.imaging_wizard
+
+    def _imaging_done(self, _code: int) -> None:
+        w = self.imaging_wizard
+        self._log(f"imaging profile saved to {w.saved_to}" if w.saved_to else "imaging setup cancelled: settings put back")
 
     def export_csv(self, path: str | None = None) -> None:
         import csv
@@ -271,19 +296,10 @@ class MainWindow(QMainWindow):
             v.show_tips({g: project_to_view(self.rig_frames, "N", p, k)[0] for g, p in tips.items()})
         self.view3d.show_jaws(poses)
 
-    def _live_objects(self, results: list, seconds: float) -> None:
-        """Each view's live 2D analysis: skeletons coloured by class."""
-        colours = {"fiber": (60, 230, 110), "bond": (70, 210, 240)}
-        for v, r in zip(self.views, results):
-            skeletons = []
-            for o in r.objects:
-                if len(o.path_px):
-                    skeletons.append((o.path_px, colours.get(o.object_class, (230, 90, 90))))
-                else:
-                    rows, cols = np.nonzero(o.skeleton)
-                    pts = np.column_stack([cols + o.bbox_px[0], rows + o.bbox_px[1]]).astype(float)
-                    skeletons.append((pts[np.argsort(pts[:, 0])], colours.get(o.object_class, (230, 90, 90))))
-            v.set_overlay(skeletons, v.last_points)
+    def _live_objects(self, results: list, overlays: list, seconds: float) -> None:
+        """Each view's live 2D analysis, its overlay prepared on the worker thread."""
+        for v, ov in zip(self.views, overlays):
+            v.set_live(ov)
         self.live_rate = 1.0 / max(seconds, 1e-3)
 
     def _cursor(self, index: int, u: float, v: float) -> None:

@@ -100,25 +100,59 @@ class Worker(QObject):
         except FibrobotError as exc:
             self.s.error.emit(str(exc))
 
-    def analyze_views(self, images) -> None:
-        """Live analysis: each camera's 2D analysis, the views in parallel (the compiled kernels
-        release the GIL), for the overlays; the 3D decision is Detect's."""
+    def pixel_sizes_um(self, images) -> list[float]:
+        """Each view's pixel footprint on the glass from its calibration, scaled by the zoom when the
+        optics have been zoomed since (the calibration's own zoom gives it exactly)."""
         from fibrobot_core.automation.targets import pixel_size_on_glass
-        from fibrobot_core.vision import analyze_image
 
         f = self.auto.frames["N"]
+        optics = self.auto.bench.rig.optics
+        factor = 1.0 if optics is None else self.auto.zoom / optics.zoom()
+        return [pixel_size_on_glass(f.matrices[k], images[k].shape, f.glass_z_um) * factor
+                for k in range(len(images))]
+
+    def analyze_views(self, images) -> None:
+        """Live analysis: each camera's 2D analysis, the views in parallel (the compiled kernels
+        release the GIL), for the overlays; the 3D decision is Detect's.  While the imaging setup
+        wizard is open the counts it tunes by come too."""
+        from fibrobot_core.automation.targets import pixel_size_on_glass
+        from fibrobot_core.vision import analyze_image
+        from fibrobot_core.vision.imaging_profile import preview_counts
+        from fibrobot_core.vision.params import VisionParams
+        from fibrobot_gui.overlays import live_overlay
+
         mode = "wet" if self.auto.mode == "wet" else ("bond" if self.auto.mode == "bond" else "dry-fiber")
+        from fibrobot_core.automation.targets import pixel_steps_on_glass
+
+        sizes = self.pixel_sizes_um(images)
+        f = self.auto.frames["N"]
+        zoom_factor = sizes[0] / pixel_size_on_glass(f.matrices[0], images[0].shape, f.glass_z_um)
+        params = self.s.vision_params or VisionParams()
+        counting = self.s.want_counts
 
         def one(k):
-            um = pixel_size_on_glass(f.matrices[k], images[k].shape, f.glass_z_um)
-            return analyze_image(images[k], um_per_px=um, params=self.s.vision_params, mode=mode)
+            result = analyze_image(images[k], um_per_px=sizes[k], params=params, mode=mode)
+            overlay = live_overlay(result)  # drawn on the UI thread, prepared here
+            if not counting:
+                return result, overlay, None
+            image = images[k]
+            sample = image[::4, ::4]
+            steps = pixel_steps_on_glass(f.matrices[k], image.shape, f.glass_z_um)
+            stats = {"counts": preview_counts(image, result, params), "um_per_px": sizes[k],
+                     "um_per_px_uv": tuple(v * zoom_factor for v in steps),
+                     "saturated_percent": float(np.count_nonzero(sample >= np.iinfo(image.dtype).max)) / sample.size
+                     * 100.0, "background_grey": float(np.median(sample)),
+                     "bright_grey": float(np.percentile(sample, 99.9))}
+            return result, overlay, stats
         t = time.perf_counter()
         try:
-            results = list(self.s.pool.map(one, range(len(images))))
+            out = list(self.s.pool.map(one, range(len(images))))
         except FibrobotError as exc:
             self.s.error.emit(f"live analysis: {exc}")
             return
-        self.s.live_objects.emit(results, time.perf_counter() - t)
+        self.s.live_objects.emit([r for r, _, _ in out], [o for _, o, _ in out], time.perf_counter() - t)
+        if counting:
+            self.s.live_counts.emit([c for _, _, c in out])
 
     @Slot()
     def detect_now(self) -> None:
@@ -301,7 +335,7 @@ class RigSession(QObject):
     opened = Signal(object, object)  # RigFrames, image shape
     frames = Signal(list, int)  # one image per camera, shown at every n-th pixel (n: the second argument)
     detection = Signal(object, float)  # Detection, seconds
-    live_objects = Signal(list, float)  # each camera's AnalysisResult (2D), seconds
+    live_objects = Signal(list, list, float)  # each camera's AnalysisResult (2D), its ViewOverlay, seconds
     finished = Signal(object)  # CycleResult
     refused = Signal(str)  # an auto-grasp that could not start (why)
     positions = Signal(dict)
@@ -311,6 +345,7 @@ class RigSession(QObject):
     proposal = Signal(object)  # supervised mode: a Proposal waiting for accept / reject / override
     status = Signal(str)
     error = Signal(str)
+    live_counts = Signal(list)  # per camera (imaging setup): counts, um_per_px, saturated_percent, grey levels
     imaging = Signal(dict)  # zoom, um_per_px, focus_steps, exposure_us, gain_db, backlight_percent, ...
     vision_applied = Signal(object)  # VisionParams an imaging profile brought
 
@@ -339,6 +374,7 @@ class RigSession(QObject):
         self.events = SequenceEvents()
         self.events.step.connect(lambda n, i, t: self.step.emit(n, i, t))
         self.live_analysis = False
+        self.want_counts = False  # the imaging setup wizard's counts with each live analysis
         self.vision_params = None  # the core's defaults until the operator applies others
         self.supervised = False
         from fibrobot_core.automation.override import QueueSupervisor

@@ -56,12 +56,19 @@ class Detection:
 
 
 def pixel_size_on_glass(P: np.ndarray, image_shape, glass_z_um: float) -> float:
+    """The footprint on the glass of a pixel step along u at the image centre, µm."""
+    return pixel_steps_on_glass(P, image_shape, glass_z_um)[0]
+
+
+def pixel_steps_on_glass(P: np.ndarray, image_shape, glass_z_um: float) -> tuple[float, float]:
+    """The footprints on the glass of a pixel step along u and along v at the image centre, µm
+    (a tilted camera's is longer across its tilt axis by 1 / cos(tilt))."""
     from fibrobot_core.calibration.triangulation import backproject_to_plane
 
     h, w = image_shape
-    c = np.array([[(w - 1) / 2, (h - 1) / 2], [(w - 1) / 2 + 100.0, (h - 1) / 2]])
+    c = np.array([[(w - 1) / 2, (h - 1) / 2], [(w - 1) / 2 + 100.0, (h - 1) / 2], [(w - 1) / 2, (h - 1) / 2 + 100.0]])
     pts = backproject_to_plane(P, c, glass_z_um)
-    return float(np.linalg.norm(pts[1] - pts[0]) / 100.0)
+    return float(np.linalg.norm(pts[1] - pts[0]) / 100.0), float(np.linalg.norm(pts[2] - pts[0]) / 100.0)
 
 
 def crop_around(images, frames, frame: str, points_um, margin_px: int = 120):

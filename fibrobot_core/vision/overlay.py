@@ -24,6 +24,18 @@ def _display_grey(frame: np.ndarray) -> np.ndarray:
     return np.clip(a * (255.0 / hi), 0, 255).astype(np.uint8)
 
 
+def outline_px(obj) -> np.ndarray:
+    """An object's segmentation outline(s) as (u, v) of the full frame, each
+    contour closed and followed by a NaN row (one polyline item draws them all)."""
+    u0, v0, _u1, _v1 = obj.bbox_px
+    contours, _ = cv2.findContours(obj.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    parts = []
+    for c in contours:
+        pts = c[:, 0, :].astype(float) + (u0, v0)
+        parts.append(np.vstack([pts, pts[:1], [np.nan, np.nan]]))
+    return np.vstack(parts) if parts else np.empty((0, 2))
+
+
 def render_overlay(frame: np.ndarray, result: AnalysisResult) -> np.ndarray:
     """BGR uint8 image: outlines and skeletons coloured by class (fibers that
     cannot be grasped in red-violet), end points (yellow), branch points

@@ -1,9 +1,11 @@
 """A live camera view (pyqtgraph): the frame, and what the analysis saw drawn on it.
 
-Overlays (each can be switched off): the skeletons of the graspable targets
-(green; a bond's fibers cyan), the grasp points labelled N / S / W, a scale
-bar in µm, and the cursor's pixel, grey value and (with a calibration) its
-position on the glass.
+Overlays (each layer can be switched off, View menu): the segmentation
+outlines, the skeletons coloured by class (graspable fibers green, bonds
+cyan, the rest red with the rule that set it aside), end and branch points,
+the grasp points labelled N / S / W, the grippers' tips, a scale bar in µm,
+the epipolar line of the other view's cursor, and the cursor's pixel, grey
+value and (with a calibration) its position on the glass.
 """
 
 from __future__ import annotations
@@ -48,6 +50,17 @@ class CameraView(QWidget):
         self.tip_labels: list[pg.TextItem] = []
         self.epipolar = pg.PlotDataItem(pen=pg.mkPen((255, 0, 255), width=1, style=pg.QtCore.Qt.PenStyle.DashLine))
         self.plot.addItem(self.epipolar)  # the line the other view's cursor lies on
+        self.outline_item = pg.PlotDataItem(pen=pg.mkPen((250, 220, 90, 170), width=1), connect="finite")
+        self.plot.addItem(self.outline_item)
+        self.ends = pg.ScatterPlotItem(size=7, symbol="o", pen=pg.mkPen((255, 255, 0), width=1.5), brush=None)
+        self.branches = pg.ScatterPlotItem(size=8, symbol="s", pen=pg.mkPen((255, 0, 255), width=1.5), brush=None)
+        self.plot.addItem(self.ends)
+        self.plot.addItem(self.branches)
+        self.notes: list[pg.TextItem] = []  # reused: creating text items costs the UI thread
+        self.layers = {"outlines": [self.outline_item], "end and branch points": [self.ends, self.branches],
+                       "grasp points": [self.points], "gripper tips": [self.tips], "scale bar": [self.scale,
+                       self.scale_text], "epipolar line": [self.epipolar]}
+        self.hidden: set[str] = set()
         self.readout = QLabel(" ")
         layout.addWidget(self.plot)
         layout.addWidget(self.readout)
@@ -104,6 +117,7 @@ class CameraView(QWidget):
             xy = np.vstack([np.vstack([ln, [np.nan, np.nan]]) for ln in lines])
             item = pg.PlotDataItem(xy[:, 0], xy[:, 1], pen=pg.mkPen(colour, width=2), connect="finite")
             self.plot.addItem(item)
+            item.setVisible("skeletons" not in self.hidden)
             self.skeletons.append(item)
             self._skeleton_points += int(np.isfinite(xy[:, 0]).sum())
         marks = []
@@ -114,6 +128,40 @@ class CameraView(QWidget):
             self.plot.addItem(label)
             self.labels.append(label)
         self.points.setData(marks)
+
+    def set_live(self, ov) -> None:
+        """A live analysis's overlay (a :class:`fibrobot_gui.overlays.ViewOverlay`); the grasp points stay."""
+        self.set_overlay(ov.skeletons, self.last_points)
+        self.outline_item.setData(ov.outlines[:, 0], ov.outlines[:, 1]) if len(ov.outlines) else \
+            self.outline_item.setData([], [])
+        self.ends.setData(pos=ov.ends) if len(ov.ends) else self.ends.setData([], [])
+        self.branches.setData(pos=ov.branches) if len(ov.branches) else self.branches.setData([], [])
+        while len(self.notes) < len(ov.notes):
+            t = pg.TextItem(color=(240, 120, 120), anchor=(0.0, 1.0))
+            self.plot.addItem(t)
+            self.notes.append(t)
+        show = "rules" not in self.hidden
+        for k, t in enumerate(self.notes):
+            if k < len(ov.notes):
+                u, v, text = ov.notes[k]
+                t.setText(text)
+                t.setPos(u, v)
+            t.setVisible(show and k < len(ov.notes))
+        self._apply_layers()
+
+    def set_layer(self, name: str, on: bool) -> None:
+        (self.hidden.discard if on else self.hidden.add)(name)
+        self._apply_layers()
+
+    def _apply_layers(self) -> None:
+        for name, items in self.layers.items():
+            for item in items:
+                item.setVisible(name not in self.hidden)
+        for item in self.skeletons:
+            item.setVisible("skeletons" not in self.hidden)
+        if "rules" in self.hidden:
+            for t in self.notes:
+                t.setVisible(False)
 
     def show_tips(self, tips_uv: dict[str, np.ndarray]) -> None:
         for t in self.tip_labels:

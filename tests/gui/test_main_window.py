@@ -207,9 +207,21 @@ def test_the_cursor_shows_its_epipolar_line_in_the_other_view(window, qtbot):
 def test_live_analysis_draws_each_views_skeletons(window, qtbot, catch):
     with catch(window.session.live_objects, 20000) as blocker:
         window.controls.live_box.setChecked(True)
-    results, seconds = blocker.args
+    results, overlays, seconds = blocker.args
     assert len(results) == 2 and all(r.objects for r in results) and seconds > 0
     qtbot.waitUntil(lambda: all(v.overlay_counts()[0] > 100 for v in window.views), timeout=5000)
+    for view, result in zip(window.views, results):  # outlines, end points and the rules of those set aside
+        assert view.outline_item.isVisible() and len(view.outline_item.xData) > 4 * len(result.objects)
+        assert len(view.ends.data) == sum(len(o.end_points_px) for o in result.objects)
+        assert len(view.branches.data) == sum(len(o.branch_points_px) for o in result.objects)
+    from fibrobot_gui.overlays import rejection_note
+
+    for view, result in zip(window.views, results):  # each object set aside says why, e.g. "7: cut by the border"
+        shown = [t.toPlainText() for t in view.notes if t.isVisible()]
+        assert shown == [n for n in map(rejection_note, result.objects) if n][:40]
+    window.overlay_actions["outlines"].trigger()  # the View menu switches a layer off in both views
+    assert not any(v.outline_item.isVisible() for v in window.views)
+    window.overlay_actions["outlines"].trigger()
     window.controls.live_box.setChecked(False)
 
 
@@ -267,3 +279,52 @@ def test_optics_and_light_settings_go_to_the_devices_and_a_zoom_brings_its_imagi
     assert "set the zoom back to 2" in got.args[0]
     qtbot.waitUntil(lambda: "REFUSED" in window.controls.outcome.text(), timeout=5000)
     assert window.controls.auto_button.isEnabled()  # ready for the next try
+
+
+def test_the_imaging_setup_wizard_tunes_live_and_saves_the_zooms_profile(window, qtbot, catch):
+    from fibrobot_core.vision.imaging_profile import ImagingProfileStore
+
+    session = window.session
+    bench = session.worker.auto.bench
+    wizard = window.imaging_setup()
+    qtbot.addWidget(wizard)
+    qtbot.waitUntil(lambda: bool(wizard.stats) and bool(wizard.state), timeout=30000)  # live counts came
+    assert "objects" in wizard.exposure_page.counts.text() and "saturated" in wizard.exposure_page.counts.text()
+    with catch(session.imaging, 10000):
+        wizard.exposure_page.exposure.setValue(25000.0)
+    assert all(cam.exposure_us == 25000.0 for cam in bench.cameras)
+    wizard.next()  # -> thresholds: a change is tried on the live views at once
+    wizard.thresholds_page.editors[("segmentation", "t_low")].setValue(28)
+    assert session.vision_params.segmentation.t_low == 28
+    with catch(session.live_counts, 20000):  # the next live analysis ran with it
+        pass
+    assert len(wizard.stats) == len(bench.cameras)
+    wizard.thresholds_page.editors[("segmentation", "t_high")].setValue(25)  # below T_low: refused, named
+    assert "t_low" in wizard.thresholds_page.message.text() and session.vision_params.segmentation.t_high != 25
+    wizard.thresholds_page.editors[("segmentation", "t_high")].setValue(150)
+    wizard.next()  # -> scale
+    qtbot.waitUntil(lambda: "calibration on the glass" in wizard.scale_page.text.text(), timeout=20000)
+    assert "agrees" in wizard.scale_page.text.text()  # the simulated optics' table and calibration agree
+    wizard.next()  # -> save
+    wizard.accept()
+    saved = ImagingProfileStore(session.imaging_store.folder).for_zoom(2.0)
+    assert wizard.saved_to is not None and saved.exposure_us == 25000.0
+    assert saved.vision.segmentation.t_low == 28 and saved.vision.segmentation.t_high == 150
+    assert not session.want_counts  # the wizard's extra work ends with it
+
+
+def test_cancelling_the_imaging_setup_puts_the_settings_back(window, qtbot, catch):
+    session = window.session
+    bench = session.worker.auto.bench
+    start = bench.cameras[0].exposure_us
+    wizard = window.imaging_setup()
+    qtbot.addWidget(wizard)
+    qtbot.waitUntil(lambda: bool(wizard.state), timeout=20000)
+    with catch(session.imaging, 10000):
+        wizard.exposure_page.exposure.setValue(start * 2)
+    wizard.next()
+    wizard.thresholds_page.editors[("segmentation", "t_low")].setValue(31)
+    with catch(session.imaging, 10000):
+        wizard.reject()
+    assert bench.cameras[0].exposure_us == start and session.vision_params is None
+    assert list(session.imaging_store.folder.glob("*.toml")) == [] if session.imaging_store.folder.exists() else True

@@ -1,0 +1,86 @@
+"""What the live views draw of a frame's 2D analysis, prepared off the UI
+thread (numpy only): the outlines, the skeletons by class, end and branch
+points and the rule that set an object aside, each layer merged into one
+array so the view draws it with one item."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fibrobot_core.vision.overlay import outline_px
+
+CLASS_COLOURS = {"fiber": (60, 230, 110), "bond": (70, 210, 240), "rejected": (230, 90, 90)}
+MAX_NOTES = 40  # text items cost the UI thread: the rest are in the log of a Detect
+
+
+@dataclass
+class ViewOverlay:
+    skeletons: list[tuple[np.ndarray, tuple]] = field(default_factory=list)  # (u, v) points, colour
+    outlines: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # NaN-separated polylines
+    ends: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
+    branches: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
+    notes: list[tuple[float, float, str]] = field(default_factory=list)  # u, v, why set aside
+
+
+def object_colour(obj) -> tuple:
+    grasp = getattr(obj, "wet_grasp", None)
+    if obj.object_class == "fiber" and (grasp is None or grasp.graspable):
+        return CLASS_COLOURS["fiber"]
+    if obj.object_class == "bond":
+        return CLASS_COLOURS["bond"]
+    return CLASS_COLOURS["rejected"]
+
+
+def rejection_note(obj) -> str | None:
+    """Why the object is not a target, in a few words (None: it is one)."""
+    grasp = getattr(obj, "wet_grasp", None)
+    if grasp is not None and not grasp.graspable:
+        return f"{obj.id}: {grasp.failed_rule}"
+    if obj.object_class not in ("fiber", "bond"):
+        return f"{obj.id}: {obj.reason or obj.object_class}"
+    if obj.touches_border:
+        return f"{obj.id}: cut by the border"
+    return None
+
+
+def skeleton_segments(skeleton: np.ndarray, u0: int, v0: int) -> np.ndarray:
+    """A skeleton image as line segments between 8-adjacent pixels, NaN-separated, in frame (u, v)."""
+    sk = np.asarray(skeleton, dtype=bool)
+    h, w = sk.shape
+    out = []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        a = sk[: h - dr, max(0, -dc): w - max(0, dc)]
+        b = sk[dr:, max(0, dc): w - max(0, -dc) if dc < 0 else w]
+        b = b[:, : a.shape[1]]
+        r, c = np.nonzero(a & b)
+        c = c + max(0, -dc)
+        n = len(r)
+        seg = np.full((n, 3, 2), np.nan)
+        seg[:, 0, 0], seg[:, 0, 1] = c + u0, r + v0
+        seg[:, 1, 0], seg[:, 1, 1] = c + dc + u0, r + dr + v0
+        out.append(seg.reshape(-1, 2))
+    return np.vstack(out) if out else np.empty((0, 2))
+
+
+def live_overlay(result) -> ViewOverlay:
+    ov = ViewOverlay()
+    outlines, ends, branches = [], [], []
+    for o in result.objects:
+        colour = object_colour(o)
+        if len(o.path_px):
+            ov.skeletons.append((np.asarray(o.path_px, dtype=float), colour))
+        else:  # a network: no single path; every pair of adjacent skeleton pixels joined
+            ov.skeletons.append((skeleton_segments(o.skeleton, o.bbox_px[0], o.bbox_px[1]), colour))
+        outlines.append(outline_px(o))
+        ends.append(np.asarray(o.end_points_px, dtype=float).reshape(-1, 2))
+        branches.append(np.asarray(o.branch_points_px, dtype=float).reshape(-1, 2))
+        note = rejection_note(o)
+        if note and len(ov.notes) < MAX_NOTES:
+            ov.notes.append((float(o.bbox_px[0]), float(o.bbox_px[1]), note))
+    if outlines:
+        ov.outlines = np.vstack(outlines)
+        ov.ends = np.vstack(ends)
+        ov.branches = np.vstack(branches)
+    return ov

@@ -1,0 +1,283 @@
+"""The imaging setup wizard: for the current zoom level, the exposure, gain and
+backlight, the segmentation thresholds with a live preview, and the scale
+check, saved as that zoom level's imaging profile.
+
+The thesis found that thresholds, debris size and spur length depend on the
+zoom and the exposure and must be tuned per zoom level.  While the wizard is
+open the camera views run the live analysis with the parameters being tried
+(the segmentation drawn on both views), and each analysis brings the counts
+tuned by: objects, fibers, bonds, debris, objects broken by the thresholds,
+saturated pixels.  Finish saves the profile (applied again whenever the
+optics reach this zoom); Cancel puts back the settings found at the start.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from PySide6.QtWidgets import (
+    QDoubleSpinBox,
+    QFormLayout,
+    QLabel,
+    QVBoxLayout,
+    QWizard,
+    QWizardPage,
+)
+
+from fibrobot_core.errors import ParameterError
+from fibrobot_core.params import params_from_mapping, params_to_mapping
+from fibrobot_core.vision.imaging_profile import ImagingProfile
+from fibrobot_core.vision.params import VisionParams
+from fibrobot_gui.widgets.parameters_panel import ParametersPanel
+
+#: the parameters the thesis found to depend on zoom and exposure, tuned on the thresholds page
+TUNED = (("segmentation", "method"), ("segmentation", "t_low"), ("segmentation", "t_high"),
+         ("segmentation", "t_step"), ("segmentation", "global_threshold"),
+         ("segmentation", "max_debris_diameter_px"), ("skeleton", "max_spur_um"))
+SATURATION_LIMIT_PERCENT = 0.5  # more of the frame at full scale: fibers lose their ridge, widths grow
+SCALE_TOLERANCE = 0.03  # the optics' table and the calibration may differ by this share of the pixel size
+
+
+class _CountsLabel(QLabel):
+    def __init__(self):
+        super().__init__("waiting for the live analysis…")
+        self.setWordWrap(True)
+
+    def show_counts(self, cameras: list[str], stats: list) -> None:
+        lines = []
+        for name, st in zip(cameras, stats):
+            if st is None:
+                continue
+            c = st["counts"]
+            sat = st["saturated_percent"]
+            warn = " <b style='color:#b00020'>saturated: lower the exposure or the backlight</b>" \
+                if sat > SATURATION_LIMIT_PERCENT else ""
+            broken = f" <b style='color:#b00020'>{c.broken} broken</b>" if c.broken else " 0 broken"
+            lines.append(f"<b>{name}</b>: {c.objects} objects ({c.fibers} fibers, {c.bonds} bonds), "
+                         f"{c.debris} debris,{broken}, {c.border} at the border; background grey "
+                         f"{st['background_grey']:.0f}, brightest {st['bright_grey']:.0f}, saturated "
+                         f"{sat:.2f} %{warn}")
+        self.setText("<br>".join(lines) or "no analysis yet")
+
+
+class ExposurePage(QWizardPage):
+    def __init__(self, wiz: ImagingWizard):
+        super().__init__()
+        self.wiz = wiz
+        self.setTitle("Exposure and light")
+        self.setSubTitle("Fibers bright and the background dark, with (almost) no pixel at full scale.")
+        form = QFormLayout(self)
+        self.zoom = QLabel("")
+        form.addRow("zoom", self.zoom)
+
+        def spin(lo, hi, decimals, unit, key):
+            w = QDoubleSpinBox()
+            w.setRange(lo, hi)
+            w.setDecimals(decimals)
+            w.setSuffix(f" {unit}")
+            w.setKeyboardTracking(False)
+            w.valueChanged.connect(lambda v, key=key: wiz.session.set_imaging({key: v}))
+            return w
+        self.exposure = spin(10, 10_000_000, 0, "µs", "exposure_us")
+        self.gain = spin(0, 40, 1, "dB", "gain_db")
+        self.backlight = spin(0, 100, 0, "%", "backlight_percent")
+        form.addRow("exposure", self.exposure)
+        form.addRow("gain", self.gain)
+        form.addRow("backlight", self.backlight)
+        self.counts = _CountsLabel()
+        form.addRow(self.counts)
+
+    def show_state(self, state: dict) -> None:
+        for w, key in ((self.exposure, "exposure_us"), (self.gain, "gain_db"), (self.backlight, "backlight_percent")):
+            w.blockSignals(True)
+            w.setValue(float(state[key]))
+            w.blockSignals(False)
+        if "zoom" in state:
+            self.zoom.setText(f"{state['zoom']:.2f}X ({state['um_per_px']:.3f} µm/px by the optics' table)")
+
+
+class ThresholdsPage(QWizardPage):
+    def __init__(self, wiz: ImagingWizard):
+        super().__init__()
+        self.wiz = wiz
+        self.setTitle("Thresholds")
+        self.setSubTitle("Each change is tried at once on both views (the segmentation drawn on them): "
+                         "every fiber found whole, none broken, debris set aside.")
+        form = QFormLayout(self)
+        self.editors = {}
+        fields = {(s.name, f.name): f for s in dataclasses.fields(VisionParams)
+                  for f in dataclasses.fields(s.default_factory())}
+        start = params_to_mapping(wiz.start_vision)
+        for key in TUNED:
+            f = fields[key]
+            editor = ParametersPanel._editor(f, start[key[0]][key[1]])
+            unit = f.metadata.get("unit", "")
+            form.addRow(f"{key[1]}" + (f" ({unit})" if unit else ""), editor)
+            signal = getattr(editor, "valueChanged", None) or editor.currentTextChanged
+            signal.connect(self.try_params)
+            self.editors[key] = editor
+        self.message = QLabel("")
+        self.message.setWordWrap(True)
+        form.addRow(self.message)
+        self.counts = _CountsLabel()
+        form.addRow(self.counts)
+
+    def values(self) -> dict:
+        data = params_to_mapping(self.wiz.trial)
+        for (section, name), e in self.editors.items():
+            data[section][name] = e.currentText() if hasattr(e, "currentText") else e.value()
+        return data
+
+    def try_params(self, *_):
+        try:
+            params = params_from_mapping(VisionParams, self.values())
+        except ParameterError as exc:
+            self.message.setText(f"<span style='color:#b00020'>not tried: {exc}</span>")
+            return
+        self.message.setText("tried on the live views")
+        self.wiz.trial = params
+        self.wiz.session.vision_params = params
+
+
+class ScalePage(QWizardPage):
+    def __init__(self, wiz: ImagingWizard):
+        super().__init__()
+        self.wiz = wiz
+        self.setTitle("Scale")
+        self.setSubTitle("µm per pixel by the optics' magnification table and by each camera's calibration.")
+        lay = QVBoxLayout(self)
+        self.text = QLabel("waiting for the live analysis…")
+        self.text.setWordWrap(True)
+        lay.addWidget(self.text)
+
+    def show_scale(self, state: dict, stats: list) -> None:
+        if "um_per_px" not in state:
+            self.text.setText("this rig has no motorized optics: the calibration's scale is used")
+            return
+        table = state["um_per_px"]
+        lines = [f"optics' table at {state['zoom']:.2f}X: <b>{table:.3f} µm/px</b>"]
+        off_zoom = abs(state["zoom"] - state["calibrated_zoom"]) > 0.005
+        for name, st in zip(self.wiz.cameras, stats):
+            if st is None:
+                continue
+            # a tilted camera's footprint is longer across its tilt axis by 1/cos(tilt): the table is
+            # compared with the shorter step, along the tilt axis
+            du, dv = st["um_per_px_uv"]
+            cal = min(du, dv)
+            diff = cal / table - 1.0
+            flag = " <b style='color:#b00020'>differs: check the magnification table or calibrate again</b>" \
+                if abs(diff) > SCALE_TOLERANCE else " agrees"
+            lines.append(f"{name}, calibration on the glass: {du:.3f} µm along u, {dv:.3f} µm along v; along "
+                         f"the tilt axis {cal:.3f} µm/px ({diff * 100:+.1f} %){flag}")
+        if off_zoom:
+            lines.append(f"<i>the calibrations are for {state['calibrated_zoom']:g}X; their scale is shown for this "
+                         "zoom, and sequences need a calibration here</i>")
+        self.text.setText("<br>".join(lines))
+
+
+class SavePage(QWizardPage):
+    def __init__(self, wiz: ImagingWizard):
+        super().__init__()
+        self.wiz = wiz
+        self.setTitle("Save the imaging profile")
+        lay = QVBoxLayout(self)
+        self.text = QLabel("")
+        self.text.setWordWrap(True)
+        lay.addWidget(self.text)
+
+    def initializePage(self) -> None:  # noqa: N802 (Qt's name)
+        p = self.wiz.profile()
+        where = self.wiz.session.imaging_store.folder if self.wiz.session.imaging_store else "(no store)"
+        seg = p.vision.segmentation
+        self.text.setText(
+            f"zoom {p.zoom:.2f}X: exposure {p.exposure_us:g} µs, gain {p.gain_db:g} dB, backlight "
+            f"{p.backlight_percent:g} %, {p.um_per_px:.3f} µm/px; segmentation {seg.method}, T_low {seg.t_low}, "
+            f"T_high {seg.t_high}, debris below {seg.max_debris_diameter_px:g} px, spurs up to "
+            f"{p.vision.skeleton.max_spur_um:g} µm.<br>Finish saves it in {where} and applies it whenever the "
+            "optics reach this zoom.")
+
+
+class ImagingWizard(QWizard):
+    def __init__(self, session, parent=None):
+        super().__init__(parent)
+        self.setWindowTitle("Imaging setup")
+        self.session = session
+        self.saved_to = None
+        self.error: str | None = None
+        self.state: dict = {}
+        self.stats: list = []
+        auto = session.worker.auto
+        self.cameras = [cam.name for cam in auto.bench.cameras]
+        self._session_vision = session.vision_params  # None: the core's defaults
+        self.start_vision = session.vision_params or VisionParams()
+        self.trial = self.start_vision
+        self._start_live = session.live_analysis
+        self.exposure_page = ExposurePage(self)
+        self.thresholds_page = ThresholdsPage(self)
+        self.scale_page = ScalePage(self)
+        self.save_page = SavePage(self)
+        for page in (self.exposure_page, self.thresholds_page, self.scale_page, self.save_page):
+            self.addPage(page)
+        session.imaging.connect(self.show_state)
+        session.live_counts.connect(self.show_counts)
+        session.want_counts = True
+        session.live_analysis = True
+        session.set_imaging({})  # read the settings back
+        self.resize(720, 520)
+
+    @property
+    def start_state(self) -> dict:
+        return getattr(self, "_start_state", {})
+
+    def show_state(self, state: dict) -> None:
+        if not hasattr(self, "_start_state"):
+            self._start_state = dict(state)
+        self.state = state
+        self.exposure_page.show_state(state)
+        self.scale_page.show_scale(state, self.stats)
+
+    def show_counts(self, stats: list) -> None:
+        self.stats = stats
+        self.exposure_page.counts.show_counts(self.cameras, stats)
+        self.thresholds_page.counts.show_counts(self.cameras, stats)
+        if self.state:
+            self.scale_page.show_scale(self.state, stats)
+
+    def profile(self) -> ImagingProfile:
+        s = self.state
+        return ImagingProfile(zoom=float(s.get("zoom", s.get("calibrated_zoom", 1.0))), exposure_us=s["exposure_us"],
+                              gain_db=s["gain_db"], backlight_percent=s["backlight_percent"],
+                              um_per_px=float(s.get("um_per_px") or self.stats[0]["um_per_px"]), vision=self.trial)
+
+    def _end(self) -> None:
+        self.session.want_counts = False
+        self.session.live_analysis = self._start_live
+        for signal, slot in ((self.session.imaging, self.show_state), (self.session.live_counts, self.show_counts)):
+            try:
+                signal.disconnect(slot)
+            except (RuntimeError, TypeError):
+                pass
+
+    def accept(self) -> None:
+        store = self.session.imaging_store
+        try:
+            if store is None:
+                raise ParameterError("this session has no imaging profile folder")
+            self.saved_to = store.save(self.profile())
+        except (ParameterError, KeyError, IndexError) as exc:
+            self.error = f"not saved: {exc}"
+            self.save_page.text.setText(f"<span style='color:#b00020'>{self.error}</span>")
+            return  # the wizard stays open: nothing lost
+        self.session.vision_params = self.trial
+        self.session.vision_applied.emit(self.trial)
+        self._end()
+        super().accept()
+
+    def reject(self) -> None:
+        """Cancel: the settings found at the start are put back."""
+        self.session.vision_params = self._session_vision
+        back = {k: self.start_state[k] for k in ("exposure_us", "gain_db", "backlight_percent") if k in self.start_state}
+        if back:
+            self.session.set_imaging(back)
+        self._end()
+        super().reject()
