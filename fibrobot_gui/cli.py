@@ -15,19 +15,30 @@ def gui_parser() -> argparse.ArgumentParser:
                    help="wet: Fibrobot I; dry-fiber, bond: Fibrobot II (default dry-fiber)")
     p.add_argument("--calibration", metavar="CAL", help="calibration store folder (default: the rig's; the "
                                                         "simulated rig is calibrated on first start)")
-    p.add_argument("--screenshot", metavar="PNG", help="save a screenshot after one auto-grasp cycle")
+    p.add_argument("--screenshot", metavar="PNG", help="save the window as PNG and quit (with --after-s, --demo)")
+    p.add_argument("--after-s", type=float, metavar="S", help="with --screenshot: after S seconds of running "
+                                                              "(default: at the demo's moment, or 5 s)")
+    p.add_argument("--demo", choices=("grasp", "calibration"),
+                   help="grasp: start an auto-grasp (shot as the jaws close on the fiber); calibration: run "
+                        "the calibration wizard to its results page (the wizard is shot)")
     p.add_argument("--quit-after", type=float, metavar="S", help="close the window after S seconds")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0] in ("gui", "--sim"):
-        args = gui_parser().parse_args(argv[1:] if argv and argv[0] == "gui" else argv)
+    core_options = ("-h", "--help", "--version")
+    if not argv or argv[0] == "gui" or (argv[0].startswith("-") and argv[0] not in core_options):
+        parser = gui_parser()
+        args = parser.parse_args(argv[1:] if argv and argv[0] == "gui" else argv)
+        if (args.after_s is not None or args.demo) and not args.screenshot:
+            parser.error("--after-s and --demo go with --screenshot PNG")
+        if args.after_s is not None and args.after_s <= 0:
+            parser.error(f"--after-s must be a positive number of seconds, got {args.after_s:g}")
         from fibrobot_gui.app import run_app
 
         return run_app(mode=args.mode, calibration=args.calibration, screenshot=args.screenshot,
-                       quit_after_s=args.quit_after)
+                       quit_after_s=args.quit_after, after_s=args.after_s, demo=args.demo)
     from fibrobot_core.cli import main as core_main
 
     return core_main(argv)

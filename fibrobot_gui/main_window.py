@@ -134,6 +134,7 @@ class MainWindow(QMainWindow):
         session.step.connect(c.on_step)
         session.finished.connect(self._finished)
         session.refused.connect(c.cycle_refused)
+        session.target.connect(self._target)
         session.positions.connect(self.devices.set_positions)
         session.positions.connect(self._tips)
         session.connections.connect(self.devices.set_connections)
@@ -228,6 +229,12 @@ class MainWindow(QMainWindow):
     def _event(self, d: dict) -> None:
         self._log(f"{d.get('event')}: " + ", ".join(f"{k}={v}" for k, v in d.items()
                                                     if k not in ("event", "mode", "tips_um")))
+        if d.get("event") == "grasp points" and self.rig_frames is not None and d.get("tips_um"):
+            from fibrobot_core.automation.targets import project_to_view
+
+            for k, v in enumerate(self.views):  # where the jaws will close, in each gripper's own calibration
+                v.set_grasp_points({g: project_to_view(self.rig_frames, g, tip, k)[0]
+                                    for g, tip in d["tips_um"].items() if g in self.rig_frames})
 
     def _dock(self, title: str, widget, area) -> QDockWidget:
         d = QDockWidget(title, self)
@@ -251,7 +258,14 @@ class MainWindow(QMainWindow):
         for v, image in zip(self.views, images):
             v.set_frame(image, step)
 
-    def _detection(self, detection, seconds: float) -> None:
+    def _target(self, candidate) -> None:
+        """A cycle's target, as the cycle sees it now: the views and the 3D view show it alone."""
+        from types import SimpleNamespace
+
+        self._scene_key = None
+        self._detection(SimpleNamespace(candidates=[candidate], objects=1), 0.0, status=False)
+
+    def _detection(self, detection, seconds: float, status: bool = True) -> None:
         from fibrobot_core.automation.targets import project_to_view
 
         if self.rig_frames is None:
@@ -278,8 +292,9 @@ class MainWindow(QMainWindow):
             self.view3d.show_scene(centerlines_of(detection),
                                    None if first is None else dict(zip(("N", "S", "W"), first.points_um)),
                                    self.rig_frames["N"].glass_z_um)
-        self.statusBar().showMessage(f"{detection.objects} objects, {len(detection.candidates)} graspable "
-                                     f"({1000 * seconds:.0f} ms)")
+        if status:
+            took = f" ({1000 * seconds:.0f} ms)" if seconds > 0 else " (the cycle's detection)"
+            self.statusBar().showMessage(f"{detection.objects} objects, {len(detection.candidates)} graspable{took}")
 
     def _tips(self, positions: dict) -> None:
         """Each calibrated gripper's jaw tip, from its live position, drawn in every view; its jaws in the

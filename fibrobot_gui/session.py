@@ -193,6 +193,14 @@ class Worker(QObject):
             s.busy = False
             self.positions()
 
+    def observe_motion(self, force: bool = False) -> None:
+        """While a sequence moves the axes (this thread is in it): the positions at 5 Hz and at the
+        start of every step, so the tips and jaws follow on the screen."""
+        now = time.monotonic()
+        if (force or now - getattr(self, "_observed_at", 0.0) >= 0.2) and self.auto is not None:
+            self._observed_at = now
+            self.s.positions.emit(self.auto.bench.rig.positions())
+
     def positions(self) -> None:
         rig = self.auto.bench.rig
         states = {}
@@ -337,6 +345,7 @@ class RigSession(QObject):
     detection = Signal(object, float)  # Detection, seconds
     live_objects = Signal(list, list, float)  # each camera's AnalysisResult (2D), its ViewOverlay, seconds
     finished = Signal(object)  # CycleResult
+    target = Signal(object)  # a cycle's chosen Candidate (again after the stage's turn)
     refused = Signal(str)  # an auto-grasp that could not start (why)
     positions = Signal(dict)
     connections = Signal(dict)  # controller -> connected
@@ -381,6 +390,8 @@ class RigSession(QObject):
 
         self.supervisor = QueueSupervisor(self.control)  # answered from the UI thread (submit)
         self.events.proposal.connect(lambda p: self.proposal.emit(p))
+        self.events.detected.connect(lambda d: self.detection.emit(d, 0.0))  # what the cycle saw, drawn
+        self.events.target.connect(lambda c: self.target.emit(c))
         self.run = None
         self.busy = False
         from concurrent.futures import ThreadPoolExecutor
@@ -390,6 +401,8 @@ class RigSession(QObject):
         self.thread.setObjectName("fibrobot-rig")
         self.worker = Worker(self)
         self.worker.moveToThread(self.thread)
+        self.control.observer = self.worker.observe_motion
+        self.events.step.connect(lambda *_: self._positions_at_step())  # in the cycle, on the worker thread
         self._open.connect(self.worker.open)
         self._detect.connect(self.worker.detect_now)
         self._autograsp.connect(self.worker.autograsp)
@@ -401,6 +414,12 @@ class RigSession(QObject):
         # closing waits for the worker to let go of the rig (an abort first ends any cycle)
         self._close.connect(self.worker.close, Qt.ConnectionType.BlockingQueuedConnection)
         self.thread.start()
+
+    def _positions_at_step(self) -> None:
+        try:
+            self.worker.observe_motion(force=True)
+        except FibrobotError:
+            pass  # the cycle meets a lost device itself, and says so
 
     def start(self) -> None:
         calibration = self.calibration

@@ -31,6 +31,10 @@ class SequenceControl:
         self._running.set()
         self.abort_reason = "aborted by the operator"
         self._deadline: tuple | None = None  # (clock, clock start, wall start, step name, limit s)
+        # called at every checkpoint on the sequence's thread (e.g. the application showing the
+        # positions while axes move); it rate-limits itself, and its device errors are the sequence's
+        # to meet, not the observer's
+        self.observer = None
 
     # -- the operator's side ------------------------------------------------
     def pause(self) -> None:
@@ -76,6 +80,11 @@ class SequenceControl:
     def checkpoint(self) -> None:
         if self._abort.is_set():
             raise Aborted(self.abort_reason)
+        if self.observer is not None:
+            try:
+                self.observer()
+            except FibrobotError:
+                pass
         if not self._running.is_set():
             paused_wall = time.perf_counter()
             paused_clock = None if self._deadline is None else self._deadline[0].now()

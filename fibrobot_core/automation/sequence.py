@@ -110,6 +110,8 @@ class SequenceEvents:
     step = Signal(str, int, int)  # step name, index, total
     progress = Signal(str, float)  # message, fraction of the cycle
     proposal = Signal(object)  # a Proposal waiting for the operator (supervised mode)
+    detected = Signal(object)  # the cycle's Detection (its candidates in 3D), for a display
+    target = Signal(object)  # the Candidate chosen, and again as re-imaged after the stage's turn
     finished = Signal(object)  # the CycleResult
     log = Signal(dict)  # every event, as the run folder's event log writes it
 
@@ -270,6 +272,7 @@ class GraspCycle:
             self.result.objects = d.objects
         self.result.graspable = max(self.result.graspable, min(len(d.candidates), self.result.objects))
         self._log("detected", objects=d.objects, graspable=len(d.candidates))
+        self.events.detected.emit(d)
 
     def _choose(self):
         """The graspable target that is quickest to reach (stage turn and travel
@@ -291,6 +294,7 @@ class GraspCycle:
                 continue
             self.state["index"], self.state["target"] = i, c
             self._log("chosen", target=c.entry["id"])
+            self.events.target.emit(c)
             return None
         if d.flagged and not self.state.get("looked_again"):
             # objects that run along the views' epipolar lines are not known in 3D: turn
@@ -475,6 +479,7 @@ class GraspCycle:
         else:
             self.state["points"] = list(found.points_um)
         self.state["target"], self.state["images"] = found, images
+        self.events.target.emit(found)
 
     def _still_there(self, c: Candidate, again, axis) -> bool:
         """The target seen after the turn where the axis predicts it (a fiber's

@@ -129,6 +129,23 @@ class CameraView(QWidget):
             self.labels.append(label)
         self.points.setData(marks)
 
+    def set_grasp_points(self, grasp_points: dict[str, np.ndarray]) -> None:
+        """Only the grasp points (the skeletons drawn stay)."""
+        self.last_points = dict(grasp_points)
+        for t in self.labels:
+            self.plot.removeItem(t)
+        self.labels = []
+        marks = []
+        for g, uv in grasp_points.items():
+            colour = GRIPPER_COLOURS.get(g, (255, 255, 255))
+            marks.append({"pos": (float(uv[0]), float(uv[1])), "brush": pg.mkBrush(*colour)})
+            label = pg.TextItem(g, color=colour, anchor=(-0.3, 1.0))
+            label.setPos(float(uv[0]), float(uv[1]))
+            label.setVisible("grasp points" not in self.hidden)
+            self.plot.addItem(label)
+            self.labels.append(label)
+        self.points.setData(marks)
+
     def set_live(self, ov) -> None:
         """A live analysis's overlay (a :class:`fibrobot_gui.overlays.ViewOverlay`); the grasp points stay."""
         self.set_overlay(ov.skeletons, self.last_points)

@@ -26,3 +26,42 @@ def test_no_command_opens_the_application(monkeypatch):
     assert main([]) == 0 and seen["mode"] == "dry-fiber"
     assert main(["--sim"]) == 0
     assert main(["gui", "--mode", "bond"]) == 0 and seen["mode"] == "bond"
+
+
+def test_screenshot_options_reach_the_application_and_bad_ones_are_named(monkeypatch, capsys):
+    seen = {}
+    import fibrobot_gui.app as app
+
+    monkeypatch.setattr(app, "run_app", lambda **kw: seen.update(kw) or 0)
+    assert main(["--sim", "--screenshot", "s.png", "--after-s", "12", "--demo", "grasp"]) == 0
+    assert (seen["screenshot"], seen["after_s"], seen["demo"]) == ("s.png", 12.0, "grasp")
+    assert main(["--screenshot", "s.png", "--demo", "calibration"]) == 0 and seen["demo"] == "calibration"
+    for bad, words in ((["--sim", "--demo", "grasp"], "go with --screenshot"),
+                       (["--sim", "--screenshot", "s.png", "--after-s", "-1"], "positive number"),
+                       (["--sim", "--screenshot", "s.png", "--demo", "dance"], "invalid choice")):
+        with pytest.raises(SystemExit) as exc:
+            main(bad)
+        assert exc.value.code == 2 and words in capsys.readouterr().err
+
+
+def test_a_screenshot_of_a_grasp_is_saved_offscreen_and_the_application_exits_0(stereo_calibration, tmp_path,
+                                                                               monkeypatch):
+    """The README's screenshots are made this way: a fresh process, offscreen, the demo, the PNG, exit 0."""
+    import os
+    import subprocess
+    import sys
+
+    from PIL import Image
+
+    out = tmp_path / "grasp.png"
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen", VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow")
+    proc = subprocess.run([sys.executable, "-m", "fibrobot_gui.cli", "--sim", "--calibration", str(stereo_calibration),
+                           "--screenshot", str(out), "--demo", "grasp"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    image = Image.open(out)
+    assert image.size == (1600, 1000) or image.size[0] >= 1600  # the default layout
+    import numpy as np
+
+    pixels = np.asarray(image.convert("RGB"))
+    assert pixels.std() > 20  # not a blank window: frames, overlays, the 3D view
