@@ -1,11 +1,13 @@
-"""How long the UI thread is ever kept from its event loop (issue 8: at most 50 ms).
+"""The application's responsiveness (issue 8): UI-thread heartbeat gaps (p99 at
+most 50 ms), both live views' frame rate (9 fps or more with overlays on),
+frame-to-screen latency (median at most 150 ms) and start-up to a live window
+(at most 5 s, compile caches warm).
 
-    QT_QPA_PLATFORM=offscreen python benchmarks/bench_gui_heartbeat.py [--cycles 3]
+    QT_QPA_PLATFORM=offscreen python benchmarks/bench_gui_heartbeat.py [--cycles 3] [--live-hz 10]
 
-The main window on the simulated rig with both camera views live (5 Hz), live
-analysis on, and auto-grasp cycles running; a 10 ms timer on the UI thread
-records the gaps between its ticks.  Prints the largest gaps and the share
-over 50 ms, with the frame and analysis rates reached.
+The main window on the simulated rig with both camera views live, live
+analysis on (its overlays drawn), and auto-grasp cycles running; a 10 ms timer
+on the UI thread records the gaps between its ticks.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkOSOpenGLRenderWindow")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+_T0 = time.perf_counter()
 import numpy as np  # noqa: E402
 from PySide6.QtCore import QElapsedTimer, QObject, QTimer, Slot  # noqa: E402
 from PySide6.QtWidgets import QApplication  # noqa: E402
@@ -29,20 +32,34 @@ from PySide6.QtWidgets import QApplication  # noqa: E402
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=3, help="auto-grasp cycles (0: live view and analysis only, 10 s)")
+    ap.add_argument("--live-hz", type=float, default=10.0, help="the live views' grab rate (the application's)")
     args = ap.parse_args()
+    t_launch = time.perf_counter()
     from fibrobot_gui.app import quick_calibration
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
+    import vtkmodules.vtkRenderingOpenGL2  # noqa: F401 (the 3D view's, imported by the window)
+    import_s = time.perf_counter() - _T0
 
     app = QApplication.instance() or QApplication([])
     tmp = tempfile.TemporaryDirectory()
     quick = quick_calibration()
-    session = RigSession(mode="dry-fiber", store_folder=Path(tmp.name), seed=400, live_hz=5.0,
+    # calibrate first (the first start's one-off), then time a start as the operator sees it
+    store = Path(tmp.name) / "store"
+    from fibrobot_core.automation.autograsp import Autograsp
+    from fibrobot_core.calibration.store import CalibrationStore
+
+    auto = Autograsp("dry-fiber", calibration_settings=quick)
+    for cal in auto.calibrations.values():
+        CalibrationStore(store).save(cal.document)
+    auto.close()
+    t_launch = time.perf_counter()
+    session = RigSession(mode="dry-fiber", store_folder=store, seed=400, live_hz=args.live_hz,
                          calibration_settings=quick, run_dir=Path(tmp.name) / "runs")
     window = MainWindow(session, remember_layout=False)
     window.show()
     gaps: list[float] = []
-    counts = {"frames": 0, "detections": 0, "cycles": 0}
+    counts = {"frames": 0, "detections": 0, "cycles": 0, "first_frame_s": None, "measured_frames": 0}
     clock = QElapsedTimer()
     beat = QTimer()
     beat.setInterval(10)
@@ -62,6 +79,7 @@ def main() -> None:
         @Slot(object, object)
         def opened(self, *_):
             session.live_analysis = True
+            window.frame_latencies_s.clear()
             gaps.clear()
             clock.start()
             beat.start()
@@ -86,9 +104,13 @@ def main() -> None:
             if not gaps:
                 app.quit()
 
-        @Slot(list, int)
+        @Slot(list, object)
         def frame(self, *_):
             counts["frames"] += 1
+            if counts["first_frame_s"] is None:
+                counts["first_frame_s"] = time.perf_counter() - t_launch
+            if beat.isActive() and session.busy is False:
+                counts["measured_frames"] += 1
 
         @Slot(list, list, float)
         def analysed(self, *_):
@@ -107,8 +129,13 @@ def main() -> None:
     print(f"UI heartbeat over {wall:.0f} s (live view 5 Hz on both cameras, live analysis, {counts['cycles']} "
           f"auto-grasp cycles): gap median {np.median(g):.1f} ms, p99 {np.percentile(g, 99):.1f} ms, "
           f"max {g.max():.0f} ms; {np.mean(g > 50) * 100:.2f}% of gaps over 50 ms (target: none)")
-    print(f"frame pairs shown {counts['frames'] / wall:.1f} /s; live analyses {counts['detections'] / wall:.1f} /s "
-          "per camera (both cameras each time, in parallel; none while a cycle runs: it has the cameras)")
+    lat = np.array(window.frame_latencies_s) * 1000
+    print(f"frame pairs shown {counts['frames'] / wall:.1f} /s over the whole run (live view pauses while a cycle "
+          f"has the cameras); live analyses {counts['detections'] / wall:.1f} /s per camera (both cameras each "
+          "time, in parallel, beside the acquisition)")
+    print(f"frame-to-screen latency (grab start to drawn): median {np.median(lat):.0f} ms, p90 "
+          f"{np.percentile(lat, 90):.0f} ms (target: median <= 150 ms); start-up to the first live frame "
+          f"{counts['first_frame_s']:.2f} s (target <= 5 s, compile caches warm), after {import_s:.2f} s of imports")
 
 
 if __name__ == "__main__":

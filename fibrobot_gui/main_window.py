@@ -21,6 +21,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from fibrobot_core.errors import FibrobotError
 from fibrobot_gui.session import RigSession, centerlines_of
 from fibrobot_gui.widgets.camera_view import CameraView
 from fibrobot_gui.widgets.control_panel import ControlPanel
@@ -39,6 +40,7 @@ class MainWindow(QMainWindow):
         self.setWindowTitle("Fibrobot — simulated rig")
         self.resize(*DEFAULT_SIZE)
         self.rig_frames = None
+        self.frame_latencies_s: list[float] = []
         self.results: list = []
         centre = QWidget()
         row = QHBoxLayout(centre)
@@ -60,6 +62,9 @@ class MainWindow(QMainWindow):
         self.table.setHorizontalHeaderLabels(["cycle", "kind", "outcome", "cause", "length µm", "cycle s"])
         self.table.horizontalHeader().setStretchLastSection(True)
         results_dock = self._dock("Results", self.table, Qt.DockWidgetArea.BottomDockWidgetArea)
+        self.results_dock = results_dock
+        self.shown_run = None  # an opened run folder shown in the table (None: this session's run)
+        self._shown_results: list = []
         import pyqtgraph as pg
 
         self.histograms = pg.GraphicsLayoutWidget()
@@ -135,6 +140,8 @@ class MainWindow(QMainWindow):
         session.finished.connect(self._finished)
         session.refused.connect(c.cycle_refused)
         session.target.connect(self._target)
+        session.offline.connect(self._offline)
+        session.run_started.connect(self._run_started)
         session.positions.connect(self.devices.set_positions)
         session.positions.connect(self._tips)
         session.connections.connect(self.devices.set_connections)
@@ -151,11 +158,20 @@ class MainWindow(QMainWindow):
 
     def _menus(self) -> None:
         m = self.menuBar().addMenu("&File")
+        m.addAction("New run folder", self.session.new_run)
+        m.addAction("Open run folder…", self.open_run)
+        m.addAction("Open images for offline analysis…", self.open_images)
+        m.addSeparator()
         m.addAction("Export results as CSV…", self.export_csv)
         m.addAction("Save screenshot…", self.save_screenshot)
         m.addSeparator()
         m.addAction("Quit", self.close)
         v = self.menuBar().addMenu("&View")
+        self.live_action = v.addAction("Live view")
+        self.live_action.setCheckable(True)
+        self.live_action.setChecked(True)
+        self.live_action.toggled.connect(self._live_view)
+        v.addSeparator()
         self.overlay_actions = {}
         for name in ("outlines", "skeletons", "end and branch points", "rules", "grasp points", "gripper tips",
                      "scale bar", "epipolar line"):
@@ -195,6 +211,104 @@ class MainWindow(QMainWindow):
     def _imaging_done(self, _code: int) -> None:
         w = self.imaging_wizard
         self._log(f"imaging profile saved to {w.saved_to}" if w.saved_to else "imaging setup cancelled: settings put back")
+
+    def _live_view(self, on: bool) -> None:
+        self.session.live_view = on
+        self._log("live view on" if on else "live view paused")
+
+    def open_images(self, paths=None, um_per_px: float | None = None) -> None:
+        """Image files analysed offline, one per camera view; the live view pauses while they are shown."""
+        if paths is None:
+            from PySide6.QtWidgets import QFileDialog, QInputDialog
+
+            paths, _ = QFileDialog.getOpenFileNames(self, "Open images (one per camera view)", "",
+                                                    "Images (*.tif *.tiff *.png *.jpg *.jpeg *.bmp)")
+            if not paths:
+                return
+            from fibrobot_core.vision.frames import read_image
+
+            shape = getattr(self, "image_shape", None)
+            try:
+                foreign = shape is not None and read_image(paths[0]).shape[:2] != tuple(shape)
+            except FibrobotError as exc:
+                self._error(str(exc))
+                return
+            if foreign:
+                um_per_px, ok = QInputDialog.getDouble(self, "Pixel size", "µm per pixel of these images:", 2.0,
+                                                       0.01, 1000.0, 3)
+                if not ok:
+                    return
+        self.live_action.blockSignals(True)
+        self.live_action.setChecked(False)
+        self.live_action.blockSignals(False)
+        self.session.analyze_files(list(paths), um_per_px)
+
+    def _offline(self, paths: list, images: list, results: list, overlays: list, seconds: float) -> None:
+        import cv2
+
+        for v in self.views:
+            v.set_live(type(overlays[0])())  # nothing left of the live analysis
+        for v, image, ov in zip(self.views, images, overlays):
+            h, w = image.shape[:2]
+            f = min(1.0, 1400.0 / max(h, w))
+            shown = image if f >= 1.0 else cv2.resize(image, (round(w * f), round(h * f)), interpolation=cv2.INTER_AREA)
+            if shown.dtype != np.uint8:
+                shown = (shown / max(1, int(shown.max())) * 255).astype(np.uint8)
+            v.set_frame(np.ascontiguousarray(shown), (h, w))
+            v.plot.setRange(xRange=(0, w), yRange=(0, h), padding=0.02)
+            v.set_live(ov)
+        for path, r in zip(paths, results):
+            kinds = [o.object_class for o in r.objects]
+            self._log(f"offline {path}: {len(kinds)} objects ({kinds.count('fiber')} fibers, {kinds.count('bond')} "
+                      f"bonds) at {r.um_per_px:.3f} µm/px in {1000 * seconds:.0f} ms")
+        self.statusBar().showMessage(f"offline analysis of {len(paths)} image(s); View > Live view to go back")
+
+    def open_run(self, folder=None) -> None:
+        """A run folder's cycles in the results table and histograms (read back from cycles.jsonl)."""
+        import json
+
+        from fibrobot_core.automation.sequence import CycleResult
+
+        if folder is None:
+            from PySide6.QtWidgets import QFileDialog
+
+            folder = QFileDialog.getExistingDirectory(self, "Open run folder", str(self.session.run_dir or "."))
+            if not folder:
+                return
+        path = Path(folder) / "cycles.jsonl"
+        try:
+            lines = path.read_text(encoding="utf-8").splitlines()
+        except OSError as exc:
+            self._error(f"{folder} is not a run folder (no readable cycles.jsonl: {exc.strerror or exc})")
+            return
+        results, bad = [], 0
+        fields = set(CycleResult.__dataclass_fields__)
+        for line in lines:
+            try:
+                doc = json.loads(line)
+                results.append(CycleResult(**{k: v for k, v in doc.items() if k in fields}))
+            except (ValueError, TypeError):
+                bad += 1  # a line cut short by a crash: the others are whole (one fsync per cycle)
+        self.shown_run = Path(folder)
+        self._show_results(results)
+        self._log(f"run folder {folder}: {len(results)} cycles" + (f"; {bad} unreadable line(s) skipped" if bad else ""),
+                  level="warning" if bad else "info")
+        self.results_dock.setWindowTitle(f"Results — {Path(folder).name} (opened; a new cycle brings back this run's)")
+
+    def _show_results(self, results: list) -> None:
+        self.table.setRowCount(0)
+        for r in results:
+            self._add_row(r)
+        self._shown_results = list(results)
+        self._update_histograms()
+
+    def _add_row(self, result) -> None:
+        r = self.table.rowCount()
+        self.table.insertRow(r)
+        t = result.target or {}
+        for col, value in enumerate([r + 1, t.get("kind", ""), result.outcome, result.cause or "",
+                                     f"{t.get('length_um', float('nan')):.0f}", f"{result.cycle_s:.1f}"]):
+            self.table.setItem(r, col, QTableWidgetItem(str(value)))
 
     def export_csv(self, path: str | None = None) -> None:
         import csv
@@ -245,6 +359,7 @@ class MainWindow(QMainWindow):
 
     # -- session -> window ----------------------------------------------------
     def _opened(self, frames, image_shape) -> None:
+        self.image_shape = tuple(image_shape)
         from fibrobot_core.automation.targets import pixel_size_on_glass
 
         self.rig_frames = frames
@@ -254,9 +369,15 @@ class MainWindow(QMainWindow):
         self.view3d.warm_up()
         self.controls.set_ready(True)
 
-    def _frames(self, images: list, step: int) -> None:
+    def _frames(self, images: list, meta: dict) -> None:
+        import time
+
         for v, image in zip(self.views, images):
-            v.set_frame(image, step)
+            v.set_frame(image, meta["shape"])
+        self.frame_latencies_s.append(time.monotonic() - meta["t_grab"])  # grab to drawn (benchmark)
+        del self.frame_latencies_s[:-500]
+        sizes = [v.display_size_px() for v in self.views]
+        self.session.display_px = (max(w for w, _ in sizes), max(h for _, h in sizes))
 
     def _target(self, candidate) -> None:
         """A cycle's target, as the cycle sees it now: the views and the 3D view show it alone."""
@@ -358,19 +479,26 @@ class MainWindow(QMainWindow):
     def _finished(self, result) -> None:
         self.controls.cycle_finished(result)
         self.results.append(result)
-        r = self.table.rowCount()
-        self.table.insertRow(r)
-        t = result.target or {}
-        for col, value in enumerate([r + 1, t.get("kind", ""), result.outcome, result.cause or "",
-                                     f"{t.get('length_um', float('nan')):.0f}", f"{result.cycle_s:.1f}"]):
-            self.table.setItem(r, col, QTableWidgetItem(str(value)))
-        self._log(f"cycle {r + 1}: {result.outcome}" + (f" ({result.cause})" if result.cause else ""))
-        self._update_histograms()
+        if self.shown_run is not None:  # an opened run was shown: back to this run's results
+            self.shown_run = None
+            self.results_dock.setWindowTitle("Results")
+            self._show_results(self.results)
+        else:
+            self._add_row(result)
+            self._shown_results = list(self.results)
+            self._update_histograms()
+        self._log(f"cycle {len(self.results)}: {result.outcome}" + (f" ({result.cause})" if result.cause else ""))
+
+    def _run_started(self, folder: str) -> None:
+        self.results.clear()
+        self.shown_run = None
+        self.results_dock.setWindowTitle("Results")
+        self._show_results([])
 
     def _update_histograms(self) -> None:
         import pyqtgraph as pg
 
-        done = [r.target for r in self.results if r.outcome == "success" and r.target]
+        done = [r.target for r in self._shown_results if r.outcome == "success" and r.target]
         for key, plot in self.hist_plots.items():
             values = np.array([t[key] for t in done if t.get(key) is not None], dtype=float)
             plot.clear()

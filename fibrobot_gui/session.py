@@ -45,6 +45,7 @@ class Worker(QObject):
         self.s = session
         self.auto = None
         self.timer: QTimer | None = None
+        self._analysis = None  # the live analysis in flight (a Future)
 
     @Slot(str, object)
     def open(self, mode: str, calibration) -> None:
@@ -86,19 +87,30 @@ class Worker(QObject):
 
     @Slot()
     def grab(self) -> None:
-        if self.auto is None or self.s.busy:
+        if self.auto is None or self.s.busy or not self.s.live_view:
             return
         try:
             now = time.monotonic()
             if now - getattr(self, "_positions_at", 0.0) > 0.5:  # the positions at 2 Hz beside the frames
                 self._positions_at = now
                 self.positions()
+            t_grab = time.monotonic()
             images = [cam.grab().image for cam in self.auto.bench.cameras]
-            self.s.show_frames(images)
-            if self.s.live_analysis:
-                self.analyze_views(images)
+            self.s.show_frames(images, t_grab)
+            pending = self._analysis
+            if self.s.live_analysis and (pending is None or pending.done()):
+                # the analysis runs beside the acquisition (the frames keep their rate); a new one starts
+                # when the last has ended, on the newest frames
+                sizes = self.pixel_sizes_um(images)  # the optics are read here, on their own thread
+                self._analysis = self.s.dispatch.submit(self._analyze_safely, images, sizes)
         except FibrobotError as exc:
             self.s.error.emit(str(exc))
+
+    def _analyze_safely(self, images, sizes) -> None:
+        try:
+            self.analyze_views(images, sizes)
+        except Exception as exc:  # noqa: BLE001 -- on a pool thread: said, never lost in a future
+            self.s.error.emit(f"live analysis: {type(exc).__name__}: {exc}")
 
     def pixel_sizes_um(self, images) -> list[float]:
         """Each view's pixel footprint on the glass from its calibration, scaled by the zoom when the
@@ -111,7 +123,7 @@ class Worker(QObject):
         return [pixel_size_on_glass(f.matrices[k], images[k].shape, f.glass_z_um) * factor
                 for k in range(len(images))]
 
-    def analyze_views(self, images) -> None:
+    def analyze_views(self, images, sizes=None) -> None:
         """Live analysis: each camera's 2D analysis, the views in parallel (the compiled kernels
         release the GIL), for the overlays; the 3D decision is Detect's.  While the imaging setup
         wizard is open the counts it tunes by come too."""
@@ -124,7 +136,7 @@ class Worker(QObject):
         mode = "wet" if self.auto.mode == "wet" else ("bond" if self.auto.mode == "bond" else "dry-fiber")
         from fibrobot_core.automation.targets import pixel_steps_on_glass
 
-        sizes = self.pixel_sizes_um(images)
+        sizes = self.pixel_sizes_um(images) if sizes is None else sizes
         f = self.auto.frames["N"]
         zoom_factor = sizes[0] / pixel_size_on_glass(f.matrices[0], images[0].shape, f.glass_z_um)
         params = self.s.vision_params or VisionParams()
@@ -318,6 +330,61 @@ class Worker(QObject):
         self.s.imaging.emit(state)
 
     @Slot()
+    def new_run(self) -> None:
+        """The current run folder closed (all of it on disk), a new one begun."""
+        s = self.s
+        if self.auto is None or s.run_dir is None:
+            s.error.emit("this session keeps no run folder (started without one)")
+            return
+        from fibrobot_core.automation.run_folder import RunFolder
+
+        try:
+            old = s.run
+            new = RunFolder(Path(s.run_dir), self.auto.mode)
+            new.write_setup(profile=self.auto.profile, calibrations=self.auto.calibrations,
+                            params=self.auto.params, mode=self.auto.mode)
+            s.run = new
+            if old is not None:
+                old.close()
+            s.run_started.emit(str(new.folder))
+            s.status.emit(f"new run folder {new.folder}" + (f" (the last one, {old.folder}, is closed)" if old else ""))
+        except FibrobotError as exc:
+            s.error.emit(f"new run folder: {exc}")
+
+    @Slot(list, object)
+    def analyze_files(self, paths: list, um_per_px) -> None:
+        """Offline analysis: image files (one per camera view) analysed as the live view would; the
+        live view stays paused while they are shown."""
+        from fibrobot_core.vision import analyze_image
+        from fibrobot_core.vision.frames import read_image
+        from fibrobot_gui.overlays import live_overlay
+
+        s = self.s
+        try:
+            cameras = len(self.auto.bench.cameras)
+            if not paths or len(paths) > cameras:
+                raise FibrobotError(f"choose one image per camera view, 1 to {cameras}; got {len(paths)}")
+            images = [read_image(p) for p in paths]
+            own = self.pixel_sizes_um([np.zeros(self.auto.image_shape, np.uint8)] * len(images))
+            sizes = []
+            for k, im in enumerate(images):
+                if um_per_px is not None:
+                    sizes.append(float(um_per_px))
+                elif im.shape[:2] == tuple(self.auto.image_shape):
+                    sizes.append(own[k])  # a frame of this camera: its calibration's scale
+                else:
+                    raise FibrobotError(f"{paths[k]}: {im.shape[1]} x {im.shape[0]} px is not this camera's "
+                                        "frame size: give its µm per pixel")
+            mode = "wet" if self.auto.mode == "wet" else ("bond" if self.auto.mode == "bond" else "dry-fiber")
+            t = time.perf_counter()
+            results = list(s.pool.map(lambda k: analyze_image(images[k], um_per_px=sizes[k], params=s.vision_params,
+                                                              mode=mode), range(len(images))))
+            overlays = [live_overlay(r) for r in results]
+            s.offline.emit([str(p) for p in paths], images, results, overlays, time.perf_counter() - t)
+        except FibrobotError as exc:
+            s.error.emit(f"offline analysis: {exc}")
+
+    @Slot()
     def reconnect(self) -> None:
         try:
             for line in self.auto.recover():
@@ -331,6 +398,11 @@ class Worker(QObject):
         if self.timer is not None:
             self.timer.stop()
             self.timer = None  # released here, on the thread it belongs to
+        if self._analysis is not None:  # the rig is let go of only when no analysis reads it
+            try:
+                self._analysis.result(timeout=30)
+            except Exception:  # noqa: BLE001 -- already said by _analyze_safely
+                pass
         if self.auto is not None:
             self.auto.close()
             self.auto = None
@@ -341,11 +413,13 @@ class Worker(QObject):
 
 class RigSession(QObject):
     opened = Signal(object, object)  # RigFrames, image shape
-    frames = Signal(list, int)  # one image per camera, shown at every n-th pixel (n: the second argument)
+    frames = Signal(list, object)  # one image per camera reduced for the screen; {"shape": full (h, w), "t_grab"}
     detection = Signal(object, float)  # Detection, seconds
     live_objects = Signal(list, list, float)  # each camera's AnalysisResult (2D), its ViewOverlay, seconds
     finished = Signal(object)  # CycleResult
     target = Signal(object)  # a cycle's chosen Candidate (again after the stage's turn)
+    offline = Signal(list, list, list, list, float)  # paths, images, AnalysisResults, ViewOverlays, seconds
+    run_started = Signal(str)  # a new run folder
     refused = Signal(str)  # an auto-grasp that could not start (why)
     positions = Signal(dict)
     connections = Signal(dict)  # controller -> connected
@@ -366,10 +440,12 @@ class RigSession(QObject):
     _gripper = Signal(str, bool)
     _reconnect = Signal()
     _imaging = Signal(dict)
+    _new_run = Signal()
+    _analyze_files = Signal(list, object)
     _close = Signal()
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, store_folder: Path | None = None,
-                 seed: int = 0, live_hz: float = 4.0, calibration_settings=None, run_dir: Path | None = Path("runs"),
+                 seed: int = 0, live_hz: float = 10.0, calibration_settings=None, run_dir: Path | None = Path("runs"),
                  imaging_folder: Path | None = None):
         super().__init__()
         from fibrobot_core.vision.imaging_profile import ImagingProfileStore
@@ -383,6 +459,7 @@ class RigSession(QObject):
         self.events = SequenceEvents()
         self.events.step.connect(lambda n, i, t: self.step.emit(n, i, t))
         self.live_analysis = False
+        self.live_view = True  # False: the views hold what was put there (offline images)
         self.want_counts = False  # the imaging setup wizard's counts with each live analysis
         self.vision_params = None  # the core's defaults until the operator applies others
         self.supervised = False
@@ -397,6 +474,8 @@ class RigSession(QObject):
         from concurrent.futures import ThreadPoolExecutor
 
         self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="fibrobot-analysis")
+        self.dispatch = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fibrobot-live")
+        self.display_px = (1226, 1028)  # (w, h) device pixels of the largest camera view, set by the window
         self.thread = QThread()
         self.thread.setObjectName("fibrobot-rig")
         self.worker = Worker(self)
@@ -411,6 +490,8 @@ class RigSession(QObject):
         self._gripper.connect(self.worker.gripper)
         self._reconnect.connect(self.worker.reconnect)
         self._imaging.connect(self.worker.set_imaging)
+        self._new_run.connect(self.worker.new_run)
+        self._analyze_files.connect(self.worker.analyze_files)
         # closing waits for the worker to let go of the rig (an abort first ends any cycle)
         self._close.connect(self.worker.close, Qt.ConnectionType.BlockingQueuedConnection)
         self.thread.start()
@@ -428,13 +509,21 @@ class RigSession(QObject):
             calibration = self.store_folder
         self._open.emit(self.mode, calibration)
 
-    DISPLAY_STEP = 2  # frames go to the screen at every 2nd pixel: a quarter of the UI thread's drawing
+    def show_frames(self, images, t_grab: float | None = None) -> None:
+        """Called on the worker thread: the frames reduced (area-averaged) to about the size the views
+        show them at, so the UI thread draws a few hundred thousand pixels, not ten million (the views
+        keep full-frame pixel coordinates)."""
+        import cv2
 
-    def show_frames(self, images) -> None:
-        """Called on the worker thread: the frames thinned out for the screen (the views keep full-frame
-        pixel coordinates)."""
-        n = self.DISPLAY_STEP
-        self.frames.emit([np.ascontiguousarray(im[::n, ::n]) for im in images], n)
+        out = []
+        for im in images:
+            h, w = im.shape[:2]
+            dw, dh = self.display_px
+            f = min(1.0, max(0.1, min(dw / w, dh / h)))
+            if f < 0.999:
+                im = cv2.resize(im, (max(1, round(w * f)), max(1, round(h * f))), interpolation=cv2.INTER_AREA)
+            out.append(np.ascontiguousarray(im))
+        self.frames.emit(out, {"shape": images[0].shape[:2], "t_grab": time.monotonic() if t_grab is None else t_grab})
 
     def detect(self) -> None:
         self._detect.emit()
@@ -453,6 +542,14 @@ class RigSession(QObject):
 
     def reconnect(self) -> None:
         self._reconnect.emit()
+
+    def new_run(self) -> None:
+        self._new_run.emit()
+
+    def analyze_files(self, paths, um_per_px: float | None = None) -> None:
+        """Offline analysis of image files; the live view pauses while they are shown."""
+        self.live_view = False
+        self._analyze_files.emit([str(p) for p in paths], um_per_px)
 
     def set_imaging(self, changes: dict | None = None, **more) -> None:
         """zoom, focus_steps, exposure_us, gain_db, backlight_percent: set on the worker thread."""
@@ -483,6 +580,7 @@ class RigSession(QObject):
         self._close.emit()
         self.thread.quit()
         self.thread.wait(timeout_ms)
+        self.dispatch.shutdown(wait=True)
         self.pool.shutdown(wait=True)
 
 

@@ -22,6 +22,19 @@ from fibrobot_core.sim.stage import scene_on_stage
 NOMINAL_EXPOSURE_US = 20_000.0
 
 
+def scene_fingerprint(scene: FiberScene) -> bytes:
+    """A digest of everything in the scene a rendering depends on (a lifted fiber changes it)."""
+    import hashlib
+
+    h = hashlib.blake2b(digest_size=16)
+    for f in scene.fibers:
+        h.update(np.ascontiguousarray(f.centerline_um).tobytes())
+        h.update(np.ascontiguousarray(f.brightness).tobytes())
+        h.update(np.float64(f.width_um).tobytes())
+    h.update(repr((scene.bonds, scene.debris, scene.field_um)).encode())
+    return h.digest()
+
+
 class SimCamera(Camera):
     def __init__(self, name: str, scene: FiberScene | Callable[[], FiberScene], *, clock, um_per_px: Callable[[], float] | float,
                  geometry: PinholeCamera | Callable[[], PinholeCamera] | None = None,
@@ -55,6 +68,7 @@ class SimCamera(Camera):
         self._calibration_light = calibration_light or (lambda: False)
         self._backlight = backlight or (lambda: True)
         self._next_time = clock.now()
+        self._rendered = None  # (key, radiance): the last rendering of the sample
         rng = np.random.default_rng(seed)
         lo, hi = settings.background
         gradient = np.linspace(lo, hi, w, dtype=np.float32)[None, :]
@@ -86,17 +100,26 @@ class SimCamera(Camera):
         um_per_px = self._um_per_px()
         h, w = self.image_shape
         axis = self.axis_um or (w * um_per_px / 2, h * um_per_px / 2)
-        view = scene_on_stage(self.scene, angle_deg=angle_deg, xy_um=(x_um, y_um), axis_um=axis)
+        scene = self.scene
         geometry = self.geometry
         project = None if geometry is None else geometry.project
-        if self._backlight():
-            radiance, _truth = draw_fibers(view, um_per_px=um_per_px, image_shape=self.image_shape, project=project,
-                                           segments_per_call=8, dtype=np.uint8)
-        else:
-            radiance = np.zeros(self.image_shape, dtype=np.uint8)
+        backlight = bool(self._backlight())
         sigma = self._blur(None)
-        if sigma > 0:
-            radiance = cv2.GaussianBlur(radiance, (0, 0), sigma)
+        # a sample that has not moved under unchanged optics and light looks the same (but for the
+        # sensor noise, added below): the last rendering is reused, as the live view grabs at 10 Hz
+        key = (x_um, y_um, angle_deg, um_per_px, backlight, sigma, id(geometry), scene_fingerprint(scene))
+        if self._rendered is not None and self._rendered[0] == key:
+            radiance = self._rendered[1]
+        else:
+            view = scene_on_stage(scene, angle_deg=angle_deg, xy_um=(x_um, y_um), axis_um=axis)
+            if backlight:
+                radiance, _truth = draw_fibers(view, um_per_px=um_per_px, image_shape=self.image_shape,
+                                               project=project, segments_per_call=8, dtype=np.uint8)
+            else:
+                radiance = np.zeros(self.image_shape, dtype=np.uint8)
+            if sigma > 0:
+                radiance = cv2.GaussianBlur(radiance, (0, 0), sigma)
+            self._rendered = (key, radiance)
         markers = self._markers() if self._calibration_light() else []
         if markers:
             radiance = np.maximum(radiance, self._draw_markers(markers, project, um_per_px))

@@ -70,17 +70,23 @@ class CameraView(QWidget):
         self._last = None
         self.plot.scene().sigMouseMoved.connect(self._moved)
 
-    def set_frame(self, image: np.ndarray, step: int = 1) -> None:
-        """``image`` shown; it holds every ``step``-th pixel of the frame (coordinates stay the frame's)."""
+    def set_frame(self, image: np.ndarray, frame_shape: tuple[int, int] | None = None) -> None:
+        """``image`` shown, reduced from a frame of ``frame_shape`` (h, w); coordinates stay the frame's."""
         first = self._last is None
-        self._last, self.step = image, step
-        self.frame_shape = (image.shape[0] * step, image.shape[1] * step)
+        self._last = image
+        self.frame_shape = tuple(frame_shape) if frame_shape is not None else image.shape[:2]
         self.image.setImage(image, autoLevels=False, levels=(0, 255 if image.dtype == np.uint8 else 65535))
         h, w = self.frame_shape
         self.image.setRect(0, 0, w, h)
         if first:
             self.plot.setRange(xRange=(0, w), yRange=(0, h), padding=0.02)
             self._draw_scale()
+
+    def display_size_px(self) -> tuple[int, int]:
+        """(w, h) in device pixels of the plot area the frame is drawn in."""
+        r = self.plot.getViewBox().sceneBoundingRect()
+        ratio = self.devicePixelRatioF()
+        return max(1, int(r.width() * ratio)), max(1, int(r.height() * ratio))
 
     def set_pixel_size(self, um_per_px: float) -> None:
         self.um_per_px = um_per_px
@@ -247,8 +253,8 @@ class CameraView(QWidget):
         u, v = p.x(), p.y()
         h, w = self.frame_shape
         if 0 <= u < w and 0 <= v < h:
-            grey = int(self._last[min(int(v) // self.step, self._last.shape[0] - 1),
-                                  min(int(u) // self.step, self._last.shape[1] - 1)])
+            sy, sx = self._last.shape[0] / h, self._last.shape[1] / w
+            grey = int(self._last[min(int(v * sy), self._last.shape[0] - 1), min(int(u * sx), self._last.shape[1] - 1)])
             text = f"{self.name}: u {u:.0f}, v {v:.0f}, grey {grey}"
             if self.frames is not None:
                 xyz = self.frames.backproject("N", [u, v], 0.0, camera=self.index)[0]

@@ -100,8 +100,14 @@ def test_the_queue_supervisor_waits_for_another_thread_and_abort_still_works(wet
     auto.new_sample(312)
     assert auto.cycle(312).outcome == "success"
     t.join()
-    # nobody answers: abort gets the sequence out
-    threading.Timer(0.3, auto.control.abort).start()
+    # nobody answers: abort gets the sequence out (sent once the proposal waits: a cycle begins by
+    # clearing an abort left from before it)
+    def abort_while_waiting():
+        while sup.pending is None:
+            threading.Event().wait(0.01)
+        threading.Event().wait(0.3)
+        auto.control.abort()
+    threading.Thread(target=abort_while_waiting, daemon=True).start()
     auto.new_sample(313)
     result = auto.cycle(313)
     assert result.outcome == "aborted"

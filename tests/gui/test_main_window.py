@@ -328,3 +328,51 @@ def test_cancelling_the_imaging_setup_puts_the_settings_back(window, qtbot, catc
         wizard.reject()
     assert bench.cameras[0].exposure_us == start and session.vision_params is None
     assert list(session.imaging_store.folder.glob("*.toml")) == [] if session.imaging_store.folder.exists() else True
+
+
+def test_images_opened_for_offline_analysis_are_analysed_and_drawn_and_the_live_view_waits(window, qtbot, catch,
+                                                                                          tmp_path):
+    from pathlib import Path
+
+    sample = Path(__file__).resolve().parents[2] / "resources" / "sample_fibers.png"
+    with catch(window.session.offline, 30000) as got:
+        window.open_images([sample], um_per_px=4.49)
+    paths, images, results, overlays, _s = got.args
+    assert paths == [str(sample)] and results[0].objects and not window.session.live_view
+    view = window.views[0]
+    h, w = images[0].shape[:2]
+    assert view.frame_shape == (h, w)  # the file's own pixel coordinates
+    qtbot.wait(500)  # the live view does not paint over it
+    assert view.frame_shape == (h, w) and view.overlay_counts()[0] > 100
+    assert len(view.ends.data) == sum(len(o.end_points_px) for o in results[0].objects)
+    assert "offline" in window.log.toPlainText()
+    # a file that is not an image is named, and nothing else changes
+    bad = tmp_path / "broken.png"
+    bad.write_bytes(b"\x89PNG\r\n\x1a\n not really")
+    with catch(window.session.error, 10000) as got:
+        window.open_images([bad], um_per_px=2.0)
+    assert "broken.png" in got.args[0]
+    # a foreign frame size without its scale is refused with what to do
+    with catch(window.session.error, 10000) as got:
+        window.open_images([sample])
+    assert "give its µm per pixel" in got.args[0]
+    window.live_action.setChecked(True)  # back to the cameras
+    qtbot.waitUntil(lambda: view.frame_shape == (2056, 2452), timeout=5000)
+
+
+def test_a_new_run_folder_starts_and_an_old_one_opens_in_the_results(window, qtbot, catch):
+    with catch(window.session.finished, 60000):
+        window.controls.auto_button.click()
+    first = window.session.run.folder
+    with catch(window.session.run_started, 10000) as got:
+        window.session.new_run()
+    assert got.args[0] != str(first) and window.table.rowCount() == 0
+    assert (first / "cycles.jsonl").read_text(encoding="utf-8").count("\n") == 1  # closed whole
+    with (first / "cycles.jsonl").open("a", encoding="utf-8") as f:
+        f.write('{"cycle": 2, "outcome": "succ')  # a line cut short by a crash
+    window.open_run(first)
+    assert window.table.rowCount() == 1 and "unreadable" in window.log.toPlainText()
+    assert first.name in window.results_dock.windowTitle()
+    with catch(window.session.finished, 60000):  # a new cycle brings back this run's results
+        window.controls.auto_button.click()
+    assert window.table.rowCount() == 1 and window.results_dock.windowTitle() == "Results"

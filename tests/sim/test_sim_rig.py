@@ -119,3 +119,32 @@ def test_defocus_blurs_and_a_focus_sweep_finds_the_sample():
 
 
 DEFAULT_PSF = 1.0
+
+
+def test_a_still_sample_is_rendered_once_and_any_change_renders_it_again(monkeypatch):
+    """The live view grabs at 10 Hz: a sample that has not moved is not drawn again (only the sensor
+    noise is new), and whatever moves it (the stage, the zoom, a lifted fiber) is seen at once."""
+    import dataclasses
+
+    import fibrobot_core.sim.camera as camera_module
+
+    s = SimulatedRig(scene=_straight_fiber_scene(), seed=3)
+    try:
+        cam = s.cameras[0]
+        calls = []
+        real = camera_module.draw_fibers
+        monkeypatch.setattr(camera_module, "draw_fibers", lambda *a, **k: calls.append(1) or real(*a, **k))
+        first, second = cam.grab().image, cam.grab().image
+        assert len(calls) == 1 and not np.array_equal(first, second)  # new noise, the same sample
+        assert np.abs(first.astype(int) - second.astype(int)).mean() < 3
+        s.rig.axes["stage.x"].move_to(200.0).wait()
+        moved = cam.grab().image
+        assert len(calls) == 2
+        fiber = s.handling.scene.fibers[0]
+        lifted = dataclasses.replace(fiber, centerline_um=fiber.centerline_um + [0.0, 0.0, 300.0])
+        s.handling.scene = dataclasses.replace(s.handling.scene, fibers=(lifted,) + s.handling.scene.fibers[1:])
+        cam.grab()
+        assert len(calls) == 3
+        assert np.abs(moved.astype(int) - first.astype(int)).max() > 50  # the stage's move is seen
+    finally:
+        s.close()
