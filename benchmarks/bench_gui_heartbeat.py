@@ -42,6 +42,9 @@ def main() -> None:
     import_s = time.perf_counter() - _T0
 
     app = QApplication.instance() or QApplication([])
+    from fibrobot_gui.app import collect_on_ui_thread
+
+    collector = collect_on_ui_thread()  # noqa: F841 (as the application does)
     tmp = tempfile.TemporaryDirectory()
     quick = quick_calibration()
     # calibrate first (the first start's one-off), then time a start as the operator sees it
@@ -126,7 +129,7 @@ def main() -> None:
     wall = time.perf_counter() - t_start[0]
     window.close()
     g = np.array(gaps)
-    print(f"UI heartbeat over {wall:.0f} s (live view 5 Hz on both cameras, live analysis, {counts['cycles']} "
+    print(f"UI heartbeat over {wall:.0f} s (live view {args.live_hz:g} Hz on both cameras, live analysis, {counts['cycles']} "
           f"auto-grasp cycles): gap median {np.median(g):.1f} ms, p99 {np.percentile(g, 99):.1f} ms, "
           f"max {g.max():.0f} ms; {np.mean(g > 50) * 100:.2f}% of gaps over 50 ms (target: none)")
     lat = np.array(window.frame_latencies_s) * 1000

@@ -124,6 +124,16 @@ class _Screenshot:
         return shooter
 
 
+def collect_on_ui_thread():
+    """Python's cyclic garbage collected on the UI thread only, on a timer (pyqtgraph's collector).
+    Left automatic, the collector runs on whichever thread allocates: on the rig's worker thread it
+    met widgets left in reference cycles and destroyed them there, deadlocking with the UI thread
+    (Qt widgets must die on the UI thread)."""
+    from pyqtgraph.util.garbage_collector import GarbageCollector
+
+    return GarbageCollector(interval=0.5)
+
+
 def quick_calibration():
     """The first start on the simulated rig is calibrated with a smaller grid (about 15 s instead
     of 60), kept in the rig's calibration store for the next start."""
@@ -147,6 +157,7 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
     from fibrobot_gui.session import RigSession
 
     app = QApplication.instance() or QApplication(argv or sys.argv[:1])
+    collector = collect_on_ui_thread()  # noqa: F841 (its timer lives as long as the application)
     from fibrobot_core.automation.autograsp import DEFAULT_PROFILES
 
     store = default_store_folder(load_profile(DEFAULT_PROFILES[mode])) / "zoom-2x"

@@ -20,6 +20,10 @@ from fibrobot_core.automation.sequence import SequenceEvents
 from fibrobot_core.errors import FibrobotError
 
 
+LIVE_ANALYSIS_HZ = 5.0  # at most, per camera: the overlays' rate (issue 8: >= 4 Hz); the rest of two
+#                        cores goes to acquisition and drawing
+
+
 class _Recorder:
     """The cycle's recorder: frames and events go to the UI (and the run folder, if any)."""
 
@@ -98,7 +102,9 @@ class Worker(QObject):
             images = [cam.grab().image for cam in self.auto.bench.cameras]
             self.s.show_frames(images, t_grab)
             pending = self._analysis
-            if self.s.live_analysis and (pending is None or pending.done()):
+            due = t_grab - getattr(self, "_analysis_at", 0.0) >= 1.0 / LIVE_ANALYSIS_HZ
+            if self.s.live_analysis and due and (pending is None or pending.done()):
+                self._analysis_at = t_grab
                 # the analysis runs beside the acquisition (the frames keep their rate); a new one starts
                 # when the last has ended, on the newest frames
                 sizes = self.pixel_sizes_um(images)  # the optics are read here, on their own thread

@@ -38,6 +38,7 @@ class CameraView(QWidget):
         self.image = pg.ImageItem(axisOrder="row-major")
         self.plot.addItem(self.image)
         self.skeletons: list[pg.PlotDataItem] = []  # one polyline item per colour
+        self._skeleton_items: dict[tuple, pg.PlotDataItem] = {}
         self.points = pg.ScatterPlotItem(size=12, pen=pg.mkPen("w", width=1.5))
         self.plot.addItem(self.points)
         self.labels: list[pg.TextItem] = []
@@ -105,35 +106,27 @@ class CameraView(QWidget):
 
     def set_overlay(self, skeletons: list[tuple[np.ndarray, tuple]], grasp_points: dict[str, np.ndarray]) -> None:
         """``skeletons``: (points (N, 2) u, v; colour); ``grasp_points``: gripper -> (u, v)."""
-        self.last_points = dict(grasp_points)
-        for t in self.labels:
-            self.plot.removeItem(t)
-        self.labels = []
-        for item in self.skeletons:
-            self.plot.removeItem(item)
-        self.skeletons = []
+        self._set_skeletons(skeletons)
+        self.set_grasp_points(grasp_points if self.show_overlays else {})
+
+    def _set_skeletons(self, skeletons) -> None:
         self._skeleton_points = 0
-        if not self.show_overlays:
-            self.points.setData([], [])
-            return
         by_colour: dict[tuple, list[np.ndarray]] = {}
-        for pts, colour in skeletons:
+        for pts, colour in (skeletons if self.show_overlays else []):
             by_colour.setdefault(tuple(colour), []).append(np.asarray(pts, dtype=float))
-        for colour, lines in by_colour.items():  # polylines, NaN between objects: one item, drawn at once
+        for colour in set(self._skeleton_items) - set(by_colour):
+            self._skeleton_items[colour].setData([], [])
+        for colour, lines in by_colour.items():  # polylines, NaN between objects: one item per colour, reused
             xy = np.vstack([np.vstack([ln, [np.nan, np.nan]]) for ln in lines])
-            item = pg.PlotDataItem(xy[:, 0], xy[:, 1], pen=pg.mkPen(colour, width=2), connect="finite")
-            self.plot.addItem(item)
+            item = self._skeleton_items.get(colour)
+            if item is None:
+                item = pg.PlotDataItem(pen=pg.mkPen(colour, width=2), connect="finite")
+                self.plot.addItem(item)
+                self._skeleton_items[colour] = item
+            item.setData(xy[:, 0], xy[:, 1])
             item.setVisible("skeletons" not in self.hidden)
-            self.skeletons.append(item)
             self._skeleton_points += int(np.isfinite(xy[:, 0]).sum())
-        marks = []
-        for g, uv in grasp_points.items():
-            marks.append({"pos": (float(uv[0]), float(uv[1])), "brush": pg.mkBrush(*GRIPPER_COLOURS.get(g, (255,) * 3))})
-            label = pg.TextItem(g, color=GRIPPER_COLOURS.get(g, (255, 255, 255)), anchor=(-0.3, 1.0))
-            label.setPos(float(uv[0]), float(uv[1]))
-            self.plot.addItem(label)
-            self.labels.append(label)
-        self.points.setData(marks)
+        self.skeletons = list(self._skeleton_items.values())
 
     def set_grasp_points(self, grasp_points: dict[str, np.ndarray]) -> None:
         """Only the grasp points (the skeletons drawn stay)."""
@@ -154,7 +147,7 @@ class CameraView(QWidget):
 
     def set_live(self, ov) -> None:
         """A live analysis's overlay (a :class:`fibrobot_gui.overlays.ViewOverlay`); the grasp points stay."""
-        self.set_overlay(ov.skeletons, self.last_points)
+        self._set_skeletons(ov.skeletons)
         self.outline_item.setData(ov.outlines[:, 0], ov.outlines[:, 1]) if len(ov.outlines) else \
             self.outline_item.setData([], [])
         self.ends.setData(pos=ov.ends) if len(ov.ends) else self.ends.setData([], [])

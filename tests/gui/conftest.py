@@ -14,6 +14,27 @@ pytest.importorskip("PySide6")
 pytest.importorskip("pytestqt")
 
 
+@pytest.fixture(scope="package", autouse=True)
+def _garbage_collected_on_the_ui_thread():
+    """As the application does (fibrobot_gui.app.collect_on_ui_thread): no automatic collection,
+    which could run on a worker thread and destroy widgets there (a deadlock with the UI thread)."""
+    import gc
+
+    gc.collect()
+    gc.disable()
+    yield
+    gc.collect()
+    gc.enable()
+
+
+@pytest.fixture(autouse=True)
+def _collect_after_each_test(_garbage_collected_on_the_ui_thread):
+    yield
+    import gc
+
+    gc.collect()  # here, on the UI thread: the test's windows and wizards with their cycles
+
+
 class _Catcher:
     """Waits for a signal the session's worker thread emits. pytest-qt's ``waitSignal`` connects a
     plain callable, which PySide6 wraps in a receiver it deletes on disconnect while a queued
