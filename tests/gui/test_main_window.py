@@ -376,3 +376,49 @@ def test_a_new_run_folder_starts_and_an_old_one_opens_in_the_results(window, qtb
     with catch(window.session.finished, 60000):  # a new cycle brings back this run's results
         window.controls.auto_button.click()
     assert window.table.rowCount() == 1 and window.results_dock.windowTitle() == "Results"
+
+
+def test_no_widget_or_thread_outlives_the_window(qtbot, stereo_calibration, catch, tmp_path):
+    """Open, go live with analysis, open both wizards, run a cycle, close: every thread the session
+    started has ended and every widget is gone (the wizards with the window)."""
+    import gc
+
+    from PySide6.QtCore import QCoreApplication, QEvent
+    from PySide6.QtWidgets import QApplication
+
+    from fibrobot_gui.main_window import MainWindow
+    from fibrobot_gui.session import RigSession
+
+    QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)
+    gc.collect()
+    widgets_before = {id(w) for w in QApplication.allWidgets()}
+    threads_before = {t.ident for t in threading.enumerate()}
+    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=303, run_dir=tmp_path / "runs",
+                         imaging_folder=tmp_path / "imaging")
+    w = MainWindow(session, remember_layout=False)
+    w.show()
+    with catch(session.opened, 60000):
+        session.start()
+    with catch(session.live_objects, 20000):
+        w.controls.live_box.setChecked(True)
+    imaging = w.imaging_setup()
+    qtbot.waitUntil(lambda: bool(imaging.stats), timeout=20000)
+    imaging.reject()
+    calibration = w.calibrate()
+    calibration.reject()
+    with catch(session.finished, 60000):
+        w.controls.auto_button.click()
+    assert len(QApplication.allWidgets()) > len(widgets_before)
+    w.close()
+    w.deleteLater()
+    del w, imaging, calibration
+    QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)
+    gc.collect()
+    assert not session.thread.isRunning()
+    # the analysis pool and the live dispatcher (Python threads); the rig's worker is a QThread, seen
+    # above (Python keeps a "dummy" entry for a foreign thread that ran Python code, even once ended)
+    left = [t.name for t in threading.enumerate() if t.ident not in threads_before
+            and not isinstance(t, threading._DummyThread)]
+    assert left == []
+    stray = [type(x).__name__ for x in QApplication.allWidgets() if id(x) not in widgets_before]
+    assert stray == []
