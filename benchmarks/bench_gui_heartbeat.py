@@ -33,12 +33,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=3, help="auto-grasp cycles (0: live view and analysis only, 10 s)")
     ap.add_argument("--live-hz", type=float, default=10.0, help="the live views' grab rate (the application's)")
+    ap.add_argument("--realtime-motion", action="store_true",
+                    help="the simulated rig in real time, as on a rig whose cycles mostly wait for the axes "
+                         "(default, as the application: a virtual clock, cycles as fast as they compute, "
+                         "a harsher load)")
     args = ap.parse_args()
     t_launch = time.perf_counter()
+    import vtkmodules.vtkRenderingOpenGL2  # noqa: F401 (the 3D view's, imported by the window)
+
     from fibrobot_gui.app import quick_calibration
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
-    import vtkmodules.vtkRenderingOpenGL2  # noqa: F401 (the 3D view's, imported by the window)
     import_s = time.perf_counter() - _T0
 
     app = QApplication.instance() or QApplication([])
@@ -58,10 +63,12 @@ def main() -> None:
     auto.close()
     t_launch = time.perf_counter()
     session = RigSession(mode="dry-fiber", store_folder=store, seed=400, live_hz=args.live_hz,
+                         realtime=args.realtime_motion,
                          calibration_settings=quick, run_dir=Path(tmp.name) / "runs")
     window = MainWindow(session, remember_layout=False)
     window.show()
     gaps: list[float] = []
+    analysed_at: list[float] = []
     counts = {"frames": 0, "detections": 0, "cycles": 0, "first_frame_s": None, "measured_frames": 0}
     clock = QElapsedTimer()
     beat = QTimer()
@@ -118,6 +125,7 @@ def main() -> None:
         @Slot(list, list, float)
         def analysed(self, *_):
             counts["detections"] += 1
+            analysed_at.append(time.perf_counter())
     driver = Driver()
     session.opened.connect(driver.opened)
     session.finished.connect(driver.finished)
@@ -130,12 +138,14 @@ def main() -> None:
     window.close()
     g = np.array(gaps)
     print(f"UI heartbeat over {wall:.0f} s (live view {args.live_hz:g} Hz on both cameras, live analysis, {counts['cycles']} "
-          f"auto-grasp cycles): gap median {np.median(g):.1f} ms, p99 {np.percentile(g, 99):.1f} ms, "
+          f"auto-grasp cycles, motion on a {'real-time' if args.realtime_motion else 'virtual'} clock): gap median {np.median(g):.1f} ms, p99 {np.percentile(g, 99):.1f} ms, "
           f"max {g.max():.0f} ms; {np.mean(g > 50) * 100:.2f}% of gaps over 50 ms (target: none)")
     lat = np.array(window.frame_latencies_s) * 1000
+    steady = [t for t in analysed_at if t - t_start[0] > 2.0]  # after the first two seconds
+    rate = (len(steady) - 1) / (steady[-1] - steady[0]) if len(steady) > 2 else float("nan")
     print(f"frame pairs shown {counts['frames'] / wall:.1f} /s over the whole run (live view pauses while a cycle "
-          f"has the cameras); live analyses {counts['detections'] / wall:.1f} /s per camera (both cameras each "
-          "time, in parallel, beside the acquisition)")
+          f"has the cameras); live analyses {rate:.1f} /s per camera while analysing (both cameras each time, in "
+          "parallel, beside the acquisition; target >= 4)")
     print(f"frame-to-screen latency (grab start to drawn): median {np.median(lat):.0f} ms, p90 "
           f"{np.percentile(lat, 90):.0f} ms (target: median <= 150 ms); start-up to the first live frame "
           f"{counts['first_frame_s']:.2f} s (target <= 5 s, compile caches warm), after {import_s:.2f} s of imports")

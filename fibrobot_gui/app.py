@@ -17,7 +17,8 @@ def grab_window(widget):
             return shot
     shot = widget.grab()
     view = getattr(widget, "view3d", None)
-    if view is not None and getattr(view, "available", False) and view.isVisible():
+    if view is not None and getattr(view, "available", False) and view.isVisible() \
+            and widget.isAncestorOf(view.vtk_widget):
         import numpy as np
         import vtk
         from vtkmodules.util.numpy_support import vtk_to_numpy
@@ -131,6 +132,9 @@ def collect_on_ui_thread():
     (Qt widgets must die on the UI thread)."""
     from pyqtgraph.util.garbage_collector import GarbageCollector
 
+    # and the UI thread gets the interpreter back sooner from the threads computing beside it
+    # (Python's default hands it over every 5 ms; drawing a frame needs it many times)
+    sys.setswitchinterval(0.001)
     return GarbageCollector(interval=0.5)
 
 

@@ -408,7 +408,8 @@ class MainWindow(QMainWindow):
         # the 3D scene is rebuilt when the targets change (not for every live analysis of the same
         # sample: rendering, in software without a GPU, would hold up the UI thread)
         key = tuple((c.entry["id"], round(float(c.length_um))) for c in detection.candidates)
-        if key != getattr(self, "_scene_key", None):
+        in_cycle = status and seconds == 0.0  # a cycle's detection: its chosen target follows at once
+        if key != getattr(self, "_scene_key", None) and not in_cycle:
             self._scene_key = key
             self.view3d.show_scene(centerlines_of(detection),
                                    None if first is None else dict(zip(("N", "S", "W"), first.points_um)),

@@ -19,7 +19,6 @@ from fibrobot_core.automation.control import SequenceControl
 from fibrobot_core.automation.sequence import SequenceEvents
 from fibrobot_core.errors import FibrobotError
 
-
 LIVE_ANALYSIS_HZ = 5.0  # at most, per camera: the overlays' rate (issue 8: >= 4 Hz); the rest of two
 #                        cores goes to acquisition and drawing
 
@@ -49,7 +48,11 @@ class Worker(QObject):
         self.s = session
         self.auto = None
         self.timer: QTimer | None = None
-        self._analysis = None  # the live analysis in flight (a Future)
+        self._analysis = None  # the live analysis loop in flight (a Future)
+        self._latest = None  # (images, pixel sizes) waiting for the analysis loop
+        import threading
+
+        self._latest_lock = threading.Lock()
 
     @Slot(str, object)
     def open(self, mode: str, calibration) -> None:
@@ -59,7 +62,7 @@ class Worker(QObject):
         try:
             s.status.emit(f"opening the simulated rig ({mode}); calibrating it if no calibration is stored…")
             t = time.perf_counter()
-            self.auto = Autograsp(mode, calibration=calibration, control=s.control, events=s.events,
+            self.auto = Autograsp(mode, calibration=calibration, control=s.control, events=s.events, realtime=s.realtime,
                                   progress=lambda m: s.status.emit(m), calibration_settings=s.calibration_settings)
             if calibration is None and s.store_folder is not None:
                 from fibrobot_core.calibration.store import CalibrationStore
@@ -101,22 +104,35 @@ class Worker(QObject):
             t_grab = time.monotonic()
             images = [cam.grab().image for cam in self.auto.bench.cameras]
             self.s.show_frames(images, t_grab)
-            pending = self._analysis
-            due = t_grab - getattr(self, "_analysis_at", 0.0) >= 1.0 / LIVE_ANALYSIS_HZ
-            if self.s.live_analysis and due and (pending is None or pending.done()):
-                self._analysis_at = t_grab
-                # the analysis runs beside the acquisition (the frames keep their rate); a new one starts
-                # when the last has ended, on the newest frames
+            if self.s.live_analysis:
+                # the analysis runs beside the acquisition (the frames keep their rate), on the newest
+                # frames: handed over here, taken by the analysis loop as soon as it is free
                 sizes = self.pixel_sizes_um(images)  # the optics are read here, on their own thread
-                self._analysis = self.s.dispatch.submit(self._analyze_safely, images, sizes)
+                with self._latest_lock:
+                    self._latest = (images, sizes)
+                pending = self._analysis
+                if pending is None or pending.done():
+                    self._analysis = self.s.dispatch.submit(self._analysis_loop)
         except FibrobotError as exc:
             self.s.error.emit(str(exc))
 
-    def _analyze_safely(self, images, sizes) -> None:
-        try:
-            self.analyze_views(images, sizes)
-        except Exception as exc:  # noqa: BLE001 -- on a pool thread: said, never lost in a future
-            self.s.error.emit(f"live analysis: {type(exc).__name__}: {exc}")
+    def _analysis_loop(self) -> None:
+        """On the live dispatcher: analyse the newest frames, again as soon as newer ones are there
+        (at most LIVE_ANALYSIS_HZ), until none are waiting or live analysis is switched off."""
+        while self.s.live_analysis and not self.s.busy:
+            with self._latest_lock:
+                latest, self._latest = self._latest, None
+            if latest is None:
+                return
+            wait = getattr(self, "_analysis_at", 0.0) + 1.0 / LIVE_ANALYSIS_HZ - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            self._analysis_at = time.monotonic()
+            try:
+                self.analyze_views(*latest)
+            except Exception as exc:  # noqa: BLE001 -- on a pool thread: said, never lost in a future
+                self.s.error.emit(f"live analysis: {type(exc).__name__}: {exc}")
+                return
 
     def pixel_sizes_um(self, images) -> list[float]:
         """Each view's pixel footprint on the glass from its calibration, scaled by the zoom when the
@@ -452,8 +468,11 @@ class RigSession(QObject):
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, store_folder: Path | None = None,
                  seed: int = 0, live_hz: float = 10.0, calibration_settings=None, run_dir: Path | None = Path("runs"),
-                 imaging_folder: Path | None = None):
+                 imaging_folder: Path | None = None, realtime: bool = False):
         super().__init__()
+        # the simulated rig's motion in real time (as an operator watches it) or on a virtual clock
+        # (as fast as the computation goes: the tests, and a first start's calibration)
+        self.realtime = realtime
         from fibrobot_core.vision.imaging_profile import ImagingProfileStore
 
         # imaging profiles per zoom (None: none are applied or saved)

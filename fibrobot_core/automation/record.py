@@ -129,8 +129,9 @@ class MeasurementRecord:
 
     def export_csv(self, path: str | Path, run_id: int | None = None) -> int:
         """One line per handled object (geometry, outcome, timings); returns the count."""
-        from fibrobot_core.files import write_text_atomically
         import io
+
+        from fibrobot_core.files import write_text_atomically
 
         rows = self.rows(run_id)
         buf = io.StringIO()

@@ -31,8 +31,14 @@ import numpy as np
 from psygnal import Signal
 
 from fibrobot_core.automation.control import Aborted, SequenceControl, StepTimeout
-from fibrobot_core.automation.motion import MotionChecker, MotionParams, Plan, PlanRefused, retract_to_safe_state, \
-    run_phase
+from fibrobot_core.automation.motion import (
+    MotionChecker,
+    MotionParams,
+    Plan,
+    PlanRefused,
+    retract_to_safe_state,
+    run_phase,
+)
 from fibrobot_core.automation.targets import (
     Candidate,
     carry_points,

@@ -42,6 +42,7 @@ class CameraView(QWidget):
         self.points = pg.ScatterPlotItem(size=12, pen=pg.mkPen("w", width=1.5))
         self.plot.addItem(self.points)
         self.labels: list[pg.TextItem] = []
+        self._point_label_items: dict[str, pg.TextItem] = {}
         self.scale = pg.PlotDataItem(pen=pg.mkPen((255, 255, 255), width=3))
         self.plot.addItem(self.scale)
         self.scale_text = pg.TextItem(color=(255, 255, 255), anchor=(0.5, 1.2))
@@ -49,6 +50,7 @@ class CameraView(QWidget):
         self.tips = pg.ScatterPlotItem(size=14, symbol="+", pen=pg.mkPen("w", width=2))
         self.plot.addItem(self.tips)  # the grippers' jaw tips, from the calibration and the live positions
         self.tip_labels: list[pg.TextItem] = []
+        self._tip_label_items: dict[str, pg.TextItem] = {}
         self.epipolar = pg.PlotDataItem(pen=pg.mkPen((255, 0, 255), width=1, style=pg.QtCore.Qt.PenStyle.DashLine))
         self.plot.addItem(self.epipolar)  # the line the other view's cursor lies on
         self.outline_item = pg.PlotDataItem(pen=pg.mkPen((250, 220, 90, 170), width=1), connect="finite")
@@ -131,18 +133,21 @@ class CameraView(QWidget):
     def set_grasp_points(self, grasp_points: dict[str, np.ndarray]) -> None:
         """Only the grasp points (the skeletons drawn stay)."""
         self.last_points = dict(grasp_points)
-        for t in self.labels:
-            self.plot.removeItem(t)
-        self.labels = []
         marks = []
         for g, uv in grasp_points.items():
             colour = GRIPPER_COLOURS.get(g, (255, 255, 255))
             marks.append({"pos": (float(uv[0]), float(uv[1])), "brush": pg.mkBrush(*colour)})
-            label = pg.TextItem(g, color=colour, anchor=(-0.3, 1.0))
+            label = self._point_label_items.get(g)
+            if label is None:  # made once per gripper, then moved
+                label = pg.TextItem(g, color=colour, anchor=(-0.3, 1.0))
+                self.plot.addItem(label)
+                self._point_label_items[g] = label
             label.setPos(float(uv[0]), float(uv[1]))
             label.setVisible("grasp points" not in self.hidden)
-            self.plot.addItem(label)
-            self.labels.append(label)
+        for g, label in self._point_label_items.items():
+            if g not in grasp_points:
+                label.setVisible(False)
+        self.labels = [self._point_label_items[g] for g in grasp_points]
         self.points.setData(marks)
 
     def set_live(self, ov) -> None:
@@ -178,19 +183,28 @@ class CameraView(QWidget):
         if "rules" in self.hidden:
             for t in self.notes:
                 t.setVisible(False)
+        for t in self.labels:
+            t.setVisible("grasp points" not in self.hidden)
+        for t in self.tip_labels:
+            t.setVisible("gripper tips" not in self.hidden)
 
     def show_tips(self, tips_uv: dict[str, np.ndarray]) -> None:
-        for t in self.tip_labels:
-            self.plot.removeItem(t)
-        self.tip_labels = []
+        """The jaw tips (5 Hz while axes move): markers moved, labels made once per gripper and moved."""
         spots = []
         for g, uv in tips_uv.items():
             colour = GRIPPER_COLOURS.get(g, (255, 255, 255))
             spots.append({"pos": (float(uv[0]), float(uv[1])), "pen": pg.mkPen(colour, width=2)})
-            label = pg.TextItem(f"{g} tip", color=colour, anchor=(0.0, 0.0))
+            label = self._tip_label_items.get(g)
+            if label is None:
+                label = pg.TextItem(f"{g} tip", color=colour, anchor=(0.0, 0.0))
+                self.plot.addItem(label)
+                self._tip_label_items[g] = label
             label.setPos(float(uv[0]) + 8, float(uv[1]) + 8)
-            self.plot.addItem(label)
-            self.tip_labels.append(label)
+            label.setVisible("gripper tips" not in self.hidden)
+        for g, label in self._tip_label_items.items():
+            if g not in tips_uv:
+                label.setVisible(False)
+        self.tip_labels = [self._tip_label_items[g] for g in tips_uv]
         self.tips.setData(spots)
 
     def show_epipolar_line(self, line_abc) -> None:

@@ -135,6 +135,7 @@ class View3D(QWidget):
         self.renderer = vtk.vtkRenderer()
         self.renderer.SetBackground(*BACKGROUND_RGB)
         self.window = self.vtk_widget.GetRenderWindow()
+        self.software = False  # OpenGL drawn in software (found by warm_up)
         self.window.AddRenderer(self.renderer)
         self.actors: list = []  # the scene's (fibers, grasp points): rebuilt by show_scene
         self.trajectory_actors: list = []
@@ -307,6 +308,12 @@ class View3D(QWidget):
             return
         line = np.array([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0], [200.0, 50.0, 0.0]])
         self.show_scene([(line, 20.0, "fiber")], {"N": line[0]}, None)
+        renderer = next((ln for ln in self.window.ReportCapabilities().splitlines() if "renderer string" in ln), "")
+        if any(name in renderer.lower() for name in ("llvmpipe", "softpipe", "swrast")):
+            # OpenGL in software (no GPU, or offscreen through OSMesa): no multisampling, which halves
+            # the cost of each render on the UI thread
+            self.window.SetMultiSamples(0)
+            self.software = True
         self.show_scene([], None)
 
     # -- the jaws -------------------------------------------------------------

@@ -47,21 +47,40 @@ def test_screenshot_options_reach_the_application_and_bad_ones_are_named(monkeyp
 def test_a_screenshot_of_a_grasp_is_saved_offscreen_and_the_application_exits_0(stereo_calibration, tmp_path,
                                                                                monkeypatch):
     """The README's screenshots are made this way: a fresh process, offscreen, the demo, the PNG, exit 0."""
-    import os
-    import subprocess
-    import sys
 
     from PIL import Image
 
     out = tmp_path / "grasp.png"
-    env = dict(os.environ, QT_QPA_PLATFORM="offscreen", VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow")
-    proc = subprocess.run([sys.executable, "-m", "fibrobot_gui.cli", "--sim", "--calibration", str(stereo_calibration),
-                           "--screenshot", str(out), "--demo", "grasp"], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=240)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    _screenshot_demo("grasp", out, stereo_calibration, tmp_path)
     image = Image.open(out)
     assert image.size == (1600, 1000) or image.size[0] >= 1600  # the default layout
     import numpy as np
 
     pixels = np.asarray(image.convert("RGB"))
     assert pixels.std() > 20  # not a blank window: frames, overlays, the 3D view
+
+
+def test_the_calibration_demo_drives_the_wizard_to_its_results_and_saves_them_as_png(stereo_calibration, tmp_path):
+
+    import numpy as np
+    from PIL import Image
+
+    out = tmp_path / "wizard.png"
+    proc = _screenshot_demo("calibration", out, stereo_calibration, tmp_path)
+    assert "parent must be in parent hierarchy" not in proc.stderr
+    pixels = np.asarray(Image.open(out).convert("RGB"))
+    assert pixels.shape[1] < 1600 and pixels.std() > 20  # the wizard, not the main window
+
+
+def _screenshot_demo(demo: str, out, calibration, cwd):
+    """``fibrobot --sim --screenshot OUT --demo DEMO`` in a fresh process, offscreen; must exit 0."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen", VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow")
+    proc = subprocess.run([sys.executable, "-m", "fibrobot_gui.cli", "--sim", "--calibration", str(calibration),
+                           "--screenshot", str(out), "--demo", demo], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=400)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return proc

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import threading
 
-from PySide6.QtCore import Qt
-
 import pytest
+from PySide6.QtCore import Qt
 
 
 @pytest.fixture
@@ -411,7 +410,7 @@ def test_no_widget_or_thread_outlives_the_window(qtbot, stereo_calibration, catc
     assert len(QApplication.allWidgets()) > len(widgets_before)
     w.close()
     w.deleteLater()
-    del w, imaging, calibration
+    w = imaging = calibration = None  # the test holds no reference either
     QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)
     gc.collect()
     assert not session.thread.isRunning()
