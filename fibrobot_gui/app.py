@@ -164,9 +164,9 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
     collector = collect_on_ui_thread()  # noqa: F841 (its timer lives as long as the application)
     from fibrobot_core.automation.autograsp import DEFAULT_PROFILES
 
-    store = default_store_folder(load_profile(DEFAULT_PROFILES[mode])) / "zoom-2x"
-    session = RigSession(mode=mode, calibration=calibration, store_folder=store, seed=seed,
-                         calibration_settings=quick_calibration())
+    rig_folder = default_store_folder(load_profile(DEFAULT_PROFILES[mode]))
+    session = RigSession(mode=mode, calibration=calibration, store_folder=rig_folder / "zoom-2x", seed=seed,
+                         calibration_settings=quick_calibration(), imaging_folder=rig_folder / "imaging")
     window = MainWindow(session, remember_layout=not screenshot)  # screenshots: the default 1600 x 1000 layout
     window.show()
     session.start()

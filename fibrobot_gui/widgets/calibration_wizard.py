@@ -410,10 +410,11 @@ class _ResultPage(QWizardPage):
         for k in range(len(wizard.session.worker.auto.bench.cameras)):
             plot = self.plots.addPlot(row=0, col=k, title=f"camera {k + 1}: reprojection residual")
             plot.setLogMode(y=True)
-            plot.setLabel("left", "residual", units="px")
+            plot.setLabel("left", "residual (px, log scale)")
+            plot.getAxis("left").enableAutoSIPrefix(False)  # "mpx" or "x0.001" read badly
             plot.setLabel("bottom", "calibration point")
             plot.showGrid(y=True, alpha=0.3)
-            plot.addLegend(offset=(5, 5))
+            plot.addLegend(offset=(-5, -5), brush=(0, 0, 0, 200))  # bottom right, over the points readable
             kept = pg.PlotDataItem([], [], pen=None, symbol="o", symbolSize=6, symbolPen=None,
                                    symbolBrush=INLIER_BRUSH, name="kept")
             rejected = pg.PlotDataItem([], [], pen=None, symbol="x", symbolSize=11,
