@@ -192,10 +192,15 @@ class MainWindow(QMainWindow):
             return None
         folder = self.session.store_folder or Path("calibrations")
         self.wizard = CalibrationWizard(self.session, folder, self, view3d=self.view3d, frames=self.rig_frames)
-        self.wizard.finished.connect(lambda code: self._log(
-            f"calibration saved to {self.wizard.saved_to}" if self.wizard.saved_to else "calibration not saved"))
+        self.wizard.finished.connect(self._calibration_done)
         self.wizard.show()
         return self.wizard
+
+    def _calibration_done(self, _code: int) -> None:
+        saved = self.wizard.saved_to
+        self._log(f"calibration saved to {saved}" if saved else "calibration not saved")
+        if saved:
+            self.session.use_calibration(saved)  # from the next cycle on
 
     def imaging_setup(self):
         from fibrobot_gui.widgets.imaging_wizard import ImagingWizard

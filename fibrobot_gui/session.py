@@ -351,6 +351,26 @@ class Worker(QObject):
             self.s.error.emit(f"optics: {exc}")
         self.s.imaging.emit(state)
 
+    @Slot(str)
+    def use_calibration(self, path: str) -> None:
+        """A calibration saved by the wizard, used from the next cycle on (the views and the 3D view
+        get the new mapping through ``opened``)."""
+        from fibrobot_core.calibration.store import load_calibration
+
+        s = self.s
+        if self.auto is None:
+            return
+        try:
+            cal = load_calibration(path)
+            self.auto.use_calibration(cal)
+            s.opened.emit(self.auto.frames, self.auto.image_shape)
+            if s.run is not None:  # a run folder holds the calibrations all its cycles were made with:
+                self.new_run()     # the next cycles go to a new one
+            s.status.emit(f"calibration of {cal.manipulator} in use: {path}")
+        except FibrobotError as exc:
+            s.error.emit(f"the new calibration is not used: {exc}")
+        self.positions()
+
     @Slot()
     def new_run(self) -> None:
         """The current run folder closed (all of it on disk), a new one begun."""
@@ -463,6 +483,7 @@ class RigSession(QObject):
     _reconnect = Signal()
     _imaging = Signal(dict)
     _new_run = Signal()
+    _use_calibration = Signal(str)
     _analyze_files = Signal(list, object)
     _close = Signal()
 
@@ -516,6 +537,7 @@ class RigSession(QObject):
         self._reconnect.connect(self.worker.reconnect)
         self._imaging.connect(self.worker.set_imaging)
         self._new_run.connect(self.worker.new_run)
+        self._use_calibration.connect(self.worker.use_calibration)
         self._analyze_files.connect(self.worker.analyze_files)
         # closing waits for the worker to let go of the rig (an abort first ends any cycle)
         self._close.connect(self.worker.close, Qt.ConnectionType.BlockingQueuedConnection)
@@ -570,6 +592,9 @@ class RigSession(QObject):
 
     def new_run(self) -> None:
         self._new_run.emit()
+
+    def use_calibration(self, path) -> None:
+        self._use_calibration.emit(str(path))
 
     def analyze_files(self, paths, um_per_px: float | None = None) -> None:
         """Offline analysis of image files; the live view pauses while they are shown."""

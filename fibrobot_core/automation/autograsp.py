@@ -267,6 +267,21 @@ class Autograsp:
             self.run.record_cycle(result, seed=seed)
         return result
 
+    def use_calibration(self, cal) -> None:
+        """A new calibration of one manipulator (e.g. just made in the wizard) used from the next cycle
+        on: checked against this rig and zoom first, then the frames rebuilt and the grippers sent back
+        to their ready positions under the new mapping."""
+        from fibrobot_core.calibration.store import check_calibration
+
+        problems = check_calibration(cal, zoom=self.zoom, profile_name=self.profile.name)
+        if problems:
+            raise BadInputError(f"calibration of {cal.manipulator} ({cal.path}): {'; '.join(problems)}; "
+                                "the one in use is kept")
+        calibrations = {**self.calibrations, cal.manipulator: cal}
+        frames = RigFrames.from_calibrations(calibrations, self.profile)  # raises before anything changes
+        self.calibrations, self.frames = calibrations, frames
+        self._prepare()
+
     def check_zoom(self) -> None:
         """Refuse to run on calibrations made at another zoom than the optics' (an operator may have
         zoomed in to look closer): every pixel-to-µm mapping would be wrong."""

@@ -165,3 +165,31 @@ def test_an_uncalibrated_manipulators_plan_is_drawn_in_its_own_frame(window, qtb
     assert not view.holder_actor.GetVisibility()  # not mixed with N's frame's scene
     wizard.reject()
     assert not view.trajectory_actors and view.holder_actor.GetVisibility()
+
+
+def test_a_saved_calibration_is_used_from_the_next_cycle_in_a_new_run_folder(window, qtbot, catch, stereo_calibration):
+    """The wizard's Finish: the session takes the new calibration (checked first), the views get the
+    new mapping, and the cycles after it go to a new run folder (one folder, one set of calibrations)."""
+    from fibrobot_core.calibration.store import CalibrationStore
+
+    session = window.session
+    first_run = session.run.folder
+    source = CalibrationStore(stereo_calibration).latest("S")
+    with catch(session.run_started, 30000) as got:
+        session.use_calibration(source.path)
+    assert got.args[0] != str(first_run)
+    assert "calibration of S in use" in window.log.toPlainText()
+    import json
+
+    doc = json.loads((first_run / "calibrations" / "S.json").read_text(encoding="utf-8"))
+    assert doc == source.document  # the first run folder kept what its cycles used
+    with catch(session.finished, 60000) as got:
+        window.controls.auto_button.click()
+    assert got.args[0].outcome in ("success", "failure", "nothing")
+    # a calibration for another rig is refused, named, and the one in use kept
+    bad = dict(source.document, rig={**source.document.get("rig", {}), "name": "another rig"})
+    path = first_run.parent / "bad_S.json"
+    path.write_text(json.dumps(bad), encoding="utf-8")
+    with catch(session.error, 20000) as got:
+        session.use_calibration(path)
+    assert "not used" in got.args[0] and "another rig" in got.args[0]
