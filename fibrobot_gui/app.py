@@ -148,7 +148,7 @@ def quick_calibration():
 
 def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibration=None, seed: int = 0,
             screenshot: str | None = None, quit_after_s: float | None = None, after_s: float | None = None,
-            demo: str | None = None) -> int:
+            demo: str | None = None, rig: str | None = None) -> int:
     try:
         from PySide6.QtCore import QTimer
         from PySide6.QtWidgets import QApplication
@@ -163,17 +163,29 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
     app = QApplication.instance() or QApplication(argv or sys.argv[:1])
     collector = collect_on_ui_thread()  # noqa: F841 (its timer lives as long as the application)
     from fibrobot_core.automation.autograsp import DEFAULT_PROFILES
+    from fibrobot_core.errors import FibrobotError
 
-    rig_folder = default_store_folder(load_profile(DEFAULT_PROFILES[mode]))
+    try:
+        profile = load_profile(rig or DEFAULT_PROFILES[mode])
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return 2
+    if not profile.simulated:
+        print(f"fibrobot: error: rig profile {profile.source} names real devices; the application drives the "
+              "simulated rig only so far (its sequences need generated samples). On the real rig use "
+              "fibrobot rig-check and fibrobot calibrate; see the README's hardware section.", file=sys.stderr)
+        return 2
+    rig_folder = default_store_folder(profile)
     session = RigSession(mode=mode, calibration=calibration, store_folder=rig_folder / "zoom-2x", seed=seed,
-                         calibration_settings=quick_calibration(), imaging_folder=rig_folder / "imaging")
+                         calibration_settings=quick_calibration(), imaging_folder=rig_folder / "imaging",
+                         profile=profile)
     window = MainWindow(session, remember_layout=not screenshot)  # screenshots: the default 1600 x 1000 layout
     window.show()
-    session.start()
     shooter = None
-    if screenshot:
+    if screenshot:  # connected before the session starts: its "opened" is not missed
         shooter = _Screenshot(window, session, screenshot, after_s=after_s, demo=demo)
         window._shooter = shooter
+    session.start()
     if quit_after_s:
         QTimer.singleShot(int(quit_after_s * 1000), window.close)
     code = app.exec()

@@ -13,6 +13,7 @@ def gui_parser() -> argparse.ArgumentParser:
     p.add_argument("--sim", action="store_true", help="on the simulated rig (the default)")
     p.add_argument("--mode", choices=("wet", "dry-fiber", "bond"), default="dry-fiber",
                    help="wet: Fibrobot I; dry-fiber, bond: Fibrobot II (default dry-fiber)")
+    p.add_argument("--rig", metavar="P.toml", help="rig profile (default: the mode's simulated rig)")
     p.add_argument("--calibration", metavar="CAL", help="calibration store folder (default: the rig's; the "
                                                         "simulated rig is calibrated on first start)")
     p.add_argument("--screenshot", metavar="PNG", help="save the window as PNG and quit (with --after-s, --demo)")
@@ -38,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
         from fibrobot_gui.app import run_app
 
         return run_app(mode=args.mode, calibration=args.calibration, screenshot=args.screenshot,
-                       quit_after_s=args.quit_after, after_s=args.after_s, demo=args.demo)
+                       quit_after_s=args.quit_after, after_s=args.after_s, demo=args.demo, rig=args.rig)
     from fibrobot_core.cli import main as core_main
 
     return core_main(argv)

@@ -190,6 +190,9 @@ class MainWindow(QMainWindow):
         if self.session.worker.auto is None:
             self._error("the rig is not open yet")
             return None
+        if getattr(self, "wizard", None) is not None and self.wizard.isVisible():
+            self.wizard.raise_()  # one calibration at a time
+            return self.wizard
         folder = self.session.store_folder or Path("calibrations")
         self.wizard = CalibrationWizard(self.session, folder, self, view3d=self.view3d, frames=self.rig_frames)
         self.wizard.finished.connect(self._calibration_done)
@@ -208,6 +211,9 @@ class MainWindow(QMainWindow):
         if self.session.worker.auto is None:
             self._error("the rig is not open yet")
             return None
+        if getattr(self, "imaging_wizard", None) is not None and self.imaging_wizard.isVisible():
+            self.imaging_wizard.raise_()  # one imaging setup at a time
+            return self.imaging_wizard
         self.imaging_wizard = ImagingWizard(self.session, self)
         self.imaging_wizard.finished.connect(self._imaging_done)
         self.imaging_wizard.show()
@@ -440,6 +446,8 @@ class MainWindow(QMainWindow):
 
     def _live_objects(self, results: list, overlays: list, seconds: float) -> None:
         """Each view's live 2D analysis, its overlay prepared on the worker thread."""
+        if not self.session.live_view:  # offline images are shown: a late live result is not drawn on them
+            return
         for v, ov in zip(self.views, overlays):
             v.set_live(ov)
         self.live_rate = 1.0 / max(seconds, 1e-3)
@@ -546,6 +554,9 @@ class MainWindow(QMainWindow):
         if self.settings is not None:
             self.settings.setValue("geometry", self.saveGeometry())
             self.settings.setValue("state", self.saveState())
+        for wizard in (getattr(self, "wizard", None), getattr(self, "imaging_wizard", None)):
+            if wizard is not None and wizard.isVisible():
+                wizard.reject()  # a calibration run stops at its next point; settings put back
         self.session.shutdown()
         super().closeEvent(event)
 

@@ -53,6 +53,7 @@ class Worker(QObject):
         import threading
 
         self._latest_lock = threading.Lock()
+        self._live_error = ""  # the last live-analysis error said (not repeated at 5 Hz)
 
     @Slot(str, object)
     def open(self, mode: str, calibration) -> None:
@@ -62,8 +63,9 @@ class Worker(QObject):
         try:
             s.status.emit(f"opening the simulated rig ({mode}); calibrating it if no calibration is stored…")
             t = time.perf_counter()
-            self.auto = Autograsp(mode, calibration=calibration, control=s.control, events=s.events, realtime=s.realtime,
-                                  progress=lambda m: s.status.emit(m), calibration_settings=s.calibration_settings)
+            self.auto = Autograsp(mode, profile=s.profile, calibration=calibration, control=s.control, events=s.events,
+                                  realtime=s.realtime, progress=lambda m: s.status.emit(m),
+                                  calibration_settings=s.calibration_settings)
             if calibration is None and s.store_folder is not None:
                 from fibrobot_core.calibration.store import CalibrationStore
 
@@ -94,13 +96,15 @@ class Worker(QObject):
 
     @Slot()
     def grab(self) -> None:
-        if self.auto is None or self.s.busy or not self.s.live_view:
+        if self.auto is None or self.s.busy:
             return
         try:
             now = time.monotonic()
             if now - getattr(self, "_positions_at", 0.0) > 0.5:  # the positions at 2 Hz beside the frames
                 self._positions_at = now
                 self.positions()
+            if not self.s.live_view:  # offline images shown: the cameras wait
+                return
             t_grab = time.monotonic()
             images = [cam.grab().image for cam in self.auto.bench.cameras]
             self.s.show_frames(images, t_grab)
@@ -119,7 +123,7 @@ class Worker(QObject):
     def _analysis_loop(self) -> None:
         """On the live dispatcher: analyse the newest frames, again as soon as newer ones are there
         (at most LIVE_ANALYSIS_HZ), until none are waiting or live analysis is switched off."""
-        while self.s.live_analysis and not self.s.busy:
+        while self.s.live_analysis and self.s.live_view and not self.s.busy:
             with self._latest_lock:
                 latest, self._latest = self._latest, None
             if latest is None:
@@ -153,7 +157,7 @@ class Worker(QObject):
         from fibrobot_core.vision import analyze_image
         from fibrobot_core.vision.imaging_profile import preview_counts
         from fibrobot_core.vision.params import VisionParams
-        from fibrobot_gui.overlays import live_overlay
+        from fibrobot_gui.overlays import ViewOverlay, live_overlay
 
         mode = "wet" if self.auto.mode == "wet" else ("bond" if self.auto.mode == "bond" else "dry-fiber")
         from fibrobot_core.automation.targets import pixel_steps_on_glass
@@ -165,25 +169,37 @@ class Worker(QObject):
         counting = self.s.want_counts
 
         def one(k):
-            result = analyze_image(images[k], um_per_px=sizes[k], params=params, mode=mode)
-            overlay = live_overlay(result)  # drawn on the UI thread, prepared here
-            if not counting:
-                return result, overlay, None
             image = images[k]
-            sample = image[::4, ::4]
-            steps = pixel_steps_on_glass(f.matrices[k], image.shape, f.glass_z_um)
-            stats = {"counts": preview_counts(image, result, params), "um_per_px": sizes[k],
-                     "um_per_px_uv": tuple(v * zoom_factor for v in steps),
-                     "saturated_percent": float(np.count_nonzero(sample >= np.iinfo(image.dtype).max)) / sample.size
-                     * 100.0, "background_grey": float(np.median(sample)),
-                     "bright_grey": float(np.percentile(sample, 99.9))}
-            return result, overlay, stats
+            stats = None
+            if counting:  # the wizard's figures, also for a frame too saturated to analyse
+                sample = image[::4, ::4]
+                full = 255 if image.dtype == np.uint8 else 2 ** params.segmentation.sixteen_bit_depth - 1
+                to_8bit = 255.0 / full
+                steps = pixel_steps_on_glass(f.matrices[k], image.shape, f.glass_z_um)
+                stats = {"counts": None, "error": None, "um_per_px": sizes[k],
+                         "um_per_px_uv": tuple(v * zoom_factor for v in steps),
+                         "saturated_percent": float(np.count_nonzero(sample >= full)) / sample.size * 100.0,
+                         "background_grey": float(np.median(sample)) * to_8bit,
+                         "bright_grey": float(np.percentile(sample, 99.9)) * to_8bit}
+            try:
+                result = analyze_image(image, um_per_px=sizes[k], params=params, mode=mode)
+            except FibrobotError as exc:  # e.g. a frame half saturated: said once, the counts carry it
+                if stats is not None:
+                    stats["error"] = str(exc)
+                return None, ViewOverlay(), stats, str(exc)
+            overlay = live_overlay(result)  # drawn on the UI thread, prepared here
+            if stats is not None:
+                stats["counts"] = preview_counts(image, result, params)
+            return result, overlay, stats, None
         t = time.perf_counter()
-        try:
-            out = list(self.s.pool.map(one, range(len(images))))
-        except FibrobotError as exc:
-            self.s.error.emit(f"live analysis: {exc}")
+        out = list(self.s.pool.map(one, range(len(images))))
+        errors = "; ".join(f"camera {k + 1}: {e}" for k, (*_, e) in enumerate(out) if e)
+        if errors and errors != self._live_error:
+            self.s.error.emit(f"live analysis: {errors}")
+        self._live_error = errors
+        if not self.s.live_view:  # offline images are shown now: these frames' overlays would cover them
             return
+        out = [o[:3] for o in out]
         self.s.live_objects.emit([r for r, _, _ in out], [o for _, o, _ in out], time.perf_counter() - t)
         if counting:
             self.s.live_counts.emit([c for _, _, c in out])
@@ -223,6 +239,9 @@ class Worker(QObject):
         except FibrobotError as exc:
             s.error.emit(str(exc))
             s.refused.emit(str(exc))
+        except Exception as exc:  # noqa: BLE001 -- an unexpected fault: said, and the button ready again
+            s.error.emit(f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}")
+            s.refused.emit(f"{type(exc).__name__}: {exc}")
         finally:
             s.busy = False
             self.positions()
@@ -284,6 +303,8 @@ class Worker(QObject):
         bench = self.auto.bench
         rig = bench.rig
         try:
+            if "zoom" in changes and self.s.want_counts:
+                raise FibrobotError("the imaging setup is open for this zoom: finish or cancel it first")
             if "zoom" in changes:
                 if rig.optics is None:
                     raise FibrobotError("this rig has no motorized zoom (no [optics] in its profile)")
@@ -330,8 +351,12 @@ class Worker(QObject):
         if profile is None:
             self.s.status.emit(f"zoom {zoom:.2f}: no imaging profile saved (Rig > Imaging setup); settings kept")
             return
-        self._apply_settings({"exposure_us": profile.exposure_us, "gain_db": profile.gain_db,
-                              "backlight_percent": profile.backlight_percent})
+        try:
+            self._apply_settings({"exposure_us": profile.exposure_us, "gain_db": profile.gain_db,
+                                  "backlight_percent": profile.backlight_percent})
+        except FibrobotError as exc:
+            self.s.error.emit(f"imaging profile of zoom {zoom:.2f} not applied: {exc}")
+            return
         self.s.vision_params = profile.vision
         self.s.vision_applied.emit(profile.vision)
         self.s.status.emit(f"zoom {zoom:.2f}: imaging profile of {profile.saved_at or 'unknown date'} applied "
@@ -363,6 +388,8 @@ class Worker(QObject):
         try:
             cal = load_calibration(path)
             self.auto.use_calibration(cal)
+            self.apply_zoom_profile()  # the calibration's lights and focus undone: the zoom's imaging again
+            self.imaging_state()
             s.opened.emit(self.auto.frames, self.auto.image_shape)
             if s.run is not None:  # a run folder holds the calibrations all its cycles were made with:
                 self.new_run()     # the next cycles go to a new one
@@ -402,6 +429,8 @@ class Worker(QObject):
         from fibrobot_gui.overlays import live_overlay
 
         s = self.s
+        with self._latest_lock:
+            self._latest = None  # frames waiting for the live analysis: not drawn over these
         try:
             cameras = len(self.auto.bench.cameras)
             if not paths or len(paths) > cameras:
@@ -489,8 +518,9 @@ class RigSession(QObject):
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, store_folder: Path | None = None,
                  seed: int = 0, live_hz: float = 10.0, calibration_settings=None, run_dir: Path | None = Path("runs"),
-                 imaging_folder: Path | None = None, realtime: bool = False):
+                 imaging_folder: Path | None = None, realtime: bool = False, profile=None):
         super().__init__()
+        self.profile = profile  # a rig profile (path or RigProfile); None: the mode's simulated rig
         # the simulated rig's motion in real time (as an operator watches it) or on a virtual clock
         # (as fast as the computation goes: the tests, and a first start's calibration)
         self.realtime = realtime

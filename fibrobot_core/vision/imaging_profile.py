@@ -184,7 +184,10 @@ def preview_counts(image, result, params: VisionParams) -> SegmentationPreview:
     broken = 0
     inside = labels > 0
     if inside.any():
-        low = min(seg.t_low, seg.global_threshold) * grey_scale_factor(frame, seg)
+        # the objects whole at T_low (the iterative method's own objects; under a global threshold
+        # below T_low, at that threshold)
+        reference = seg.t_low if seg.method == "iterative" else min(seg.t_low, seg.global_threshold)
+        low = reference * grey_scale_factor(frame, seg)
         whole = np.greater_equal(smooth(frame, seg.denoise_px), low).view(np.uint8)
         n, low_labels = cv2.connectedComponents(whole, connectivity=8)
         pairs = np.unique(np.stack([low_labels[inside], labels[inside]], axis=1), axis=0)

@@ -147,8 +147,16 @@ class CalibrationJob(QObject):
         finally:
             try:
                 auto.recover()  # the grippers back to where the sequences expect them
+                self.session.worker.apply_zoom_profile()  # the calibration light off, the zoom's imaging again
+                self.session.worker.imaging_state()
             except FibrobotError:
                 pass
+
+
+def _offscreen() -> bool:
+    from PySide6.QtGui import QGuiApplication
+
+    return QGuiApplication.platformName() == "offscreen"
 
 
 def _default_settings():
@@ -617,6 +625,7 @@ class CalibrationWizard(QWizard):
 
     def accept(self) -> None:
         from fibrobot_core.calibration.store import calibration_document
+        from fibrobot_core.errors import FibrobotError
 
         cal = self.result[0]
         if cal is not None:
@@ -624,7 +633,15 @@ class CalibrationWizard(QWizard):
             if rejected:
                 cal.notes.append("accepted by the operator without the rejected points: " + "; ".join(
                     f"{cal.cameras[k].name} " + ", ".join(f"#{i}" for i, _px in pts) for k, pts in rejected.items()))
-            self.saved_to = self.store().save(calibration_document(cal, profile=self.session.worker.auto.profile))
+            try:
+                self.saved_to = self.store().save(calibration_document(cal, profile=self.session.worker.auto.profile))
+            except (FibrobotError, OSError) as exc:  # the wizard stays open with the result: nothing lost
+                self.save_error = f"not saved: {exc}; free the disk or fix the folder's permissions, then Finish again"
+                if self.isVisible() and not _offscreen():
+                    from PySide6.QtWidgets import QMessageBox
+
+                    QMessageBox.warning(self, "Calibration not saved", self.save_error)
+                return
         self._leave()
         super().accept()
 

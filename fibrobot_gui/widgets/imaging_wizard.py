@@ -52,6 +52,10 @@ class _CountsLabel(QLabel):
             sat = st["saturated_percent"]
             warn = " <b style='color:#b00020'>saturated: lower the exposure or the backlight</b>" \
                 if sat > SATURATION_LIMIT_PERCENT else ""
+            if c is None:  # the frame could not be analysed (e.g. half of it saturated)
+                lines.append(f"<b>{name}</b>: <span style='color:#b00020'>not analysed: {st['error']}</span>; "
+                             f"saturated {sat:.2f} %{warn}")
+                continue
             broken = f" <b style='color:#b00020'>{c.broken} broken</b>" if c.broken else " 0 broken"
             lines.append(f"<b>{name}</b>: {c.objects} objects ({c.fibers} fibers, {c.bonds} bonds), "
                          f"{c.debris} debris,{broken}, {c.border} at the border; background grey "
@@ -186,7 +190,12 @@ class SavePage(QWizardPage):
         lay.addWidget(self.text)
 
     def initializePage(self) -> None:  # noqa: N802 (Qt's name)
-        p = self.wiz.profile()
+        try:
+            p = self.wiz.profile()
+        except (KeyError, IndexError, TypeError):
+            self.text.setText("<span style='color:#b00020'>no settings read back from the devices yet: wait for the "
+                              "live view, then come back to this page</span>")
+            return
         where = self.wiz.session.imaging_store.folder if self.wiz.session.imaging_store else "(no store)"
         seg = p.vision.segmentation
         self.text.setText(

@@ -301,6 +301,9 @@ def test_the_imaging_setup_wizard_tunes_live_and_saves_the_zooms_profile(window,
     wizard.thresholds_page.editors[("segmentation", "t_high")].setValue(25)  # below T_low: refused, named
     assert "t_low" in wizard.thresholds_page.message.text() and session.vision_params.segmentation.t_high != 25
     wizard.thresholds_page.editors[("segmentation", "t_high")].setValue(150)
+    with catch(session.error, 10000) as got:  # the zoom stays while its profile is being made
+        window.devices.zoom.setValue(3.3)
+    assert "imaging setup is open" in got.args[0] and bench.rig.optics.zoom() == pytest.approx(2.0, abs=0.01)
     wizard.next()  # -> scale
     qtbot.waitUntil(lambda: "calibration on the glass" in wizard.scale_page.text.text(), timeout=20000)
     assert "agrees" in wizard.scale_page.text.text()  # the simulated optics' table and calibration agree
@@ -334,6 +337,8 @@ def test_images_opened_for_offline_analysis_are_analysed_and_drawn_and_the_live_
     from pathlib import Path
 
     sample = Path(__file__).resolve().parents[2] / "resources" / "sample_fibers.png"
+    with catch(window.session.live_objects, 20000):  # live analysis running: its late results must not cover
+        window.controls.live_box.setChecked(True)
     with catch(window.session.offline, 30000) as got:
         window.open_images([sample], um_per_px=4.49)
     paths, images, results, overlays, _s = got.args
@@ -341,8 +346,9 @@ def test_images_opened_for_offline_analysis_are_analysed_and_drawn_and_the_live_
     view = window.views[0]
     h, w = images[0].shape[:2]
     assert view.frame_shape == (h, w)  # the file's own pixel coordinates
-    qtbot.wait(500)  # the live view does not paint over it
+    qtbot.wait(1000)  # neither the live view nor a late live analysis paints over it
     assert view.frame_shape == (h, w) and view.overlay_counts()[0] > 100
+    assert len(view.outline_item.xData) == len(overlays[0].outlines)
     assert len(view.ends.data) == sum(len(o.end_points_px) for o in results[0].objects)
     assert "offline" in window.log.toPlainText()
     # a file that is not an image is named, and nothing else changes
@@ -421,3 +427,37 @@ def test_no_widget_or_thread_outlives_the_window(qtbot, stereo_calibration, catc
     assert left == []
     stray = [type(x).__name__ for x in QApplication.allWidgets() if id(x) not in widgets_before]
     assert stray == []
+
+
+def test_a_frame_the_analysis_refuses_is_said_once_and_shown_in_the_imaging_setup(window, qtbot, catch,
+                                                                                    monkeypatch):
+    """E.g. a view half saturated while the exposure is raised: the wizard shows it at once, the log says
+    it once (not at 5 Hz), and the other view's counts go on."""
+    import fibrobot_core.vision as vision
+    from fibrobot_core.errors import BadInputError
+
+    session = window.session
+    wizard = window.imaging_setup()
+    qtbot.addWidget(wizard)
+    qtbot.waitUntil(lambda: bool(wizard.stats), timeout=20000)
+    real = vision.analyze_image
+
+    def refuse_camera_2(image, **kw):
+        if image is session.worker._frame_of_camera_2:
+            raise BadInputError("image: 62% of pixels are saturated; lower the exposure or backlight")
+        return real(image, **kw)
+    original_show = session.show_frames
+
+    def remember(images, *a):  # which array is camera 2's (the test's marker, nothing else)
+        session.worker._frame_of_camera_2 = images[1]
+        return original_show(images, *a)
+    monkeypatch.setattr(session, "show_frames", remember)
+    monkeypatch.setattr(vision, "analyze_image", refuse_camera_2)
+    qtbot.waitUntil(lambda: "not analysed" in wizard.exposure_page.counts.text(), timeout=20000)
+    text = wizard.exposure_page.counts.text()
+    assert "62% of pixels are saturated" in text and "camera 1</b>: " in text and "objects" in text
+    qtbot.wait(1500)  # several analyses later
+    said = [line for line in window.log.toPlainText().splitlines() if "live analysis" in line]
+    assert len(said) == 1, said
+    monkeypatch.undo()
+    wizard.reject()
