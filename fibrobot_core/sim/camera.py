@@ -43,6 +43,7 @@ class SimCamera(Camera):
                  settings: RenderSettings = DEFAULT_RENDER, frame_interval_s: float = 1 / 9, seed: int = 0,
                  n_noise_frames: int = 4, markers: Callable[[], list[JawMarker]] | None = None,
                  calibration_light: Callable[[], bool] | None = None, backlight: Callable[[], bool] | None = None,
+                 backlight_level: Callable[[], float] | None = None,
                  blur_sigma_px: Callable[[float | None], float] | None = None,
                  marker_offset_px: Callable[[], np.ndarray] | None = None):
         """``geometry`` (or a callable giving it per frame, when the zoom can
@@ -67,6 +68,7 @@ class SimCamera(Camera):
         self._markers = markers or (lambda: [])
         self._calibration_light = calibration_light or (lambda: False)
         self._backlight = backlight or (lambda: True)
+        self._backlight_level = backlight_level or (lambda: 1.0)
         self._next_time = clock.now()
         self._rendered = None  # (key, radiance): the last rendering of the sample
         rng = np.random.default_rng(seed)
@@ -120,6 +122,9 @@ class SimCamera(Camera):
             if sigma > 0:
                 radiance = cv2.GaussianBlur(radiance, (0, 0), sigma)
             self._rendered = (key, radiance)
+        level = float(self._backlight_level()) if backlight else 1.0
+        if level != 1.0:  # the fibers shine with the backlight's intensity (the markers with their own light)
+            radiance = cv2.convertScaleAbs(radiance, alpha=level)
         markers = self._markers() if self._calibration_light() else []
         if markers:
             radiance = np.maximum(radiance, self._draw_markers(markers, project, um_per_px))

@@ -116,7 +116,9 @@ class SimulatedRig:
                       geometry=(lambda k=k: self.geometry[k]), stage=self._stage_pose,
                       axis_um=self.field_centre_um[:2], markers=self.markers,
                       calibration_light=lambda: self.rig.calibration_light.on,
-                      backlight=lambda: self.rig.backlight.on, blur_sigma_px=self.blur_sigma_px,
+                      backlight=lambda: self.rig.backlight.on,
+                      backlight_level=lambda: self.rig.backlight.intensity_percent / 100.0,
+                      blur_sigma_px=self.blur_sigma_px,
                       marker_offset_px=self._marker_offset, seed=seed + k)
             for k, spec in enumerate(profile.cameras)
         ]

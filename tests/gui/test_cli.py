@@ -84,3 +84,19 @@ def _screenshot_demo(demo: str, out, calibration, cwd):
                           capture_output=True, text=True, timeout=400)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return proc
+
+
+def test_a_real_rig_profile_is_refused_with_what_to_use_and_a_broken_one_named(tmp_path, capsys, qapp):
+    from pathlib import Path
+
+    sim = (Path(__file__).resolve().parents[2] / "resources" / "rigs" / "fibrobot2_sim.toml").read_text(encoding="utf-8")
+    real = tmp_path / "lab.toml"
+    real.write_text(sim.replace('url = "sim"', 'url = "serial:///dev/ttyUSB0"').replace('source = "sim"',
+                    'source = "genicam"\nserial = "DEV_1"'), encoding="utf-8")
+    assert main(["--rig", str(real)]) == 2
+    err = capsys.readouterr().err
+    assert "names real devices" in err and "fibrobot rig-check" in err
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[[controllers]\n", encoding="utf-8")
+    assert main(["--rig", str(broken)]) == 2
+    assert "broken.toml" in capsys.readouterr().err

@@ -148,3 +148,17 @@ def test_a_still_sample_is_rendered_once_and_any_change_renders_it_again(monkeyp
         assert np.abs(moved.astype(int) - first.astype(int)).max() > 50  # the stage's move is seen
     finally:
         s.close()
+
+
+def test_the_fibers_brightness_follows_the_backlights_intensity():
+    s = SimulatedRig(scene=_straight_fiber_scene(), seed=4)
+    try:
+        cam = s.cameras[0]
+        full = cam.grab().image.astype(float)
+        s.rig.backlight.set_intensity_percent(50.0)
+        half = cam.grab().image.astype(float)
+        fiber = full > 100  # the fiber's pixels at full light
+        assert fiber.sum() > 100
+        assert np.median(half[fiber] / full[fiber]) == pytest.approx(0.5, abs=0.08)
+    finally:
+        s.close()
