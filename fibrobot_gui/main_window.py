@@ -214,13 +214,20 @@ class MainWindow(QMainWindow):
         if getattr(self, "imaging_wizard", None) is not None and self.imaging_wizard.isVisible():
             self.imaging_wizard.raise_()  # one imaging setup at a time
             return self.imaging_wizard
+        self._live_box_before = self.controls.live_box.isChecked()
+        self.controls.live_box.setChecked(True)  # the preview is the live analysis, shown as such
         self.imaging_wizard = ImagingWizard(self.session, self)
         self.imaging_wizard.finished.connect(self._imaging_done)
+        # beside the camera views it previews on, not over them: at the window's left, over the devices
+        top_left = self.mapToGlobal(self.rect().topLeft())
+        self.imaging_wizard.resize(min(480, self.width() // 3), min(640, self.height() - 80))
+        self.imaging_wizard.move(top_left.x(), top_left.y() + 60)
         self.imaging_wizard.show()
         return self.imaging_wizard
 
     def _imaging_done(self, _code: int) -> None:
         w = self.imaging_wizard
+        self.controls.live_box.setChecked(self._live_box_before)
         self._log(f"imaging profile saved to {w.saved_to}" if w.saved_to else "imaging setup cancelled: settings put back")
 
     def _live_view(self, on: bool) -> None:

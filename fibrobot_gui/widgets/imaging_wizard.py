@@ -232,7 +232,7 @@ class ImagingWizard(QWizard):
         session.want_counts = True
         session.live_analysis = True
         session.set_imaging({})  # read the settings back
-        self.resize(720, 520)
+        self.resize(560, 600)
 
     @property
     def start_state(self) -> dict:
