@@ -442,14 +442,16 @@ def test_a_frame_the_analysis_refuses_is_said_once_and_shown_in_the_imaging_setu
     qtbot.waitUntil(lambda: bool(wizard.stats), timeout=20000)
     real = vision.analyze_image
 
+    camera_2 = []  # the arrays camera 2 delivered (the test's marker, nothing else)
+
     def refuse_camera_2(image, **kw):
-        if image is session.worker._frame_of_camera_2:
+        if any(image is frame for frame in camera_2):
             raise BadInputError("image: 62% of pixels are saturated; lower the exposure or backlight")
         return real(image, **kw)
     original_show = session.show_frames
 
-    def remember(images, *a):  # which array is camera 2's (the test's marker, nothing else)
-        session.worker._frame_of_camera_2 = images[1]
+    def remember(images, *a):
+        camera_2[:] = camera_2[-4:] + [images[1]]
         return original_show(images, *a)
     monkeypatch.setattr(session, "show_frames", remember)
     monkeypatch.setattr(vision, "analyze_image", refuse_camera_2)
