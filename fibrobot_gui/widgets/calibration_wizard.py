@@ -112,7 +112,7 @@ class CalibrationJob(QObject):
 
         auto = self.session.worker.auto
         bench = auto.bench
-        last_frame = [0.0]
+        last_frame = [float("-inf")]  # the first point shows a frame at once
         run = None
 
         def report(phase: str, k: int, n: int) -> None:

@@ -84,3 +84,27 @@ def catch(qtbot):
 
     yield waiting
     kept.clear()
+
+
+@pytest.fixture
+def open_window(qtbot, stereo_calibration, catch):
+    """``open_window(seed=..., **session options)``: the main window on the calibrated simulated rig,
+    started; closed at the end of the test (its worker thread must have ended)."""
+    opened = []
+
+    def make(seed: int, **options):
+        from fibrobot_gui.main_window import MainWindow
+        from fibrobot_gui.session import RigSession
+
+        session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=seed, live_hz=5.0, **options)
+        w = MainWindow(session, remember_layout=False)
+        qtbot.addWidget(w)
+        w.show()
+        with catch(session.opened, 60000):
+            session.start()
+        opened.append(w)
+        return w
+    yield make
+    for w in opened:
+        w.close()
+        assert not w.session.thread.isRunning()  # the worker thread ended with the window

@@ -10,22 +10,11 @@ from tests.conftest import FAST_CALIBRATION
 
 
 @pytest.fixture
-def window(qtbot, stereo_calibration, tmp_path, catch):
-    from fibrobot_gui.main_window import MainWindow
-    from fibrobot_gui.session import RigSession
-
-    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=321, live_hz=5.0,
-                         run_dir=tmp_path / "runs")
-    w = MainWindow(session, remember_layout=False)
-    qtbot.addWidget(w)
-    w.show()
-    with catch(session.opened, 60000):
-        session.start()
-    session.store_folder = tmp_path / "store"
-    session.calibration_settings = FAST_CALIBRATION  # the wizard's runs: a 3 x 3 x 3 grid
-    yield w
-    w.close()
-    assert not session.thread.isRunning()
+def window(open_window, tmp_path):
+    w = open_window(321, run_dir=tmp_path / "runs")
+    w.session.store_folder = tmp_path / "store"
+    w.session.calibration_settings = FAST_CALIBRATION  # the wizard's runs: a 3 x 3 x 3 grid
+    return w
 
 
 def _to_preview(wizard, qtbot, name: str):
@@ -44,10 +33,14 @@ def _wait_result(wizard, qtbot, not_this=None):
     return cal
 
 
-def test_the_wizard_previews_runs_shows_residuals_redoes_accepts_and_saves(window, qtbot, catch):
+def test_the_wizard_previews_runs_shows_residuals_redoes_accepts_and_saves(window, qtbot, catch, monkeypatch):
+    import fibrobot_gui.widgets.calibration_wizard as calibration_wizard
     from fibrobot_core.calibration.camera_matrix import project
     from fibrobot_core.calibration.store import CalibrationStore
 
+    # the simulated marker noise is drawn frame by frame: the run page's extra live frames (taken by the
+    # wall clock) would make which points are outliers depend on the machine's speed: only the first point's here
+    monkeypatch.setattr(calibration_wizard, "LIVE_FRAME_INTERVAL_S", 1e9)
     sim = window.session.worker.auto.bench.simulation
     # a marker misfound in some frames (as a vibrating jaw would give): the robust solve rejects those points
     sim.set_marker_noise(0.1, outlier_fraction=0.15, outlier_px=(4.0, 15.0), seed=7)

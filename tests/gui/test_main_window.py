@@ -9,20 +9,8 @@ from PySide6.QtCore import Qt
 
 
 @pytest.fixture
-def window(qtbot, stereo_calibration, tmp_path, catch):
-    from fibrobot_gui.main_window import MainWindow
-    from fibrobot_gui.session import RigSession
-
-    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=301, live_hz=5.0,
-                         run_dir=tmp_path / "runs", imaging_folder=tmp_path / "imaging")
-    w = MainWindow(session, remember_layout=False)
-    qtbot.addWidget(w)
-    w.show()
-    with catch(session.opened, 60000):
-        session.start()
-    yield w
-    w.close()
-    assert not session.thread.isRunning()  # the worker thread ended with the window
+def window(open_window, tmp_path):
+    return open_window(301, run_dir=tmp_path / "runs", imaging_folder=tmp_path / "imaging")
 
 
 def test_the_window_opens_on_the_simulated_rig_and_both_views_go_live(window, qtbot):

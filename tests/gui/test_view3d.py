@@ -148,18 +148,8 @@ def test_a_trajectory_in_a_manipulators_own_frame_hides_the_scene_until_cleared(
 
 
 @pytest.fixture
-def window(qtbot, stereo_calibration, tmp_path, catch):
-    from fibrobot_gui.main_window import MainWindow
-    from fibrobot_gui.session import RigSession
-
-    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=311, live_hz=5.0, run_dir=None)
-    w = MainWindow(session, remember_layout=False)
-    qtbot.addWidget(w)
-    w.show()
-    with catch(session.opened, 60000):
-        session.start()
-    yield w
-    w.close()
+def window(open_window):
+    return open_window(311, run_dir=None)
 
 
 def test_in_the_application_the_jaws_follow_the_simulated_grippers(window, qtbot):
