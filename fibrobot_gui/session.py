@@ -111,7 +111,7 @@ class Worker(QObject):
             if self.s.live_analysis:
                 # the analysis runs beside the acquisition (the frames keep their rate), on the newest
                 # frames: handed over here, taken by the analysis loop as soon as it is free
-                sizes = self.pixel_sizes_um(images)  # the optics are read here, on their own thread
+                sizes = self.pixel_sizes_um([im.shape for im in images])  # the optics read here, on their thread
                 with self._latest_lock:
                     self._latest = (images, sizes)
                 pending = self._analysis
@@ -138,7 +138,7 @@ class Worker(QObject):
                 self.s.error.emit(f"live analysis: {type(exc).__name__}: {exc}")
                 return
 
-    def pixel_sizes_um(self, images) -> list[float]:
+    def pixel_sizes_um(self, shapes) -> list[float]:
         """Each view's pixel footprint on the glass from its calibration, scaled by the zoom when the
         optics have been zoomed since (the calibration's own zoom gives it exactly)."""
         from fibrobot_core.automation.targets import pixel_size_on_glass
@@ -146,8 +146,8 @@ class Worker(QObject):
         f = self.auto.frames["N"]
         optics = self.auto.bench.rig.optics
         factor = 1.0 if optics is None else self.auto.zoom / optics.zoom()
-        return [pixel_size_on_glass(f.matrices[k], images[k].shape, f.glass_z_um) * factor
-                for k in range(len(images))]
+        return [pixel_size_on_glass(f.matrices[k], shapes[k][:2], f.glass_z_um) * factor
+                for k in range(len(shapes))]
 
     def analyze_views(self, images, sizes=None) -> None:
         """Live analysis: each camera's 2D analysis, the views in parallel (the compiled kernels
@@ -162,7 +162,7 @@ class Worker(QObject):
         mode = "wet" if self.auto.mode == "wet" else ("bond" if self.auto.mode == "bond" else "dry-fiber")
         from fibrobot_core.automation.targets import pixel_steps_on_glass
 
-        sizes = self.pixel_sizes_um(images) if sizes is None else sizes
+        sizes = self.pixel_sizes_um([im.shape for im in images]) if sizes is None else sizes
         f = self.auto.frames["N"]
         zoom_factor = sizes[0] / pixel_size_on_glass(f.matrices[0], images[0].shape, f.glass_z_um)
         params = self.s.vision_params or VisionParams()
@@ -436,7 +436,7 @@ class Worker(QObject):
             if not paths or len(paths) > cameras:
                 raise FibrobotError(f"choose one image per camera view, 1 to {cameras}; got {len(paths)}")
             images = [read_image(p) for p in paths]
-            own = self.pixel_sizes_um([np.zeros(self.auto.image_shape, np.uint8)] * len(images))
+            own = self.pixel_sizes_um([self.auto.image_shape] * len(images))
             sizes = []
             for k, im in enumerate(images):
                 if um_per_px is not None:

@@ -133,30 +133,40 @@ class CameraView(QWidget):
     def set_grasp_points(self, grasp_points: dict[str, np.ndarray]) -> None:
         """Only the grasp points (the skeletons drawn stay)."""
         self.last_points = dict(grasp_points)
-        marks = []
-        for g, uv in grasp_points.items():
-            colour = GRIPPER_COLOURS.get(g, (255, 255, 255))
-            marks.append({"pos": (float(uv[0]), float(uv[1])), "brush": pg.mkBrush(*colour)})
-            label = self._point_label_items.get(g)
-            if label is None:  # made once per gripper, then moved
-                label = pg.TextItem(g, color=colour, anchor=(-0.3, 1.0))
+        self.labels = self._place_labels(self._point_label_items, grasp_points, "{g}", (-0.3, 1.0), 0.0,
+                                         "grasp points")
+        self.points.setData([{"pos": (float(uv[0]), float(uv[1])),
+                              "brush": pg.mkBrush(*GRIPPER_COLOURS.get(g, (255, 255, 255)))}
+                             for g, uv in grasp_points.items()])
+
+    def _place_labels(self, items: dict, points: dict, text: str, anchor, offset_px: float, layer: str) -> list:
+        """One text item per gripper, made once and then moved (making text items costs the UI thread);
+        those of grippers not in ``points`` hidden.  Returns the items shown."""
+        for g, uv in points.items():
+            label = items.get(g)
+            if label is None:
+                label = pg.TextItem(text.format(g=g), color=GRIPPER_COLOURS.get(g, (255, 255, 255)), anchor=anchor)
                 self.plot.addItem(label)
-                self._point_label_items[g] = label
-            label.setPos(float(uv[0]), float(uv[1]))
-            label.setVisible("grasp points" not in self.hidden)
-        for g, label in self._point_label_items.items():
-            if g not in grasp_points:
+                items[g] = label
+            label.setPos(float(uv[0]) + offset_px, float(uv[1]) + offset_px)
+            label.setVisible(layer not in self.hidden)
+        for g, label in items.items():
+            if g not in points:
                 label.setVisible(False)
-        self.labels = [self._point_label_items[g] for g in grasp_points]
-        self.points.setData(marks)
+        return [items[g] for g in points]
 
     def set_live(self, ov) -> None:
         """A live analysis's overlay (a :class:`fibrobot_gui.overlays.ViewOverlay`); the grasp points stay."""
         self._set_skeletons(ov.skeletons)
-        self.outline_item.setData(ov.outlines[:, 0], ov.outlines[:, 1]) if len(ov.outlines) else \
+        if len(ov.outlines):
+            self.outline_item.setData(ov.outlines[:, 0], ov.outlines[:, 1])
+        else:
             self.outline_item.setData([], [])
-        self.ends.setData(pos=ov.ends) if len(ov.ends) else self.ends.setData([], [])
-        self.branches.setData(pos=ov.branches) if len(ov.branches) else self.branches.setData([], [])
+        for item, pts in ((self.ends, ov.ends), (self.branches, ov.branches)):
+            if len(pts):
+                item.setData(pos=pts)
+            else:
+                item.setData([], [])
         while len(self.notes) < len(ov.notes):
             t = pg.TextItem(color=(240, 120, 120), anchor=(0.0, 1.0))
             self.plot.addItem(t)
@@ -190,22 +200,11 @@ class CameraView(QWidget):
 
     def show_tips(self, tips_uv: dict[str, np.ndarray]) -> None:
         """The jaw tips (5 Hz while axes move): markers moved, labels made once per gripper and moved."""
-        spots = []
-        for g, uv in tips_uv.items():
-            colour = GRIPPER_COLOURS.get(g, (255, 255, 255))
-            spots.append({"pos": (float(uv[0]), float(uv[1])), "pen": pg.mkPen(colour, width=2)})
-            label = self._tip_label_items.get(g)
-            if label is None:
-                label = pg.TextItem(f"{g} tip", color=colour, anchor=(0.0, 0.0))
-                self.plot.addItem(label)
-                self._tip_label_items[g] = label
-            label.setPos(float(uv[0]) + 8, float(uv[1]) + 8)
-            label.setVisible("gripper tips" not in self.hidden)
-        for g, label in self._tip_label_items.items():
-            if g not in tips_uv:
-                label.setVisible(False)
-        self.tip_labels = [self._tip_label_items[g] for g in tips_uv]
-        self.tips.setData(spots)
+        self.tip_labels = self._place_labels(self._tip_label_items, tips_uv, "{g} tip", (0.0, 0.0), 8.0,
+                                             "gripper tips")
+        self.tips.setData([{"pos": (float(uv[0]), float(uv[1])),
+                            "pen": pg.mkPen(GRIPPER_COLOURS.get(g, (255, 255, 255)), width=2)}
+                           for g, uv in tips_uv.items()])
 
     def show_epipolar_line(self, line_abc) -> None:
         """The epipolar line a*u + b*v + c = 0 of the other view's cursor (None: hide)."""
