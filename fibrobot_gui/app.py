@@ -138,6 +138,25 @@ def collect_on_ui_thread():
     return GarbageCollector(interval=0.5)
 
 
+def freeze_what_start_made() -> None:
+    """Once the rig is open: what the imports and the start made is kept out of later garbage
+    collections (gc.freeze), so a full collection on the UI thread walks only what came since."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
+
+
+def _UiThreadFreezer():
+    from PySide6.QtCore import QObject, Slot
+
+    class Freezer(QObject):
+        @Slot(object, object)
+        def opened(self, *_):
+            freeze_what_start_made()
+    return Freezer()
+
+
 def quick_calibration():
     """The first start on the simulated rig is calibrated with a smaller grid (about 15 s instead
     of 60), kept in the rig's calibration store for the next start."""
@@ -148,7 +167,7 @@ def quick_calibration():
 
 def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibration=None, seed: int = 0,
             screenshot: str | None = None, quit_after_s: float | None = None, after_s: float | None = None,
-            demo: str | None = None, rig: str | None = None) -> int:
+            demo: str | None = None, rig: str | None = None, fast_sim: bool = False) -> int:
     try:
         from PySide6.QtCore import QTimer
         from PySide6.QtWidgets import QApplication
@@ -178,10 +197,12 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
     rig_folder = default_store_folder(profile)
     session = RigSession(mode=mode, calibration=calibration, store_folder=rig_folder / "zoom-2x", seed=seed,
                          calibration_settings=quick_calibration(), imaging_folder=rig_folder / "imaging",
-                         profile=profile)
+                         profile=profile, fast_sim=fast_sim)
     window = MainWindow(session, remember_layout=not screenshot)  # screenshots: the default 1600 x 1000 layout
     window.show()
     shooter = None
+    window._freezer = _UiThreadFreezer()  # the session's signal comes from its worker thread: a slot here
+    session.opened.connect(window._freezer.opened)
     if screenshot:  # connected before the session starts: its "opened" is not missed
         shooter = _Screenshot(window, session, screenshot, after_s=after_s, demo=demo)
         window._shooter = shooter

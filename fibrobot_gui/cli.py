@@ -22,6 +22,9 @@ def gui_parser() -> argparse.ArgumentParser:
     p.add_argument("--demo", choices=("grasp", "calibration"),
                    help="grasp: start an auto-grasp (shot as the jaws close on the fiber); calibration: run "
                         "the calibration wizard to its results page (the wizard is shot)")
+    p.add_argument("--fast-sim", action="store_true",
+                   help="the simulated rig's motion as fast as the computation goes (default: as long as on "
+                        "the rig, once the rig is prepared)")
     p.add_argument("--quit-after", type=float, metavar="S", help="close the window after S seconds")
     return p
 
@@ -39,7 +42,8 @@ def main(argv: list[str] | None = None) -> int:
         from fibrobot_gui.app import run_app
 
         return run_app(mode=args.mode, calibration=args.calibration, screenshot=args.screenshot,
-                       quit_after_s=args.quit_after, after_s=args.after_s, demo=args.demo, rig=args.rig)
+                       quit_after_s=args.quit_after, after_s=args.after_s, demo=args.demo, rig=args.rig,
+                       fast_sim=args.fast_sim)
     from fibrobot_core.cli import main as core_main
 
     return core_main(argv)

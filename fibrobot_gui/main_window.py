@@ -392,7 +392,7 @@ class MainWindow(QMainWindow):
 
         for v, image in zip(self.views, images):
             v.set_frame(image, meta["shape"])
-        self.frame_latencies_s.append(time.monotonic() - meta["t_grab"])  # grab to drawn (benchmark)
+        self.frame_latencies_s.append(time.monotonic() - meta["t_grab"])  # delivered to drawn (benchmark)
         del self.frame_latencies_s[:-500]
         sizes = [v.display_size_px() for v in self.views]
         self.session.display_px = (max(w for w, _ in sizes), max(h for _, h in sizes))

@@ -23,6 +23,21 @@ LIVE_ANALYSIS_HZ = 5.0  # at most, per camera: the overlays' rate (issue 8: >= 4
 #                        cores goes to acquisition and drawing
 
 
+BACKGROUND_NICE = 5  # the rig's and the analysis' threads yield the processor to the UI thread's
+
+
+def yield_to_the_ui_thread() -> None:
+    """Lower the calling thread's scheduling priority (Linux: per thread; threads it starts inherit
+    it), so drawing is not kept waiting behind computation on two shared cores; elsewhere a no-op."""
+    import os
+    import threading
+
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), BACKGROUND_NICE)
+    except (AttributeError, OSError):
+        pass
+
+
 class _Recorder:
     """The cycle's recorder: frames and events go to the UI (and the run folder, if any)."""
 
@@ -60,11 +75,12 @@ class Worker(QObject):
         from fibrobot_core.automation.autograsp import Autograsp
 
         s = self.s
+        yield_to_the_ui_thread()  # this thread, and the rig's threads it starts
         try:
             s.status.emit(f"opening the simulated rig ({mode}); calibrating it if no calibration is stored…")
             t = time.perf_counter()
             self.auto = Autograsp(mode, profile=s.profile, calibration=calibration, control=s.control, events=s.events,
-                                  realtime=s.realtime, progress=lambda m: s.status.emit(m),
+                                  progress=lambda m: s.status.emit(m),
                                   calibration_settings=s.calibration_settings)
             if calibration is None and s.store_folder is not None:
                 from fibrobot_core.calibration.store import CalibrationStore
@@ -81,6 +97,8 @@ class Worker(QObject):
                                   params=self.auto.params, mode=mode)
                 s.status.emit(f"run folder {s.run.folder}")
             self.auto.new_sample(s.seed)
+            if self.auto.bench.virtual_time and not s.fast_sim:
+                self.auto.bench.clock.pace()  # prepared: from here on motion takes its time
             self.apply_zoom_profile()
             self.imaging_state()
             s.status.emit(f"rig ready in {time.perf_counter() - t:.1f} s")
@@ -105,9 +123,11 @@ class Worker(QObject):
                 self.positions()
             if not self.s.live_view:  # offline images shown: the cameras wait
                 return
-            t_grab = time.monotonic()
-            images = [cam.grab().image for cam in self.auto.bench.cameras]
-            self.s.show_frames(images, t_grab)
+            images, t_frame = [], None
+            for cam in self.auto.bench.cameras:
+                images.append(cam.grab().image)
+                t_frame = t_frame or time.monotonic()  # the first frame delivered (a camera paces its grabs)
+            self.s.show_frames(images, t_frame)
             if self.s.live_analysis:
                 # the analysis runs beside the acquisition (the frames keep their rate), on the newest
                 # frames: handed over here, taken by the analysis loop as soon as it is free
@@ -484,7 +504,7 @@ class Worker(QObject):
 
 class RigSession(QObject):
     opened = Signal(object, object)  # RigFrames, image shape
-    frames = Signal(list, object)  # one image per camera reduced for the screen; {"shape": full (h, w), "t_grab"}
+    frames = Signal(list, object)  # one image per camera reduced for the screen; {"shape": full (h, w), "t_grab": delivered}
     detection = Signal(object, float)  # Detection, seconds
     live_objects = Signal(list, list, float)  # each camera's AnalysisResult (2D), its ViewOverlay, seconds
     finished = Signal(object)  # CycleResult
@@ -518,12 +538,13 @@ class RigSession(QObject):
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, store_folder: Path | None = None,
                  seed: int = 0, live_hz: float = 10.0, calibration_settings=None, run_dir: Path | None = Path("runs"),
-                 imaging_folder: Path | None = None, realtime: bool = False, profile=None):
+                 imaging_folder: Path | None = None, fast_sim: bool = False, profile=None):
         super().__init__()
         self.profile = profile  # a rig profile (path or RigProfile); None: the mode's simulated rig
-        # the simulated rig's motion in real time (as an operator watches it) or on a virtual clock
-        # (as fast as the computation goes: the tests, and a first start's calibration)
-        self.realtime = realtime
+        # the simulated rig is prepared (a first start's calibration: minutes of simulated motion) on
+        # its virtual clock, then paced: motion takes as long as on a rig, as an operator watches it;
+        # fast_sim keeps it unpaced (as fast as the computation goes: the tests)
+        self.fast_sim = fast_sim
         from fibrobot_core.vision.imaging_profile import ImagingProfileStore
 
         # imaging profiles per zoom (None: none are applied or saved)
@@ -549,8 +570,10 @@ class RigSession(QObject):
         self.busy = False
         from concurrent.futures import ThreadPoolExecutor
 
-        self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="fibrobot-analysis")
-        self.dispatch = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fibrobot-live")
+        self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="fibrobot-analysis",
+                                       initializer=yield_to_the_ui_thread)
+        self.dispatch = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fibrobot-live",
+                                           initializer=yield_to_the_ui_thread)
         self.display_px = (1226, 1028)  # (w, h) device pixels of the largest camera view, set by the window
         self.thread = QThread()
         self.thread.setObjectName("fibrobot-rig")

@@ -72,10 +72,10 @@ class SequenceControl:
         if self._deadline is None:
             return 0.0
         clock, t0, w0, _name, _limit = self._deadline
-        from fibrobot_core.sim.clock import VirtualClock
+        from fibrobot_core.sim.clock import is_virtual
 
         elapsed = clock.now() - t0
-        return elapsed + (time.perf_counter() - w0 if isinstance(clock, VirtualClock) else 0.0)
+        return elapsed + (time.perf_counter() - w0 if is_virtual(clock) else 0.0)
 
     def checkpoint(self) -> None:
         if self._abort.is_set():

@@ -20,7 +20,7 @@ from fibrobot_core.errors import DeviceError, ParameterError
 from fibrobot_core.hardware.cameras import Camera, GenICamCamera, ReplayCamera
 from fibrobot_core.hardware.profile import CameraSpec, RigProfile, load_profile
 from fibrobot_core.hardware.rig import Rig
-from fibrobot_core.sim.clock import RealClock, VirtualClock
+from fibrobot_core.sim.clock import RealClock, VirtualClock, is_virtual
 
 
 @dataclass
@@ -37,7 +37,8 @@ class Bench:
 
     @property
     def virtual_time(self) -> bool:
-        return isinstance(self.clock, VirtualClock)
+        """Simulated time that passes only in sleeps (not once paced): computing costs it nothing."""
+        return is_virtual(self.clock)
 
     def close(self) -> None:
         for cam in self.cameras:

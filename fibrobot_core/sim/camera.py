@@ -7,6 +7,8 @@ camera's 111 ms."""
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Callable
 
 import cv2
@@ -93,11 +95,12 @@ class SimCamera(Camera):
         if wait > 0:
             self.clock.sleep(wait)  # the camera's frame rate
         now = self.clock.now()
-        # a fixed frame clock, as a free-running camera has; a frame that is
-        # late does not delay the ones after it unless a whole frame was missed
+        # a fixed frame clock, as a free-running camera has: a late grab gets the newest frame
+        # and the next one is due at the clock's next tick (the frames in between were dropped)
         self._next_time += self.frame_interval_s
-        if self._next_time < now - self.frame_interval_s:
-            self._next_time = now + self.frame_interval_s
+        if self._next_time <= now:
+            self._next_time += math.ceil((now - self._next_time) / self.frame_interval_s + 1e-9) \
+                * self.frame_interval_s
         x_um, y_um, angle_deg = self._stage()
         um_per_px = self._um_per_px()
         h, w = self.image_shape

@@ -20,6 +20,7 @@ import time
 
 from serial.serialutil import PortNotOpenError, SerialException
 
+from fibrobot_core.sim.clock import is_virtual
 from fibrobot_core.sim.inprocess_serial import InProcessSerial, Registry
 
 _REGISTRY = Registry("mcssim")
@@ -29,10 +30,6 @@ FAULT_OPTIONS = {"latency": "latency_s", "drop": "drop_reply", "garble": "garble
                  "disconnect_after": "disconnect_after", "seed": "seed"}
 
 
-def _virtual(clock) -> bool:
-    from fibrobot_core.sim.clock import VirtualClock
-
-    return isinstance(clock, VirtualClock)
 
 
 class Serial(InProcessSerial):
@@ -125,7 +122,7 @@ class Serial(InProcessSerial):
                 remaining = None if deadline is None else deadline - time.monotonic()
                 if remaining is not None and remaining <= 0:
                     return b""
-                if next_arrival is None and self._timeout is not None and _virtual(self._sim.clock):
+                if next_arrival is None and self._timeout is not None and is_virtual(self._sim.clock):
                     # nothing in flight will ever arrive (replies are made at write time): on a
                     # virtual clock the read timeout passes in simulated time, not wall time
                     self._sim.clock.sleep(self._timeout)

@@ -51,6 +51,7 @@ class CameraView(QWidget):
         self.plot.addItem(self.tips)  # the grippers' jaw tips, from the calibration and the live positions
         self.tip_labels: list[pg.TextItem] = []
         self._tip_label_items: dict[str, pg.TextItem] = {}
+        self._tip_pens: dict = {}
         self.epipolar = pg.PlotDataItem(pen=pg.mkPen((255, 0, 255), width=1, style=pg.QtCore.Qt.PenStyle.DashLine))
         self.plot.addItem(self.epipolar)  # the line the other view's cursor lies on
         self.outline_item = pg.PlotDataItem(pen=pg.mkPen((250, 220, 90, 170), width=1), connect="finite")
@@ -202,9 +203,15 @@ class CameraView(QWidget):
         """The jaw tips (5 Hz while axes move): markers moved, labels made once per gripper and moved."""
         self.tip_labels = self._place_labels(self._tip_label_items, tips_uv, "{g} tip", (0.0, 0.0), 8.0,
                                              "gripper tips")
-        self.tips.setData([{"pos": (float(uv[0]), float(uv[1])),
-                            "pen": pg.mkPen(GRIPPER_COLOURS.get(g, (255, 255, 255)), width=2)}
-                           for g, uv in tips_uv.items()])
+        if not tips_uv:
+            self.tips.setData([], [])
+            return
+        pens = self._tip_pens
+        for g in tips_uv:
+            if g not in pens:  # made once: pens and per-point dictionaries cost the UI thread at 5 Hz
+                pens[g] = pg.mkPen(GRIPPER_COLOURS.get(g, (255, 255, 255)), width=2)
+        self.tips.setData(pos=np.array([[float(uv[0]), float(uv[1])] for uv in tips_uv.values()]),
+                          pen=[pens[g] for g in tips_uv])
 
     def show_epipolar_line(self, line_abc) -> None:
         """The epipolar line a*u + b*v + c = 0 of the other view's cursor (None: hide)."""

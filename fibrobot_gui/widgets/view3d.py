@@ -35,6 +35,42 @@ SLIDE_THICKNESS_UM = 1000.0  # a microscope slide
 HOLDER_MARGIN_UM = 1500.0  # the holder drawn beyond the cameras' fields, where the jaws come in
 
 
+def polylines(lines: list[np.ndarray], radii_um: list[float] | None = None, *, points: np.ndarray | None = None,
+              vertices: bool = False):
+    """A vtkPolyData of these (N_i, 3) lines, built from arrays in a few calls (a call into VTK per
+    point hands the GIL over each time: hundreds of milliseconds while a cycle computes).
+    ``radii_um``: each line's radius as the points' scalars (a tube filter's varying radius);
+    ``points``: the lines index into these instead (``vertices``: each point drawn as well)."""
+    import vtk
+    from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+
+    if points is None:
+        points = np.vstack(lines) if lines else np.zeros((0, 3))
+        starts = np.cumsum([0] + [len(ln) for ln in lines])[:-1]
+    else:
+        starts = np.zeros(len(lines), dtype=np.int64)
+    poly = vtk.vtkPolyData()
+    vp = vtk.vtkPoints()
+    vp.SetData(numpy_to_vtk(np.ascontiguousarray(points, dtype=float), deep=True))
+    poly.SetPoints(vp)
+
+    def cells(offsets, connectivity):
+        arr = vtk.vtkCellArray()
+        arr.SetData(numpy_to_vtkIdTypeArray(np.asarray(offsets, dtype=np.int64), deep=True),
+                    numpy_to_vtkIdTypeArray(np.asarray(connectivity, dtype=np.int64), deep=True))
+        return arr
+    if lines:
+        sizes = [len(ln) for ln in lines]
+        poly.SetLines(cells(np.cumsum([0] + sizes),
+                            np.concatenate([s + np.arange(n) for s, n in zip(starts, sizes)])))
+    if vertices:
+        poly.SetVerts(cells(np.arange(len(points) + 1), np.arange(len(points))))
+    if radii_um is not None:
+        radius = np.concatenate([np.full(len(ln), r, dtype=float) for ln, r in zip(lines, radii_um)])
+        poly.GetPointData().SetScalars(numpy_to_vtk(radius, deep=True))
+    return poly
+
+
 @dataclass(frozen=True)
 class JawPose:
     """A gripper as the calibration and its live position put it, in N's frame (µm)."""
@@ -251,27 +287,26 @@ class View3D(QWidget):
         bounds = []
         from fibrobot_core.stereo.curves import resample
 
+        groups: dict[str, list] = {}
         for line, width, kind in fibers:
             if len(line) < 2:
                 continue
             line = resample(np.asarray(line, dtype=float), 25.0)  # a point every 25 µm is smooth enough to see
-            shown = self.to_display(line)
-            poly = vtk.vtkPolyLineSource()
-            poly.SetNumberOfPoints(len(shown))
-            for i, p in enumerate(shown):
-                poly.SetPoint(i, *map(float, p))
+            groups.setdefault(kind, []).append((self.to_display(line), max(float(width) / 2, 2.0)))
+            bounds.append(line)
+        for kind, lines in groups.items():  # one tube filter and actor per kind: few calls into VTK
             tube = vtk.vtkTubeFilter()
-            tube.SetInputConnection(poly.GetOutputPort())
-            tube.SetRadius(max(float(width) / 2, 2.0))
+            tube.SetInputData(polylines([ln for ln, _ in lines], [r for _, r in lines]))
+            tube.SetVaryRadiusToVaryRadiusByAbsoluteScalar()
             tube.SetNumberOfSides(8)
             mapper = vtk.vtkPolyDataMapper()
             mapper.SetInputConnection(tube.GetOutputPort())
+            mapper.ScalarVisibilityOff()
             actor = vtk.vtkActor()
             actor.SetMapper(mapper)
             actor.GetProperty().SetColor(*((0.35, 0.9, 0.45) if kind == "fiber" else (0.3, 0.85, 0.95)))
             self.renderer.AddActor(actor)
             self.actors.append(actor)
-            bounds.append(line)
         for g, p in (grasp_points or {}).items():
             s = vtk.vtkSphereSource()
             s.SetCenter(*map(float, self.to_display(p)[0]))
@@ -299,7 +334,7 @@ class View3D(QWidget):
             else:
                 self.axes.SetVisibility(False)
         self.preset(self.current_preset, render=False)
-        self._render_now()
+        self.render_soon()
 
     def warm_up(self) -> None:
         """Draw a tube once and clear it: the first draw compiles the shaders (half a second in software),
@@ -308,6 +343,7 @@ class View3D(QWidget):
             return
         line = np.array([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0], [200.0, 50.0, 0.0]])
         self.show_scene([(line, 20.0, "fiber")], {"N": line[0]}, None)
+        self._render_now()
         renderer = next((ln for ln in self.window.ReportCapabilities().splitlines() if "renderer string" in ln), "")
         if any(name in renderer.lower() for name in ("llvmpipe", "softpipe", "swrast")):
             # OpenGL in software (no GPU, or offscreen through OSMesa): no multisampling, which halves
@@ -404,22 +440,7 @@ class View3D(QWidget):
             groups.append((np.asarray(validation_um, dtype=float), (0.75, 0.45, 1.0), False))
         for group, colour, joined in groups:
             shown = self.to_display(group)
-            vp = vtk.vtkPoints()
-            for p in shown:
-                vp.InsertNextPoint(*map(float, p))
-            poly = vtk.vtkPolyData()
-            poly.SetPoints(vp)
-            verts = vtk.vtkCellArray()
-            for i in range(len(shown)):
-                verts.InsertNextCell(1)
-                verts.InsertCellPoint(i)
-            poly.SetVerts(verts)
-            if joined and len(shown) > 1:
-                line = vtk.vtkCellArray()
-                line.InsertNextCell(len(shown))
-                for i in range(len(shown)):
-                    line.InsertCellPoint(i)
-                poly.SetLines(line)
+            poly = polylines([shown] if joined and len(shown) > 1 else [], points=shown, vertices=True)
             mapper = vtk.vtkPolyDataMapper()
             mapper.SetInputData(poly)
             actor = vtk.vtkActor()
@@ -499,6 +520,12 @@ class View3D(QWidget):
             return
         wait_s = self.RENDER_INTERVAL_S - (time.monotonic() - self._last_render)
         self._render_timer.start(max(0, int(1000 * wait_s)))
+
+    def render_soon(self) -> None:
+        """Draw at the event loop's next turn: a new scene's building and its drawing are two turns
+        of the UI thread, neither long on its own (each under 50 ms while a cycle computes)."""
+        if self.available:
+            self._render_timer.start(0)
 
     def _render_now(self) -> None:
         self._render_timer.stop()

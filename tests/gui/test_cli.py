@@ -36,6 +36,8 @@ def test_screenshot_options_reach_the_application_and_bad_ones_are_named(monkeyp
     assert main(["--sim", "--screenshot", "s.png", "--after-s", "12", "--demo", "grasp"]) == 0
     assert (seen["screenshot"], seen["after_s"], seen["demo"]) == ("s.png", 12.0, "grasp")
     assert main(["--screenshot", "s.png", "--demo", "calibration"]) == 0 and seen["demo"] == "calibration"
+    assert seen["fast_sim"] is False  # the simulated rig paced unless asked otherwise
+    assert main(["--sim", "--fast-sim"]) == 0 and seen["fast_sim"] is True
     for bad, words in ((["--sim", "--demo", "grasp"], "go with --screenshot"),
                        (["--sim", "--screenshot", "s.png", "--after-s", "-1"], "positive number"),
                        (["--sim", "--screenshot", "s.png", "--demo", "dance"], "invalid choice")):
@@ -66,13 +68,13 @@ def test_the_calibration_demo_drives_the_wizard_to_its_results_and_saves_them_as
     from PIL import Image
 
     out = tmp_path / "wizard.png"
-    proc = _screenshot_demo("calibration", out, stereo_calibration, tmp_path)
+    proc = _screenshot_demo("calibration", out, stereo_calibration, tmp_path, "--fast-sim")  # (a minute paced)
     assert "parent must be in parent hierarchy" not in proc.stderr
     pixels = np.asarray(Image.open(out).convert("RGB"))
     assert pixels.shape[1] < 1600 and pixels.std() > 20  # the wizard, not the main window
 
 
-def _screenshot_demo(demo: str, out, calibration, cwd):
+def _screenshot_demo(demo: str, out, calibration, cwd, *more):
     """``fibrobot --sim --screenshot OUT --demo DEMO`` in a fresh process, offscreen; must exit 0."""
     import os
     import subprocess
@@ -80,7 +82,7 @@ def _screenshot_demo(demo: str, out, calibration, cwd):
 
     env = dict(os.environ, QT_QPA_PLATFORM="offscreen", VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow")
     proc = subprocess.run([sys.executable, "-m", "fibrobot_gui.cli", "--sim", "--calibration", str(calibration),
-                           "--screenshot", str(out), "--demo", demo], cwd=cwd, env=env,
+                           "--screenshot", str(out), "--demo", demo, *more], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=400)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return proc

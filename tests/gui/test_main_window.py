@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
-from PySide6.QtCore import Qt
+from PySide6.QtCore import QObject, Qt, Slot
 
 
 @pytest.fixture
@@ -61,7 +62,7 @@ def test_stop_all_stops_every_axis_at_once(window, qtbot):
     assert threading.active_count() < 30
 
 
-def test_closing_the_window_lets_go_of_the_rig(qtbot, stereo_calibration, catch):
+def test_the_rig_is_paced_once_prepared_and_let_go_of_when_the_window_closes(qtbot, stereo_calibration, catch):
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
 
@@ -76,6 +77,23 @@ def test_closing_the_window_lets_go_of_the_rig(qtbot, stereo_calibration, catch)
     rig = session.worker.auto.bench.rig
     lines = [name for _unregister, name in rig._registrations if _REGISTRY.get(name) is not None]
     assert lines  # the simulated controllers' lines are open while the window is
+    # prepared on the virtual clock, then paced: a jog takes as long as on the rig (1000 µm/s)
+    assert session.worker.auto.bench.clock.paced
+    start = rig.positions()["stage.x"]
+
+    class Arrival(QObject):
+        at = None
+
+        @Slot(dict)
+        def seen(self, positions):
+            if self.at is None and abs(positions["stage.x"] - start - 400.0) < 1.0:
+                self.at = time.monotonic()
+    arrival = Arrival()
+    session.positions.connect(arrival.seen)
+    t0 = time.monotonic()
+    session.jog("stage.x", 400.0)
+    qtbot.waitUntil(lambda: arrival.at is not None, timeout=10000)
+    assert arrival.at - t0 >= 0.35  # 400 µm at 1000 µm/s
     w.close()
     assert not session.thread.isRunning() and session.worker.auto is None and session.worker.timer is None
     assert all(_REGISTRY.get(name) is None for name in lines)  # and closed with it

@@ -33,6 +33,27 @@ def test_simulated_bench_runs_on_virtual_time():
         bench.close()
 
 
+def test_a_paced_simulated_bench_moves_in_wall_time_from_the_simulated_time_reached():
+    bench = open_bench()
+    try:
+        n = bench.rig.manipulators["N"]
+        for status in n.move_to_um((3000.0, 0.0, 0.0)):  # preparing: unpaced
+            status.wait(30.0)
+        reached = bench.clock.now()
+        bench.clock.pace()
+        assert not bench.virtual_time and bench.clock.paced
+        t0, wall0 = bench.clock.now(), time.perf_counter()
+        assert t0 == pytest.approx(reached, abs=0.05)  # simulated time goes on from where it was
+        for status in n.move_to_um((3500.0, 0.0, 0.0)):
+            status.wait(30.0)
+        wall = time.perf_counter() - wall0
+        assert n.position_um()[0] == pytest.approx(3500.0)
+        assert 0.45 <= wall < 2.0  # 500 µm at 1 mm/s, waited for
+        assert bench.clock.now() - t0 == pytest.approx(wall, abs=0.05)  # the clock follows the wall clock
+    finally:
+        bench.close()
+
+
 def test_realtime_simulated_bench_uses_the_wall_clock():
     bench = open_bench(RIGS / "fibrobot1_sim.toml", realtime=True)
     try:
