@@ -189,14 +189,11 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
     except FibrobotError as exc:
         print(f"fibrobot: error: {exc}", file=sys.stderr)
         return 2
-    if not profile.simulated:
-        print(f"fibrobot: error: rig profile {profile.source} names real devices; the application drives the "
-              "simulated rig only so far (its sequences need generated samples). On the real rig use "
-              "fibrobot rig-check and fibrobot calibrate; see the README's hardware section.", file=sys.stderr)
-        return 2
     rig_folder = default_store_folder(profile)
     session = RigSession(mode=mode, calibration=calibration, store_folder=rig_folder / "zoom-2x", seed=seed,
-                         calibration_settings=quick_calibration(), imaging_folder=rig_folder / "imaging",
+                         # the simulated rig's first start: a smaller grid; a real rig: the full one
+                         calibration_settings=quick_calibration() if profile.simulated else None,
+                         imaging_folder=rig_folder / "imaging",
                          profile=profile, fast_sim=fast_sim)
     window = MainWindow(session, remember_layout=not screenshot)  # screenshots: the default 1600 x 1000 layout
     window.show()

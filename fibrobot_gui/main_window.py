@@ -125,6 +125,8 @@ class MainWindow(QMainWindow):
         c.pause.connect(session.pause)
         c.live.connect(lambda on: setattr(session, "live_analysis", on))
         c.supervised.connect(lambda on: setattr(session, "supervised", on))
+        c.mode.activated.connect(self._choose_mode)  # the operator's choice only (not setCurrentText)
+        session.mode_changed.connect(self._mode_changed)
         session.proposal.connect(self._proposal)
         self.override.points_changed.connect(self._proposal_points)
         self.override.decided.connect(self._decided)
@@ -383,9 +385,13 @@ class MainWindow(QMainWindow):
         self.rig_frames = frames
         for k, v in enumerate(self.views):
             v.frames = frames
-            v.set_pixel_size(pixel_size_on_glass(frames["N"].matrices[k], image_shape, frames["N"].glass_z_um))
+            if frames is not None:
+                v.set_pixel_size(pixel_size_on_glass(frames["N"].matrices[k], image_shape, frames["N"].glass_z_um))
         self.view3d.warm_up()
-        self.controls.set_ready(True)
+        missing = getattr(self.session.worker.auto, "missing", [])
+        self.controls.set_ready(frames is not None, why="" if frames is not None else
+                                f"{', '.join(missing)} not calibrated: Rig > Calibrate first")
+        self.controls.live_box.setEnabled(True)  # (without a calibration: at the optics' pixel size)
 
     def _frames(self, images: list, meta: dict) -> None:
         import time
@@ -492,6 +498,19 @@ class MainWindow(QMainWindow):
             f"; {o['gripper']} moved {o['displacement_um']:.0f} µm{' (forced)' if o['forced'] else ''}"
             for o in decision.overrides))
         self.session.submit(decision)
+
+    def _choose_mode(self, _index: int) -> None:
+        mode = self.controls.mode.currentText()
+        if mode != self.session.mode:
+            self.controls.set_ready(False)  # until the rig is ready in the new mode
+            self._log(f"mode: switching to {mode}", "info")
+            self.session.set_mode(mode)
+
+    def _mode_changed(self, mode: str) -> None:
+        self.controls.mode.setCurrentText(mode)
+        self.controls.mode.setEnabled(True)
+        if self.rig_frames is not None:
+            self.controls.set_ready(True)
 
     def _autograsp(self) -> None:
         self.controls.cycle_started()

@@ -17,7 +17,7 @@ from PySide6.QtCore import QObject, Qt, QThread, QTimer, Signal, Slot
 
 from fibrobot_core.automation.control import SequenceControl
 from fibrobot_core.automation.sequence import SequenceEvents
-from fibrobot_core.errors import FibrobotError
+from fibrobot_core.errors import BadInputError, FibrobotError
 
 LIVE_ANALYSIS_HZ = 5.0  # at most, per camera: the overlays' rate (issue 8: >= 4 Hz); the rest of two
 #                        cores goes to acquisition and drawing
@@ -77,11 +77,12 @@ class Worker(QObject):
         s = self.s
         yield_to_the_ui_thread()  # this thread, and the rig's threads it starts
         try:
-            s.status.emit(f"opening the simulated rig ({mode}); calibrating it if no calibration is stored…")
+            s.status.emit(f"opening the rig ({mode}); the simulated rig is calibrated if no calibration is stored…")
             t = time.perf_counter()
+            # on a real rig the application opens without calibrations too: they are made in the wizard
             self.auto = Autograsp(mode, profile=s.profile, calibration=calibration, control=s.control, events=s.events,
                                   progress=lambda m: s.status.emit(m),
-                                  calibration_settings=s.calibration_settings)
+                                  calibration_settings=s.calibration_settings, allow_uncalibrated=True)
             if calibration is None and s.store_folder is not None:
                 from fibrobot_core.calibration.store import CalibrationStore
 
@@ -96,7 +97,12 @@ class Worker(QObject):
                 s.run.write_setup(profile=self.auto.profile, calibrations=self.auto.calibrations,
                                   params=self.auto.params, mode=mode)
                 s.status.emit(f"run folder {s.run.folder}")
-            self.auto.new_sample(s.seed)
+            if self.auto.bench.simulated:
+                self.auto.new_sample(s.seed)
+            else:
+                s.status.emit(f"real rig {self.auto.profile.name}: nothing moves until you jog or auto-grasp"
+                              + (f"; {', '.join(self.auto.missing)} not calibrated at zoom {self.auto.zoom:g} "
+                                 "(Rig > Calibrate)" if self.auto.missing else ""))
             if self.auto.bench.virtual_time and not s.fast_sim:
                 self.auto.bench.clock.pace()  # prepared: from here on motion takes its time
             self.apply_zoom_profile()
@@ -131,7 +137,13 @@ class Worker(QObject):
             if self.s.live_analysis:
                 # the analysis runs beside the acquisition (the frames keep their rate), on the newest
                 # frames: handed over here, taken by the analysis loop as soon as it is free
-                sizes = self.pixel_sizes_um([im.shape for im in images])  # the optics read here, on their thread
+                try:
+                    sizes = self.pixel_sizes_um([im.shape for im in images])  # the optics read here, on their thread
+                except BadInputError as exc:
+                    if str(exc) != self._live_error:  # said once, not at the frame rate
+                        self._live_error = str(exc)
+                        self.s.error.emit(f"live analysis: {exc}")
+                    return
                 with self._latest_lock:
                     self._latest = (images, sizes)
                 pending = self._analysis
@@ -163,8 +175,13 @@ class Worker(QObject):
         optics have been zoomed since (the calibration's own zoom gives it exactly)."""
         from fibrobot_core.automation.targets import pixel_size_on_glass
 
-        f = self.auto.frames["N"]
         optics = self.auto.bench.rig.optics
+        if self.auto.frames is None:  # not calibrated yet: the optics' magnification table, if any
+            if optics is None:
+                raise BadInputError("the pixel size is unknown (no calibration, no zoom optics in the rig "
+                                    "profile): calibrate the manipulators first (Rig > Calibrate)")
+            return [optics.um_per_px()] * len(shapes)
+        f = self.auto.frames["N"]
         factor = 1.0 if optics is None else self.auto.zoom / optics.zoom()
         return [pixel_size_on_glass(f.matrices[k], shapes[k][:2], f.glass_z_um) * factor
                 for k in range(len(shapes))]
@@ -183,8 +200,9 @@ class Worker(QObject):
         from fibrobot_core.automation.targets import pixel_steps_on_glass
 
         sizes = self.pixel_sizes_um([im.shape for im in images]) if sizes is None else sizes
-        f = self.auto.frames["N"]
-        zoom_factor = sizes[0] / pixel_size_on_glass(f.matrices[0], images[0].shape, f.glass_z_um)
+        f = None if self.auto.frames is None else self.auto.frames["N"]
+        zoom_factor = 1.0 if f is None else \
+            sizes[0] / pixel_size_on_glass(f.matrices[0], images[0].shape, f.glass_z_um)
         params = self.s.vision_params or VisionParams()
         counting = self.s.want_counts
 
@@ -195,7 +213,8 @@ class Worker(QObject):
                 sample = image[::4, ::4]
                 full = 255 if image.dtype == np.uint8 else 2 ** params.segmentation.sixteen_bit_depth - 1
                 to_8bit = 255.0 / full
-                steps = pixel_steps_on_glass(f.matrices[k], image.shape, f.glass_z_um)
+                steps = (sizes[k], sizes[k]) if f is None else \
+                    pixel_steps_on_glass(f.matrices[k], image.shape, f.glass_z_um)
                 stats = {"counts": None, "error": None, "um_per_px": sizes[k],
                          "um_per_px_uv": tuple(v * zoom_factor for v in steps),
                          "saturated_percent": float(np.count_nonzero(sample >= full)) / sample.size * 100.0,
@@ -235,6 +254,10 @@ class Worker(QObject):
     def detect(self, images) -> None:
         from fibrobot_core.automation.targets import detect
 
+        if self.auto.frames is None:
+            self.s.error.emit(f"detection: {', '.join(self.auto.missing)} not calibrated at zoom "
+                              f"{self.auto.zoom:g}: calibrate first (Rig > Calibrate)")
+            return
         try:
             t = time.perf_counter()
             d = detect(images, self.auto.frames, self.auto.mode, params=self.s.vision_params)
@@ -249,7 +272,7 @@ class Worker(QObject):
         s = self.s
         s.busy = True
         try:
-            if new_sample:
+            if new_sample and self.auto.bench.simulated:  # (a real rig's is the one on the holder)
                 s.seed += 1
                 self.auto.new_sample(s.seed)
             self.auto.run = s.run  # the cycle's frames, events and record go to the application's run folder
@@ -475,8 +498,52 @@ class Worker(QObject):
         except FibrobotError as exc:
             s.error.emit(f"offline analysis: {exc}")
 
+    @Slot(str)
+    def set_mode(self, mode: str) -> None:
+        """Dry fiber <-> bond on Fibrobot II: a missing calibration made first on the simulated rig
+        (unpaced: nobody watches a calibration grid), a fresh sample of the mode's kind, and a new run
+        folder (a run holds one mode)."""
+        s = self.s
+        if self.auto is None or s.busy:
+            return
+        clock = self.auto.bench.clock
+        paced = getattr(clock, "paced", False)
+        try:
+            s.status.emit(f"switching to the {mode} mode…")
+            if paced:
+                clock.unpace()
+            had = set(self.auto.calibrations)
+            try:
+                self.auto.set_mode(mode)
+            finally:
+                if paced:
+                    clock.pace()
+            s.mode = mode
+            if self.auto.bench.simulated:
+                s.seed += 1
+                self.auto.new_sample(s.seed)
+            if s.calibration is None and s.store_folder is not None:  # a calibration just made is kept
+                from fibrobot_core.calibration.store import CalibrationStore
+
+                for name, cal in self.auto.calibrations.items():
+                    if name not in had:
+                        CalibrationStore(s.store_folder).save(cal.document)
+            s.opened.emit(self.auto.frames, self.auto.image_shape)
+            s.mode_changed.emit(mode)
+            if s.run is not None:
+                self.new_run()
+            s.status.emit(f"mode {mode}" + (f"; {', '.join(self.auto.missing)} not calibrated"
+                                            if self.auto.missing else ""))
+        except FibrobotError as exc:
+            s.error.emit(f"mode not changed: {exc}")
+            s.mode_changed.emit(self.auto.mode)
+        self.positions()
+
     @Slot()
     def reconnect(self) -> None:
+        if self.auto is None:  # the rig did not open (e.g. a controller unplugged): try again
+            self.s.start()
+            return
         try:
             for line in self.auto.recover():
                 self.s.status.emit(f"reconnect: {line}")
@@ -521,6 +588,7 @@ class RigSession(QObject):
     error = Signal(str)
     live_counts = Signal(list)  # per camera (imaging setup): counts, um_per_px, saturated_percent, grey levels
     imaging = Signal(dict)  # zoom, um_per_px, focus_steps, exposure_us, gain_db, backlight_percent, ...
+    mode_changed = Signal(str)  # the mode in use (after a switch, or the one kept when it was refused)
     vision_applied = Signal(object)  # VisionParams an imaging profile brought
 
     _open = Signal(str, object)
@@ -530,6 +598,7 @@ class RigSession(QObject):
     _move_to = Signal(str, float)
     _gripper = Signal(str, bool)
     _reconnect = Signal()
+    _set_mode = Signal(str)
     _imaging = Signal(dict)
     _new_run = Signal()
     _use_calibration = Signal(str)
@@ -588,6 +657,7 @@ class RigSession(QObject):
         self._move_to.connect(self.worker.move_to)
         self._gripper.connect(self.worker.gripper)
         self._reconnect.connect(self.worker.reconnect)
+        self._set_mode.connect(self.worker.set_mode)
         self._imaging.connect(self.worker.set_imaging)
         self._new_run.connect(self.worker.new_run)
         self._use_calibration.connect(self.worker.use_calibration)
@@ -642,6 +712,9 @@ class RigSession(QObject):
 
     def reconnect(self) -> None:
         self._reconnect.emit()
+
+    def set_mode(self, mode: str) -> None:
+        self._set_mode.emit(mode)
 
     def new_run(self) -> None:
         self._new_run.emit()

@@ -15,6 +15,19 @@ REAL_FIBER_IMAGES = sorted(
 ) if SHARED_DATA.exists() else []
 
 
+def write_real_profile(tmp_path: Path, urls: tuple[str, str], camera: str) -> Path:
+    """Fibrobot II's profile naming "real" devices: the two controllers at ``urls`` (e.g. the
+    simulator served over TCP), no zoom optics, the cameras as ``camera`` says (e.g. a replay)."""
+    text = (ROOT / "resources" / "rigs" / "fibrobot2_sim.toml").read_text(encoding="utf-8")
+    text = text.replace('url = "sim"            # the Navitar', 'enabled = false  # the Navitar', 1)
+    text = text.replace('url = "sim"\nsim_unit = 0', f'url = "{urls[0]}"', 1)
+    text = text.replace('url = "sim"\nsim_unit = 1', f'url = "{urls[1]}"', 1)
+    text = text.replace('source = "sim"', camera)
+    path = tmp_path / "real.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
     if not SHARED_DATA.exists():

@@ -95,7 +95,11 @@ class Autograsp:
     def __init__(self, mode: str, *, profile=None, zoom: float = DEFAULT_ZOOM, calibration=None, run=None,
                  progress=None, params: MotionParams = MotionParams(), supervisor=None,
                  control: SequenceControl | None = None, events: SequenceEvents | None = None, realtime=False,
-                 calibration_settings=None):
+                 calibration_settings=None, allow_uncalibrated: bool = False):
+        """On a real rig (a profile naming real devices) the cycles work on the sample that lies on the
+        holder and nothing moves when it opens.  ``allow_uncalibrated`` (the application on a real rig):
+        opens without the calibrations the mode needs (``frames`` None, ``missing`` names them) so
+        that they can be made; cycles are refused until they are there."""
         from fibrobot_core.hardware.bench import open_bench
         from fibrobot_core.hardware.profile import load_profile
 
@@ -111,18 +115,18 @@ class Autograsp:
         self._last = None
         self.profile = profile if profile is not None and not isinstance(profile, (str, Path)) else \
             load_profile(profile or DEFAULT_PROFILES[mode])
-        if not self.profile.simulated:
-            raise BadInputError(f"rig profile {self.profile.source} names real devices: unattended cycles on "
-                                "generated scenes run on the simulated rig only")
         if mode == "wet" and self.profile.layout != "top":
             raise BadInputError("the wet mode runs on Fibrobot I's top camera: use a rig profile with layout = \"top\"")
         if mode != "wet" and self.profile.layout != "stereo":
             raise BadInputError(f"the {mode} mode needs Fibrobot II's two tilted cameras (layout = \"stereo\")")
         self.bench = open_bench(self.profile, zoom=zoom, seed=RIG_SEED, scene=make_scene(mode, 0),
                                 realtime=realtime)
+        self.allow_uncalibrated = allow_uncalibrated
+        self._at_ready = False  # the grippers waiting at their ready positions (a real rig: before a cycle)
         try:
             self.calibrations = self._calibrations(calibration, zoom)
-            self.frames = RigFrames.from_calibrations(self.calibrations, self.profile)
+            self.missing = [n for n in NEEDED[mode] if n not in self.calibrations]
+            self.frames = None if self.missing else RigFrames.from_calibrations(self.calibrations, self.profile)
             self._prepare()
         except BaseException:
             self.bench.close()
@@ -152,6 +156,8 @@ class Autograsp:
                 if problems:
                     raise BadInputError(f"calibration of {name} ({cal.path}): {'; '.join(problems)}")
         missing = [n for n in needed if n not in found]
+        if missing and not self.bench.simulated and self.allow_uncalibrated:
+            return found
         if missing and not self.bench.simulated:
             raise BadInputError(f"no calibration of {', '.join(missing)} at zoom {zoom:g}: run fibrobot calibrate "
                                 "for each first, or give --calibration")
@@ -177,21 +183,28 @@ class Autograsp:
         return out
 
     def _prepare(self) -> None:
-        """Lights for imaging, the sample in focus, the stage at 0, grippers waiting at their ready positions."""
+        """Lights for imaging, the sample in focus, the stage at 0, grippers waiting at their ready positions
+        (on a real rig: before the first cycle, not as the application opens; uncalibrated: not at all)."""
         rig = self.bench.rig
         rig.calibration_light.set_intensity_percent(0.0)
         rig.backlight.set_intensity_percent(100.0)
+        self.image_shape = self.bench.cameras[0].grab().image.shape
+        if self.frames is None:
+            self.checker = None
+            return
+        self.checker = GraspCycle(self.bench, self.frames, self.mode, params=self.params).checker
         if self.bench.simulated:
             from fibrobot_core.sim.rig import SAMPLE_HEIGHT_UM
 
             sim = self.bench.simulation
             rig.optics.move_focus(sim.focus.steps_for_plane(SAMPLE_HEIGHT_UM))
             sim._optics_settle()
-        self.checker = GraspCycle(self.bench, self.frames, self.mode, params=self.params).checker
-        shape = self.bench.cameras[0].grab().image.shape
-        self.image_shape = shape
+            self._to_ready()
+
+    def _to_ready(self) -> None:
+        rig = self.bench.rig
         # every calibrated gripper waits outside the view, also those this mode does not use
-        ready = ready_positions(rig, self.frames, self.checker, shape, self.params)
+        ready = ready_positions(rig, self.frames, self.checker, self.image_shape, self.params)
         current = self.checker.current_positions()
         up = {g: self.checker.glass_safe_position(g, current[g]) for g in ready}
         run_phase(rig, self.checker, Phase("up", up, self.params.approach_speed_um_s))
@@ -199,6 +212,7 @@ class Autograsp:
         for g in NEEDED[self.mode]:
             rig.grippers[g].open_to_um(self.params.opening_um).wait()
         self._park_uncalibrated()
+        self._at_ready = True
 
     def _park_uncalibrated(self) -> None:
         """A manipulator without a calibration cannot be checked against the others:
@@ -218,6 +232,8 @@ class Autograsp:
 
     def new_sample(self, seed: int) -> None:
         """A fresh generated sample on the stage, the stage turned back to 0."""
+        if not self.bench.simulated:
+            raise BadInputError("a real rig's sample is the one on the holder: place the next one, then auto-grasp")
         self.bench.simulation.load_scene(make_scene(self.mode, seed), seed=seed)
         rotary = self.bench.rig.rotary
         if rotary is not None and abs(rotary.angle_deg()) > 1e-3:
@@ -240,6 +256,8 @@ class Autograsp:
                 except (Disconnected, FibrobotError) as exc:
                     raise FibrobotError(f"{name}: cannot reconnect ({exc}): check the cable and the controller") \
                         from exc
+        if self.frames is None:  # not calibrated: nothing can be checked, so nothing moves
+            return done
         done += retract_to_safe_state(rig, self.checker)
         ready = ready_positions(rig, self.frames, self.checker, self.image_shape, self.params)
         run_phase(rig, self.checker, Phase("to ready", {g: ready[g] for g in NEEDED[self.mode]},
@@ -253,7 +271,12 @@ class Autograsp:
         if self._last is not None and self._last.outcome in ("fault", "aborted"):
             for line in self.recover():
                 self.progress(f"recovery: {line}")
+        if self.frames is None:
+            raise BadInputError(f"{', '.join(self.missing)} not calibrated at zoom {self.zoom:g}: calibrate "
+                                f"{'it' if len(self.missing) == 1 else 'them'} first (Rig > Calibrate)")
         self.check_zoom()
+        if not self._at_ready:
+            self._to_ready()
         self.control.reset()
         if self.run is not None:
             self.run.cycle_recorder(seed)  # the next cycle number for its frames and events
@@ -278,8 +301,32 @@ class Autograsp:
             raise BadInputError(f"calibration of {cal.manipulator} ({cal.path}): {'; '.join(problems)}; "
                                 "the one in use is kept")
         calibrations = {**self.calibrations, cal.manipulator: cal}
-        frames = RigFrames.from_calibrations(calibrations, self.profile)  # raises before anything changes
-        self.calibrations, self.frames = calibrations, frames
+        missing = [n for n in NEEDED[self.mode] if n not in calibrations]
+        # (the frames are made before anything changes: a calibration they refuse changes nothing)
+        frames = None if missing else RigFrames.from_calibrations(calibrations, self.profile)
+        self.calibrations, self.frames, self.missing = calibrations, frames, missing
+        self._at_ready = False
+        self._prepare()
+
+    def set_mode(self, mode: str) -> None:
+        """Another mode of the same rig (Fibrobot II: dry fiber and bond; the wet mode is Fibrobot I's):
+        the calibrations it needs (the simulated rig calibrates a missing one, a real rig says which
+        are missing), then the grippers it uses to their ready positions (a real rig: before its
+        first cycle)."""
+        if mode not in NEEDED:
+            raise BadInputError(f"mode must be one of {', '.join(NEEDED)}; got {mode!r}")
+        if (mode == "wet") != (self.mode == "wet"):
+            raise BadInputError(f"the {mode} mode runs on {'Fibrobot I' if mode == 'wet' else 'Fibrobot II'}, "
+                                f"not on this rig ({self.profile.name}): restart with --mode {mode}")
+        if mode == self.mode:
+            return
+        missing = [n for n in NEEDED[mode] if n not in self.calibrations]
+        if missing and self.bench.simulated:
+            self.calibrations = {**self.calibrations, **self._calibrate(missing)}
+        self.mode = mode
+        self.missing = [n for n in NEEDED[mode] if n not in self.calibrations]
+        self.frames = None if self.missing else RigFrames.from_calibrations(self.calibrations, self.profile)
+        self._at_ready = False
         self._prepare()
 
     def check_zoom(self) -> None:
@@ -294,6 +341,9 @@ class Autograsp:
                                 f"set the zoom back to {self.zoom:g} (Devices) or calibrate at {now:.2f}")
 
     def trials(self, n: int, *, seed: int = 0, max_scenes: int | None = None, before_cycle=None) -> dict:
+        if not self.bench.simulated:
+            raise BadInputError(f"rig profile {self.profile.source} names real devices: unattended trials on "
+                                "generated scenes run on the simulated rig only")
         rows, scenes, objects, graspable = [], 0, 0, 0
         max_scenes = max_scenes or 5 * n + 10
         attempted = 0

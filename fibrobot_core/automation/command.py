@@ -32,11 +32,24 @@ def run_autograsp_command(args) -> int:
         print("fibrobot: error: autograsp runs unattended cycles on generated scenes: it needs --sim "
               "(on real hardware use the application)", file=sys.stderr)
         return 2
+    from fibrobot_core.automation.autograsp import DEFAULT_PROFILES
+    from fibrobot_core.hardware.profile import load_profile
+
+    try:
+        profile = load_profile(args.rig or DEFAULT_PROFILES[args.mode])
+    except FibrobotError as exc:
+        print(f"fibrobot: error: {exc}", file=sys.stderr)
+        return 2
+    if not profile.simulated:  # refused before any device is opened
+        print(f"fibrobot: error: rig profile {profile.source} names real devices: unattended cycles on generated "
+              "scenes run on the simulated rig only (on real hardware use the application: fibrobot --rig P.toml)",
+              file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     run = RunFolder(Path(args.run_dir), args.mode)
     auto = None
     try:
-        auto = Autograsp(args.mode, profile=args.rig, zoom=args.zoom, calibration=args.calibration, run=run,
+        auto = Autograsp(args.mode, profile=profile, zoom=args.zoom, calibration=args.calibration, run=run,
                          progress=lambda m: print(m, file=sys.stderr, flush=True), realtime=args.realtime)
         if args.supervised:
             from fibrobot_core.automation.override import TerminalSupervisor

@@ -44,6 +44,15 @@ class VirtualClock:
                 self._paced_at = time.monotonic()
                 self.virtual = False
 
+    def unpace(self) -> None:
+        """Back to simulated time only (from the time reached), e.g. while the simulated rig
+        calibrates a manipulator the operator did not watch."""
+        with self._lock:
+            if self._paced_at is not None:
+                self._t += time.monotonic() - self._paced_at
+                self._paced_at = None
+                self.virtual = True
+
     def now(self) -> float:
         with self._lock:
             if self._paced_at is not None:

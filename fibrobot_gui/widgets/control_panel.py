@@ -33,7 +33,15 @@ class ControlPanel(QWidget):
         self.mode = QComboBox()
         self.mode.addItems(["wet", "dry-fiber", "bond"])
         self.mode.setCurrentText(mode)
-        self.mode.setEnabled(False)  # the rig is opened for one mode (its profile); chosen at start
+        # Fibrobot II's modes (dry fiber, bond) switch on the open rig; the wet mode is Fibrobot I's
+        # (another rig, one camera): chosen at start (--mode wet)
+        self.mode.setEnabled(False)
+        self._switchable = mode != "wet"
+        if self._switchable:
+            self.mode.model().item(0).setEnabled(False)
+        else:
+            for k in (1, 2):
+                self.mode.model().item(k).setEnabled(False)
         g.addWidget(QLabel("Mode"), 0, 0)
         g.addWidget(self.mode, 0, 1)
         self.detect_button = QPushButton("Detect once")
@@ -76,14 +84,23 @@ class ControlPanel(QWidget):
         self._tick.timeout.connect(self._show_elapsed)
         self.set_ready(False)
 
-    def set_ready(self, ready: bool) -> None:
+    def set_ready(self, ready: bool, why: str = "") -> None:
+        """``why``: what keeps Detect and Auto-grasp off (e.g. no calibration yet): shown in their place."""
         for w in (self.detect_button, self.auto_button, self.live_box):
             w.setEnabled(ready)
+        self.mode.setEnabled(self._switchable and (ready or bool(why)))  # (a rig is open)
+        for w in (self.detect_button, self.auto_button):
+            w.setToolTip(why)
+        if why:
+            self.outcome.setText(f"<span style='color:#b00020'>{why}</span>")
+        elif self.outcome.text().startswith("<span style='color:#b00020'>") and "REFUSED" not in self.outcome.text():
+            self.outcome.setText("")
 
     def cycle_started(self) -> None:
         self._t0 = time.monotonic()
         self._tick.start(200)
         self.auto_button.setEnabled(False)
+        self.mode.setEnabled(False)  # not while a cycle runs
         self.outcome.setText("")
 
     def on_step(self, name: str, index: int, total: int) -> None:
@@ -95,6 +112,7 @@ class ControlPanel(QWidget):
         self._tick.stop()
         self._show_elapsed()
         self.auto_button.setEnabled(True)
+        self.mode.setEnabled(self._switchable)
         self.progress.setValue(self.progress.maximum())
         colour = {"success": "#2e7d32", "nothing": "#555"}.get(result.outcome, "#b00020")
         text = f"{result.outcome.upper()}" + (f": {result.cause}" if result.cause else "")
@@ -106,6 +124,7 @@ class ControlPanel(QWidget):
         """The cycle could not start (e.g. the zoom differs from the calibrations'): ready again, and why."""
         self._tick.stop()
         self.auto_button.setEnabled(True)
+        self.mode.setEnabled(self._switchable)
         self.step_label.setText("idle")
         self.outcome.setText(f"<span style='color:#b00020; font-weight:bold'>REFUSED: {why}</span>")
 

@@ -88,16 +88,7 @@ def _screenshot_demo(demo: str, out, calibration, cwd, *more):
     return proc
 
 
-def test_a_real_rig_profile_is_refused_with_what_to_use_and_a_broken_one_named(tmp_path, capsys, qapp):
-    from pathlib import Path
-
-    sim = (Path(__file__).resolve().parents[2] / "resources" / "rigs" / "fibrobot2_sim.toml").read_text(encoding="utf-8")
-    real = tmp_path / "lab.toml"
-    real.write_text(sim.replace('url = "sim"', 'url = "serial:///dev/ttyUSB0"').replace('source = "sim"',
-                    'source = "genicam"\nserial = "DEV_1"'), encoding="utf-8")
-    assert main(["--rig", str(real)]) == 2
-    err = capsys.readouterr().err
-    assert "names real devices" in err and "fibrobot rig-check" in err
+def test_a_broken_rig_profile_is_named_before_any_window_opens(tmp_path, capsys, qapp):
     broken = tmp_path / "broken.toml"
     broken.write_text("[[controllers]\n", encoding="utf-8")
     assert main(["--rig", str(broken)]) == 2

@@ -45,6 +45,22 @@ def test_auto_grasp_completes_a_cycle_and_shows_success(window, qtbot, catch):
     assert any(run.folder.glob("frames/c0001_*_verify_camera-2.tiff"))
 
 
+def test_the_mode_switches_between_fibers_and_bonds_on_the_open_rig(window, qtbot, catch):
+    combo = window.controls.mode
+    assert combo.isEnabled() and not combo.model().item(0).isEnabled()  # wet is Fibrobot I's: not here
+    with catch(window.session.mode_changed, 60000) as changed:
+        combo.setCurrentText("bond")
+        combo.activated.emit(combo.currentIndex())  # as the operator's pick
+    assert changed.args == ["bond"] and window.session.worker.auto.mode == "bond"
+    assert window.controls.auto_button.isEnabled()
+    with catch(window.session.finished, 90000) as finished:
+        window.controls.auto_button.click()
+    result = finished.args[0]
+    assert result.mode == "bond" and result.outcome == "success", result.cause
+    assert "pull" in [name for name, _s in result.steps]  # W pulled the secondary fiber: a bond's cycle
+    assert "mode: switching to bond" in window.log.toPlainText()
+
+
 def test_stop_all_stops_every_axis_at_once(window, qtbot):
     """A long, slow move of N is running; Esc (Stop all) stops it where it is."""
     rig = window.session.worker.auto.bench.rig

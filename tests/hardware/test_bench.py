@@ -14,7 +14,7 @@ from fibrobot_core.hardware.bench import open_bench
 from fibrobot_core.sim.clock import RealClock, VirtualClock
 from fibrobot_core.sim.mcs_simulator import default_unit
 from fibrobot_core.sim.tcp_server import McsTcpServer
-from tests.conftest import SAMPLE_IMAGE
+from tests.conftest import SAMPLE_IMAGE, write_real_profile
 
 RIGS = Path(__file__).resolve().parents[2] / "resources" / "rigs"
 
@@ -62,23 +62,12 @@ def test_realtime_simulated_bench_uses_the_wall_clock():
         bench.close()
 
 
-def _real_profile(tmp_path: Path, urls: tuple[str, str], camera: str) -> Path:
-    text = (RIGS / "fibrobot2_sim.toml").read_text(encoding="utf-8")
-    text = text.replace('url = "sim"            # the Navitar', 'enabled = false  # the Navitar', 1)
-    text = text.replace('url = "sim"\nsim_unit = 0', f'url = "{urls[0]}"', 1)
-    text = text.replace('url = "sim"\nsim_unit = 1', f'url = "{urls[1]}"', 1)
-    text = text.replace('source = "sim"', camera)
-    path = tmp_path / "real.toml"
-    path.write_text(text, encoding="utf-8")
-    return path
-
-
 def test_real_profile_opens_controllers_over_tcp_and_replay_cameras(tmp_path, capsys):
     servers = [McsTcpServer(default_unit(unit, RealClock())) for unit in (0, 1)]
     for s in servers:
         s.start_in_thread()
     try:
-        profile = _real_profile(tmp_path, (servers[0].url, servers[1].url),
+        profile = write_real_profile(tmp_path, (servers[0].url, servers[1].url),
                                 f'source = "replay"\npath = "{SAMPLE_IMAGE.as_posix()}"')
         bench = open_bench(profile)
         try:
@@ -101,7 +90,7 @@ def test_real_profile_opens_controllers_over_tcp_and_replay_cameras(tmp_path, ca
 
 
 def test_a_profile_mixing_simulated_and_real_devices_is_refused(tmp_path):
-    profile = _real_profile(tmp_path, ("socket://127.0.0.1:1", "socket://127.0.0.1:1"), 'source = "sim"')
+    profile = write_real_profile(tmp_path, ("socket://127.0.0.1:1", "socket://127.0.0.1:1"), 'source = "sim"')
     with pytest.raises(ParameterError, match="mixes simulated"):
         open_bench(profile)
 
@@ -111,7 +100,7 @@ def test_genicam_camera_without_its_package_or_producer_is_a_clear_error(tmp_pat
     for s in servers:
         s.start_in_thread()
     try:
-        profile = _real_profile(tmp_path, (servers[0].url, servers[1].url),
+        profile = write_real_profile(tmp_path, (servers[0].url, servers[1].url),
                                 'source = "genicam"\nserial = "50-0536900000"')
         assert main(["rig-check", "--rig", str(profile)]) == 2
         err = capsys.readouterr().err

@@ -1,0 +1,105 @@
+"""The application on a rig profile naming real devices: the controllers are the simulator served
+over TCP (the real driver code, over a socket as over a serial line), the cameras replay a real
+image, there are no zoom optics, and the clock is the wall clock."""
+
+from __future__ import annotations
+
+import pytest
+
+from fibrobot_core.hardware.bench import open_bench
+from fibrobot_core.sim.clock import RealClock
+from fibrobot_core.sim.mcs_simulator import default_unit
+from fibrobot_core.sim.tcp_server import McsTcpServer
+from tests.conftest import SAMPLE_IMAGE, write_real_profile
+
+
+@pytest.fixture
+def real_profile(tmp_path):
+    servers = [McsTcpServer(default_unit(unit, RealClock())) for unit in (0, 1)]
+    for s in servers:
+        s.start_in_thread()
+    yield write_real_profile(tmp_path, (servers[0].url, servers[1].url),
+                             f'source = "replay"\npath = "{SAMPLE_IMAGE.as_posix()}"')
+    for s in servers:
+        s.shutdown()
+        s.server_close()
+
+
+def _open(qtbot, catch, tmp_path, profile, calibration=None):
+    from fibrobot_gui.main_window import MainWindow
+    from fibrobot_gui.session import RigSession
+
+    session = RigSession(mode="dry-fiber", calibration=calibration, store_folder=tmp_path / "store",
+                         run_dir=None, live_hz=5.0, profile=profile)
+    w = MainWindow(session, remember_layout=False)
+    qtbot.addWidget(w)
+    w.show()
+    with catch(session.opened, 30000) as got:
+        session.start()
+    return w, got.args
+
+
+def test_uncalibrated_the_window_opens_on_the_devices_moves_nothing_and_says_to_calibrate(
+        qtbot, catch, tmp_path, real_profile):
+    bench = open_bench(real_profile)  # what the controllers say before the application opens
+    before = bench.rig.positions()
+    bench.close()
+    w, (frames, shape) = _open(qtbot, catch, tmp_path, real_profile)
+    try:
+        auto = w.session.worker.auto
+        assert frames is None and auto.missing == ["N", "S"] and not auto.bench.simulated
+        assert tuple(shape[:2]) == (1028, 1228)  # the replayed image
+        qtbot.waitUntil(lambda: all(v._last is not None for v in w.views), timeout=10000)  # live view
+        assert not w.controls.auto_button.isEnabled() and not w.controls.detect_button.isEnabled()
+        assert "not calibrated" in w.controls.outcome.text() and "Calibrate" in w.controls.auto_button.toolTip()
+        qtbot.waitUntil(lambda: w.positions.rowCount() > 10, timeout=10000)
+        after = auto.bench.rig.positions()
+        assert all(abs(after[k] - before[k]) < 1e-6 for k in before)  # a real rig does not move by itself
+        # a jog goes to the controller through the limits; one beyond them is refused, named
+        with catch(w.session.error, 10000) as errors:
+            w.session.jog("stage.x", 50_000.0)
+        assert "stage.x" in errors.args[0] and "soft limits" in errors.args[0]
+        with catch(w.session.positions, 10000):
+            w.session.jog("stage.x", 200.0)
+        qtbot.waitUntil(lambda: abs(auto.bench.rig.positions()["stage.x"] - before["stage.x"] - 200.0) < 1.0,
+                        timeout=10000)
+        # Auto-grasp asked anyway (e.g. by a script) is refused with what to do
+        with catch(w.session.refused, 10000) as refused:
+            w.session.autograsp()
+        assert "not calibrated" in refused.args[0] and "Calibrate" in refused.args[0]
+    finally:
+        w.close()
+    assert not w.session.thread.isRunning()
+
+
+def test_calibrated_cycles_are_offered_and_still_nothing_moves_at_opening(qtbot, catch, tmp_path, real_profile,
+                                                                          stereo_calibration):
+    w, (frames, _shape) = _open(qtbot, catch, tmp_path, real_profile, calibration=stereo_calibration)
+    try:
+        assert frames is not None and "N" in frames and "S" in frames
+        assert w.controls.auto_button.isEnabled() and w.controls.detect_button.isEnabled()
+        assert not w.session.worker.auto._at_ready  # the grippers go to ready when the first cycle starts
+    finally:
+        w.close()
+
+
+def test_unreachable_devices_are_named_in_the_window_and_reconnect_tries_again(qtbot, catch, tmp_path):
+    profile = write_real_profile(tmp_path, ("socket://127.0.0.1:9", "socket://127.0.0.1:9"),
+                                 f'source = "replay"\npath = "{SAMPLE_IMAGE.as_posix()}"')
+    from fibrobot_gui.main_window import MainWindow
+    from fibrobot_gui.session import RigSession
+
+    session = RigSession(mode="dry-fiber", store_folder=tmp_path / "store", run_dir=None, profile=profile)
+    w = MainWindow(session, remember_layout=False)
+    qtbot.addWidget(w)
+    w.show()
+    try:
+        with catch(session.error, 30000) as got:
+            session.start()
+        assert "127.0.0.1:9" in got.args[0] and "Traceback" not in got.args[0]
+        assert not w.controls.auto_button.isEnabled()
+        with catch(session.error, 30000) as again:
+            session.reconnect()  # the rig did not open: Reconnect opens it again (and says why not)
+        assert "127.0.0.1:9" in again.args[0]
+    finally:
+        w.close()
