@@ -582,7 +582,9 @@ class MainWindow(QMainWindow):
             self.settings.setValue("state", self.saveState())
         for wizard in (getattr(self, "wizard", None), getattr(self, "imaging_wizard", None)):
             if wizard is not None and wizard.isVisible():
-                wizard.reject()  # a calibration run stops at its next point; settings put back
+                # a calibration run stops at its next point (an unsaved one is dropped: the operator
+                # closed the application); the imaging settings are put back
+                (getattr(wizard, "discard", None) or wizard.reject)()
         self.session.shutdown()
         super().closeEvent(event)
 

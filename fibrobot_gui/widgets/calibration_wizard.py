@@ -646,9 +646,35 @@ class CalibrationWizard(QWizard):
         super().accept()
 
     def reject(self) -> None:
+        """Cancel, Esc or the window's X.  A finished calibration not saved yet is not thrown away
+        unasked: a window-modal question (not blocking: the rest of the application keeps running)."""
+        cal = self.result[0]
+        if cal is not None and self.saved_to is None and not getattr(self, "_discard", False):
+            self._ask_discard(cal)
+            return
+        self.discard()
+
+    def discard(self) -> None:
+        """Leave without saving, unasked (the main window closing)."""
         self.job.cancel.set()  # a run going on stops at its next point
         self._leave()
         super().reject()
+
+    def _ask_discard(self, cal) -> None:
+        from PySide6.QtWidgets import QMessageBox
+
+        box = QMessageBox(QMessageBox.Icon.Warning, "Discard the calibration?",
+                          f"The calibration of {cal.manipulator} just made is not saved. Discard it?",
+                          QMessageBox.StandardButton.Discard | QMessageBox.StandardButton.Cancel, self)
+        box.setDefaultButton(QMessageBox.StandardButton.Cancel)  # Esc again, or Enter: keep it
+
+        def answered(button) -> None:
+            if box.standardButton(button) == QMessageBox.StandardButton.Discard:
+                self._discard = True
+                self.discard()
+        box.buttonClicked.connect(answered)
+        self.discard_question = box
+        box.open()
 
     def _leave(self) -> None:
         if self.view3d is not None:

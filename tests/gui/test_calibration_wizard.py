@@ -107,6 +107,15 @@ def test_the_wizard_previews_runs_shows_residuals_redoes_accepts_and_saves(windo
     for k, cam in enumerate(second.cameras):
         assert sorted(page.residual_items[k]["rejected"].xData.astype(int).tolist()) == sorted(cam.solve.rejected)
 
+    # Esc (or the window's X) on a finished calibration asks first; Cancel keeps it
+    from PySide6.QtWidgets import QMessageBox
+
+    wizard.reject()
+    question = wizard.discard_question
+    assert question.isVisible() and wizard.isVisible() and "not saved" in question.text()
+    question.button(QMessageBox.StandardButton.Cancel).click()
+    assert wizard.isVisible() and wizard.currentPage() is wizard.result_page and wizard.result[0] is second
+
     # accept (without the rejected points, if any) and on to the tip and the save
     if page.rejected():
         page.accept_button.click()
@@ -138,7 +147,8 @@ def test_cancel_stops_the_run_and_run_again_is_offered(window, qtbot):
     assert "cancelled" in wizard.result[1]
     assert wizard.currentPage() is wizard.run_page and not wizard.run_page.isComplete()
     assert "Run again" in wizard.run_page.phase.text() and wizard.run_page.again.isEnabled()
-    wizard.reject()
+    wizard.reject()  # nothing finished to lose: closed without a question
+    assert not wizard.isVisible() and not hasattr(wizard, "discard_question")
 
 
 def test_an_uncalibrated_manipulators_plan_is_drawn_in_its_own_frame(window, qtbot, monkeypatch):
@@ -186,3 +196,17 @@ def test_a_saved_calibration_is_used_from_the_next_cycle_in_a_new_run_folder(win
     with catch(session.error, 20000) as got:
         session.use_calibration(path)
     assert "not used" in got.args[0] and "another rig" in got.args[0]
+
+
+def test_discarding_an_unsaved_calibration_takes_the_operators_yes(window, qtbot):
+    from types import SimpleNamespace
+
+    from PySide6.QtWidgets import QMessageBox
+
+    wizard = window.calibrate()
+    qtbot.addWidget(wizard)
+    wizard.result = (SimpleNamespace(manipulator="N"), None)  # as a finished run leaves it, not saved
+    wizard.reject()
+    assert wizard.isVisible() and "calibration of N" in wizard.discard_question.text()
+    wizard.discard_question.button(QMessageBox.StandardButton.Discard).click()
+    assert not wizard.isVisible() and wizard.saved_to is None
