@@ -196,7 +196,9 @@ class MainWindow(QMainWindow):
             self.wizard.raise_()  # one calibration at a time
             return self.wizard
         folder = self.session.store_folder or Path("calibrations")
-        self.wizard = CalibrationWizard(self.session, folder, self, view3d=self.view3d, frames=self.rig_frames)
+        state = getattr(self.devices, "state", {})  # the optics as last read (no zoom: none motorized)
+        self.wizard = CalibrationWizard(self.session, folder, self, view3d=self.view3d, frames=self.rig_frames,
+                                        zoom_now=state.get("zoom"), zoom_range=state.get("zoom_range"))
         self.wizard.finished.connect(self._calibration_done)
         self.wizard.show()
         return self.wizard

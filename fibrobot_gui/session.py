@@ -429,8 +429,10 @@ class Worker(QObject):
         if self.auto is None:
             return
         try:
+            from fibrobot_core.calibration.store import CalibrationStore
+
             cal = load_calibration(path)
-            self.auto.use_calibration(cal)
+            self.auto.use_calibration(cal, store=CalibrationStore(Path(path).parent))
             self.apply_zoom_profile()  # the calibration's lights and focus undone: the zoom's imaging again
             self.imaging_state()
             s.opened.emit(self.auto.frames, self.auto.image_shape)

@@ -290,21 +290,35 @@ class Autograsp:
             self.run.record_cycle(result, seed=seed)
         return result
 
-    def use_calibration(self, cal) -> None:
+    def use_calibration(self, cal, store=None) -> None:
         """A new calibration of one manipulator (e.g. just made in the wizard) used from the next cycle
         on: checked against this rig and zoom first, then the frames rebuilt and the grippers sent back
-        to their ready positions under the new mapping."""
+        to their ready positions under the new mapping.  One made at another zoom (the wizard can
+        zoom first) moves the cycles to that zoom when ``store`` holds the mode's other calibrations
+        at it too; otherwise it stays stored and the ones in use are kept (said)."""
         from fibrobot_core.calibration.store import check_calibration
 
-        problems = check_calibration(cal, zoom=self.zoom, profile_name=self.profile.name)
+        zoom, others = self.zoom, self.calibrations
+        if cal.zoom is not None and abs(cal.zoom - self.zoom) > ZOOM_TOLERANCE * self.zoom:
+            zoom = float(cal.zoom)
+            others = {n: c for n in self.bench.rig.manipulators if n != cal.manipulator and store is not None
+                      and (c := store.latest(n, zoom=zoom)) is not None}
+            lacking = [n for n in NEEDED[self.mode] if n != cal.manipulator and n not in others]
+            if lacking:
+                raise BadInputError(f"calibration of {cal.manipulator} at {zoom:g}X is saved; the cycles keep "
+                                    f"the {self.zoom:g}X calibrations until {', '.join(lacking)} "
+                                    f"{'is' if len(lacking) == 1 else 'are'} calibrated at {zoom:g}X too")
+        problems = check_calibration(cal, zoom=zoom, profile_name=self.profile.name)
+        for other in (others.values() if zoom != self.zoom else ()):
+            problems += check_calibration(other, zoom=zoom, profile_name=self.profile.name)
         if problems:
             raise BadInputError(f"calibration of {cal.manipulator} ({cal.path}): {'; '.join(problems)}; "
                                 "the one in use is kept")
-        calibrations = {**self.calibrations, cal.manipulator: cal}
+        calibrations = {**others, cal.manipulator: cal}
         missing = [n for n in NEEDED[self.mode] if n not in calibrations]
         # (the frames are made before anything changes: a calibration they refuse changes nothing)
         frames = None if missing else RigFrames.from_calibrations(calibrations, self.profile)
-        self.calibrations, self.frames, self.missing = calibrations, frames, missing
+        self.calibrations, self.frames, self.missing, self.zoom = calibrations, frames, missing, zoom
         self._at_ready = False
         self._prepare()
 
@@ -338,7 +352,7 @@ class Autograsp:
         now = optics.zoom()
         if abs(now - self.zoom) > ZOOM_TOLERANCE:
             raise BadInputError(f"the optics are at zoom {now:.2f} but the calibrations are for zoom {self.zoom:g}: "
-                                f"set the zoom back to {self.zoom:g} (Devices) or calibrate at {now:.2f}")
+                                f"set the zoom to {self.zoom:g} (Devices) or calibrate at {now:.2f}")
 
     def trials(self, n: int, *, seed: int = 0, max_scenes: int | None = None, before_cycle=None) -> dict:
         if not self.bench.simulated:

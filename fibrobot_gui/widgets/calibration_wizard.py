@@ -1,6 +1,8 @@
 """The calibration wizard (QWizard) driving the core's calibration run.
 
-1. choose the manipulator (the zoom is the optics' current one);
+1. choose the manipulator and the zoom (the optics go there before the marker check;
+   a calibration at another zoom than the cycles' moves them there once the mode's
+   manipulators are all calibrated at it);
 2. check that its marker is found in every view (under the calibration light);
 3. preview: the grid and the validation cuboid the run will visit, drawn in
    the main window's 3D view (in N's frame if the manipulator is calibrated
@@ -29,6 +31,7 @@ import pyqtgraph as pg
 from PySide6.QtCore import QObject, Qt, Signal
 from PySide6.QtWidgets import (
     QComboBox,
+    QDoubleSpinBox,
     QHBoxLayout,
     QLabel,
     QListWidget,
@@ -188,15 +191,40 @@ def residuals_of(cal) -> list[dict]:
 
 
 class _ChoosePage(QWizardPage):
-    def __init__(self, names):
+    def __init__(self, wizard, names, zoom_now: float | None, zoom_range: tuple[float, float] | None):
         super().__init__()
-        self.setTitle("Manipulator")
-        self.setSubTitle("Which manipulator to calibrate at the current zoom. On the real rig, jog its jaw to "
-                         "the middle of both views first.")
+        self.wiz = wizard
+        self.setTitle("Manipulator and zoom")
+        self.setSubTitle("Which manipulator to calibrate, at which zoom (a calibration holds for one zoom). "
+                         "On the real rig, jog its jaw to the middle of both views first.")
         lay = QVBoxLayout(self)
         self.combo = QComboBox()
         self.combo.addItems(names)
         lay.addWidget(self.combo)
+        self.zoom = QDoubleSpinBox()
+        self.zoom.setDecimals(2)
+        self.zoom.setSuffix(" X")
+        self.zoom.setSingleStep(0.1)
+        self.zoom_now = zoom_now
+        if zoom_now is None:  # no motorized zoom in the profile: the optics' one magnification
+            self.zoom.setEnabled(False)
+            self.zoom.setSpecialValueText("fixed optics")
+        else:
+            self.zoom.setRange(*(zoom_range or (zoom_now, zoom_now)))
+            self.zoom.setValue(zoom_now)
+        row = QHBoxLayout()
+        row.addWidget(QLabel("zoom"))
+        row.addWidget(self.zoom)
+        row.addStretch(1)
+        lay.addLayout(row)
+
+    def validatePage(self) -> bool:  # noqa: N802 (Qt's name)
+        """A zoom other than the optics' is set before the marker check (queued ahead of it, on the
+        rig's thread, which waits until the optics are there)."""
+        if self.zoom_now is not None and abs(self.zoom.value() - self.zoom_now) > 0.005:
+            self.wiz.session.set_imaging(zoom=self.zoom.value())
+            self.zoom_now = self.zoom.value()
+        return True
 
 
 class _MarkerPage(QWizardPage):
@@ -284,7 +312,7 @@ class _PreviewPage(QWizardPage):
             f"{name}: {g[0]} x {g[1]} x {g[2]} = {len(p['grid_um'])} calibration positions over "
             f"{span[0]:.0f} x {span[1]:.0f} x {span[2]:.0f} µm about ("
             + ", ".join(f"{c:.0f}" for c in p["centre_um"]) + f") µm of {name}'s frame"
-            + (f" at zoom {zoom:g}" if zoom is not None else "")
+            + (f" at zoom {zoom:.2f}X" if zoom is not None else "")
             + f", then the validation cuboid: {v[0]} x {v[1]} x {v[2]} = {len(p['validation_um'])} positions "
             f"inside it.\nDrawn {where}.")
         grid, validation = np.asarray(p["grid_um"]), np.asarray(p["validation_um"])
@@ -569,7 +597,8 @@ class CalibrationWizard(QWizard):
     request_marker = Signal(str)
     request_run = Signal(str)
 
-    def __init__(self, session, store_folder, parent=None, *, view3d=None, frames=None):
+    def __init__(self, session, store_folder, parent=None, *, view3d=None, frames=None,
+                 zoom_now: float | None = None, zoom_range: tuple[float, float] | None = None):
         super().__init__(parent)
         self.setWindowTitle("Calibrate a manipulator")
         self.resize(1000, 720)
@@ -584,7 +613,7 @@ class CalibrationWizard(QWizard):
         self.request_marker.connect(self.job.check_marker, Qt.ConnectionType.QueuedConnection)
         self.request_run.connect(self.job.run, Qt.ConnectionType.QueuedConnection)
         names = list(session.worker.auto.bench.rig.manipulators)
-        self.choose = _ChoosePage(names)
+        self.choose = _ChoosePage(self, names, zoom_now, zoom_range)
         self.marker_page = _MarkerPage(self)
         self.preview_page = _PreviewPage(self)
         self.run_page = _RunPage(self)

@@ -101,6 +101,7 @@ class DevicesPanel(QWidget):
 
     def set_imaging(self, state: dict) -> None:
         """The optics' and cameras' settings as the worker read them back (no command sent)."""
+        self.state = dict(state)  # the last read (the calibration wizard's zoom starts from it)
         pairs = [(self.zoom, "zoom"), (self.focus, "focus_steps"), (self.backlight, "backlight_percent"),
                  (self.exposure, "exposure_us"), (self.gain, "gain_db")]
         if "zoom_range" in state:

@@ -300,6 +300,7 @@ class View3D(QWidget):
             tube.SetVaryRadiusToVaryRadiusByAbsoluteScalar()
             tube.SetNumberOfSides(8)
             mapper = vtk.vtkPolyDataMapper()
+            tube.Update()  # the tubes made here, not in the next turn's render
             mapper.SetInputConnection(tube.GetOutputPort())
             mapper.ScalarVisibilityOff()
             actor = vtk.vtkActor()

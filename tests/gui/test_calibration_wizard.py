@@ -210,3 +210,16 @@ def test_discarding_an_unsaved_calibration_takes_the_operators_yes(window, qtbot
     assert wizard.isVisible() and "calibration of N" in wizard.discard_question.text()
     wizard.discard_question.button(QMessageBox.StandardButton.Discard).click()
     assert not wizard.isVisible() and wizard.saved_to is None
+
+
+def test_the_wizard_zooms_to_the_chosen_zoom_before_it_checks_the_marker(window, qtbot):
+    wizard = window.calibrate()
+    qtbot.addWidget(wizard)
+    zoom = wizard.choose.zoom
+    assert zoom.isEnabled() and zoom.value() == pytest.approx(2.0, abs=0.01)  # the optics' zoom to begin with
+    zoom.setValue(3.0)
+    _to_preview(wizard, qtbot, "N")
+    optics = window.session.worker.auto.bench.rig.optics
+    assert optics.zoom() == pytest.approx(3.0, abs=0.01)
+    assert wizard.plan["zoom"] == pytest.approx(3.0, abs=0.01) and "at zoom 3.00X" in wizard.preview_page.text.text()
+    wizard.reject()

@@ -297,7 +297,7 @@ def test_optics_and_light_settings_go_to_the_devices_and_a_zoom_brings_its_imagi
     qtbot.waitUntil(lambda: "calibrated at 2X" in d.scale.text(), timeout=5000)
     with catch(window.session.error, 20000) as got:
         window.controls.auto_button.click()
-    assert "set the zoom back to 2" in got.args[0]
+    assert "set the zoom to 2" in got.args[0]
     qtbot.waitUntil(lambda: "REFUSED" in window.controls.outcome.text(), timeout=5000)
     assert window.controls.auto_button.isEnabled()  # ready for the next try
 
