@@ -110,10 +110,14 @@ class DevicesPanel(QWidget):
             self.zoom.blockSignals(False)
         for w, key in pairs:
             w.setEnabled(key in state)
+            w.blockSignals(True)
             if key in state:
-                w.blockSignals(True)
+                w.setSpecialValueText("")
                 w.setValue(float(state[key]))
-                w.blockSignals(False)
+            else:  # not on this rig (e.g. no motorized zoom): said, not a made-up value
+                w.setSpecialValueText("none")
+                w.setValue(w.minimum())
+            w.blockSignals(False)
         if "um_per_px" in state:
             warn = abs(state["zoom"] - state["calibrated_zoom"]) > 0.005
             self.scale.setText(f"{state['um_per_px']:.3f} µm/px" + (

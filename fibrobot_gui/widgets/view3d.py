@@ -198,7 +198,9 @@ class View3D(QWidget):
         self.label = vtk.vtkTextActor()
         self.label.GetTextProperty().SetFontSize(13)
         self.label.GetTextProperty().SetColor(0.9, 0.9, 0.9)
-        self.label.SetPosition(8, 8)
+        self.label.GetTextProperty().SetVerticalJustificationToTop()
+        self.label.GetPositionCoordinate().SetCoordinateSystemToNormalizedViewport()
+        self.label.GetPositionCoordinate().SetValue(0.02, 0.97)  # top left: the corner axes are bottom left
         self.renderer.AddViewProp(self.label)
         self.marker = vtk.vtkAxesActor()
         self.orientation = vtk.vtkOrientationMarkerWidget()
@@ -230,8 +232,14 @@ class View3D(QWidget):
         """The calibrations: the display map, the camera presets and the sample holder follow from them.
         A slot of the session's ``opened`` (a method: runs on the UI thread)."""
         self.frames = frames
-        if not self.available or frames is None or "N" not in frames:
+        if not self.available:
             return
+        if frames is None or "N" not in frames:  # (a real rig before its calibration)
+            self.label.SetInput("no calibration yet:\nthe fibers are placed here\nonce the rig is calibrated")
+            self.request_render()
+            return
+        if self.label.GetInput() and self.label.GetInput().startswith("no calibration yet"):
+            self.label.SetInput("")
         f = frames["N"]
         self.camera_axes = [_image_axes(P, f.glass_z_um, image_shape) for P in f.matrices]
         self.A = display_map(*self.camera_axes[0][:2])
