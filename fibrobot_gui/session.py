@@ -537,7 +537,8 @@ class Worker(QObject):
             s.status.emit(f"mode {mode}" + (f"; {', '.join(self.auto.missing)} not calibrated"
                                             if self.auto.missing else ""))
         except FibrobotError as exc:
-            s.error.emit(f"mode not changed: {exc}")
+            s.error.emit(f"mode not changed: {exc}" if self.auto.mode != mode else f"mode {mode}: {exc}")
+            s.mode = self.auto.mode  # whatever the rig is in now
             s.mode_changed.emit(self.auto.mode)
         self.positions()
 
