@@ -83,13 +83,8 @@ class Worker(QObject):
             self.auto = Autograsp(mode, profile=s.profile, calibration=calibration, control=s.control, events=s.events,
                                   progress=lambda m: s.status.emit(m),
                                   calibration_settings=s.calibration_settings, allow_uncalibrated=True)
-            if calibration is None and s.store_folder is not None:
-                from fibrobot_core.calibration.store import CalibrationStore
-
-                store = CalibrationStore(s.store_folder)
-                for cal in self.auto.calibrations.values():
-                    if cal.path is None:
-                        store.save(cal.document)
+            if calibration is None:
+                self.keep_calibrations([c for c in self.auto.calibrations.values() if c.path is None])
             if s.run_dir is not None:  # every run of the application leaves its run folder
                 from fibrobot_core.automation.run_folder import RunFolder
 
@@ -117,6 +112,16 @@ class Worker(QObject):
             s.error.emit(str(exc))
         except Exception as exc:  # noqa: BLE001 -- an unexpected fault is shown, not a dead window
             s.error.emit(f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}")
+
+    def keep_calibrations(self, made: list) -> None:
+        """Calibrations the simulated rig just made, kept in the session's store for the next start."""
+        if self.s.store_folder is None or not made:
+            return
+        from fibrobot_core.calibration.store import CalibrationStore
+
+        store = CalibrationStore(self.s.store_folder)
+        for cal in made:
+            store.save(cal.document)
 
     @Slot()
     def grab(self) -> None:
@@ -524,12 +529,8 @@ class Worker(QObject):
             if self.auto.bench.simulated:
                 s.seed += 1
                 self.auto.new_sample(s.seed)
-            if s.calibration is None and s.store_folder is not None:  # a calibration just made is kept
-                from fibrobot_core.calibration.store import CalibrationStore
-
-                for name, cal in self.auto.calibrations.items():
-                    if name not in had:
-                        CalibrationStore(s.store_folder).save(cal.document)
+            if s.calibration is None:
+                self.keep_calibrations([c for n, c in self.auto.calibrations.items() if n not in had])
             s.opened.emit(self.auto.frames, self.auto.image_shape)
             s.mode_changed.emit(mode)
             if s.run is not None:
