@@ -28,7 +28,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from fibrobot_core.automation.autograsp import Autograsp  # noqa: E402
+from fibrobot_core.station.station import Station  # noqa: E402
 from fibrobot_core.automation.run_folder import RunFolder  # noqa: E402
 
 
@@ -76,7 +76,7 @@ def mode_figures(mode: str, attempts: int, calibration: Path | None, seed: int) 
     with tempfile.TemporaryDirectory() as tmp:
         run = RunFolder(Path(tmp), mode)
         t0 = time.perf_counter()
-        auto = Autograsp(mode, calibration=calibration, run=run)
+        auto = Station(mode, calibration=calibration, run=run)
         setup = time.perf_counter() - t0
         watch = CollisionWatch(auto)
         t1 = time.perf_counter()
@@ -103,7 +103,7 @@ def soak(n_cycles: int, calibration: Path | None, seed: int, disconnect_every: i
 
     with tempfile.TemporaryDirectory() as tmp:
         run = RunFolder(Path(tmp), "dry-fiber")
-        auto = Autograsp("dry-fiber", calibration=calibration, run=run)
+        auto = Station("dry-fiber", calibration=calibration, run=run)
         watch = CollisionWatch(auto)
         sims = auto.bench.rig.simulators
         for k, sim in enumerate(sims.values()):
@@ -172,7 +172,7 @@ def _calibrate(mode: str, folder: Path) -> Path:
     from fibrobot_core.calibration.store import CalibrationStore
 
     t = time.perf_counter()
-    auto = Autograsp(mode)  # calibrates the simulated rig (full grid)
+    auto = Station(mode)  # calibrates the simulated rig (full grid)
     store = CalibrationStore(folder)
     for cal in auto.calibrations.values():
         store.save(cal.document)

@@ -59,18 +59,14 @@ def main() -> None:
     tmp = tempfile.TemporaryDirectory()
     quick = quick_calibration()
     # calibrate first (the first start's one-off), then time a start as the operator sees it
-    store = Path(tmp.name) / "store"
-    from fibrobot_core.automation.autograsp import Autograsp
-    from fibrobot_core.calibration.store import CalibrationStore
+    from fibrobot_core.station.data_dir import DataDir
+    from fibrobot_core.station.station import Station
 
-    auto = Autograsp("dry-fiber", calibration_settings=quick)
-    for cal in auto.calibrations.values():
-        CalibrationStore(store).save(cal.document)
-    auto.close()
+    data = DataDir(Path(tmp.name))
+    Station("dry-fiber", calibration_settings=quick, data=data).close()  # the calibrations kept in data's store
     t_launch = time.perf_counter()
-    session = RigSession(mode="dry-fiber", store_folder=store, seed=400, live_hz=args.live_hz,
-                         fast_sim=args.fast_sim,
-                         calibration_settings=quick, run_dir=Path(tmp.name) / "runs")
+    session = RigSession(mode="dry-fiber", data=data, seed=400, live_hz=args.live_hz, fast_sim=args.fast_sim,
+                         calibration_settings=quick)
     window = MainWindow(session, remember_layout=False)
     window.show()
     gaps: list[float] = []
@@ -101,7 +97,7 @@ def main() -> None:
     class Driver(QObject):
         """Slots on the UI thread: the session's signals come from its worker thread."""
 
-        @Slot(object, object)
+        @Slot(object)
         def opened(self, *_):
             freeze_what_start_made()  # as the application does
             session.live_analysis = True

@@ -56,7 +56,7 @@ class _Screenshot:
             wizard = None
             shot = False
 
-            @Slot(object, object)
+            @Slot(object)
             def opened(self, *_):
                 if after_s is not None:
                     QTimer.singleShot(int(after_s * 1000), self.shoot)
@@ -151,7 +151,7 @@ def _UiThreadFreezer():
     from PySide6.QtCore import QObject, Slot
 
     class Freezer(QObject):
-        @Slot(object, object)
+        @Slot(object)
         def opened(self, *_):
             freeze_what_start_made()
     return Freezer()
@@ -167,33 +167,30 @@ def quick_calibration():
 
 def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibration=None, seed: int = 0,
             screenshot: str | None = None, quit_after_s: float | None = None, after_s: float | None = None,
-            demo: str | None = None, rig: str | None = None, fast_sim: bool = False) -> int:
+            demo: str | None = None, rig: str | None = None, fast_sim: bool = False, data_dir=None) -> int:
     try:
         from PySide6.QtCore import QTimer
         from PySide6.QtWidgets import QApplication
     except ImportError:
         print("fibrobot: error: the application needs the GUI packages: pip install -e \".[gui]\"", file=sys.stderr)
         return 2
-    from fibrobot_core.calibration.store import default_store_folder
-    from fibrobot_core.hardware.profile import load_profile
+    from fibrobot_core.hardware.profile import builtin_profile, load_profile
+    from fibrobot_core.station.data_dir import DataDir
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
 
     app = QApplication.instance() or QApplication(argv or sys.argv[:1])
     collector = collect_on_ui_thread()  # noqa: F841 (its timer lives as long as the application)
-    from fibrobot_core.automation.autograsp import DEFAULT_PROFILES
     from fibrobot_core.errors import FibrobotError
 
     try:
-        profile = load_profile(rig or DEFAULT_PROFILES[mode])
+        profile = load_profile(rig or builtin_profile(mode))
     except FibrobotError as exc:
         print(f"fibrobot: error: {exc}", file=sys.stderr)
         return 2
-    rig_folder = default_store_folder(profile)
-    session = RigSession(mode=mode, calibration=calibration, store_folder=rig_folder / "zoom-2x", seed=seed,
+    session = RigSession(mode=mode, calibration=calibration, seed=seed, data=DataDir.chosen(data_dir),
                          # the simulated rig's first start: a smaller grid; a real rig: the full one
                          calibration_settings=quick_calibration() if profile.simulated else None,
-                         imaging_folder=rig_folder / "imaging",
                          profile=profile, fast_sim=fast_sim)
     window = MainWindow(session, remember_layout=not screenshot)  # screenshots: the default 1600 x 1000 layout
     window.show()

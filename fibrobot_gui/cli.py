@@ -26,6 +26,8 @@ def gui_parser() -> argparse.ArgumentParser:
                    help="the simulated rig's motion as fast as the computation goes (default: as long as on "
                         "the rig, once the rig is prepared)")
     p.add_argument("--quit-after", type=float, metavar="S", help="close the window after S seconds")
+    p.add_argument("--data-dir", metavar="DIR", help="where calibrations, imaging profiles and runs are kept "
+                                                     "(default: the user's data folder, or $FIBROBOT_DATA_DIR)")
     return p
 
 
@@ -43,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
 
         return run_app(mode=args.mode, calibration=args.calibration, screenshot=args.screenshot,
                        quit_after_s=args.quit_after, after_s=args.after_s, demo=args.demo, rig=args.rig,
-                       fast_sim=args.fast_sim)
+                       fast_sim=args.fast_sim, data_dir=args.data_dir)
     from fibrobot_core.cli import main as core_main
 
     return core_main(argv)

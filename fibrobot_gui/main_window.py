@@ -134,7 +134,6 @@ class MainWindow(QMainWindow):
             v.dragged.connect(self.override.drop)
             v.cursor.connect(self._cursor)
         session.opened.connect(self._opened)
-        session.opened.connect(self.view3d.set_rig)  # the display map, camera presets and sample holder
         session.frames.connect(self._frames)
         session.detection.connect(self._detection)
         session.live_objects.connect(self._live_objects)
@@ -189,13 +188,13 @@ class MainWindow(QMainWindow):
     def calibrate(self):
         from fibrobot_gui.widgets.calibration_wizard import CalibrationWizard
 
-        if self.session.worker.auto is None:
+        if self.session.state is None:
             self._error("the rig is not open yet")
             return None
         if getattr(self, "wizard", None) is not None and self.wizard.isVisible():
             self.wizard.raise_()  # one calibration at a time
             return self.wizard
-        folder = self.session.store_folder or Path("calibrations")
+        folder = self.session.state.calibration_store
         state = getattr(self.devices, "state", {})  # the optics as last read (no zoom: none motorized)
         self.wizard = CalibrationWizard(self.session, folder, self, view3d=self.view3d, frames=self.rig_frames,
                                         zoom_now=state.get("zoom"), zoom_range=state.get("zoom_range"))
@@ -212,7 +211,7 @@ class MainWindow(QMainWindow):
     def imaging_setup(self):
         from fibrobot_gui.widgets.imaging_wizard import ImagingWizard
 
-        if self.session.worker.auto is None:
+        if self.session.state is None:
             self._error("the rig is not open yet")
             return None
         if getattr(self, "imaging_wizard", None) is not None and self.imaging_wizard.isVisible():
@@ -294,7 +293,7 @@ class MainWindow(QMainWindow):
         if folder is None:
             from PySide6.QtWidgets import QFileDialog
 
-            folder = QFileDialog.getExistingDirectory(self, "Open run folder", str(self.session.run_dir or "."))
+            folder = QFileDialog.getExistingDirectory(self, "Open run folder", str(Path(self.session.state.run_folder).parent if self.session.state and self.session.state.run_folder else "."))
             if not folder:
                 return
         path = Path(folder) / "cycles.jsonl"
@@ -380,8 +379,10 @@ class MainWindow(QMainWindow):
         return d
 
     # -- session -> window ----------------------------------------------------
-    def _opened(self, frames, image_shape) -> None:
+    def _opened(self, state) -> None:
+        frames, image_shape = state.frames, state.image_shape
         self.image_shape = tuple(image_shape)
+        self.view3d.set_rig(frames, image_shape)  # the display map, camera presets and sample holder
         from fibrobot_core.automation.targets import pixel_size_on_glass
 
         self.rig_frames = frames
@@ -390,7 +391,7 @@ class MainWindow(QMainWindow):
             if frames is not None:
                 v.set_pixel_size(pixel_size_on_glass(frames["N"].matrices[k], image_shape, frames["N"].glass_z_um))
         self.view3d.warm_up()
-        missing = getattr(self.session.worker.auto, "missing", [])
+        missing = state.missing
         self.controls.set_ready(frames is not None, why="" if frames is not None else
                                 f"{', '.join(missing)} not calibrated: Rig > Calibrate first")
         self.controls.live_box.setEnabled(True)  # (without a calibration: at the optics' pixel size)

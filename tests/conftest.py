@@ -1,8 +1,13 @@
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import pytest
+
+# the session-wide fixtures too (made before any test's own folder): never the user's data folder
+os.environ["FIBROBOT_DATA_DIR"] = tempfile.mkdtemp(prefix="fibrobot-test-data-")
 
 from fibrobot_core.calibration.run import CalibrationSettings
 
@@ -18,7 +23,7 @@ REAL_FIBER_IMAGES = sorted(
 def write_real_profile(tmp_path: Path, urls: tuple[str, str], camera: str) -> Path:
     """Fibrobot II's profile naming "real" devices: the two controllers at ``urls`` (e.g. the
     simulator served over TCP), no zoom optics, the cameras as ``camera`` says (e.g. a replay)."""
-    text = (ROOT / "resources" / "rigs" / "fibrobot2_sim.toml").read_text(encoding="utf-8")
+    text = (ROOT / "fibrobot_core" / "hardware" / "rigs" / "fibrobot2_sim.toml").read_text(encoding="utf-8")
     text = text.replace('url = "sim"            # the Navitar', 'enabled = false  # the Navitar', 1)
     text = text.replace('url = "sim"\nsim_unit = 0', f'url = "{urls[0]}"', 1)
     text = text.replace('url = "sim"\nsim_unit = 1', f'url = "{urls[1]}"', 1)
@@ -26,6 +31,13 @@ def write_real_profile(tmp_path: Path, urls: tuple[str, str], camera: str) -> Pa
     path = tmp_path / "real.toml"
     path.write_text(text, encoding="utf-8")
     return path
+
+
+@pytest.fixture(autouse=True)
+def _own_data_folder(tmp_path, monkeypatch):
+    """Every test keeps its calibrations, imaging profiles and runs in a folder of its own, never in
+    the user's data folder (the station's default)."""
+    monkeypatch.setenv("FIBROBOT_DATA_DIR", str(tmp_path / "fibrobot-data"))
 
 
 @pytest.fixture(scope="session")
@@ -41,11 +53,11 @@ FAST_CALIBRATION = CalibrationSettings(grid=(3, 3, 3), validation=(3, 3, 2))
 
 
 def _calibrated(tmp_path_factory, mode: str):
-    from fibrobot_core.automation.autograsp import Autograsp
+    from fibrobot_core.station.station import Station
     from fibrobot_core.calibration.store import CalibrationStore
 
     folder = tmp_path_factory.mktemp(f"cal-{mode}")
-    auto = Autograsp(mode, calibration_settings=FAST_CALIBRATION)
+    auto = Station(mode, calibration_settings=FAST_CALIBRATION)
     try:
         store = CalibrationStore(folder)
         for cal in auto.calibrations.values():

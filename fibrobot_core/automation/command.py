@@ -25,18 +25,18 @@ from fibrobot_core.files import write_text_atomically
 
 
 def run_autograsp_command(args) -> int:
-    from fibrobot_core.automation.autograsp import Autograsp
     from fibrobot_core.automation.run_folder import RunFolder
+    from fibrobot_core.hardware.profile import builtin_profile, load_profile
+    from fibrobot_core.station.data_dir import DataDir
+    from fibrobot_core.station.station import Station
+    from fibrobot_core.station.trials import run_trials
 
     if not args.sim:
         print("fibrobot: error: autograsp runs unattended cycles on generated scenes: it needs --sim "
               "(on real hardware use the application)", file=sys.stderr)
         return 2
-    from fibrobot_core.automation.autograsp import DEFAULT_PROFILES
-    from fibrobot_core.hardware.profile import load_profile
-
     try:
-        profile = load_profile(args.rig or DEFAULT_PROFILES[args.mode])
+        profile = load_profile(args.rig or builtin_profile(args.mode))
     except FibrobotError as exc:
         print(f"fibrobot: error: {exc}", file=sys.stderr)
         return 2
@@ -46,22 +46,24 @@ def run_autograsp_command(args) -> int:
               file=sys.stderr)
         return 2
     t0 = time.perf_counter()
-    run = RunFolder(Path(args.run_dir), args.mode)
-    auto = None
+    data = DataDir.chosen(getattr(args, "data_dir", None))
+    run = RunFolder(Path(args.run_dir) if args.run_dir else data.runs, args.mode)
+    station = None
     try:
-        auto = Autograsp(args.mode, profile=profile, zoom=args.zoom, calibration=args.calibration, run=run,
-                         progress=lambda m: print(m, file=sys.stderr, flush=True), realtime=args.realtime)
+        station = Station(args.mode, profile=profile, zoom=args.zoom, calibration=args.calibration, run=run,
+                          data=data, progress=lambda m: print(m, file=sys.stderr, flush=True),
+                          realtime=args.realtime)
         if args.supervised:
             from fibrobot_core.automation.override import TerminalSupervisor
 
-            auto.supervisor = TerminalSupervisor(auto.frames)
-        report = auto.trials(args.trials, seed=args.seed)
+            station.supervisor = TerminalSupervisor(station.frames)
+        report = run_trials(station, args.trials, seed=args.seed)
     except FibrobotError as exc:
         print(f"fibrobot: error: {exc}", file=sys.stderr)
         return 2
     finally:
-        if auto is not None:
-            auto.close()
+        if station is not None:
+            station.close()
         run.close()
     report["run_folder"] = str(run.folder)
     report["record"] = str(run.record.path)

@@ -152,7 +152,7 @@ class CalibrationRun:
         """(M, 3) the validation cuboid's positions, in order (the manipulator's frame)."""
         return self._validation_plan.copy()
 
-    def _zoom(self) -> float | None:
+    def zoom(self) -> float | None:
         optics = self.rig.optics
         return optics.zoom() if optics is not None else None
 
@@ -164,7 +164,7 @@ class CalibrationRun:
         fov = min(shape) * um_per_px
         free = max(fov - self.settings.jaw_extent_um - 200.0, 100.0)
         xy = self.settings.span_fraction * free
-        zoom = self._zoom() or 1.0
+        zoom = self.zoom() or 1.0
         depth = self.settings.depth_um if self.settings.depth_um is not None else float(np.clip(300.0 / zoom, 40, 300))
         return (xy, xy, depth)
 
@@ -174,7 +174,7 @@ class CalibrationRun:
             raise CalibrationCancelled(f"calibration of {self.name} cancelled after {len(self.observations)} "
                                        "calibration points; they are kept")
 
-    def _prepare(self) -> None:
+    def prepare(self) -> None:
         rig = self.rig
         rig.backlight.set_intensity_percent(0.0)
         rig.calibration_light.set_intensity_percent(100.0)
@@ -183,12 +183,12 @@ class CalibrationRun:
             if other != self.name:
                 moves += m.move_to_um(self.settings.park_um)
         for status in moves:
-            status.wait()
+            status.wait(check=self._check_cancel)
 
     def _observe(self, target_um, hints: list[np.ndarray | None], *, move: bool = True) -> Observation:
         if move:
             for status in self.manipulator.move_to_um(tuple(float(v) for v in target_um)):
-                status.wait()
+                status.wait(check=self._check_cancel)
             self.bench.clock.sleep(self.settings.settle_s)
         measured = tuple(self.manipulator.position_um())
         image_px, confidence = [], []
@@ -229,7 +229,7 @@ class CalibrationRun:
 
     def collect(self) -> None:
         """The calibration points; resumes where it stopped."""
-        self._prepare()
+        self.prepare()
         for i in range(len(self.observations), len(self._plan)):
             self._check_cancel()
             self.observations.append(self._observe(self._plan[i], self._hints(self.observations, self._plan[i])))
@@ -244,7 +244,7 @@ class CalibrationRun:
         marker misfound in one frame is not kept.
         A misfound marker could otherwise pass unseen along an epipolar line
         and count as a calibration error."""
-        self._prepare()
+        self.prepare()
         Ps = [c.P for c in cameras]
         for i in range(len(self.validation_observations), len(self._validation_plan)):
             self._check_cancel()
@@ -307,7 +307,7 @@ class CalibrationRun:
         if len(cameras) < 2:
             return None
         for status in self.manipulator.move_to_um(self.centre_um):
-            status.wait()
+            status.wait(check=self._check_cancel)
         self.bench.clock.sleep(self.settings.settle_s)
         measured = np.array(self.manipulator.position_um())
         tips = []
@@ -335,7 +335,7 @@ class CalibrationRun:
         start_deg = rotary.position()
         angles = self.settings.rotary_angles_deg
         try:
-            rotary.move_to_deg(angles[0]).wait()
+            rotary.move_to_deg(angles[0]).wait(check=self._check_cancel)
             images = [cam.grab().image for cam in self.bench.cameras]
             um_per_px = self.rig.optics.um_per_px() if self.rig.optics is not None else 4.49
 
@@ -362,7 +362,7 @@ class CalibrationRun:
             positions = [track]
             for angle in angles[1:]:
                 self._check_cancel()
-                rotary.move_to_deg(angle).wait()
+                rotary.move_to_deg(angle).wait(check=self._check_cancel)
                 nxt = []
                 for k, cam in enumerate(self.bench.cameras):
                     max_step = 2.0 * np.linalg.norm(positions[-1][k] - centre) * step_rad + 10.0
@@ -377,7 +377,8 @@ class CalibrationRun:
             size_um = blob_minor_axis_px(images[0], first) * um_per_px
             return replace(fit_circle_3d(points, angles), feature_height_um=size_um), None
         finally:
-            rotary.move_to_deg(start_deg).wait()
+            if not self.cancel.is_set():  # cancelled or stopped: nothing more moves
+                rotary.move_to_deg(start_deg).wait()
 
     def run(self) -> ManipulatorCalibration:
         wall0, sim0 = time.perf_counter(), self.bench.clock.now()
@@ -394,7 +395,7 @@ class CalibrationRun:
             notes.append(f"rotary axis not calibrated: {why}")
         optics = self.rig.optics
         return ManipulatorCalibration(
-            manipulator=self.name, zoom=self._zoom(), um_per_px=optics.um_per_px() if optics else None,
+            manipulator=self.name, zoom=self.zoom(), um_per_px=optics.um_per_px() if optics else None,
             focus_steps=optics.focus_steps() if optics else None, cameras=cameras, observations=self.observations,
             validation=validation, marker_to_tip_um=tip, rotary_axis=axis, notes=notes,
             wall_s=time.perf_counter() - wall0, simulated_s=self.bench.clock.now() - sim0)
@@ -405,7 +406,7 @@ class CalibrationRun:
         validation = self.validate(cameras) if self.validation_observations else None
         optics = self.rig.optics
         return ManipulatorCalibration(
-            manipulator=self.name, zoom=self._zoom(), um_per_px=optics.um_per_px() if optics else None,
+            manipulator=self.name, zoom=self.zoom(), um_per_px=optics.um_per_px() if optics else None,
             focus_steps=optics.focus_steps() if optics else None, cameras=cameras, observations=self.observations,
             validation=validation, marker_to_tip_um=None, rotary_axis=None, partial=True,
             notes=[f"partial: {len(self.observations)} of {len(self._plan)} calibration points, "

@@ -4,8 +4,10 @@ Selecting real hardware is a profile change, not a code change: a controller
 ``url`` is a serial port (``/dev/ttyUSB0``, ``COM3``), ``socket://host:5000``
 for the MCS Ethernet interface, or ``sim`` for the built-in simulator (its
 ``sim_unit`` of the default rig).  Every field is checked with a message that
-names it; the default simulated Fibrobot II profile is
-``resources/rigs/fibrobot2_sim.toml``.
+names it.  The built-in profiles ship inside the package
+(``fibrobot_core/hardware/rigs/``, found through ``importlib.resources`` after
+any install): the simulated Fibrobot II (``fibrobot2_sim.toml``, the default)
+and Fibrobot I (``fibrobot1_sim.toml``, the wet mode's).
 """
 
 from __future__ import annotations
@@ -19,7 +21,21 @@ from typing import Any
 from fibrobot_core.calibration.marker_pattern import MarkerPattern
 from fibrobot_core.errors import ParameterError
 
-DEFAULT_PROFILE = Path(__file__).resolve().parents[2] / "resources" / "rigs" / "fibrobot2_sim.toml"
+BUILTIN_PROFILES = {"wet": "fibrobot1_sim.toml", "dry-fiber": "fibrobot2_sim.toml", "bond": "fibrobot2_sim.toml"}
+
+
+def builtin_profile(mode: str = "dry-fiber") -> Path:
+    """The built-in simulated rig profile of ``mode`` (a file inside the installed package)."""
+    from importlib.resources import files
+
+    try:
+        name = BUILTIN_PROFILES[mode]
+    except KeyError:
+        raise ParameterError(f"mode must be one of {', '.join(BUILTIN_PROFILES)}; got {mode!r}") from None
+    return Path(str(files("fibrobot_core.hardware") / "rigs" / name))
+
+
+DEFAULT_PROFILE = builtin_profile("dry-fiber")
 AXIS_KINDS = ("linear", "rotary")
 
 

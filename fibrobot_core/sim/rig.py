@@ -130,6 +130,11 @@ class SimulatedRig:
         optics.move_focus(self.focus.steps_for_plane(SAMPLE_HEIGHT_UM))
         self._optics_settle()
 
+    def focus_sample(self) -> None:
+        """The optics focused on the sample plane (``SAMPLE_HEIGHT_UM``), settled."""
+        self.rig.optics.move_focus(self.focus.steps_for_plane(SAMPLE_HEIGHT_UM))
+        self._optics_settle()
+
     def _optics_settle(self) -> None:
         optics = self.rig.optics
         for _ in range(1000):

@@ -67,59 +67,28 @@ class CalibrationJob(QObject):
         return self.session.calibration_settings or _default_settings()
 
     def check_marker(self, name: str) -> None:
-        from fibrobot_core.calibration.marker_tracker import track_marker
-        from fibrobot_core.calibration.run import CalibrationRun
         from fibrobot_core.errors import FibrobotError
+        from fibrobot_core.station.calibrating import check_marker
 
-        auto = self.session.worker.auto
-        bench = auto.bench
-        rig = bench.rig
-        found = []
         try:
-            # as the run will: the other manipulators parked, the calibration light on
-            centre = bench.simulation.calibration_start(name) if bench.simulated else None
-            run = CalibrationRun(bench, name, self._settings(), centre_um=centre)
-            run._prepare()
-            self.centres[name] = run.centre_um
-            self.plan.emit(self._plan_of(run))
-            if centre is not None:
-                for st in rig.manipulators[name].move_to_um(centre):
-                    st.wait()
-            for cam in bench.cameras:
-                r = track_marker(cam.grab().image, bench.profile.marker)
-                found.append(None if r is None else [float(r.designated_px[0]), float(r.designated_px[1])])
+            plan, found = check_marker(self.session.station, name, self._settings())
+            self.centres[name] = plan["centre_um"]
+            self.plan.emit(plan)
         except FibrobotError as exc:
             found = [f"{exc}"]
-        finally:
-            rig.calibration_light.set_intensity_percent(0.0)
-            rig.backlight.set_intensity_percent(100.0)
         self.marker.emit(found)
 
-    def _plan_of(self, run) -> dict:
-        """The run's planned positions, also in N's frame (the 3D view's) when the rig's calibrations
-        can place this manipulator's frame."""
-        frames = self.session.worker.auto.frames
-        grid, validation = run.plan_um, run.validation_plan_um
-        plan = {"manipulator": run.name, "centre_um": run.centre_um, "span_um": run.span_um(),
-                "grid": run.settings.grid, "validation_grid": run.settings.validation,
-                "grid_um": grid, "validation_um": validation, "zoom": run._zoom(), "frame": run.name}
-        if frames is not None and run.name in frames and "N" in frames:
-            plan["grid_um"] = frames.transfer(grid, run.name, "N")
-            plan["validation_um"] = frames.transfer(validation, run.name, "N")
-            plan["frame"] = "N"
-        return plan
-
     def run(self, name: str) -> None:
-        from fibrobot_core.calibration.run import CalibrationRun
         from fibrobot_core.errors import FibrobotError
+        from fibrobot_core.station.calibrating import after_calibration, calibrate
 
-        auto = self.session.worker.auto
-        bench = auto.bench
+        station = self.session.station
         last_frame = [float("-inf")]  # the first point shows a frame at once
-        run = None
+        runs = []
 
         def report(phase: str, k: int, n: int) -> None:
             self.progress.emit(phase, k, n)
+            run = runs[0]
             obs = {"calibration": run.observations, "validation": run.validation_observations}.get(phase)
             if not obs:
                 return
@@ -129,19 +98,14 @@ class CalibrationJob(QObject):
             if now - last_frame[0] >= LIVE_FRAME_INTERVAL_S:  # where the jaw is now, for the operator's eye
                 last_frame[0] = now
                 try:
-                    images = [np.ascontiguousarray(cam.grab().image[::LIVE_FRAME_STEP, ::LIVE_FRAME_STEP])
-                              for cam in bench.cameras]
+                    images = [np.ascontiguousarray(im[::LIVE_FRAME_STEP, ::LIVE_FRAME_STEP]) for im in station.grab()]
                 except FibrobotError:
                     images = None  # the run's own grab will say what is wrong
             self.tracked.emit(phase, k - 1, uv, images)
 
         try:
-            centre = self.centres.get(name)
-            if centre is None and bench.simulated:
-                centre = bench.simulation.calibration_start(name)
-            run = CalibrationRun(bench, name, self._settings(), centre_um=centre, cancel=self.cancel,
-                                 progress=report)
-            cal = run.run()
+            cal = calibrate(station, name, self._settings(), centre_um=self.centres.get(name), cancel=self.cancel,
+                            progress=report, observe=runs.append)
             self.done.emit(cal, None)
         except FibrobotError as exc:
             self.done.emit(None, str(exc))
@@ -149,11 +113,9 @@ class CalibrationJob(QObject):
             self.done.emit(None, f"{type(exc).__name__}: {exc}")
         finally:
             try:
-                auto.recover()  # the grippers back to where the sequences expect them
-                self.session.worker.apply_zoom_profile()  # the calibration light off, the zoom's imaging again
-                self.session.worker.imaging_state()
-            except FibrobotError:
-                pass
+                after_calibration(station)  # the grippers back where the sequences expect them
+            except FibrobotError as exc:
+                self.session.error.emit(f"after the calibration: {exc}")
 
 
 def _offscreen() -> bool:
@@ -349,7 +311,7 @@ class _RunPage(QWizardPage):
         buttons.addWidget(self.again)
         self.views = pg.GraphicsLayoutWidget()
         self.images, self.track, self.current = [], [], []
-        for k in range(len(wizard.session.worker.auto.bench.cameras)):
+        for k in range(len(wizard.session.state.cameras)):
             plot = self.views.addPlot(row=0, col=k, title=f"camera {k + 1}: tracked marker")
             plot.setAspectLocked(True)
             plot.invertY(True)
@@ -443,7 +405,7 @@ class _ResultPage(QWizardPage):
         self.text.setWordWrap(True)
         self.plots = pg.GraphicsLayoutWidget()
         self.residual_plots, self.residual_items = [], []
-        for k in range(len(wizard.session.worker.auto.bench.cameras)):
+        for k in range(len(wizard.session.state.cameras)):
             plot = self.plots.addPlot(row=0, col=k, title=f"camera {k + 1}: reprojection residual")
             plot.setLogMode(y=True)
             plot.setLabel("left", "residual (px, log scale)")
@@ -612,7 +574,7 @@ class CalibrationWizard(QWizard):
         self.job.moveToThread(session.thread)
         self.request_marker.connect(self.job.check_marker, Qt.ConnectionType.QueuedConnection)
         self.request_run.connect(self.job.run, Qt.ConnectionType.QueuedConnection)
-        names = list(session.worker.auto.bench.rig.manipulators)
+        names = list(session.state.manipulators)
         self.choose = _ChoosePage(self, names, zoom_now, zoom_range)
         self.marker_page = _MarkerPage(self)
         self.preview_page = _PreviewPage(self)
@@ -653,8 +615,8 @@ class CalibrationWizard(QWizard):
             self.run_page.start()
 
     def accept(self) -> None:
-        from fibrobot_core.calibration.store import calibration_document
         from fibrobot_core.errors import FibrobotError
+        from fibrobot_core.station.calibrating import save_calibration
 
         cal = self.result[0]
         if cal is not None:
@@ -663,7 +625,7 @@ class CalibrationWizard(QWizard):
                 cal.notes.append("accepted by the operator without the rejected points: " + "; ".join(
                     f"{cal.cameras[k].name} " + ", ".join(f"#{i}" for i, _px in pts) for k, pts in rejected.items()))
             try:
-                self.saved_to = self.store().save(calibration_document(cal, profile=self.session.worker.auto.profile))
+                self.saved_to = save_calibration(self.session.station, cal, self.store_folder)
             except (FibrobotError, OSError) as exc:  # the wizard stays open with the result: nothing lost
                 self.save_error = f"not saved: {exc}; free the disk or fix the folder's permissions, then Finish again"
                 if self.isVisible() and not _offscreen():

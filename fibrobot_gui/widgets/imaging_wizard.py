@@ -215,8 +215,7 @@ class ImagingWizard(QWizard):
         self.error: str | None = None
         self.state: dict = {}
         self.stats: list = []
-        auto = session.worker.auto
-        self.cameras = [cam.name for cam in auto.bench.cameras]
+        self.cameras = list(session.state.cameras)
         self._session_vision = session.vision_params  # None: the core's defaults
         self.start_vision = session.vision_params or VisionParams()
         self.trial = self.start_vision

@@ -8,26 +8,26 @@ import pytest
 
 @pytest.fixture
 def wet_rig(top_calibration):
-    from fibrobot_core.automation.autograsp import Autograsp
+    from fibrobot_core.station.station import Station
 
-    auto = Autograsp("wet", calibration=top_calibration)
+    auto = Station("wet", calibration=top_calibration)
     yield auto
     auto.close()
 
 
 @pytest.fixture
 def dry_rig(stereo_calibration):
-    from fibrobot_core.automation.autograsp import Autograsp
+    from fibrobot_core.station.station import Station
 
-    auto = Autograsp("dry-fiber", calibration=stereo_calibration)
+    auto = Station("dry-fiber", calibration=stereo_calibration)
     yield auto
     auto.close()
 
 
 @pytest.fixture
 def bond_rig(stereo_calibration):
-    from fibrobot_core.automation.autograsp import Autograsp
+    from fibrobot_core.station.station import Station
 
-    auto = Autograsp("bond", calibration=stereo_calibration)
+    auto = Station("bond", calibration=stereo_calibration)
     yield auto
     auto.close()

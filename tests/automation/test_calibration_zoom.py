@@ -23,10 +23,10 @@ def test_a_calibration_at_another_zoom_waits_for_the_others_then_moves_the_cycle
     n3 = _at_zoom(store, dry_rig.calibrations["N"], 3.0)
     before = dict(dry_rig.calibrations)
     with pytest.raises(BadInputError, match=r"keep the 2X calibrations until S is calibrated at 3X"):
-        dry_rig.use_calibration(n3, store=store)
+        dry_rig.use_calibration(n3.path)
     assert dry_rig.zoom == 2.0 and dry_rig.calibrations == before  # nothing changed
     _at_zoom(store, dry_rig.calibrations["S"], 3.0)
-    dry_rig.use_calibration(n3, store=store)
-    assert dry_rig.zoom == 3.0 and dry_rig.calibrations["N"] is n3 and dry_rig.calibrations["S"].zoom == 3.0
-    with pytest.raises(BadInputError, match="optics are at zoom 2.00 but the calibrations are for zoom 3: set the zoom to 3"):
-        dry_rig.check_zoom()  # the optics were not zoomed here: cycles are refused until they are
+    dry_rig.use_calibration(n3.path)
+    assert dry_rig.zoom == 3.0 and dry_rig.calibrations["N"].path == n3.path and dry_rig.calibrations["S"].zoom == 3.0
+    # the optics were not zoomed here: cycles are refused until they are
+    assert "optics are at zoom 2.00 but the calibrations are for zoom 3: set the zoom to 3" in dry_rig.refuse_cycle()

@@ -92,4 +92,4 @@ def test_a_cycle_is_refused_at_another_zoom_than_the_calibrations(wet_rig):
     assert {m: wet_rig.bench.rig.manipulators[m].position_um() for m in ("N", "S")} == start  # nothing moved
     optics.set_zoom(2.0)
     wet_rig.bench.simulation._optics_settle()
-    wet_rig.check_zoom()  # back at the calibrated zoom: cycles run again
+    assert wet_rig.refuse_cycle() is None  # back at the calibrated zoom: cycles run again

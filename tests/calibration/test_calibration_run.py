@@ -20,7 +20,7 @@ from fibrobot_core.errors import BadInputError, DeviceError
 from fibrobot_core.hardware.bench import open_bench
 from fibrobot_core.sim.rig import MARKER_TO_TIP_UM
 
-RIGS = Path(__file__).resolve().parents[2] / "resources" / "rigs"
+RIGS = Path(__file__).resolve().parents[2] / "fibrobot_core" / "hardware" / "rigs"
 SMALL = CalibrationSettings(grid=(4, 4, 3), validation=(3, 3, 2), rotary_angles_deg=(-10.0, -5.0, 0.0, 5.0, 10.0))
 
 

@@ -11,8 +11,7 @@ from tests.conftest import FAST_CALIBRATION
 
 @pytest.fixture
 def window(open_window, tmp_path):
-    w = open_window(321, run_dir=tmp_path / "runs")
-    w.session.store_folder = tmp_path / "store"
+    w = open_window(321)
     w.session.calibration_settings = FAST_CALIBRATION  # the wizard's runs: a 3 x 3 x 3 grid
     return w
 
@@ -41,7 +40,7 @@ def test_the_wizard_previews_runs_shows_residuals_redoes_accepts_and_saves(windo
     # the simulated marker noise is drawn frame by frame: the run page's extra live frames (taken by the
     # wall clock) would make which points are outliers depend on the machine's speed: only the first point's here
     monkeypatch.setattr(calibration_wizard, "LIVE_FRAME_INTERVAL_S", 1e9)
-    sim = window.session.worker.auto.bench.simulation
+    sim = window.session.station.bench.simulation
     # a marker misfound in some frames (as a vibrating jaw would give): the robust solve rejects those points
     sim.set_marker_noise(0.1, outlier_fraction=0.15, outlier_px=(4.0, 15.0), seed=7)
     wizard = window.calibrate()
@@ -124,7 +123,7 @@ def test_the_wizard_previews_runs_shows_residuals_redoes_accepts_and_saves(windo
     assert wizard.currentPage() is wizard.save_page
     assert "marker-to-tip offset" in wizard.save_page.text.text()
     wizard.accept()
-    saved = CalibrationStore(window.session.store_folder).history("S")
+    saved = CalibrationStore(window.session.state.calibration_store).history("S")
     assert len(saved) == 1 and saved[0].path == wizard.saved_to
     assert np.allclose(saved[0].matrices[0], second.cameras[0].P, atol=1e-6)  # the redone run's, not the first's
     if any(c.solve.rejected for c in second.cameras):
@@ -154,7 +153,7 @@ def test_cancel_stops_the_run_and_run_again_is_offered(window, qtbot):
 def test_an_uncalibrated_manipulators_plan_is_drawn_in_its_own_frame(window, qtbot, monkeypatch):
     from fibrobot_core.automation.frames import RigFrames
 
-    auto = window.session.worker.auto
+    auto = window.session.station
     frames = auto.frames
     monkeypatch.setattr(auto, "frames", RigFrames({g: frames[g] for g in ("N", "S")}, frames.camera_names))
     wizard = window.calibrate()
@@ -176,7 +175,7 @@ def test_a_saved_calibration_is_used_from_the_next_cycle_in_a_new_run_folder(win
     from fibrobot_core.calibration.store import CalibrationStore
 
     session = window.session
-    first_run = session.run.folder
+    first_run = session.station.run.folder
     source = CalibrationStore(stereo_calibration).latest("S")
     with catch(session.run_started, 30000) as got:
         session.use_calibration(source.path)
@@ -219,7 +218,7 @@ def test_the_wizard_zooms_to_the_chosen_zoom_before_it_checks_the_marker(window,
     assert zoom.isEnabled() and zoom.value() == pytest.approx(2.0, abs=0.01)  # the optics' zoom to begin with
     zoom.setValue(3.0)
     _to_preview(wizard, qtbot, "N")
-    optics = window.session.worker.auto.bench.rig.optics
+    optics = window.session.station.bench.rig.optics
     assert optics.zoom() == pytest.approx(3.0, abs=0.01)
     assert wizard.plan["zoom"] == pytest.approx(3.0, abs=0.01) and "at zoom 3.00X" in wizard.preview_page.text.text()
     wizard.reject()

@@ -11,7 +11,7 @@ from PySide6.QtCore import QObject, Qt, Slot
 
 @pytest.fixture
 def window(open_window, tmp_path):
-    return open_window(301, run_dir=tmp_path / "runs", imaging_folder=tmp_path / "imaging")
+    return open_window(301)
 
 
 def test_the_window_opens_on_the_simulated_rig_and_both_views_go_live(window, qtbot):
@@ -40,7 +40,7 @@ def test_auto_grasp_completes_a_cycle_and_shows_success(window, qtbot, catch):
     assert result.outcome == "success", result.cause
     assert "SUCCESS" in window.controls.outcome.text()
     assert window.table.rowCount() == 1 and window.table.item(0, 2).text() == "success"
-    run = window.session.run  # the application's run folder and record have the cycle
+    run = window.session.station.run  # the application's run folder and record have the cycle
     assert run.record.db.execute("SELECT outcome FROM handled").fetchall() == [("success",)]
     assert any(run.folder.glob("frames/c0001_*_verify_camera-2.tiff"))
 
@@ -51,7 +51,7 @@ def test_the_mode_switches_between_fibers_and_bonds_on_the_open_rig(window, qtbo
     with catch(window.session.mode_changed, 60000) as changed:
         combo.setCurrentText("bond")
         combo.activated.emit(combo.currentIndex())  # as the operator's pick
-    assert changed.args == ["bond"] and window.session.worker.auto.mode == "bond"
+    assert changed.args == ["bond"] and window.session.station.mode == "bond"
     assert window.controls.auto_button.isEnabled()
     with catch(window.session.finished, 90000) as finished:
         window.controls.auto_button.click()
@@ -63,7 +63,7 @@ def test_the_mode_switches_between_fibers_and_bonds_on_the_open_rig(window, qtbo
 
 def test_stop_all_stops_every_axis_at_once(window, qtbot):
     """A long, slow move of N is running; Esc (Stop all) stops it where it is."""
-    rig = window.session.worker.auto.bench.rig
+    rig = window.session.station.bench.rig
     m = rig.manipulators["N"]
     m.x.set_speed(100.0)
     start = m.x.position_um()
@@ -82,7 +82,7 @@ def test_the_rig_is_paced_once_prepared_and_let_go_of_when_the_window_closes(qtb
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
 
-    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=302, run_dir=None)
+    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=302)
     w = MainWindow(session, remember_layout=False)
     qtbot.addWidget(w)
     w.show()
@@ -90,11 +90,11 @@ def test_the_rig_is_paced_once_prepared_and_let_go_of_when_the_window_closes(qtb
         session.start()
     from fibrobot_core.sim.protocol_mcssim import _REGISTRY
 
-    rig = session.worker.auto.bench.rig
+    rig = session.station.bench.rig
     lines = [name for _unregister, name in rig._registrations if _REGISTRY.get(name) is not None]
     assert lines  # the simulated controllers' lines are open while the window is
     # prepared on the virtual clock, then paced: a jog takes as long as on the rig (1000 µm/s)
-    assert session.worker.auto.bench.clock.paced
+    assert session.station.bench.clock.paced
     start = rig.positions()["stage.x"]
 
     class Arrival(QObject):
@@ -111,7 +111,7 @@ def test_the_rig_is_paced_once_prepared_and_let_go_of_when_the_window_closes(qtb
     qtbot.waitUntil(lambda: arrival.at is not None, timeout=10000)
     assert arrival.at - t0 >= 0.35  # 400 µm at 1000 µm/s
     w.close()
-    assert not session.thread.isRunning() and session.worker.auto is None and session.worker.timer is None
+    assert not session.thread.isRunning() and session.station is None and session.worker.timer is None
     assert all(_REGISTRY.get(name) is None for name in lines)  # and closed with it
 
 
@@ -150,7 +150,7 @@ def test_dragging_a_grasp_point_in_supervised_mode_changes_the_plan(window, qtbo
 def test_jogging_moves_through_the_core_and_refuses_a_target_past_the_limits(window, qtbot, catch):
     d = window.devices
     qtbot.waitUntil(lambda: d.axis.count() > 10, timeout=10000)
-    rig = window.session.worker.auto.bench.rig
+    rig = window.session.station.bench.rig
     d.axis.setCurrentText("N.x")
     d.step.setCurrentText("10")
     start = rig.manipulators["N"].x.position_um()
@@ -250,7 +250,7 @@ def test_the_grippers_tips_are_drawn_where_the_calibration_puts_them(window, qtb
     import numpy as np
 
     qtbot.waitUntil(lambda: len(window.views[0].tips.data) == 3, timeout=10000)
-    sim = window.session.worker.auto.bench.simulation
+    sim = window.session.station.bench.simulation
     # the drawn tip of N against where the simulator's camera sees the true tip
     true_tip = sim.true_tip_um("N")
     for k, v in enumerate(window.views):
@@ -275,7 +275,7 @@ def test_optics_and_light_settings_go_to_the_devices_and_a_zoom_brings_its_imagi
     from fibrobot_core.vision.imaging_profile import ImagingProfile
 
     d = window.devices
-    bench = window.session.worker.auto.bench
+    bench = window.session.station.bench
     qtbot.waitUntil(lambda: d.zoom.isEnabled() and d.zoom.value() == pytest.approx(2.0, abs=0.01), timeout=10000)
     with catch(window.session.imaging, 10000):
         d.exposure.setValue(30000.0)
@@ -306,7 +306,7 @@ def test_the_imaging_setup_wizard_tunes_live_and_saves_the_zooms_profile(window,
     from fibrobot_core.vision.imaging_profile import ImagingProfileStore
 
     session = window.session
-    bench = session.worker.auto.bench
+    bench = session.station.bench
     wizard = window.imaging_setup()
     qtbot.addWidget(wizard)
     qtbot.waitUntil(lambda: bool(wizard.stats) and bool(wizard.state), timeout=30000)  # live counts came
@@ -339,7 +339,7 @@ def test_the_imaging_setup_wizard_tunes_live_and_saves_the_zooms_profile(window,
 
 def test_cancelling_the_imaging_setup_puts_the_settings_back(window, qtbot, catch):
     session = window.session
-    bench = session.worker.auto.bench
+    bench = session.station.bench
     start = bench.cameras[0].exposure_us
     wizard = window.imaging_setup()
     qtbot.addWidget(wizard)
@@ -390,7 +390,7 @@ def test_images_opened_for_offline_analysis_are_analysed_and_drawn_and_the_live_
 def test_a_new_run_folder_starts_and_an_old_one_opens_in_the_results(window, qtbot, catch):
     with catch(window.session.finished, 60000):
         window.controls.auto_button.click()
-    first = window.session.run.folder
+    first = window.session.station.run.folder
     with catch(window.session.run_started, 10000) as got:
         window.session.new_run()
     assert got.args[0] != str(first) and window.table.rowCount() == 0
@@ -420,8 +420,7 @@ def test_no_widget_or_thread_outlives_the_window(qtbot, stereo_calibration, catc
     gc.collect()
     widgets_before = {id(w) for w in QApplication.allWidgets()}
     threads_before = {t.ident for t in threading.enumerate()}
-    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=303, run_dir=tmp_path / "runs",
-                         imaging_folder=tmp_path / "imaging")
+    session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=303)
     w = MainWindow(session, remember_layout=False)
     w.show()
     with catch(session.opened, 60000):
@@ -455,7 +454,7 @@ def test_a_frame_the_analysis_refuses_is_said_once_and_shown_in_the_imaging_setu
                                                                                     monkeypatch):
     """E.g. a view half saturated while the exposure is raised: the wizard shows it at once, the log says
     it once (not at 5 Hz), and the other view's counts go on."""
-    import fibrobot_core.vision as vision
+    import fibrobot_core.station.views as vision
     from fibrobot_core.errors import BadInputError
 
     session = window.session

@@ -29,8 +29,7 @@ def _open(qtbot, catch, tmp_path, profile, calibration=None):
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
 
-    session = RigSession(mode="dry-fiber", calibration=calibration, store_folder=tmp_path / "store",
-                         run_dir=None, live_hz=5.0, profile=profile)
+    session = RigSession(mode="dry-fiber", calibration=calibration, live_hz=5.0, profile=profile)
     w = MainWindow(session, remember_layout=False)
     qtbot.addWidget(w)
     w.show()
@@ -44,9 +43,10 @@ def test_uncalibrated_the_window_opens_on_the_devices_moves_nothing_and_says_to_
     bench = open_bench(real_profile)  # what the controllers say before the application opens
     before = bench.rig.positions()
     bench.close()
-    w, (frames, shape) = _open(qtbot, catch, tmp_path, real_profile)
+    w, (state,) = _open(qtbot, catch, tmp_path, real_profile)
+    frames, shape = state.frames, state.image_shape
     try:
-        auto = w.session.worker.auto
+        auto = w.session.station
         assert frames is None and auto.missing == ["N", "S"] and not auto.bench.simulated
         assert tuple(shape[:2]) == (1028, 1228)  # the replayed image
         qtbot.waitUntil(lambda: all(v._last is not None for v in w.views), timeout=10000)  # live view
@@ -74,11 +74,12 @@ def test_uncalibrated_the_window_opens_on_the_devices_moves_nothing_and_says_to_
 
 def test_calibrated_cycles_are_offered_and_still_nothing_moves_at_opening(qtbot, catch, tmp_path, real_profile,
                                                                           stereo_calibration):
-    w, (frames, _shape) = _open(qtbot, catch, tmp_path, real_profile, calibration=stereo_calibration)
+    w, (state,) = _open(qtbot, catch, tmp_path, real_profile, calibration=stereo_calibration)
+    frames = state.frames
     try:
         assert frames is not None and "N" in frames and "S" in frames
         assert w.controls.auto_button.isEnabled() and w.controls.detect_button.isEnabled()
-        assert not w.session.worker.auto._at_ready  # the grippers go to ready when the first cycle starts
+        assert not w.session.station._at_ready  # the grippers go to ready when the first cycle starts
     finally:
         w.close()
 
@@ -89,7 +90,7 @@ def test_unreachable_devices_are_named_in_the_window_and_reconnect_tries_again(q
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
 
-    session = RigSession(mode="dry-fiber", store_folder=tmp_path / "store", run_dir=None, profile=profile)
+    session = RigSession(mode="dry-fiber", profile=profile)
     w = MainWindow(session, remember_layout=False)
     qtbot.addWidget(w)
     w.show()

@@ -13,13 +13,13 @@ IMAGE_SHAPE = (2056, 2452)
 
 @pytest.fixture
 def frames(stereo_calibration):
-    from fibrobot_core.automation.autograsp import DEFAULT_PROFILES
+    from fibrobot_core.hardware.profile import builtin_profile
     from fibrobot_core.automation.frames import RigFrames
     from fibrobot_core.calibration.store import CalibrationStore
     from fibrobot_core.hardware.profile import load_profile
 
     store = CalibrationStore(stereo_calibration)
-    return RigFrames.from_calibrations({m: store.latest(m) for m in "NSW"}, load_profile(DEFAULT_PROFILES["bond"]))
+    return RigFrames.from_calibrations({m: store.latest(m) for m in "NSW"}, load_profile(builtin_profile("bond")))
 
 
 @pytest.fixture
@@ -149,7 +149,7 @@ def test_a_trajectory_in_a_manipulators_own_frame_hides_the_scene_until_cleared(
 
 @pytest.fixture
 def window(open_window):
-    return open_window(311, run_dir=None)
+    return open_window(311)
 
 
 def test_in_the_application_the_jaws_follow_the_simulated_grippers(window, qtbot):
@@ -158,7 +158,7 @@ def test_in_the_application_the_jaws_follow_the_simulated_grippers(window, qtbot
     if not view.available:
         pytest.skip(view.reason)
     qtbot.waitUntil(lambda: set(view.poses) == {"N", "S", "W"}, timeout=10000)
-    sim = window.session.worker.auto.bench.simulation
+    sim = window.session.station.bench.simulation
     for g in "NSW":
         truth = sim.truth_in_manipulator_frame("N", sim.true_tip_um(g))
         assert np.linalg.norm(view.jaw_tip_positions_um(g).mean(axis=0) - truth) < 10.0, g
@@ -166,7 +166,7 @@ def test_in_the_application_the_jaws_follow_the_simulated_grippers(window, qtbot
 
 def test_fibrobot_one_with_its_single_top_camera(qtbot, top_calibration):
     """One camera looking straight down (the wet mode): the same orientation and jaw placement."""
-    from fibrobot_core.automation.autograsp import DEFAULT_PROFILES
+    from fibrobot_core.hardware.profile import builtin_profile
     from fibrobot_core.automation.frames import RigFrames
     from fibrobot_core.calibration.store import CalibrationStore
     from fibrobot_core.calibration.triangulation import backproject_to_plane
@@ -174,7 +174,7 @@ def test_fibrobot_one_with_its_single_top_camera(qtbot, top_calibration):
     from fibrobot_gui.widgets.view3d import View3D, jaw_poses
 
     store = CalibrationStore(top_calibration)
-    frames = RigFrames.from_calibrations({m: store.latest(m) for m in "NS"}, load_profile(DEFAULT_PROFILES["wet"]))
+    frames = RigFrames.from_calibrations({m: store.latest(m) for m in "NS"}, load_profile(builtin_profile("wet")))
     v = View3D()
     qtbot.addWidget(v)
     v.resize(430, 400)

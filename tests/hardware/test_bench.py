@@ -16,7 +16,7 @@ from fibrobot_core.sim.mcs_simulator import default_unit
 from fibrobot_core.sim.tcp_server import McsTcpServer
 from tests.conftest import SAMPLE_IMAGE, write_real_profile
 
-RIGS = Path(__file__).resolve().parents[2] / "resources" / "rigs"
+RIGS = Path(__file__).resolve().parents[2] / "fibrobot_core" / "hardware" / "rigs"
 
 
 def test_simulated_bench_runs_on_virtual_time():

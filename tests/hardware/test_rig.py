@@ -123,7 +123,7 @@ def test_rig_check_command_reports_every_axis(capsys, tmp_path):
     assert "rig: Fibrobot II (simulated)" in out and "all referenced" in out
     assert out.count(" µm ") + out.count(" deg ") >= 15
     root = Path(__file__).resolve().parents[2]
-    assert main(["rig-check", "--rig", str(root / "resources" / "rigs" / "fibrobot1_sim.toml")]) == 0
+    assert main(["rig-check", "--rig", str(root / "fibrobot_core" / "hardware" / "rigs" / "fibrobot1_sim.toml")]) == 0
     assert "Fibrobot I (simulated)" in capsys.readouterr().out
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "x"\nlayout = "top"\n[optics]\nenabled = false\n'

@@ -34,7 +34,7 @@ def test_sim_scene_writes_views_and_truth_that_match(tmp_path, capsys):
 def test_sim_scene_with_fibrobot1_gives_one_top_view(tmp_path, capsys):
     from pathlib import Path
 
-    rig = Path(__file__).resolve().parents[2] / "resources" / "rigs" / "fibrobot1_sim.toml"
+    rig = Path(__file__).resolve().parents[2] / "fibrobot_core" / "hardware" / "rigs" / "fibrobot1_sim.toml"
     assert main(["sim-scene", "--out", str(tmp_path), "--rig", str(rig), "--zoom", "1"]) == 0
     doc = json.loads((tmp_path / "truth.json").read_text(encoding="utf-8"))
     assert [v["image"] for v in doc["capture"]["views"]] == ["view1.png"] and doc["capture"]["layout"] == "top"

@@ -53,7 +53,7 @@ def test_judge_follows_the_profiles_gripper():
     from fibrobot_core.hardware.profile import load_profile
     from fibrobot_core.sim.grasp_judge import JudgeParams
 
-    rigs = Path(__file__).resolve().parents[2] / "resources" / "rigs"
+    rigs = Path(__file__).resolve().parents[2] / "fibrobot_core" / "hardware" / "rigs"
     one = JudgeParams.for_gripper(load_profile(rigs / "fibrobot1_sim.toml").gripper)
     two = JudgeParams.for_gripper(load_profile(rigs / "fibrobot2_sim.toml").gripper)
     assert (one.jaw_height_um, one.jaw_length_um) == (100.0, 100.0)  # SG-06-EX, 100 µm tips

@@ -60,7 +60,7 @@ def _straight_fiber_scene(length_um: float = 800.0):
 def test_fibrobot1_profile_is_one_top_camera_over_wet_fibers():
     from pathlib import Path
 
-    profile = Path(__file__).resolve().parents[2] / "resources" / "rigs" / "fibrobot1_sim.toml"
+    profile = Path(__file__).resolve().parents[2] / "fibrobot_core" / "hardware" / "rigs" / "fibrobot1_sim.toml"
     s = SimulatedRig(profile=profile, zoom=1.0, seed=3)
     try:
         assert [c.name for c in s.cameras] == ["top camera"]

@@ -1,0 +1,582 @@
+"""The station: an open rig with its calibrations, imaging settings and run folder (no Qt).
+
+One object that the GUI (through a thin thread adapter), the CLI and
+scripts share.  It has no thread of its own: its methods run on the
+caller's thread (the GUI's worker thread, the CLI's main thread) and block
+until done; :meth:`Station.stop_all`, :meth:`pause`, :meth:`abort` and
+:meth:`submit` are the exceptions, safe from any thread while another
+method runs.
+
+The stop contract (docs/architecture.md): :meth:`stop_all` stops every axis
+at once and aborts whatever procedure runs (a cycle with its recovery and
+ready approach, a calibration run, a reconnect, the opening); the stop is
+latched: every procedure refuses to move until :meth:`resume`, and nothing a
+stopped procedure does clears it (a stopped move is not a finished one).
+
+The wet mode runs on Fibrobot I (one top camera), the others on Fibrobot
+II.  Calibrations come from ``calibration`` (a store folder or a file) if
+given, else from the rig's store in the data folder; on the simulated rig a
+missing one is made and kept in that store (said), on a real rig it is
+named so that the operator makes it.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+from fibrobot_core.automation.control import SequenceControl
+from fibrobot_core.automation.frames import RigFrames
+from fibrobot_core.automation.motion import MotionParams, Phase, retract_to_safe_state, run_phase
+from fibrobot_core.automation.override import QueueSupervisor
+from fibrobot_core.automation.run_folder import RunFolder
+from fibrobot_core.automation.sequence import GraspCycle, ready_positions
+from fibrobot_core.automation.targets import detect
+from fibrobot_core.calibration.run import CalibrationRun, CalibrationSettings
+from fibrobot_core.calibration.store import (
+    CalibrationStore,
+    calibration_document,
+    calibration_from_document,
+    check_calibration,
+    load_calibration,
+)
+from fibrobot_core.errors import BadInputError, Disconnected, FibrobotError
+from fibrobot_core.hardware.bench import open_bench
+from fibrobot_core.hardware.profile import builtin_profile, load_profile
+from fibrobot_core.sim.sample_mix import make_scene
+from fibrobot_core.station.data_dir import DataDir
+from fibrobot_core.station.events import StationEvents, StationState
+from fibrobot_core.station.imaging import StationImaging
+from fibrobot_core.vision.imaging_profile import ImagingProfileStore
+from fibrobot_core.zoom import DEFAULT_ZOOM, same_zoom
+
+RIG_SEED = 0  # the simulated rig's cameras (their small misalignments): fixed, so calibrations carry over
+NEEDED = {"wet": ("N", "S"), "dry-fiber": ("N", "S"), "bond": ("N", "S", "W")}
+_OWN = object()  # "the station's own" (supervisor), where None means none
+
+
+class Stopped(FibrobotError):
+    """STOP ALL was pressed: nothing moves until the operator resumes."""
+
+
+class CycleRefused(BadInputError):
+    """A cycle that cannot start (said before anything moves)."""
+
+
+class Station:
+    """The open rig: bench, calibrations in use, imaging, run folder, and what runs on them."""
+
+    def __init__(self, mode: str, *, profile=None, zoom: float = DEFAULT_ZOOM, calibration=None,
+                 data: DataDir | None = None, run: RunFolder | None = None, keep_runs: bool = False,
+                 progress=None, params: MotionParams | None = None, supervisor=None,
+                 control: SequenceControl | None = None, events: StationEvents | None = None,
+                 realtime: bool = False, calibration_settings: CalibrationSettings | None = None,
+                 allow_uncalibrated: bool = False, seed: int = 0):
+        """``profile``: a RigProfile, a path, or None for the mode's built-in simulated rig.
+        ``calibration``: a store folder or one calibration file to use (refused, never replaced,
+        when it lacks what the mode needs); None: the rig's store in ``data``.  ``run``: the run
+        folder the cycles go to; ``keep_runs``: the station makes its own in ``data.runs`` (and a new
+        one on :meth:`new_run`).  ``allow_uncalibrated`` (the application): a real rig opens
+        without the mode's calibrations (``frames`` None, ``missing`` names them) so that they can
+        be made; cycles are refused until they are there."""
+        if mode not in NEEDED:
+            raise BadInputError(f"mode must be one of {', '.join(NEEDED)}; got {mode!r}")
+        self.mode, self.params, self.seed = mode, params or MotionParams(), seed
+        self.zoom = float(zoom)  # the zoom the calibrations in use hold for
+        self._progress = progress or (lambda message: None)
+        self.control = control or SequenceControl()
+        self.events = events or StationEvents()
+        self.supervisor = supervisor if supervisor is not None else None
+        self.queue_supervisor = QueueSupervisor(self.control)  # answered by another thread (the GUI)
+        self.calibration_settings = calibration_settings
+        self.allow_uncalibrated = allow_uncalibrated
+        self.data = data or DataDir.default()
+        self.vision_params = None  # the core's defaults until others are applied
+        self._stop = threading.Event()
+        self._stop_reason = ""
+        self._last = None
+        self._at_ready = False  # the grippers waiting at their ready positions
+        self.profile = profile if profile is not None and not isinstance(profile, (str, Path)) else \
+            load_profile(profile or builtin_profile(mode))
+        if mode == "wet" and self.profile.layout != "top":
+            raise BadInputError("the wet mode runs on Fibrobot I's top camera: use a rig profile with layout = \"top\"")
+        if mode != "wet" and self.profile.layout != "stereo":
+            raise BadInputError(f"the {mode} mode needs Fibrobot II's two tilted cameras (layout = \"stereo\")")
+        self.store = CalibrationStore(self.data.calibrations(self.profile.name))
+        self.source = None if calibration is None else Path(calibration)
+        self.say(f"opening {self.profile.name} ({mode})")
+        self.bench = open_bench(self.profile, zoom=zoom, seed=RIG_SEED, scene=make_scene(mode, seed),
+                                realtime=realtime)
+        self.rig = self.bench.rig
+        self.imaging = StationImaging(self.bench, ImagingProfileStore(self.data.imaging(self.profile.name)),
+                                      self.events, self.say, on_vision=self._vision_from_profile)
+        self.keep_runs = keep_runs
+        self.run = run
+        try:
+            self.calibrations = self._calibrations(zoom)
+            self._use(self.calibrations)
+            self._prepare()
+            if self.run is None and keep_runs:
+                self.run = RunFolder(self.data.runs, mode)
+            if self.run is not None:
+                self.run.write_setup(profile=self.profile, calibrations=self.calibrations, params=self.params,
+                                     mode=mode)
+                self.say(f"run folder {self.run.folder}")
+            self.imaging.apply_zoom_profile()
+        except BaseException:
+            self.bench.close()
+            raise
+        if not self.bench.simulated:
+            self.say(f"real rig {self.profile.name}: nothing moves until you jog or auto-grasp"
+                     + (f"; {', '.join(self.missing)} not calibrated at zoom {self.zoom:g} (Rig > Calibrate)"
+                        if self.missing else ""))
+
+    def _vision_from_profile(self, params) -> None:
+        self.vision_params = params
+
+    def pace(self) -> None:
+        """The simulated rig's clock follows the wall clock from here on (motion takes as long as on a
+        rig, as an operator watches it); a real rig's clock is the wall clock already."""
+        if self.bench.virtual_time:
+            self.bench.clock.pace()
+
+    # -- imaging ---------------------------------------------------------------------
+    def set_imaging(self, changes: dict) -> None:
+        """zoom, focus_steps, exposure_us, gain_db, backlight_percent; a zoom brings its imaging profile.
+        The settings read back go out as an ``imaging`` event (also when a setting was refused)."""
+        try:
+            self.imaging.set(changes)
+            optics = self.rig.optics
+            if "zoom" in changes and optics is not None and not same_zoom(optics.zoom(), self.zoom):
+                self.events.error.emit(f"zoom {optics.zoom():.2f}: the calibrations are for zoom {self.zoom:g}; "
+                                       "cycles are refused until the zoom is back or the rig is calibrated at "
+                                       "this zoom")
+        finally:
+            self.imaging.report(self.zoom)
+
+    # -- reporting -------------------------------------------------------------
+    def say(self, message: str) -> None:
+        self.events.status.emit(message)
+        self._progress(message)
+
+    @property
+    def simulated(self) -> bool:
+        return self.bench.simulated
+
+    def state(self) -> StationState:
+        return StationState(
+            mode=self.mode, profile_name=self.profile.name, simulated=self.bench.simulated,
+            manipulators=tuple(self.rig.manipulators), cameras=tuple(c.name for c in self.bench.cameras),
+            image_shape=tuple(self.image_shape), frames=self.frames, missing=tuple(self.missing), zoom=self.zoom,
+            calibration_store=str(self.store.folder), run_folder=None if self.run is None else str(self.run.folder),
+            has_optics=self.rig.optics is not None)
+
+    # -- calibrations ------------------------------------------------------------
+    def _calibrations(self, zoom: float) -> dict:
+        needed = NEEDED[self.mode]
+        found = {}
+        if self.source is not None:
+            if self.source.is_file():
+                cal = load_calibration(self.source)
+                found[cal.manipulator] = cal
+            elif self.source.is_dir():
+                found = self._latest(CalibrationStore(self.source), zoom)
+            else:
+                raise BadInputError(f"calibration {self.source}: no such file or folder: give a calibration "
+                                    "store folder or a calibration file")
+        else:
+            found = self._latest(self.store, zoom)
+        for name, cal in found.items():
+            problems = check_calibration(cal, zoom=zoom, profile_name=self.profile.name)
+            if problems:
+                raise BadInputError(f"calibration of {name} ({cal.path}): {'; '.join(problems)}")
+        missing = [n for n in needed if n not in found]
+        if not missing:
+            return found
+        if self.source is not None:
+            store = CalibrationStore(self.source) if self.source.is_dir() else None
+            zooms = sorted({c.zoom for c in store.history() if c.zoom is not None}) if store is not None else []
+            raise BadInputError(f"calibration {self.source} has no calibration of {', '.join(missing)} at zoom "
+                                f"{zoom:g}" + (f" (it holds zooms {', '.join(f'{z:g}' for z in zooms)}: choose one "
+                                               "with --zoom)" if zooms else "")
+                                + "; calibrate them (fibrobot calibrate) or give another --calibration")
+        if not self.bench.simulated:
+            if self.allow_uncalibrated:
+                return found
+            raise BadInputError(f"no calibration of {', '.join(missing)} at zoom {zoom:g} in {self.store.folder}: "
+                                "run fibrobot calibrate for each first, or give --calibration")
+        return {**found, **self._calibrate_simulated(missing)}
+
+    def _latest(self, store: CalibrationStore, zoom: float) -> dict:
+        out = {}
+        for name in self.rig.manipulators:  # all that are calibrated: the others' bodies are checked too
+            cal = store.latest(name, zoom=zoom)
+            if cal is not None:
+                out[name] = cal
+        return out
+
+    def _calibrate_simulated(self, names) -> dict:
+        """The simulated rig calibrates what is missing (on its virtual clock), kept in the store."""
+        clock = self.bench.clock
+        paced = getattr(clock, "paced", False)
+        if paced:
+            clock.unpace()  # nobody watches a calibration grid: as fast as it computes
+        out = {}
+        try:
+            for name in names:
+                self._check_not_stopped()
+                self.say(f"calibrating {name} on the simulated rig (zoom {self.zoom:g})")
+                cal = CalibrationRun(self.bench, name, self.calibration_settings or CalibrationSettings(),
+                                     centre_um=self.bench.simulation.calibration_start(name),
+                                     cancel=self._stop).run()
+                doc = calibration_document(cal, profile=self.profile)
+                path = self.store.save(doc)
+                out[name] = calibration_from_document(doc, path)
+                self.say(f"calibration of {name} kept in {path}")
+        finally:
+            if paced:
+                clock.pace()
+        return out
+
+    def _use(self, calibrations: dict) -> None:
+        self.calibrations = calibrations
+        self.missing = [n for n in NEEDED[self.mode] if n not in calibrations]
+        self.frames = None if self.missing else RigFrames.from_calibrations(calibrations, self.profile)
+
+    def use_calibration(self, path) -> None:
+        """A new calibration of one manipulator (e.g. just made in the wizard) used from the next cycle
+        on: checked against this rig and zoom first, then the frames rebuilt and the grippers sent back
+        to their ready positions under the new mapping.  One made at another zoom moves the cycles to
+        that zoom when the store holds the mode's other calibrations at it too; otherwise it stays
+        stored and the ones in use are kept (said).  A run folder holds the calibrations its cycles
+        used: the next cycles go to a new one."""
+        cal = load_calibration(path)
+        store = CalibrationStore(Path(path).parent)
+        zoom, others = self.zoom, self.calibrations
+        if cal.zoom is not None and not same_zoom(cal.zoom, self.zoom):
+            zoom = float(cal.zoom)
+            others = {n: c for n in self.rig.manipulators if n != cal.manipulator
+                      and (c := store.latest(n, zoom=zoom)) is not None}
+            lacking = [n for n in NEEDED[self.mode] if n != cal.manipulator and n not in others]
+            if lacking:
+                raise BadInputError(f"calibration of {cal.manipulator} at {zoom:g}X is saved; the cycles keep "
+                                    f"the {self.zoom:g}X calibrations until {', '.join(lacking)} "
+                                    f"{'is' if len(lacking) == 1 else 'are'} calibrated at {zoom:g}X too")
+        problems = check_calibration(cal, zoom=zoom, profile_name=self.profile.name)
+        for other in (others.values() if zoom != self.zoom else ()):
+            problems += check_calibration(other, zoom=zoom, profile_name=self.profile.name)
+        if problems:
+            raise BadInputError(f"calibration of {cal.manipulator} ({cal.path}): {'; '.join(problems)}; "
+                                "the one in use is kept")
+        calibrations = {**others, cal.manipulator: cal}
+        missing = [n for n in NEEDED[self.mode] if n not in calibrations]
+        # (the frames are made before anything changes: a calibration they refuse changes nothing)
+        if not missing:
+            RigFrames.from_calibrations(calibrations, self.profile)
+        self._begin()
+        self.zoom = zoom
+        self._use(calibrations)
+        self._at_ready = False
+        self._prepare()
+        self.imaging.apply_zoom_profile()  # the calibration's lights and focus undone: the zoom's imaging again
+        self.imaging.report(self.zoom)
+        self.events.opened.emit(self.state())
+        if self.run is not None and self.keep_runs:
+            self.new_run()
+        self.say(f"calibration of {cal.manipulator} in use: {path}")
+
+    # -- preparing ----------------------------------------------------------------
+    def _prepare(self) -> None:
+        """Lights for imaging, the sample in focus and the grippers at their ready positions on the
+        simulated rig; a real rig moves nothing here (its grippers go to ready before the first cycle)."""
+        rig = self.rig
+        rig.calibration_light.set_intensity_percent(0.0)
+        rig.backlight.set_intensity_percent(100.0)
+        self.image_shape = self.bench.cameras[0].grab().image.shape
+        if self.frames is None:
+            self.checker = None
+            return
+        self.checker = GraspCycle(self.bench, self.frames, self.mode, params=self.params).checker
+        if self.bench.simulated:
+            self.bench.simulation.focus_sample()
+            self._to_ready()
+
+    def _to_ready(self) -> None:
+        """Every calibrated gripper up and to its ready position outside the view (also those this mode
+        does not use), the mode's grippers open; under the control, so that a stop is seen."""
+        self._check_not_stopped()
+        rig, control = self.rig, self.control
+        ready = ready_positions(rig, self.frames, self.checker, self.image_shape, self.params)
+        current = self.checker.current_positions()
+        up = {g: self.checker.glass_safe_position(g, current[g]) for g in ready}
+        run_phase(rig, self.checker, Phase("up", up, self.params.approach_speed_um_s), control=control)
+        run_phase(rig, self.checker, Phase("to ready", ready, self.params.approach_speed_um_s), control=control)
+        for g in NEEDED[self.mode]:
+            rig.grippers[g].open_to_um(self.params.opening_um).wait(check=control.checkpoint)
+        self._park_uncalibrated()
+        self._at_ready = True
+
+    def _park_uncalibrated(self) -> None:
+        """A manipulator without a calibration cannot be checked against the others:
+        it goes up and back to the calibration's parking position, out of the way."""
+        park = CalibrationSettings().park_um
+        for name, m in self.rig.manipulators.items():
+            if name in self.frames:
+                continue
+            self.say(f"{name} is not calibrated: parked at {park} µm (its own frame), out of the way")
+            x, y, z = m.position_um()
+            m.z.move_to_um(max(z, park[2])).wait(check=self.control.checkpoint)
+            for st in m.move_to_um((park[0], park[1], max(z, park[2]))):
+                st.wait(check=self.control.checkpoint)
+
+    def new_sample(self, seed: int | None = None) -> None:
+        """A fresh generated sample on the stage, the stage turned back to 0 (the simulated rig)."""
+        if not self.bench.simulated:
+            raise BadInputError("a real rig's sample is the one on the holder: place the next one, then auto-grasp")
+        self.seed = self.seed + 1 if seed is None else seed
+        self.bench.simulation.load_scene(make_scene(self.mode, self.seed), seed=self.seed)
+        rotary = self.rig.rotary
+        if rotary is not None and abs(rotary.angle_deg()) > 1e-3:
+            rotary.move_to_deg(0.0).wait(check=self._check_not_stopped)
+
+    # -- the stop -------------------------------------------------------------------
+    def stop_all(self, reason: str = "STOP ALL pressed") -> list[str]:
+        """From any thread, at once: every axis stopped (ahead of anything queued), the running
+        procedure aborted, and the stop latched until :meth:`resume`.  Returns the problems met."""
+        self._stop_reason = reason
+        self._stop.set()
+        self.control.abort(reason)
+        problems = self.rig.stop_all()
+        self.events.stopped.emit(reason, problems)
+        return problems
+
+    @property
+    def stopped(self) -> bool:
+        return self._stop.is_set()
+
+    def resume(self) -> None:
+        """The operator's word that the rig may move again after a stop."""
+        if self._stop.is_set():
+            self._stop.clear()
+            self.control.reset()
+            self.events.resumed.emit()
+
+    def _check_not_stopped(self) -> None:
+        if self._stop.is_set():
+            raise Stopped(f"stopped ({self._stop_reason}): nothing moves until you resume")
+
+    def _begin(self) -> None:
+        """A new procedure at the operator's request: refused while stopped; a previous Abort is
+        spent (the stop is not: it is checked again after the reset, so one that came between counts)."""
+        self._check_not_stopped()
+        self.control.reset()
+        self._check_not_stopped()
+
+    def pause(self, on: bool = True) -> None:
+        (self.control.pause if on else self.control.resume)()
+
+    def abort(self, reason: str = "Abort pressed") -> None:
+        self.control.abort(reason)
+
+    def submit(self, decision) -> None:
+        """The operator's answer to the proposal waiting in a supervised cycle."""
+        self.queue_supervisor.submit(decision)
+
+    # -- cycles ----------------------------------------------------------------------
+    def refuse_cycle(self) -> str | None:
+        """Why a cycle cannot start now (None: it can); checked before anything moves."""
+        if self._stop.is_set():
+            return f"stopped ({self._stop_reason}): resume first"
+        if self.frames is None:
+            return (f"{', '.join(self.missing)} not calibrated at zoom {self.zoom:g}: calibrate "
+                    f"{'it' if len(self.missing) == 1 else 'them'} first (Rig > Calibrate)")
+        optics = self.rig.optics
+        if optics is not None:
+            now = optics.zoom()
+            if not same_zoom(now, self.zoom):
+                return (f"the optics are at zoom {now:.2f} but the calibrations are for zoom {self.zoom:g}: "
+                        f"set the zoom to {self.zoom:g} (Devices) or calibrate at {now:.2f}")
+        return None
+
+    def cycle(self, seed: int | None = None, *, supervised: bool | None = None, supervisor=_OWN):
+        """One cycle on what lies on the stage now; refused (nothing moved) when it cannot start.
+        After a fault or an abort in the previous cycle the rig is recovered first, and the grippers
+        go to their ready positions if they are not there; all of it under the cycle's control."""
+        why = self.refuse_cycle()
+        if why is not None:
+            self.events.refused.emit(why)
+            raise CycleRefused(why)
+        self._begin()
+        if self._last is not None and self._last.outcome in ("fault", "aborted"):
+            for line in self.recover():
+                self.say(f"recovery: {line}")
+        if not self._at_ready:
+            self._to_ready()
+        if self.run is not None:
+            self.run.cycle_recorder(seed if seed is not None else self.seed)
+        chosen = self.supervisor if supervisor is _OWN else supervisor
+        if supervised:
+            chosen = self.queue_supervisor
+        cycle = GraspCycle(self.bench, self.frames, self.mode, params=self.params, vision_params=self.vision_params,
+                           control=self.control, events=self.events, supervisor=chosen,
+                           recorder=_Recorder(self.events, self.run))
+        result = cycle.run()
+        self._last = result
+        if result.outcome in ("fault", "aborted"):
+            self._at_ready = False
+        if self.run is not None:
+            self.run.record_cycle(result, seed=seed if seed is not None else self.seed)
+        return result
+
+    def detect(self, images=None):
+        """Detect once: the stereo (or wet) analysis of the views now, without moving anything."""
+        if self.frames is None:
+            raise BadInputError(f"detection: {', '.join(self.missing)} not calibrated at zoom {self.zoom:g}: "
+                                "calibrate first (Rig > Calibrate)")
+        images = self.grab() if images is None else images
+        return detect(images, self.frames, self.mode, params=self.vision_params)
+
+    def grab(self) -> list:
+        """One frame of each camera (2D arrays, the cameras' order)."""
+        return self.grab_timed()[0]
+
+    def grab_timed(self) -> tuple[list, float]:
+        """(frames, monotonic time the first was delivered): a camera paces its grabs."""
+        images, first = [], None
+        for cam in self.bench.cameras:
+            images.append(cam.grab().image)
+            first = first or time.monotonic()
+        return images, first
+
+    def recover(self) -> list[str]:
+        """After a fault: reconnect lost controllers, reach the safe state, grippers back to ready.
+        Returns what was done (for the log)."""
+        self._check_not_stopped()
+        done = []
+        for name, ctl in self.rig.controllers.items():
+            try:
+                ctl.status(0)
+            except FibrobotError:
+                try:
+                    lost = ctl.reconnect()
+                    done.append(f"{name}: reconnected" + (f"; channels {lost} lost their reference" if lost else ""))
+                except (Disconnected, FibrobotError) as exc:
+                    raise FibrobotError(f"{name}: cannot reconnect ({exc}): check the cable and the controller") \
+                        from exc
+        if self.frames is None:  # not calibrated: nothing can be checked, so nothing moves
+            return done
+        done += retract_to_safe_state(self.rig, self.checker)
+        self._check_not_stopped()
+        ready = ready_positions(self.rig, self.frames, self.checker, self.image_shape, self.params)
+        run_phase(self.rig, self.checker, Phase("to ready", {g: ready[g] for g in NEEDED[self.mode]},
+                                                self.params.approach_speed_um_s), control=self.control)
+        return done
+
+    # -- modes and runs --------------------------------------------------------------
+    def set_mode(self, mode: str) -> None:
+        """Another mode of the same rig (Fibrobot II: dry fiber and bond; the wet mode is Fibrobot I's):
+        the calibrations it needs (the simulated rig calibrates a missing one, a real rig says which
+        are missing), a fresh sample on the simulated rig, a new run folder (a run holds one mode)."""
+        if mode not in NEEDED:
+            raise BadInputError(f"mode must be one of {', '.join(NEEDED)}; got {mode!r}")
+        if (mode == "wet") != (self.mode == "wet"):
+            raise BadInputError(f"the {mode} mode runs on {'Fibrobot I' if mode == 'wet' else 'Fibrobot II'}, "
+                                f"not on this rig ({self.profile.name}): restart with --mode {mode}")
+        if mode == self.mode:
+            return
+        self._begin()
+        missing = [n for n in NEEDED[mode] if n not in self.calibrations]
+        calibrations = self.calibrations
+        if missing and self.bench.simulated:
+            calibrations = {**calibrations, **self._calibrate_simulated(missing)}
+        self.mode = mode
+        self._use(calibrations)
+        self._at_ready = False
+        self._prepare()
+        if self.bench.simulated:
+            self.new_sample()
+        self.events.opened.emit(self.state())
+        self.events.mode_changed.emit(mode)
+        if self.run is not None and self.keep_runs:
+            self.new_run()
+
+    def new_run(self) -> Path:
+        """The current run folder closed (all of it on disk), a new one begun in the data folder."""
+        old = self.run
+        new = RunFolder(self.data.runs, self.mode)
+        new.write_setup(profile=self.profile, calibrations=self.calibrations, params=self.params, mode=self.mode)
+        self.run = new
+        if old is not None:
+            old.close()
+        self.events.run_started.emit(str(new.folder))
+        self.say(f"new run folder {new.folder}" + (f" (the last one, {old.folder}, is closed)" if old else ""))
+        return new.folder
+
+    # -- manual motion ----------------------------------------------------------------
+    def jog(self, axis: str, step: float) -> None:
+        """One axis by ``step`` (µm, or degrees for the rotary stage), through its soft limits."""
+        self._check_not_stopped()
+        self._axis(axis).move_by(step).wait(check=self._check_not_stopped)
+
+    def move_to(self, axis: str, target: float) -> None:
+        self._check_not_stopped()
+        self._axis(axis).move_to(target).wait(check=self._check_not_stopped)
+
+    def _axis(self, name: str):
+        try:
+            return self.rig.axes[name]
+        except KeyError:
+            raise BadInputError(f"no axis {name!r} on this rig; its axes: {', '.join(self.rig.axes)}") from None
+
+    def gripper(self, name: str, open_: bool) -> None:
+        self._check_not_stopped()
+        g = self.rig.grippers.get(name)
+        if g is None:
+            raise BadInputError(f"no gripper {name!r} on this rig; its grippers: {', '.join(self.rig.grippers)}")
+        (g.open_to_um(self.params.opening_um) if open_ else g.close()).wait(check=self._check_not_stopped)
+
+    def positions(self) -> dict:
+        return self.rig.positions()
+
+    def connections(self) -> dict[str, bool]:
+        states = {}
+        for name, ctl in self.rig.controllers.items():
+            try:
+                ctl.status(0)
+                states[name] = True
+            except FibrobotError:
+                states[name] = False
+        return states
+
+    def report_devices(self) -> None:
+        """The connections and positions as events (the front ends' devices panel)."""
+        self.events.connections.emit(self.connections())
+        try:
+            self.events.positions.emit(self.positions())
+        except FibrobotError as exc:
+            self.events.error.emit(f"positions: {exc}")
+
+    def close(self) -> None:
+        self.control.abort("the station is closing")
+        try:
+            self.bench.close()
+        finally:
+            if self.run is not None and self.keep_runs:
+                self.run.close()
+
+
+class _Recorder:
+    """The cycle's recorder: frames and events to the station's events and the run folder, if any."""
+
+    def __init__(self, events: StationEvents, run: RunFolder | None):
+        self.events, self.run = events, run
+
+    def event(self, doc: dict) -> None:
+        if self.run is not None:
+            self.run.event(doc)
+
+    def frames(self, why: str, images, metadata: dict) -> None:
+        self.events.frames_taken.emit(why, list(images))
+        if self.run is not None:
+            self.run.frames(why, images, metadata)

@@ -1,0 +1,111 @@
+"""The station's 2D analysis of the views: pixel sizes on the glass, live frames and image files.
+
+Pure reads of the station's state (calibrations, optics' zoom): safe on any
+thread beside the station's own; the views are analysed in parallel on
+``pool`` (the compiled kernels release the GIL).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fibrobot_core.automation.targets import pixel_size_on_glass, pixel_steps_on_glass
+from fibrobot_core.errors import BadInputError, FibrobotError
+from fibrobot_core.vision import analyze_image
+from fibrobot_core.vision.frames import read_image
+from fibrobot_core.vision.imaging_profile import preview_counts
+from fibrobot_core.vision.params import VisionParams
+
+STATS_STEP = 4  # the imaging setup's grey-level statistics on every 4th pixel
+
+
+@dataclass
+class ViewAnalysis:
+    """One view's 2D analysis: the result (None when the frame was refused), the imaging setup's
+    figures (when asked for) and the refusal's message."""
+
+    result: object | None
+    stats: dict | None
+    error: str | None
+
+
+def pixel_sizes_um(station, shapes) -> list[float]:
+    """Each view's pixel footprint on the glass from its calibration, scaled by the zoom when the
+    optics have been zoomed since (the calibration's own zoom gives it exactly)."""
+    optics = station.rig.optics
+    frames = station.frames
+    if frames is None:  # not calibrated yet: the optics' magnification table, if any
+        if optics is None:
+            raise BadInputError("the pixel size is unknown (no calibration, no zoom optics in the rig "
+                                "profile): calibrate the manipulators first (Rig > Calibrate)")
+        return [optics.um_per_px()] * len(shapes)
+    f = frames["N"]
+    factor = 1.0 if optics is None else station.zoom / optics.zoom()
+    return [pixel_size_on_glass(f.matrices[k], shapes[k][:2], f.glass_z_um) * factor for k in range(len(shapes))]
+
+
+def analysis_mode(mode: str) -> str:
+    return "wet" if mode == "wet" else ("bond" if mode == "bond" else "dry-fiber")
+
+
+def analyze_views(station, images, pool, *, sizes=None, params: VisionParams | None = None,
+                  counting: bool = False) -> list[ViewAnalysis]:
+    """Each camera's 2D analysis (the 3D decision is Detect's); ``counting``: with the imaging setup's
+    figures (counts, pixel sizes, saturated share, grey levels), also for a frame too saturated to analyse."""
+    sizes = pixel_sizes_um(station, [im.shape for im in images]) if sizes is None else sizes
+    f = None if station.frames is None else station.frames["N"]
+    zoom_factor = 1.0 if f is None else sizes[0] / pixel_size_on_glass(f.matrices[0], images[0].shape, f.glass_z_um)
+    params = params or station.vision_params or VisionParams()
+    mode = analysis_mode(station.mode)
+
+    def one(k: int) -> ViewAnalysis:
+        image = images[k]
+        stats = None
+        if counting:
+            sample = image[::STATS_STEP, ::STATS_STEP]
+            full = 255 if image.dtype == np.uint8 else 2 ** params.segmentation.sixteen_bit_depth - 1
+            to_8bit = 255.0 / full
+            steps = (sizes[k], sizes[k]) if f is None else \
+                pixel_steps_on_glass(f.matrices[k], image.shape, f.glass_z_um)
+            stats = {"counts": None, "error": None, "um_per_px": sizes[k],
+                     "um_per_px_uv": tuple(v * zoom_factor for v in steps),
+                     "saturated_percent": float(np.count_nonzero(sample >= full)) / sample.size * 100.0,
+                     "background_grey": float(np.median(sample)) * to_8bit,
+                     "bright_grey": float(np.percentile(sample, 99.9)) * to_8bit}
+        try:
+            result = analyze_image(image, um_per_px=sizes[k], params=params, mode=mode)
+        except FibrobotError as exc:  # e.g. a frame half saturated: the counts carry it
+            if stats is not None:
+                stats["error"] = str(exc)
+            return ViewAnalysis(None, stats, str(exc))
+        if stats is not None:
+            stats["counts"] = preview_counts(image, result, params)
+        return ViewAnalysis(result, stats, None)
+
+    return list(pool.map(one, range(len(images))))
+
+
+def analyze_files(station, paths, pool, um_per_px: float | None = None) -> tuple[list, list]:
+    """Image files (one per camera view) analysed as the live view would: (images, results).
+    A frame of this camera's size gets its calibration's scale; another needs ``um_per_px``."""
+    cameras = len(station.bench.cameras)
+    if not paths or len(paths) > cameras:
+        raise BadInputError(f"choose one image per camera view, 1 to {cameras}; got {len(paths)}")
+    images = [read_image(p) for p in paths]
+    sizes = []
+    own = None
+    for k, im in enumerate(images):
+        if um_per_px is not None:
+            sizes.append(float(um_per_px))
+        elif im.shape[:2] == tuple(station.image_shape[:2]):
+            own = own or pixel_sizes_um(station, [station.image_shape] * len(images))
+            sizes.append(own[k])
+        else:
+            raise BadInputError(f"{paths[k]}: {im.shape[1]} x {im.shape[0]} px is not this camera's frame size: "
+                                "give its µm per pixel")
+    mode = analysis_mode(station.mode)
+    results = list(pool.map(lambda k: analyze_image(images[k], um_per_px=sizes[k], params=station.vision_params,
+                                                    mode=mode), range(len(images))))
+    return images, results
