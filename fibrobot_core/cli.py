@@ -181,9 +181,10 @@ def open_bench_from_args(args: argparse.Namespace, **setup):
 
 def _print_calibration_status(bench, folder: str | None) -> None:
     """The newest calibration of each manipulator at the current zoom, and what is wrong with it."""
-    from fibrobot_core.calibration.store import CalibrationStore, check_calibration, default_store_folder
+    from fibrobot_core.calibration.store import CalibrationStore, check_calibration
+    from fibrobot_core.station.data_dir import DataDir
 
-    store = CalibrationStore(Path(folder) if folder else default_store_folder(bench.profile))
+    store = CalibrationStore(Path(folder) if folder else DataDir.default().calibrations(bench.profile.name))
     zoom = bench.rig.optics.zoom() if bench.rig.optics is not None else None
     for name in bench.rig.manipulators:
         cal = store.latest(name, zoom=zoom) or store.latest(name)

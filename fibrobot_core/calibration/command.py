@@ -27,7 +27,7 @@ from fibrobot_core.calibration.run import (
     CalibrationRun,
     CalibrationSettings,
 )
-from fibrobot_core.calibration.store import CalibrationStore, calibration_document, default_store_folder
+from fibrobot_core.calibration.store import CalibrationStore, calibration_document
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.files import write_text_atomically
 
@@ -92,7 +92,10 @@ def run_calibrate(args, open_bench_from_args) -> int:
                                 "jog its jaw to the middle of both views first")
         if bench.simulated:
             bench.simulation.set_marker_noise(args.marker_noise_px, args.outlier_fraction, seed=args.seed)
-        store = CalibrationStore(Path(args.out) if args.out else default_store_folder(bench.profile))
+        from fibrobot_core.station.data_dir import DataDir
+
+        store = CalibrationStore(Path(args.out) if args.out else
+                                 DataDir.chosen(getattr(args, "data_dir", None)).calibrations(bench.profile.name))
         settings = CalibrationSettings()
         reports = []
         status = 0

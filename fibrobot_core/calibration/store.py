@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import datetime as dt
 import json
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import numpy as np
 
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.files import read_json, write_text_atomically
+from fibrobot_core.zoom import same_zoom
 
 FORMAT = "fibrobot.calibration"
 VERSION = 1
@@ -136,11 +136,24 @@ class CalibrationStore:
 
     def latest(self, manipulator: str, *, zoom: float | None = None) -> StoredCalibration | None:
         found = [c for c in self.history(manipulator)
-                 if zoom is None or (c.zoom is not None and abs(c.zoom - zoom) <= ZOOM_TOLERANCE * zoom)]
+                 if zoom is None or (c.zoom is not None and same_zoom(c.zoom, zoom))]
         return found[-1] if found else None
 
+    def zooms(self) -> list[float]:
+        """The zooms the store holds calibrations at (one value per zoom level), ascending."""
+        out: list[float] = []
+        for c in self.history():
+            if c.zoom is not None and not any(same_zoom(c.zoom, z) for z in out):
+                out.append(float(c.zoom))
+        return sorted(out)
 
-ZOOM_TOLERANCE = 0.005  # relative: the Navitar's steps repeat far better than this
+    def only_zoom(self) -> float | None:
+        """The one zoom the store holds calibrations at; refused, naming them, when it holds several."""
+        zooms = self.zooms()
+        if len(zooms) > 1:
+            raise BadInputError(f"the calibrations in {self.folder} are for zooms "
+                                f"{', '.join(f'{z:g}X' for z in zooms)}: say which with --zoom")
+        return zooms[0] if zooms else None
 
 
 def load_calibration(path: str | Path) -> StoredCalibration:
@@ -181,7 +194,7 @@ def check_calibration(cal: StoredCalibration, *, zoom: float | None, profile_nam
     if zoom is not None:
         if cal.zoom is None:
             problems.append(f"calibration {cal.path} records no zoom; the optics are at {zoom:g}X")
-        elif abs(cal.zoom - zoom) > ZOOM_TOLERANCE * zoom:
+        elif not same_zoom(cal.zoom, zoom):
             problems.append(f"calibration {cal.path} was made at {cal.zoom:g}X; the optics are at {zoom:g}X: "
                             "calibrate at this zoom or go back to it")
     rig = cal.document.get("rig", {}).get("name")
@@ -194,14 +207,3 @@ def check_calibration(cal: StoredCalibration, *, zoom: float | None, profile_nam
     if cal.document.get("partial"):
         problems.append(f"calibration {cal.path} is partial ({cal.document.get('notes', [''])[0]})")
     return problems
-
-
-def default_store_folder(profile) -> Path:
-    """``calibrations/<rig name>/`` beside the rig profile file, or in the
-    current folder for a built-in profile."""
-    slug = re.sub(r"[^A-Za-z0-9]+", "-", profile.name).strip("-").lower() or "rig"
-    source = Path(str(profile.source))
-    base = source.parent if source.suffix == ".toml" and source.exists() else Path.cwd()
-    if "resources" in base.parts:  # never write into the installed package's resources
-        base = Path.cwd()
-    return base / "calibrations" / slug
