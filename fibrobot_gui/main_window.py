@@ -22,7 +22,8 @@ from PySide6.QtWidgets import (
 )
 
 from fibrobot_core.errors import FibrobotError
-from fibrobot_gui.session import RigSession, centerlines_of
+from fibrobot_gui.overlays import centerlines_of
+from fibrobot_gui.session import RigSession
 from fibrobot_gui.widgets.camera_view import CameraView
 from fibrobot_gui.widgets.control_panel import ControlPanel
 from fibrobot_gui.widgets.devices_panel import DevicesPanel
@@ -284,6 +285,10 @@ class MainWindow(QMainWindow):
                       f"bonds) at {r.um_per_px:.3f} µm/px in {1000 * seconds:.0f} ms")
         self.statusBar().showMessage(f"offline analysis of {len(paths)} image(s); View > Live view to go back")
 
+    def _runs_folder(self) -> str:
+        state = self.session.state
+        return str(Path(state.run_folder).parent) if state is not None and state.run_folder else "."
+
     def open_run(self, folder=None) -> None:
         """A run folder's cycles in the results table and histograms (read back from cycles.jsonl)."""
         import json
@@ -293,7 +298,7 @@ class MainWindow(QMainWindow):
         if folder is None:
             from PySide6.QtWidgets import QFileDialog
 
-            folder = QFileDialog.getExistingDirectory(self, "Open run folder", str(Path(self.session.state.run_folder).parent if self.session.state and self.session.state.run_folder else "."))
+            folder = QFileDialog.getExistingDirectory(self, "Open run folder", self._runs_folder())
             if not folder:
                 return
         path = Path(folder) / "cycles.jsonl"

@@ -84,3 +84,13 @@ def live_overlay(result) -> ViewOverlay:
         ov.ends = np.vstack(ends)
         ov.branches = np.vstack(branches)
     return ov
+
+
+def centerlines_of(detection) -> list[tuple[np.ndarray, float, str]]:
+    """(centerline µm, width µm, kind) of each candidate and each bond's second fiber."""
+    out = []
+    for c in detection.candidates:
+        out.append((c.centerline_um, c.width_um, c.kind))
+        if c.secondary_um is not None:
+            out.append((c.secondary_um, c.width_um, "bond"))
+    return out

@@ -10,36 +10,19 @@ anything queued.  The logic lives in :mod:`fibrobot_core.station`.
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 import traceback
 from concurrent.futures import ThreadPoolExecutor
 
-import cv2
-import numpy as np
 from PySide6.QtCore import QObject, Qt, QThread, QTimer, Signal, Slot
 
 from fibrobot_core.automation.control import SequenceControl
-from fibrobot_core.errors import BadInputError, FibrobotError
+from fibrobot_core.errors import FibrobotError
 from fibrobot_core.station.events import StationEvents
 from fibrobot_core.station.station import CycleRefused, Station
-from fibrobot_core.station.views import analyze_files, analyze_views, pixel_sizes_um
 from fibrobot_core.vision.imaging_profile import ImagingProfileStore
-from fibrobot_gui.overlays import ViewOverlay, live_overlay
-
-LIVE_ANALYSIS_HZ = 5.0  # at most, per camera: the overlays' rate (>= 4 Hz); the rest of two cores draws
-BACKGROUND_NICE = 5  # the rig's and the analysis' threads yield the processor to the UI thread's
-POSITIONS_S, MOTION_POSITIONS_S = 0.5, 0.2  # the positions beside the live frames, and while a sequence moves
-
-
-def yield_to_the_ui_thread() -> None:
-    """Lower the calling thread's scheduling priority (Linux: per thread; threads it starts inherit
-    it), so drawing is not kept waiting behind computation on two shared cores; elsewhere a no-op."""
-    try:
-        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), BACKGROUND_NICE)
-    except (AttributeError, OSError):
-        pass
+from fibrobot_gui.live_frames import LiveFrames, yield_to_the_ui_thread
 
 
 class Worker(QObject):
@@ -72,7 +55,7 @@ class Worker(QObject):
         self.s._close_station()
 
 
-class RigSession(QObject):
+class RigSession(LiveFrames, QObject):
     opened = Signal(object)  # StationState
     frames = Signal(list, object)  # images reduced for the screen; {"shape": full (h, w), "t_grab": delivered}
     detection = Signal(object, float)  # Detection, seconds
@@ -225,89 +208,6 @@ class RigSession(QObject):
             self.station.close()
             self.station = None
 
-    # -- live frames and their analysis -----------------------------------------------------
-    def _grab(self) -> None:
-        st = self.station
-        if st is None or self.busy:
-            return
-        try:
-            if time.monotonic() - self._at["positions"] > POSITIONS_S:
-                self._at["positions"] = time.monotonic()
-                st.report_devices()
-            if not self.live_view:  # offline images shown: the cameras wait
-                return
-            images, t_frame = st.grab_timed()
-            self.show_frames(images, t_frame)
-            if self.live_analysis:  # beside the acquisition, on the newest frames
-                try:
-                    sizes = pixel_sizes_um(st, [im.shape for im in images])  # the optics read on their thread
-                except BadInputError as exc:
-                    self._say_live_error(str(exc))
-                    return
-                with self._latest_lock:
-                    self._latest = (images, sizes)
-                if self._analysis is None or self._analysis.done():
-                    self._analysis = self.dispatch.submit(self._analysis_loop)
-        except FibrobotError as exc:
-            self.error.emit(str(exc))
-
-    def _say_live_error(self, text: str) -> None:
-        if text and text != self._live_error:  # said once, not at the frame rate
-            self.error.emit(f"live analysis: {text}")
-        self._live_error = text
-
-    def _analysis_loop(self) -> None:
-        """The newest frames analysed, again as soon as newer ones are there (at most
-        LIVE_ANALYSIS_HZ), until none are waiting or live analysis is switched off."""
-        while self.live_analysis and self.live_view and not self.busy and self.station is not None:
-            with self._latest_lock:
-                latest, self._latest = self._latest, None
-            if latest is None:
-                return
-            wait = self._at["analysis"] + 1.0 / LIVE_ANALYSIS_HZ - time.monotonic()
-            if wait > 0:
-                time.sleep(wait)
-            self._at["analysis"] = time.monotonic()
-            try:
-                self.analyze_views(*latest)
-            except Exception as exc:  # noqa: BLE001 -- on a pool thread: said, never lost in a future
-                self.error.emit(f"live analysis: {type(exc).__name__}: {exc}")
-                return
-
-    def analyze_views(self, images, sizes=None) -> None:
-        t = time.perf_counter()
-        out = analyze_views(self.station, images, self.pool, sizes=sizes, counting=self._want_counts)
-        self._say_live_error("; ".join(f"camera {k + 1}: {a.error}" for k, a in enumerate(out) if a.error))
-        if not self.live_view:  # offline images are shown now: these frames' overlays would cover them
-            return
-        overlays = [ViewOverlay() if a.result is None else live_overlay(a.result) for a in out]
-        self.live_objects.emit([a.result for a in out], overlays, time.perf_counter() - t)
-        if self._want_counts:
-            self.live_counts.emit([a.stats for a in out])
-
-    def show_frames(self, images, t_grab: float | None = None) -> None:
-        """The frames reduced (area-averaged) to about the size the views show them at, so the UI thread
-        draws a few hundred thousand pixels, not ten million (the views keep full-frame coordinates)."""
-        out = []
-        for im in images:
-            h, w = im.shape[:2]
-            dw, dh = self.display_px
-            f = min(1.0, max(0.1, min(dw / w, dh / h)))
-            if f < 0.999:
-                im = cv2.resize(im, (max(1, round(w * f)), max(1, round(h * f))), interpolation=cv2.INTER_AREA)
-            out.append(np.ascontiguousarray(im))
-        self.frames.emit(out, {"shape": images[0].shape[:2], "t_grab": time.monotonic() if t_grab is None else t_grab})
-
-    def _observe_motion(self, force: bool = False) -> None:
-        """While a sequence moves the axes (the worker is in it): the positions at 5 Hz and at every step."""
-        now = time.monotonic()
-        if self.station is not None and (force or now - self._at["observed"] >= MOTION_POSITIONS_S):
-            self._at["observed"] = now
-            try:
-                self.positions.emit(self.station.positions())
-            except FibrobotError:
-                pass  # the sequence meets a lost device itself, and says so
-
     # -- requests from the window ----------------------------------------------------------------
     def detect(self) -> None:
         def run():
@@ -378,22 +278,6 @@ class RigSession(QObject):
         """zoom, focus_steps, exposure_us, gain_db, backlight_percent: set on the worker thread."""
         self.on_station("set_imaging", {**(changes or {}), **more}, then_devices=False, failed="imaging")
 
-    def analyze_files(self, paths, um_per_px: float | None = None) -> None:
-        """Offline analysis of image files; the live view pauses while they are shown."""
-        self.live_view = False
-        paths = [str(p) for p in paths]
-
-        def run():
-            with self._latest_lock:
-                self._latest = None  # frames waiting for the live analysis: not drawn over these
-            t = time.perf_counter()
-            try:
-                images, results = analyze_files(self.station, paths, self.pool, um_per_px)
-            except FibrobotError as exc:
-                raise FibrobotError(f"offline analysis: {exc}") from exc
-            self.offline.emit(paths, images, results, [live_overlay(r) for r in results], time.perf_counter() - t)
-        self.call(run)
-
     # -- at once, from the UI thread ------------------------------------------------------------
     def stop_all(self) -> list[str]:
         """Every axis stopped and the running procedure aborted, at once (not queued)."""
@@ -426,13 +310,3 @@ class RigSession(QObject):
         self.thread.wait(timeout_ms)
         self.dispatch.shutdown(wait=True)
         self.pool.shutdown(wait=True)
-
-
-def centerlines_of(detection) -> list[tuple[np.ndarray, float, str]]:
-    """(centerline µm, width µm, kind) of each candidate and each bond's second fiber."""
-    out = []
-    for c in detection.candidates:
-        out.append((c.centerline_um, c.width_um, c.kind))
-        if c.secondary_um is not None:
-            out.append((c.secondary_um, c.width_um, "bond"))
-    return out
