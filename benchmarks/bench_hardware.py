@@ -17,7 +17,7 @@ import time
 
 from fibrobot_core.hardware.mcs import McsController
 from fibrobot_core.hardware.transport import LineTransport
-from fibrobot_core.sim.clock import RealClock
+from fibrobot_core.clock import RealClock
 from fibrobot_core.sim.mcs_simulator import default_unit
 from fibrobot_core.sim.tcp_server import McsTcpServer
 

@@ -267,7 +267,7 @@ def _sim_scene(args: argparse.Namespace) -> int:
 
 
 def _sim_serve(args: argparse.Namespace) -> int:
-    from fibrobot_core.sim.clock import RealClock
+    from fibrobot_core.clock import RealClock
     from fibrobot_core.sim.mcs_simulator import default_unit
     from fibrobot_core.sim.tcp_server import McsTcpServer
 

@@ -72,7 +72,7 @@ class SequenceControl:
         if self._deadline is None:
             return 0.0
         clock, t0, w0, _name, _limit = self._deadline
-        from fibrobot_core.sim.clock import is_virtual
+        from fibrobot_core.clock import is_virtual
 
         elapsed = clock.now() - t0
         return elapsed + (time.perf_counter() - w0 if is_virtual(clock) else 0.0)

@@ -20,7 +20,7 @@ from fibrobot_core.errors import DeviceError, ParameterError
 from fibrobot_core.hardware.cameras import Camera, GenICamCamera, ReplayCamera
 from fibrobot_core.hardware.profile import CameraSpec, RigProfile, load_profile
 from fibrobot_core.hardware.rig import Rig
-from fibrobot_core.sim.clock import RealClock, VirtualClock, is_virtual
+from fibrobot_core.clock import RealClock, VirtualClock, is_virtual
 
 
 @dataclass

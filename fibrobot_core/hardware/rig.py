@@ -104,7 +104,7 @@ class Rig:
     def open(cls, profile: RigProfile, *, clock=None) -> Rig:
         """Connect every controller of the profile (simulated ones on ``clock``,
         default: a virtual clock)."""
-        from fibrobot_core.sim.clock import VirtualClock
+        from fibrobot_core.clock import VirtualClock
         from fibrobot_core.sim.mcs_simulator import default_unit
         from fibrobot_core.sim.protocol_mcssim import register, unregister
 

@@ -2,7 +2,7 @@
 
 It has its own strict parser (it does not share code with the driver's, so
 the driver is tested against an independent reading of the protocol) and a
-time-stepped motion model on a :mod:`clock <fibrobot_core.sim.clock>`:
+time-stepped motion model on a :mod:`clock <fibrobot_core.clock>`:
 closed-loop moves run at the channel's speed (status 4, then 3 while holding
 or 0), referencing drives to the reference mark (status 7) and makes the
 position known, calibration takes a while (status 6), soft limits (SPL)

@@ -20,7 +20,7 @@ import time
 
 from serial.serialutil import PortNotOpenError, SerialException
 
-from fibrobot_core.sim.clock import is_virtual
+from fibrobot_core.clock import is_virtual
 from fibrobot_core.sim.inprocess_serial import InProcessSerial, Registry
 
 _REGISTRY = Registry("mcssim")

@@ -1,4 +1,4 @@
-"""Clocks for simulated devices and procedures.
+"""Clocks shared by devices, procedures and the simulator.
 
 The real clock is wall time.  The virtual clock advances only when someone
 sleeps on it, so simulated motion at real stage speeds costs no wall time in
