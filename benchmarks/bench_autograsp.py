@@ -39,7 +39,7 @@ class CollisionWatch:
         self.auto, self.min_um, self.closest = auto, min_um, np.inf
         self.collisions = 0
         sim = auto.bench.simulation
-        for unit in {id(u): u for u in auto.bench.rig.simulators.values()}.values():
+        for unit in {id(u): u for u in auto.bench.simulation.devices.units.values()}.values():
             unit.on_settled.append(lambda ch, pos: self.check())
         self.sim = sim
 
@@ -60,7 +60,7 @@ def limit_violations(auto) -> int:
     rig = auto.bench.rig
     bad = 0
     by_channel = {(spec.controller, spec.channel): spec for spec in rig.profile.axes}
-    for ctl, sim in rig.simulators.items():
+    for ctl, sim in auto.bench.simulation.devices.units.items():
         for line, _reply in sim.log:
             m = re.match(rb":MPA(\d+),(-?\d+)", line)
             if m:
@@ -105,7 +105,7 @@ def soak(n_cycles: int, calibration: Path | None, seed: int, disconnect_every: i
         run = RunFolder(Path(tmp), "dry-fiber")
         auto = Autograsp("dry-fiber", calibration=calibration, run=run)
         watch = CollisionWatch(auto)
-        sims = auto.bench.rig.simulators
+        sims = auto.bench.simulation.devices.units
         for k, sim in enumerate(sims.values()):
             sim.faults = Faults(drop_reply=0.01, garble=0.01, seed=seed + k)
         crashes = faulted = named = safe = attempted = 0

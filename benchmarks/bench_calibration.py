@@ -22,7 +22,7 @@ sys.path.insert(0, str(ROOT))
 from fibrobot_core.calibration import dlt, project, reprojection_error, triangulate  # noqa: E402
 from fibrobot_core.calibration.marker_tracker import track_marker  # noqa: E402
 from fibrobot_core.calibration.run import CalibrationRun  # noqa: E402
-from fibrobot_core.hardware.bench import open_bench  # noqa: E402
+from fibrobot_core.station.bench import open_bench  # noqa: E402
 from tests.calibration.house import load_house, view_correspondences  # noqa: E402
 
 SHARED = ROOT.parent / "shared" / "data"

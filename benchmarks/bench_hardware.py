@@ -15,9 +15,9 @@ import statistics
 import threading
 import time
 
+from fibrobot_core.clock import RealClock
 from fibrobot_core.hardware.mcs import McsController
 from fibrobot_core.hardware.transport import LineTransport
-from fibrobot_core.clock import RealClock
 from fibrobot_core.sim.mcs_simulator import default_unit
 from fibrobot_core.sim.tcp_server import McsTcpServer
 
@@ -111,8 +111,8 @@ def cameras_while_polling(seconds: float = 4.0) -> None:
     driver each frame), each in its acquisition thread, paced at 9 fps,
     while the 15 channels are polled at 50 Hz (the workers' rate while
     stages move)."""
-    from fibrobot_core.hardware.bench import open_bench
     from fibrobot_core.hardware.cameras import AcquisitionWorker
+    from fibrobot_core.station.bench import open_bench
 
     bench = open_bench(realtime=True, zoom=2.0, seed=5)
     rig = bench.rig

@@ -164,8 +164,8 @@ def add_rig_arguments(parser: argparse.ArgumentParser, *, sim_flag_required: boo
 
 def open_bench_from_args(args: argparse.Namespace, **setup):
     """The bench the arguments ask for; :class:`FibrobotError` with the reason when it cannot be."""
-    from fibrobot_core.hardware.bench import open_bench
     from fibrobot_core.hardware.profile import load_profile
+    from fibrobot_core.station.bench import open_bench
 
     profile = load_profile(args.rig)
     if args.sim and not profile.simulated:
@@ -244,9 +244,9 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 
 def _sim_scene(args: argparse.Namespace) -> int:
-    from fibrobot_core.hardware.bench import open_bench
     from fibrobot_core.hardware.profile import load_profile
     from fibrobot_core.sim.export import export_views
+    from fibrobot_core.station.bench import open_bench
 
     try:
         profile = load_profile(args.rig)

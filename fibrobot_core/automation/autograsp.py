@@ -100,8 +100,8 @@ class Autograsp:
         holder and nothing moves when it opens.  ``allow_uncalibrated`` (the application on a real rig):
         opens without the calibrations the mode needs (``frames`` None, ``missing`` names them) so
         that they can be made; cycles are refused until they are there."""
-        from fibrobot_core.hardware.bench import open_bench
         from fibrobot_core.hardware.profile import load_profile
+        from fibrobot_core.station.bench import open_bench
 
         if mode not in NEEDED:
             raise BadInputError(f"mode must be one of {', '.join(NEEDED)}; got {mode!r}")

@@ -14,6 +14,7 @@ import threading
 from dataclasses import dataclass
 
 import numpy as np
+import serial
 
 from fibrobot_core.errors import CommTimeout, Disconnected, LimitError, ProtocolError
 
@@ -83,12 +84,8 @@ class NavitarController:
 
     def __init__(self, url: str, *, zoom_motor: int = 1, timeout_s: float = 0.5,
                  table: MagnificationTable = NOMINAL_TABLE):
-        import serial
-
         if zoom_motor not in (1, 2):
             raise ValueError("zoom_motor must be 1 or 2")
-        if url.startswith("navsim://") and "fibrobot_core.sim" not in serial.protocol_handler_packages:
-            serial.protocol_handler_packages.append("fibrobot_core.sim")
         self.zoom_motor, self.focus_motor = zoom_motor, 3 - zoom_motor
         self.table = table
         self._lock = threading.Lock()
@@ -108,8 +105,6 @@ class NavitarController:
         return self._exchange(encode(register, value, write=True), register)
 
     def _exchange(self, frame: bytes, register: int) -> int:
-        import serial
-
         with self._lock:
             try:
                 self._port.reset_input_buffer()

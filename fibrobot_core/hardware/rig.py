@@ -1,8 +1,9 @@
 """The rig: controllers, axes and manipulators built from a profile.
 
-``Rig.open(profile)`` connects every controller (the simulator's units for
-``url = "sim"``, through the real driver and the in-process ``mcssim://``
-line), and gives the axes by name, the three XYZ manipulators N, S, W with
+``Rig.open(profile)`` connects every controller through the real driver on
+its URL (a serial port, ``socket://host:port``, or any line pyserial's
+``serial_for_url`` opens: the simulator hands in its in-process
+``mcssim://``/``navsim://`` lines through ``urls``), and gives the axes by name, the three XYZ manipulators N, S, W with
 their keep-out zones, and ``stop_all()``, which stops every axis on every
 controller ahead of anything queued.  Events (psygnal, Qt-free) report
 connection changes and positions; the GUI adapts them to Qt signals.
@@ -10,21 +11,23 @@ connection changes and positions; the GUI adapts them to Qt signals.
 
 from __future__ import annotations
 
-import itertools
 import math
 import threading
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from psygnal import Signal
 
-from fibrobot_core.errors import DeviceError, Disconnected, LimitError
+from fibrobot_core.clock import RealClock
+from fibrobot_core.errors import DeviceError, Disconnected, LimitError, ParameterError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus, RotaryAxis, SoftLimits
 from fibrobot_core.hardware.devices import Gripper, Light, XYStage, ZoomFocus
 from fibrobot_core.hardware.mcs import McsController
+from fibrobot_core.hardware.navitar import MagnificationTable, NavitarController
 from fibrobot_core.hardware.profile import KeepOut, OpticsSpec, RigProfile
 from fibrobot_core.hardware.transport import LineTransport
 
-_rig_ids = itertools.count()
+SIMULATED = "sim"  # a profile's url for the built-in simulator's device
 
 
 class RigEvents:
@@ -69,15 +72,12 @@ class Manipulator:
 
 
 class Rig:
-    def __init__(self, profile: RigProfile, controllers: dict[str, McsController], clock, simulators: dict,
+    def __init__(self, profile: RigProfile, controllers: dict[str, McsController], clock,
                  optics: ZoomFocus | None = None):
         self.profile = profile
         self.optics = optics  # zoom and focus, or None when the profile has no motorized optics
         self.controllers = controllers
         self.clock = clock
-        self.simulators = simulators  # controller name -> McsSimulator, for "sim" controllers
-        self.optics_simulator = None  # the NavitarSimulator when the optics' url is "sim"
-        self._registrations: list = []
         self.events = RigEvents()
         self.axes: dict[str, LinearAxis | RotaryAxis] = {}
         for spec in profile.axes:
@@ -101,38 +101,29 @@ class Rig:
         self._stop_lock = threading.Lock()
 
     @classmethod
-    def open(cls, profile: RigProfile, *, clock=None) -> Rig:
-        """Connect every controller of the profile (simulated ones on ``clock``,
-        default: a virtual clock)."""
-        from fibrobot_core.clock import VirtualClock
-        from fibrobot_core.sim.mcs_simulator import default_unit
-        from fibrobot_core.sim.protocol_mcssim import register, unregister
-
-        clock = clock or VirtualClock()
-        rig_id = next(_rig_ids)
-        controllers, simulators = {}, {}
-        registrations: list = []  # (unregister, name) of the in-process simulator lines
-        optics = optics_sim = None
+    def open(cls, profile: RigProfile, *, clock=None, urls: Mapping[str, str] | None = None,
+             optics_url: str | None = None) -> Rig:
+        """Connect every controller of the profile, and its optics, on ``clock``
+        (default: the real clock).  ``urls`` (controller name -> URL) and
+        ``optics_url`` replace the profile's URLs: the simulator's lines for
+        the devices whose url is "sim"."""
+        clock = clock or RealClock()
+        urls = dict(urls or {})
+        controllers = {}
+        optics = None
         try:
             for spec in profile.controllers:
-                url = spec.url
-                if url == "sim":
-                    simulators[spec.name] = default_unit(spec.sim_unit, clock)
-                    url = register(f"rig{rig_id}-{spec.name}", simulators[spec.name])
-                    registrations.append((unregister, f"rig{rig_id}-{spec.name}"))
+                url = _url_of(f"controller {spec.name}", urls.get(spec.name, spec.url))
                 ctl = McsController(LineTransport(url, baudrate=spec.baudrate, timeout_s=spec.timeout_s))
                 ctl.connect()
                 controllers[spec.name] = ctl
             if profile.optics is not None:
-                optics, optics_sim = _open_optics(profile.optics, clock, f"rig{rig_id}-optics", registrations)
-        except DeviceError:
+                optics = _open_optics(profile.optics, optics_url or profile.optics.url)
+        except (DeviceError, ParameterError):
             for ctl in controllers.values():
                 ctl.transport.close()
-            _unregister(registrations)
             raise
-        rig = cls(profile, controllers, clock, simulators, optics)
-        rig._registrations = registrations
-        rig.optics_simulator = optics_sim
+        rig = cls(profile, controllers, clock, optics)
         try:
             for axis in rig.axes.values():
                 axis.apply_speed()
@@ -191,32 +182,22 @@ class Rig:
             ctl.transport.close()
         if self.optics is not None:
             self.optics.navitar.close()
-        _unregister(self._registrations)
 
 
-def _open_optics(spec: OpticsSpec, clock, sim_name: str, registrations: list) -> tuple[ZoomFocus, object]:
-    """The Navitar controller of the profile (``url = "sim"``: a simulated one
-    on ``clock``), checked by reading its product id."""
-    from fibrobot_core.hardware.navitar import MagnificationTable, NavitarController
+def _url_of(what: str, url: str) -> str:
+    if url == SIMULATED:
+        raise ParameterError(f"{what}: url = \"sim\" is the built-in simulator's device: open the simulated rig "
+                             "(fibrobot --sim, or open_bench) rather than the devices alone")
+    return url
 
-    url, simulator = spec.url, None
-    if url == "sim":
-        from fibrobot_core.sim.navitar_simulator import NavitarSimulator
-        from fibrobot_core.sim.protocol_navsim import register, unregister
 
-        simulator = NavitarSimulator(clock=clock)
-        url = register(sim_name, simulator)
-        registrations.append((unregister, sim_name))
+def _open_optics(spec: OpticsSpec, url: str) -> ZoomFocus:
+    """The Navitar controller of the profile on ``url``, checked by reading its product id."""
     table = MagnificationTable(steps=spec.zoom_steps, zoom=spec.zoom_factors)
-    navitar = NavitarController(url, zoom_motor=spec.zoom_motor, table=table)
+    navitar = NavitarController(_url_of("optics", url), zoom_motor=spec.zoom_motor, table=table)
     try:
         navitar.product_id()
     except DeviceError:
         navitar.close()
         raise
-    return ZoomFocus(navitar), simulator
-
-
-def _unregister(registrations: list) -> None:
-    for unregister, name in registrations:
-        unregister(name)
+    return ZoomFocus(navitar)

@@ -1,7 +1,8 @@
 """A line-oriented serial connection: one owner of the line across each write + read.
 
 Opened with ``serial.serial_for_url``, so a COM port, ``/dev/tty*``,
-``socket://host:5000`` and the simulator's ``mcssim://NAME`` all work.
+``socket://host:5000`` and any URL a package has registered with pyserial
+(the simulator's ``mcssim://NAME``) all work: the driver knows only the URL.
 """
 
 from __future__ import annotations
@@ -10,13 +11,13 @@ import contextlib
 import threading
 import time
 
+import serial
+
 from fibrobot_core.errors import CommTimeout, Disconnected
 
 
 class LineTransport:
     def __init__(self, url: str, *, baudrate: int = 115200, timeout_s: float = 1.0):
-        import serial
-
         self.url = url
         self.baudrate = baudrate
         self.timeout_s = timeout_s
@@ -24,8 +25,6 @@ class LineTransport:
         self._gate = threading.Condition()
         self._busy = False
         self._urgent_waiting = 0
-        if url.startswith("mcssim://") and "fibrobot_core.sim" not in serial.protocol_handler_packages:
-            serial.protocol_handler_packages.append("fibrobot_core.sim")  # the simulator's URL handler
         try:
             self._port = serial.serial_for_url(url, baudrate=baudrate, timeout=timeout_s)
         except (serial.SerialException, OSError, ValueError) as exc:
@@ -84,8 +83,6 @@ class LineTransport:
         An ``urgent`` exchange (stop) takes the line as soon as the exchange
         in progress ends, ahead of every ordinary one waiting.
         """
-        import serial
-
         with self._line(urgent):
             try:
                 self._port.reset_input_buffer()

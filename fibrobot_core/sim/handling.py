@@ -32,6 +32,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from fibrobot_core.sim.grasp_judge import GraspCommand, JudgeParams, Verdict, judge_grasp
+from fibrobot_core.sim.mounts import MOUNTS
 from fibrobot_core.sim.scene import FiberScene
 from fibrobot_core.sim.stage import scene_on_stage
 
@@ -94,11 +95,11 @@ class HandlingModel:
 
     # -- the simulator's side ------------------------------------------------
     def _gripper_channels(self) -> dict[str, tuple[object, int]]:
-        rig = self.sim.rig
+        units = self.sim.devices.units
         out = {}
-        for spec in rig.profile.axes:
-            if spec.name.startswith("gripper.") and spec.controller in rig.simulators:
-                out[spec.name.split(".", 1)[1]] = (rig.simulators[spec.controller], spec.channel)
+        for spec in self.sim.profile.axes:
+            if spec.name.startswith("gripper.") and spec.controller in units:
+                out[spec.name.split(".", 1)[1]] = (units[spec.controller], spec.channel)
         return out
 
     def _opening_now(self, gripper: str) -> float:
@@ -127,8 +128,6 @@ class HandlingModel:
                 self._release(gripper)
 
     def _close(self, gripper: str, opening_um: float) -> None:
-        from fibrobot_core.sim.rig import MOUNTS
-
         tip = self._tips[gripper]
         present = self._scene_for_judging()
         x, y, angle = self.sim.true_stage_pose()  # the judge sees the sample where the stages put it

@@ -1,12 +1,20 @@
 """What the in-process simulator lines (``mcssim://``, ``navsim://``) share:
-a registry of simulators by name and the pyserial port skeleton."""
+a registry of simulators by name and the pyserial port skeleton.
+
+Registering a simulator also registers this package's URL handlers
+(``protocol_<scheme>`` modules) with pyserial, so that the real drivers,
+which know only a URL and ``serial_for_url``, open the line like any port.
+"""
 
 from __future__ import annotations
 
 import threading
 import urllib.parse
 
+import serial
 from serial.serialutil import SerialBase, SerialException
+
+HANDLER_PACKAGE = __name__.rpartition(".")[0]  # fibrobot_core.sim: holds protocol_mcssim, protocol_navsim
 
 
 class Registry:
@@ -20,12 +28,17 @@ class Registry:
     def register(self, name: str, simulator) -> str:
         """Make ``simulator`` reachable as ``<scheme>://name``; returns the URL."""
         with self._lock:
+            if HANDLER_PACKAGE not in serial.protocol_handler_packages:
+                serial.protocol_handler_packages.append(HANDLER_PACKAGE)
             self._items[name] = simulator
         return f"{self.scheme}://{name}"
 
     def unregister(self, name: str) -> None:
         with self._lock:
             self._items.pop(name, None)
+
+    def registered(self, name: str) -> bool:
+        return self.get(name) is not None
 
     def get(self, name: str):
         with self._lock:

@@ -1,7 +1,7 @@
 """pyserial URL handler ``mcssim://NAME[?baud=B]``: an in-process line to a
 simulated MCS unit registered under NAME with :func:`register`.  pyserial
 finds it once ``fibrobot_core.sim`` is in ``serial.protocol_handler_packages``
-(the transport adds it for ``mcssim://`` URLs).
+(:func:`register` adds it: the driver knows only the URL).
 
 With ``baud=B`` the line behaves like an RS-232 link at B baud, 8N1 (10 bits
 a byte), in wall time: a command reaches the controller when its last byte
@@ -22,14 +22,14 @@ from serial.serialutil import PortNotOpenError, SerialException
 
 from fibrobot_core.clock import is_virtual
 from fibrobot_core.sim.inprocess_serial import InProcessSerial, Registry
+from fibrobot_core.sim.mcs_simulator import Faults, SimDisconnected
 
 _REGISTRY = Registry("mcssim")
 register = _REGISTRY.register
 unregister = _REGISTRY.unregister
+registered = _REGISTRY.registered
 FAULT_OPTIONS = {"latency": "latency_s", "drop": "drop_reply", "garble": "garble", "error": "error_reply",
                  "disconnect_after": "disconnect_after", "seed": "seed"}
-
-
 
 
 class Serial(InProcessSerial):
@@ -50,8 +50,6 @@ class Serial(InProcessSerial):
             raise SerialException(f"unknown mcssim:// option {sorted(unknown)[0]!r}; known: baud, "
                                   + ", ".join(FAULT_OPTIONS))
         if set(query) & set(FAULT_OPTIONS):
-            from fibrobot_core.sim.mcs_simulator import Faults
-
             kwargs = {}
             for key, field_name in FAULT_OPTIONS.items():
                 if key in query:
@@ -71,8 +69,6 @@ class Serial(InProcessSerial):
             self._buffer.clear()
 
     def write(self, data):
-        from fibrobot_core.sim.mcs_simulator import SimDisconnected
-
         if not self.is_open:
             raise PortNotOpenError()
         if self._dead:

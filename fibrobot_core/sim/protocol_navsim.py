@@ -10,6 +10,7 @@ from fibrobot_core.sim.inprocess_serial import InProcessSerial, Registry
 _REGISTRY = Registry("navsim")
 register = _REGISTRY.register
 unregister = _REGISTRY.unregister
+registered = _REGISTRY.registered
 
 
 class Serial(InProcessSerial):

@@ -4,65 +4,32 @@ the cameras of the profile's layout (Fibrobot II's two tilted views or
 Fibrobot I's top view), the lights, and the grippers' jaw markers following
 the manipulators.
 
-Each manipulator has its own frame; where it sits in the stage frame
-(``MOUNTS``: an origin and a turn about z, plus a small misalignment) is the
-simulator's secret, which calibration has to find.  The designated marker
-dot is at the manipulator's position; the jaw's tip is ``MARKER_TO_TIP_UM``
-from it (SPEC 2).
+Each manipulator has its own frame; where it sits in the stage frame is the
+simulator's secret (:mod:`fibrobot_core.sim.mounts`), which calibration has
+to find.  The designated marker dot is at the manipulator's position; the
+jaw's tip is ``MARKER_TO_TIP_UM`` from it (SPEC 2).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from fibrobot_core.errors import DeviceError, ParameterError
 from fibrobot_core.hardware.profile import RigProfile, load_profile
-from fibrobot_core.hardware.rig import Rig
 from fibrobot_core.sim.camera import SimCamera
+from fibrobot_core.sim.devices import SimulatedDevices
 from fibrobot_core.sim.dry_scene import random_dry_scene
+from fibrobot_core.sim.handling import HandlingModel
 from fibrobot_core.sim.markers import JawMarker
+from fibrobot_core.sim.mounts import JAW_MIDDLE_FROM_DOT_UM, MARKER_TO_TIP_UM, MOUNTS
 from fibrobot_core.sim.optics import DEFAULT_FOCUS, FocusModel, PinholeCamera, fibrobot2_cameras, looking_down
 from fibrobot_core.sim.render import DEFAULT_RENDER
 from fibrobot_core.sim.scene import FiberScene, random_fiber_scene
 
 IMAGE_SHAPE = (2056, 2452)  # Manta G-504B rows, columns
 SAMPLE_HEIGHT_UM = 50.0  # where the blur model takes the sample to be: fibers lie 10-200 µm up (assumed)
-
-#: from the designated dot to the jaw's tip, in the manipulator's frame: ahead
-#: along its +y (beyond the pattern's last row) and below the jaw's top face
-MARKER_TO_TIP_UM = (0.0, 900.0, -150.0)  # assumed: measured once per pattern on the real rig
-JAW_MIDDLE_FROM_DOT_UM = (125.0, 375.0)  # the jaw's middle seen from above, from the designated dot (x, y)
-
-
-@dataclass(frozen=True)
-class Mount:
-    """Where a manipulator's frame sits in the stage frame (µm, degrees)."""
-
-    origin_um: tuple[float, float, float]
-    heading_deg: float  # the manipulator's +y axis turned this much about z from the stage's +y
-
-    def to_stage(self, p_um: np.ndarray) -> np.ndarray:
-        a = np.radians(self.heading_deg)
-        rot = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
-        return np.asarray(p_um, dtype=np.float64) @ rot.T + np.asarray(self.origin_um)
-
-    def from_stage(self, p_um: np.ndarray) -> np.ndarray:
-        a = np.radians(self.heading_deg)
-        rot = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
-        return (np.asarray(p_um, dtype=np.float64) - np.asarray(self.origin_um)) @ rot
-
-
-#: N reaches in from the north, S from the south, W from the west (SPEC 1),
-#: their zero positions short of the field's centre; small misalignments.
-MOUNTS = {
-    "N": Mount(origin_um=(2050.0, 600.0, 300.0), heading_deg=0.4),
-    "S": Mount(origin_um=(1950.0, 2800.0, 300.0), heading_deg=180.0 - 0.3),
-    "W": Mount(origin_um=(700.0, 1700.0, 300.0), heading_deg=-90.0 + 0.2),
-}
-
 
 class SimulatedRig:
     """The whole simulated bench for a rig profile (default: Fibrobot II).
@@ -81,22 +48,21 @@ class SimulatedRig:
         if profile.optics is None:
             raise ParameterError(f"rig profile {profile.source}: the simulated rig needs [optics] (motorized zoom)")
         self.profile = profile
-        self.rig = Rig.open(profile, clock=clock)
+        self.devices = SimulatedDevices.open(profile, clock=clock)  # the simulated units behind the real drivers
+        self.rig = self.devices.rig
         self._axis_specs = {spec.name: spec for spec in profile.axes}
         self.clock = self.rig.clock
         self.focus = focus
         try:
             self._optics_ready(zoom)
         except BaseException:
-            self.rig.close()
+            self.devices.close()
             raise
         top = profile.layout == "top"
         if scene is None:
             scene = (random_fiber_scene(seed, n_fibers=12, field_um=(4000.0, 3400.0), length_um=(800.0, 2600.0),
                                         min_gap_um=150.0) if top else random_dry_scene(seed))
         self.scene = scene
-        from fibrobot_core.sim.handling import HandlingModel
-
         self.handling = HandlingModel(self, scene, seed=seed)
         self.field_centre_um = (scene.field_um[0] / 2, scene.field_um[1] / 2, 0.0)
         self._reference_um_per_px = self.um_per_px
@@ -212,7 +178,7 @@ class SimulatedRig:
 
     def _true_axis(self, name: str, scale: float = 1000.0) -> float:
         spec = self._axis_specs[name]
-        unit = self.rig.simulators[spec.controller]
+        unit = self.devices.units[spec.controller]
         return spec.direction * unit.read_channel(spec.channel) / scale
 
     def true_tip_um(self, manipulator: str) -> np.ndarray:
@@ -250,4 +216,4 @@ class SimulatedRig:
         return out
 
     def close(self) -> None:
-        self.rig.close()
+        self.devices.close()

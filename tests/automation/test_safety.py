@@ -91,7 +91,7 @@ def test_abort_during_the_approach_ends_in_the_safe_state(dry_rig):
 
 def test_a_lost_controller_mid_cycle_is_a_named_fault_and_the_next_cycle_recovers(wet_rig):
     auto = wet_rig
-    sim = auto.bench.rig.simulators["mcs0"]
+    sim = auto.bench.simulation.devices.units["mcs0"]
     auto.new_sample(304)
     sim.faults.disconnect_after = sim._count + 40  # dies during the approach
     result = auto.cycle(304)

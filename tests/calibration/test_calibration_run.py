@@ -17,8 +17,8 @@ from fibrobot_core.calibration.run import (
 from fibrobot_core.calibration.store import load_calibration
 from fibrobot_core.cli import main
 from fibrobot_core.errors import BadInputError, DeviceError
-from fibrobot_core.hardware.bench import open_bench
-from fibrobot_core.sim.rig import MARKER_TO_TIP_UM
+from fibrobot_core.sim.mounts import MARKER_TO_TIP_UM
+from fibrobot_core.station.bench import open_bench
 
 RIGS = Path(__file__).resolve().parents[2] / "resources" / "rigs"
 SMALL = CalibrationSettings(grid=(4, 4, 3), validation=(3, 3, 2), rotary_angles_deg=(-10.0, -5.0, 0.0, 5.0, 10.0))

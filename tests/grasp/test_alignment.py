@@ -59,8 +59,8 @@ def test_hand_off_puts_each_jaw_tip_on_the_point():
     N's frame, command both to it, and look where their tips really are."""
     from fibrobot_core.calibration.run import CalibrationRun, CalibrationSettings
     from fibrobot_core.calibration.store import calibration_document, calibration_from_document
-    from fibrobot_core.hardware.bench import open_bench
-    from fibrobot_core.sim.rig import MOUNTS
+    from fibrobot_core.sim.mounts import MOUNTS
+    from fibrobot_core.station.bench import open_bench
 
     settings = CalibrationSettings(grid=(4, 4, 3), validation=(2, 2, 2), rotary_angles_deg=(-5.0, 0.0, 5.0, 10.0))
     bench = open_bench(zoom=2.0, seed=6)

@@ -88,11 +88,9 @@ def test_the_rig_is_paced_once_prepared_and_let_go_of_when_the_window_closes(qtb
     w.show()
     with catch(session.opened, 60000):
         session.start()
-    from fibrobot_core.sim.protocol_mcssim import _REGISTRY
-
     rig = session.worker.auto.bench.rig
-    lines = [name for _unregister, name in rig._registrations if _REGISTRY.get(name) is not None]
-    assert lines  # the simulated controllers' lines are open while the window is
+    devices = session.worker.auto.bench.simulation.devices
+    assert devices.open_lines()  # the simulated controllers' lines are open while the window is
     # prepared on the virtual clock, then paced: a jog takes as long as on the rig (1000 µm/s)
     assert session.worker.auto.bench.clock.paced
     start = rig.positions()["stage.x"]
@@ -112,7 +110,7 @@ def test_the_rig_is_paced_once_prepared_and_let_go_of_when_the_window_closes(qtb
     assert arrival.at - t0 >= 0.35  # 400 µm at 1000 µm/s
     w.close()
     assert not session.thread.isRunning() and session.worker.auto is None and session.worker.timer is None
-    assert all(_REGISTRY.get(name) is None for name in lines)  # and closed with it
+    assert devices.open_lines() == []  # and closed with it
 
 
 def test_dragging_a_grasp_point_in_supervised_mode_changes_the_plan(window, qtbot, catch):

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import pytest
 
-from fibrobot_core.hardware.bench import open_bench
 from fibrobot_core.clock import RealClock
 from fibrobot_core.sim.mcs_simulator import default_unit
 from fibrobot_core.sim.tcp_server import McsTcpServer
+from fibrobot_core.station.bench import open_bench
 from tests.conftest import SAMPLE_IMAGE, write_real_profile
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import contextlib
 import itertools
 
+from fibrobot_core.clock import VirtualClock
 from fibrobot_core.hardware.mcs import McsController
 from fibrobot_core.hardware.transport import LineTransport
-from fibrobot_core.clock import VirtualClock
 from fibrobot_core.sim.mcs_simulator import default_unit
 from fibrobot_core.sim.protocol_mcssim import register, unregister
 

@@ -6,12 +6,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fibrobot_core.clock import VirtualClock
 from fibrobot_core.errors import CommTimeout, ControllerError, Disconnected, LimitError, NotReferenced, ProtocolError
 from fibrobot_core.hardware import mcs_protocol as proto
 from fibrobot_core.hardware.axes import LinearAxis, RotaryAxis, SoftLimits
 from fibrobot_core.hardware.mcs import McsController
 from fibrobot_core.hardware.transport import LineTransport
-from fibrobot_core.clock import VirtualClock
 from fibrobot_core.sim.mcs_simulator import Faults, default_unit
 from fibrobot_core.sim.tcp_server import McsTcpServer
 from tests.hardware.conftest import simulated_unit

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from fibrobot_core.clock import VirtualClock
 from fibrobot_core.errors import CommTimeout, LimitError, ProtocolError
 from fibrobot_core.hardware import navitar as nav
-from fibrobot_core.clock import VirtualClock
 from fibrobot_core.sim.navitar_simulator import NavitarSimulator
 from fibrobot_core.sim.protocol_navsim import register, unregister
 

@@ -9,13 +9,19 @@ import pytest
 from fibrobot_core.errors import LimitError, ParameterError
 from fibrobot_core.hardware.profile import load_profile, profile_from_mapping
 from fibrobot_core.hardware.rig import Rig
+from fibrobot_core.sim.devices import SimulatedDevices
 
 
 @pytest.fixture
-def rig():
-    r = Rig.open(load_profile())
-    yield r
-    r.close()
+def devices():
+    d = SimulatedDevices.open(load_profile())
+    yield d
+    d.close()
+
+
+@pytest.fixture
+def rig(devices):
+    return devices.rig
 
 
 def test_default_profile_builds_the_fibrobot2_rig(rig):
@@ -26,9 +32,9 @@ def test_default_profile_builds_the_fibrobot2_rig(rig):
     assert set(pos) == set(rig.axes) and all(v == 0 for v in pos.values())
 
 
-def test_manipulator_refuses_keep_out_and_limits_before_moving(rig):
+def test_manipulator_refuses_keep_out_and_limits_before_moving(rig, devices):
     n = rig.manipulators["N"]
-    sim = rig.simulators["mcs0"]
+    sim = devices.units["mcs0"]
     before = len(sim.received)
     with pytest.raises(LimitError, match="keep-out zone"):
         n.move_to_um((0.0, 0.0, -9500.0))
@@ -42,13 +48,13 @@ def test_manipulator_refuses_keep_out_and_limits_before_moving(rig):
     assert n.position_um() == pytest.approx((100.0, -200.0, 300.0))
 
 
-def test_stop_all_stops_every_controller_and_reports_events(rig):
+def test_stop_all_stops_every_controller_and_reports_events(rig, devices):
     seen = []
     rig.events.positions.connect(lambda p: seen.append(p))
     rig.axes["W.x"].move_to_um(5000)
     rig.axes["rotary"].move_to_deg(90)
     assert rig.stop_all() == []
-    for name, sim in rig.simulators.items():
+    for name, sim in devices.units.items():
         stops = [c for c in sim.received if c.startswith(b":S") and c[2:3].isdigit()]
         assert len(stops) == len(sim.channels), name
     rig.clock.sleep(10)
@@ -81,6 +87,19 @@ def test_malformed_profiles_name_the_field(patch, message):
     data.update(patch)
     with pytest.raises(ParameterError, match=message):
         profile_from_mapping(data)
+
+
+def test_the_hardware_layer_alone_refuses_the_simulators_devices():
+    with pytest.raises(ParameterError, match='controller mcs0: url = "sim" is the built-in simulator'):
+        Rig.open(load_profile())
+
+
+def test_the_simulators_lines_go_when_its_rig_closes():
+    d = SimulatedDevices.open(load_profile())
+    lines = d.open_lines()
+    assert len(lines) == 3  # two MCS units and the optics
+    d.close()
+    assert d.open_lines() == []
 
 
 def test_grippers_stage_and_lights(rig):

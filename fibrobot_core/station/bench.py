@@ -16,11 +16,12 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fibrobot_core.clock import RealClock, VirtualClock, is_virtual
 from fibrobot_core.errors import DeviceError, ParameterError
 from fibrobot_core.hardware.cameras import Camera, GenICamCamera, ReplayCamera
 from fibrobot_core.hardware.profile import CameraSpec, RigProfile, load_profile
 from fibrobot_core.hardware.rig import Rig
-from fibrobot_core.clock import RealClock, VirtualClock, is_virtual
+from fibrobot_core.sim.rig import SimulatedRig
 
 
 @dataclass
@@ -79,8 +80,6 @@ def open_bench(profile: RigProfile | str | Path | None = None, *, realtime: bool
     """
     profile = profile if isinstance(profile, RigProfile) else load_profile(profile)
     if profile.simulated:
-        from fibrobot_core.sim.rig import SimulatedRig
-
         clock = RealClock() if realtime else VirtualClock()
         sim = SimulatedRig(profile=profile, clock=clock, zoom=zoom, seed=seed, scene=scene)
         return Bench(rig=sim.rig, cameras=list(sim.cameras), clock=clock, simulated=True, simulation=sim)

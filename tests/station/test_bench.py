@@ -9,11 +9,11 @@ from pathlib import Path
 import pytest
 
 from fibrobot_core.cli import main
-from fibrobot_core.errors import ParameterError
-from fibrobot_core.hardware.bench import open_bench
 from fibrobot_core.clock import RealClock, VirtualClock
+from fibrobot_core.errors import ParameterError
 from fibrobot_core.sim.mcs_simulator import default_unit
 from fibrobot_core.sim.tcp_server import McsTcpServer
+from fibrobot_core.station.bench import open_bench
 from tests.conftest import SAMPLE_IMAGE, write_real_profile
 
 RIGS = Path(__file__).resolve().parents[2] / "resources" / "rigs"

@@ -1,0 +1,80 @@
+"""The simulated devices of a rig profile behind the real drivers.
+
+Every controller whose url is "sim" gets a simulated MCS unit, and "sim"
+optics a simulated Navitar controller, each registered on an in-process line
+(``mcssim://NAME``, ``navsim://NAME``); the hardware layer's :class:`Rig`
+opens those URLs with the real drivers as it would a serial port, and never
+learns that a simulator is on the other end.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+
+from fibrobot_core.clock import VirtualClock
+from fibrobot_core.hardware.profile import RigProfile
+from fibrobot_core.hardware.rig import SIMULATED, Rig
+from fibrobot_core.sim import protocol_mcssim, protocol_navsim
+from fibrobot_core.sim.mcs_simulator import McsSimulator, default_unit
+from fibrobot_core.sim.navitar_simulator import NavitarSimulator
+
+_rig_ids = itertools.count()
+
+
+class SimulatedDevices:
+    """The rig of ``profile`` with its "sim" devices simulated on ``clock``.
+
+    ``units``: controller name -> :class:`McsSimulator` (the simulator's side
+    of each line: its received commands, faults, true positions);
+    ``optics``: the :class:`NavitarSimulator`, or None.  :meth:`close` closes
+    the rig and takes the lines down.
+    """
+
+    def __init__(self, rig: Rig, units: dict[str, McsSimulator], optics: NavitarSimulator | None,
+                 lines: list[tuple[Callable[[str], None], Callable[[str], bool], str]]):
+        self.rig = rig
+        self.clock = rig.clock
+        self.units = units
+        self.optics = optics
+        self._lines = lines  # (unregister, registered, name) of each in-process line
+
+    @classmethod
+    def open(cls, profile: RigProfile, *, clock=None) -> SimulatedDevices:
+        """Register a simulator for each "sim" device and connect the rig (default: a virtual clock)."""
+        clock = clock or VirtualClock()
+        prefix = f"rig{next(_rig_ids)}"
+        units: dict[str, McsSimulator] = {}
+        urls: dict[str, str] = {}
+        lines: list = []
+        optics = optics_url = None
+        for spec in profile.controllers:
+            if spec.url == SIMULATED:
+                name = f"{prefix}-{spec.name}"
+                units[spec.name] = default_unit(spec.sim_unit, clock)
+                urls[spec.name] = protocol_mcssim.register(name, units[spec.name])
+                lines.append((protocol_mcssim.unregister, protocol_mcssim.registered, name))
+        if profile.optics is not None and profile.optics.url == SIMULATED:
+            name = f"{prefix}-optics"
+            optics = NavitarSimulator(clock=clock)
+            optics_url = protocol_navsim.register(name, optics)
+            lines.append((protocol_navsim.unregister, protocol_navsim.registered, name))
+        try:
+            rig = Rig.open(profile, clock=clock, urls=urls, optics_url=optics_url)
+        except BaseException:
+            _take_down(lines)
+            raise
+        return cls(rig, units, optics, lines)
+
+    def open_lines(self) -> list[str]:
+        """The names of this rig's in-process lines still registered."""
+        return [name for _unregister, registered, name in self._lines if registered(name)]
+
+    def close(self) -> None:
+        self.rig.close()
+        _take_down(self._lines)
+
+
+def _take_down(lines) -> None:
+    for unregister, _registered, name in lines:
+        unregister(name)

@@ -1,0 +1,1 @@
+"""The station: one Qt-free object behind the GUI, CLI and scripts."""
