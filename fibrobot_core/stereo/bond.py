@@ -22,7 +22,7 @@ from scipy.spatial import cKDTree
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.stereo.epipolar import fundamental_matrix
 from fibrobot_core.stereo.reconstruct import CurveReconstruction, reconstruct_curve
-from fibrobot_core.vision._skeleton_kernels import geodesic_path
+from fibrobot_core.vision.skeleton import shortest_path
 
 
 @dataclass(frozen=True)
@@ -40,15 +40,13 @@ def split_bond(obj) -> BondSplit:
     of class "bond")."""
     if obj.object_class != "bond":
         raise BadInputError(f"object {obj.id} is a {obj.object_class}, not a bond: {obj.reason}")
-    skel = np.pad(obj.skeleton.astype(np.uint8), 1)
-    h, w = skel.shape
+    skel = obj.skeleton
     u0, v0 = obj.bbox_px[0], obj.bbox_px[1]
 
-    def flat(uv) -> int:
-        return int((uv[1] - v0 + 1) * w + (uv[0] - u0 + 1))
-
-    def to_uv(path_flat) -> np.ndarray:
-        return np.column_stack([path_flat % w - 1 + u0, path_flat // w - 1 + v0]).astype(np.float64)
+    def skeleton_path(a_uv, b_uv) -> tuple[np.ndarray, float]:
+        """The skeleton path from a to b (full-frame (u, v)) as full-frame (u, v), and its length."""
+        rc, length = shortest_path(skel, (a_uv[1] - v0, a_uv[0] - u0), (b_uv[1] - v0, b_uv[0] - u0))
+        return np.column_stack([rc[:, 1] + u0, rc[:, 0] + v0]).astype(np.float64), length
 
     branches = np.asarray(obj.branch_points_px)
     ends = np.asarray(obj.end_points_px)
@@ -60,12 +58,12 @@ def split_bond(obj) -> BondSplit:
     for end in ends:
         best = None
         for b in branches:
-            path, length = geodesic_path(skel, flat(end), flat(b))
+            arm, length = skeleton_path(end, b)
             if length >= 0 and (best is None or length < best[1]):
-                best = (path, length, tuple(b))
+                best = (arm, length, tuple(b))
         if best is None:
             raise BadInputError(f"bond {obj.id}: an end is not connected to the bond")
-        arms.append((to_uv(best[0])[::-1], best[2]))  # from the branch point out to the end
+        arms.append((best[0][::-1], best[2]))  # from the branch point out to the end
     # direction of each arm seen from the centre, a few widths out (not the skeleton's kink at the crossing)
     reach = max(3.0, 3.0 * obj.width_um / obj.um_per_px)
     angles = []
@@ -82,10 +80,10 @@ def split_bond(obj) -> BondSplit:
         (pa, ba), (pc, bc) = arms[a], arms[c]
         middle = np.empty((0, 2))
         if ba != bc:  # two branch points: the fiber runs between them
-            link, length = geodesic_path(skel, flat(ba), flat(bc))
+            link, length = skeleton_path(ba, bc)
             if length < 0:
                 raise BadInputError(f"bond {obj.id}: its two branch points are not connected")
-            middle = to_uv(link)[1:-1]
+            middle = link[1:-1]
         fibers.append(np.vstack([pa[::-1], middle, pc]))
     return BondSplit(centre_px=centre, fibers_px=(fibers[0], fibers[1]), arm_angles_deg=tuple(angles))
 

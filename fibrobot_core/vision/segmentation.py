@@ -12,12 +12,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from fibrobot_core.vision._skeleton_kernels import (
-    branch_labels,
-    edge_refined_mask,
-    highest_intact_level,
-    label_boxes,
-)
+from fibrobot_core.vision._mask_kernels import edge_refined_mask, highest_intact_level, label_boxes
+from fibrobot_core.vision._skeleton_kernels import branch_labels
 from fibrobot_core.vision._thinning_kernel import thin_padded
 from fibrobot_core.vision.neighbourhood import GUO_HALL_LUT_EVEN, GUO_HALL_LUT_ODD, IS_BRANCH_POINT
 from fibrobot_core.vision.params import SegmentationParams

@@ -1,5 +1,6 @@
 """Skeleton analysis (SPEC 3.4): end and branch points, ordered path, length,
-width, curl and the class fiber / bond / other with its reason."""
+width, curl and the class fiber / bond / other with its reason; the shortest
+path between two skeleton pixels."""
 
 from __future__ import annotations
 
@@ -8,15 +9,17 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from fibrobot_core.errors import BadInputError
+from fibrobot_core.vision._mask_kernels import distances_to_background
 from fibrobot_core.vision._skeleton_kernels import (
     classify_pixels,
-    distances_to_background,
     foreground_indices,
     geodesic_path,
     skeleton_length,
 )
 from fibrobot_core.vision.neighbourhood import IS_BRANCH_POINT, IS_END_POINT
 from fibrobot_core.vision.params import SkeletonParams
+from fibrobot_core.vision.thinning import pad_binary
 
 WIDTH_SAMPLES = 300
 
@@ -38,6 +41,33 @@ class SkeletonDescription:
 def _rc(flat: np.ndarray, w: int) -> np.ndarray:
     """Flat indices in a padded image -> (row, col) in the unpadded crop."""
     return np.column_stack([flat // w - 1, flat % w - 1]).astype(np.int64)
+
+
+def shortest_path(skeleton: np.ndarray, start_rc, goal_rc) -> tuple[np.ndarray, float]:
+    """The shortest 8-connected path along ``skeleton`` ((M, N), foreground
+    where non-zero) from pixel ``start_rc`` to ``goal_rc`` (row, col), with
+    steps of 1 and sqrt 2 px.
+
+    Returns ((K, 2) int64 (row, col) from start to goal, length in px); a
+    (0, 2) array and -1.0 when the goal cannot be reached.
+
+    >>> path, length = shortest_path(np.eye(4, dtype=bool), (0, 0), (3, 3))
+    >>> path.tolist(), round(length, 3)
+    ([[0, 0], [1, 1], [2, 2], [3, 3]], 4.243)
+    """
+    skeleton = np.asarray(skeleton)
+    if skeleton.ndim != 2:
+        raise BadInputError(f"shortest_path() needs a 2D skeleton, got shape {skeleton.shape}")
+    padded = pad_binary(skeleton)
+    w = padded.shape[1]
+    ends = []
+    for name, (r, c) in (("start", start_rc), ("goal", goal_rc)):
+        r, c = int(r), int(c)
+        if not (0 <= r < skeleton.shape[0] and 0 <= c < skeleton.shape[1]) or not skeleton[r, c]:
+            raise BadInputError(f"shortest_path(): the {name} ({r}, {c}) is not a skeleton pixel")
+        ends.append((r + 1) * w + c + 1)
+    path_flat, length = geodesic_path(padded, ends[0], ends[1])
+    return _rc(path_flat, w), float(length)
 
 
 def _cluster_points(points: np.ndarray) -> np.ndarray:
