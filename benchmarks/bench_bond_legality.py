@@ -20,10 +20,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from fibrobot_core.analysis import analyze_image  # noqa: E402
 from fibrobot_core.sim.dry_scene import random_dry_scene  # noqa: E402
 from fibrobot_core.sim.render import render_top_view  # noqa: E402
 from fibrobot_core.sim.scene import FiberModel, FiberScene, curly_centerline  # noqa: E402
-from fibrobot_core.vision import analyze_image  # noqa: E402
 
 UM_PER_PX = 2.24
 

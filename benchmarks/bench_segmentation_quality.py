@@ -16,10 +16,11 @@ import argparse
 
 import numpy as np
 
+from fibrobot_core.analysis import VisionParams, analyze_image
 from fibrobot_core.sim.quality import segmentation_quality
 from fibrobot_core.sim.render import RenderSettings, render_top_view
 from fibrobot_core.sim.scene import random_fiber_scene
-from fibrobot_core.vision import SegmentationParams, VisionParams, analyze_image
+from fibrobot_core.vision import SegmentationParams
 
 UM_PER_PX = 2.24
 METHODS = {

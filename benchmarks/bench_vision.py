@@ -21,9 +21,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from fibrobot_core.analysis import VisionParams, analyze_image
 from fibrobot_core.sim.render import render_top_view
 from fibrobot_core.sim.scene import random_fiber_scene
-from fibrobot_core.vision import VisionParams, analyze_image, thin
+from fibrobot_core.vision import thin
 from fibrobot_core.vision.pruning import prune_padded_inplace
 from fibrobot_core.vision.segmentation import _objects_at, segment, skeleton_of, smooth
 from fibrobot_core.vision.skeleton import describe_skeleton
@@ -135,7 +136,7 @@ def fresh_process(frame: np.ndarray) -> dict[str, float]:
                                                "runpy.run_module('fibrobot_core.cli', run_name='__main__')")
                                 for _ in range(3))
         imports = ("import fibrobot_core.cli, fibrobot_core.vision, fibrobot_core.vision.frames, "
-                   "fibrobot_core.vision.overlay, fibrobot_core.vision.pipeline, PIL.Image, PIL.PngImagePlugin")
+                   "fibrobot_core.analysis.overlay, fibrobot_core.analysis.image, PIL.Image, PIL.PngImagePlugin")
         base_imports = _peak_rss_mib(imports)
         # the same process once its compiled kernels are loaded, by analysing
         # a small frame: everything above this is what the big frame costs

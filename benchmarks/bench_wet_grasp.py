@@ -20,11 +20,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from fibrobot_core.analysis import VisionParams, analyze_image
 from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.grasp.repeatability import Repeatability, repeatability, rot90_point_back
 from fibrobot_core.sim.render import render_top_view
 from fibrobot_core.sim.scene import random_fiber_scene
-from fibrobot_core.vision import SegmentationParams, SkeletonParams, VisionParams, analyze_image
+from fibrobot_core.vision import SegmentationParams, SkeletonParams
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 UM_PER_PX = 4.49

@@ -287,24 +287,24 @@ def _sim_serve(args: argparse.Namespace) -> int:
 
 
 def _print_params() -> int:
+    from fibrobot_core.analysis.params import VisionParams
     from fibrobot_core.params import commented_toml
-    from fibrobot_core.vision.params import VisionParams
 
     sys.stdout.write(commented_toml(VisionParams()))
     return 0
 
 
 def _load_vision_params(path: str | None):
+    from fibrobot_core.analysis.params import VisionParams
     from fibrobot_core.params import load_params
-    from fibrobot_core.vision.params import VisionParams
 
     return load_params(VisionParams, path) if path else VisionParams()
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    from fibrobot_core.analysis.image import analyze_image
     from fibrobot_core.grasp.evaluation import Agreement, compare_with_operator, read_operator_csv
     from fibrobot_core.vision.frames import as_grey_frame, read_image
-    from fibrobot_core.vision.pipeline import analyze_image
 
     try:
         params = _load_vision_params(args.params)
@@ -370,9 +370,9 @@ def _analyze(args: argparse.Namespace) -> int:
         print("fibrobot: error: --um-per-px is required (or --calibration / --camera-matrices for stereo pairs)",
               file=sys.stderr)
         return EXIT_BAD_INPUT
+    from fibrobot_core.analysis.image import SCHEMA_VERSION, analyze_image
+    from fibrobot_core.analysis.overlay import write_overlay
     from fibrobot_core.vision.frames import as_grey_frame, read_image
-    from fibrobot_core.vision.overlay import write_overlay
-    from fibrobot_core.vision.pipeline import SCHEMA_VERSION, analyze_image
 
     try:
         params = _load_vision_params(args.params)

@@ -76,7 +76,7 @@ class MainWindow(QMainWindow):
         hist_dock = self._dock("Histograms", self.histograms, Qt.DockWidgetArea.BottomDockWidgetArea)
         self.tabifyDockWidget(results_dock, hist_dock)
         results_dock.raise_()
-        from fibrobot_core.vision.params import VisionParams
+        from fibrobot_core.analysis.params import VisionParams
         from fibrobot_gui.widgets.parameters_panel import ParametersPanel
 
         self.parameters = ParametersPanel(VisionParams)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fibrobot_core.vision.overlay import outline_px
+from fibrobot_core.analysis.overlay import outline_px
 
 CLASS_COLOURS = {"fiber": (60, 230, 110), "bond": (70, 210, 240), "rejected": (230, 90, 90)}
 MAX_NOTES = 40  # text items cost the UI thread: the rest are in the log of a Detect

@@ -195,10 +195,10 @@ class Worker(QObject):
         """Live analysis: each camera's 2D analysis, the views in parallel (the compiled kernels
         release the GIL), for the overlays; the 3D decision is Detect's.  While the imaging setup
         wizard is open the counts it tunes by come too."""
+        from fibrobot_core.analysis import analyze_image
+        from fibrobot_core.analysis.params import VisionParams
+        from fibrobot_core.analysis.preview import preview_counts
         from fibrobot_core.automation.targets import pixel_size_on_glass
-        from fibrobot_core.vision import analyze_image
-        from fibrobot_core.vision.imaging_profile import preview_counts
-        from fibrobot_core.vision.params import VisionParams
         from fibrobot_gui.overlays import ViewOverlay, live_overlay
 
         mode = "wet" if self.auto.mode == "wet" else ("bond" if self.auto.mode == "bond" else "dry-fiber")
@@ -474,7 +474,7 @@ class Worker(QObject):
     def analyze_files(self, paths: list, um_per_px) -> None:
         """Offline analysis: image files (one per camera view) analysed as the live view would; the
         live view stays paused while they are shown."""
-        from fibrobot_core.vision import analyze_image
+        from fibrobot_core.analysis import analyze_image
         from fibrobot_core.vision.frames import read_image
         from fibrobot_gui.overlays import live_overlay
 
@@ -618,7 +618,7 @@ class RigSession(QObject):
         # its virtual clock, then paced: motion takes as long as on a rig, as an operator watches it;
         # fast_sim keeps it unpaced (as fast as the computation goes: the tests)
         self.fast_sim = fast_sim
-        from fibrobot_core.vision.imaging_profile import ImagingProfileStore
+        from fibrobot_core.automation.imaging_profile import ImagingProfileStore
 
         # imaging profiles per zoom (None: none are applied or saved)
         self.imaging_store = ImagingProfileStore(imaging_folder) if imaging_folder is not None else None

@@ -148,7 +148,7 @@ def test_overlays_of_images_with_the_same_stem_do_not_overwrite(tmp_path, capsys
 
 
 def test_an_internal_error_costs_only_its_image(tmp_path, capsys, monkeypatch):
-    import fibrobot_core.vision.pipeline as pipeline
+    import fibrobot_core.analysis.image as pipeline
 
     real = pipeline.analyze_image
     calls = []

@@ -18,7 +18,7 @@ def all_core_modules():
 
 def test_importing_every_core_module_pulls_in_no_gui_library(tmp_path):
     modules = all_core_modules()
-    assert "fibrobot_core.vision.pipeline" in modules
+    assert "fibrobot_core.analysis.image" in modules
     code = (
         "import sys, threading, os\n"
         f"mods = {modules!r}\n"

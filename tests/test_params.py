@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import pytest
 
+from fibrobot_core.analysis import VisionParams
 from fibrobot_core.errors import ParameterError
 from fibrobot_core.params import describe, load_params, params_from_mapping, save_params, validate
-from fibrobot_core.vision import SegmentationParams, VisionParams
+from fibrobot_core.vision import SegmentationParams
 
 
 def test_defaults_follow_spec_and_table_v():

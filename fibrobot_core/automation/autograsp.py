@@ -22,10 +22,10 @@ import numpy as np
 
 from fibrobot_core.automation.control import SequenceControl
 from fibrobot_core.automation.frames import RigFrames
+from fibrobot_core.automation.imaging_profile import ZOOM_TOLERANCE
 from fibrobot_core.automation.motion import MotionParams, Phase, run_phase
 from fibrobot_core.automation.sequence import GraspCycle, SequenceEvents, ready_positions
 from fibrobot_core.errors import BadInputError, FibrobotError
-from fibrobot_core.vision.imaging_profile import ZOOM_TOLERANCE
 
 SCHEMA_VERSION = 1
 RIG_SEED = 0  # the simulated rig's cameras (their small misalignments): fixed, so calibrations carry over

@@ -103,7 +103,7 @@ def detect(images, frames, mode: str, *, frame: str = "N", params=None, corners=
         return _detect_wet(images[0], frames, frame, params, matrices[0])
     if len(images) < 2 or len(f.matrices) < 2:
         raise BadInputError(f"{mode} needs two calibrated camera views")
-    from fibrobot_core.stereo.pair_analysis import analyze_pair
+    from fibrobot_core.analysis.pair import analyze_pair
 
     res = analyze_pair(images[:2], matrices[:2], mode=mode, params=params, glass_z_um=f.glass_z_um)
     kind = "fiber" if mode == "dry-fiber" else "bond"
@@ -165,8 +165,8 @@ def _better_view_turn(entry: dict) -> float | None:
 
 
 def _detect_wet(image, frames, frame, params, P) -> Detection:
+    from fibrobot_core.analysis import analyze_image
     from fibrobot_core.calibration.triangulation import backproject_to_plane
-    from fibrobot_core.vision import analyze_image
 
     f = frames[frame]
     um_per_px = pixel_size_on_glass(P, image.shape, f.glass_z_um)

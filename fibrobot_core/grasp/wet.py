@@ -210,7 +210,7 @@ def inspect_wet_fiber(
     params: WetGraspParams,
     clearance: ClearanceProbe,
 ) -> WetGraspDecision:
-    """Decide whether ``obj`` (a :class:`~fibrobot_core.vision.DetectedObject`)
+    """Decide whether ``obj`` (a :class:`~fibrobot_core.analysis.DetectedObject`)
     can be grasped with two grippers, and where."""
     p = params
     rules = [RuleResult("class", obj.object_class == "fiber", obj.object_class, "")]

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fibrobot_core.analysis.image import AnalysisResult
 from fibrobot_core.sim.render import FiberTruth
-from fibrobot_core.vision.pipeline import AnalysisResult
 
 FOUND_SHARE = 0.5  # one object covers at least this share of the fiber's pixels
 INTACT_SHARE = 0.9  # ... and the largest covers at least this share of its length

@@ -36,7 +36,7 @@ class BondSplit:
 
 
 def split_bond(obj) -> BondSplit:
-    """The two fibers of a bond object (a :class:`~fibrobot_core.vision.DetectedObject`
+    """The two fibers of a bond object (a :class:`~fibrobot_core.analysis.DetectedObject`
     of class "bond")."""
     if obj.object_class != "bond":
         raise BadInputError(f"object {obj.id} is a {obj.object_class}, not a bond: {obj.reason}")

@@ -65,7 +65,7 @@ def load_matrices(args) -> tuple[list[np.ndarray], dict, str]:
 
 
 def run_stereo_analyze(args) -> int:
-    from fibrobot_core.stereo.pair_analysis import analyze_pair
+    from fibrobot_core.analysis.pair import analyze_pair
     from fibrobot_core.vision.frames import as_grey_frame, read_image
 
     if len(args.images) % 2:

@@ -1,11 +1,11 @@
-"""Parameters of the 2D vision pipeline (SPEC 3; defaults from SPEC and Table V)."""
+"""Parameters of the 2D image processing: segmentation and skeleton (SPEC 3;
+defaults from SPEC and Table V)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from fibrobot_core.errors import ParameterError
-from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.params import param
 
 
@@ -68,12 +68,3 @@ class SkeletonParams:
         100.0, unit="µm", min=0.0, max=10000.0,
         doc="a bond's two branch points lie at most this far apart (SPEC 3.4: 2 x max fiber width)",
     )
-
-
-@dataclass(frozen=True)
-class VisionParams:
-    """All parameters of :func:`fibrobot_core.vision.analyze_image`."""
-
-    segmentation: SegmentationParams = field(default_factory=SegmentationParams)
-    skeleton: SkeletonParams = field(default_factory=SkeletonParams)
-    grasp_wet: WetGraspParams = field(default_factory=WetGraspParams)

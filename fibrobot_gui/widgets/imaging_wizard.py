@@ -24,10 +24,10 @@ from PySide6.QtWidgets import (
     QWizardPage,
 )
 
+from fibrobot_core.analysis.params import VisionParams
+from fibrobot_core.automation.imaging_profile import ImagingProfile
 from fibrobot_core.errors import ParameterError
 from fibrobot_core.params import params_from_mapping, params_to_mapping
-from fibrobot_core.vision.imaging_profile import ImagingProfile
-from fibrobot_core.vision.params import VisionParams
 from fibrobot_gui.widgets.parameters_panel import ParametersPanel
 
 #: the parameters the thesis found to depend on zoom and exposure, tuned on the thresholds page

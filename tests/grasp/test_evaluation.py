@@ -6,10 +6,10 @@ import json
 
 import pytest
 
+from fibrobot_core.analysis import analyze_image
 from fibrobot_core.cli import main
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.grasp.evaluation import read_operator_csv
-from fibrobot_core.vision import analyze_image
 from fibrobot_core.vision.frames import read_image
 from tests.conftest import SAMPLE_IMAGE
 

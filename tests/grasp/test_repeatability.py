@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fibrobot_core.analysis import analyze_image
 from fibrobot_core.grasp.repeatability import repeatability, rot90_point_back
 from fibrobot_core.sim.render import render_top_view
 from fibrobot_core.sim.scene import random_fiber_scene
-from fibrobot_core.vision import analyze_image
 
 UM = 4.49
 

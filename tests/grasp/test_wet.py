@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fibrobot_core.analysis import VisionParams, analyze_image
 from fibrobot_core.grasp.params import WetGraspParams
-from fibrobot_core.vision import VisionParams, analyze_image
 from tests.vision.drawing import frame, stroke, to_uint8
 
 UM = 4.0  # µm per pixel: a 1000 µm fiber is 250 px

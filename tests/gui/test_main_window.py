@@ -186,7 +186,7 @@ def test_results_export_and_screenshot(window, qtbot, tmp_path, catch):
 
 
 def test_parameters_apply_validate_and_round_trip_as_toml(window, tmp_path):
-    from fibrobot_core.vision.params import VisionParams
+    from fibrobot_core.analysis.params import VisionParams
 
     p = window.parameters
     spur = p.editors[("skeleton", "max_spur_um")]
@@ -269,8 +269,9 @@ def test_the_log_filters_by_level_and_text(window):
 
 
 def test_optics_and_light_settings_go_to_the_devices_and_a_zoom_brings_its_imaging_profile(window, qtbot, catch):
-    from fibrobot_core.vision import SegmentationParams, VisionParams
-    from fibrobot_core.vision.imaging_profile import ImagingProfile
+    from fibrobot_core.analysis import VisionParams
+    from fibrobot_core.automation.imaging_profile import ImagingProfile
+    from fibrobot_core.vision import SegmentationParams
 
     d = window.devices
     bench = window.session.worker.auto.bench
@@ -301,7 +302,7 @@ def test_optics_and_light_settings_go_to_the_devices_and_a_zoom_brings_its_imagi
 
 
 def test_the_imaging_setup_wizard_tunes_live_and_saves_the_zooms_profile(window, qtbot, catch):
-    from fibrobot_core.vision.imaging_profile import ImagingProfileStore
+    from fibrobot_core.automation.imaging_profile import ImagingProfileStore
 
     session = window.session
     bench = session.worker.auto.bench

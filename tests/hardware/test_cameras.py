@@ -8,12 +8,12 @@ import cv2
 import numpy as np
 import pytest
 
+from fibrobot_core.analysis import analyze_image
 from fibrobot_core.clock import VirtualClock
 from fibrobot_core.errors import BadInputError, DeviceError, LimitError
 from fibrobot_core.hardware.cameras import AcquisitionWorker, GenICamCamera, ReplayCamera, genicam_status
 from fibrobot_core.sim.camera import SimTopCamera
 from fibrobot_core.sim.scene import random_fiber_scene
-from fibrobot_core.vision import analyze_image
 from tests.conftest import SAMPLE_IMAGE
 
 

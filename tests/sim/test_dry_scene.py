@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from fibrobot_core.analysis import analyze_image
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.sim.dry_scene import random_dry_scene
 from fibrobot_core.sim.render import render_top_view
 from fibrobot_core.sim.scene_truth import load_scene_truth, save_scene_truth
 from fibrobot_core.sim.stage import scene_on_stage
-from fibrobot_core.vision import analyze_image
 
 
 @pytest.mark.parametrize("seed", range(4))

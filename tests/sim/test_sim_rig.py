@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fibrobot_core.analysis import analyze_image
 from fibrobot_core.sim.rig import SimulatedRig
-from fibrobot_core.vision import analyze_image
 
 
 @pytest.fixture(scope="module")

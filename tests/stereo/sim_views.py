@@ -10,8 +10,8 @@ from fibrobot_core.calibration import project
 
 def simulated_views(scene, *, seed: int, mode: str, zoom: float = 2.0, angle_deg: float = 0.0):
     """(true matrices [P1, P2], analysis results per view, the rotary axis (x, y) in the stage frame)."""
+    from fibrobot_core.analysis import analyze_image
     from fibrobot_core.station.bench import open_bench
-    from fibrobot_core.vision import analyze_image
 
     bench = open_bench(zoom=zoom, seed=seed, scene=scene)
     try:

@@ -138,7 +138,7 @@ def _views_and_matrices(pair):
 
 
 def test_a_fiber_missing_from_one_view_or_cut_by_the_border_gets_its_reason(pair):
-    from fibrobot_core.stereo.pair_analysis import analyze_pair
+    from fibrobot_core.analysis.pair import analyze_pair
 
     images, Ps = _views_and_matrices(pair)
     full = analyze_pair(images, Ps, mode="dry-fiber")["objects"]

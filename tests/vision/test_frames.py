@@ -7,8 +7,8 @@ import pytest
 import tifffile
 from PIL import Image
 
+from fibrobot_core.analysis import analyze_image
 from fibrobot_core.errors import BadInputError
-from fibrobot_core.vision import analyze_image
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 
@@ -119,7 +119,8 @@ def test_float_frame_normalised_to_one_is_refused():
 def test_twelve_bit_saturation_is_detected():
     img = np.full((64, 64), 4095, np.uint16)
     img[:10] = 100
-    from fibrobot_core.vision import SegmentationParams, VisionParams
+    from fibrobot_core.analysis import VisionParams
+    from fibrobot_core.vision import SegmentationParams
 
     params = VisionParams(segmentation=SegmentationParams(sixteen_bit_depth=12))
     with pytest.raises(BadInputError, match="saturated"):

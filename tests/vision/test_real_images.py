@@ -8,7 +8,8 @@ import csv
 import numpy as np
 import pytest
 
-from fibrobot_core.vision import SegmentationParams, SkeletonParams, VisionParams, analyze_image
+from fibrobot_core.analysis import VisionParams, analyze_image
+from fibrobot_core.vision import SegmentationParams, SkeletonParams
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 # SHG collagen at the images' own scale: short fibers, so a small debris size

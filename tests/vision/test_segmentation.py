@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fibrobot_core.analysis import VisionParams, analyze_image
 from fibrobot_core.sim.quality import segmentation_quality
 from fibrobot_core.sim.render import RenderSettings, render_top_view
 from fibrobot_core.sim.scene import random_fiber_scene
-from fibrobot_core.vision import SegmentationParams, VisionParams, analyze_image
+from fibrobot_core.vision import SegmentationParams
 from fibrobot_core.vision.segmentation import fill_small_holes, max_diameter_px
 from tests.vision.drawing import frame, stroke, to_uint8
 

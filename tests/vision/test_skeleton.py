@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fibrobot_core.vision import analyze_image
+from fibrobot_core.analysis import analyze_image
 from fibrobot_core.vision.params import SkeletonParams
 from fibrobot_core.vision.skeleton import describe_skeleton
 from fibrobot_core.vision.thinning import pad_binary

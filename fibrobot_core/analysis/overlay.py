@@ -1,4 +1,5 @@
-"""Overlay images: what the analysis saw, drawn on the frame (PNG)."""
+"""Overlay images: what the analysis saw, drawn on the frame (PNG), with the
+wet-mode grasp points or the rule that rejected a fiber."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from fibrobot_core.vision.pipeline import AnalysisResult
+from fibrobot_core.analysis.image import AnalysisResult
 
 #: BGR colours per class
 CLASS_COLOURS = {"fiber": (80, 220, 80), "bond": (255, 160, 40), "other": (60, 60, 255)}

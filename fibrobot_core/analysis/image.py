@@ -1,4 +1,5 @@
-"""The 2D analysis of one frame: segment, thin, prune, describe (SPEC 3)."""
+"""The 2D analysis of one frame (SPEC 3): segment, thin, prune, describe,
+and in wet mode the grasp decision of every object (SPEC 4)."""
 
 from __future__ import annotations
 
@@ -9,13 +10,13 @@ from typing import Any
 
 import numpy as np
 
+from fibrobot_core.analysis.params import VisionParams
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.grasp.wet import Obstacle, WetGraspDecision, inspect_wet
 from fibrobot_core.modes import MODES
 from fibrobot_core.params import validate
 from fibrobot_core.vision.frames import as_grey_frame
 from fibrobot_core.vision.limits import MAX_UM_PER_PX, MIN_UM_PER_PX
-from fibrobot_core.vision.params import VisionParams
 from fibrobot_core.vision.segmentation import Debris, segment, skeleton_of
 from fibrobot_core.vision.skeleton import describe_skeleton
 
@@ -64,8 +65,6 @@ class DetectedObject:
         if self.wet_grasp is not None:
             out.update(self.wet_grasp.to_dict(self.um_per_px))
         return out
-
-
 
 
 @dataclass

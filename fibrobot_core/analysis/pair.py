@@ -19,7 +19,10 @@ border", ...) instead of a 3D curve.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
+from fibrobot_core.analysis.image import analyze_image
+from fibrobot_core.calibration.rotary_axis import RotaryAxis
 from fibrobot_core.calibration.triangulation import backproject_to_plane
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.grasp.alignment import (
@@ -31,6 +34,7 @@ from fibrobot_core.grasp.alignment import (
 )
 from fibrobot_core.grasp.bond import inspect_bond
 from fibrobot_core.grasp.dry import inspect_dry_fiber
+from fibrobot_core.grasp.rules import RuleResult
 from fibrobot_core.stereo.bond import reconstruct_bond, split_bond
 from fibrobot_core.stereo.curves import resample
 from fibrobot_core.stereo.epipolar import fundamental_matrix
@@ -113,8 +117,6 @@ def _clearance_from(obstacles, own_id: int):
     pixel of any other object or particle, seen from view 1 (a lifted object's
     pixels land up to its height x tan 15 degrees off: the clearance rule's
     margin covers that)."""
-    from scipy.spatial import cKDTree
-
     pts = [xy for oid, xy in obstacles if oid != own_id]
     if not pts:
         return lambda point: float("inf")
@@ -130,8 +132,6 @@ def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict
     calibrations by manipulator, for the hand-off (optional); ``glass_z_um``:
     the glass's height in the matrices' frame (where the jaws' clearance from
     other objects and debris is measured)."""
-    from fibrobot_core.vision.pipeline import analyze_image
-
     P1, P2 = (np.asarray(P, dtype=np.float64) for P in matrices)
     results = []
     for image, P in zip(images, (P1, P2)):
@@ -230,8 +230,6 @@ MAX_GRASP_UNCERTAINTY_UM = 15.0  # as DryGraspParams.max_uncertainty_um
 def _bond_certainty(rec, decision):
     """The reconstruction's largest uncertainty at the bond's grasp points and
     its bond point (each the nearest centerline point of the fiber it is on)."""
-    from fibrobot_core.grasp.rules import RuleResult
-
     primary, secondary = rec.fibers[decision.primary], rec.fibers[1 - decision.primary]
     worst = 0.0
     for fiber, points in ((primary, list(decision.primary_points_um) + [rec.bond_point_um]),
@@ -243,8 +241,6 @@ def _bond_certainty(rec, decision):
 
 
 def _rotary_axis(calibrations, frame):
-    from fibrobot_core.calibration.rotary_axis import RotaryAxis
-
     cal = (calibrations or {}).get(frame)
     axis = None if cal is None else cal.document.get("rotary_axis")
     if not axis:

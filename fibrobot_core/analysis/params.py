@@ -1,0 +1,19 @@
+"""The parameters of the 2D analysis of a frame (:func:`~fibrobot_core.analysis.analyze_image`):
+segmentation and skeleton (vision) and the wet-fiber grasp rules, one TOML
+table each (``fibrobot params`` prints them)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from fibrobot_core.grasp.params import WetGraspParams
+from fibrobot_core.vision.params import SegmentationParams, SkeletonParams
+
+
+@dataclass(frozen=True)
+class VisionParams:
+    """All parameters of :func:`fibrobot_core.analysis.analyze_image`."""
+
+    segmentation: SegmentationParams = field(default_factory=SegmentationParams)
+    skeleton: SkeletonParams = field(default_factory=SkeletonParams)
+    grasp_wet: WetGraspParams = field(default_factory=WetGraspParams)
