@@ -1,15 +1,26 @@
-"""The ``fibrobot`` command: the operator application when no command (or
-``gui``, or ``--sim``) is given, else the headless commands of
-:mod:`fibrobot_core.cli` (which knows nothing of the GUI)."""
+"""The ``fibrobot`` command: the operator application when no command is
+given (or ``gui``), else the headless commands of :mod:`fibrobot_core.cli`
+(which knows nothing of the GUI), under one parser whose help names them all.
+
+Options before a command go with it (``fibrobot --rig P.toml calibrate`` is
+``fibrobot calibrate --rig P.toml``); an option the command does not have is
+named by the command's parser.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
+from fibrobot_core.cli import main as core_main
+from fibrobot_core.cli.parser import COMMANDS, add_commands, command_first, new_parser
 
-def gui_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="fibrobot gui", description="the Fibrobot operator application")
+DESCRIPTION = ("Fibrobot operator software: the operator application (fibrobot [OPTIONS], or fibrobot gui "
+               "[OPTIONS]) and the headless commands (fibrobot COMMAND [OPTIONS]).")
+
+
+def add_gui_arguments(p) -> None:
+    """The application's options (on the top-level parser and on ``gui``)."""
     p.add_argument("--sim", action="store_true", help="on the simulated rig (the default)")
     p.add_argument("--mode", choices=("wet", "dry-fiber", "bond"), default="dry-fiber",
                    help="wet: Fibrobot I; dry-fiber, bond: Fibrobot II (default dry-fiber)")
@@ -26,27 +37,33 @@ def gui_parser() -> argparse.ArgumentParser:
                    help="the simulated rig's motion as fast as the computation goes (default: as long as on "
                         "the rig, once the rig is prepared)")
     p.add_argument("--quit-after", type=float, metavar="S", help="close the window after S seconds")
-    return p
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = new_parser(DESCRIPTION, epilog="fibrobot COMMAND --help lists a command's options.")
+    add_gui_arguments(parser.add_argument_group("the operator application (no command, or gui)"))
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
+    add_gui_arguments(sub.add_parser("gui", help="the operator application (the default: fibrobot with no command)",
+                                     description="the Fibrobot operator application"))
+    add_commands(sub)
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    core_options = ("-h", "--help", "--version")
-    if not argv or argv[0] == "gui" or (argv[0].startswith("-") and argv[0] not in core_options):
-        parser = gui_parser()
-        args = parser.parse_args(argv[1:] if argv and argv[0] == "gui" else argv)
-        if (args.after_s is not None or args.demo) and not args.screenshot:
-            parser.error("--after-s and --demo go with --screenshot PNG")
-        if args.after_s is not None and args.after_s <= 0:
-            parser.error(f"--after-s must be a positive number of seconds, got {args.after_s:g}")
-        from fibrobot_gui.app import run_app
+    parser = build_parser()
+    argv = command_first(list(sys.argv[1:] if argv is None else argv), parser, {"gui", *COMMANDS})
+    if argv and argv[0] in COMMANDS:
+        return core_main(argv)
+    args = parser.parse_args(argv)
+    if (args.after_s is not None or args.demo) and not args.screenshot:
+        parser.error("--after-s and --demo go with --screenshot PNG")
+    if args.after_s is not None and args.after_s <= 0:
+        parser.error(f"--after-s must be a positive number of seconds, got {args.after_s:g}")
+    from fibrobot_gui.app import run_app  # Qt, pyqtgraph and VTK load only for the application
 
-        return run_app(mode=args.mode, calibration=args.calibration, screenshot=args.screenshot,
-                       quit_after_s=args.quit_after, after_s=args.after_s, demo=args.demo, rig=args.rig,
-                       fast_sim=args.fast_sim)
-    from fibrobot_core.cli import main as core_main
-
-    return core_main(argv)
+    return run_app(mode=args.mode, calibration=args.calibration, screenshot=args.screenshot,
+                   quit_after_s=args.quit_after, after_s=args.after_s, demo=args.demo, rig=args.rig,
+                   fast_sim=args.fast_sim)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -26,6 +27,39 @@ def write_real_profile(tmp_path: Path, urls: tuple[str, str], camera: str) -> Pa
     path = tmp_path / "real.toml"
     path.write_text(text, encoding="utf-8")
     return path
+
+
+def stop_process(proc: subprocess.Popen, timeout_s: float = 10.0) -> int:
+    """Stop a child process and return its exit status: SIGTERM, then SIGKILL
+    if it has not ended within ``timeout_s``.  Not SIGINT: a pytest started
+    from a background shell hands its children an ignored SIGINT."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    for stream in (proc.stdin, proc.stdout, proc.stderr):
+        if stream is not None:
+            stream.close()
+    return proc.returncode
+
+
+@pytest.fixture
+def spawn():
+    """``spawn(args, **popen_kwargs)`` starts a child process; whatever the test's
+    outcome, every child still running at its end is stopped (:func:`stop_process`)."""
+    children: list[subprocess.Popen] = []
+
+    def start(*args, **kwargs) -> subprocess.Popen:
+        proc = subprocess.Popen(*args, **kwargs)
+        children.append(proc)
+        return proc
+
+    yield start
+    for proc in children:
+        stop_process(proc)
 
 
 @pytest.fixture(scope="session")

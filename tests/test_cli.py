@@ -148,9 +148,9 @@ def test_overlays_of_images_with_the_same_stem_do_not_overwrite(tmp_path, capsys
 
 
 def test_an_internal_error_costs_only_its_image(tmp_path, capsys, monkeypatch):
-    import fibrobot_core.analysis.image as pipeline
+    import fibrobot_core.cli.images as command
 
-    real = pipeline.analyze_image
+    real = command.analyze_image
     calls = []
 
     def flaky(frame, **kw):
@@ -159,9 +159,20 @@ def test_an_internal_error_costs_only_its_image(tmp_path, capsys, monkeypatch):
             raise RuntimeError("simulated bug")
         return real(frame, **kw)
 
-    monkeypatch.setattr(pipeline, "analyze_image", flaky)
+    monkeypatch.setattr(command, "analyze_image", flaky)
     code, out, err = run(["analyze", str(SAMPLE_IMAGE), str(SAMPLE_IMAGE), "--um-per-px", "4.49"], capsys)
     images = json.loads(out)["images"]
     assert code == 2 and "internal error (RuntimeError: simulated bug)" in images[0]["error"]
     assert images[1]["error"] is None and images[1]["objects"]
     assert "Traceback" not in err
+
+
+def test_the_headless_command_takes_its_options_before_the_command_too(capsys, tmp_path):
+    image = str(SAMPLE_IMAGE)
+    code, out, err = run(["--um-per-px", "4.49", "analyze", image], capsys)
+    assert code == 0, err
+    assert json.loads(out)["images"][0]["error"] is None
+    code, _, err = run(["--tolerance-um", "5", "params"], capsys)
+    assert code == 2 and err.startswith("fibrobot: error: params does not take --tolerance-um 5")
+    code, out, _ = run([], capsys)
+    assert code == 0 and "rig-check" in out and "sim-serve" in out

@@ -60,12 +60,12 @@ def test_autograsp_without_sim_or_with_a_real_rig_is_refused(tmp_path, capsys):
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="kill -9 is POSIX")
-def test_a_run_killed_mid_sequence_keeps_its_record_and_folder(top_calibration, tmp_path):
+def test_a_run_killed_mid_sequence_keeps_its_record_and_folder(top_calibration, tmp_path, spawn):
     runs = tmp_path / "runs"
     cmd = [sys.executable, "-m", "fibrobot_core.cli", "autograsp", "--sim", "--mode", "wet", "--trials", "100",
            "--calibration", str(top_calibration), "--run-dir", str(runs), "--seed", "330"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONPATH": os.getcwd()})
+    proc = spawn(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                 env={**os.environ, "PYTHONPATH": os.getcwd()})
     db = runs / "record.sqlite"
     deadline = time.monotonic() + 120
     rows = 0

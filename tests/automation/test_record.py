@@ -81,10 +81,10 @@ while True:
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="kill -9 is POSIX")
-def test_kill_9_while_writing_loses_nothing_committed_and_never_corrupts(tmp_path):
+def test_kill_9_while_writing_loses_nothing_committed_and_never_corrupts(tmp_path, spawn):
     path = tmp_path / "r.sqlite"
-    proc = subprocess.Popen([sys.executable, "-c", WRITER, str(path)], stdout=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONPATH": os.getcwd()})
+    proc = spawn([sys.executable, "-c", WRITER, str(path)], stdout=subprocess.PIPE, text=True,
+                 env={**os.environ, "PYTHONPATH": os.getcwd()})
     committed = 0
     deadline = time.monotonic() + 60
     while committed < 40 and time.monotonic() < deadline:

@@ -12,6 +12,31 @@ def test_commands_go_to_the_headless_core(capsys):
     assert "[segmentation]" in capsys.readouterr().out
 
 
+def test_the_help_names_the_application_and_every_command(capsys):
+    from fibrobot_core.cli.parser import COMMANDS
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert exc.value.code == 0
+    commands = out.split("commands:")[1]
+    for command in ("gui", *COMMANDS):
+        assert f"    {command} " in commands or f"    {command}\n" in commands, command
+    assert "--screenshot" in out and "--mode" in out  # the application's own options
+
+
+def test_options_before_a_command_go_with_it_or_are_refused_by_the_cli(capsys):
+    from pathlib import Path
+
+    rigs = Path(__file__).resolve().parents[2] / "resources" / "rigs"
+    assert main(["--rig", str(rigs / "fibrobot1_sim.toml"), "rig-check"]) == 0
+    assert "Fibrobot I (simulated)" in capsys.readouterr().out
+    assert main(["--screenshot", "s.png", "params"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("fibrobot: error: params does not take --screenshot s.png")
+    assert "fibrobot gui" not in err  # the application's parser does not answer for a command
+
+
 def test_gui_options_are_parsed_and_bad_ones_named(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["gui", "--mode", "wrong"])

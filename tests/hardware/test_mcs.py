@@ -182,21 +182,24 @@ def test_driver_over_tcp_loopback():
         server.server_close()
 
 
-def test_sim_serve_command_serves_the_real_driver():
-    import signal
+def test_sim_serve_command_serves_the_real_driver(spawn):
+    """In a child process; stopped by SIGTERM (what a background shell's pytest
+    can send: it hands its children an ignored SIGINT), it exits 0."""
     import socket
     import subprocess
     import sys
     import time
 
+    from tests.conftest import stop_process
+
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    proc = subprocess.Popen([sys.executable, "-m", "fibrobot_core.cli", "sim-serve", "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = spawn([sys.executable, "-m", "fibrobot_core.cli", "sim-serve", "--port", str(port)],
+                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert "listening on socket://127.0.0.1:" in proc.stdout.readline()
+    ctl = McsController(LineTransport(f"socket://127.0.0.1:{port}", timeout_s=2.0))
     try:
-        assert "listening on socket://127.0.0.1:" in proc.stdout.readline()
-        ctl = McsController(LineTransport(f"socket://127.0.0.1:{port}", timeout_s=2.0))
         ctl.connect()
         assert ctl.n_channels == 9 and ctl.sensor_types[0] == 1  # unit 0, channel 0 linear
         ctl.move_absolute(0, 20_000)
@@ -204,10 +207,12 @@ def test_sim_serve_command_serves_the_real_driver():
         while ctl.status(0) in (4,) and time.monotonic() < deadline:
             time.sleep(0.01)
         assert ctl.position(0) == 20_000
-        ctl.transport.close()
     finally:
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=10) == 0
+        ctl.transport.close()
+    proc.terminate()
+    assert proc.wait(timeout=10) == 0
+    assert "stopped" in proc.stdout.read()
+    stop_process(proc)
 
 
 def test_stop_all_jumps_ahead_of_a_busy_poll_loop():

@@ -28,6 +28,8 @@ from fibrobot_core.calibration.run import (
     CalibrationSettings,
 )
 from fibrobot_core.calibration.store import CalibrationStore, calibration_document, default_store_folder
+from fibrobot_core.cli.common import EXIT_BAD_INPUT, EXIT_CANCELLED, fail, print_error
+from fibrobot_core.cli.rig import open_bench_from_args
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.files import write_text_atomically
 
@@ -74,8 +76,15 @@ def _print_summary(cal, saved_to, out=None) -> None:
         print(f"  saved to {saved_to}", file=out)
 
 
-def run_calibrate(args, open_bench_from_args) -> int:
+def run_calibrate(args) -> int:
     """The command; returns the exit status (0 done, 2 bad input or device trouble, 130 cancelled)."""
+    try:
+        return _calibrate(args)
+    except FibrobotError as exc:
+        return fail(exc)
+
+
+def _calibrate(args) -> int:
     sim_zoom = args.zoom if args.zoom is not None else SIM_DEFAULT_ZOOM
     bench = open_bench_from_args(args, zoom=sim_zoom, seed=args.seed)
     try:
@@ -106,15 +115,15 @@ def run_calibrate(args, open_bench_from_args) -> int:
             except KeyboardInterrupt:
                 cancel.set()
                 print(f"\nfibrobot: calibration of {name} cancelled; nothing saved for it", file=sys.stderr)
-                return 130
+                return EXIT_CANCELLED
             except CalibrationInterrupted as exc:
-                print(f"fibrobot: error: {exc}", file=sys.stderr)
+                print_error(str(exc))
                 try:
                     cal = run.solve_partial()
                 except FibrobotError as why:
                     print(f"fibrobot: too few points to solve: {why}", file=sys.stderr)
-                    return 2
-                status = 2
+                    return EXIT_BAD_INPUT
+                status = EXIT_BAD_INPUT
             document = calibration_document(cal, profile=bench.profile, settings=settings)
             saved = store.save(document)
             _print_summary(cal, saved)
@@ -128,7 +137,7 @@ def run_calibrate(args, open_bench_from_args) -> int:
         return status
     except CalibrationCancelled as exc:
         print(f"fibrobot: {exc}", file=sys.stderr)
-        return 130
+        return EXIT_CANCELLED
     finally:
         bench.close()
 

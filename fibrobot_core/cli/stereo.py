@@ -23,9 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
+from fibrobot_core.analysis.pair import analyze_pair
 from fibrobot_core.calibration.store import CalibrationStore, check_calibration, load_calibration
+from fibrobot_core.cli.common import fail
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.files import read_json, write_text_atomically
+from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 
 def load_matrices(args) -> tuple[list[np.ndarray], dict, str]:
@@ -65,18 +68,13 @@ def load_matrices(args) -> tuple[list[np.ndarray], dict, str]:
 
 
 def run_stereo_analyze(args) -> int:
-    from fibrobot_core.analysis.pair import analyze_pair
-    from fibrobot_core.vision.frames import as_grey_frame, read_image
-
     if len(args.images) % 2:
-        print("fibrobot: error: stereo analysis takes images in pairs (view 1, view 2, view 1, view 2, ...); "
-              f"got {len(args.images)}", file=sys.stderr)
-        return 2
+        return fail("stereo analysis takes images in pairs (view 1, view 2, view 1, view 2, ...); "
+                    f"got {len(args.images)}")
     try:
         matrices, cals, frame = load_matrices(args)
     except FibrobotError as exc:
-        print(f"fibrobot: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(exc)
     pairs, status = [], 0
     for k in range(0, len(args.images), 2):
         names = args.images[k:k + 2]
@@ -86,8 +84,7 @@ def run_stereo_analyze(args) -> int:
             entry.update(analyze_pair(frames, matrices, mode=args.mode, calibrations=cals, frame=frame))
         except FibrobotError as exc:
             entry["error"] = str(exc)
-            print(f"fibrobot: error: {names[0]} + {names[1]}: {exc}", file=sys.stderr)
-            status = 2
+            status = fail(f"{names[0]} + {names[1]}: {exc}")
         pairs.append(entry)
     text = json.dumps({"schema_version": 1, "frame": frame, "pairs": pairs}, indent=1, ensure_ascii=False)
     if args.json:

@@ -20,31 +20,27 @@ import sys
 import time
 from pathlib import Path
 
+from fibrobot_core.automation.autograsp import DEFAULT_PROFILES, Autograsp
+from fibrobot_core.automation.override import TerminalSupervisor
+from fibrobot_core.automation.record import MeasurementRecord
+from fibrobot_core.automation.run_folder import RunFolder, replay_run
+from fibrobot_core.cli.common import fail
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import write_text_atomically
+from fibrobot_core.hardware.profile import load_profile
 
 
-def run_autograsp_command(args) -> int:
-    from fibrobot_core.automation.autograsp import Autograsp
-    from fibrobot_core.automation.run_folder import RunFolder
-
+def run_autograsp(args) -> int:
     if not args.sim:
-        print("fibrobot: error: autograsp runs unattended cycles on generated scenes: it needs --sim "
-              "(on real hardware use the application)", file=sys.stderr)
-        return 2
-    from fibrobot_core.automation.autograsp import DEFAULT_PROFILES
-    from fibrobot_core.hardware.profile import load_profile
-
+        return fail("autograsp runs unattended cycles on generated scenes: it needs --sim "
+                    "(on real hardware use the application)")
     try:
         profile = load_profile(args.rig or DEFAULT_PROFILES[args.mode])
     except FibrobotError as exc:
-        print(f"fibrobot: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(exc)
     if not profile.simulated:  # refused before any device is opened
-        print(f"fibrobot: error: rig profile {profile.source} names real devices: unattended cycles on generated "
-              "scenes run on the simulated rig only (on real hardware use the application: fibrobot --rig P.toml)",
-              file=sys.stderr)
-        return 2
+        return fail(f"rig profile {profile.source} names real devices: unattended cycles on generated scenes run "
+                    "on the simulated rig only (on real hardware use the application: fibrobot --rig P.toml)")
     t0 = time.perf_counter()
     run = RunFolder(Path(args.run_dir), args.mode)
     auto = None
@@ -52,13 +48,10 @@ def run_autograsp_command(args) -> int:
         auto = Autograsp(args.mode, profile=profile, zoom=args.zoom, calibration=args.calibration, run=run,
                          progress=lambda m: print(m, file=sys.stderr, flush=True), realtime=args.realtime)
         if args.supervised:
-            from fibrobot_core.automation.override import TerminalSupervisor
-
             auto.supervisor = TerminalSupervisor(auto.frames)
         report = auto.trials(args.trials, seed=args.seed)
     except FibrobotError as exc:
-        print(f"fibrobot: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(exc)
     finally:
         if auto is not None:
             auto.close()
@@ -78,22 +71,17 @@ def run_autograsp_command(args) -> int:
     return 0
 
 
-def run_record_command(args) -> int:
-    from fibrobot_core.automation.record import MeasurementRecord
-
+def run_record(args) -> int:
     if not Path(args.database).is_file():
-        print(f"fibrobot: error: no measurement record at {args.database}", file=sys.stderr)
-        return 2
+        return fail(f"no measurement record at {args.database}")
     try:
         record = MeasurementRecord(args.database)
     except FibrobotError as exc:
-        print(f"fibrobot: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(exc)
     try:
         if args.action == "export":
             if not args.csv:
-                print("fibrobot: error: record export needs --csv OUT", file=sys.stderr)
-                return 2
+                return fail("record export needs --csv OUT")
             n = record.export_csv(args.csv, run_id=args.run)
             print(f"{n} rows written to {args.csv}", file=sys.stderr)
         else:
@@ -103,14 +91,11 @@ def run_record_command(args) -> int:
     return 0
 
 
-def run_replay_command(args) -> int:
-    from fibrobot_core.automation.run_folder import replay_run
-
+def run_replay(args) -> int:
     try:
         rows = replay_run(args.folder)
     except FibrobotError as exc:
-        print(f"fibrobot: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(exc)
     same = 0
     for r in rows:
         agree = r["logged"] is not None and tuple(r["logged"]) == tuple(r["replayed"])

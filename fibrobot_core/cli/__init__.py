@@ -1,0 +1,58 @@
+"""The headless ``fibrobot`` commands (the application's ``fibrobot``,
+:mod:`fibrobot_gui.cli`, runs them too; this package knows nothing of the GUI).
+
+Commands (``fibrobot COMMAND --help`` lists each one's options):
+  analyze    2D analysis of image files (or 3D of stereo pairs) -> JSON and overlay PNGs
+  evaluate   compare wet-mode grasp choices with an operator's CSV
+  params     print every parameter with its default, unit and range (TOML)
+  rig-check  connect every device of a rig profile and print its state
+  calibrate  calibrate the cameras against each manipulator (DLT, validation, store)
+  sim-scene  render a generated scene on the simulated rig: views + ground truth
+  sim-serve  serve a simulated SmarAct MCS controller unit over TCP (127.0.0.1)
+  autograsp  unattended grasp cycles on generated scenes of the simulated rig
+  record     the measurement record: summary statistics or CSV export
+  replay     re-make a run's decisions offline from its folder
+
+One module per command group: :mod:`.parser` (the options), :mod:`.common`,
+:mod:`.images`, :mod:`.stereo`, :mod:`.rig`, :mod:`.calibrate`, :mod:`.sim`,
+:mod:`.automation`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+
+from fibrobot_core.cli.common import fail
+from fibrobot_core.cli.parser import COMMANDS, build_parser, command_first
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        return _run(list(sys.argv[1:] if argv is None else argv))
+    except BrokenPipeError:  # the output went to `head` or a closed pipe: not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+
+
+def _run(argv: list[str]) -> int:
+    parser = build_parser()
+    args, unknown = parser.parse_known_args(command_first(argv, parser, COMMANDS))
+    if args.command is None:
+        if unknown:
+            return fail(f"unrecognized arguments: {' '.join(unknown)} (fibrobot --help lists the commands)")
+        parser.print_help()
+        return 0
+    if unknown:
+        return fail(f"{args.command} does not take {' '.join(unknown)} "
+                    f"(fibrobot {args.command} --help lists its options)")
+    return run_command(args)
+
+
+def run_command(args) -> int:
+    """Run the parsed command ``args.command``.  Its module is imported now, not
+    at start-up: ``fibrobot --help`` and the application's start do not load the
+    analysis's compiled kernels, OpenCV or the simulator for nothing."""
+    module = importlib.import_module(f"{__name__}.{COMMANDS[args.command]}")
+    return getattr(module, "run_" + args.command.replace("-", "_"))(args)

@@ -1,0 +1,196 @@
+"""The ``fibrobot`` command line: every headless command and its options.
+
+:func:`add_commands` adds them to a subparsers action, so that the
+application's own ``fibrobot`` parser (:mod:`fibrobot_gui.cli`) lists them
+beside ``gui`` under one help; :func:`build_parser` is the headless one.
+Nothing here imports more than the standard library and the base layer:
+``fibrobot --help`` stays instant, and each command's module is imported
+when the command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from fibrobot_core import __version__
+from fibrobot_core.modes import MODES
+
+PROG = "fibrobot"
+DESCRIPTION = "Fibrobot operator software"
+
+#: command -> the module of fibrobot_core.cli that runs it (imported when the command runs)
+COMMANDS = {
+    "analyze": "images", "evaluate": "images", "params": "images",
+    "rig-check": "rig", "calibrate": "calibrate",
+    "sim-scene": "sim", "sim-serve": "sim",
+    "autograsp": "automation", "record": "automation", "replay": "automation",
+}
+
+
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be zero or more")
+    return value
+
+
+def _fraction(text: str) -> float:
+    value = _non_negative_float(text)
+    if value > 0.5:
+        raise argparse.ArgumentTypeError(f"{text!r}: a fraction from 0 to 0.5")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _pixel_size(text: str) -> float:
+    # imported here: the vision package loads its compiled kernels, which `fibrobot --help` does not need
+    from fibrobot_core.vision.limits import MAX_UM_PER_PX, MIN_UM_PER_PX
+
+    value = _positive_float(text)
+    if not MIN_UM_PER_PX <= value <= MAX_UM_PER_PX:
+        raise argparse.ArgumentTypeError(
+            f"a pixel size from {MIN_UM_PER_PX:g} to {MAX_UM_PER_PX:g} µm, got {text!r}"
+        )
+    return value
+
+
+def new_parser(description: str = DESCRIPTION, epilog: str | None = None) -> argparse.ArgumentParser:
+    """The top-level ``fibrobot`` parser without commands: ``--version`` and help."""
+    parser = argparse.ArgumentParser(prog=PROG, description=description, epilog=epilog,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    return parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The headless ``fibrobot`` parser (``python -m fibrobot_core.cli``)."""
+    parser = new_parser(epilog="Options go after the command: fibrobot COMMAND --help lists them.")
+    add_commands(parser.add_subparsers(dest="command", metavar="COMMAND", title="commands"))
+    return parser
+
+
+def add_commands(sub) -> None:
+    """Add every headless command to ``sub`` (an ``add_subparsers()`` action)."""
+    an = sub.add_parser("analyze", help="2D analysis of fiber images (or 3D of stereo pairs): JSON and overlays")
+    an.add_argument("images", nargs="+", metavar="IMAGE", help="TIFF, PNG, JPEG or BMP files")
+    an.add_argument("--um-per-px", type=_pixel_size, help="pixel size in µm (one-view modes; stereo: from the "
+                                                           "calibration)")
+    an.add_argument("--calibration", metavar="CAL", help="stereo: a calibration file, or a calibration store folder "
+                                                          "(the newest of each manipulator); IMAGEs come in pairs")
+    an.add_argument("--camera-matrices", metavar="M.json", help='stereo: {"P1": 3x4, "P2": 3x4} instead of a '
+                                                                 "calibration (pixels from µm)")
+    an.add_argument("--frame", choices=("N", "W", "S"), help="stereo: the manipulator frame of the output (default N)")
+    an.add_argument("--zoom", type=_positive_float, help="stereo: the images' zoom; a calibration at another zoom "
+                                                         "is refused")
+    an.add_argument("--params", metavar="P.toml", help="parameter file (`fibrobot params` prints a template)")
+    an.add_argument("--json", metavar="OUT", help="write the results here (default: standard output)")
+    an.add_argument("--overlay-dir", metavar="DIR", help="write one overlay PNG per image here")
+    an.add_argument("--mode", choices=MODES, default="wet",
+                    help="wet: one camera, 2D grasp pairs (default); dry-fiber, bond: the 2D analysis of one view")
+    ev = sub.add_parser("evaluate", help="compare wet-mode grasp choices with an operator's (sensitivity, ...)")
+    ev.add_argument("images", nargs="+", metavar="IMAGE")
+    ev.add_argument("--truth", required=True, metavar="OPERATOR.csv",
+                    help="CSV with columns image,u1,v1,u2,v2: one row per fiber the operator would grasp")
+    ev.add_argument("--um-per-px", type=_pixel_size, required=True, help="pixel size in µm")
+    ev.add_argument("--tolerance-um", type=_positive_float, default=150.0,
+                    help="grasp-point midpoints this close are the same choice (default 150)")
+    ev.add_argument("--params", metavar="P.toml", help="parameter file")
+    ev.add_argument("--json", metavar="OUT", help="also write the figures as JSON here")
+    sub.add_parser("params", help="print all parameters with defaults, units and ranges as TOML")
+    rc = sub.add_parser("rig-check", help="connect every device of a rig profile and print its state")
+    add_rig_arguments(rc)
+    rc.add_argument("--calibrations", metavar="DIR", help="calibration store to report on (default: the rig's)")
+    rc.add_argument("--zoom", type=_positive_float, default=3.0, help="simulated rig: the optics' zoom (default 3)")
+    cal = sub.add_parser("calibrate", help="calibrate both cameras against each manipulator (normalized DLT), "
+                                           "validate, and store the result")
+    add_rig_arguments(cal, sim_flag_required=True)
+    cal.add_argument("--manipulator", default="all", choices=("N", "W", "S", "all"),
+                     help="which manipulator (default: all, in turn; real hardware: one at a time)")
+    cal.add_argument("--zoom", type=_positive_float, help="optics zoom factor (simulated rig default: 3)")
+    cal.add_argument("--seed", type=int, default=0, help="simulated rig: scene and noise seed (default 0)")
+    cal.add_argument("--out", metavar="DIR", help="calibration store folder (default: calibrations/<rig name>/ "
+                                                   "beside the rig profile)")
+    cal.add_argument("--json", metavar="REPORT", help="also write the report as JSON here")
+    cal.add_argument("--marker-noise-px", type=_non_negative_float, default=0.2,
+                     help="simulated rig: noise added to the rendered marker position, px per axis (default 0.2)")
+    cal.add_argument("--outlier-fraction", type=_fraction, default=0.0,
+                     help="simulated rig: share of frames with a wrong marker position (default 0)")
+    sc = sub.add_parser("sim-scene", help="render a generated scene on the simulated rig: each camera's view "
+                                          "(PNG) and the ground truth (truth.json)")
+    sc.add_argument("--out", required=True, metavar="DIR", help="folder for view1.png, view2.png, truth.json")
+    sc.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    sc.add_argument("--zoom", type=_positive_float, default=2.0, help="optics zoom factor (default 2)")
+    sc.add_argument("--rig", metavar="P.toml", help="simulated rig profile (default: Fibrobot II; "
+                                                    "Fibrobot I's gives one top view of wet fibers)")
+    ss = sub.add_parser("sim-serve", help="serve a simulated SmarAct MCS unit over TCP on 127.0.0.1")
+    ss.add_argument("--port", type=int, required=True, help="TCP port (the real controller uses 5000)")
+    ss.add_argument("--unit", type=int, default=0, choices=(0, 1),
+                    help="controller unit of the default rig (0: manipulators N, S, W; 1: grippers and stages)")
+    ag = sub.add_parser("autograsp", help="unattended grasp cycles on generated scenes of the simulated rig")
+    add_rig_arguments(ag, sim_flag_required=True)
+    ag.add_argument("--mode", choices=("wet", "dry-fiber", "bond"), required=True,
+                    help="wet: Fibrobot I's top camera; dry-fiber, bond: Fibrobot II's two views")
+    ag.add_argument("--trials", type=int, required=True, help="graspable targets to attempt")
+    ag.add_argument("--seed", type=int, default=0, help="first scene's seed; each cycle takes the next (default 0)")
+    ag.add_argument("--run-dir", metavar="DIR", default="runs",
+                    help="where the run folder goes, and the measurement record DIR/record.sqlite (default runs)")
+    ag.add_argument("--json", metavar="OUT", help="write the report here (default: standard output)")
+    ag.add_argument("--calibration", metavar="CAL", help="calibration store folder or file (default: calibrate "
+                                                         "the simulated rig first, into the run folder)")
+    ag.add_argument("--zoom", type=_positive_float, default=2.0, help="optics zoom factor (default 2)")
+    ag.add_argument("--supervised", action="store_true",
+                    help="stop before each first motion: accept, reject or override the grasp points on the terminal")
+    rec = sub.add_parser("record", help="the measurement record: summary statistics or CSV export")
+    rec.add_argument("action", choices=("summary", "export"))
+    rec.add_argument("database", metavar="RECORD.sqlite")
+    rec.add_argument("--csv", metavar="OUT", help="export: the CSV file to write")
+    rec.add_argument("--run", type=int, help="only this run (its id)")
+    rp = sub.add_parser("replay", help="re-make a run's decisions offline from its folder")
+    rp.add_argument("folder", metavar="RUN_FOLDER")
+
+
+def add_rig_arguments(parser: argparse.ArgumentParser, *, sim_flag_required: bool = False) -> None:
+    """``--rig``, ``--sim``, ``--realtime``: every command that touches hardware has them."""
+    parser.add_argument("--rig", metavar="P.toml", help="rig profile (default: the simulated Fibrobot II)")
+    parser.add_argument("--sim", action="store_true",
+                        help="run on the simulated rig" + (" (required unless --rig names real hardware)"
+                                                          if sim_flag_required else ""))
+    parser.add_argument("--realtime", action="store_true",
+                        help="with --sim: simulated motion takes real time (default: a virtual clock, so it "
+                             "costs no wall time)")
+    parser.set_defaults(sim_flag_required=sim_flag_required)
+
+
+def command_first(argv: list[str], parser: argparse.ArgumentParser, commands) -> list[str]:
+    """``argv`` with the options given before the command moved after it:
+    ``fibrobot --rig P.toml calibrate`` is ``fibrobot calibrate --rig P.toml``,
+    and the command's parser accepts them or names the one it does not know.
+
+    The command is the first word in ``commands`` that is not the value of one
+    of ``parser``'s own options (``--rig``, ``--mode``: the application's).
+    """
+    takes_value = {opt for action in parser._actions if action.nargs != 0 for opt in action.option_strings}
+    i = 0
+    while i < len(argv):
+        word = argv[i]
+        if word == "--":
+            break
+        if word in commands:
+            return [word, *argv[:i], *argv[i + 1:]]
+        if word in takes_value:
+            i += 1  # skip the option's value
+        i += 1
+    return list(argv)

@@ -1,0 +1,79 @@
+"""``fibrobot rig-check``: connect every device of a rig profile and print
+its state, and the state of the rig's calibrations; the bench that the
+``--rig``, ``--sim`` and ``--realtime`` of the commands that touch hardware
+ask for."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from fibrobot_core.calibration.store import CalibrationStore, check_calibration, default_store_folder
+from fibrobot_core.cli.common import fail
+from fibrobot_core.errors import FibrobotError, ParameterError
+from fibrobot_core.hardware.profile import load_profile
+from fibrobot_core.station.bench import Bench, open_bench
+
+
+def open_bench_from_args(args: argparse.Namespace, **setup) -> Bench:
+    """The bench the arguments ask for; :class:`FibrobotError` with the reason when it cannot be."""
+    profile = load_profile(args.rig)
+    if args.sim and not profile.simulated:
+        raise ParameterError(f"--sim needs a simulated rig profile; {profile.source} has real devices "
+                             "(leave out --sim to use them)")
+    if profile.simulated and not args.sim and args.sim_flag_required:
+        raise ParameterError(f"rig profile {profile.source} is simulated: add --sim, or give a real rig's "
+                             "profile with --rig")
+    if args.realtime and not profile.simulated:
+        raise ParameterError("--realtime applies to the simulated rig only (real hardware always runs in real time)")
+    return open_bench(profile, realtime=args.realtime, **setup)
+
+
+def run_rig_check(args: argparse.Namespace) -> int:
+    try:
+        bench = open_bench_from_args(args, zoom=args.zoom)
+    except FibrobotError as exc:
+        return fail(exc)
+    rig, profile = bench.rig, bench.profile
+    try:
+        clock = "virtual" if bench.virtual_time else "real"
+        print(f"rig: {profile.name} (" + (f"simulated, {clock} clock" if bench.simulated else "real hardware") + ")")
+        for spec in profile.controllers:
+            ctl = rig.controllers[spec.name]
+            unreferenced = [ch for ch, ok in ctl.referenced.items() if not ok]
+            print(f"  controller {spec.name} ({spec.url}): connected, {ctl.n_channels} channels"
+                  + (f", NOT REFERENCED: channels {unreferenced}" if unreferenced else ", all referenced"))
+        positions = rig.positions()
+        for spec in profile.axes:
+            unit = "deg" if spec.kind == "rotary" else "µm"
+            lo, hi = spec.limits
+            print(f"  {spec.name:<10} {positions[spec.name]:12.3f} {unit:<3}  limits {lo:g} .. {hi:g}")
+        if rig.optics is not None:
+            print(f"  optics ({profile.optics.url}): zoom {rig.optics.zoom():.2f}X, "
+                  f"{rig.optics.um_per_px():.3f} µm/px, focus at {rig.optics.focus_steps()} steps")
+        for cam in bench.cameras:
+            frame = cam.grab()
+            h, w = frame.image.shape
+            print(f"  camera {cam.name!r}: {w} x {h} px, {frame.image.dtype}, grabbed one frame")
+        _print_calibration_status(bench, args.calibrations)
+    except FibrobotError as exc:
+        return fail(exc)
+    finally:
+        bench.close()
+    return 0
+
+
+def _print_calibration_status(bench, folder: str | None) -> None:
+    """The newest calibration of each manipulator at the current zoom, and what is wrong with it."""
+    store = CalibrationStore(Path(folder) if folder else default_store_folder(bench.profile))
+    zoom = bench.rig.optics.zoom() if bench.rig.optics is not None else None
+    for name in bench.rig.manipulators:
+        cal = store.latest(name, zoom=zoom) or store.latest(name)
+        if cal is None:
+            print(f"  calibration {name}: none in {store.folder} (run fibrobot calibrate)")
+            continue
+        problems = check_calibration(cal, zoom=zoom, profile_name=bench.profile.name)
+        state = "; ".join(problems) if problems else "usable"
+        print(f"  calibration {name}: {cal.path.name}: {state}")
+    for problem in store.problems:
+        print(f"  calibration store: {problem}")
