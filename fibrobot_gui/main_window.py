@@ -21,13 +21,18 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from fibrobot_core.analysis.params import VisionParams
+from fibrobot_core.automation.sequence import CycleResult
+from fibrobot_core.automation.targets import pixel_size_on_glass, project_to_view
 from fibrobot_core.errors import FibrobotError
+from fibrobot_core.stereo.epipolar import fundamental_matrix
+from fibrobot_core.vision.frames import read_image
 from fibrobot_gui.session import RigSession, centerlines_of
 from fibrobot_gui.widgets.camera_view import CameraView
 from fibrobot_gui.widgets.control_panel import ControlPanel
 from fibrobot_gui.widgets.devices_panel import DevicesPanel
 from fibrobot_gui.widgets.override_panel import OverridePanel
-from fibrobot_gui.widgets.view3d import View3D
+from fibrobot_gui.widgets.view3d import View3D, jaw_poses
 
 DEFAULT_SIZE = (1600, 1000)
 SKELETON_COLOURS = {"fiber": (60, 230, 110), "bond": (70, 210, 240)}
@@ -76,7 +81,6 @@ class MainWindow(QMainWindow):
         hist_dock = self._dock("Histograms", self.histograms, Qt.DockWidgetArea.BottomDockWidgetArea)
         self.tabifyDockWidget(results_dock, hist_dock)
         results_dock.raise_()
-        from fibrobot_core.analysis.params import VisionParams
         from fibrobot_gui.widgets.parameters_panel import ParametersPanel
 
         self.parameters = ParametersPanel(VisionParams)
@@ -247,8 +251,6 @@ class MainWindow(QMainWindow):
                                                     "Images (*.tif *.tiff *.png *.jpg *.jpeg *.bmp)")
             if not paths:
                 return
-            from fibrobot_core.vision.frames import read_image
-
             shape = getattr(self, "image_shape", None)
             try:
                 foreign = shape is not None and read_image(paths[0]).shape[:2] != tuple(shape)
@@ -288,8 +290,6 @@ class MainWindow(QMainWindow):
     def open_run(self, folder=None) -> None:
         """A run folder's cycles in the results table and histograms (read back from cycles.jsonl)."""
         import json
-
-        from fibrobot_core.automation.sequence import CycleResult
 
         if folder is None:
             from PySide6.QtWidgets import QFileDialog
@@ -366,8 +366,6 @@ class MainWindow(QMainWindow):
         self._log(f"{d.get('event')}: " + ", ".join(f"{k}={v}" for k, v in d.items()
                                                     if k not in ("event", "mode", "tips_um")))
         if d.get("event") == "grasp points" and self.rig_frames is not None and d.get("tips_um"):
-            from fibrobot_core.automation.targets import project_to_view
-
             for k, v in enumerate(self.views):  # where the jaws will close, in each gripper's own calibration
                 v.set_grasp_points({g: project_to_view(self.rig_frames, g, tip, k)[0]
                                     for g, tip in d["tips_um"].items() if g in self.rig_frames})
@@ -382,8 +380,6 @@ class MainWindow(QMainWindow):
     # -- session -> window ----------------------------------------------------
     def _opened(self, frames, image_shape) -> None:
         self.image_shape = tuple(image_shape)
-        from fibrobot_core.automation.targets import pixel_size_on_glass
-
         self.rig_frames = frames
         for k, v in enumerate(self.views):
             v.frames = frames
@@ -413,8 +409,6 @@ class MainWindow(QMainWindow):
         self._detection(SimpleNamespace(candidates=[candidate], objects=1), 0.0, status=False)
 
     def _detection(self, detection, seconds: float, status: bool = True) -> None:
-        from fibrobot_core.automation.targets import project_to_view
-
         if self.rig_frames is None:
             return
         for k, v in enumerate(self.views):
@@ -447,9 +441,6 @@ class MainWindow(QMainWindow):
     def _tips(self, positions: dict) -> None:
         """Each calibrated gripper's jaw tip, from its live position, drawn in every view; its jaws in the
         3D view (moved, not rebuilt; re-drawn at most at 2 Hz)."""
-        from fibrobot_core.automation.targets import project_to_view
-        from fibrobot_gui.widgets.view3d import jaw_poses
-
         if self.rig_frames is None:
             return
         poses = jaw_poses(self.rig_frames, positions)
@@ -471,8 +462,6 @@ class MainWindow(QMainWindow):
         """The cursor's epipolar line in the other view (two cameras, calibrated)."""
         if self.rig_frames is None or len(self.views) < 2:
             return
-        from fibrobot_core.stereo.epipolar import fundamental_matrix
-
         P = self.rig_frames["N"].matrices
         other = 1 - index
         F = fundamental_matrix(P[index], P[other])

@@ -13,6 +13,7 @@ from __future__ import annotations
 import threading
 import time
 
+from fibrobot_core.clock import is_virtual
 from fibrobot_core.errors import FibrobotError
 
 
@@ -72,8 +73,6 @@ class SequenceControl:
         if self._deadline is None:
             return 0.0
         clock, t0, w0, _name, _limit = self._deadline
-        from fibrobot_core.clock import is_virtual
-
         elapsed = clock.now() - t0
         return elapsed + (time.perf_counter() - w0 if is_virtual(clock) else 0.0)
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import csv
 import datetime as dt
+import io
 import json
 import sqlite3
 from pathlib import Path
@@ -33,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from fibrobot_core.errors import BadInputError
+from fibrobot_core.files import write_text_atomically
 
 SCHEMA_VERSION = 1
 
@@ -129,10 +131,6 @@ class MeasurementRecord:
 
     def export_csv(self, path: str | Path, run_id: int | None = None) -> int:
         """One line per handled object (geometry, outcome, timings); returns the count."""
-        import io
-
-        from fibrobot_core.files import write_text_atomically
-
         rows = self.rows(run_id)
         buf = io.StringIO()
         w = csv.writer(buf)

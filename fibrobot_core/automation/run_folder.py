@@ -29,9 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
+from fibrobot_core import __version__
+from fibrobot_core.automation.frames import RigFrames
 from fibrobot_core.automation.record import MeasurementRecord
+from fibrobot_core.automation.targets import detect
+from fibrobot_core.calibration.store import calibration_from_document
 from fibrobot_core.errors import BadInputError
-from fibrobot_core.files import write_text_atomically
+from fibrobot_core.files import read_json, write_text_atomically
+from fibrobot_core.hardware.profile import load_profile
 
 SCHEMA_VERSION = 1
 
@@ -74,8 +79,6 @@ class RunFolder:
         self._frame_count = 0
 
     def write_setup(self, *, profile, calibrations: dict, params, mode: str, vision_params=None) -> None:
-        from fibrobot_core import __version__
-
         write_text_atomically(self.folder / "run.json", json.dumps({
             "schema_version": SCHEMA_VERSION, "mode": mode, "started": dt.datetime.now(dt.UTC).isoformat(),
             "rig": profile.name, "rig_profile": str(profile.source), "fibrobot": __version__,
@@ -144,12 +147,6 @@ def replay_run(folder: str | Path) -> list[dict]:
     counts of objects and graspable targets, and whether the chosen target
     is graspable again."""
     import tifffile
-
-    from fibrobot_core.automation.frames import RigFrames
-    from fibrobot_core.automation.targets import detect
-    from fibrobot_core.calibration.store import calibration_from_document
-    from fibrobot_core.files import read_json
-    from fibrobot_core.hardware.profile import load_profile
 
     folder = Path(folder)
     run = read_json(folder / "run.json", "run description")

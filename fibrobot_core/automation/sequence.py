@@ -25,7 +25,7 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from psygnal import Signal
@@ -34,6 +34,7 @@ from fibrobot_core.automation.control import Aborted, SequenceControl, StepTimeo
 from fibrobot_core.automation.motion import (
     MotionChecker,
     MotionParams,
+    Phase,
     Plan,
     PlanRefused,
     retract_to_safe_state,
@@ -48,7 +49,10 @@ from fibrobot_core.automation.targets import (
     project_to_view,
     share_still_lying,
 )
+from fibrobot_core.calibration.rotary_axis import rotate_about_axis
 from fibrobot_core.errors import BadInputError, Disconnected, FibrobotError
+from fibrobot_core.grasp.alignment import align_bond, alignment_angle_deg, assign_fiber_grippers
+from fibrobot_core.stereo.curves import arc_length
 
 FIBER_STEPS = ("acquire", "detect", "choose", "reconstruct", "grasp_points", "supervise", "align", "reimage",
                "transfer", "plan", "open", "approach", "descend", "close", "lift", "verify", "release")
@@ -330,8 +334,6 @@ class GraspCycle:
         axis = self.frames["N"].rotary_axis
         if axis is None:
             return angle, np.vstack(c.points_um)
-        from fibrobot_core.calibration.rotary_axis import rotate_about_axis
-
         return angle, rotate_about_axis(np.vstack(c.points_um), axis.centre_um, axis.direction, angle)
 
     def _estimated_s(self, c: Candidate, ready: dict | None) -> float:
@@ -358,8 +360,6 @@ class GraspCycle:
             return None
         angle, after = self._points_after_turn(c)
         if self.image_shape is not None:
-            from fibrobot_core.calibration.rotary_axis import rotate_about_axis
-
             whole = c.centerline_um if c.secondary_um is None else np.vstack([c.centerline_um, c.secondary_um])
             moved = rotate_about_axis(whole, axis.centre_um, axis.direction, angle)
             h, w = self.image_shape
@@ -429,8 +429,6 @@ class GraspCycle:
         straightness tolerance; so the turn is then refined, within 20 degrees
         of SPEC 6.5's, to the one that brings the worst section nearest its
         jaws' perpendicular (N and S: along Y; W: along X)."""
-        from fibrobot_core.grasp.alignment import align_bond, alignment_angle_deg
-
         if self.kind == "bond":
             axis = self.frames["N"].rotary_axis
             if axis is None:
@@ -462,8 +460,6 @@ class GraspCycle:
             predicted = None
             axis = self.frames["N"].rotary_axis
             if axis is not None:  # only where the target now lies, predicted by the calibrated axis
-                from fibrobot_core.calibration.rotary_axis import rotate_about_axis
-
                 turn = self.state["turn_deg"]
                 moved = rotate_about_axis(c.centerline_um, axis.centre_um, axis.direction, turn)
                 predicted = moved.mean(axis=0)
@@ -491,17 +487,11 @@ class GraspCycle:
         """The target seen after the turn where the axis predicts it (a fiber's
         centroid, a bond's bond point), as an object whose 3D result or grasp
         decision came out differently this time."""
-        from fibrobot_core.calibration.rotary_axis import rotate_about_axis
-
         where = c.centroid_um if c.bond_point_um is None else c.bond_point_um
         predicted = rotate_about_axis(where[None], axis.centre_um, axis.direction, self.state["turn_deg"])[0]
         return any(np.linalg.norm(centre[:2] - predicted[:2]) < 100.0 for centre in again.seen_at)
 
     def _predicted(self, c: Candidate, axis) -> Candidate:
-        from dataclasses import replace
-
-        from fibrobot_core.calibration.rotary_axis import rotate_about_axis
-
         turn = self.state["turn_deg"]
 
         def rot(x):
@@ -514,8 +504,6 @@ class GraspCycle:
     def _assign(self, points: np.ndarray) -> dict[str, np.ndarray]:
         """Grippers for points (the analysis frame, after the turn): N the northern
         of the pair (smaller y), S the other; a bond's third point is W's."""
-        from fibrobot_core.grasp.alignment import assign_fiber_grippers
-
         out = dict(assign_fiber_grippers(points[:2]))
         if self.kind == "bond":
             out["W"] = points[2]
@@ -622,8 +610,6 @@ class GraspCycle:
 
     def _far_end_of_secondary(self, c: Candidate) -> np.ndarray:
         """The last 150 µm of the secondary fiber at the end away from W's point."""
-        from fibrobot_core.stereo.curves import arc_length
-
         sec = c.secondary_um
         w_point = self.state["points"][2]
         if np.linalg.norm(sec[-1] - w_point) < np.linalg.norm(sec[0] - w_point):
@@ -643,8 +629,6 @@ class GraspCycle:
             for st in [self.rig.grippers[g].open_to_um(p.opening_um) for g in self.grippers]:
                 st.wait(check=self.control.checkpoint)
         current = self.checker.current_positions()
-        from fibrobot_core.automation.motion import Phase
-
         # straight up clear of the sample, then on to the waiting positions (rising to the safe height on the way)
         up = Phase("retract", {g: self.checker.glass_safe_position(g, current[g], p.clear_height_um)
                                for g in self.grippers}, p.approach_speed_um_s)
@@ -673,8 +657,6 @@ class GraspCycle:
 def section_direction_deg(centerline_um: np.ndarray, point_um, half_um: float) -> float | None:
     """The direction (deg, in the glass plane) of the centerline over +-``half_um``
     of arc around the point nearest ``point_um``."""
-    from fibrobot_core.stereo.curves import arc_length
-
     xy = centerline_um[:, :2]
     s = arc_length(xy)
     k = int(np.argmin(np.linalg.norm(xy - np.asarray(point_um)[:2], axis=1)))

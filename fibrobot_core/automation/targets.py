@@ -17,9 +17,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
+from fibrobot_core.analysis import analyze_image
+from fibrobot_core.analysis.pair import analyze_pair
 from fibrobot_core.calibration.camera_matrix import project
+from fibrobot_core.calibration.triangulation import backproject_to_plane
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.stereo.curves import resample
 
@@ -63,8 +67,6 @@ def pixel_size_on_glass(P: np.ndarray, image_shape, glass_z_um: float) -> float:
 def pixel_steps_on_glass(P: np.ndarray, image_shape, glass_z_um: float) -> tuple[float, float]:
     """The footprints on the glass of a pixel step along u and along v at the image centre, µm
     (a tilted camera's is longer across its tilt axis by 1 / cos(tilt))."""
-    from fibrobot_core.calibration.triangulation import backproject_to_plane
-
     h, w = image_shape
     c = np.array([[(w - 1) / 2, (h - 1) / 2], [(w - 1) / 2 + 100.0, (h - 1) / 2], [(w - 1) / 2, (h - 1) / 2 + 100.0]])
     pts = backproject_to_plane(P, c, glass_z_um)
@@ -103,8 +105,6 @@ def detect(images, frames, mode: str, *, frame: str = "N", params=None, corners=
         return _detect_wet(images[0], frames, frame, params, matrices[0])
     if len(images) < 2 or len(f.matrices) < 2:
         raise BadInputError(f"{mode} needs two calibrated camera views")
-    from fibrobot_core.analysis.pair import analyze_pair
-
     res = analyze_pair(images[:2], matrices[:2], mode=mode, params=params, glass_z_um=f.glass_z_um)
     kind = "fiber" if mode == "dry-fiber" else "bond"
     out, rejected, seen, flagged, seen_at = [], [], 0, [], []
@@ -165,9 +165,6 @@ def _better_view_turn(entry: dict) -> float | None:
 
 
 def _detect_wet(image, frames, frame, params, P) -> Detection:
-    from fibrobot_core.analysis import analyze_image
-    from fibrobot_core.calibration.triangulation import backproject_to_plane
-
     f = frames[frame]
     um_per_px = pixel_size_on_glass(P, image.shape, f.glass_z_um)
     result = analyze_image(image, um_per_px=um_per_px, params=params, mode="wet")
@@ -269,8 +266,6 @@ def share_still_lying(before: np.ndarray, after: np.ndarray, path_px: np.ndarray
     """Share of ``path_px`` (u, v) where the fiber that was bright in ``before``
     is still bright in ``after`` (above halfway between the local background
     and its brightness before)."""
-    import cv2
-
     pts = np.round(np.asarray(path_px, dtype=float)).astype(int)
     h, w = before.shape
     inside = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)

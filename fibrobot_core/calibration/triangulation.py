@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fibrobot_core.calibration.camera_matrix import project
 from fibrobot_core.errors import BadInputError
 
 
@@ -104,8 +105,6 @@ def transfer_point(points_a, matrices_a, matrices_b) -> np.ndarray:
     """Points (N, 3) in manipulator A's frame -> the same physical points in
     B's frame: project them into every view with A's matrices, triangulate
     with B's (SPEC 2).  One matrix per camera in each list, same camera order."""
-    from fibrobot_core.calibration.camera_matrix import project
-
     pts = np.asarray(points_a, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise BadInputError(f"points must be (N, 3), got {pts.shape}")

@@ -21,6 +21,7 @@ import numpy as np
 from psygnal import Signal
 
 from fibrobot_core.errors import BadInputError, CommTimeout, DeviceError, LimitError
+from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 EXPOSURE_RANGE_US = (10.0, 10_000_000.0)
 GAIN_RANGE_DB = (0.0, 40.0)
@@ -113,8 +114,6 @@ class ReplayCamera(Camera):
         self._next = 0
 
     def _do_grab(self, timeout_s: float) -> tuple[np.ndarray, float]:
-        from fibrobot_core.vision.frames import as_grey_frame, read_image
-
         if self._video is not None:
             import cv2
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from fibrobot_core.errors import LimitError
+from fibrobot_core.errors import CommTimeout, LimitError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus
 
 
@@ -96,8 +96,6 @@ class ZoomFocus:
 
     def wait_idle(self, clock, timeout_s: float = 10.0) -> None:
         """Until both motors stand (a zoom or focus move takes up to seconds)."""
-        from fibrobot_core.errors import CommTimeout
-
         deadline = clock.now() + timeout_s
         motors = (self.navitar.zoom_motor, self.navitar.focus_motor)
         while not all(self.navitar.is_idle(m) for m in motors):

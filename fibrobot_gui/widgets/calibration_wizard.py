@@ -42,6 +42,12 @@ from PySide6.QtWidgets import (
     QWizardPage,
 )
 
+from fibrobot_core.calibration.camera_matrix import project
+from fibrobot_core.calibration.marker_tracker import track_marker
+from fibrobot_core.calibration.run import CalibrationRun, CalibrationSettings
+from fibrobot_core.calibration.store import CalibrationStore, calibration_document
+from fibrobot_core.errors import FibrobotError
+
 LIVE_FRAME_STEP = 4  # the run page's live frames: every 4th pixel (the marker positions stay full-frame)
 LIVE_FRAME_INTERVAL_S = 0.5  # an extra frame for the run page at most this often (~25 ms a grab)
 INLIER_BRUSH = (80, 200, 120)
@@ -67,10 +73,6 @@ class CalibrationJob(QObject):
         return self.session.calibration_settings or _default_settings()
 
     def check_marker(self, name: str) -> None:
-        from fibrobot_core.calibration.marker_tracker import track_marker
-        from fibrobot_core.calibration.run import CalibrationRun
-        from fibrobot_core.errors import FibrobotError
-
         auto = self.session.worker.auto
         bench = auto.bench
         rig = bench.rig
@@ -110,9 +112,6 @@ class CalibrationJob(QObject):
         return plan
 
     def run(self, name: str) -> None:
-        from fibrobot_core.calibration.run import CalibrationRun
-        from fibrobot_core.errors import FibrobotError
-
         auto = self.session.worker.auto
         bench = auto.bench
         last_frame = [float("-inf")]  # the first point shows a frame at once
@@ -163,8 +162,6 @@ def _offscreen() -> bool:
 
 
 def _default_settings():
-    from fibrobot_core.calibration.run import CalibrationSettings
-
     return CalibrationSettings()
 
 
@@ -172,8 +169,6 @@ def residuals_of(cal) -> list[dict]:
     """Per camera: the reprojection residual (px) of every calibration position the camera saw, split into
     those the solve kept and those it rejected: ``{"inliers": (indices, px), "rejected": (indices, px),
     "vectors": (N, 2) du, dv px}`` (indices into the run's observations)."""
-    from fibrobot_core.calibration.camera_matrix import project
-
     out = []
     for k, c in enumerate(cal.cameras):
         seen = [(i, o) for i, o in enumerate(cal.observations) if o.image_px[k] is not None]
@@ -632,8 +627,6 @@ class CalibrationWizard(QWizard):
         return self.choose.combo.currentText()
 
     def store(self):
-        from fibrobot_core.calibration.store import CalibrationStore
-
         return CalibrationStore(self.store_folder)
 
     def _plan(self, plan: dict) -> None:
@@ -653,9 +646,6 @@ class CalibrationWizard(QWizard):
             self.run_page.start()
 
     def accept(self) -> None:
-        from fibrobot_core.calibration.store import calibration_document
-        from fibrobot_core.errors import FibrobotError
-
         cal = self.result[0]
         if cal is not None:
             rejected = self.result_page.rejected()

@@ -26,6 +26,9 @@ import numpy as np
 from PySide6.QtCore import QTimer
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QPushButton, QVBoxLayout, QWidget
 
+from fibrobot_core.calibration.triangulation import backproject_to_plane
+from fibrobot_core.stereo.curves import resample
+
 GRIPPER_RGB = {"N": (1.0, 0.3, 0.3), "S": (0.3, 0.6, 1.0), "W": (1.0, 0.8, 0.15)}
 BACKGROUND_RGB = (0.08, 0.09, 0.11)
 JAW_LENGTH_UM = 1500.0  # how much of each jaw is drawn, back from its tip
@@ -97,8 +100,6 @@ def jaw_poses(frames, positions: dict) -> dict[str, JawPose]:
 
 def _image_axes(P: np.ndarray, glass_z_um: float, image_shape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Camera ``P``'s image directions u and v on the glass and its ray towards the camera (unit, N's frame)."""
-    from fibrobot_core.calibration.triangulation import backproject_to_plane
-
     h, w = image_shape
     c = np.array([[w / 2, h / 2], [w / 2 + 100.0, h / 2], [w / 2, h / 2 + 100.0]])
     on_glass = backproject_to_plane(P, c, glass_z_um)
@@ -293,8 +294,6 @@ class View3D(QWidget):
             self.renderer.RemoveActor(a)
         self.actors = []
         bounds = []
-        from fibrobot_core.stereo.curves import resample
-
         groups: dict[str, list] = {}
         for line, width, kind in fibers:
             if len(line) < 2:
