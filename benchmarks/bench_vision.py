@@ -144,7 +144,7 @@ def fresh_process(frame: np.ndarray) -> dict[str, float]:
                           "from fibrobot_core.sim.scene import random_fiber_scene; "
                           "img, _ = render_top_view(random_fiber_scene(1, n_fibers=2, field_um=(400.0, 400.0), "
                           "length_um=(200.0, 300.0)), um_per_px=2.0, image_shape=(200, 200)); "
-                          "fibrobot_core.vision.analyze_image(img, um_per_px=2.0)")
+                          "fibrobot_core.analysis.image.analyze_image(img, um_per_px=2.0)")
         base_warm = _peak_rss_mib(warm)
         base_bare = _peak_rss_mib("pass")
     return {"wall_s": statistics.median(walls), "peak_rss_mib": rss, "rss_warm_mib": base_warm,

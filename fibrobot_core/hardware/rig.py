@@ -3,9 +3,10 @@
 ``Rig.open(profile)`` connects every controller through the real driver on
 its URL (a serial port, ``socket://host:port``, or any line pyserial's
 ``serial_for_url`` opens: the simulator hands in its in-process
-``mcssim://``/``navsim://`` lines through ``urls``), and gives the axes by name, the three XYZ manipulators N, S, W with
-their keep-out zones, and ``stop_all()``, which stops every axis on every
-controller ahead of anything queued.  Events (psygnal, Qt-free) report
+``mcssim://``/``navsim://`` lines through ``urls``), and gives the axes by
+name, the three XYZ manipulators N, S, W with their keep-out zones, and
+``stop_all()``, which stops every axis on every controller ahead of anything
+queued.  Events (psygnal, Qt-free) report
 connection changes and positions; the GUI adapts them to Qt signals.
 """
 

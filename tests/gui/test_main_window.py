@@ -454,14 +454,14 @@ def test_a_frame_the_analysis_refuses_is_said_once_and_shown_in_the_imaging_setu
                                                                                     monkeypatch):
     """E.g. a view half saturated while the exposure is raised: the wizard shows it at once, the log says
     it once (not at 5 Hz), and the other view's counts go on."""
-    import fibrobot_core.vision as vision
+    import fibrobot_core.analysis as analysis
     from fibrobot_core.errors import BadInputError
 
     session = window.session
     wizard = window.imaging_setup()
     qtbot.addWidget(wizard)
     qtbot.waitUntil(lambda: bool(wizard.stats), timeout=20000)
-    real = vision.analyze_image
+    real = analysis.analyze_image
 
     camera_2 = []  # the arrays camera 2 delivered (the test's marker, nothing else)
 
@@ -475,7 +475,7 @@ def test_a_frame_the_analysis_refuses_is_said_once_and_shown_in_the_imaging_setu
         camera_2[:] = camera_2[-4:] + [images[1]]
         return original_show(images, *a)
     monkeypatch.setattr(session, "show_frames", remember)
-    monkeypatch.setattr(vision, "analyze_image", refuse_camera_2)
+    monkeypatch.setattr(analysis, "analyze_image", refuse_camera_2)
     qtbot.waitUntil(lambda: "not analysed" in wizard.exposure_page.counts.text(), timeout=20000)
     text = wizard.exposure_page.counts.text()
     assert "62% of pixels are saturated" in text and "camera 1</b>: " in text and "objects" in text
