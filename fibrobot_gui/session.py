@@ -21,7 +21,7 @@ from fibrobot_core.automation.control import SequenceControl
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.station.events import StationEvents
 from fibrobot_core.station.station import CycleRefused, Station
-from fibrobot_core.vision.imaging_profile import ImagingProfileStore
+from fibrobot_core.automation.imaging_profile import ImagingProfileStore
 from fibrobot_gui.live_frames import LiveFrames, yield_to_the_ui_thread
 
 

@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -38,6 +39,37 @@ def _own_data_folder(tmp_path, monkeypatch):
     """Every test keeps its calibrations, imaging profiles and runs in a folder of its own, never in
     the user's data folder (the station's default)."""
     monkeypatch.setenv("FIBROBOT_DATA_DIR", str(tmp_path / "fibrobot-data"))
+def stop_process(proc: subprocess.Popen, timeout_s: float = 10.0) -> int:
+    """Stop a child process and return its exit status: SIGTERM, then SIGKILL
+    if it has not ended within ``timeout_s``.  Not SIGINT: a pytest started
+    from a background shell hands its children an ignored SIGINT."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    for stream in (proc.stdin, proc.stdout, proc.stderr):
+        if stream is not None:
+            stream.close()
+    return proc.returncode
+
+
+@pytest.fixture
+def spawn():
+    """``spawn(args, **popen_kwargs)`` starts a child process; whatever the test's
+    outcome, every child still running at its end is stopped (:func:`stop_process`)."""
+    children: list[subprocess.Popen] = []
+
+    def start(*args, **kwargs) -> subprocess.Popen:
+        proc = subprocess.Popen(*args, **kwargs)
+        children.append(proc)
+        return proc
+
+    yield start
+    for proc in children:
+        stop_process(proc)
 
 
 @pytest.fixture(scope="session")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from fibrobot_core.errors import BadInputError, FibrobotError
-from fibrobot_core.vision.imaging_profile import ImagingProfileStore
+from fibrobot_core.automation.imaging_profile import ImagingProfileStore
 
 SETTINGS = ("zoom", "focus_steps", "exposure_us", "gain_db", "backlight_percent")
 

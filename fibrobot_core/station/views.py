@@ -13,10 +13,9 @@ import numpy as np
 
 from fibrobot_core.automation.targets import pixel_size_on_glass, pixel_steps_on_glass
 from fibrobot_core.errors import BadInputError, FibrobotError
-from fibrobot_core.vision import analyze_image
+from fibrobot_core.analysis import VisionParams, analyze_image
+from fibrobot_core.analysis.preview import preview_counts
 from fibrobot_core.vision.frames import read_image
-from fibrobot_core.vision.imaging_profile import preview_counts
-from fibrobot_core.vision.params import VisionParams
 
 STATS_STEP = 4  # the imaging setup's grey-level statistics on every 4th pixel
 

@@ -42,6 +42,12 @@ from PySide6.QtWidgets import (
     QWizardPage,
 )
 
+from fibrobot_core.calibration.camera_matrix import project
+from fibrobot_core.calibration.marker_tracker import track_marker
+from fibrobot_core.calibration.run import CalibrationRun, CalibrationSettings
+from fibrobot_core.calibration.store import CalibrationStore, calibration_document
+from fibrobot_core.errors import FibrobotError
+
 LIVE_FRAME_STEP = 4  # the run page's live frames: every 4th pixel (the marker positions stay full-frame)
 LIVE_FRAME_INTERVAL_S = 0.5  # an extra frame for the run page at most this often (~25 ms a grab)
 INLIER_BRUSH = (80, 200, 120)
@@ -125,8 +131,6 @@ def _offscreen() -> bool:
 
 
 def _default_settings():
-    from fibrobot_core.calibration.run import CalibrationSettings
-
     return CalibrationSettings()
 
 
@@ -134,8 +138,6 @@ def residuals_of(cal) -> list[dict]:
     """Per camera: the reprojection residual (px) of every calibration position the camera saw, split into
     those the solve kept and those it rejected: ``{"inliers": (indices, px), "rejected": (indices, px),
     "vectors": (N, 2) du, dv px}`` (indices into the run's observations)."""
-    from fibrobot_core.calibration.camera_matrix import project
-
     out = []
     for k, c in enumerate(cal.cameras):
         seen = [(i, o) for i, o in enumerate(cal.observations) if o.image_px[k] is not None]
@@ -594,8 +596,6 @@ class CalibrationWizard(QWizard):
         return self.choose.combo.currentText()
 
     def store(self):
-        from fibrobot_core.calibration.store import CalibrationStore
-
         return CalibrationStore(self.store_folder)
 
     def _plan(self, plan: dict) -> None:

@@ -88,11 +88,9 @@ def test_the_rig_is_paced_once_prepared_and_let_go_of_when_the_window_closes(qtb
     w.show()
     with catch(session.opened, 60000):
         session.start()
-    from fibrobot_core.sim.protocol_mcssim import _REGISTRY
-
     rig = session.station.bench.rig
-    lines = [name for _unregister, name in rig._registrations if _REGISTRY.get(name) is not None]
-    assert lines  # the simulated controllers' lines are open while the window is
+    devices = session.station.bench.simulation.devices
+    assert devices.open_lines()  # the simulated controllers' lines are open while the window is
     # prepared on the virtual clock, then paced: a jog takes as long as on the rig (1000 µm/s)
     assert session.station.bench.clock.paced
     start = rig.positions()["stage.x"]
@@ -112,7 +110,7 @@ def test_the_rig_is_paced_once_prepared_and_let_go_of_when_the_window_closes(qtb
     assert arrival.at - t0 >= 0.35  # 400 µm at 1000 µm/s
     w.close()
     assert not session.thread.isRunning() and session.station is None and session.worker.timer is None
-    assert all(_REGISTRY.get(name) is None for name in lines)  # and closed with it
+    assert devices.open_lines() == []  # and closed with it
 
 
 def test_dragging_a_grasp_point_in_supervised_mode_changes_the_plan(window, qtbot, catch):
@@ -188,7 +186,7 @@ def test_results_export_and_screenshot(window, qtbot, tmp_path, catch):
 
 
 def test_parameters_apply_validate_and_round_trip_as_toml(window, tmp_path):
-    from fibrobot_core.vision.params import VisionParams
+    from fibrobot_core.analysis.params import VisionParams
 
     p = window.parameters
     spur = p.editors[("skeleton", "max_spur_um")]
@@ -271,8 +269,9 @@ def test_the_log_filters_by_level_and_text(window):
 
 
 def test_optics_and_light_settings_go_to_the_devices_and_a_zoom_brings_its_imaging_profile(window, qtbot, catch):
-    from fibrobot_core.vision import SegmentationParams, VisionParams
-    from fibrobot_core.vision.imaging_profile import ImagingProfile
+    from fibrobot_core.analysis import VisionParams
+    from fibrobot_core.automation.imaging_profile import ImagingProfile
+    from fibrobot_core.vision import SegmentationParams
 
     d = window.devices
     bench = window.session.station.bench
@@ -303,7 +302,7 @@ def test_optics_and_light_settings_go_to_the_devices_and_a_zoom_brings_its_imagi
 
 
 def test_the_imaging_setup_wizard_tunes_live_and_saves_the_zooms_profile(window, qtbot, catch):
-    from fibrobot_core.vision.imaging_profile import ImagingProfileStore
+    from fibrobot_core.automation.imaging_profile import ImagingProfileStore
 
     session = window.session
     bench = session.station.bench
@@ -454,14 +453,14 @@ def test_a_frame_the_analysis_refuses_is_said_once_and_shown_in_the_imaging_setu
                                                                                     monkeypatch):
     """E.g. a view half saturated while the exposure is raised: the wizard shows it at once, the log says
     it once (not at 5 Hz), and the other view's counts go on."""
-    import fibrobot_core.station.views as vision
+    import fibrobot_core.station.views as analysis  # (where the live analysis calls it)
     from fibrobot_core.errors import BadInputError
 
     session = window.session
     wizard = window.imaging_setup()
     qtbot.addWidget(wizard)
     qtbot.waitUntil(lambda: bool(wizard.stats), timeout=20000)
-    real = vision.analyze_image
+    real = analysis.analyze_image
 
     camera_2 = []  # the arrays camera 2 delivered (the test's marker, nothing else)
 
@@ -475,7 +474,7 @@ def test_a_frame_the_analysis_refuses_is_said_once_and_shown_in_the_imaging_setu
         camera_2[:] = camera_2[-4:] + [images[1]]
         return original_show(images, *a)
     monkeypatch.setattr(session, "show_frames", remember)
-    monkeypatch.setattr(vision, "analyze_image", refuse_camera_2)
+    monkeypatch.setattr(analysis, "analyze_image", refuse_camera_2)
     qtbot.waitUntil(lambda: "not analysed" in wizard.exposure_page.counts.text(), timeout=20000)
     text = wizard.exposure_page.counts.text()
     assert "62% of pixels are saturated" in text and "camera 1</b>: " in text and "objects" in text
