@@ -28,7 +28,6 @@ import numpy as np  # noqa: E402
 from PySide6.QtCore import QElapsedTimer, QObject, QTimer, Slot  # noqa: E402
 from PySide6.QtWidgets import QApplication  # noqa: E402
 
-
 LIVE_ONLY_S = 6.0  # live view and analysis before the first cycle
 
 
@@ -148,9 +147,11 @@ def main() -> None:
     wall = time.perf_counter() - t_start[0]
     window.close()
     g = np.array(gaps)
-    print(f"UI heartbeat over {wall:.0f} s (live view {args.live_hz:g} Hz on both cameras, live analysis, {counts['cycles']} "
-          f"auto-grasp cycles, motion {'unpaced (--fast-sim)' if args.fast_sim else 'paced to real time'}): gap median {np.median(g):.1f} ms, p99 {np.percentile(g, 99):.1f} ms, "
-          f"max {g.max():.0f} ms; {np.mean(g > 50) * 100:.2f}% of gaps over 50 ms (target: none)")
+    motion = "unpaced (--fast-sim)" if args.fast_sim else "paced to real time"
+    print(f"UI heartbeat over {wall:.0f} s (live view {args.live_hz:g} Hz on both cameras, live analysis, "
+          f"{counts['cycles']} auto-grasp cycles, motion {motion}): gap median {np.median(g):.1f} ms, "
+          f"p99 {np.percentile(g, 99):.1f} ms, max {g.max():.0f} ms; {np.mean(g > 50) * 100:.2f}% of gaps over 50 ms "
+          f"(target: none)")
     if args.explain:
         _print_explained(explained, slow_events)
     lat = np.array(window.frame_latencies_s) * 1000
@@ -226,7 +227,7 @@ def _print_explained(explained: list, slow_events: list) -> None:
     gaps = defaultdict(list)
     for beat_ms, late, stack in explained:
         gaps[beat_ms].append((late, stack))
-    print(f"the longest gaps, with where the UI thread was (sampled every 5 ms once 45 ms late):")
+    print("the longest gaps, with where the UI thread was (sampled every 5 ms once 45 ms late):")
     for beat_ms, samples in sorted(gaps.items(), key=lambda kv: -max(x for x, _ in kv[1]))[:12]:
         print(f"  at {beat_ms / 1000:6.2f} s: over {max(x for x, _ in samples):.0f} ms")
         for stack in dict.fromkeys(st for _, st in samples):

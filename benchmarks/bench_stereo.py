@@ -177,7 +177,8 @@ def bonds(n_scenes: int) -> None:
             point_xy.append(float(np.hypot(*(rec.bond_point_um - bond.crossing_um)[:2])))
     mean = np.array([e.mean_um for e in errors])
     print(f"bonds seen in both views ({n_scenes} scenes): {len(times)} reconstructed, {failed} refused; "
-          f"fiber mean error {mean.mean():.2f} µm (worst {mean.max():.2f}), max {max(e.max_um for e in errors):.1f} µm; "
+          f"fiber mean error {mean.mean():.2f} µm (worst {mean.max():.2f}), "
+          f"max {max(e.max_um for e in errors):.1f} µm; "
           f"bond point within {max(point_xy):.1f} µm in XY; time median {1000 * np.median(times):.1f} ms, "
           f"max {1000 * np.max(times):.1f} ms (target <= 100 ms)")
 

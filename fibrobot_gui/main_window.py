@@ -232,7 +232,8 @@ class MainWindow(QMainWindow):
     def _imaging_done(self, _code: int) -> None:
         w = self.imaging_wizard
         self.controls.live_box.setChecked(self._live_box_before)
-        self._log(f"imaging profile saved to {w.saved_to}" if w.saved_to else "imaging setup cancelled: settings put back")
+        self._log(f"imaging profile saved to {w.saved_to}" if w.saved_to
+                  else "imaging setup cancelled: settings put back")
 
     def _live_view(self, on: bool) -> None:
         self.session.live_view = on
@@ -313,8 +314,8 @@ class MainWindow(QMainWindow):
                 bad += 1  # a line cut short by a crash: the others are whole (one fsync per cycle)
         self.shown_run = Path(folder)
         self._show_results(results)
-        self._log(f"run folder {folder}: {len(results)} cycles" + (f"; {bad} unreadable line(s) skipped" if bad else ""),
-                  level="warning" if bad else "info")
+        skipped = f"; {bad} unreadable line(s) skipped" if bad else ""
+        self._log(f"run folder {folder}: {len(results)} cycles{skipped}", level="warning" if bad else "info")
         self.results_dock.setWindowTitle(f"Results — {Path(folder).name} (opened; a new cycle brings back this run's)")
 
     def _show_results(self, results: list) -> None:

@@ -149,7 +149,8 @@ class GraspCycle:
 
     def __init__(self, bench, frames, mode: str, *, params: MotionParams = MotionParams(), vision_params=None,
                  control: SequenceControl | None = None, events: SequenceEvents | None = None,
-                 supervisor: Supervisor | None = None, recorder=None, exclude: Callable[[Candidate], bool] | None = None):
+                 supervisor: Supervisor | None = None, recorder=None,
+                 exclude: Callable[[Candidate], bool] | None = None):
         if mode not in ("wet", "dry-fiber", "bond"):
             raise BadInputError(f"mode must be wet, dry-fiber or bond, got {mode!r}")
         self.bench, self.rig, self.frames, self.mode = bench, bench.rig, frames, mode
@@ -477,7 +478,8 @@ class GraspCycle:
             if found is None and axis is not None and self._still_there(c, again, axis):
                 found = self._predicted(c, axis)  # seen where predicted, its 3D result flagged: trust the axis
                 self._log("predicted", target=c.entry["id"],
-                          why="re-imaged object not graspable as seen now; grasp points predicted by the calibrated axis")
+                          why="re-imaged object not graspable as seen now; "
+                              "grasp points predicted by the calibrated axis")
         if found is None:
             raise PlanRefused("lost the target after the stage turn: re-imaged, no graspable object matches it")
         if self.state.get("overridden"):

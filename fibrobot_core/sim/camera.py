@@ -8,7 +8,6 @@ camera's 111 ms."""
 from __future__ import annotations
 
 import math
-
 from collections.abc import Callable
 
 import cv2
@@ -38,7 +37,8 @@ def scene_fingerprint(scene: FiberScene) -> bytes:
 
 
 class SimCamera(Camera):
-    def __init__(self, name: str, scene: FiberScene | Callable[[], FiberScene], *, clock, um_per_px: Callable[[], float] | float,
+    def __init__(self, name: str, scene: FiberScene | Callable[[], FiberScene], *, clock,
+                 um_per_px: Callable[[], float] | float,
                  geometry: PinholeCamera | Callable[[], PinholeCamera] | None = None,
                  stage: Callable[[], tuple[float, float, float]] | None = None,
                  axis_um: tuple[float, float] | None = None, image_shape: tuple[int, int] = (2056, 2452),

@@ -16,7 +16,7 @@ import os
 import re
 import tomllib
 from dataclasses import dataclass, field, replace
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import tomli_w
@@ -102,7 +102,7 @@ class ImagingProfileStore:
     def save(self, profile: ImagingProfile) -> Path:
         profile.check()
         if not profile.saved_at:
-            profile = replace(profile, saved_at=datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"))
+            profile = replace(profile, saved_at=datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"))
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
             path = self.folder / zoom_file_name(profile.zoom)

@@ -285,7 +285,8 @@ class ImagingWizard(QWizard):
     def reject(self) -> None:
         """Cancel: the settings found at the start are put back."""
         self.session.vision_params = self._session_vision
-        back = {k: self.start_state[k] for k in ("exposure_us", "gain_db", "backlight_percent") if k in self.start_state}
+        back = {k: self.start_state[k] for k in ("exposure_us", "gain_db", "backlight_percent")
+                if k in self.start_state}
         if back:
             self.session.set_imaging(back)
         self._end()

@@ -28,5 +28,6 @@ def test_a_calibration_at_another_zoom_waits_for_the_others_then_moves_the_cycle
     _at_zoom(store, dry_rig.calibrations["S"], 3.0)
     dry_rig.use_calibration(n3, store=store)
     assert dry_rig.zoom == 3.0 and dry_rig.calibrations["N"] is n3 and dry_rig.calibrations["S"].zoom == 3.0
-    with pytest.raises(BadInputError, match="optics are at zoom 2.00 but the calibrations are for zoom 3: set the zoom to 3"):
+    refused = "optics are at zoom 2.00 but the calibrations are for zoom 3: set the zoom to 3"
+    with pytest.raises(BadInputError, match=refused):
         dry_rig.check_zoom()  # the optics were not zoomed here: cycles are refused until they are
