@@ -23,6 +23,7 @@ import numpy as np
 
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.files import read_json, write_text_atomically
+from fibrobot_core.vision.imaging_profile import same_zoom
 
 FORMAT = "fibrobot.calibration"
 VERSION = 1
@@ -136,11 +137,9 @@ class CalibrationStore:
 
     def latest(self, manipulator: str, *, zoom: float | None = None) -> StoredCalibration | None:
         found = [c for c in self.history(manipulator)
-                 if zoom is None or (c.zoom is not None and abs(c.zoom - zoom) <= ZOOM_TOLERANCE * zoom)]
+                 if zoom is None or (c.zoom is not None and same_zoom(c.zoom, zoom))]
         return found[-1] if found else None
 
-
-ZOOM_TOLERANCE = 0.005  # relative: the Navitar's steps repeat far better than this
 
 
 def load_calibration(path: str | Path) -> StoredCalibration:
@@ -181,7 +180,7 @@ def check_calibration(cal: StoredCalibration, *, zoom: float | None, profile_nam
     if zoom is not None:
         if cal.zoom is None:
             problems.append(f"calibration {cal.path} records no zoom; the optics are at {zoom:g}X")
-        elif abs(cal.zoom - zoom) > ZOOM_TOLERANCE * zoom:
+        elif not same_zoom(cal.zoom, zoom):
             problems.append(f"calibration {cal.path} was made at {cal.zoom:g}X; the optics are at {zoom:g}X: "
                             "calibrate at this zoom or go back to it")
     rig = cal.document.get("rig", {}).get("name")

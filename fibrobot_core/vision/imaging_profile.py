@@ -26,7 +26,19 @@ from fibrobot_core.hardware.cameras import EXPOSURE_RANGE_US, GAIN_RANGE_DB
 from fibrobot_core.params import params_from_mapping, params_to_mapping
 from fibrobot_core.vision.params import VisionParams
 
-ZOOM_TOLERANCE = 0.005  # two zoom readings closer than this are the same zoom level
+#: relative: two zoom factors (X) within this fraction of each other are the same zoom level
+#: (the pixel size scales with the zoom; the Navitar's steps repeat far better than this)
+ZOOM_TOLERANCE = 0.005
+
+
+def same_zoom(a: float, b: float) -> bool:
+    """Whether two zoom factors are the same zoom level (within :data:`ZOOM_TOLERANCE`, relative):
+    the one rule for profiles, calibrations and the optics' reading.
+
+    >>> same_zoom(2.0, 2.009), same_zoom(2.0, 2.02), same_zoom(0.58, 0.5825)
+    (True, False, True)
+    """
+    return abs(a - b) <= ZOOM_TOLERANCE * max(abs(a), abs(b))
 
 
 @dataclass(frozen=True)
@@ -140,7 +152,7 @@ class ImagingProfileStore:
         if path.is_file():
             return self.load(path)
         for profile in self.profiles():  # a file named with other rounding
-            if abs(profile.zoom - zoom) <= ZOOM_TOLERANCE:
+            if same_zoom(profile.zoom, zoom):
                 return profile
         return None
 

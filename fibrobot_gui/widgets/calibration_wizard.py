@@ -42,6 +42,8 @@ from PySide6.QtWidgets import (
     QWizardPage,
 )
 
+from fibrobot_core.vision.imaging_profile import same_zoom
+
 LIVE_FRAME_STEP = 4  # the run page's live frames: every 4th pixel (the marker positions stay full-frame)
 LIVE_FRAME_INTERVAL_S = 0.5  # an extra frame for the run page at most this often (~25 ms a grab)
 INLIER_BRUSH = (80, 200, 120)
@@ -221,7 +223,7 @@ class _ChoosePage(QWizardPage):
     def validatePage(self) -> bool:  # noqa: N802 (Qt's name)
         """A zoom other than the optics' is set before the marker check (queued ahead of it, on the
         rig's thread, which waits until the optics are there)."""
-        if self.zoom_now is not None and abs(self.zoom.value() - self.zoom_now) > 0.005:
+        if self.zoom_now is not None and not same_zoom(self.zoom.value(), self.zoom_now):
             self.wiz.session.set_imaging(zoom=self.zoom.value())
             self.zoom_now = self.zoom.value()
         return True

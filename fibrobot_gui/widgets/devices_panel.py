@@ -20,6 +20,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from fibrobot_core.vision.imaging_profile import same_zoom
+
 STEPS = ("1", "10", "100", "1000")
 
 
@@ -119,7 +121,7 @@ class DevicesPanel(QWidget):
                 w.setValue(w.minimum())
             w.blockSignals(False)
         if "um_per_px" in state:
-            warn = abs(state["zoom"] - state["calibrated_zoom"]) > 0.005
+            warn = not same_zoom(state["zoom"], state["calibrated_zoom"])
             self.scale.setText(f"{state['um_per_px']:.3f} µm/px" + (
                 f"  (calibrated at {state['calibrated_zoom']:g}X)" if warn else ""))
             self.scale.setStyleSheet("color: #c0392b" if warn else "")

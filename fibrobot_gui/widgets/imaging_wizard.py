@@ -26,7 +26,7 @@ from PySide6.QtWidgets import (
 
 from fibrobot_core.errors import ParameterError
 from fibrobot_core.params import params_from_mapping, params_to_mapping
-from fibrobot_core.vision.imaging_profile import ImagingProfile
+from fibrobot_core.vision.imaging_profile import ImagingProfile, same_zoom
 from fibrobot_core.vision.params import VisionParams
 from fibrobot_gui.widgets.parameters_panel import ParametersPanel
 
@@ -160,7 +160,7 @@ class ScalePage(QWizardPage):
             return
         table = state["um_per_px"]
         lines = [f"optics' table at {state['zoom']:.2f}X: <b>{table:.3f} µm/px</b>"]
-        off_zoom = abs(state["zoom"] - state["calibrated_zoom"]) > 0.005
+        off_zoom = not same_zoom(state["zoom"], state["calibrated_zoom"])
         for name, st in zip(self.wiz.cameras, stats):
             if st is None:
                 continue
