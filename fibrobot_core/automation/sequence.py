@@ -1,9 +1,9 @@
 """The automated grasp sequences as explicit state machines (no Qt).
 
 One machine runs one cycle on one target.  Its states, in order (each a
-:class:`Step` of the step table, with a time limit; each reports progress, and the control's
-checkpoint is passed at every step and while any axis moves, so a cycle
-can be paused and aborted anywhere)::
+:class:`Step` of the step table, with a time limit; each reports progress,
+and the control's checkpoint is passed at every step and while any axis
+moves, so a cycle can be paused and aborted anywhere)::
 
     acquire -> detect -> choose -> reconstruct -> grasp_points -> supervise
       -> align -> reimage -> transfer -> plan -> open -> approach -> descend
@@ -16,9 +16,10 @@ can be paused and aborted anywhere)::
 
 A step returns the name of the next state (``"choose"`` again after the
 operator rejects a target, ``"done"`` to end early) or None for the next in
-order; the steps share a :class:`CycleState`.  The geometry they use is in
-:mod:`fibrobot_core.automation.cycle_geometry`.  Any error ends in the safe state (stop every axis, raise every tip
-to the safe height) with the error named as the cycle's cause; an abort too.
+order; the steps share a :class:`CycleState` (the geometry they use is in
+:mod:`fibrobot_core.automation.cycle_geometry`).  Any error ends in the safe
+state (stop every axis, raise every tip to the safe height) with the error
+named as the cycle's cause; an abort too.
 """
 
 from __future__ import annotations
@@ -199,7 +200,7 @@ class GraspCycle:
         self.table = BOND_TABLE if self.kind == "bond" else FIBER_TABLE
         self.steps = tuple(s.name for s in self.table)
         self.image_shape = None
-        self._compute_s = self._compile_s = 0.0
+        self._compute_s = 0.0
 
     # -- running --------------------------------------------------------------
     def run(self) -> CycleResult:

@@ -18,6 +18,7 @@ def _at_zoom(store: CalibrationStore, cal, zoom: float):
     return load_calibration(store.save(doc))
 
 
+@pytest.mark.slow  # calibrates at a second zoom, ~10 s
 def test_a_calibration_at_another_zoom_waits_for_the_others_then_moves_the_cycles(dry_rig, tmp_path):
     store = CalibrationStore(tmp_path / "store")
     n3 = _at_zoom(store, dry_rig.calibrations["N"], 3.0)

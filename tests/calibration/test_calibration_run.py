@@ -24,6 +24,7 @@ RIGS = Path(__file__).resolve().parents[2] / "resources" / "rigs"
 SMALL = CalibrationSettings(grid=(4, 4, 3), validation=(3, 3, 2), rotary_angles_deg=(-10.0, -5.0, 0.0, 5.0, 10.0))
 
 
+@pytest.mark.slow  # a full calibration, ~15 s
 def test_calibrate_command_meets_the_figures_on_the_simulated_rig(tmp_path, capsys):
     """Issue 5's defaults: zoom 3X, marker noise 0.2 px, the 144-point cuboid."""
     report_path = tmp_path / "report.json"

@@ -54,6 +54,7 @@ def test_rotation_about_the_axis_matches_the_simulated_stage():
     assert np.allclose(rotate_about_axis(pts, AXIS.centre_um, AXIS.direction, 37.0), moved)
 
 
+@pytest.mark.slow  # ~6 s
 def test_hand_off_puts_each_jaw_tip_on_the_point():
     """End to end on the simulated rig: calibrate N and S, take a point in
     N's frame, command both to it, and look where their tips really are."""

@@ -8,6 +8,8 @@ import pytest
 
 from tests.conftest import FAST_CALIBRATION
 
+pytestmark = pytest.mark.slow  # calibration runs in the wizard, ~30 s
+
 
 @pytest.fixture
 def window(open_window, tmp_path):

@@ -6,6 +6,8 @@ import pytest
 
 from fibrobot_gui.cli import main
 
+pytestmark = pytest.mark.slow  # the application started in subprocesses, ~35 s
+
 
 def test_commands_go_to_the_headless_core(capsys):
     assert main(["params"]) == 0

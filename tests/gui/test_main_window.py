@@ -8,6 +8,8 @@ import time
 import pytest
 from PySide6.QtCore import QObject, Qt, Slot
 
+pytestmark = pytest.mark.slow  # the application's window on the simulated rig, ~60 s in all
+
 
 @pytest.fixture
 def window(open_window, tmp_path):

@@ -62,6 +62,7 @@ def test_realtime_simulated_bench_uses_the_wall_clock():
         bench.close()
 
 
+@pytest.mark.slow  # servers over TCP, ~6 s
 def test_real_profile_opens_controllers_over_tcp_and_replay_cameras(tmp_path, capsys):
     servers = [McsTcpServer(default_unit(unit, RealClock())) for unit in (0, 1)]
     for s in servers:

@@ -51,6 +51,7 @@ def test_identical_to_skimage_on_stroke_masks(mask):
     assert np.array_equal(thin(mask), skimage_thin(mask))
 
 
+@pytest.mark.slow  # full-size real frames, ~16 s in all
 @pytest.mark.parametrize("path", REAL_FIBER_IMAGES, ids=lambda p: p.name)
 def test_identical_to_skimage_on_real_images(path):
     frame, _ = as_grey_frame(read_image(path))
