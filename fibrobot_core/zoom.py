@@ -1,11 +1,19 @@
-"""One zoom rule for every front end: when two zoom readings are the same zoom level."""
+"""One zoom rule for every front end: the default zoom, and when two zoom readings are the same level."""
 
 from __future__ import annotations
 
-DEFAULT_ZOOM = 2.0  # the cycles', the simulated rig's start and every command's default zoom
-ZOOM_TOLERANCE = 0.0025  # relative: the Navitar's steps repeat far better than this; 2.00 vs 2.005 is the same
+DEFAULT_ZOOM = 2.0  # the cycles', the simulated rig's start and every command's default zoom (X)
+
+#: relative: two zoom factors (X) within this fraction of each other are the same zoom level
+#: (the pixel size scales with the zoom; the Navitar's steps repeat far better than this)
+ZOOM_TOLERANCE = 0.005
 
 
 def same_zoom(a: float, b: float) -> bool:
-    """``a`` and ``b`` (magnifications, X) are the same zoom level."""
+    """Whether two zoom factors are the same zoom level (within :data:`ZOOM_TOLERANCE`, relative):
+    the one rule for profiles, calibrations, the optics' reading and the cycles' refusal.
+
+    >>> same_zoom(2.0, 2.009), same_zoom(2.0, 2.02), same_zoom(0.58, 0.5825)
+    (True, False, True)
+    """
     return abs(float(a) - float(b)) <= ZOOM_TOLERANCE * max(abs(float(a)), abs(float(b)))

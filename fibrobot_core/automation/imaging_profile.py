@@ -28,7 +28,6 @@ from fibrobot_core.params import params_from_mapping, params_to_mapping
 from fibrobot_core.zoom import same_zoom
 
 
-
 @dataclass(frozen=True)
 class ImagingProfile:
     zoom: float

@@ -30,10 +30,10 @@ from fibrobot_core.calibration.run import (
 from fibrobot_core.calibration.store import CalibrationStore, calibration_document
 from fibrobot_core.cli.common import EXIT_BAD_INPUT, EXIT_CANCELLED, fail, print_error
 from fibrobot_core.cli.rig import open_bench_from_args
-from fibrobot_core.station.data_dir import DataDir
-from fibrobot_core.zoom import DEFAULT_ZOOM
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.files import write_text_atomically
+from fibrobot_core.station.data_dir import DataDir
+from fibrobot_core.zoom import DEFAULT_ZOOM
 
 SIM_DEFAULT_ZOOM = DEFAULT_ZOOM  # one default zoom for every front end
 SIM_MARKER_NOISE_PX = 0.2

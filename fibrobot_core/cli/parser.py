@@ -121,7 +121,8 @@ def add_commands(sub) -> None:
     add_rig_arguments(cal, sim_flag_required=True)
     cal.add_argument("--manipulator", default="all", choices=("N", "W", "S", "all"),
                      help="which manipulator (default: all, in turn; real hardware: one at a time)")
-    cal.add_argument("--zoom", type=_positive_float, help=f"optics zoom factor (simulated rig default: {DEFAULT_ZOOM:g})")
+    cal.add_argument("--zoom", type=_positive_float,
+                     help=f"optics zoom factor (simulated rig default: {DEFAULT_ZOOM:g})")
     cal.add_argument("--seed", type=int, default=0, help="simulated rig: scene and noise seed (default 0)")
     cal.add_argument("--out", metavar="DIR", help="calibration store folder (default: the data folder's "
                                                    "calibrations/<rig>/)")

@@ -9,11 +9,11 @@ import argparse
 from pathlib import Path
 
 from fibrobot_core.calibration.store import CalibrationStore, check_calibration
-from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.cli.common import fail
 from fibrobot_core.errors import FibrobotError, ParameterError
 from fibrobot_core.hardware.profile import load_profile
 from fibrobot_core.station.bench import Bench, open_bench
+from fibrobot_core.station.data_dir import DataDir
 
 
 def open_bench_from_args(args: argparse.Namespace, **setup) -> Bench:

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.automation.imaging_profile import ImagingProfileStore
+from fibrobot_core.errors import BadInputError, FibrobotError
 
 SETTINGS = ("zoom", "focus_steps", "exposure_us", "gain_db", "backlight_percent")
 

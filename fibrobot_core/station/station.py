@@ -28,6 +28,7 @@ from pathlib import Path
 
 from fibrobot_core.automation.control import SequenceControl
 from fibrobot_core.automation.frames import RigFrames
+from fibrobot_core.automation.imaging_profile import ImagingProfileStore
 from fibrobot_core.automation.motion import MotionParams, Phase, retract_to_safe_state, run_phase
 from fibrobot_core.automation.override import QueueSupervisor
 from fibrobot_core.automation.run_folder import RunFolder
@@ -44,11 +45,10 @@ from fibrobot_core.calibration.store import (
 from fibrobot_core.errors import BadInputError, Disconnected, FibrobotError
 from fibrobot_core.hardware.profile import builtin_profile, load_profile
 from fibrobot_core.sim.sample_mix import make_scene
+from fibrobot_core.station.bench import open_bench
 from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.station.events import StationEvents, StationState
 from fibrobot_core.station.imaging import StationImaging
-from fibrobot_core.automation.imaging_profile import ImagingProfileStore
-from fibrobot_core.station.bench import open_bench
 from fibrobot_core.zoom import DEFAULT_ZOOM, same_zoom
 
 RIG_SEED = 0  # the simulated rig's cameras (their small misalignments): fixed, so calibrations carry over

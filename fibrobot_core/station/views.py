@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fibrobot_core.automation.targets import pixel_size_on_glass, pixel_steps_on_glass
-from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.analysis import VisionParams, analyze_image
 from fibrobot_core.analysis.preview import preview_counts
+from fibrobot_core.automation.targets import pixel_size_on_glass, pixel_steps_on_glass
+from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.vision.frames import read_image
 
 STATS_STEP = 4  # the imaging setup's grey-level statistics on every 4th pixel

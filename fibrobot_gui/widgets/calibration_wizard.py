@@ -43,10 +43,10 @@ from PySide6.QtWidgets import (
 )
 
 from fibrobot_core.calibration.camera_matrix import project
-from fibrobot_core.calibration.marker_tracker import track_marker
-from fibrobot_core.calibration.run import CalibrationRun, CalibrationSettings
-from fibrobot_core.calibration.store import CalibrationStore, calibration_document
+from fibrobot_core.calibration.run import CalibrationSettings
+from fibrobot_core.calibration.store import CalibrationStore
 from fibrobot_core.errors import FibrobotError
+from fibrobot_core.zoom import same_zoom
 
 LIVE_FRAME_STEP = 4  # the run page's live frames: every 4th pixel (the marker positions stay full-frame)
 LIVE_FRAME_INTERVAL_S = 0.5  # an extra frame for the run page at most this often (~25 ms a grab)
@@ -73,7 +73,6 @@ class CalibrationJob(QObject):
         return self.session.calibration_settings or _default_settings()
 
     def check_marker(self, name: str) -> None:
-        from fibrobot_core.errors import FibrobotError
         from fibrobot_core.station.calibrating import check_marker
 
         try:
@@ -85,7 +84,6 @@ class CalibrationJob(QObject):
         self.marker.emit(found)
 
     def run(self, name: str) -> None:
-        from fibrobot_core.errors import FibrobotError
         from fibrobot_core.station.calibrating import after_calibration, calibrate
 
         station = self.session.station
@@ -185,7 +183,7 @@ class _ChoosePage(QWizardPage):
     def validatePage(self) -> bool:  # noqa: N802 (Qt's name)
         """A zoom other than the optics' is set before the marker check (queued ahead of it, on the
         rig's thread, which waits until the optics are there)."""
-        if self.zoom_now is not None and abs(self.zoom.value() - self.zoom_now) > 0.005:
+        if self.zoom_now is not None and not same_zoom(self.zoom.value(), self.zoom_now):
             self.wiz.session.set_imaging(zoom=self.zoom.value())
             self.zoom_now = self.zoom.value()
         return True
@@ -615,7 +613,6 @@ class CalibrationWizard(QWizard):
             self.run_page.start()
 
     def accept(self) -> None:
-        from fibrobot_core.errors import FibrobotError
         from fibrobot_core.station.calibrating import save_calibration
 
         cal = self.result[0]

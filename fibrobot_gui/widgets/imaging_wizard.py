@@ -28,6 +28,7 @@ from fibrobot_core.analysis.params import VisionParams
 from fibrobot_core.automation.imaging_profile import ImagingProfile
 from fibrobot_core.errors import ParameterError
 from fibrobot_core.params import params_from_mapping, params_to_mapping
+from fibrobot_core.zoom import same_zoom
 from fibrobot_gui.widgets.parameters_panel import ParametersPanel
 
 #: the parameters the thesis found to depend on zoom and exposure, tuned on the thresholds page
@@ -160,7 +161,7 @@ class ScalePage(QWizardPage):
             return
         table = state["um_per_px"]
         lines = [f"optics' table at {state['zoom']:.2f}X: <b>{table:.3f} µm/px</b>"]
-        off_zoom = abs(state["zoom"] - state["calibrated_zoom"]) > 0.005
+        off_zoom = not same_zoom(state["zoom"], state["calibrated_zoom"])
         for name, st in zip(self.wiz.cameras, stats):
             if st is None:
                 continue
@@ -284,7 +285,8 @@ class ImagingWizard(QWizard):
     def reject(self) -> None:
         """Cancel: the settings found at the start are put back."""
         self.session.vision_params = self._session_vision
-        back = {k: self.start_state[k] for k in ("exposure_us", "gain_db", "backlight_percent") if k in self.start_state}
+        back = {k: self.start_state[k] for k in ("exposure_us", "gain_db", "backlight_percent")
+                if k in self.start_state}
         if back:
             self.session.set_imaging(back)
         self._end()
