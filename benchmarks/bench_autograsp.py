@@ -28,8 +28,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from fibrobot_core.station.station import Station  # noqa: E402
 from fibrobot_core.automation.run_folder import RunFolder  # noqa: E402
+from fibrobot_core.station.station import Station  # noqa: E402
 
 
 class CollisionWatch:

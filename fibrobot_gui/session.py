@@ -19,6 +19,7 @@ from PySide6.QtCore import QObject, Qt, QThread, QTimer, Signal, Slot
 
 from fibrobot_core.automation.control import SequenceControl
 from fibrobot_core.automation.imaging_profile import ImagingProfileStore
+from fibrobot_core.automation.warmup import warm_up_kernels
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.station.events import StationEvents
 from fibrobot_core.station.station import CycleRefused, Station
@@ -186,6 +187,9 @@ class RigSession(LiveFrames, QObject):
     def _open(self) -> None:
         yield_to_the_ui_thread()  # this thread, and the rig's threads it starts
         t = time.perf_counter()
+        self.status.emit("compiling the image kernels (once per machine; loaded from the cache after)…")
+        warm = warm_up_kernels()  # the first Detect is then as fast as the next
+        self.status.emit(f"kernels ready in {warm.seconds:.1f} s ({warm.compiled} compiled)")
         self.status.emit(f"opening the rig ({self.mode}); the simulated rig is calibrated if no calibration is stored…")
         self.station = Station(control=self.control, events=self.events, **self.options)
         self.station.vision_params = self._vision_params

@@ -1,8 +1,8 @@
 from __future__ import annotations
 
 import os
-import tempfile
 import subprocess
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -85,8 +85,8 @@ FAST_CALIBRATION = CalibrationSettings(grid=(3, 3, 3), validation=(3, 3, 2))
 
 
 def _calibrated(tmp_path_factory, mode: str):
-    from fibrobot_core.station.station import Station
     from fibrobot_core.calibration.store import CalibrationStore
+    from fibrobot_core.station.station import Station
 
     folder = tmp_path_factory.mktemp(f"cal-{mode}")
     auto = Station(mode, calibration_settings=FAST_CALIBRATION)

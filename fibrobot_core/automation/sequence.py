@@ -27,7 +27,7 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from psygnal import Signal
@@ -66,8 +66,6 @@ from fibrobot_core.automation.targets import (
 )
 from fibrobot_core.calibration.rotary_axis import rotate_about_axis
 from fibrobot_core.errors import BadInputError, Disconnected, FibrobotError
-from fibrobot_core.grasp.alignment import align_bond, alignment_angle_deg, assign_fiber_grippers
-from fibrobot_core.stereo.curves import arc_length
 
 __all__ = ["BOND_STEPS", "BOND_TABLE", "FIBER_STEPS", "FIBER_TABLE", "GRIPPERS", "STEP_TIMEOUT_S", "CycleResult",
            "CycleState", "Decision", "GraspCycle", "Proposal", "SequenceEvents", "Step", "Supervisor",

@@ -107,13 +107,13 @@ def test_the_warm_up_compiles_every_kernel_a_cycle_uses(tmp_path):
 import numpy as np
 from numba.core.event import install_recorder
 from fibrobot_core.automation.warmup import compiled_kernels, warm_up_kernels
-from fibrobot_core.automation.autograsp import Autograsp
+from fibrobot_core.station.station import Station
 from tests.conftest import FAST_CALIBRATION
 
 first = warm_up_kernels()
 assert first.compiled >= 15, first
 with install_recorder("numba:compile") as rec:
-    auto = Autograsp("bond", calibration_settings=FAST_CALIBRATION)
+    auto = Station("bond", calibration_settings=FAST_CALIBRATION)
     try:
         result = auto.cycle(0)
     finally:

@@ -13,10 +13,9 @@ IMAGE_SHAPE = (2056, 2452)
 
 @pytest.fixture
 def frames(stereo_calibration):
-    from fibrobot_core.hardware.profile import builtin_profile
     from fibrobot_core.automation.frames import RigFrames
     from fibrobot_core.calibration.store import CalibrationStore
-    from fibrobot_core.hardware.profile import load_profile
+    from fibrobot_core.hardware.profile import builtin_profile, load_profile
 
     store = CalibrationStore(stereo_calibration)
     return RigFrames.from_calibrations({m: store.latest(m) for m in "NSW"}, load_profile(builtin_profile("bond")))
@@ -166,11 +165,10 @@ def test_in_the_application_the_jaws_follow_the_simulated_grippers(window, qtbot
 
 def test_fibrobot_one_with_its_single_top_camera(qtbot, top_calibration):
     """One camera looking straight down (the wet mode): the same orientation and jaw placement."""
-    from fibrobot_core.hardware.profile import builtin_profile
     from fibrobot_core.automation.frames import RigFrames
     from fibrobot_core.calibration.store import CalibrationStore
     from fibrobot_core.calibration.triangulation import backproject_to_plane
-    from fibrobot_core.hardware.profile import load_profile
+    from fibrobot_core.hardware.profile import builtin_profile, load_profile
     from fibrobot_gui.widgets.view3d import View3D, jaw_poses
 
     store = CalibrationStore(top_calibration)
