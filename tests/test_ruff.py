@@ -14,9 +14,7 @@ RUFF = Path(sys.executable).with_name("ruff.exe" if sys.platform == "win32" else
 
 # Findings in files being rewritten on another branch, left for that branch to fix (path, rule code).
 # Delete an entry once its finding is gone: the test then says so.
-PENDING = {
-    ("fibrobot_gui/session.py", "E501"),
-}
+PENDING: set[tuple[str, str]] = set()
 
 
 def test_ruff_finds_nothing():

@@ -26,9 +26,10 @@ SMALL = CalibrationSettings(grid=(4, 4, 3), validation=(3, 3, 2), rotary_angles_
 
 @pytest.mark.slow  # a full calibration, ~15 s
 def test_calibrate_command_meets_the_figures_on_the_simulated_rig(tmp_path, capsys):
-    """Issue 5's defaults: zoom 3X, marker noise 0.2 px, the 144-point cuboid."""
+    """Issue 5's figures: zoom 3X (the default is 2X now, as for every command), marker noise 0.2 px,
+    the 144-point cuboid."""
     report_path = tmp_path / "report.json"
-    assert main(["calibrate", "--sim", "--manipulator", "N", "--out", str(tmp_path / "store"),
+    assert main(["calibrate", "--sim", "--manipulator", "N", "--zoom", "3", "--out", str(tmp_path / "store"),
                  "--json", str(report_path)]) == 0
     report = json.loads(report_path.read_text(encoding="utf-8"))
     assert report["schema_version"] == 1 and report["zoom"] == pytest.approx(3.0)

@@ -30,7 +30,7 @@ def test_the_help_names_the_application_and_every_command(capsys):
 def test_options_before_a_command_go_with_it_or_are_refused_by_the_cli(capsys):
     from pathlib import Path
 
-    rigs = Path(__file__).resolve().parents[2] / "resources" / "rigs"
+    rigs = Path(__file__).resolve().parents[2] / "fibrobot_core" / "hardware" / "rigs"
     assert main(["--rig", str(rigs / "fibrobot1_sim.toml"), "rig-check"]) == 0
     assert "Fibrobot I (simulated)" in capsys.readouterr().out
     assert main(["--screenshot", "s.png", "params"]) == 2
