@@ -217,8 +217,7 @@ class RigSession(LiveFrames, QObject):
         def run():
             images = self.station.grab()
             self.show_frames(images)
-            t = time.perf_counter()
-            self.detection.emit(self.station.detect(images), time.perf_counter() - t)
+            self.station.detect(images)  # (its detection event is forwarded)
         self.call(run)
 
     def autograsp(self, new_sample: bool = True) -> None:

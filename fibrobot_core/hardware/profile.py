@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, field
+from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
@@ -26,8 +27,6 @@ BUILTIN_PROFILES = {"wet": "fibrobot1_sim.toml", "dry-fiber": "fibrobot2_sim.tom
 
 def builtin_profile(mode: str = "dry-fiber") -> Path:
     """The built-in simulated rig profile of ``mode`` (a file inside the installed package)."""
-    from importlib.resources import files
-
     try:
         name = BUILTIN_PROFILES[mode]
     except KeyError:

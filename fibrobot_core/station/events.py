@@ -7,7 +7,7 @@ which fires on the thread that called :meth:`Station.stop_all`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from psygnal import Signal
 
@@ -29,8 +29,6 @@ class StationState:
     zoom: float  # the zoom the calibrations in use hold for
     calibration_store: str | None  # the folder the calibrations are kept in
     run_folder: str | None
-    has_optics: bool = True
-    notes: tuple[str, ...] = field(default=())
 
 
 class StationEvents(SequenceEvents):
@@ -38,7 +36,7 @@ class StationEvents(SequenceEvents):
 
     opened = Signal(object)  # StationState: after opening, a mode switch or a new calibration
     frames_taken = Signal(str, list)  # why, the full frames a cycle's decision was made on
-    detection = Signal(object, float)  # Detection (Detect once), seconds
+    detection = Signal(object, float)  # Detection (detect(): Detect once), seconds it took
     refused = Signal(str)  # a cycle that could not start, and why
     positions = Signal(dict)  # axis name -> position (µm or degrees)
     connections = Signal(dict)  # controller name -> connected

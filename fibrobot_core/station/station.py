@@ -87,7 +87,7 @@ class Station:
         self._progress = progress or (lambda message: None)
         self.control = control or SequenceControl()
         self.events = events or StationEvents()
-        self.supervisor = supervisor if supervisor is not None else None
+        self.supervisor = supervisor
         self.queue_supervisor = QueueSupervisor(self.control)  # answered by another thread (the GUI)
         self.calibration_settings = calibration_settings
         self.allow_uncalibrated = allow_uncalibrated
@@ -169,8 +169,7 @@ class Station:
             mode=self.mode, profile_name=self.profile.name, simulated=self.bench.simulated,
             manipulators=tuple(self.rig.manipulators), cameras=tuple(c.name for c in self.bench.cameras),
             image_shape=tuple(self.image_shape), frames=self.frames, missing=tuple(self.missing), zoom=self.zoom,
-            calibration_store=str(self.store.folder), run_folder=None if self.run is None else str(self.run.folder),
-            has_optics=self.rig.optics is not None)
+            calibration_store=str(self.store.folder), run_folder=None if self.run is None else str(self.run.folder))
 
     # -- calibrations ------------------------------------------------------------
     def _calibrations(self, zoom: float) -> dict:
@@ -196,7 +195,7 @@ class Station:
             return found
         if self.source is not None:
             store = CalibrationStore(self.source) if self.source.is_dir() else None
-            zooms = sorted({c.zoom for c in store.history() if c.zoom is not None}) if store is not None else []
+            zooms = store.zooms() if store is not None else []
             raise BadInputError(f"calibration {self.source} has no calibration of {', '.join(missing)} at zoom "
                                 f"{zoom:g}" + (f" (it holds zooms {', '.join(f'{z:g}' for z in zooms)}: choose one "
                                                "with --zoom)" if zooms else "")
@@ -264,7 +263,7 @@ class Station:
                                     f"the {self.zoom:g}X calibrations until {', '.join(lacking)} "
                                     f"{'is' if len(lacking) == 1 else 'are'} calibrated at {zoom:g}X too")
         problems = check_calibration(cal, zoom=zoom, profile_name=self.profile.name)
-        for other in (others.values() if zoom != self.zoom else ()):
+        for other in (others.values() if not same_zoom(zoom, self.zoom) else ()):
             problems += check_calibration(other, zoom=zoom, profile_name=self.profile.name)
         if problems:
             raise BadInputError(f"calibration of {cal.manipulator} ({cal.path}): {'; '.join(problems)}; "
@@ -435,7 +434,10 @@ class Station:
             raise BadInputError(f"detection: {', '.join(self.missing)} not calibrated at zoom {self.zoom:g}: "
                                 "calibrate first (Rig > Calibrate)")
         images = self.grab() if images is None else images
-        return detect(images, self.frames, self.mode, params=self.vision_params)
+        t = time.perf_counter()
+        found = detect(images, self.frames, self.mode, params=self.vision_params)
+        self.events.detection.emit(found, time.perf_counter() - t)
+        return found
 
     def grab(self) -> list:
         """One frame of each camera (2D arrays, the cameras' order)."""

@@ -45,10 +45,6 @@ def pixel_sizes_um(station, shapes) -> list[float]:
     return [pixel_size_on_glass(f.matrices[k], shapes[k][:2], f.glass_z_um) * factor for k in range(len(shapes))]
 
 
-def analysis_mode(mode: str) -> str:
-    return "wet" if mode == "wet" else ("bond" if mode == "bond" else "dry-fiber")
-
-
 def analyze_views(station, images, pool, *, sizes=None, params: VisionParams | None = None,
                   counting: bool = False) -> list[ViewAnalysis]:
     """Each camera's 2D analysis (the 3D decision is Detect's); ``counting``: with the imaging setup's
@@ -57,7 +53,7 @@ def analyze_views(station, images, pool, *, sizes=None, params: VisionParams | N
     f = None if station.frames is None else station.frames["N"]
     zoom_factor = 1.0 if f is None else sizes[0] / pixel_size_on_glass(f.matrices[0], images[0].shape, f.glass_z_um)
     params = params or station.vision_params or VisionParams()
-    mode = analysis_mode(station.mode)
+    mode = station.mode
 
     def one(k: int) -> ViewAnalysis:
         image = images[k]
@@ -104,7 +100,7 @@ def analyze_files(station, paths, pool, um_per_px: float | None = None) -> tuple
         else:
             raise BadInputError(f"{paths[k]}: {im.shape[1]} x {im.shape[0]} px is not this camera's frame size: "
                                 "give its µm per pixel")
-    mode = analysis_mode(station.mode)
+    mode = station.mode
     results = list(pool.map(lambda k: analyze_image(images[k], um_per_px=sizes[k], params=station.vision_params,
                                                     mode=mode), range(len(images))))
     return images, results

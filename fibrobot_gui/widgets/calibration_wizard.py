@@ -39,14 +39,11 @@ from PySide6.QtWidgets import (
     QWizardPage,
 )
 
-from fibrobot_core.calibration.run import CalibrationSettings
 from fibrobot_core.calibration.store import CalibrationStore
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.zoom import same_zoom
-from fibrobot_gui.widgets.calibration_job import CalibrationJob, residuals_of  # noqa: E402,F401
+from fibrobot_gui.widgets.calibration_job import LIVE_FRAME_STEP, CalibrationJob, residuals_of
 
-LIVE_FRAME_STEP = 4  # the run page's live frames: every 4th pixel (the marker positions stay full-frame)
-LIVE_FRAME_INTERVAL_S = 0.5  # an extra frame for the run page at most this often (~25 ms a grab)
 INLIER_BRUSH = (80, 200, 120)
 REJECTED_BRUSH = (240, 60, 60)
 
@@ -55,10 +52,6 @@ def _offscreen() -> bool:
     from PySide6.QtGui import QGuiApplication
 
     return QGuiApplication.platformName() == "offscreen"
-
-
-def _default_settings():
-    return CalibrationSettings()
 
 
 class _ChoosePage(QWizardPage):

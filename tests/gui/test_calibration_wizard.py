@@ -35,13 +35,13 @@ def _wait_result(wizard, qtbot, not_this=None):
 
 
 def test_the_wizard_previews_runs_shows_residuals_redoes_accepts_and_saves(window, qtbot, catch, monkeypatch):
-    import fibrobot_gui.widgets.calibration_wizard as calibration_wizard
+    import fibrobot_gui.widgets.calibration_job as calibration_job
     from fibrobot_core.calibration.camera_matrix import project
     from fibrobot_core.calibration.store import CalibrationStore
 
     # the simulated marker noise is drawn frame by frame: the run page's extra live frames (taken by the
     # wall clock) would make which points are outliers depend on the machine's speed: only the first point's here
-    monkeypatch.setattr(calibration_wizard, "LIVE_FRAME_INTERVAL_S", 1e9)
+    monkeypatch.setattr(calibration_job, "LIVE_FRAME_INTERVAL_S", 1e9)
     sim = window.session.station.bench.simulation
     # a marker misfound in some frames (as a vibrating jaw would give): the robust solve rejects those points
     sim.set_marker_noise(0.1, outlier_fraction=0.15, outlier_px=(4.0, 15.0), seed=7)
