@@ -141,6 +141,17 @@ def read_frame_metadata(path: str | Path) -> dict:
         return json.loads(tif.pages[0].description)
 
 
+def recorded_zoom(path: str | Path) -> float | None:
+    """The zoom a run folder's frame records (its TIFF metadata); None for any other image."""
+    if Path(path).suffix.lower() not in (".tif", ".tiff"):
+        return None
+    try:
+        zoom = read_frame_metadata(path).get("zoom")
+    except (OSError, ValueError, AttributeError, IndexError):  # not one of ours: no JSON description
+        return None
+    return float(zoom) if isinstance(zoom, (int, float)) and zoom > 0 else None
+
+
 def replay_run(folder: str | Path) -> list[dict]:
     """Re-make each cycle's detection offline from the run's frames, with the
     run's calibrations and parameters; per cycle: the logged and the replayed

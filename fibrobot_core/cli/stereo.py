@@ -24,15 +24,49 @@ from pathlib import Path
 import numpy as np
 
 from fibrobot_core.analysis.pair import analyze_pair
+from fibrobot_core.automation.run_folder import recorded_zoom
 from fibrobot_core.calibration.store import CalibrationStore, check_calibration, load_calibration
 from fibrobot_core.cli.common import fail
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.files import read_json, write_text_atomically
 from fibrobot_core.vision.frames import as_grey_frame, read_image
+from fibrobot_core.zoom import same_zoom
+
+
+def images_zoom(paths) -> float | None:
+    """The zoom the images record (run-folder frames carry it); refused when they disagree."""
+    recorded = {p: z for p in paths if (z := recorded_zoom(p)) is not None}
+    zooms = sorted(set(recorded.values()))
+    if any(not same_zoom(z, zooms[0]) for z in zooms):
+        raise BadInputError("the images were taken at different zooms (" + ", ".join(
+            f"{Path(p).name}: {z:g}X" for p, z in recorded.items()) + "): analyse each zoom's pairs apart")
+    return zooms[0] if zooms else None
+
+
+def chosen_zoom(args) -> float | None:
+    """--zoom, else the zoom the images record, else the one zoom the calibration store holds
+    (refused, naming them, when it holds several): never a guess between zooms."""
+    if args.zoom is not None:
+        return args.zoom
+    recorded = images_zoom(args.images)
+    if recorded is not None or args.camera_matrices or not Path(args.calibration).is_dir():
+        return recorded
+    return CalibrationStore(args.calibration).only_zoom()
+
+
+def check_images_zoom(paths, zoom: float | None) -> None:
+    """Every image that records its zoom was taken at the calibrations' ``zoom``."""
+    if zoom is None:
+        return
+    for p in paths:
+        z = recorded_zoom(p)
+        if z is not None and not same_zoom(z, zoom):
+            raise BadInputError(f"{p} was taken at {z:g}X but the calibrations are for {zoom:g}X: give "
+                                f"calibrations made at {z:g}X (--zoom {z:g})")
 
 
 def load_matrices(args) -> tuple[list[np.ndarray], dict, str]:
-    """(the two matrices, calibrations by manipulator, frame name)."""
+    """(the two matrices, calibrations by manipulator, frame name); ``args.zoom`` is the zoom chosen."""
     if args.camera_matrices:
         data = read_json(args.camera_matrices, "camera matrices")
         try:
@@ -72,7 +106,10 @@ def run_stereo_analyze(args) -> int:
         return fail("stereo analysis takes images in pairs (view 1, view 2, view 1, view 2, ...); "
                     f"got {len(args.images)}")
     try:
+        args.zoom = chosen_zoom(args)
         matrices, cals, frame = load_matrices(args)
+        zooms = {c.zoom for c in cals.values() if c.zoom is not None}
+        check_images_zoom(args.images, args.zoom if args.zoom is not None else next(iter(zooms), None))
     except FibrobotError as exc:
         return fail(exc)
     pairs, status = [], 0

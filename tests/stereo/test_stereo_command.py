@@ -158,3 +158,43 @@ def test_a_fiber_missing_from_one_view_or_cut_by_the_border_gets_its_reason(pair
     cut = analyze_pair([im[:, :cut_u] for im in images], Ps, mode="dry-fiber")["objects"]
     near = [o for o in cut if o["class"] == "fiber" and o["touches_border"]]
     assert near and all("centerline_um" not in o and "border" in o["reason"] for o in near)
+
+
+def test_the_zoom_is_never_guessed_between_a_stores_zooms_and_frames_carry_theirs(pair, tmp_path, capsys):
+    """A store holding 2X and 3X calibrations: without --zoom the images' own zoom (run-folder
+    frames record it) chooses; plain images are refused, naming the zooms; a frame taken at
+    another zoom than the calibrations' is refused."""
+    import tifffile
+
+    from fibrobot_core.calibration.store import CalibrationStore
+    from fibrobot_core.vision.frames import read_image
+
+    out, truth, _matrices = pair
+    views = truth["capture"]["views"]
+    store = CalibrationStore(tmp_path / "store")
+    for zoom, hour in ((2.0, 10), (3.0, 11)):  # (the 3X matrices stand in for ones measured there)
+        store.save({"format": "fibrobot.calibration", "version": 1, "created": f"2026-12-13T{hour}:00:00+00:00",
+                    "manipulator": "N", "rig": {"name": "Fibrobot II (simulated)"}, "zoom": zoom,
+                    "cameras": [{"name": f"camera {k + 1}", "P": v["P_stage"]} for k, v in enumerate(views)]})
+    pngs = [str(out / "view1.png"), str(out / "view2.png")]
+    assert main(["analyze", "--mode", "dry-fiber", "--calibration", str(store.folder), *pngs]) == 2
+    assert "are for zooms 2X, 3X: say which with --zoom" in capsys.readouterr().err
+
+    def frames_at(zoom: float) -> list[str]:
+        paths = []
+        for k, png in enumerate(pngs):
+            path = tmp_path / f"z{zoom:g}_camera-{k + 1}.tiff"
+            tifffile.imwrite(path, read_image(png), description=json.dumps({"zoom": zoom}), metadata=None)
+            paths.append(str(path))
+        return paths
+
+    assert main(["analyze", "--mode", "dry-fiber", "--calibration", str(store.folder), *frames_at(2.0),
+                 "--json", str(tmp_path / "r.json")]) == 0  # the frames' 2X chose the 2X calibration
+    doc = json.loads((tmp_path / "r.json").read_text(encoding="utf-8"))
+    assert doc["pairs"][0]["objects"] and doc["pairs"][0]["error"] is None
+    assert main(["analyze", "--mode", "dry-fiber", "--calibration", str(store.folder), "--zoom", "3",
+                 *frames_at(2.0)]) == 2
+    assert "was taken at 2X but the calibrations are for 3X" in capsys.readouterr().err
+    assert main(["analyze", "--mode", "dry-fiber", "--calibration", str(store.folder),
+                 frames_at(2.0)[0], frames_at(3.0)[1]]) == 2
+    assert "taken at different zooms" in capsys.readouterr().err
