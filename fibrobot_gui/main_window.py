@@ -126,11 +126,14 @@ class MainWindow(QMainWindow):
         c.detect.connect(session.detect)
         c.autograsp.connect(self._autograsp)
         c.stop_all.connect(self._stop_all)
+        c.resume.connect(session.resume)
         c.abort.connect(session.abort)
         c.pause.connect(session.pause)
         c.live.connect(lambda on: setattr(session, "live_analysis", on))
         c.supervised.connect(lambda on: setattr(session, "supervised", on))
         c.mode.activated.connect(self._choose_mode)  # the operator's choice only (not setCurrentText)
+        session.stopped.connect(self._stopped)
+        session.resumed.connect(self._resumed)
         session.mode_changed.connect(self._mode_changed)
         session.proposal.connect(self._proposal)
         self.override.points_changed.connect(self._proposal_points)
@@ -547,7 +550,14 @@ class MainWindow(QMainWindow):
     def _stop_all(self) -> None:
         problems = self.session.stop_all()
         self._log("STOP ALL: every axis stopped" + (f"; problems: {'; '.join(problems)}" if problems else ""))
-        self.statusBar().showMessage("all axes stopped")
+        self.statusBar().showMessage("all axes stopped: nothing moves until you press Resume")
+
+    def _stopped(self, why: str, _problems: list) -> None:
+        self.controls.stopped(why)
+
+    def _resumed(self) -> None:
+        self.controls.resumed()
+        self._log("resumed after the stop: the rig may move again")
 
     def _status(self, text: str) -> None:
         self.statusBar().showMessage(text)

@@ -77,12 +77,13 @@ class RigSession(LiveFrames, QObject):
     imaging = Signal(dict)
     mode_changed = Signal(str)
     vision_applied = Signal(object)
-    stopped = Signal(str, list)
+    stopped = Signal(str, list)  # why, problems met
+    resumed = Signal()
     _call = Signal(object)
     _close = Signal()
 
     FORWARDED = ("opened", "detection", "refused", "positions", "connections", "imaging", "mode_changed",
-                 "vision_applied", "run_started", "status", "error", "step", "proposal", "target", "stopped")
+                 "vision_applied", "run_started", "status", "error", "step", "proposal", "target", "stopped", "resumed")
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, seed: int = 0, live_hz: float = 10.0,
                  calibration_settings=None, fast_sim: bool = False, profile=None, data=None, keep_runs: bool = True):

@@ -22,6 +22,7 @@ class ControlPanel(QWidget):
     detect = Signal()
     autograsp = Signal()
     stop_all = Signal()
+    resume = Signal()  # the operator's word that the rig may move again after a stop
     abort = Signal()
     pause = Signal(bool)
     live = Signal(bool)
@@ -55,6 +56,7 @@ class ControlPanel(QWidget):
         self.stop_button = QPushButton("STOP ALL (Esc)")
         self.stop_button.setStyleSheet("background: #b00020; color: white; font-weight: bold; padding: 10px;")
         self.stop_button.setShortcut(Qt.Key.Key_Escape)
+        self.stop_button.setMinimumHeight(44)  # never squeezed unreadable by the texts below it
         g.addWidget(self.detect_button, 1, 0)
         g.addWidget(self.live_box, 1, 1)
         g.addWidget(self.auto_button, 2, 0)
@@ -62,19 +64,24 @@ class ControlPanel(QWidget):
         g.addWidget(self.pause_button, 3, 0)
         g.addWidget(self.abort_button, 3, 1)
         g.addWidget(self.stop_button, 4, 0, 1, 2)
+        self.resume_button = QPushButton("Resume after the stop")
+        self.resume_button.setEnabled(False)
+        self.resume_button.setToolTip("after STOP ALL nothing moves until you press this")
+        g.addWidget(self.resume_button, 5, 0, 1, 2)
         self.step_label = QLabel("idle")
         self.progress = QProgressBar()
         self.elapsed = QLabel("")
         self.outcome = QLabel("")
         self.outcome.setWordWrap(True)
-        g.addWidget(self.step_label, 5, 0, 1, 2)
-        g.addWidget(self.progress, 6, 0, 1, 2)
-        g.addWidget(self.elapsed, 7, 0, 1, 2)
-        g.addWidget(self.outcome, 8, 0, 1, 2)
-        g.setRowStretch(9, 1)
+        g.addWidget(self.step_label, 6, 0, 1, 2)
+        g.addWidget(self.progress, 7, 0, 1, 2)
+        g.addWidget(self.elapsed, 8, 0, 1, 2)
+        g.addWidget(self.outcome, 9, 0, 1, 2)
+        g.setRowStretch(10, 1)
         self.detect_button.clicked.connect(self.detect)
         self.auto_button.clicked.connect(self.autograsp)
         self.stop_button.clicked.connect(self.stop_all)
+        self.resume_button.clicked.connect(self.resume)
         self.abort_button.clicked.connect(self.abort)
         self.pause_button.toggled.connect(self.pause)
         self.live_box.toggled.connect(self.live)
@@ -127,6 +134,20 @@ class ControlPanel(QWidget):
         self.mode.setEnabled(self._switchable)
         self.step_label.setText("idle")
         self.outcome.setText(f"<span style='color:#b00020; font-weight:bold'>REFUSED: {why}</span>")
+
+    def stopped(self, why: str) -> None:
+        """STOP ALL went out: said, and Resume offered (nothing moves until it is pressed)."""
+        self._tick.stop()
+        self.resume_button.setEnabled(True)
+        self.step_label.setText("STOPPED")
+        self.outcome.setText("<span style='color:#b00020; font-weight:bold'>STOPPED: nothing moves until you "
+                             "press Resume</span>")
+        self.outcome.setToolTip(why)
+
+    def resumed(self) -> None:
+        self.resume_button.setEnabled(False)
+        self.step_label.setText("idle")
+        self.outcome.setText("")
 
     def _show_elapsed(self) -> None:
         if self._t0 is not None:

@@ -80,6 +80,26 @@ def test_stop_all_stops_every_axis_at_once(window, qtbot):
     assert threading.active_count() < 30
 
 
+def test_after_stop_all_nothing_moves_until_the_operator_resumes(window, qtbot, catch):
+    """The stop is latched: a jog after it is refused and said, the window says STOPPED and offers
+    Resume; after Resume the same jog moves."""
+    c, rig = window.controls, window.session.station.bench.rig
+    start = rig.manipulators["N"].x.position_um()
+    assert not c.resume_button.isEnabled()
+    c.stop_button.click()
+    assert c.resume_button.isEnabled() and c.step_label.text() == "STOPPED" and "Resume" in c.outcome.text()
+    with catch(window.session.error, 10000) as got:
+        window.session.jog("N.x", 10.0)
+    assert "jog N.x: stopped" in got.args[0] and "until you resume" in got.args[0]
+    assert rig.manipulators["N"].x.position_um() == pytest.approx(start, abs=0.01)
+    with catch(window.session.resumed, 10000):
+        c.resume_button.click()
+    assert not c.resume_button.isEnabled() and c.step_label.text() == "idle"
+    with catch(window.session.positions, 10000):
+        window.session.jog("N.x", 10.0)
+    qtbot.waitUntil(lambda: abs(rig.manipulators["N"].x.position_um() - start - 10.0) < 0.01, timeout=10000)
+
+
 def test_the_rig_is_paced_once_prepared_and_let_go_of_when_the_window_closes(qtbot, stereo_calibration, catch):
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession
