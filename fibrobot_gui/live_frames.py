@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -29,7 +30,21 @@ def yield_to_the_ui_thread() -> None:
 
 
 class LiveFrames:
-    """Mixed into the session (its station, signals, pools and flags)."""
+    """Mixed into the session (its station, signals and flags)."""
+
+    def start_live_frames(self) -> None:
+        self.live_analysis = False
+        self.live_view = True  # False: the views hold what was put there (offline images)
+        self._latest = None  # (images, pixel sizes) waiting for the analysis loop
+        self._latest_lock = threading.Lock()
+        self._analysis = None  # the live analysis loop in flight (a Future)
+        self._live_error = ""  # the last live-analysis error said (not repeated at 5 Hz)
+        self._at = {"positions": 0.0, "observed": 0.0, "analysis": 0.0}
+        self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="fibrobot-analysis",
+                                       initializer=yield_to_the_ui_thread)
+        self.dispatch = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fibrobot-live",
+                                           initializer=yield_to_the_ui_thread)
+        self.display_px = (1226, 1028)  # (w, h) device pixels of the largest camera view, set by the window
 
     # -- live frames and their analysis -----------------------------------------------------
     def _grab(self) -> None:

@@ -10,10 +10,8 @@ anything queued.  The logic lives in :mod:`fibrobot_core.station`.
 
 from __future__ import annotations
 
-import threading
 import time
 import traceback
-from concurrent.futures import ThreadPoolExecutor
 
 from PySide6.QtCore import QObject, Qt, QThread, QTimer, Signal, Slot
 
@@ -94,8 +92,8 @@ class RigSession(LiveFrames, QObject):
         self.calibration_settings = calibration_settings  # (the calibration wizard's runs too)
         self.control = SequenceControl()
         self.events = StationEvents()
-        self.events.opened.connect(self._remember)  # (before the UI hears of it)
-        self.events.mode_changed.connect(self._mode)
+        self.events.opened.connect(lambda state: setattr(self, "state", state))  # (before the UI hears of it)
+        self.events.mode_changed.connect(lambda mode: setattr(self, "mode", mode))
         for name in self.FORWARDED:
             getattr(self.events, name).connect(getattr(self, name).emit)
         self.events.log.connect(self.event.emit)
@@ -105,22 +103,11 @@ class RigSession(LiveFrames, QObject):
         self.control.observer = self._observe_motion
         self.station: Station | None = None
         self.state = None  # the StationState last opened
-        self.live_analysis = False
-        self.live_view = True  # False: the views hold what was put there (offline images)
         self._want_counts = False  # the imaging setup wizard's counts with each live analysis
         self._vision_params = None
         self.supervised = False
         self.busy = False
-        self._latest = None  # (images, pixel sizes) waiting for the analysis loop
-        self._latest_lock = threading.Lock()
-        self._analysis = None  # the live analysis loop in flight (a Future)
-        self._live_error = ""  # the last live-analysis error said (not repeated at 5 Hz)
-        self._at = {"positions": 0.0, "observed": 0.0, "analysis": 0.0}
-        self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="fibrobot-analysis",
-                                       initializer=yield_to_the_ui_thread)
-        self.dispatch = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fibrobot-live",
-                                           initializer=yield_to_the_ui_thread)
-        self.display_px = (1226, 1028)  # (w, h) device pixels of the largest camera view, set by the window
+        self.start_live_frames()
         self.thread = QThread()
         self.thread.setObjectName("fibrobot-rig")
         self.worker = Worker(self)
@@ -131,12 +118,6 @@ class RigSession(LiveFrames, QObject):
         self.thread.start()
 
     # -- state the widgets read ---------------------------------------------------------
-    def _remember(self, state) -> None:
-        self.state = state
-
-    def _mode(self, mode: str) -> None:
-        self.mode = mode
-
     @property
     def vision_params(self):
         return self._vision_params if self.station is None else self.station.vision_params
