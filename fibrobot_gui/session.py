@@ -21,6 +21,7 @@ from fibrobot_core.automation.warmup import warm_up_kernels
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.station.events import StationEvents
 from fibrobot_core.station.station import CycleRefused, Station
+from fibrobot_core.station.stop import StopLatch
 from fibrobot_gui.live_frames import LiveFrames, yield_to_the_ui_thread
 
 
@@ -91,6 +92,7 @@ class RigSession(LiveFrames, QObject):
         self.mode, self.fast_sim, self.live_hz = mode, fast_sim, live_hz
         self.calibration_settings = calibration_settings  # (the calibration wizard's runs too)
         self.control = SequenceControl()
+        self.latch = StopLatch(self.control)  # made before the opening: STOP ALL then stops that too
         self.events = StationEvents()
         self.events.opened.connect(lambda state: setattr(self, "state", state))  # (before the UI hears of it)
         self.events.mode_changed.connect(lambda mode: setattr(self, "mode", mode))
@@ -173,7 +175,7 @@ class RigSession(LiveFrames, QObject):
         warm = warm_up_kernels()  # the first Detect is then as fast as the next
         self.status.emit(f"kernels ready in {warm.seconds:.1f} s ({warm.compiled} compiled)")
         self.status.emit(f"opening the rig ({self.mode}); the simulated rig is calibrated if no calibration is stored…")
-        self.station = Station(control=self.control, events=self.events, **self.options)
+        self.station = Station(control=self.control, events=self.events, latch=self.latch, **self.options)
         self.station.vision_params = self._vision_params
         self.want_counts = self._want_counts
         if not self.fast_sim:
@@ -266,14 +268,17 @@ class RigSession(LiveFrames, QObject):
     # -- at once, from the UI thread ------------------------------------------------------------
     def stop_all(self) -> list[str]:
         """Every axis stopped and the running procedure aborted, at once (not queued)."""
-        if self.station is None:
-            self.control.abort("STOP ALL pressed")
-            return ["the rig is not open yet"]
+        if self.station is None:  # (the opening: the rig is stopped as soon as it is open, and it ends)
+            problems = self.latch.trip("STOP ALL pressed")
+            self.stopped.emit("STOP ALL pressed", problems)
+            return problems
         return self.station.stop_all()
 
     def resume(self) -> None:
         if self.station is not None:
             self.station.resume()
+        elif self.latch.clear():
+            self.resumed.emit()
 
     def submit(self, decision) -> None:
         """The operator's answer to the waiting proposal."""

@@ -205,10 +205,13 @@ def run_phase(rig, checker: MotionChecker, phase: Phase, *, timeout_margin_s: fl
         raise
 
 
-def retract_to_safe_state(rig, checker: MotionChecker | None) -> list[str]:
+def retract_to_safe_state(rig, checker: MotionChecker | None, log=None) -> list[str]:
     """Stop every axis, then raise each manipulator's tip straight up to the
-    safe height.  Returns what could not be done (empty: safe)."""
+    safe height.  Returns what could not be done (empty: safe); ``log(sentence)``
+    hears every motion of it (the operator's log)."""
+    log = log or (lambda sentence: None)
     problems = list(rig.stop_all())
+    log("safe state: every axis stopped" + (f" ({'; '.join(problems)})" if problems else ""))
     if checker is None:
         return problems
     for name in list(checker._to_common):
@@ -217,8 +220,13 @@ def retract_to_safe_state(rig, checker: MotionChecker | None) -> list[str]:
             pos = np.array(m.position_um())
             safe = checker.glass_safe_position(name, pos)
             if safe[2] > pos[2] + 1e-6:
+                to = float(min(safe[2], m.z.limits.high))
                 m.z.set_speed(checker.params.approach_speed_um_s)
-                m.z.move_to_um(float(min(safe[2], m.z.limits.high))).wait()
+                log(f"safe state: {name} raised from z = {pos[2]:.1f} µm to {to:.1f} µm")
+                with rig.safe_motion():  # (allowed after a stop: it is what a stop ends in)
+                    status = m.z.move_to_um(to)
+                status.wait()
         except FibrobotError as exc:
             problems.append(f"{name}: could not retract ({exc})")
+            log(f"safe state: {name} could not be raised ({exc})")
     return problems

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from psygnal import Signal
 
-from fibrobot_core.automation.control import Aborted, SequenceControl, StepTimeout, compile_s
+from fibrobot_core.automation.control import Aborted, SequenceControl, compile_s
 from fibrobot_core.automation.cycle_geometry import (
     assign_grippers,
     far_end_of_secondary,
@@ -180,7 +180,10 @@ class GraspCycle:
     def __init__(self, bench, frames, mode: str, *, params: MotionParams = MotionParams(), vision_params=None,
                  control: SequenceControl | None = None, events: SequenceEvents | None = None,
                  supervisor: Supervisor | None = None, recorder=None,
-                 exclude: Callable[[Candidate], bool] | None = None):
+                 exclude: Callable[[Candidate], bool] | None = None, prepare: Callable[[], None] | None = None):
+        """``prepare``: what must happen before the steps (the station's recovery after a fault, the
+        grippers' ready approach), run inside the cycle's handler: a stop or fault there ends the
+        cycle as one in a step would, in the safe state."""
         if mode not in ("wet", "dry-fiber", "bond"):
             raise BadInputError(f"mode must be wet, dry-fiber or bond, got {mode!r}")
         self.bench, self.rig, self.frames, self.mode = bench, bench.rig, frames, mode
@@ -190,6 +193,7 @@ class GraspCycle:
         self.supervisor = supervisor
         self.recorder = recorder
         self.exclude = exclude or (lambda c: False)
+        self.prepare = prepare
         self.kind = "bond" if mode == "bond" else "fiber"
         self.grippers = GRIPPERS[self.kind]
         for g in self.grippers:
@@ -215,6 +219,11 @@ class GraspCycle:
         self._judge_from = 0 if sim is None else len(sim.handling.log.grasps)
         name = self.steps[0]
         try:
+            if self.prepare is not None:
+                name = "prepare"
+                self.control.checkpoint()
+                self.prepare()
+                name = self.steps[0]
             while name != "done":
                 self.control.checkpoint()
                 index = self.steps.index(name)
@@ -230,12 +239,15 @@ class GraspCycle:
                     nxt = self.steps[index + 1] if index + 1 < len(self.steps) else "done"
                 name = nxt
         except Aborted as exc:
-            self._fail("aborted", str(exc))
-        except Disconnected as exc:
-            self._fail("fault", f"{name}: connection lost ({exc}): reconnect the controller")
-        except (StepTimeout, FibrobotError) as exc:
-            self._fail("fault" if not isinstance(exc, (PlanRefused, BadInputError)) else "failure",
-                       f"{name}: {exc}")
+            self._fail("aborted", f"{name}: {exc}")
+        except FibrobotError as exc:
+            if self.control.aborted:  # (a move that ended because the stop came first)
+                self._fail("aborted", f"{name}: {self.control.abort_reason} ({exc})")
+            elif isinstance(exc, Disconnected):
+                self._fail("fault", f"{name}: connection lost ({exc}): reconnect the controller")
+            else:
+                self._fail("fault" if not isinstance(exc, (PlanRefused, BadInputError)) else "failure",
+                           f"{name}: {exc}")
         finally:
             self.control.end_step()
         self.result.compute_s = self._compute_s
@@ -253,10 +265,14 @@ class GraspCycle:
     def _fail(self, outcome: str, cause: str) -> None:
         self.result.outcome, self.result.cause = outcome, cause
         self._log("fault" if outcome == "fault" else outcome, cause=cause)
-        self.result.safe_state = retract_to_safe_state(self.rig, self.checker)
+        said = lambda sentence: self._log("safe_state", action=sentence)  # noqa: E731
+        self.result.safe_state = retract_to_safe_state(self.rig, self.checker, log=said)
         for g in self.grippers:  # jaws open: whatever they held is let go where it is
             try:
-                self.rig.grippers[g].open_to_um(self.params.opening_um).wait()
+                said(f"safe state: gripper {g} opened to {self.params.opening_um:g} µm")
+                with self.rig.safe_motion():
+                    status = self.rig.grippers[g].open_to_um(self.params.opening_um)
+                status.wait()
             except FibrobotError as exc:
                 self.result.safe_state.append(f"gripper {g}: {exc}")
 

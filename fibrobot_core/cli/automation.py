@@ -23,7 +23,8 @@ from pathlib import Path
 from fibrobot_core.automation.override import TerminalSupervisor
 from fibrobot_core.automation.record import MeasurementRecord
 from fibrobot_core.automation.run_folder import RunFolder, replay_run
-from fibrobot_core.cli.common import fail
+from fibrobot_core.cli.common import EXIT_CANCELLED, fail, print_error
+from fibrobot_core.cli.interrupt import ctrl_c_stops
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import write_text_atomically
 from fibrobot_core.hardware.profile import builtin_profile, load_profile
@@ -47,13 +48,25 @@ def run_autograsp(args) -> int:
     data = DataDir.chosen(args.data_dir)
     run = RunFolder(Path(args.run_dir) if args.run_dir else data.runs, args.mode)
     station = None
+    faults = None
     try:
         station = Station(args.mode, profile=profile, zoom=args.zoom, calibration=args.calibration, run=run,
                           data=data, progress=lambda m: print(m, file=sys.stderr, flush=True),
                           realtime=args.realtime)
+        if args.faults:
+            faults = station.inject_faults(args.faults)
         if args.supervised:
             station.supervisor = TerminalSupervisor(station.frames)
-        report = run_trials(station, args.trials, seed=args.seed)
+        with ctrl_c_stops(station):
+            report = run_trials(station, args.trials, seed=args.seed)
+        if faults is not None:
+            report["faults"] = {"spec": args.faults, **faults}
+            report["incidents"] = station.incidents()
+    except KeyboardInterrupt:  # while opening (or a second Ctrl-C): nothing was attempted yet, or at once
+        if station is not None:
+            station.stop_all("Ctrl-C pressed")
+        print_error("interrupted (Ctrl-C) before the trials could report; every axis was stopped")
+        return EXIT_CANCELLED
     except FibrobotError as exc:
         return fail(exc)
     finally:
@@ -72,6 +85,10 @@ def run_autograsp(args) -> int:
           f"{report['scenes']} scenes, graspable fraction {report['graspable_fraction']:.2f}, "
           f"mean cycle {report['mean_cycle_s']:.1f} s (compute {report['mean_compute_s']:.2f} s); "
           f"run folder {run.folder}", file=sys.stderr)
+    if report.get("stopped"):
+        print_error(f"stopped ({report['stopped']}) after {len(report['cycles'])} of {args.trials} attempts; "
+                    "the rig was left in its safe state; the report holds what was done")
+        return EXIT_CANCELLED
     return 0
 
 

@@ -156,6 +156,10 @@ def add_commands(sub) -> None:
                                                          "folder's store of the rig; the simulated rig calibrates "
                                                          "what it lacks into it)")
     ag.add_argument("--zoom", type=_positive_float, default=DEFAULT_ZOOM, help="optics zoom factor (default 2)")
+    ag.add_argument("--faults", metavar="SPEC",
+                    help="fault soak: the simulated controllers drop, garble or refuse replies and lose the line, "
+                         "e.g. drop=0.05,garble=0.05,error=0.02,disconnect_every=500 (rates per reply; "
+                         "docs/automation.md)")
     ag.add_argument("--supervised", action="store_true",
                     help="stop before each first motion: accept, reject or override the grasp points on the terminal")
     rec = sub.add_parser("record", help="the measurement record: summary statistics or CSV export")

@@ -15,16 +15,30 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from fibrobot_core.errors import CommTimeout, LimitError, NotReferenced
-from fibrobot_core.hardware.mcs import McsController
+from fibrobot_core.errors import CommTimeout, ControllerError, DeviceError, LimitError, NotReferenced, ProtocolError
+from fibrobot_core.hardware.mcs import TRANSIENT_ERRORS, McsController
 
 NM_PER_UM = 1000.0
 UDEG_PER_DEG = 1_000_000.0
 POLL_S = 0.02
+ARRIVED = 0.01  # µm or degrees: a stopped axis this close to its target had arrived
+MISSED_POLLS = 10  # a move's status polls that may fail in a row (each already retried) before the wait gives up
 
 
 class MoveTimeout(CommTimeout):
     """A move did not finish in the time its distance and speed allow; the axis was stopped."""
+
+
+class MoveStopped(DeviceError):
+    """A move ended because the axis was stopped (STOP ALL, a fault's safe state), not at its target:
+    a stopped move is not a finished one."""
+
+
+def _missed_poll(exc: Exception) -> bool:
+    """A status poll that failed but may simply be asked again (the move goes on either way)."""
+    if isinstance(exc, ControllerError):
+        return exc.code in TRANSIENT_ERRORS
+    return isinstance(exc, (CommTimeout, ProtocolError))
 
 
 @dataclass(frozen=True)
@@ -52,6 +66,7 @@ class MoveStatus:
         self.timeout_s = timeout_s
         self.done = False
         self.cancelled = False
+        self._stops = axis.controller.stops(axis.channel)  # the channel's stops so far: a later one ends the move
         self._callbacks: list[Callable[[MoveStatus], None]] = []
         self._lock = threading.Lock()
 
@@ -70,10 +85,13 @@ class MoveStatus:
     def wait(self, timeout_s: float | None = None, *, check: Callable[[], None] | None = None) -> float:
         """Block until the move ends; returns the final position (µm or degrees).
         ``check`` is called at every poll and may raise to end the wait (cancel):
-        the axis is then stopped."""
+        the axis is then stopped.  A move that ended because the axis was stopped
+        meanwhile (by anyone) raises :class:`MoveStopped`.  A failed status poll is
+        asked again at the next poll, up to ``MISSED_POLLS`` in a row."""
         clock = self.axis.clock
         limit = self.timeout_s if timeout_s is None else timeout_s
         deadline = clock.now() + limit
+        missed = 0
         while not self.done:
             if check is not None:
                 try:
@@ -82,9 +100,22 @@ class MoveStatus:
                     self.axis.stop()
                     self._finish()
                     raise
-            status = self.axis.controller.status(self.axis.channel)
+            try:
+                status = self.axis.controller.status(self.axis.channel)
+                missed = 0
+            except DeviceError as exc:
+                missed += 1
+                if not _missed_poll(exc) or missed >= MISSED_POLLS:
+                    raise
+                status = 4  # unknown this time: still moving as far as we know
             if status not in (1, 2, 4, 5, 6, 7):
                 self._finish()
+                if self.axis.controller.stops(self.axis.channel) != self._stops and not self.cancelled:
+                    at = self.axis.position()
+                    if abs(at - self.target) <= ARRIVED:
+                        break  # it had arrived when the stop came
+                    raise MoveStopped(f"{self.axis.name}: the move to {self.target:g} {self.axis.unit} was stopped "
+                                      f"at {at:g} {self.axis.unit}")
                 break
             if clock.now() >= deadline:
                 self.axis.stop()

@@ -2,24 +2,36 @@
 
 Synchronous mode: every command gets exactly one reply line.  Replies are
 parsed by the command sent (:mod:`mcs_protocol`).  Error policy (HARDWARE.md
-section 6): queries, absolute moves and stops are retried at most twice after
-a resync; relative moves are never retried (a lost reply would otherwise move
-the stage twice) -- after a failed relative move the caller re-reads the
-position.  Positions here are in the controller's units (nm, micro-degrees);
+section 6, widened): queries, absolute moves and stops are retried up to
+``RETRIES`` times after a resync (HARDWARE.md says twice; they are idempotent,
+so asking again cannot move a stage twice, and a line that loses one reply in
+twenty would otherwise fault a cycle in three) -- also after the controller's transient error replies (150 "command
+not processable", 153 "command queue full"), and once over a reopened line
+when the line was lost (the startup redone; a channel that lost its reference
+meanwhile stops it there); relative moves are never retried (a lost reply
+would otherwise move the stage twice) -- after a failed relative move the
+caller re-reads the position.  What was met on the way is kept in
+``incidents`` (bounded), so that a fault soak can name every one.
+Positions here are in the controller's units (nm, micro-degrees);
 :mod:`fibrobot_core.hardware.axes` converts to µm and degrees.
 """
 
 from __future__ import annotations
 
+import collections
+import threading
+import time
 from dataclasses import dataclass
 
-from fibrobot_core.errors import CommTimeout, ControllerError, Disconnected, ProtocolError
+from fibrobot_core.errors import CommTimeout, ControllerError, DeviceError, Disconnected, NotReferenced, ProtocolError
 from fibrobot_core.hardware import mcs_protocol as proto
 from fibrobot_core.hardware.mcs_protocol import format_command
 from fibrobot_core.hardware.transport import LineTransport
 
-RETRIES = 2
+RETRIES = 4  # queries, absolute moves and stops are idempotent: asking again cannot move anything twice
 NO_SENSOR = 129
+TRANSIENT_ERRORS = frozenset({150, 153})  # the controller was busy: the same command may be sent again
+INCIDENTS_KEPT = 1000
 
 
 @dataclass(frozen=True)
@@ -39,6 +51,14 @@ class McsController:
         self.n_channels = 0
         self.sensor_types: dict[int, int | None] = {}
         self.referenced: dict[int, bool] = {}
+        self.incidents: collections.deque = collections.deque(maxlen=INCIDENTS_KEPT)  # (wall time, what)
+        self.counts: collections.Counter = collections.Counter()  # incidents by kind, never cut
+        self._stop_count = 0  # stop_all() calls
+        self._channel_stops: collections.Counter = collections.Counter()
+        self._stops_lock = threading.Lock()
+        self._reconnecting = False
+        # called before every motion command is sent; raises to refuse it (the rig's stop latch)
+        self.guard = None
 
     # -- startup -------------------------------------------------------------
     def connect(self) -> None:
@@ -67,6 +87,16 @@ class McsController:
         self.transport = LineTransport(url, baudrate=baud, timeout_s=timeout)
         self.connect()
         return sorted(ch for ch in was if not self.referenced.get(ch, False))
+
+    def stops(self, channel: int) -> int:
+        """How many stops this channel has been sent (its own and every stop_all): a move that sees
+        the number change was stopped."""
+        with self._stops_lock:
+            return self._stop_count + self._channel_stops[channel]
+
+    def _incident(self, kind: str, what: str) -> None:
+        self.counts[kind] += 1
+        self.incidents.append((time.time(), what))
 
     def is_rotary(self, channel: int) -> bool:
         return self.sensor_types.get(channel) == 2
@@ -111,7 +141,12 @@ class McsController:
         return out
 
     # -- motion --------------------------------------------------------------
+    def _may_move(self) -> None:
+        if self.guard is not None:
+            self.guard()
+
     def move_absolute(self, channel: int, target: int, hold_ms: int = 60000) -> None:
+        self._may_move()
         if self.is_rotary(channel):
             rev, angle = divmod(int(target), 360_000_000)
             self._command("MAA", channel, channel, angle, rev, hold_ms)
@@ -120,6 +155,7 @@ class McsController:
 
     def move_relative(self, channel: int, delta: int, hold_ms: int = 60000) -> None:
         """Never retried: a lost acknowledgement must not move the stage twice."""
+        self._may_move()
         if self.is_rotary(channel):
             rev, angle = divmod(int(delta), 360_000_000)
             self._command("MAR", channel, channel, angle, rev, hold_ms, retry=False)
@@ -127,6 +163,8 @@ class McsController:
             self._command("MPR", channel, channel, int(delta), hold_ms, retry=False)
 
     def stop(self, channel: int) -> None:
+        with self._stops_lock:
+            self._channel_stops[channel] += 1
         cmd = format_command("S", channel)
         self._retrying(lambda: proto.check_ack(self.transport.query(cmd, urgent=True), "S", channel))
 
@@ -134,22 +172,40 @@ class McsController:
         """Stop every channel: one pipelined write of ``S`` commands that goes
         ahead of anything waiting for the line.  Returns the channels' errors
         (a stop is attempted on every channel whatever the others answer)."""
-        channels = range(self.n_channels)
-        commands = [format_command("S", ch) for ch in channels]
-        try:
-            replies = self.transport.query_many(commands, urgent=True)
-        except (CommTimeout, ProtocolError):
-            self.transport.drain()
-            replies = self.transport.query_many(commands, urgent=True)
+        with self._stops_lock:
+            self._stop_count += 1
+        channels = list(range(self.n_channels))
         errors: list[Exception] = []
-        for ch, line in zip(channels, replies):
+        for attempt in range(RETRIES + 1):
+            commands = [format_command("S", ch) for ch in channels]
             try:
-                proto.check_ack(line, "S", ch)
-            except (ControllerError, ProtocolError) as exc:
-                errors.append(exc)
-        return errors
+                replies = self.transport.query_many(commands, urgent=True)
+            except (CommTimeout, ProtocolError) as exc:
+                self._incident("retried", f"stop: {exc}; sent again")
+                self.transport.drain()
+                continue
+            except Disconnected as exc:
+                if attempt == RETRIES or self._reconnecting:
+                    raise
+                self._reopen(exc)
+                continue
+            again, errors = [], []
+            for ch, line in zip(channels, replies):
+                try:
+                    proto.check_ack(line, "S", ch)
+                except ControllerError as exc:
+                    (again if exc.code in TRANSIENT_ERRORS else errors).append(ch if exc.code in TRANSIENT_ERRORS
+                                                                              else exc)
+                except ProtocolError:
+                    again.append(ch)
+            if not again:
+                return errors
+            channels = again
+            self._incident("retried", f"stop of channels {again}: no clear acknowledgement; sent again")
+        return errors + [DeviceError(f"channel {ch}: the stop was not acknowledged") for ch in channels]
 
     def find_reference(self, channel: int, direction: int = 0, hold_ms: int = 60000, auto_zero: bool = True) -> None:
+        self._may_move()
         self._command("FRM", channel, channel, direction, hold_ms, int(auto_zero))
 
     def set_speed(self, channel: int, speed: int) -> None:
@@ -161,15 +217,43 @@ class McsController:
 
     # -- plumbing ------------------------------------------------------------
     def _retrying(self, exchange):
-        for attempt in range(RETRIES + 1):
+        failures, reopened = 0, False
+        while True:
             try:
                 return exchange()
-            except (CommTimeout, ProtocolError):
-                if attempt == RETRIES:
+            except (CommTimeout, ProtocolError) as exc:
+                failures += 1
+                if failures > RETRIES:
                     raise
+                self._incident("retried", f"{exc}; asked again")
                 self.transport.drain()  # resync: throw away a late or garbled reply
-            except Disconnected:
-                raise
+            except ControllerError as exc:
+                failures += 1
+                if exc.code not in TRANSIENT_ERRORS or failures > RETRIES:
+                    raise
+                self._incident("retried", f"{exc}; asked again")
+            except Disconnected as exc:
+                if reopened or self._reconnecting:
+                    raise
+                reopened = True
+                self._reopen(exc)
+
+    def _reopen(self, exc: Exception) -> None:
+        """The line was lost: reopen it and redo the startup once; positions known again.  A channel
+        that lost its reference meanwhile (the controller was power cycled) is not moved blind."""
+        self._reconnecting = True
+        try:
+            lost = self.reconnect()
+        except DeviceError as again:
+            self._incident("lost", f"line lost ({exc}); reopening failed: {again}")
+            raise Disconnected(f"{self.transport.url}: connection lost ({exc}) and could not be reopened "
+                               f"({again}): check the cable and that the controller is powered") from again
+        finally:
+            self._reconnecting = False
+        self._incident("reconnected", f"line lost ({exc}); reopened")
+        if lost:
+            raise NotReferenced(f"{self.transport.url}: the controller lost the reference of channels {lost} "
+                                "(power cycled?): find the reference marks again before moving")
 
     def _query(self, name: str, channel: int | None, *params: int) -> tuple[int, ...]:
         cmd = format_command(name, *params)

@@ -12,6 +12,7 @@ connection changes and positions; the GUI adapts them to Qt signals.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 from collections.abc import Mapping
@@ -100,6 +101,8 @@ class Rig:
         self.backlight = Light("backlight")
         self.calibration_light = Light("calibration light")
         self._stop_lock = threading.Lock()
+        self._safe = threading.local()  # this thread is bringing the rig to its safe state
+        self._guard = None
 
     @classmethod
     def open(cls, profile: RigProfile, *, clock=None, urls: Mapping[str, str] | None = None,
@@ -134,6 +137,28 @@ class Rig:
         for name in controllers:
             rig.events.connection_changed.emit(name, True)
         return rig
+
+    def set_motion_guard(self, check) -> None:
+        """``check()`` is asked before every motion command of every controller and raises to refuse
+        it (the stop latch: nothing moves after STOP ALL), except inside :meth:`safe_motion`."""
+        self._guard = check
+        for ctl in self.controllers.values():
+            ctl.guard = None if check is None else self._check_motion
+
+    def _check_motion(self) -> None:
+        guard = self._guard
+        if guard is not None and not getattr(self._safe, "on", False):
+            guard()
+
+    @contextlib.contextmanager
+    def safe_motion(self):
+        """The motions of the safe state (tips raised, jaws opened) on this thread: allowed after a stop."""
+        was = getattr(self._safe, "on", False)
+        self._safe.on = True
+        try:
+            yield
+        finally:
+            self._safe.on = was
 
     def stop_all(self) -> list[str]:
         """Stop every axis of every controller now; returns the problems (one

@@ -16,6 +16,7 @@ from fibrobot_core.clock import VirtualClock
 from fibrobot_core.hardware.profile import RigProfile
 from fibrobot_core.hardware.rig import SIMULATED, Rig
 from fibrobot_core.sim import protocol_mcssim, protocol_navsim
+from fibrobot_core.sim.limit_watch import LimitWatch
 from fibrobot_core.sim.mcs_simulator import McsSimulator, default_unit
 from fibrobot_core.sim.navitar_simulator import NavitarSimulator
 
@@ -59,12 +60,17 @@ class SimulatedDevices:
             optics = NavitarSimulator(clock=clock)
             optics_url = protocol_navsim.register(name, optics)
             lines.append((protocol_navsim.unregister, protocol_navsim.registered, name))
+        watch = LimitWatch()
+        for name, unit in units.items():
+            watch.watch(name, unit, [a for a in _axis_specs(profile) if a.controller == name])
         try:
             rig = Rig.open(profile, clock=clock, urls=urls, optics_url=optics_url)
         except BaseException:
             _take_down(lines)
             raise
-        return cls(rig, units, optics, lines)
+        out = cls(rig, units, optics, lines)
+        out.limit_watch = watch  # every absolute move on the wire against the profile's soft limits
+        return out
 
     def open_lines(self) -> list[str]:
         """The names of this rig's in-process lines still registered."""
@@ -73,6 +79,11 @@ class SimulatedDevices:
     def close(self) -> None:
         self.rig.close()
         _take_down(self._lines)
+
+
+def _axis_specs(profile: RigProfile) -> list:
+    axes = profile.axes
+    return list(axes.values()) if isinstance(axes, dict) else list(axes)
 
 
 def _take_down(lines) -> None:

@@ -52,7 +52,8 @@ class Faults:
     drop_reply: float = 0.0  # probabilities per command
     garble: float = 0.0
     error_reply: float = 0.0
-    disconnect_after: int | None = None  # commands
+    disconnect_after: int | None = None  # commands: the line dead for good after this many
+    disconnect_every: int | None = None  # commands: the line drops after every this many (a reopened one works)
     seed: int = 0
 
 
@@ -91,9 +92,18 @@ class McsSimulator:
         self._count = 0
         self.received: list[bytes] = []
         self.received_at: list[float] = []  # wall time of each received line (latency measurements)
+        # called as fn(command line) for every line received, with the lock held (a referee's watch)
+        self.on_command: list = []
         # called as fn(channel index, read-out position) when a channel's move ends (the
         # simulated rig's handling model watches the grippers); called with the lock held
         self.on_settled: list = []
+
+    def set_faults(self, faults: Faults) -> None:
+        """Inject these faults from the next command on (their own random stream, counted from here)."""
+        with self._lock:
+            self.faults = faults
+            self._rng = random.Random(faults.seed)
+            self._count = 0
 
     # -- the wire ---------------------------------------------------------
     def handle(self, line: bytes) -> bytes | None:
@@ -102,10 +112,14 @@ class McsSimulator:
             f = self.faults
             if f.disconnect_after is not None and self._count > f.disconnect_after:
                 raise SimDisconnected("simulated disconnect")
+            if f.disconnect_every and self._count % f.disconnect_every == 0:
+                raise SimDisconnected(f"simulated disconnect (every {f.disconnect_every} commands)")
             if f.latency_s:
                 self.clock.sleep(f.latency_s)
             self.received.append(line)
             self.received_at.append(time.monotonic())
+            for fn in self.on_command:
+                fn(line)
             reply = self._reply(line.strip(b"\r\n"))
             if f.drop_reply and self._rng.random() < f.drop_reply:
                 reply = None

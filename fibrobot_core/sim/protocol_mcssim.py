@@ -10,7 +10,8 @@ byte rate (full duplex, as a serial cable is).
 
 Faults can be set on the URL too (they apply to the simulator):
 ``latency=S``, ``drop=P``, ``garble=P``, ``error=P`` (probabilities per
-command), ``disconnect_after=N``, ``seed=K``; e.g.
+command), ``disconnect_after=N`` (dead for good), ``disconnect_every=N`` (the
+line drops every N commands; reopening it works), ``seed=K``; e.g.
 ``mcssim://u0?drop=0.05&garble=0.01``."""
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ register = _REGISTRY.register
 unregister = _REGISTRY.unregister
 registered = _REGISTRY.registered
 FAULT_OPTIONS = {"latency": "latency_s", "drop": "drop_reply", "garble": "garble", "error": "error_reply",
-                 "disconnect_after": "disconnect_after", "seed": "seed"}
+                 "disconnect_after": "disconnect_after", "disconnect_every": "disconnect_every", "seed": "seed"}
 
 
 class Serial(InProcessSerial):
@@ -54,7 +55,8 @@ class Serial(InProcessSerial):
             for key, field_name in FAULT_OPTIONS.items():
                 if key in query:
                     raw = query[key][0]
-                    kwargs[field_name] = int(raw) if field_name in ("disconnect_after", "seed") else float(raw)
+                    counted = field_name in ("disconnect_after", "disconnect_every", "seed")
+                    kwargs[field_name] = int(raw) if counted else float(raw)
             self._sim.faults = Faults(**kwargs)
 
     @property

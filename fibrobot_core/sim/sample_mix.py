@@ -9,8 +9,13 @@ from fibrobot_core.sim.scene import random_fiber_scene
 def make_scene(mode: str, seed: int):
     """The default scene mix of each mode."""
     if mode == "wet":
-        return random_fiber_scene(seed, n_fibers=8, field_um=(4000.0, 3400.0), length_um=(1000.0, 2600.0),
-                                  min_gap_um=200.0)
+        for attempt in range(20):  # a layout that does not fit is drawn again (deterministically)
+            try:
+                return random_fiber_scene(seed + 100_000 * attempt, n_fibers=8, field_um=(4000.0, 3400.0),
+                                          length_um=(1000.0, 2600.0), min_gap_um=200.0)
+            except RuntimeError:
+                continue
+        raise RuntimeError(f"no wet scene fits the field for seed {seed}")
     if mode == "dry-fiber":
         return random_dry_scene(seed, n_bonds=0, n_fibers=7, n_debris=4)
     # bonds of fibers long enough to hold on both sides (SPEC 6.4: d_a 500 µm from the other

@@ -77,13 +77,21 @@ def calibrate(station, name: str, settings: CalibrationSettings | None = None, *
               cancel=None, progress=None, observe=None):
     """The calibration run of ``name`` (the grid about ``centre_um``, as previewed); ``observe(run)``
     is called with the run before it starts (the wizard reads its observations as they come)."""
-    station._check_not_stopped()
-    station.control.reset()
-    events = (station._stop,) if cancel is None else (cancel, station._stop)
+    station._begin()
+    events = (station.latch,) if cancel is None else (cancel, station.latch)
     run = _run(station, name, settings, centre_um=centre_um, cancel=_Either(*events), progress=progress)
     if observe is not None:
         observe(run)
-    return run.run()
+    rig = station.rig
+    lights = [(light, light.intensity_percent) for light in (rig.backlight, rig.calibration_light)]
+    try:
+        return run.run()
+    finally:  # the lights as they were, however the run ended (a stop or a cancel leaves no dark views)
+        for light, percent in lights:
+            try:
+                light.set_intensity_percent(percent)
+            except FibrobotError as exc:
+                station.events.error.emit(f"after the calibration run: {light.name} not restored ({exc})")
 
 
 def after_calibration(station) -> None:

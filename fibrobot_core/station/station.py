@@ -22,7 +22,6 @@ named so that the operator makes it.
 
 from __future__ import annotations
 
-import threading
 import time
 from pathlib import Path
 
@@ -32,7 +31,7 @@ from fibrobot_core.automation.imaging_profile import ImagingProfileStore
 from fibrobot_core.automation.motion import MotionParams, Phase, retract_to_safe_state, run_phase
 from fibrobot_core.automation.override import QueueSupervisor
 from fibrobot_core.automation.run_folder import RunFolder
-from fibrobot_core.automation.sequence import GraspCycle, ready_positions
+from fibrobot_core.automation.sequence import CycleResult, GraspCycle, ready_positions
 from fibrobot_core.automation.targets import detect
 from fibrobot_core.calibration.run import CalibrationRun, CalibrationSettings
 from fibrobot_core.calibration.store import (
@@ -44,11 +43,13 @@ from fibrobot_core.calibration.store import (
 )
 from fibrobot_core.errors import BadInputError, Disconnected, FibrobotError
 from fibrobot_core.hardware.profile import builtin_profile, load_profile
+from fibrobot_core.sim.fault_spec import faults_for_unit, parse_faults
 from fibrobot_core.sim.sample_mix import make_scene
 from fibrobot_core.station.bench import open_bench
 from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.station.events import StationEvents, StationState
 from fibrobot_core.station.imaging import StationImaging
+from fibrobot_core.station.stop import StopLatch, Stopped
 from fibrobot_core.zoom import DEFAULT_ZOOM, same_zoom
 
 RIG_SEED = 0  # the simulated rig's cameras (their small misalignments): fixed, so calibrations carry over
@@ -56,8 +57,7 @@ NEEDED = {"wet": ("N", "S"), "dry-fiber": ("N", "S"), "bond": ("N", "S", "W")}
 _OWN = object()  # "the station's own" (supervisor), where None means none
 
 
-class Stopped(FibrobotError):
-    """STOP ALL was pressed: nothing moves until the operator resumes."""
+__all__ = ["CycleRefused", "Station", "Stopped"]
 
 
 class CycleRefused(BadInputError):
@@ -72,20 +72,24 @@ class Station:
                  progress=None, params: MotionParams | None = None, supervisor=None,
                  control: SequenceControl | None = None, events: StationEvents | None = None,
                  realtime: bool = False, calibration_settings: CalibrationSettings | None = None,
-                 allow_uncalibrated: bool = False, seed: int = 0):
+                 allow_uncalibrated: bool = False, seed: int = 0, latch: StopLatch | None = None):
         """``profile``: a RigProfile, a path, or None for the mode's built-in simulated rig.
         ``calibration``: a store folder or one calibration file to use (refused, never replaced,
         when it lacks what the mode needs); None: the rig's store in ``data``.  ``run``: the run
         folder the cycles go to; ``keep_runs``: the station makes its own in ``data.runs`` (and a new
         one on :meth:`new_run`).  ``allow_uncalibrated`` (the application): a real rig opens
         without the mode's calibrations (``frames`` None, ``missing`` names them) so that they can
-        be made; cycles are refused until they are there."""
+        be made; cycles are refused until they are there.  ``latch``: the stop (a front end makes it
+        before the opening, so that STOP ALL during the opening stops it too)."""
         if mode not in NEEDED:
             raise BadInputError(f"mode must be one of {', '.join(NEEDED)}; got {mode!r}")
         self.mode, self.params, self.seed = mode, params or MotionParams(), seed
         self.zoom = float(zoom)  # the zoom the calibrations in use hold for
         self._progress = progress or (lambda message: None)
-        self.control = control or SequenceControl()
+        self.control = control or (latch.control if latch is not None else SequenceControl())
+        if latch is not None and latch.control is not self.control:
+            raise ValueError("the stop latch must abort the station's own control")
+        self.latch = latch or StopLatch(self.control)
         self.events = events or StationEvents()
         self.supervisor = supervisor
         self.queue_supervisor = QueueSupervisor(self.control)  # answered by another thread (the GUI)
@@ -93,9 +97,7 @@ class Station:
         self.allow_uncalibrated = allow_uncalibrated
         self.data = data or DataDir.default()
         self.vision_params = None  # the core's defaults until others are applied
-        self._stop = threading.Event()
-        self._stop_reason = ""
-        self._last = None
+        self._needs_recovery = False  # the last procedure ended in a fault or a stop: recover before a cycle
         self._at_ready = False  # the grippers waiting at their ready positions
         self.profile = profile if profile is not None and not isinstance(profile, (str, Path)) else \
             load_profile(profile or builtin_profile(mode))
@@ -109,11 +111,13 @@ class Station:
         self.bench = open_bench(self.profile, zoom=zoom, seed=RIG_SEED, scene=make_scene(mode, seed),
                                 realtime=realtime)
         self.rig = self.bench.rig
+        self.latch.attach(self.rig)  # (a stop that came during the opening stops the rig now)
         self.imaging = StationImaging(self.bench, ImagingProfileStore(self.data.imaging(self.profile.name)),
                                       self.events, self.say, on_vision=self._vision_from_profile)
         self.keep_runs = keep_runs
         self.run = run
         try:
+            self._check_not_stopped()
             self.calibrations = self._calibrations(zoom)
             self._use(self.calibrations)
             self._prepare()
@@ -125,6 +129,7 @@ class Station:
                 self.say(f"run folder {self.run.folder}")
             self.imaging.apply_zoom_profile()
         except BaseException:
+            self.latch.detach()
             self.bench.close()
             raise
         if not self.bench.simulated:
@@ -154,6 +159,30 @@ class Station:
                                        "this zoom")
         finally:
             self.imaging.report(self.zoom)
+
+    def inject_faults(self, spec: str) -> dict:
+        """The fault soak (docs/automation.md): the simulated controllers answer with the faults of
+        ``spec`` (``drop=0.05,garble=0.05,error=0.02,disconnect_every=500``, rates per reply) from now
+        on; refused on a real rig.  Returns the faults set."""
+        if not self.bench.simulated:
+            raise BadInputError("--faults injects faults into the simulated controllers: not on a real rig")
+        fields = parse_faults(spec)
+        for k, unit in enumerate(self.bench.simulation.devices.units.values()):
+            unit.set_faults(faults_for_unit(fields, k))
+        return fields
+
+    def incidents(self) -> dict:
+        """What the controllers' drivers met and handled (retried replies, reopened lines), by kind;
+        on the simulated rig also the absolute moves seen on the wire and those outside the soft limits."""
+        counts: dict = {}
+        for ctl in self.rig.controllers.values():
+            for kind, n in ctl.counts.items():
+                counts[kind] = counts.get(kind, 0) + n
+        watch = getattr(getattr(self.bench.simulation, "devices", None), "limit_watch", None)
+        if watch is not None:
+            counts["absolute moves sent"] = watch.moves
+            counts["moves outside the soft limits"] = watch.outside_count
+        return counts
 
     # -- reporting -------------------------------------------------------------
     def say(self, message: str) -> None:
@@ -228,7 +257,7 @@ class Station:
                 self.say(f"calibrating {name} on the simulated rig (zoom {self.zoom:g})")
                 cal = CalibrationRun(self.bench, name, self.calibration_settings or CalibrationSettings(),
                                      centre_um=self.bench.simulation.calibration_start(name),
-                                     cancel=self._stop).run()
+                                     cancel=self.latch).run()
                 doc = calibration_document(cal, profile=self.profile)
                 path = self.store.save(doc)
                 out[name] = calibration_from_document(doc, path)
@@ -299,7 +328,11 @@ class Station:
         self.checker = GraspCycle(self.bench, self.frames, self.mode, params=self.params).checker
         if self.bench.simulated:
             self.bench.simulation.focus_sample()
-            self._to_ready()
+            try:
+                self._to_ready()
+            except FibrobotError as exc:
+                self._ended_badly("the grippers' ready approach", exc)
+                raise
 
     def _to_ready(self) -> None:
         """Every calibrated gripper up and to its ready position outside the view (also those this mode
@@ -336,41 +369,49 @@ class Station:
         self.seed = self.seed + 1 if seed is None else seed
         self.bench.simulation.load_scene(make_scene(self.mode, self.seed), seed=self.seed)
         rotary = self.rig.rotary
-        if rotary is not None and abs(rotary.angle_deg()) > 1e-3:
-            rotary.move_to_deg(0.0).wait(check=self._check_not_stopped)
+        try:
+            if rotary is not None and abs(rotary.angle_deg()) > 1e-3:
+                self._begin()
+                rotary.move_to_deg(0.0).wait(check=self.control.checkpoint)
+        except FibrobotError as exc:
+            self._ended_badly("the stage's turn back to 0°", exc)
+            raise
+
+    def _ended_badly(self, what: str, exc: BaseException) -> list[str]:
+        """A procedure outside a cycle's own handler was stopped or faulted: the safe state (every axis
+        stopped, the tips raised), each motion said; the next cycle recovers first."""
+        self._needs_recovery = True
+        self._at_ready = False
+        self.events.error.emit(f"{what}: {exc}")
+        problems = retract_to_safe_state(self.rig, self.checker, log=self.say)
+        if problems:
+            self.events.error.emit(f"safe state not reached: {'; '.join(problems)}")
+        return problems
 
     # -- the stop -------------------------------------------------------------------
     def stop_all(self, reason: str = "STOP ALL pressed") -> list[str]:
         """From any thread, at once: every axis stopped (ahead of anything queued), the running
         procedure aborted, and the stop latched until :meth:`resume`.  Returns the problems met."""
-        self._stop_reason = reason
-        self._stop.set()
-        self.control.abort(reason)
-        problems = self.rig.stop_all()
+        problems = self.latch.trip(reason)
         self.events.stopped.emit(reason, problems)
         return problems
 
     @property
     def stopped(self) -> bool:
-        return self._stop.is_set()
+        return self.latch.is_set()
 
     def resume(self) -> None:
         """The operator's word that the rig may move again after a stop."""
-        if self._stop.is_set():
-            self._stop.clear()
-            self.control.reset()
+        if self.latch.clear():
             self.events.resumed.emit()
 
     def _check_not_stopped(self) -> None:
-        if self._stop.is_set():
-            raise Stopped(f"stopped ({self._stop_reason}): nothing moves until you resume")
+        self.latch.check()
 
     def _begin(self) -> None:
         """A new procedure at the operator's request: refused while stopped; a previous Abort is
         spent (the stop is not: it is checked again after the reset, so one that came between counts)."""
-        self._check_not_stopped()
-        self.control.reset()
-        self._check_not_stopped()
+        self.latch.begin()
 
     def pause(self, on: bool = True) -> None:
         (self.control.pause if on else self.control.resume)()
@@ -385,8 +426,8 @@ class Station:
     # -- cycles ----------------------------------------------------------------------
     def refuse_cycle(self) -> str | None:
         """Why a cycle cannot start now (None: it can); checked before anything moves."""
-        if self._stop.is_set():
-            return f"stopped ({self._stop_reason}): resume first"
+        if self.latch.is_set():
+            return f"stopped ({self.latch.reason}): resume first"
         if self.frames is None:
             return (f"{', '.join(self.missing)} not calibrated at zoom {self.zoom:g}: calibrate "
                     f"{'it' if len(self.missing) == 1 else 'them'} first (Rig > Calibrate)")
@@ -407,11 +448,6 @@ class Station:
             self.events.refused.emit(why)
             raise CycleRefused(why)
         self._begin()
-        if self._last is not None and self._last.outcome in ("fault", "aborted"):
-            for line in self.recover():
-                self.say(f"recovery: {line}")
-        if not self._at_ready:
-            self._to_ready()
         if self.run is not None:
             self.run.cycle_recorder(seed if seed is not None else self.seed)
         chosen = self.supervisor if supervisor is _OWN else supervisor
@@ -419,13 +455,33 @@ class Station:
             chosen = self.queue_supervisor
         cycle = GraspCycle(self.bench, self.frames, self.mode, params=self.params, vision_params=self.vision_params,
                            control=self.control, events=self.events, supervisor=chosen,
-                           recorder=_Recorder(self.events, self.run))
+                           recorder=_Recorder(self.events, self.run), prepare=self._before_cycle)
         result = cycle.run()
-        self._last = result
-        if result.outcome in ("fault", "aborted"):
+        self._needs_recovery = result.outcome in ("fault", "aborted")
+        if self._needs_recovery:
             self._at_ready = False
         if self.run is not None:
             self.run.record_cycle(result, seed=seed if seed is not None else self.seed)
+        return result
+
+    def _before_cycle(self) -> None:
+        """Inside the cycle's handler: the recovery after a fault or a stop, the ready approach."""
+        if self._needs_recovery:
+            self.say("recovering first: the last procedure was stopped or faulted")
+            for line in self._recover():
+                self.say(f"recovery: {line}")
+            self._needs_recovery = False
+        if not self._at_ready:
+            self._to_ready()
+
+    def attempt_failed(self, seed: int | None, what: str, exc: BaseException) -> CycleResult:
+        """An attempt that ended before its cycle could (e.g. the stage's reset for the next sample):
+        recorded like a cycle, as a fault with its cause whole."""
+        result = CycleResult(self.mode, "aborted" if isinstance(exc, Stopped) else "fault", f"{what}: {exc}",
+                             safe_state=[])
+        if self.run is not None:
+            self.run.cycle_recorder(seed)
+            self.run.record_cycle(result, seed=seed)
         return result
 
     def detect(self, images=None):
@@ -453,7 +509,17 @@ class Station:
 
     def recover(self) -> list[str]:
         """After a fault: reconnect lost controllers, reach the safe state, grippers back to ready.
-        Returns what was done (for the log)."""
+        Returns what was done (for the log).  A fault or a stop on the way ends in the safe state."""
+        self._begin()
+        try:
+            done = self._recover()
+        except FibrobotError as exc:
+            self._ended_badly("recovery", exc)
+            raise
+        self._needs_recovery = False
+        return done
+
+    def _recover(self) -> list[str]:
         self._check_not_stopped()
         done = []
         for name, ctl in self.rig.controllers.items():
@@ -468,7 +534,7 @@ class Station:
                         from exc
         if self.frames is None:  # not calibrated: nothing can be checked, so nothing moves
             return done
-        done += retract_to_safe_state(self.rig, self.checker)
+        done += retract_to_safe_state(self.rig, self.checker, log=self.say)
         self._check_not_stopped()
         ready = ready_positions(self.rig, self.frames, self.checker, self.image_shape, self.params)
         run_phase(self.rig, self.checker, Phase("to ready", {g: ready[g] for g in NEEDED[self.mode]},
@@ -561,6 +627,7 @@ class Station:
 
     def close(self) -> None:
         self.control.abort("the station is closing")
+        self.latch.detach()
         try:
             self.bench.close()
         finally:

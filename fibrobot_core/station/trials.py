@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fibrobot_core.errors import BadInputError
+from fibrobot_core.errors import BadInputError, FibrobotError
 
 SCHEMA_VERSION = 1
 FAILURE_KEYS = ("did not come up", "did not break", "lost the target", "outside the rotary", "would come within",
@@ -45,9 +45,18 @@ def cause_key(result) -> str:
     for short in FAILURE_KEYS:
         if short in cause:
             return short
-    if result.outcome == "fault":
-        return "fault: " + cause.split(":", 1)[0]
+    if result.outcome in ("fault", "aborted"):  # the step and the kind of fault (the whole cause is in the rows)
+        step, _, rest = cause.partition(": ")
+        return f"{result.outcome}: {step}" + (f": {_fault_kind(rest)}" if rest else "")
     return cause.split(";")[0][:CAUSE_CHARS]
+
+
+def _fault_kind(text: str) -> str:
+    for kind in ("connection lost", "no reply", "controller error", "not a valid reply", "garbled", "took longer",
+                 "was stopped", "reference", "did not finish"):
+        if kind in text:
+            return kind
+    return text.split(";")[0][:CAUSE_CHARS]
 
 
 def run_trials(station, n: int, *, seed: int = 0, max_scenes: int | None = None, before_cycle=None) -> dict:
@@ -60,13 +69,30 @@ def run_trials(station, n: int, *, seed: int = 0, max_scenes: int | None = None,
     rows, scenes, objects, graspable = [], 0, 0, 0
     max_scenes = max_scenes or 5 * n + 10
     attempted = k = 0
+    stopped = None
     while attempted < n and scenes < max_scenes:
+        if station.stopped:  # STOP ALL or Ctrl-C: the cycle in progress ended in the safe state
+            stopped = station.latch.reason
+            break
         s = seed + k
         k += 1
-        station.new_sample(s)
+        try:
+            station.new_sample(s)
+        except FibrobotError as exc:  # (the station reached the safe state and said so)
+            result = station.attempt_failed(s, "new sample", exc)
+            attempted += 1
+            rows.append(CycleRow(s, result.outcome, result.cause, 0.0, 0.0, result))
+            station.say(f"scene {s}: {result.outcome} - {result.cause} [{attempted}/{n}]")
+            continue
         if before_cycle is not None:
             before_cycle(s)
-        result = station.cycle(s)
+        try:
+            result = station.cycle(s)
+        except FibrobotError:  # refused (stopped meanwhile): nothing moved
+            if station.stopped:
+                stopped = station.latch.reason
+                break
+            raise
         scenes += 1
         objects += result.objects
         graspable += result.graspable
@@ -77,7 +103,11 @@ def run_trials(station, n: int, *, seed: int = 0, max_scenes: int | None = None,
         rows.append(CycleRow(s, result.outcome, result.cause, result.cycle_s, result.compute_s, result))
         station.say(f"scene {s}: {result.outcome}{'' if not result.cause else ' - ' + result.cause} "
                     f"({result.cycle_s:.1f} s, compute {result.compute_s:.2f} s) [{attempted}/{n}]")
-    return trials_report(station.mode, rows, scenes, objects, graspable, n)
+    report = trials_report(station.mode, rows, scenes, objects, graspable, n)
+    if stopped is None and station.stopped:
+        stopped = station.latch.reason
+    report["stopped"] = stopped  # None: ran to the end
+    return report
 
 
 def trials_report(mode: str, rows: list[CycleRow], scenes: int, objects: int, graspable: int, trials: int) -> dict:

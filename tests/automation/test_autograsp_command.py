@@ -94,3 +94,32 @@ def test_a_run_killed_mid_sequence_keeps_its_record_and_folder(top_calibration, 
     events = (folder / "events.jsonl").read_text(encoding="utf-8").splitlines()
     for line in events[:-1]:  # only the very last line may be cut short by the kill
         json.loads(line)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT is POSIX")
+def test_ctrl_c_stops_the_rig_writes_the_report_and_exits_130(stereo_calibration, tmp_path, spawn):
+    """The command line's STOP ALL: the cycle in progress ends in the safe state (said), the report holds
+    what was done, exit status 130 -- no traceback."""
+    out = tmp_path / "report.json"
+    cmd = [sys.executable, "-m", "fibrobot_core.cli", "autograsp", "--sim", "--mode", "dry-fiber", "--trials", "50",
+           "--realtime", "--calibration", str(stereo_calibration), "--run-dir", str(tmp_path / "runs"),
+           "--json", str(out)]
+    proc = spawn(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                 env={**os.environ, "PYTHONPATH": os.getcwd()})
+    lines = []
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:  # one cycle done, the next under way (the rig moving in real time)
+        line = proc.stderr.readline()
+        lines.append(line)
+        if line.startswith("scene ") or not line:
+            break
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    err = proc.stderr.read()
+    assert proc.wait(60) == 130, "".join(lines) + err
+    assert "Traceback" not in err
+    assert "Ctrl-C pressed" in err and "safe state" in err
+    report = json.loads(out.read_text(encoding="utf-8"))
+    assert report["stopped"] == "Ctrl-C pressed"
+    assert 1 <= len(report["cycles"]) < 50
+    assert report["cycles"][-1]["outcome"] in ("aborted", "success", "failure")

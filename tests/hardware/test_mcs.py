@@ -10,7 +10,7 @@ from fibrobot_core.clock import VirtualClock
 from fibrobot_core.errors import CommTimeout, ControllerError, Disconnected, LimitError, NotReferenced, ProtocolError
 from fibrobot_core.hardware import mcs_protocol as proto
 from fibrobot_core.hardware.axes import LinearAxis, RotaryAxis, SoftLimits
-from fibrobot_core.hardware.mcs import McsController
+from fibrobot_core.hardware.mcs import RETRIES, McsController
 from fibrobot_core.hardware.transport import LineTransport
 from fibrobot_core.sim.mcs_simulator import Faults, default_unit
 from fibrobot_core.sim.tcp_server import McsTcpServer
@@ -86,7 +86,7 @@ def _garbled_and_dropped(sim, ctl):
     sim.faults = Faults(garble=1.0)
     with pytest.raises(ProtocolError):
         ctl.position(0)
-    assert sum(c == b":GP0\n" for c, _ in sim.log) == 3  # the first try and two retries
+    assert sum(c == b":GP0\n" for c, _ in sim.log) == 1 + RETRIES  # the first try and the retries
     sim.faults = Faults(drop_reply=1.0)
     with pytest.raises(CommTimeout, match="no reply"):
         ctl.status(0)
@@ -100,8 +100,29 @@ def _garbled_and_dropped(sim, ctl):
 def test_disconnect_is_reported(rig):
     _clock, sim, ctl = rig
     sim.faults = Faults(disconnect_after=len(sim.received))
-    with pytest.raises(Disconnected):
+    with pytest.raises(Disconnected, match="could not be reopened"):
         ctl.position(0)
+
+
+def test_a_dropped_line_is_reopened_once_and_the_query_answered(rig):
+    _clock, sim, ctl = rig
+    sim.set_faults(Faults(disconnect_every=40))  # (more than the startup's commands)
+    positions = [ctl.position(0) for _ in range(100)]  # the line drops at every 40th command
+    assert positions == [positions[0]] * 100
+    assert ctl.counts["reconnected"] >= 2
+
+
+def test_transient_controller_errors_are_asked_again_but_others_are_not(rig):
+    _clock, sim, ctl = rig
+    sim.set_faults(Faults(error_reply=1.0))  # ":E-1,150" command not processable, every time
+    with pytest.raises(ControllerError, match="150"):
+        ctl.position(0)
+    assert ctl.counts["retried"] == RETRIES
+    sim.set_faults(Faults())
+    n = len(sim.received)
+    with pytest.raises(LimitError):  # refused by the axis before the wire
+        LinearAxis("N.x", ctl, 0, SoftLimits(-5, 5), clock=_clock).move_to_um(100)
+    assert len(sim.received) == n
 
 
 def test_power_cycle_demands_referencing(rig):
