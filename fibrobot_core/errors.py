@@ -15,6 +15,16 @@ class ParameterError(FibrobotError, ValueError):
     """A parameter set or parameter file that is malformed or out of range."""
 
 
+class ProfileError(BadInputError):
+    """A rig profile that cannot be used as written, or that does not match the
+    hardware it names.  ``problems``: one line each, every line naming the
+    file and the field; the message is those lines."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = list(problems)
+        super().__init__("\n".join(self.problems))
+
+
 class LimitError(FibrobotError, ValueError):
     """A target outside an axis's soft limits or inside a keep-out zone; refused
     before anything reaches the controller."""

@@ -33,6 +33,38 @@ STATUS_NAMES: dict[int, str] = {
 }
 MOVING_STATUS = frozenset({1, 2, 4, 5, 6, 7})
 
+#: Sensor types of GST (the SmarAct MCS SDK's SA_<name>_SENSOR_TYPE codes) -> (name, kind).  The kind
+#: follows the positioner family: S, SP, SC, M, L... are linear, SR, MR, RA, RB, LR... rotary [V: the SDK's
+#: names, EPICS/ALBA for S and SR]; goniometers (G...) and the types not listed are neither, as far as
+#: Fibrobot drives them (closed-loop MPA in nm or MAA in micro-degrees) [I].
+NO_SENSOR_TYPE = 0
+SENSOR_TYPES: dict[int, tuple[str, str | None]] = {
+    0: ("none", None), 1: ("S", "linear"), 2: ("SR", "rotary"), 3: ("ML", "linear"), 4: ("MR", "rotary"),
+    5: ("SP", "linear"), 6: ("SC", "linear"), 7: ("M25", "linear"), 8: ("SR20", "rotary"), 9: ("M", "linear"),
+    10: ("GC", None), 11: ("GD", None), 12: ("GE", None), 13: ("RA", "rotary"), 14: ("GF", None),
+    15: ("RB", "rotary"), 16: ("G605S", None), 17: ("G775S", None), 18: ("SC500", "linear"), 19: ("G955S", None),
+    20: ("SR77", "rotary"), 21: ("SD", "linear"), 22: ("R20ME", "rotary"), 23: ("SR2", "rotary"),
+    24: ("SCD", "linear"), 25: ("SRC", "rotary"), 26: ("SR36M", "rotary"), 27: ("SR36ME", "rotary"),
+    28: ("SR50M", "rotary"), 29: ("SR50ME", "rotary"), 32: ("MD", "linear"), 35: ("SCT", "linear"),
+    36: ("SR77T", "rotary"), 37: ("SR120", "rotary"), 38: ("LC", "linear"), 39: ("LR", "rotary"),
+    40: ("LCD", "linear"), 41: ("L", "linear"), 42: ("LD", "linear"), 43: ("LE", "linear"), 44: ("LED", "linear"),
+}
+
+
+def sensor_kind(code: int | None) -> str | None:
+    """"linear" or "rotary" for a GST sensor type; None for no sensor, a goniometer or a type not known."""
+    return SENSOR_TYPES.get(code, ("", None))[1] if code is not None else None
+
+
+def sensor_name(code: int | None) -> str:
+    """``1 (S, linear)``, ``10 (GC, goniometer)``, ``0 (none)``, ``99 (unknown)``: for messages."""
+    if code is None:
+        return "none"
+    name, kind = SENSOR_TYPES.get(code, ("unknown", None))
+    if kind is None and name.startswith("G"):
+        kind = "goniometer"
+    return f"{code} ({name}" + (f", {kind})" if kind else ")")
+
 #: Reply tags of the queries: command -> (tag, whether the first value is the channel)
 QUERY_REPLIES: dict[str, tuple[str, bool]] = {
     "GNC": ("N", False), "GSI": ("ID", False), "GIV": ("IV", False), "GSE": ("SE", False),

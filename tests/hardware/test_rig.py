@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from fibrobot_core.errors import LimitError, ParameterError
+from fibrobot_core.errors import LimitError, ParameterError, ProfileError
 from fibrobot_core.hardware.profile import load_profile, profile_from_mapping
 from fibrobot_core.hardware.rig import Rig
 from fibrobot_core.sim.devices import SimulatedDevices
@@ -69,15 +69,15 @@ def test_stop_all_stops_every_controller_and_reports_events(rig, devices):
     ({"axes": {"a": {"controller": "c", "channel": 0, "limits": [5, 1]}}}, "low must be below high"),
     ({"axes": {"a": {"controller": "c", "channel": 0, "limits": [0, 1], "kind": "spin"}}}, "allowed linear, rotary"),
     ({"axes": {"a": {"controller": "c", "channel": 0, "limits": [0, 1]},
-               "b": {"controller": "c", "channel": 0, "limits": [0, 1]}}}, "used twice"),
+               "b": {"controller": "c", "channel": 0, "limits": [0, 1]}}}, "one axis per channel"),
     ({"colour": "red"}, "unknown key 'colour'"),
     ({"layout": "side"}, "allowed stereo, top"),
     ({"layout": "top", "cameras": [{"name": "a"}, {"name": "b"}]}, "needs 1 camera"),
     ({"cameras": [{"name": "c1", "source": "genicam"}, {"name": "c2"}]}, "needs its serial number"),
     ({"cameras": [{"name": "c1", "source": "replay"}, {"name": "c2"}]}, "needs path"),
     ({"cameras": [{"name": "c1", "source": "usb"}, {"name": "c2"}]}, "allowed sim, genicam, replay"),
-    ({"optics": {"zoom_steps": [0, 100], "zoom_factors": [2.0, 1.0]}}, "must both increase"),
-    ({"optics": {"zoom_motor": 3}}, "must be 1 or 2"),
+    ({"optics": {"zoom_steps": [0, 100], "zoom_factors": [2.0, 1.0]}}, "must increase"),
+    ({"optics": {"zoom_motor": 3}}, "must be one of 1, 2"),
     ({"optics": {"focus": 1}}, "unknown key 'focus'"),
     ({"marker": {"pitch_um": 50}}, "the dots touch"),
     ({"gripper": {"tip_width_um": -5}}, "tip_width_um = -5"),
@@ -85,7 +85,7 @@ def test_stop_all_stops_every_controller_and_reports_events(rig, devices):
 def test_malformed_profiles_name_the_field(patch, message):
     data = {"name": "t", "controllers": [{"name": "c", "url": "sim", "sim_unit": 0}], "axes": {}}
     data.update(patch)
-    with pytest.raises(ParameterError, match=message):
+    with pytest.raises(ProfileError, match=message):
         profile_from_mapping(data)
 
 

@@ -1,0 +1,123 @@
+"""What a rig profile describes, once read and checked: the controllers, the
+axes on their channels, the keep-out zones, cameras, optics, gripper and
+marker (frozen dataclasses; :mod:`.profile` reads them from TOML)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+from fibrobot_core.calibration.marker_pattern import MarkerPattern
+
+AXIS_KINDS = ("linear", "rotary")
+LAYOUTS = ("stereo", "top")
+MANIPULATORS = ("N", "S", "W")  # a manipulator is three linear axes M.x, M.y, M.z
+
+
+def manipulator_names(axis_names: Iterable[str]) -> tuple[str, ...]:
+    """The manipulators that ``axis_names`` make up: those with all three axes x, y, z."""
+    names = set(axis_names)
+    return tuple(m for m in MANIPULATORS if all(f"{m}.{a}" in names for a in "xyz"))
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    name: str
+    url: str  # serial port, socket://host:port, or "sim"
+    baudrate: int = 115200
+    timeout_s: float = 1.0
+    sim_unit: int | None = None
+
+
+@dataclass(frozen=True)
+class AxisSpec:
+    name: str  # e.g. "N.x", "gripper.N", "rotary"
+    controller: str
+    channel: int
+    kind: str = "linear"
+    direction: int = 1
+    limits: tuple[float, float] = (-10_000.0, 10_000.0)  # µm, or degrees for rotary
+    speed: float = 1000.0  # µm/s or deg/s
+
+
+@dataclass(frozen=True)
+class KeepOut:
+    """A box no point of a manipulator may be commanded into, in its own frame (µm)."""
+
+    manipulator: str
+    low: tuple[float, float, float]
+    high: tuple[float, float, float]
+
+    def contains(self, p: tuple[float, float, float]) -> bool:
+        return all(lo <= v <= hi for lo, v, hi in zip(self.low, p, self.high))
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """One camera: ``source`` "sim" (the simulated rig's), "genicam" (by
+    ``serial``) or "replay" (``path``: an image folder or a video file)."""
+
+    name: str
+    source: str = "sim"
+    serial: str = ""
+    path: str = ""
+    cti: str = ""  # GenTL producer (.cti) for genicam; default: $GENICAM_GENTL64_PATH's first .cti
+
+
+@dataclass(frozen=True)
+class OpticsSpec:
+    """The Navitar zoom and focus controller (``url``: a serial port or "sim")."""
+
+    url: str = "sim"
+    zoom_motor: int = 1
+    zoom_steps: tuple[int, ...] = (0, 2000, 5000, 9000, 14000, 20000, 26000)  # assumed nominal table
+    zoom_factors: tuple[float, ...] = (0.58, 0.8, 1.2, 2.0, 3.3, 5.0, 7.0)
+
+
+@dataclass(frozen=True)
+class GripperSpec:
+    model: str = "SG-1730-M"
+    jaw_thickness_um: float = 250.0  # the jaws' extent along the fiber when grasping
+    tip_width_um: float = 250.0
+    max_opening_um: float = 1000.0
+    # from the tracked marker dot to the jaw's tip, in the manipulator's frame: the
+    # nominal value for when a calibration has not measured it (Fibrobot I's one camera cannot)
+    marker_to_tip_um: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class RigProfile:
+    name: str
+    controllers: tuple[ControllerSpec, ...]
+    axes: tuple[AxisSpec, ...]
+    keep_out: tuple[KeepOut, ...] = field(default=())
+    layout: str = "stereo"  # "stereo": Fibrobot II's two tilted cameras; "top": Fibrobot I's one top camera
+    cameras: tuple[CameraSpec, ...] = (CameraSpec("camera 1"), CameraSpec("camera 2"))
+    optics: OpticsSpec | None = OpticsSpec()
+    gripper: GripperSpec = GripperSpec()
+    # the glass's height in each manipulator's frame (µm, the frame of its marker dot), measured
+    # once by touching down; used when the calibration has no rotary axis (which lies on the glass)
+    glass_z_um: dict = field(default_factory=dict)
+    marker: MarkerPattern = MarkerPattern()
+    source: str = "built-in"  # where the profile was read from
+
+    @property
+    def simulated(self) -> bool:
+        """Every device of the profile is the built-in simulator's."""
+        return (all(c.url == "sim" for c in self.controllers) and all(c.source == "sim" for c in self.cameras)
+                and (self.optics is None or self.optics.url == "sim"))
+
+    @property
+    def partly_simulated(self) -> bool:
+        return (any(c.url == "sim" for c in self.controllers) or any(c.source == "sim" for c in self.cameras)
+                or (self.optics is not None and self.optics.url == "sim"))
+
+    @property
+    def manipulators(self) -> tuple[str, ...]:
+        return manipulator_names(a.name for a in self.axes)
+
+    def axis(self, name: str) -> AxisSpec:
+        for a in self.axes:
+            if a.name == name:
+                return a
+        raise KeyError(name)

@@ -1,0 +1,250 @@
+"""The tables of a rig profile, each read strictly (:mod:`.profile_schema`):
+its known keys, their types, units, ranges and defaults.  A reader returns
+the table's entries as plain dicts with a ``where`` (the entry's path) and
+None for every value found wrong; :mod:`.profile_checks` checks the entries
+against each other and :func:`~.profile.profile_from_mapping` builds the
+specs when nothing was wrong."""
+
+from __future__ import annotations
+
+from fibrobot_core.hardware.profile_schema import (
+    BAUD_RATES,
+    DEFAULT_SPEED,
+    GRIPPER_RANGE_UM,
+    LINEAR_RANGE_UM,
+    MARKER_GRID,
+    MARKER_SIZE_UM,
+    MAX_CHANNEL,
+    MISSING,
+    NAVITAR_STEPS,
+    ROTARY_RANGE_DEG,
+    SIM_UNITS,
+    SPEED_HINT,
+    SPEED_RANGE,
+    TIMEOUT_RANGE_S,
+    TIP_OFFSET_RANGE_UM,
+    UNIT,
+    ZOOM_FACTORS,
+    Problems,
+    Table,
+    check_list,
+    check_number,
+    fmt,
+    key_path,
+)
+from fibrobot_core.hardware.profile_specs import AXIS_KINDS, LAYOUTS, MANIPULATORS, GripperSpec, OpticsSpec
+
+TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "optics", "gripper", "marker", "sample")
+CONTROLLER_KEYS = ("name", "url", "baudrate", "timeout_s", "sim_unit")
+AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed")
+KEEP_OUT_KEYS = ("manipulator", "low", "high")
+CAMERA_KEYS = ("name", "source", "serial", "path", "cti")
+CAMERA_SOURCES = ("sim", "genicam", "replay")
+OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors")
+GRIPPER_KEYS = ("model", "jaw_thickness_um", "tip_width_um", "max_opening_um", "marker_to_tip_um")
+MARKER_KEYS = ("rows", "cols", "pitch_um", "dot_diameter_um")
+SAMPLE_KEYS = ("glass_z_um",)
+
+#: every axis the rig drives, by name: what it is and so its kind
+AXIS_ROLES: dict[str, tuple[str, str]] = {
+    **{f"{m}.{a}": (f"manipulator {m}'s {a} axis", "linear") for m in MANIPULATORS for a in "xyz"},
+    **{f"gripper.{m}": (f"gripper {m}", "linear") for m in MANIPULATORS},
+    "stage.x": ("the XY stage's x axis", "linear"), "stage.y": ("the XY stage's y axis", "linear"),
+    "rotary": ("the rotary stage", "rotary"),
+}
+LIMIT_RANGE = {"linear": LINEAR_RANGE_UM, "rotary": ROTARY_RANGE_DEG}
+
+
+def read_controllers(value: object, problems: Problems) -> list[dict] | None:
+    """The ``[[controllers]]`` entries; None when the list itself is malformed."""
+    if value is None:
+        problems.add("", "no [[controllers]]: a profile names at least one controller (name, url)")
+        return None
+    entries = check_list(problems, "controllers", value, "[[controllers]] tables")
+    if entries is None:
+        return None
+    if not entries:
+        problems.add("", "no [[controllers]]: a profile names at least one controller (name, url)")
+    out = []
+    for i, raw in enumerate(entries):
+        t = Table(raw, key_path("controllers", i), problems, CONTROLLER_KEYS)
+        url = t.text("url", nonempty='a serial port (/dev/ttyUSB0, COM3), socket://host:5000 or "sim"')
+        entry = {"where": t.where, "name": t.text("name", nonempty=True), "url": url,
+                 "baudrate": t.number("baudrate", 115200, between=(min(BAUD_RATES), max(BAUD_RATES)), whole=True,
+                                      unit="baud", choices=BAUD_RATES),
+                 "timeout_s": t.number("timeout_s", 1.0, between=TIMEOUT_RANGE_S, unit="s"),
+                 "sim_unit": t.number("sim_unit", None, between=(min(SIM_UNITS), max(SIM_UNITS)), whole=True,
+                                      choices=SIM_UNITS)}
+        if url == "sim" and t.ok and not t.has("sim_unit"):
+            problems.add(t.where, "url 'sim' needs sim_unit (0 or 1: the simulator's unit of manipulators, or of "
+                                  "grippers and stages)")
+            entry["sim_unit"] = None
+        out.append(entry)
+    return out
+
+
+def read_axes(value: object, problems: Problems) -> list[dict] | None:
+    if value is None:
+        return []
+    t = Table(value, "axes", problems, tuple(AXIS_ROLES), what="axis")
+    if not t.ok:
+        return None
+    out = []
+    for name, raw in t.data.items():
+        a = Table(raw, key_path("axes", name), problems, AXIS_KEYS)
+        kind = a.text("kind", "linear", allowed=AXIS_KINDS)
+        role = AXIS_ROLES.get(name)
+        if kind is not None and role is not None and kind != role[1]:
+            problems.value(a.path("kind"), kind, f"{name} is {role[0]}, a {role[1]} axis")
+            kind = None
+        unit = UNIT.get(kind or "linear")
+        entry = {"where": a.where, "name": name, "known": role is not None and a.ok,
+                 "controller": a.text("controller", nonempty=True),
+                 "channel": a.number("channel", between=(0, MAX_CHANNEL), whole=True),
+                 "kind": kind, "direction": a.number("direction", 1, between=(-1, 1), whole=True, choices=(1, -1)),
+                 "limits": None, "speed": None}
+        if kind is not None:
+            entry["limits"] = _limits(a, kind)
+            entry["speed"] = a.number("speed", DEFAULT_SPEED[kind], between=SPEED_RANGE[kind], unit=unit + "/s",
+                                      hint=SPEED_HINT)
+        elif a.ok and not a.has("limits"):
+            a.absent("limits", MISSING)  # the limits are needed whatever the kind
+        out.append(entry)
+    return out
+
+
+def _limits(a: Table, kind: str) -> tuple[float, float] | None:
+    pair = a.vector("limits", 2, between=LIMIT_RANGE[kind], unit=UNIT[kind])
+    if pair is None:
+        return None
+    low, high = pair
+    if not low < high:
+        a.problems.value(a.path("limits"), list(pair), f"low must be below high ({UNIT[kind]})")
+        return None
+    return pair
+
+
+def read_keep_out(value: object, problems: Problems) -> list[dict]:
+    entries = [] if value is None else check_list(problems, "keep_out", value, "[[keep_out]] tables") or []
+    out = []
+    for i, raw in enumerate(entries):
+        t = Table(raw, key_path("keep_out", i), problems, KEEP_OUT_KEYS)
+        entry = {"where": t.where, "manipulator": t.text("manipulator", nonempty=True),
+                 "low": t.vector("low", 3, between=LINEAR_RANGE_UM, unit="µm"),
+                 "high": t.vector("high", 3, between=LINEAR_RANGE_UM, unit="µm")}
+        if entry["low"] is not None and entry["high"] is not None:
+            for axis, lo, hi in zip("xyz", entry["low"], entry["high"]):
+                if not lo < hi:
+                    problems.add(t.where, f"low {fmt(lo)} is not below high {fmt(hi)} on {axis} (µm): a zone must have "
+                                          "low < high on each of x, y, z, or it keeps nothing out")
+                    entry["low"] = None
+        out.append(entry)
+    return out
+
+
+def read_cameras(value: object, layout: str | None, problems: Problems) -> list[dict] | None:
+    if value is None:
+        names = ["camera 1"] if layout == "top" else ["camera 1", "camera 2"]
+        value = [{"name": n} for n in names]
+    entries = check_list(problems, "cameras", value, "[[cameras]] tables")
+    if entries is None:
+        return None
+    out = []
+    for i, raw in enumerate(entries):
+        t = Table(raw, key_path("cameras", i), problems, CAMERA_KEYS)
+        entry = {"where": t.where, "name": t.text("name", nonempty=True),
+                 "source": t.text("source", "sim", allowed=CAMERA_SOURCES),
+                 "serial": t.text("serial", ""), "path": t.text("path", ""), "cti": t.text("cti", "")}
+        if entry["source"] == "genicam" and t.ok and not entry["serial"]:
+            problems.add(t.where, 'a genicam camera needs its serial number (serial = "...")')
+        if entry["source"] == "replay" and t.ok and not entry["path"]:
+            problems.add(t.where, "a replay camera needs path = an image folder or video file")
+        out.append(entry)
+    if layout in LAYOUTS:
+        wanted = 1 if layout == "top" else 2
+        if len(out) != wanted:
+            problems.add("", f"layout {layout!r} needs {wanted} camera(s), the profile has {len(out)} "
+                             "([[cameras]] tables)")
+    return out
+
+
+def read_optics(value: object, problems: Problems) -> dict | None:
+    """The optics' fields (``enabled`` among them), or None when the table is malformed."""
+    if value is None:
+        return {"where": "optics", "enabled": True, "url": "sim", "zoom_motor": 1,
+                "zoom_steps": OpticsSpec.zoom_steps, "zoom_factors": OpticsSpec.zoom_factors}
+    t = Table(value, "optics", problems, OPTICS_KEYS)
+    if not t.ok:
+        return None
+    entry = {"where": "optics", "enabled": t.flag("enabled", True), "url": t.text("url", "sim", nonempty=True),
+             "zoom_motor": t.number("zoom_motor", 1, between=(1, 2), whole=True, choices=(1, 2)),
+             "zoom_steps": _increasing(t, "zoom_steps", OpticsSpec.zoom_steps, between=NAVITAR_STEPS, whole=True,
+                                       unit="steps"),
+             "zoom_factors": _increasing(t, "zoom_factors", OpticsSpec.zoom_factors, between=ZOOM_FACTORS,
+                                         above=True, unit="X")}
+    steps, factors = entry["zoom_steps"], entry["zoom_factors"]
+    if steps is not None and factors is not None and len(steps) != len(factors):
+        problems.add("optics", f"zoom_steps has {len(steps)} values, zoom_factors {len(factors)}: the table needs "
+                               "one zoom factor for each step count")
+    return entry
+
+
+def _increasing(t: Table, key: str, default: tuple, **check) -> tuple | None:
+    if not t.has(key):
+        return default
+    values = check_list(t.problems, t.path(key), t.data[key], "numbers")
+    if values is None:
+        return None
+    out = [check_number(t.problems, key_path(t.path(key), i), v, **check) for i, v in enumerate(values)]
+    if any(v is None for v in out):
+        return None
+    if len(out) < 2:
+        t.problems.value(t.path(key), values, "needs at least 2 values")
+        return None
+    if any(b <= a for a, b in zip(out, out[1:])):
+        t.problems.value(t.path(key), values, "must increase from each value to the next")
+        return None
+    return tuple(out)
+
+
+def read_gripper(value: object, problems: Problems) -> dict | None:
+    t = Table({} if value is None else value, "gripper", problems, GRIPPER_KEYS)
+    if not t.ok:
+        return None
+    size = {"between": GRIPPER_RANGE_UM, "above": True, "unit": "µm"}
+    return {"model": t.text("model", GripperSpec.model, nonempty=True),
+            "jaw_thickness_um": t.number("jaw_thickness_um", GripperSpec.jaw_thickness_um, **size),
+            "tip_width_um": t.number("tip_width_um", GripperSpec.tip_width_um, **size),
+            "max_opening_um": t.number("max_opening_um", GripperSpec.max_opening_um, **size),
+            "marker_to_tip_um": t.vector("marker_to_tip_um", 3, None, between=TIP_OFFSET_RANGE_UM, unit="µm")}
+
+
+def read_marker(value: object, problems: Problems) -> dict | None:
+    t = Table({} if value is None else value, "marker", problems, MARKER_KEYS)
+    if not t.ok:
+        return None
+    size = {"between": MARKER_SIZE_UM, "above": True, "unit": "µm"}
+    entry = {"rows": t.number("rows", 3, between=MARKER_GRID, whole=True),
+             "cols": t.number("cols", 4, between=MARKER_GRID, whole=True),
+             "pitch_um": t.number("pitch_um", 250.0, **size), "dot_diameter_um": t.number("dot_diameter_um", 75.0,
+                                                                                          **size)}
+    pitch, dot = entry["pitch_um"], entry["dot_diameter_um"]
+    if pitch is not None and dot is not None and dot >= pitch:
+        problems.add("marker", f"dot_diameter_um ({fmt(dot)}) must be below pitch_um ({fmt(pitch)}), or the dots touch")
+        entry["pitch_um"] = None
+    return entry
+
+
+def read_glass(value: object, problems: Problems) -> dict | None:
+    """``[sample] glass_z_um``: manipulator -> the glass's height in its frame (µm)."""
+    t = Table({} if value is None else value, "sample", problems, SAMPLE_KEYS)
+    if not t.has("glass_z_um"):
+        return {} if t.ok else None
+    raw = t.data["glass_z_um"]
+    where = t.path("glass_z_um")
+    if not isinstance(raw, dict):
+        problems.value(where, raw, "expected a table of manipulator = height in µm, e.g. { N = -300, S = -300 }")
+        return None
+    heights = {k: check_number(problems, key_path(where, k), v, between=LINEAR_RANGE_UM, unit="µm")
+               for k, v in raw.items()}
+    return None if any(v is None for v in heights.values()) else heights
