@@ -124,14 +124,17 @@ class _McsAxis:
     def apply_speed(self) -> None:
         """Send the axis's closed-loop speed to the controller (it forgets it
         at power-up); the move timeouts assume this speed."""
-        self.controller.set_speed(self.channel, round(self.speed * self.scale))
+        self.controller.set_speed(self.channel, self.speed * self.scale)  # refused there if it would be sent as 0
 
     def set_speed(self, speed: float) -> None:
         """Change the closed-loop speed (µm/s or deg/s) for the moves that follow."""
         if not math.isfinite(speed) or speed <= 0:
             raise LimitError(f"{self.name}: speed must be a positive number, got {speed!r}")
-        self.speed = float(speed)
-        self.apply_speed()
+        try:
+            self.controller.set_speed(self.channel, speed * self.scale)
+        except LimitError as exc:
+            raise LimitError(f"{self.name}: {exc}") from None
+        self.speed = float(speed)  # once the controller has it
 
     def move_to(self, target: float, *, current: float | None = None) -> MoveStatus:
         """``current``: the position just read, if the caller has it (saves a query)."""

@@ -11,15 +11,17 @@ position.  Positions here are in the controller's units (nm, micro-degrees);
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from fibrobot_core.errors import CommTimeout, ControllerError, Disconnected, ProtocolError
+from fibrobot_core.errors import CommTimeout, ControllerError, Disconnected, LimitError, ProtocolError
 from fibrobot_core.hardware import mcs_protocol as proto
 from fibrobot_core.hardware.mcs_protocol import format_command
 from fibrobot_core.hardware.transport import LineTransport
 
 RETRIES = 2
 NO_SENSOR = 129
+MAX_SPEED = 100_000_000  # SCLS: nm/s (micro-degrees/s), HARDWARE.md section 1
 
 
 @dataclass(frozen=True)
@@ -69,7 +71,7 @@ class McsController:
         return sorted(ch for ch in was if not self.referenced.get(ch, False))
 
     def is_rotary(self, channel: int) -> bool:
-        return self.sensor_types.get(channel) == 2
+        return proto.sensor_kind(self.sensor_types.get(channel)) == "rotary"
 
     # -- queries -------------------------------------------------------------
     def position(self, channel: int) -> int:
@@ -152,9 +154,15 @@ class McsController:
     def find_reference(self, channel: int, direction: int = 0, hold_ms: int = 60000, auto_zero: bool = True) -> None:
         self._command("FRM", channel, channel, direction, hold_ms, int(auto_zero))
 
-    def set_speed(self, channel: int, speed: int) -> None:
-        """nm/s (micro-degrees/s rotary); 0 switches speed control off (full speed)."""
-        self._command("SCLS", channel, channel, int(speed))
+    def set_speed(self, channel: int, speed: float) -> None:
+        """The closed-loop speed, nm/s (micro-degrees/s rotary), from 1 to 1e8.  ``SCLS<ch>,0``
+        switches speed control off -- full speed -- so a speed that would be sent as 0
+        (below 1) is refused, never rounded down to it; so is one the controller cannot take."""
+        if not (math.isfinite(speed) and speed >= 1 - 1e-9 and round(speed) <= MAX_SPEED):
+            raise LimitError(f"channel {channel}: speed {speed:g} nm/s cannot be sent: the MCS takes whole nm/s "
+                             f"(micro-degrees/s) from 1 .. {MAX_SPEED}, and 0 would switch its speed control off "
+                             "(full speed)")
+        self._command("SCLS", channel, channel, max(1, round(speed)))
 
     def set_limits(self, channel: int, low: int, high: int) -> None:
         self._command("SPL", channel, channel, int(low), int(high))

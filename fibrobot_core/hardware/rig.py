@@ -20,12 +20,13 @@ from dataclasses import dataclass
 from psygnal import Signal
 
 from fibrobot_core.clock import RealClock
-from fibrobot_core.errors import DeviceError, Disconnected, LimitError, ParameterError
+from fibrobot_core.errors import DeviceError, Disconnected, LimitError, ParameterError, ProfileError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus, RotaryAxis, SoftLimits
 from fibrobot_core.hardware.devices import Gripper, Light, XYStage, ZoomFocus
 from fibrobot_core.hardware.mcs import McsController
 from fibrobot_core.hardware.navitar import MagnificationTable, NavitarController
 from fibrobot_core.hardware.profile import KeepOut, OpticsSpec, RigProfile
+from fibrobot_core.hardware.profile_checks import check_connected
 from fibrobot_core.hardware.transport import LineTransport
 
 SIMULATED = "sim"  # a profile's url for the built-in simulator's device
@@ -87,11 +88,10 @@ class Rig:
                                        SoftLimits(*spec.limits), clock=clock, direction=spec.direction,
                                        speed=spec.speed)
         self.manipulators: dict[str, Manipulator] = {}
-        for m in ("N", "S", "W"):
-            if all(f"{m}.{a}" in self.axes for a in "xyz"):
-                zones = tuple(k for k in profile.keep_out if k.manipulator == m)
-                self.manipulators[m] = Manipulator(m, self.axes[f"{m}.x"], self.axes[f"{m}.y"],
-                                                   self.axes[f"{m}.z"], zones)
+        for m in profile.manipulators:
+            zones = tuple(k for k in profile.keep_out if k.manipulator == m)
+            self.manipulators[m] = Manipulator(m, self.axes[f"{m}.x"], self.axes[f"{m}.y"], self.axes[f"{m}.z"],
+                                               zones)
         self.grippers = {m: Gripper(m, self.axes[f"gripper.{m}"]) for m in ("N", "S", "W")
                          if f"gripper.{m}" in self.axes}
         self.xy_stage = XYStage(self.axes["stage.x"], self.axes["stage.y"]) if {
@@ -107,7 +107,10 @@ class Rig:
         """Connect every controller of the profile, and its optics, on ``clock``
         (default: the real clock).  ``urls`` (controller name -> URL) and
         ``optics_url`` replace the profile's URLs: the simulator's lines for
-        the devices whose url is "sim"."""
+        the devices whose url is "sim".  Each axis is checked against what its
+        controller reports (its channel exists, its sensor is of the axis's
+        kind) before anything is sent to it: :class:`ProfileError` names the
+        axes that do not match."""
         clock = clock or RealClock()
         urls = dict(urls or {})
         controllers = {}
@@ -116,11 +119,12 @@ class Rig:
             for spec in profile.controllers:
                 url = _url_of(f"controller {spec.name}", urls.get(spec.name, spec.url))
                 ctl = McsController(LineTransport(url, baudrate=spec.baudrate, timeout_s=spec.timeout_s))
-                ctl.connect()
                 controllers[spec.name] = ctl
+                ctl.connect()
+            check_connected(profile, controllers)
             if profile.optics is not None:
                 optics = _open_optics(profile.optics, optics_url or profile.optics.url)
-        except (DeviceError, ParameterError):
+        except (DeviceError, ParameterError, ProfileError):
             for ctl in controllers.values():
                 ctl.transport.close()
             raise

@@ -19,7 +19,8 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-LINEAR = 1  # GST sensor type codes: 1 = S (linear), 2 = SR (rotary)
+NO_SENSOR = 0  # GST sensor type codes: 1 = S (linear), 2 = SR (rotary); a channel without one answers error 129
+LINEAR = 1
 ROTARY = 2
 FULL_SPEED = {1: 2_000_000.0, 2: 30_000_000.0}  # "speed control off" (SCLS 0): 2 mm/s, 30 deg/s
 TRAVEL_NM = 10_500_000  # an SLC-1730 travels 21 mm: +-10.5 mm about its centre
@@ -226,6 +227,8 @@ class McsSimulator:
     def _channel_command(self, name: str, i: int, ch: SimChannel, a: list[int]) -> str:
         ack = f":E{i},0"
         rotary = ch.sensor == ROTARY
+        if ch.sensor == NO_SENSOR and name in ("GST", "GP", "GA", "GPPK", "MPA", "MPR", "MAA", "MAR", "FRM", "CS"):
+            return f":E{i},129"  # no sensor present
         if name == "GST":
             return f":ST{i},{ch.sensor}"
         if name == "GP":
@@ -299,16 +302,26 @@ class McsSimulator:
         return f":E{i},0"
 
 
+#: What is mounted on the default rig's controller units: each channel's positioner, by its
+#: sensor type.  The simulator's own knowledge of the hardware (it answers GST from it), never
+#: taken from a rig profile: a profile that calls a channel something else is caught at connection.
+MOUNTED: dict[int, tuple[int, ...]] = {
+    0: (LINEAR,) * 9,  # manipulators N (channels 0-2: x, y, z), S (3-5), W (6-8): SLC-1730 linear stages
+    1: (LINEAR,) * 5 + (ROTARY,),  # grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5)
+}
+
+
 def default_unit(unit: int, clock) -> McsSimulator:
-    """The default simulated rig's controller units (Fibrobot II).
+    """A controller unit of the default simulated rig (Fibrobot II), its channels as :data:`MOUNTED` says.
 
     Unit 0: manipulators N (channels 0-2: x, y, z), S (3-5), W (6-8).
     Unit 1: grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5).
     """
+    if unit not in MOUNTED:
+        raise ValueError(f"the default rig has controller units {', '.join(map(str, MOUNTED))}, not {unit}")
     if unit == 0:
-        channels = [SimChannel(mark=1_000_000.0 + 250_000 * k) for k in range(9)]
-    elif unit == 1:
-        channels = [SimChannel(mark=0.0) for _ in range(5)] + [SimChannel(sensor=ROTARY, mark=0.0)]
+        marks = [1_000_000.0 + 250_000 * k for k in range(len(MOUNTED[0]))]
     else:
-        raise ValueError(f"the default rig has controller units 0 and 1, not {unit}")
+        marks = [0.0] * len(MOUNTED[unit])
+    channels = [SimChannel(sensor=sensor, mark=mark) for sensor, mark in zip(MOUNTED[unit], marks)]
     return McsSimulator(channels=channels, clock=clock)
