@@ -6,6 +6,7 @@ Commands (``fibrobot COMMAND --help`` lists each one's options):
   evaluate   compare wet-mode grasp choices with an operator's CSV
   params     print every parameter with its default, unit and range (TOML)
   rig-check  connect every device of a rig profile and print its state
+  profile    check rig profiles offline: every problem, one line each
   calibrate  calibrate the cameras against each manipulator (DLT, validation, store)
   sim-scene  render a generated scene on the simulated rig: views + ground truth
   sim-serve  serve a simulated SmarAct MCS controller unit over TCP (127.0.0.1)
@@ -14,7 +15,7 @@ Commands (``fibrobot COMMAND --help`` lists each one's options):
   replay     re-make a run's decisions offline from its folder
 
 One module per command group: :mod:`.parser` (the options), :mod:`.common`,
-:mod:`.images`, :mod:`.stereo`, :mod:`.rig`, :mod:`.calibrate`, :mod:`.sim`,
+:mod:`.images`, :mod:`.stereo`, :mod:`.rig`, :mod:`.profile`, :mod:`.calibrate`, :mod:`.sim`,
 :mod:`.automation`.
 """
 

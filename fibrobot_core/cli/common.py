@@ -15,8 +15,10 @@ EXIT_CANCELLED = 130
 
 
 def print_error(message: str) -> None:
-    """``fibrobot: error: <message>`` on standard error."""
-    print(f"fibrobot: error: {message}", file=sys.stderr)
+    """``fibrobot: error: <message>`` on standard error, each line of a message of several (a
+    profile's problems) so prefixed."""
+    for line in str(message).splitlines() or [""]:
+        print(f"fibrobot: error: {line}", file=sys.stderr)
 
 
 def print_warning(message: str) -> None:

@@ -23,7 +23,7 @@ DESCRIPTION = "Fibrobot operator software"
 #: command -> the module of fibrobot_core.cli that runs it (imported when the command runs)
 COMMANDS = {
     "analyze": "images", "evaluate": "images", "params": "images",
-    "rig-check": "rig", "calibrate": "calibrate",
+    "rig-check": "rig", "profile": "profile", "calibrate": "calibrate",
     "sim-scene": "sim", "sim-serve": "sim",
     "autograsp": "automation", "record": "automation", "replay": "automation",
 }
@@ -116,6 +116,9 @@ def add_commands(sub) -> None:
     rc.add_argument("--calibrations", metavar="DIR", help="calibration store to report on (default: the rig's)")
     rc.add_argument("--zoom", type=_positive_float, default=DEFAULT_ZOOM,
                     help=f"simulated rig: the optics' zoom (default {DEFAULT_ZOOM:g})")
+    pr = sub.add_parser("profile", help="check rig profiles offline (no hardware): every problem, one line each")
+    pr.add_argument("action", choices=("check",))
+    pr.add_argument("profiles", nargs="+", metavar="P.toml", help="rig profiles to check")
     cal = sub.add_parser("calibrate", help="calibrate both cameras against each manipulator (normalized DLT), "
                                            "validate, and store the result")
     add_rig_arguments(cal, sim_flag_required=True)
@@ -165,7 +168,7 @@ def add_commands(sub) -> None:
     rec.add_argument("--run", type=int, help="only this run (its id)")
     rp = sub.add_parser("replay", help="re-make a run's decisions offline from its folder")
     rp.add_argument("folder", metavar="RUN_FOLDER")
-    for command in (an, ev, pa, rc, cal, sc, ss, ag, rec, rp):
+    for command in (an, ev, pa, rc, pr, cal, sc, ss, ag, rec, rp):
         add_data_dir_argument(command)
 
 
