@@ -85,7 +85,7 @@ def test_calibrated_cycles_are_offered_and_still_nothing_moves_at_opening(qtbot,
 
 
 def test_unreachable_devices_are_named_in_the_window_and_reconnect_tries_again(qtbot, catch, tmp_path):
-    profile = write_real_profile(tmp_path, ("socket://127.0.0.1:9", "socket://127.0.0.1:9"),
+    profile = write_real_profile(tmp_path, ("socket://127.0.0.1:9", "socket://127.0.0.1:10"),
                                  f'source = "replay"\npath = "{SAMPLE_IMAGE.as_posix()}"')
     from fibrobot_gui.main_window import MainWindow
     from fibrobot_gui.session import RigSession

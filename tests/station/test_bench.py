@@ -91,7 +91,7 @@ def test_real_profile_opens_controllers_over_tcp_and_replay_cameras(tmp_path, ca
 
 
 def test_a_profile_mixing_simulated_and_real_devices_is_refused(tmp_path):
-    profile = write_real_profile(tmp_path, ("socket://127.0.0.1:1", "socket://127.0.0.1:1"), 'source = "sim"')
+    profile = write_real_profile(tmp_path, ("socket://127.0.0.1:1", "socket://127.0.0.1:2"), 'source = "sim"')
     with pytest.raises(ParameterError, match="mixes simulated"):
         open_bench(profile)
 
@@ -103,6 +103,8 @@ def test_genicam_camera_without_its_package_or_producer_is_a_clear_error(tmp_pat
     try:
         profile = write_real_profile(tmp_path, (servers[0].url, servers[1].url),
                                 'source = "genicam"\nserial = "50-0536900000"')
+        head, _, tail = profile.read_text(encoding="utf-8").rpartition("50-0536900000")
+        profile.write_text(f"{head}50-0536900001{tail}", encoding="utf-8")  # the second camera: a serial of its own
         assert main(["rig-check", "--rig", str(profile)]) == 2
         err = capsys.readouterr().err
         assert err.startswith("fibrobot: error: camera 1: ") and ("harvesters" in err or ".cti" in err)
