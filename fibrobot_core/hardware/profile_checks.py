@@ -124,9 +124,12 @@ def check_cameras(cameras: list[dict] | None, problems: Problems) -> None:
 def check_connected(profile: RigProfile, controllers: Mapping[str, object]) -> None:
     """Each axis against what its controller reported when it connected
     (``n_channels``, ``sensor_types``: channel -> GST code, None without a
-    sensor); :class:`ProfileError` naming every axis that does not match."""
+    sensor); :class:`ProfileError` naming every axis that does not match.
+    Only the axes of the controllers in ``controllers`` are checked (one that reconnected)."""
     problems = Problems(profile.source)
     for spec in profile.axes:
+        if spec.controller not in controllers:
+            continue
         ctl = controllers[spec.controller]
         where = key_path("axes", spec.name)
         if not 0 <= spec.channel < ctl.n_channels:

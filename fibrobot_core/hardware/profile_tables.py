@@ -97,7 +97,6 @@ def read_axes(value: object, problems: Problems) -> list[dict] | None:
         if kind is not None and role is not None and kind != role[1]:
             problems.value(a.path("kind"), kind, f"{name} is {role[0]}, a {role[1]} axis")
             kind = None
-        unit = UNIT.get(kind or "linear")
         entry = {"where": a.where, "name": name, "known": role is not None and a.ok,
                  "controller": a.text("controller", nonempty=True),
                  "channel": a.number("channel", between=(0, MAX_CHANNEL), whole=True),
@@ -105,7 +104,7 @@ def read_axes(value: object, problems: Problems) -> list[dict] | None:
                  "limits": None, "speed": None}
         if kind is not None:
             entry["limits"] = _limits(a, kind)
-            entry["speed"] = a.number("speed", DEFAULT_SPEED[kind], between=SPEED_RANGE[kind], unit=unit + "/s",
+            entry["speed"] = a.number("speed", DEFAULT_SPEED[kind], between=SPEED_RANGE[kind], unit=UNIT[kind] + "/s",
                                       hint=SPEED_HINT)
         elif a.ok and not a.has("limits"):
             a.absent("limits", MISSING)  # the limits are needed whatever the kind

@@ -164,6 +164,20 @@ class Rig:
             self.events.error.emit(msg)
         return problems
 
+    def reconnect(self, name: str) -> list[int]:
+        """Reconnect controller ``name`` (its line lost, or power cycled) as :meth:`open` connects
+        it: its axes checked against what it reports now (:class:`ProfileError` if another unit
+        answers) and their speeds sent again (a power-cycled MCS has forgotten them: SCLS 0 would
+        be full speed).  Returns the channels that lost their reference."""
+        ctl = self.controllers[name]
+        lost = ctl.reconnect()
+        check_connected(self.profile, {name: ctl})
+        for spec in self.profile.axes:
+            if spec.controller == name:
+                self.axes[spec.name].apply_speed()
+        self.events.connection_changed.emit(name, True)
+        return lost
+
     def positions(self) -> dict[str, float]:
         """Every axis's position (µm, deg), one pipelined poll per controller."""
         out = {}

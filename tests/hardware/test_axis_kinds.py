@@ -110,3 +110,19 @@ def test_a_speed_that_rounds_to_zero_is_refused_and_the_old_one_kept():
         assert sim.channels[0].speed == 1_000_000.0
         axis.set_speed(0.001)  # 1 nm/s, the slowest the MCS takes
         assert sim.channels[0].speed == 1.0
+
+
+def test_a_reconnected_controller_is_checked_again_and_gets_its_speeds_back():
+    devices = SimulatedDevices.open(profile_from_mapping(fibrobot2(), "P.toml"))
+    try:
+        rig, sim = devices.rig, devices.units["mcs1"]
+        sim.power_cycle()
+        for ch in sim.channels:
+            ch.speed = 0.0  # what a power-cycled MCS has: speed control off, full speed
+        assert rig.reconnect("mcs1") == [0, 1, 2, 3, 4, 5]  # every channel lost its reference
+        assert [ch.speed for ch in sim.channels] == [500_000.0] * 3 + [1_000_000.0] * 2 + [30_000_000.0]
+        sim.channels[5].sensor = mcs_simulator.LINEAR  # another unit answers on the line
+        with pytest.raises(ProfileError, match="axes.rotary: kind = 'rotary', but controller mcs1 channel 5"):
+            rig.reconnect("mcs1")
+    finally:
+        devices.close()
