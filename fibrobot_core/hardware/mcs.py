@@ -19,11 +19,20 @@ Positions here are in the controller's units (nm, micro-degrees);
 from __future__ import annotations
 
 import collections
+import math
 import threading
 import time
 from dataclasses import dataclass
 
-from fibrobot_core.errors import CommTimeout, ControllerError, DeviceError, Disconnected, NotReferenced, ProtocolError
+from fibrobot_core.errors import (
+    CommTimeout,
+    ControllerError,
+    DeviceError,
+    Disconnected,
+    LimitError,
+    NotReferenced,
+    ProtocolError,
+)
 from fibrobot_core.hardware import mcs_protocol as proto
 from fibrobot_core.hardware.mcs_protocol import format_command
 from fibrobot_core.hardware.transport import LineTransport
@@ -32,6 +41,7 @@ RETRIES = 4  # queries, absolute moves and stops are idempotent: asking again ca
 NO_SENSOR = 129
 TRANSIENT_ERRORS = frozenset({150, 153})  # the controller was busy: the same command may be sent again
 INCIDENTS_KEPT = 1000
+MAX_SPEED = 100_000_000  # SCLS: nm/s (micro-degrees/s), HARDWARE.md section 1
 
 
 @dataclass(frozen=True)
@@ -59,6 +69,7 @@ class McsController:
         self._reconnecting = False
         # called before every motion command is sent; raises to refuse it (the rig's stop latch)
         self.guard = None
+        self._speeds: dict[int, int] = {}  # the speeds sent (sent again over a reopened line)
 
     # -- startup -------------------------------------------------------------
     def connect(self) -> None:
@@ -99,7 +110,7 @@ class McsController:
         self.incidents.append((time.time(), what))
 
     def is_rotary(self, channel: int) -> bool:
-        return self.sensor_types.get(channel) == 2
+        return proto.sensor_kind(self.sensor_types.get(channel)) == "rotary"
 
     # -- queries -------------------------------------------------------------
     def position(self, channel: int) -> int:
@@ -208,9 +219,16 @@ class McsController:
         self._may_move()
         self._command("FRM", channel, channel, direction, hold_ms, int(auto_zero))
 
-    def set_speed(self, channel: int, speed: int) -> None:
-        """nm/s (micro-degrees/s rotary); 0 switches speed control off (full speed)."""
-        self._command("SCLS", channel, channel, int(speed))
+    def set_speed(self, channel: int, speed: float) -> None:
+        """The closed-loop speed, nm/s (micro-degrees/s rotary), from 1 to 1e8.  ``SCLS<ch>,0``
+        switches speed control off -- full speed -- so a speed that would be sent as 0
+        (below 1) is refused, never rounded down to it; so is one the controller cannot take."""
+        if not (math.isfinite(speed) and speed >= 1 - 1e-9 and round(speed) <= MAX_SPEED):
+            raise LimitError(f"channel {channel}: speed {speed:g} nm/s cannot be sent: the MCS takes whole nm/s "
+                             f"(micro-degrees/s) from 1 .. {MAX_SPEED}, and 0 would switch its speed control off "
+                             "(full speed)")
+        self._command("SCLS", channel, channel, max(1, round(speed)))
+        self._speeds[channel] = max(1, round(speed))
 
     def set_limits(self, channel: int, low: int, high: int) -> None:
         self._command("SPL", channel, channel, int(low), int(high))
@@ -251,6 +269,8 @@ class McsController:
         finally:
             self._reconnecting = False
         self._incident("reconnected", f"line lost ({exc}); reopened")
+        for channel, speed in list(self._speeds.items()):  # (a controller that restarted forgot them)
+            self._command("SCLS", channel, channel, speed)
         if lost:
             raise NotReferenced(f"{self.transport.url}: the controller lost the reference of channels {lost} "
                                 "(power cycled?): find the reference marks again before moving")

@@ -527,7 +527,7 @@ class Station:
                 ctl.status(0)
             except FibrobotError:
                 try:
-                    lost = ctl.reconnect()
+                    lost = self.rig.reconnect(name)
                     done.append(f"{name}: reconnected" + (f"; channels {lost} lost their reference" if lost else ""))
                 except (Disconnected, FibrobotError) as exc:
                     raise FibrobotError(f"{name}: cannot reconnect ({exc}): check the cable and the controller") \
