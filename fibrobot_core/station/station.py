@@ -151,6 +151,9 @@ class Station:
         """zoom, focus_steps, exposure_us, gain_db, backlight_percent; a zoom brings its imaging profile.
         The settings read back go out as an ``imaging`` event (also when a setting was refused)."""
         try:
+            moving = sorted(set(changes) & {"zoom", "focus_steps"})
+            if moving and self.latch.is_set():  # (the optics' motors move too: not while stopped)
+                raise Stopped(f"{' and '.join(moving)} not changed: stopped ({self.latch.reason}); resume first")
             self.imaging.set(changes)
             optics = self.rig.optics
             if "zoom" in changes and optics is not None and not same_zoom(optics.zoom(), self.zoom):

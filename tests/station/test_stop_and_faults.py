@@ -153,7 +153,8 @@ def test_a_refused_cycle_moves_nothing(dry_rig):
     station.set_imaging({"zoom": 2.0})
     station.stop_all()
     marks = _marks(station)
-    for attempt in (station.cycle, lambda: station.jog("N.x", 10.0), station.recover):
+    for attempt in (station.cycle, lambda: station.jog("N.x", 10.0), station.recover,
+                    lambda: station.set_imaging({"zoom": 3.0}), lambda: station.gripper("N", False)):
         with pytest.raises((CycleRefused, Stopped)):
             attempt()
     assert _moves_after(station, marks) == []
