@@ -67,6 +67,7 @@ class McsController:
         self._channel_stops: collections.Counter = collections.Counter()
         self._stops_lock = threading.Lock()
         self._reconnecting = False
+        self._reopen_lock = threading.RLock()  # one reopening at a time, whichever thread meets the lost line
         # called before every motion command is sent; raises to refuse it (the rig's stop latch)
         self.guard = None
         self._speeds: dict[int, int] = {}  # the speeds sent (sent again over a reopened line)
@@ -92,6 +93,10 @@ class McsController:
         """Reopen the line and redo the startup; returns the channels that were
         referenced before and are not now (the controller was power cycled:
         they must be referenced again before any absolute move)."""
+        with self._reopen_lock:
+            return self._reconnect()
+
+    def _reconnect(self) -> list[int]:
         was = {ch for ch, ok in self.referenced.items() if ok}
         url, baud, timeout = self.transport.url, self.transport.baudrate, self.transport.timeout_s
         self.transport.close()
@@ -189,8 +194,9 @@ class McsController:
         errors: list[Exception] = []
         for attempt in range(RETRIES + 1):
             commands = [format_command("S", ch) for ch in channels]
+            used = self.transport
             try:
-                replies = self.transport.query_many(commands, urgent=True)
+                replies = used.query_many(commands, urgent=True)
             except (CommTimeout, ProtocolError) as exc:
                 self._incident("retried", f"stop: {exc}; sent again")
                 self.transport.drain()
@@ -198,7 +204,7 @@ class McsController:
             except Disconnected as exc:
                 if attempt == RETRIES or self._reconnecting:
                     raise
-                self._reopen(exc)
+                self._reopen(exc, used)
                 continue
             again, errors = [], []
             for ch, line in zip(channels, replies):
@@ -237,6 +243,7 @@ class McsController:
     def _retrying(self, exchange):
         failures, reopened = 0, False
         while True:
+            line = self.transport
             try:
                 return exchange()
             except (CommTimeout, ProtocolError) as exc:
@@ -254,14 +261,21 @@ class McsController:
                 if reopened or self._reconnecting:
                     raise
                 reopened = True
-                self._reopen(exc)
+                self._reopen(exc, line)
 
-    def _reopen(self, exc: Exception) -> None:
+    def _reopen(self, exc: Exception, line=None) -> None:
         """The line was lost: reopen it and redo the startup once; positions known again.  A channel
-        that lost its reference meanwhile (the controller was power cycled) is not moved blind."""
+        that lost its reference meanwhile (the controller was power cycled) is not moved blind.
+        ``line``: the transport that failed (another thread may have reopened it meanwhile)."""
+        with self._reopen_lock:
+            if line is not None and self.transport is not line:
+                return  # reopened by another thread while this one waited
+            self._reopen_locked(exc)
+
+    def _reopen_locked(self, exc: Exception) -> None:
         self._reconnecting = True
         try:
-            lost = self.reconnect()
+            lost = self._reconnect()
         except DeviceError as again:
             self._incident("lost", f"line lost ({exc}); reopening failed: {again}")
             raise Disconnected(f"{self.transport.url}: connection lost ({exc}) and could not be reopened "

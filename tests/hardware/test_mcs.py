@@ -280,3 +280,27 @@ def test_simulated_serial_line_takes_the_time_its_bytes_need():
         elapsed = time.monotonic() - t0
         n_bytes = sum(len(c) + len(r) for c, r in sim.log)
         assert elapsed >= 0.9 * n_bytes * 10 / 9600 / 2  # full duplex: at least half the bytes' line time
+
+
+def test_a_lost_line_met_by_two_threads_is_reopened_once(rig):
+    """A stop from the UI thread and a query on the worker both meet the lost line: one reopening."""
+    import threading
+
+    _clock, sim, ctl = rig
+    sim.set_faults(Faults(disconnect_every=10_000))
+    ctl.transport._port._dead = True  # (the line just died under both)
+    errors = []
+
+    def query():
+        try:
+            ctl.position(0)
+        except Exception as exc:  # noqa: BLE001
+            errors.append(exc)
+
+    threads = [threading.Thread(target=query), threading.Thread(target=ctl.stop_all)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(10)
+    assert errors == []
+    assert ctl.counts["reconnected"] == 1
