@@ -72,6 +72,8 @@ class CameraCalibration:
     solve: RobustSolve
     distortion: RadialDistortion | None
     residuals_px: list[float | None]  # per calibration observation (None: not seen or rejected)
+    model: str = ""  # the camera's identity, as it reports it (stored with the matrix)
+    serial: str = ""
 
 
 @dataclass
@@ -279,7 +281,8 @@ class CalibrationRun:
                 residuals[i] = float(di) if ok else None
             rejected = [seen[j][0] for j in solved.rejected]  # indices into the observations
             solved = RobustSolve(P=solved.P, inliers=solved.inliers, rejected=rejected, error=solved.error)
-            out.append(CameraCalibration(cam.name, solved.P, solved, distortion, residuals))
+            out.append(CameraCalibration(cam.name, solved.P, solved, distortion, residuals,
+                                         model=cam.model, serial=cam.serial))
         return out
 
     def validate(self, cameras: list[CameraCalibration]) -> Validation | None:

@@ -15,15 +15,26 @@ from __future__ import annotations
 
 import datetime as dt
 import json
+import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from fibrobot_core.calibration.camera_sides import side_problems
+from fibrobot_core.calibration.identity import (
+    CameraIdentity,
+    RigIdentity,
+    identity_problems,
+    manipulator_problem,
+    stored_identities,
+)
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.files import read_json, write_text_atomically
 from fibrobot_core.zoom import same_zoom
 
+_log = logging.getLogger(__name__)
 FORMAT = "fibrobot.calibration"
 VERSION = 1
 
@@ -56,6 +67,11 @@ class StoredCalibration:
         return [c["name"] for c in self.document["cameras"]]
 
     @property
+    def identities(self) -> list[CameraIdentity | None]:
+        """The cameras it was made with, in its order (None: an older file's, without a serial number)."""
+        return stored_identities(self.document)
+
+    @property
     def marker_to_tip_um(self) -> np.ndarray | None:
         v = self.document.get("marker_to_tip_um")
         return None if v is None else np.asarray(v, dtype=np.float64)
@@ -77,8 +93,9 @@ def calibration_document(cal, *, profile, created: dt.datetime | None = None, se
         "partial": cal.partial,
         "point_count": len(cal.observations),
         "cameras": [
-            {"name": c.name, "P": c.P.tolist(), "rms_px": round(c.solve.error.rms_px, 4),
-             "max_px": round(c.solve.error.max_px, 4), "rejected": c.solve.rejected,
+            {"name": c.name, "model": c.model, "serial": c.serial, "P": c.P.tolist(),
+             "rms_px": round(c.solve.error.rms_px, 4), "max_px": round(c.solve.error.max_px, 4),
+             "rejected": c.solve.rejected,
              "residuals_px": [None if r is None else round(r, 4) for r in c.residuals_px],
              "distortion": None if c.distortion is None else {
                  "k1": c.distortion.k1, "k2": c.distortion.k2, "max_shift_px": round(c.distortion.max_shift_px, 4),
@@ -106,6 +123,9 @@ class CalibrationStore:
         self.problems: list[str] = []  # unreadable files met by the last history()
 
     def save(self, document: dict) -> Path:
+        problem = manipulator_problem(document.get("manipulator"))
+        if problem:  # the manipulator names the file: only one of the fixed set
+            raise BadInputError(f"calibration not saved: {problem}")
         created = dt.datetime.fromisoformat(document["created"])
         zoom = document.get("zoom")
         zoom_part = "nozoom" if zoom is None else f"{zoom:.2f}".rstrip("0").rstrip(".") + "x"
@@ -134,9 +154,17 @@ class CalibrationStore:
                 out.append(cal)
         return sorted(out, key=lambda c: c.created)
 
-    def latest(self, manipulator: str, *, zoom: float | None = None) -> StoredCalibration | None:
+    def latest(self, manipulator: str, *, zoom: float | None = None,
+               refuse_damaged: bool = False) -> StoredCalibration | None:
+        """The newest calibration of ``manipulator`` (at ``zoom``).  ``refuse_damaged``: for one to be used,
+        a store holding a damaged file is refused, naming it (it may have been the newest, of any
+        manipulator: the file cannot say), never passed over for an older one."""
         found = [c for c in self.history(manipulator)
                  if zoom is None or (c.zoom is not None and same_zoom(c.zoom, zoom))]
+        if refuse_damaged and self.problems:
+            raise BadInputError(f"{self.problems[0]} — move it out of {self.folder} (the newest usable calibration "
+                                "is taken then) or calibrate again"
+                                + (f" ({len(self.problems) - 1} more damaged)" if len(self.problems) > 1 else ""))
         return found[-1] if found else None
 
     def zooms(self) -> list[float]:
@@ -172,9 +200,14 @@ def calibration_from_document(data, path: Path | None = None) -> StoredCalibrati
                             f"version {VERSION}")
     try:
         dt.datetime.fromisoformat(data["created"])
-        if not isinstance(data["manipulator"], str):
-            raise TypeError("manipulator must be a name")
+        problem = manipulator_problem(data["manipulator"])
+        if problem:
+            raise ValueError(problem)
+        if not isinstance(data["cameras"], list) or not data["cameras"]:
+            raise ValueError("cameras must be a list of the cameras' matrices")
         for cam in data["cameras"]:
+            if not isinstance(cam, dict) or not isinstance(cam.get("name"), str):
+                raise ValueError("each camera needs its name and P")
             P = np.asarray(cam["P"], dtype=np.float64)
             if P.shape != (3, 4) or not np.isfinite(P).all():
                 raise ValueError(f"camera {cam.get('name')!r}: P must be a finite 3 x 4 matrix")
@@ -184,13 +217,22 @@ def calibration_from_document(data, path: Path | None = None) -> StoredCalibrati
 
 
 def check_calibration(cal: StoredCalibration, *, zoom: float | None, profile_name: str | None,
-                      max_age_days: float = 30.0, now: dt.datetime | None = None) -> list[str]:
-    """What is wrong with using ``cal`` now, one line each (empty: fine).
+                      max_age_days: float = 30.0, now: dt.datetime | None = None, rig: RigIdentity | None = None,
+                      warn: Callable[[str], None] | None = None) -> list[str]:
+    """What is wrong with using ``cal`` now, one line each (empty: fine); what only weakens the checks
+    (an older file on the simulated rig, a camera without a serial number) goes to ``warn``.
 
-    Another zoom or another rig profile make the matrices wrong; age alone
-    only means the rig may have drifted (the caller decides whether to
-    refuse or warn)."""
+    Another zoom or another rig profile make the matrices wrong, and so do
+    cameras exchanged: a stereo calibration whose matrices put its first
+    camera east of its second is refused, and with ``rig`` (the rig it is to
+    be used on) the manipulator and the cameras' names, order and serial
+    numbers must be the rig's.  Age alone only means the rig may have
+    drifted (the caller decides whether to refuse or warn)."""
+    where = f"calibration {cal.path or cal.manipulator}"
     problems = []
+    if rig is not None:
+        problems += identity_problems(where, cal.document, rig, warn or _log.warning)
+    problems += side_problems(where, cal.document, cal.matrices, cal.camera_names)
     if zoom is not None:
         if cal.zoom is None:
             problems.append(f"calibration {cal.path} records no zoom; the optics are at {zoom:g}X")

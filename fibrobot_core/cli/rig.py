@@ -73,8 +73,10 @@ def _print_calibration_status(bench, folder: str | None, data_dir: str | None) -
         if cal is None:
             print(f"  calibration {name}: none in {store.folder} (run fibrobot calibrate)")
             continue
-        problems = check_calibration(cal, zoom=zoom, profile_name=bench.profile.name)
-        state = "; ".join(problems) if problems else "usable"
+        warnings: list[str] = []
+        problems = check_calibration(cal, zoom=zoom, profile_name=bench.profile.name, rig=bench.identity(),
+                                     warn=warnings.append)
+        state = "; ".join(problems) if problems else "usable" + "".join(f" (warning: {w})" for w in warnings)
         print(f"  calibration {name}: {cal.path.name}: {state}")
     for problem in store.problems:
         print(f"  calibration store: {problem}")

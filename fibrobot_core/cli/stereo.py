@@ -25,6 +25,7 @@ import numpy as np
 
 from fibrobot_core.analysis.pair import analyze_pair
 from fibrobot_core.automation.run_folder import recorded_zoom
+from fibrobot_core.calibration.identity import MANIPULATORS, cameras_disagree
 from fibrobot_core.calibration.store import CalibrationStore, check_calibration, load_calibration
 from fibrobot_core.cli.common import fail
 from fibrobot_core.errors import BadInputError, FibrobotError
@@ -80,8 +81,8 @@ def load_matrices(args) -> tuple[list[np.ndarray], dict, str]:
     if path.is_dir():
         store = CalibrationStore(path)
         cals = {}
-        for name in ("N", "S", "W"):
-            cal = store.latest(name, zoom=args.zoom)
+        for name in MANIPULATORS:  # a damaged file is refused, naming it: never another frame instead
+            cal = store.latest(name, zoom=args.zoom, refuse_damaged=True)
             if cal is not None:
                 cals[name] = cal
         if not cals:
@@ -92,10 +93,13 @@ def load_matrices(args) -> tuple[list[np.ndarray], dict, str]:
     frame = args.frame or ("N" if "N" in cals else sorted(cals)[0])
     if frame not in cals:
         raise BadInputError(f"no calibration of manipulator {frame} (have {', '.join(sorted(cals))})")
-    for cal in cals.values():  # another zoom makes the matrices wrong; age is for rig-check to flag
+    for cal in cals.values():  # another zoom or exchanged cameras make the matrices wrong; age is rig-check's
         problems = check_calibration(cal, zoom=args.zoom, profile_name=None, max_age_days=float("inf"))
         if problems:
             raise BadInputError("; ".join(problems))
+    disagree = cameras_disagree(cals)
+    if disagree:
+        raise BadInputError(disagree)
     if len(cals[frame].matrices) != 2:
         raise BadInputError(f"the calibration of {frame} has {len(cals[frame].matrices)} cameras; stereo needs 2")
     return cals[frame].matrices, cals, frame

@@ -38,10 +38,17 @@ class Frame:
 
 
 class Camera:
+    """``name``: the rig profile's name for it; ``model`` and ``serial``: what the device says it is
+    (GenICam's DeviceModelName and DeviceSerialNumber; "" when it says nothing, as a replay), stored
+    with every calibration made with it and checked when one is loaded."""
+
     name = "camera"
 
-    def __init__(self, name: str, *, exposure_us: float = 20_000.0, gain_db: float = 0.0):
+    def __init__(self, name: str, *, exposure_us: float = 20_000.0, gain_db: float = 0.0, model: str = "",
+                 serial: str = ""):
         self.name = name
+        self.model = model
+        self.serial = serial
         self._exposure_us = exposure_us
         self._gain_db = gain_db
         self._index = 0
@@ -89,12 +96,13 @@ class Camera:
 
 class ReplayCamera(Camera):
     """Frames from image files (a list or a glob pattern) or a video file,
-    in order, looping; for offline work on recorded runs."""
+    in order, looping; for offline work on recorded runs.  ``serial``: the
+    recorded camera's, if the profile gives it (a replay has no device to ask)."""
 
     VIDEO_SUFFIXES = (".avi", ".mp4", ".mkv", ".mov")
 
-    def __init__(self, name: str, source: str | list[str], *, loop: bool = True):
-        super().__init__(name)
+    def __init__(self, name: str, source: str | list[str], *, loop: bool = True, serial: str = ""):
+        super().__init__(name, model="replay", serial=serial)
         self.loop = loop
         self._video = None
         if isinstance(source, str) and Path(source).suffix.lower() in self.VIDEO_SUFFIXES:
@@ -151,6 +159,27 @@ def genicam_status(cti_path: str | None = None) -> str | None:
     return None
 
 
+def device_identity(nodes, name: str) -> tuple[str, str]:
+    """(model, serial number) from a GenICam node map: the SFNC's DeviceModelName and
+    DeviceSerialNumber (older Allied Vision GigE firmware names the serial DeviceID)."""
+
+    def read(*features: str) -> str | None:
+        for feature in features:
+            try:
+                value = getattr(nodes, feature).value
+            except Exception:  # noqa: BLE001 - a feature the camera lacks (genicam raises several types)
+                continue
+            if value not in (None, ""):
+                return str(value).strip()
+        return None
+
+    serial = read("DeviceSerialNumber", "DeviceID")
+    if serial is None:
+        raise DeviceError(f"{name}: the camera reports no serial number (DeviceSerialNumber, DeviceID): "
+                          "calibrations could not be checked against it")
+    return read("DeviceModelName") or "", serial
+
+
 class GenICamCamera(Camera):
     """A GigE Vision camera through harvesters (Allied Vision Manta G-504B)."""
 
@@ -170,6 +199,15 @@ class GenICamCamera(Camera):
             self._h.reset()
             raise DeviceError(f"{name}: camera {serial_number} not found ({exc})") from exc
         self._nodes = self._ia.remote_device.node_map
+        try:
+            self.model, self.serial = device_identity(self._nodes, name)
+            if self.serial != serial_number:
+                raise DeviceError(f"{name}: asked for camera {serial_number}, the one opened says it is "
+                                  f"{self.serial}: check the profile's serial")
+        except BaseException:
+            self._ia.destroy()
+            self._h.reset()
+            raise
         self._ia.start()
 
     def _do_set_exposure(self, value_us: float) -> None:

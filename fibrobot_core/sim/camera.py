@@ -21,6 +21,7 @@ from fibrobot_core.sim.scene import FiberScene
 from fibrobot_core.sim.stage import scene_on_stage
 
 NOMINAL_EXPOSURE_US = 20_000.0
+MODEL = "simulated Manta G-504B"
 
 
 def scene_fingerprint(scene: FiberScene) -> bytes:
@@ -47,14 +48,15 @@ class SimCamera(Camera):
                  calibration_light: Callable[[], bool] | None = None, backlight: Callable[[], bool] | None = None,
                  backlight_level: Callable[[], float] | None = None,
                  blur_sigma_px: Callable[[float | None], float] | None = None,
-                 marker_offset_px: Callable[[], np.ndarray] | None = None):
+                 marker_offset_px: Callable[[], np.ndarray] | None = None, serial: str = "SIM"):
         """``geometry`` (or a callable giving it per frame, when the zoom can
         change) projects stage µm to pixels; without it the camera looks
         straight down at ``um_per_px``.  ``blur_sigma_px(z_um)`` gives the
         optics' blur per frame for an object at height z (None: the sample;
         default: the render settings' PSF).  ``marker_offset_px()`` shifts
-        the jaw markers in this view per frame (simulated tracking noise)."""
-        super().__init__(name, exposure_us=NOMINAL_EXPOSURE_US)
+        the jaw markers in this view per frame (simulated tracking noise).  ``serial``: the simulated
+        camera's own serial number (the simulated rig's say where the camera sits)."""
+        super().__init__(name, exposure_us=NOMINAL_EXPOSURE_US, model=MODEL, serial=serial)
         self._scene = scene if callable(scene) else (lambda: scene)  # a callable: the sample changes
         self.clock = clock
         self._um_per_px = um_per_px if callable(um_per_px) else (lambda: float(um_per_px))

@@ -85,10 +85,18 @@ class SimulatedRig:
                       backlight=lambda: self.rig.backlight.on,
                       backlight_level=lambda: self.rig.backlight.intensity_percent / 100.0,
                       blur_sigma_px=self.blur_sigma_px,
-                      marker_offset_px=self._marker_offset, seed=seed + k)
+                      marker_offset_px=self._marker_offset, seed=seed + k, serial=self.camera_serial(k))
             for k, spec in enumerate(profile.cameras)
         ]
         self.rig.backlight.set_intensity_percent(100.0)
+
+    def camera_serial(self, k: int) -> str:
+        """Camera ``k``'s serial number: the simulated device's own, from where it sits (SIM-TOP looking
+        down, SIM-WEST and SIM-EAST facing each other), whatever the profile calls it."""
+        if len(self._base_geometry) == 1:
+            return "SIM-TOP"
+        east = self._base_geometry[k].centre_um[0] > self.field_centre_um[0]
+        return "SIM-EAST" if east else "SIM-WEST"
 
     def _optics_ready(self, zoom: float) -> None:
         optics = self.rig.optics

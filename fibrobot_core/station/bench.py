@@ -16,6 +16,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fibrobot_core.calibration.identity import CameraIdentity, RigIdentity
 from fibrobot_core.clock import RealClock, VirtualClock, is_virtual
 from fibrobot_core.errors import DeviceError, ParameterError
 from fibrobot_core.hardware.cameras import Camera, GenICamCamera, ReplayCamera
@@ -41,6 +42,14 @@ class Bench:
         """Simulated time that passes only in sleeps (not once paced): computing costs it nothing."""
         return is_virtual(self.clock)
 
+    def identity(self) -> RigIdentity:
+        """What a calibration must have been made on to be used here: the profile, its cameras as they
+        report themselves (in the profile's order), the manipulators."""
+        profile = self.profile
+        return RigIdentity(profile_name=profile.name, layout=profile.layout, simulated=self.simulated,
+                           manipulators=tuple(self.rig.manipulators),
+                           cameras=tuple(CameraIdentity(c.name, c.model, c.serial) for c in self.cameras))
+
     def close(self) -> None:
         for cam in self.cameras:
             try:
@@ -56,7 +65,7 @@ class Bench:
 def open_camera(spec: CameraSpec) -> Camera:
     """A real camera of the profile: GenICam by serial number, or a replay."""
     if spec.source == "replay":
-        return ReplayCamera(spec.name, spec.path)
+        return ReplayCamera(spec.name, spec.path, serial=spec.serial)
     if spec.source == "genicam":
         cti = spec.cti or _default_cti()
         return GenICamCamera(spec.name, serial_number=spec.serial, cti_path=cti)

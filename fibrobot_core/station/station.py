@@ -112,6 +112,7 @@ class Station:
                                 realtime=realtime)
         self.rig = self.bench.rig
         self.latch.attach(self.rig)  # (a stop that came during the opening stops the rig now)
+        self._checks = {"rig": self.bench.identity(), "warn": self.say}  # what a calibration is checked against
         self.imaging = StationImaging(self.bench, ImagingProfileStore(self.data.imaging(self.profile.name)),
                                       self.events, self.say, on_vision=self._vision_from_profile)
         self.keep_runs = keep_runs
@@ -216,7 +217,7 @@ class Station:
         else:
             found = self._latest(self.store, zoom)
         for name, cal in found.items():
-            problems = check_calibration(cal, zoom=zoom, profile_name=self.profile.name)
+            problems = check_calibration(cal, zoom=zoom, profile_name=self.profile.name, **self._checks)
             if problems:
                 raise BadInputError(f"calibration of {name} ({cal.path}): {'; '.join(problems)}")
         missing = [n for n in needed if n not in found]
@@ -239,7 +240,7 @@ class Station:
     def _latest(self, store: CalibrationStore, zoom: float) -> dict:
         out = {}
         for name in self.rig.manipulators:  # all that are calibrated: the others' bodies are checked too
-            cal = store.latest(name, zoom=zoom)
+            cal = store.latest(name, zoom=zoom, refuse_damaged=True)
             if cal is not None:
                 out[name] = cal
         return out
@@ -285,15 +286,15 @@ class Station:
         if cal.zoom is not None and not same_zoom(cal.zoom, self.zoom):
             zoom = float(cal.zoom)
             others = {n: c for n in self.rig.manipulators if n != cal.manipulator
-                      and (c := store.latest(n, zoom=zoom)) is not None}
+                      and (c := store.latest(n, zoom=zoom, refuse_damaged=True)) is not None}
             lacking = [n for n in NEEDED[self.mode] if n != cal.manipulator and n not in others]
             if lacking:
                 raise BadInputError(f"calibration of {cal.manipulator} at {zoom:g}X is saved; the cycles keep "
                                     f"the {self.zoom:g}X calibrations until {', '.join(lacking)} "
                                     f"{'is' if len(lacking) == 1 else 'are'} calibrated at {zoom:g}X too")
-        problems = check_calibration(cal, zoom=zoom, profile_name=self.profile.name)
+        problems = check_calibration(cal, zoom=zoom, profile_name=self.profile.name, **self._checks)
         for other in (others.values() if not same_zoom(zoom, self.zoom) else ()):
-            problems += check_calibration(other, zoom=zoom, profile_name=self.profile.name)
+            problems += check_calibration(other, zoom=zoom, profile_name=self.profile.name, **self._checks)
         if problems:
             raise BadInputError(f"calibration of {cal.manipulator} ({cal.path}): {'; '.join(problems)}; "
                                 "the one in use is kept")

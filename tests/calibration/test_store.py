@@ -15,12 +15,17 @@ from fibrobot_core.calibration.store import (
     load_calibration,
 )
 from fibrobot_core.errors import BadInputError
+from fibrobot_core.sim.optics import fibrobot2_cameras
+
+# two cameras as Fibrobot II's: camera 1 west, camera 2 east (the checks refuse them the other way round)
+CAMERAS = fibrobot2_cameras(um_per_px=1.5, look_at_um=(2000.0, 1700.0, 0.0), seed=None)
 
 
 def _document(manipulator="N", zoom=3.0, created="2026-12-01T10:00:00+00:00", rig="Fibrobot II (simulated)"):
     return {"format": "fibrobot.calibration", "version": 1, "created": created, "manipulator": manipulator,
             "rig": {"name": rig, "profile": "x.toml"}, "zoom": zoom, "partial": False,
-            "cameras": [{"name": f"camera {k}", "P": np.eye(3, 4).tolist()} for k in (1, 2)]}
+            "cameras": [{"name": f"camera {k + 1}", "serial": f"SIM-{k}", "P": cam.P.tolist()}
+                        for k, cam in enumerate(CAMERAS)]}
 
 
 def test_history_keeps_every_calibration_oldest_first(tmp_path):
@@ -34,7 +39,7 @@ def test_history_keeps_every_calibration_oldest_first(tmp_path):
     assert [h.path for h in history] == [a, b, c]
     assert store.latest("N").path == c
     assert store.latest("S", zoom=3.0) is None and store.latest("S", zoom=1.0).zoom == 1.0
-    assert np.array_equal(store.latest("N").matrices[0], np.eye(3, 4))
+    assert np.array_equal(store.latest("N").matrices[0], CAMERAS[0].P)
 
 
 def test_checks_refuse_another_zoom_or_rig_and_flag_age():
