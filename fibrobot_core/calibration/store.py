@@ -232,7 +232,8 @@ def check_calibration(cal: StoredCalibration, *, zoom: float | None, profile_nam
     problems = []
     if rig is not None:
         problems += identity_problems(where, cal.document, rig, warn or _log.warning)
-    problems += side_problems(where, cal.document, cal.matrices, cal.camera_names)
+    if not problems:  # (cameras found exchanged by their names or serials: their matrices would only repeat it)
+        problems += side_problems(where, cal.document, cal.matrices, cal.camera_names)
     if zoom is not None:
         if cal.zoom is None:
             problems.append(f"calibration {cal.path} records no zoom; the optics are at {zoom:g}X")
