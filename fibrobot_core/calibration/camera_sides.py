@@ -51,24 +51,33 @@ def _looked_at(document: dict, matrices: list[np.ndarray], centres: list[np.ndar
     return (a + s * d[0] + b + t * d[1]) / 2
 
 
+def east_of_first_um(document: dict, matrices: list[np.ndarray]) -> float:
+    """How far the second camera's centre lies east of the first's (µm, negative: west), east being the
+    way both images' rows run on the glass; :class:`ValueError` when the matrices cannot tell."""
+    try:
+        centres = [camera_centre(P) for P in matrices]
+        at = _looked_at(document, matrices, centres)
+        east = [image_east(P, at) for P in matrices]
+    except (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError):
+        raise ValueError("its camera matrices have no camera centre (singular)") from None
+    if not all(np.isfinite(e).all() for e in east) or not all(np.isfinite(c).all() for c in centres):
+        raise ValueError("its camera matrices do not see the calibration points")
+    if east[0] @ east[1] <= 0:
+        raise ValueError("the two cameras' image rows run opposite ways on the glass (one image is turned or "
+                         "mirrored, or the matrices are not of these cameras)")
+    e = (east[0] + east[1]) / np.linalg.norm(east[0] + east[1])
+    return float((centres[1] - centres[0])[:2] @ e)
+
+
 def side_problems(where: str, document: dict, matrices: list[np.ndarray], names: list[str]) -> list[str]:
     """Why a two-camera calibration's matrices do not put its first camera west of its second (empty: they
     do; a calibration of one camera has no sides)."""
     if len(matrices) != 2:
         return []
     try:
-        centres = [camera_centre(P) for P in matrices]
-        at = _looked_at(document, matrices, centres)
-        east = [image_east(P, at) for P in matrices]
-    except (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError):
-        return [f"{where}: its camera matrices have no camera centre (singular): recalibrate"]
-    if not all(np.isfinite(e).all() for e in east) or not all(np.isfinite(c).all() for c in centres):
-        return [f"{where}: its camera matrices do not see the calibration points: recalibrate"]
-    if east[0] @ east[1] <= 0:
-        return [f"{where}: the image rows of {names[0]} and {names[1]} run opposite ways on the glass (one "
-                "image is turned or mirrored, or the matrices are not of these cameras): recalibrate"]
-    e = (east[0] + east[1]) / np.linalg.norm(east[0] + east[1])
-    ahead_um = float((centres[1] - centres[0])[:2] @ e)  # how far camera 2 is east of camera 1
+        ahead_um = east_of_first_um(document, matrices)
+    except ValueError as exc:
+        return [f"{where}: {exc}: recalibrate"]
     if ahead_um > 0:
         return []
     return [f"{where}: its matrices put {names[0]} east of {names[1]} (by {-ahead_um / 1000:.1f} mm), but a stereo "

@@ -54,8 +54,8 @@ def manipulator_problem(value) -> str | None:
     """Why ``value`` cannot be a calibration's manipulator (None: it can)."""
     if isinstance(value, str) and value in MANIPULATORS:
         return None
-    return (f"manipulator {value!r} is not one of {', '.join(MANIPULATORS)}: the file is damaged or not "
-            "Fibrobot's; use another calibration or recalibrate")
+    return (f"manipulator {value!r} is not one of {', '.join(MANIPULATORS)} (the file is damaged, or not "
+            "Fibrobot's): use another calibration or recalibrate")
 
 
 def stored_identities(document: dict) -> list[CameraIdentity | None]:

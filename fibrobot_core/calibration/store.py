@@ -36,6 +36,7 @@ from fibrobot_core.zoom import same_zoom
 
 _log = logging.getLogger(__name__)
 FORMAT = "fibrobot.calibration"
+CORRUPT_HINT = "; use an older calibration from the history or calibrate again"
 VERSION = 1
 
 
@@ -162,8 +163,8 @@ class CalibrationStore:
         found = [c for c in self.history(manipulator)
                  if zoom is None or (c.zoom is not None and same_zoom(c.zoom, zoom))]
         if refuse_damaged and self.problems:
-            raise BadInputError(f"{self.problems[0]} — move it out of {self.folder} (the newest usable calibration "
-                                "is taken then) or calibrate again"
+            raise BadInputError(f"{self.problems[0].removesuffix(CORRUPT_HINT)}: move it out of {self.folder} (the "
+                                "newest usable calibration is taken then) or calibrate again"
                                 + (f" ({len(self.problems) - 1} more damaged)" if len(self.problems) > 1 else ""))
         return found[-1] if found else None
 
@@ -186,8 +187,7 @@ class CalibrationStore:
 
 def load_calibration(path: str | Path) -> StoredCalibration:
     path = Path(path)
-    data = read_json(path, "calibration", corrupt_hint="; use an older calibration from the history or calibrate "
-                                                       "again")
+    data = read_json(path, "calibration", corrupt_hint=CORRUPT_HINT)
     return calibration_from_document(data, path)
 
 
@@ -198,11 +198,11 @@ def calibration_from_document(data, path: Path | None = None) -> StoredCalibrati
     if data.get("version") != VERSION:
         raise BadInputError(f"{where} has calibration format version {data.get('version')!r}; this Fibrobot reads "
                             f"version {VERSION}")
+    problem = manipulator_problem(data.get("manipulator"))
+    if problem:  # never a file name, nor anything but one of the rig's manipulators
+        raise BadInputError(f"{where}: {problem}")
     try:
         dt.datetime.fromisoformat(data["created"])
-        problem = manipulator_problem(data["manipulator"])
-        if problem:
-            raise ValueError(problem)
         if not isinstance(data["cameras"], list) or not data["cameras"]:
             raise ValueError("cameras must be a list of the cameras' matrices")
         for cam in data["cameras"]:

@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from fibrobot_core.calibration.camera_sides import camera_centre
+from fibrobot_core.calibration.camera_sides import camera_centre, east_of_first_um
 from fibrobot_core.calibration.identity import CameraIdentity, RigIdentity
 from fibrobot_core.calibration.store import (
     CalibrationStore,
@@ -232,6 +232,8 @@ def test_the_simulated_cameras_have_serials_of_their_own_and_new_calibrations_st
         for path in store.glob("*.json"):  # made by another bench: the same simulated camera, the same serial
             cal = load_calibration(path)
             assert [(c.name, c.serial) for c in cal.identities] == list(zip(cal.camera_names, serials))
+            if len(serials) == 2:  # (docs/calibration.md quotes it) camera 2 some 44 mm east of camera 1
+                assert 40_000 < east_of_first_um(cal.document, cal.matrices) < 50_000
 
 
 @pytest.mark.parametrize("edit, message", [(_exchange_entries, "camera 1 and camera 2 exchanged"),
@@ -286,3 +288,41 @@ def test_a_damaged_file_in_the_store_is_refused_never_passed_over(stereo_calibra
     newest_n.write_text(newest_n.read_text(encoding="utf-8")[:200], encoding="utf-8")  # cut short
     with pytest.raises(BadInputError, match=newest_n.name + ".*corrupt.*move it out of"):
         Station("dry-fiber", calibration=store)
+
+
+@pytest.fixture
+def real_rig_profile(tmp_path):
+    """Fibrobot II's profile naming real devices: the simulator's controllers over TCP, the cameras
+    replaying a real image as the recorded cameras with serial numbers A1 and B2."""
+    from fibrobot_core.clock import RealClock
+    from fibrobot_core.sim.mcs_simulator import default_unit
+    from fibrobot_core.sim.tcp_server import McsTcpServer
+    from tests.conftest import SAMPLE_IMAGE, write_real_profile
+
+    servers = [McsTcpServer(default_unit(unit, RealClock())) for unit in (0, 1)]
+    for s in servers:
+        s.start_in_thread()
+    profile = write_real_profile(tmp_path, (servers[0].url, servers[1].url),
+                                 f'source = "replay"\npath = "{SAMPLE_IMAGE.as_posix()}"\nserial = "SERIAL"')
+    text = profile.read_text(encoding="utf-8")
+    profile.write_text(text.replace('"SERIAL"', '"A1"', 1).replace('"SERIAL"', '"B2"', 1), encoding="utf-8")
+    yield profile
+    for s in servers:
+        s.shutdown()
+        s.server_close()
+
+
+@pytest.mark.slow  # controllers over TCP, ~5 s
+def test_on_a_real_rig_an_older_store_or_other_cameras_are_refused(stereo_calibration, tmp_path, real_rig_profile):
+    from fibrobot_core.station.station import Station
+
+    def strip(doc):
+        for cam in doc["cameras"]:
+            del cam["serial"], cam["model"]
+
+    older = _edited_store(stereo_calibration, tmp_path / "older", strip)
+    with pytest.raises(BadInputError, match="records no camera serial numbers.*recalibrate"):
+        Station("dry-fiber", profile=real_rig_profile, calibration=older)
+    with pytest.raises(BadInputError, match=r"made with other cameras \(camera 1 = serial SIM-WEST, camera 2 = "
+                                            r"serial SIM-EAST\); on this rig camera 1 = A1, camera 2 = B2"):
+        Station("dry-fiber", profile=real_rig_profile, calibration=stereo_calibration)

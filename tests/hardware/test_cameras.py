@@ -120,3 +120,31 @@ def test_gripper_markers_show_only_under_the_calibration_light():
     assert dark[v, u] < 30 and dark[face_v, face_u] < 30  # invisible without the calibration light
     assert lit[face_v, face_u] > 150 and lit[v, u] < 80  # bright jaw face, dark dot
     assert len(marker.dots_um()) == 3 * 4 - 1  # the missing corner is the orientation mark
+
+
+def test_a_genicam_camera_reports_its_model_and_serial_from_its_node_map():
+    """SFNC's DeviceModelName and DeviceSerialNumber; older Allied Vision GigE firmware names the serial
+    DeviceID; a camera that reports none cannot have its calibrations checked, and is refused."""
+    from types import SimpleNamespace
+
+    from fibrobot_core.hardware.cameras import device_identity
+
+    class Nodes:
+        def __init__(self, **features):
+            for k, v in features.items():
+                setattr(self, k, SimpleNamespace(value=v))
+
+        def __getattr__(self, name):  # a feature the camera lacks: GenICam raises
+            raise AttributeError(name)
+
+    assert device_identity(Nodes(DeviceModelName="Manta G-504B", DeviceSerialNumber="50-0536900001 "), "c") == \
+        ("Manta G-504B", "50-0536900001")
+    assert device_identity(Nodes(DeviceModelName="Manta G-504B", DeviceID="50-0536900002"), "c")[1] == \
+        "50-0536900002"
+    with pytest.raises(DeviceError, match="camera 1: the camera reports no serial number"):
+        device_identity(Nodes(DeviceModelName="Manta G-504B", DeviceSerialNumber=""), "camera 1")
+
+
+def test_a_replay_camera_reports_the_recorded_camera_s_serial_if_given():
+    assert (ReplayCamera("c", [str(SAMPLE_IMAGE)]).serial, ReplayCamera("c", [str(SAMPLE_IMAGE)], serial="A1").serial) \
+        == ("", "A1")
