@@ -31,6 +31,10 @@ def open_bench_from_args(args: argparse.Namespace, **setup) -> Bench:
 
 
 def run_rig_check(args: argparse.Namespace) -> int:
+    if args.calibrations is not None and not Path(args.calibrations).is_dir():
+        what = "does not exist" if not Path(args.calibrations).exists() else "is not a folder"
+        return fail(f"--calibrations {args.calibrations} {what}: give a calibration store folder "
+                    "(default: the rig's, in the data folder)")
     try:
         bench = open_bench_from_args(args, zoom=args.zoom)
     except FibrobotError as exc:

@@ -137,3 +137,12 @@ def test_rig_check_reports_a_store_with_the_cameras_exchanged(stereo_calibration
     assert out.count("camera 1 and camera 2 exchanged") == 3
     assert main(["rig-check", "--sim", "--zoom", "2", "--calibrations", str(stereo_calibration)]) == 0
     assert capsys.readouterr().out.count(": usable") == 3
+
+
+def test_rig_check_refuses_a_calibration_store_that_does_not_exist(tmp_path, capsys):
+    """A mistyped --calibrations is not a report of "none" (exit 0), it is bad input."""
+    assert main(["rig-check", "--sim", "--calibrations", str(tmp_path / "nonexistent")]) == 2
+    assert "--calibrations" in _one_line(capsys.readouterr().err)
+    (tmp_path / "file.json").write_text("{}", encoding="utf-8")
+    assert main(["rig-check", "--sim", "--calibrations", str(tmp_path / "file.json")]) == 2
+    assert "not a folder" in _one_line(capsys.readouterr().err)
