@@ -31,6 +31,10 @@ def open_bench_from_args(args: argparse.Namespace, **setup) -> Bench:
 
 
 def run_rig_check(args: argparse.Namespace) -> int:
+    if args.calibrations is not None and not Path(args.calibrations).is_dir():
+        what = "does not exist" if not Path(args.calibrations).exists() else "is not a folder"
+        return fail(f"--calibrations {args.calibrations} {what}: give a calibration store folder "
+                    "(default: the rig's, in the data folder)")
     try:
         bench = open_bench_from_args(args, zoom=args.zoom)
     except FibrobotError as exc:
@@ -73,8 +77,10 @@ def _print_calibration_status(bench, folder: str | None, data_dir: str | None) -
         if cal is None:
             print(f"  calibration {name}: none in {store.folder} (run fibrobot calibrate)")
             continue
-        problems = check_calibration(cal, zoom=zoom, profile_name=bench.profile.name)
-        state = "; ".join(problems) if problems else "usable"
+        warnings: list[str] = []
+        problems = check_calibration(cal, zoom=zoom, profile_name=bench.profile.name, rig=bench.identity(),
+                                     warn=warnings.append)
+        state = "; ".join(problems) if problems else "usable" + "".join(f" (warning: {w})" for w in warnings)
         print(f"  calibration {name}: {cal.path.name}: {state}")
     for problem in store.problems:
         print(f"  calibration store: {problem}")
