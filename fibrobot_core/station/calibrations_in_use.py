@@ -45,7 +45,7 @@ class CalibrationsInUse:
         for name, cal in found.items():
             problems = check_calibration(cal, zoom=zoom, profile_name=self.profile.name, **self._checks)
             if problems:
-                raise BadInputError(f"calibration of {name} ({cal.path}): {'; '.join(problems)}")
+                raise BadInputError(f"calibration of {name}: {'; '.join(problems)}")
         missing = [n for n in needed if n not in found]
         if not missing:
             return found
@@ -122,7 +122,7 @@ class CalibrationsInUse:
         for other in (others.values() if not same_zoom(zoom, self.zoom) else ()):
             problems += check_calibration(other, zoom=zoom, profile_name=self.profile.name, **self._checks)
         if problems:
-            raise BadInputError(f"calibration of {cal.manipulator} ({cal.path}): {'; '.join(problems)}; "
+            raise BadInputError(f"calibration of {cal.manipulator}: {'; '.join(problems)}; "
                                 "the one in use is kept")
         calibrations = {**others, cal.manipulator: cal}
         missing = [n for n in NEEDED[self.mode] if n not in calibrations]
