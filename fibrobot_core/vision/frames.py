@@ -8,6 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from fibrobot_core.errors import BadInputError
+from fibrobot_core.files import write_bytes_atomically
+from fibrobot_core.vision.image_header import check_header, check_pixel_limit
+from fibrobot_core.vision.limits import MAX_IMAGE_PIXELS
 
 MIN_SIDE_PX = 8
 SATURATED_SHARE = 0.5  # a frame with at least this share of pixels at full scale
@@ -83,11 +86,12 @@ def as_grey_frame(
     return np.ascontiguousarray(a), warnings
 
 
-def read_image(path: str | Path) -> np.ndarray:
+def read_image(path: str | Path, *, max_pixels: int = MAX_IMAGE_PIXELS) -> np.ndarray:
     """Read an image file as an array (TIFF via tifffile, others via Pillow).
 
     Raises :class:`BadInputError` naming the file for a missing, unreadable,
-    truncated or empty file.
+    truncated or empty file, and for one larger than ``max_pixels`` (width x
+    height, read from its header before anything is decoded).
     """
     path = Path(path)
     if not path.exists():
@@ -97,16 +101,20 @@ def read_image(path: str | Path) -> np.ndarray:
     if path.stat().st_size == 0:
         raise BadInputError(f"{path}: file is empty")
     if path.suffix.lower() in (".tif", ".tiff"):
-        return _read_tiff(path)
+        return _read_tiff(path, max_pixels)
+    check_header(path, limit=max_pixels)
     import warnings
 
     from PIL import Image, UnidentifiedImageError
 
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            # the pixel limit is ours (checked below, on the size Pillow read from the header);
+            # Pillow's own error, at twice its limit, stays a second line
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             im_ctx = Image.open(path)
         with im_ctx as im:
+            check_pixel_limit(path, *im.size, limit=max_pixels)
             im.load()
             if im.mode == "CMYK":
                 im = im.convert("RGB")
@@ -121,13 +129,15 @@ def read_image(path: str | Path) -> np.ndarray:
             return np.asarray(im)
     except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
         raise BadInputError(f"{path}: image is too large to read safely ({_short(exc)})") from exc
+    except BadInputError:
+        raise
     except UnidentifiedImageError as exc:
         raise BadInputError(f"{path}: not an image file Fibrobot can read (TIFF, PNG, JPEG, BMP)") from exc
     except (OSError, SyntaxError, ValueError) as exc:
         raise BadInputError(f"{path}: cannot read image ({_short(exc)}); the file may be truncated or corrupt") from exc
 
 
-def _read_tiff(path: Path) -> np.ndarray:
+def _read_tiff(path: Path, max_pixels: int) -> np.ndarray:
     import logging
 
     import tifffile
@@ -145,6 +155,7 @@ def _read_tiff(path: Path) -> np.ndarray:
                     "(split the stack, e.g. with tifffile)"
                 )
             page = tif.pages[0]
+            check_pixel_limit(path, page.imagewidth, page.imagelength, limit=max_pixels)
             a = page.asarray()
             if page.planarconfig == tifffile.PLANARCONFIG.SEPARATE and a.ndim == 3:
                 a = np.moveaxis(a, 0, -1)  # samples first -> last
@@ -164,3 +175,18 @@ def _read_tiff(path: Path) -> np.ndarray:
 def _short(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return text[0] if text else type(exc).__name__
+
+
+def write_png(path: str | Path, image: np.ndarray, *, compression: int = 3) -> Path:
+    """Write ``image`` (grey, or BGR as OpenCV draws) as a PNG file, atomically.
+
+    Encoded in memory by OpenCV and written through Python's file API: OpenCV's
+    own ``imwrite`` cannot take a file name that is not UTF-8 (it crashes the
+    process); Python gives the OS the name's bytes as they are.  Raises
+    :class:`OSError` when the file cannot be written."""
+    import cv2
+
+    ok, encoded = cv2.imencode(".png", np.ascontiguousarray(image), [cv2.IMWRITE_PNG_COMPRESSION, compression])
+    if not ok:
+        raise OSError(f"cannot encode {path} as PNG")
+    return write_bytes_atomically(path, encoded.tobytes())
