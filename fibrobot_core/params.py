@@ -18,6 +18,7 @@ from typing import Any, TypeVar
 import tomli_w
 
 from fibrobot_core.errors import ParameterError
+from fibrobot_core.files import write_text_atomically
 
 T = TypeVar("T")
 
@@ -147,7 +148,7 @@ def load_params(params_type: type[T], path: str | Path) -> T:
 
 def save_params(params: Any, path: str | Path) -> None:
     """Write a parameter set as TOML (all fields, so the file documents itself)."""
-    Path(path).write_text(tomli_w.dumps(params_to_mapping(params)), encoding="utf-8")
+    write_text_atomically(path, tomli_w.dumps(params_to_mapping(params)))
 
 
 def commented_toml(params: Any) -> str:

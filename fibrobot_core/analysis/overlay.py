@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 
 from fibrobot_core.analysis.image import AnalysisResult
+from fibrobot_core.vision.frames import write_png
 
 #: BGR colours per class
 CLASS_COLOURS = {"fiber": (80, 220, 80), "bond": (255, 160, 40), "other": (60, 60, 255)}
@@ -76,6 +77,4 @@ def render_overlay(frame: np.ndarray, result: AnalysisResult) -> np.ndarray:
 
 
 def write_overlay(path: str | Path, frame: np.ndarray, result: AnalysisResult) -> None:
-    image = render_overlay(frame, result)
-    if not cv2.imwrite(str(path), image, [cv2.IMWRITE_PNG_COMPRESSION, 1]):
-        raise OSError(f"could not write overlay {path}")
+    write_png(path, render_overlay(frame, result), compression=1)

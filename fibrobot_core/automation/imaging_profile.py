@@ -12,7 +12,6 @@ store), written atomically so a crash never leaves half a profile.
 from __future__ import annotations
 
 import math
-import os
 import re
 import tomllib
 from dataclasses import dataclass, field, replace
@@ -23,6 +22,7 @@ import tomli_w
 
 from fibrobot_core.analysis.params import VisionParams
 from fibrobot_core.errors import ParameterError
+from fibrobot_core.files import write_text_atomically
 from fibrobot_core.hardware.cameras import EXPOSURE_RANGE_US, GAIN_RANGE_DB
 from fibrobot_core.params import params_from_mapping, params_to_mapping
 from fibrobot_core.zoom import same_zoom
@@ -104,13 +104,8 @@ class ImagingProfileStore:
             profile = replace(profile, saved_at=datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"))
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            path = self.folder / zoom_file_name(profile.zoom)
-            tmp = path.with_suffix(".toml.tmp")
-            with open(tmp, "wb") as f:
-                f.write(tomli_w.dumps(profile.to_document()).encode("utf-8"))
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
+            path = write_text_atomically(self.folder / zoom_file_name(profile.zoom),
+                                         tomli_w.dumps(profile.to_document()))
         except OSError as exc:
             raise ParameterError(f"cannot save the imaging profile in {self.folder}: {exc.strerror or exc}") from exc
         return path

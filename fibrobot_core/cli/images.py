@@ -8,7 +8,6 @@ analyze exits 0 when every image was analysed, 2 when any input was bad
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from fibrobot_core.analysis.params import VisionParams
 from fibrobot_core.cli.common import EXIT_BAD_INPUT, fail, one_line_error, print_error, print_warning
 from fibrobot_core.cli.stereo import run_stereo_analyze
 from fibrobot_core.errors import FibrobotError
-from fibrobot_core.files import write_text_atomically
+from fibrobot_core.files import json_text, write_text_atomically
 from fibrobot_core.grasp.evaluation import Agreement, compare_with_operator, read_operator_csv
 from fibrobot_core.params import commented_toml, load_params
 from fibrobot_core.vision.frames import as_grey_frame, read_image
@@ -73,7 +72,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if args.json:
         document = {"schema_version": 1, "tolerance_um": args.tolerance_um, "total": summary, "images": per_image}
         try:
-            write_text_atomically(Path(args.json), json.dumps(document, indent=1))
+            write_text_atomically(Path(args.json), json_text(document, indent=1))
         except OSError as exc:
             return fail(f"cannot write {args.json}: {exc.strerror or exc}")
     return status
@@ -125,7 +124,7 @@ def run_analyze(args: argparse.Namespace) -> int:
         entries.append(entry)
 
     document = {"schema_version": SCHEMA_VERSION, "images": entries}
-    text = json.dumps(document, indent=1, ensure_ascii=False, allow_nan=False)
+    text = json_text(document, indent=1, allow_nan=False)
     if args.json:
         try:
             write_text_atomically(Path(args.json), text)

@@ -17,7 +17,6 @@ of the grippers are given, else in the matrices' frame); for a bond
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -29,7 +28,7 @@ from fibrobot_core.calibration.identity import MANIPULATORS, cameras_disagree
 from fibrobot_core.calibration.store import CalibrationStore, check_calibration, load_calibration
 from fibrobot_core.cli.common import fail
 from fibrobot_core.errors import BadInputError, FibrobotError
-from fibrobot_core.files import read_json, write_text_atomically
+from fibrobot_core.files import json_text, read_json, write_text_atomically
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 from fibrobot_core.zoom import same_zoom
 
@@ -127,7 +126,7 @@ def run_stereo_analyze(args) -> int:
             entry["error"] = str(exc)
             status = fail(f"{names[0]} + {names[1]}: {exc}")
         pairs.append(entry)
-    text = json.dumps({"schema_version": 1, "frame": frame, "pairs": pairs}, indent=1, ensure_ascii=False)
+    text = json_text({"schema_version": 1, "frame": frame, "pairs": pairs}, indent=1)
     if args.json:
         write_text_atomically(Path(args.json), text)
     else:

@@ -5,14 +5,12 @@ capture.  Analyses and reconstructions can then be scored offline."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-import cv2
-
 from fibrobot_core.errors import BadInputError
-from fibrobot_core.files import write_text_atomically
+from fibrobot_core.files import json_text, write_text_atomically
 from fibrobot_core.sim.scene_truth import scene_to_dict
+from fibrobot_core.vision.frames import write_png
 
 
 def export_views(sim, out_dir: str | Path, *, about: dict | None = None) -> dict:
@@ -28,8 +26,10 @@ def export_views(sim, out_dir: str | Path, *, about: dict | None = None) -> dict
     for k, cam in enumerate(sim.cameras):
         frame = cam.grab()
         name = f"view{k + 1}.png"
-        if not cv2.imwrite(str(out / name), frame.image):
-            raise BadInputError(f"cannot write {out / name}")
+        try:
+            write_png(out / name, frame.image)
+        except OSError as exc:
+            raise BadInputError(f"cannot write {out / name}: {exc.strerror or exc}") from exc
         geometry = cam.geometry
         views.append({"camera": cam.name, "image": name, "timestamp_s": frame.timestamp_s,
                       "P_stage": None if geometry is None else geometry.P.tolist()})
@@ -42,5 +42,8 @@ def export_views(sim, out_dir: str | Path, *, about: dict | None = None) -> dict
         "note": "P_stage maps the stage frame (the scene moved by the stage pose) to pixels",
         "views": views,
     }
-    write_text_atomically(out / "truth.json", json.dumps(document, ensure_ascii=False))
+    try:
+        write_text_atomically(out / "truth.json", json_text(document))
+    except OSError as exc:
+        raise BadInputError(f"cannot write {out / 'truth.json'}: {exc.strerror or exc}") from exc
     return document

@@ -5,13 +5,12 @@ or checked later without the generator."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from fibrobot_core.errors import BadInputError
-from fibrobot_core.files import read_json, write_text_atomically
+from fibrobot_core.files import json_text, read_json, write_text_atomically
 from fibrobot_core.sim.scene import BondModel, DebrisModel, FiberModel, FiberScene
 
 SCHEMA_VERSION = 1
@@ -65,7 +64,7 @@ def scene_from_dict(data: dict, source: str = "scene truth") -> FiberScene:
 
 
 def save_scene_truth(scene: FiberScene, path: str | Path, **about) -> Path:
-    return write_text_atomically(path, json.dumps(scene_to_dict(scene, **about), ensure_ascii=False))
+    return write_text_atomically(path, json_text(scene_to_dict(scene, **about)))
 
 
 def load_scene_truth(path: str | Path) -> FiberScene:
