@@ -6,8 +6,10 @@ and each handled object is written in one transaction, so a crash (even a
 ``kill -9`` in the middle of a sequence) loses nothing that was committed
 and never leaves a half-written row or a corrupt file.
 
-Schema (version 1; ``PRAGMA user_version`` holds it; :data:`MIGRATIONS`
-brings older files up to date, in order, each in its own transaction):
+Schema (version 2; ``PRAGMA user_version`` holds it, ``PRAGMA
+application_id`` says the file is a Fibrobot record; :data:`MIGRATIONS`
+brings older files up to date when a run writes into them, in order, each in
+its own transaction; the reading commands read them as they are):
 
 ``runs``
     id, started (ISO time), mode, rig, folder
@@ -28,7 +30,9 @@ import csv
 import datetime as dt
 import io
 import json
+import os
 import sqlite3
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +40,10 @@ import numpy as np
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.files import write_text_atomically
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+
+#: ``PRAGMA application_id`` of a Fibrobot record (from version 2): "FbRc"
+APPLICATION_ID = 0x46625263
 
 MIGRATIONS = {
     1: [
@@ -52,41 +59,136 @@ MIGRATIONS = {
                                    warnings TEXT)""",
         "CREATE INDEX handled_run ON handled(run_id)",
     ],
+    # the file says what it is: SQLite's header field for applications (`file` shows it too)
+    2: [f"PRAGMA application_id = {APPLICATION_ID}"],
 }
+
+TABLES = ("runs", "handled", "overrides")
 
 CSV_COLUMNS = ("run_id", "cycle", "seed", "kind", "outcome", "cause", "length_um", "width_um", "curl",
                "break_force_mN", "cycle_s", "compute_s", "overrides", "created")
 
+RECOVERY = ('keep it, and recover what it holds into a new file: sqlite3 {path} ".recover" | sqlite3 '
+            "{path}.recovered.sqlite (then give that one)")
+
 
 class MeasurementRecord:
-    def __init__(self, path: str | Path):
+    """A measurement record, opened to add to it (``read_only=False``: created
+    when there is none, an older schema migrated) or to read it (``read_only=True``:
+    the file is opened read-only, never changed, whatever its version).
+
+    Either way a file that is not a Fibrobot record (empty, not SQLite, another
+    application's database, a newer schema) or that is damaged (``PRAGMA
+    quick_check``) is refused with :class:`BadInputError`, before anything is
+    read from it or written into it."""
+
+    def __init__(self, path: str | Path, *, read_only: bool = False):
         self.path = Path(path)
+        self.read_only = read_only
+        if self.path.is_dir():
+            raise BadInputError(f"measurement record {self.path} is a folder; give the record's file "
+                                "(e.g. runs/record.sqlite)")
+        if read_only and not self.path.is_file():
+            raise BadInputError(f"no measurement record at {self.path}")
+        if not read_only and not self.path.exists():
+            self._create()
+        try:
+            if read_only:
+                uri = self.path.resolve().as_uri() + "?mode=ro"
+                self.db = sqlite3.connect(uri, uri=True, timeout=10.0, isolation_level=None,
+                                          check_same_thread=False)
+            else:
+                self.db = sqlite3.connect(self.path, timeout=10.0, isolation_level=None,
+                                          check_same_thread=False)
+        except sqlite3.Error as exc:
+            raise BadInputError(f"measurement record {self.path} cannot be opened ({exc})") from exc
+        try:
+            self._check()
+            if not read_only:
+                self.db.execute("PRAGMA journal_mode=WAL")
+                self.db.execute("PRAGMA synchronous=FULL")
+                self._migrate(self.db)
+            self.db.execute("PRAGMA foreign_keys=ON")
+        except BaseException as exc:
+            self.db.close()
+            if isinstance(exc, sqlite3.DatabaseError):
+                raise BadInputError(f"measurement record {self.path} is damaged ({exc}): "
+                                    + RECOVERY.format(path=self.path)) from exc
+            raise
+
+    def _create(self) -> None:
+        """A new record with the schema, made beside ``path`` and linked into place only if
+        there is still none there: a record either exists whole or not at all, and two
+        programs starting at once never replace each other's."""
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.db = sqlite3.connect(str(self.path), timeout=10.0, isolation_level=None,
-                                      check_same_thread=False)
-            self.db.execute("PRAGMA journal_mode=WAL")
-            self.db.execute("PRAGMA synchronous=FULL")
-            self.db.execute("PRAGMA foreign_keys=ON")
-            self._migrate()
-        except sqlite3.DatabaseError as exc:
-            raise BadInputError(f"measurement record {self.path} cannot be opened ({exc}): it is not a Fibrobot "
-                                "record, or it is damaged; keep it and start a new one") from exc
+            fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=".record-", suffix=".sqlite")
+            os.close(fd)
+        except OSError as exc:
+            raise BadInputError(f"cannot make the measurement record {self.path}: {exc.strerror or exc}") from exc
+        try:
+            db = sqlite3.connect(tmp, isolation_level=None)
+            try:
+                db.execute("PRAGMA journal_mode=WAL")
+                self._migrate(db)
+            finally:
+                db.close()
+            try:
+                os.link(tmp, self.path)
+            except FileExistsError:
+                pass  # another program made it meanwhile: that one is used (and checked)
+            except OSError:  # a file system without hard links: renamed, unless one appeared meanwhile
+                if not self.path.exists():
+                    os.replace(tmp, self.path)
+        except (OSError, sqlite3.Error) as exc:
+            raise BadInputError(f"cannot make the measurement record {self.path}: "
+                                f"{getattr(exc, 'strerror', None) or exc}") from exc
+        finally:
+            for leftover in (tmp, tmp + "-wal", tmp + "-shm"):
+                Path(leftover).unlink(missing_ok=True)
 
-    def _migrate(self) -> None:
+    def _check(self) -> None:
+        """Refuse what is not a Fibrobot record, or is damaged."""
+        where = f"measurement record {self.path}"
+        if self.path.stat().st_size == 0:
+            raise BadInputError(f"{where} is an empty file, not a Fibrobot record: give the record "
+                                "(runs/record.sqlite), or remove the empty file")
+        try:
+            problems = [row[0] for row in self.db.execute("PRAGMA quick_check")]
+        except sqlite3.DatabaseError as exc:
+            if "not a database" in str(exc):
+                raise BadInputError(f"{where} is not a Fibrobot record (not an SQLite database): give the "
+                                    "record (runs/record.sqlite)") from exc
+            raise
+        if problems != ["ok"]:
+            raise BadInputError(f"{where} is damaged ({problems[0]}" + (f", and {len(problems) - 1} more problems"
+                                                                          if len(problems) > 1 else "")
+                                + "): " + RECOVERY.format(path=self.path))
         version = self.db.execute("PRAGMA user_version").fetchone()[0]
-        if version > SCHEMA_VERSION:
-            raise BadInputError(f"measurement record {self.path} has schema version {version}; this Fibrobot "
-                                f"knows up to {SCHEMA_VERSION}: use a newer Fibrobot")
+        application = self.db.execute("PRAGMA application_id").fetchone()[0]
+        tables = {t for (t,) in self.db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        ours = application == APPLICATION_ID or (application == 0 and version == 1)  # version 1 had no id
+        if ours and version > SCHEMA_VERSION:
+            raise BadInputError(f"{where} has schema version {version}; this Fibrobot knows up to "
+                                f"{SCHEMA_VERSION}: use a newer Fibrobot")
+        if not ours or not set(TABLES) <= tables:
+            what = "an empty SQLite database" if not tables else \
+                f"an SQLite database with the tables {', '.join(sorted(tables))}"
+            raise BadInputError(f"{where} is not a Fibrobot record ({what}): give the record "
+                                "(runs/record.sqlite); nothing was written into it")
+
+    @staticmethod
+    def _migrate(db: sqlite3.Connection) -> None:
+        version = db.execute("PRAGMA user_version").fetchone()[0]
         for v in range(version + 1, SCHEMA_VERSION + 1):
-            self.db.execute("BEGIN IMMEDIATE")
+            db.execute("BEGIN IMMEDIATE")
             try:
                 for statement in MIGRATIONS[v]:
-                    self.db.execute(statement)
-                self.db.execute(f"PRAGMA user_version = {v}")
-                self.db.execute("COMMIT")
+                    db.execute(statement)
+                db.execute(f"PRAGMA user_version = {v}")
+                db.execute("COMMIT")
             except BaseException:
-                self.db.execute("ROLLBACK")
+                db.execute("ROLLBACK")
                 raise
 
     @property
@@ -121,6 +223,14 @@ class MeasurementRecord:
             self.db.execute("ROLLBACK")
             raise
         return handled
+
+    def has_run(self, run_id: int) -> bool:
+        return self.db.execute("SELECT 1 FROM runs WHERE id = ?", (run_id,)).fetchone() is not None
+
+    def runs_held(self) -> str:
+        """The runs the record holds, in words: "runs 1 to 7", "no runs"."""
+        lo, hi, n = self.db.execute("SELECT MIN(id), MAX(id), COUNT(*) FROM runs").fetchone()
+        return "no runs" if not n else f"run {lo}" if n == 1 else f"{n} runs, {lo} to {hi}"
 
     def rows(self, run_id: int | None = None) -> list[dict]:
         q = ("SELECT h.*, (SELECT COUNT(*) FROM overrides o WHERE o.handled_id = h.id) AS overrides "

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as dt
+import io
 import json
 import os
 import re
@@ -35,8 +36,9 @@ from fibrobot_core.automation.record import MeasurementRecord
 from fibrobot_core.automation.targets import detect
 from fibrobot_core.calibration.store import calibration_from_document
 from fibrobot_core.errors import BadInputError
-from fibrobot_core.files import read_json, write_text_atomically
+from fibrobot_core.files import json_text, read_json, safe_file_part, write_bytes_atomically, write_text_atomically
 from fibrobot_core.hardware.profile import load_profile
+from fibrobot_core.vision.frames import read_image
 
 SCHEMA_VERSION = 1
 
@@ -66,12 +68,14 @@ class RunFolder:
         while folder.exists():
             n += 1
             folder = base / f"{stamp}_{mode}_{n}"
+        # the record first: one that cannot be used (damaged, not a record) leaves no run folder behind
+        self.record = record if record is not None else MeasurementRecord(base / "record.sqlite")
         try:
             (folder / "frames").mkdir(parents=True)
         except OSError as exc:
+            self.record.close()
             raise BadInputError(f"cannot make the run folder {folder}: {exc.strerror or exc}") from exc
         self.folder, self.mode = folder, mode
-        self.record = record if record is not None else MeasurementRecord(base / "record.sqlite")
         self._events = open(folder / "events.jsonl", "a", encoding="utf-8")
         self._cycles = open(folder / "cycles.jsonl", "a", encoding="utf-8")
         self.cycle_number = 0
@@ -90,12 +94,13 @@ class RunFolder:
             {"motion": _jsonable(params), "vision": None if vision_params is None else _jsonable(vision_params)},
             indent=1))
         (self.folder / "calibrations").mkdir(exist_ok=True)
-        for name, cal in calibrations.items():
-            write_text_atomically(self.folder / "calibrations" / f"{name}.json", json.dumps(cal.document, indent=1))
+        for name, cal in calibrations.items():  # named by the manipulator the station holds it for, checked
+            file_name = safe_file_part(name, "manipulator") + ".json"
+            write_text_atomically(self.folder / "calibrations" / file_name, json_text(cal.document, indent=1))
 
     # -- during the run -------------------------------------------------------
     def event(self, doc: dict) -> None:
-        self._events.write(json.dumps(_jsonable({"cycle": self.cycle_number, **doc}), ensure_ascii=False) + "\n")
+        self._events.write(json_text(_jsonable({"cycle": self.cycle_number, **doc})) + "\n")
         self._events.flush()  # in the OS's hands: survives the process being killed
 
     def cycle_recorder(self, seed=None) -> RunFolder:
@@ -111,15 +116,14 @@ class RunFolder:
         for k, image in enumerate(images):
             name = f"c{self.cycle_number:04d}_{self._frame_count:02d}_{tag}_camera-{k + 1}.tiff"
             meta = {"cycle": self.cycle_number, "decision": why, "camera": k + 1, **_jsonable(metadata)}
-            path = self.folder / "frames" / name
-            tmp = path.with_suffix(".tiff.part")
-            tifffile.imwrite(tmp, image, description=json.dumps(meta), metadata=None)
-            os.replace(tmp, path)
+            encoded = io.BytesIO()
+            tifffile.imwrite(encoded, image, description=json.dumps(meta), metadata=None)
+            write_bytes_atomically(self.folder / "frames" / name, encoded.getvalue())
         self.event({"event": "frames", "decision": why, "files": len(images)})
 
     def record_cycle(self, result, *, seed=None) -> None:
-        self._cycles.write(json.dumps(_jsonable({"cycle": self.cycle_number, "seed": seed, **result.to_dict()}),
-                                      ensure_ascii=False) + "\n")
+        self._cycles.write(json_text(_jsonable({"cycle": self.cycle_number, "seed": seed, **result.to_dict()}))
+                           + "\n")
         self._cycles.flush()
         os.fsync(self._cycles.fileno())
         if result.outcome != "nothing":
@@ -156,9 +160,8 @@ def replay_run(folder: str | Path) -> list[dict]:
     """Re-make each cycle's detection offline from the run's frames, with the
     run's calibrations and parameters; per cycle: the logged and the replayed
     counts of objects and graspable targets, and whether the chosen target
-    is graspable again."""
-    import tifffile
-
+    is graspable again (none: the run has no detection frames, nothing to
+    replay)."""
     folder = Path(folder)
     run = read_json(folder / "run.json", "run description")
     profile = load_profile(folder / "rig_profile.toml") if (folder / "rig_profile.toml").is_file() else \
@@ -167,17 +170,22 @@ def replay_run(folder: str | Path) -> list[dict]:
             for p in sorted((folder / "calibrations").glob("*.json"))}
     frames = RigFrames.from_calibrations(cals, profile)
     logged: dict[int, dict] = {}
-    with open(folder / "events.jsonl", encoding="utf-8") as f:
-        for line in f:
-            try:
-                e = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a last line cut short by a crash
-            c = logged.setdefault(e.get("cycle", 0), {})
-            if e.get("event") == "detected" and "detected" not in c:
-                c["detected"] = (e["objects"], e["graspable"])
-            if e.get("event") == "chosen" and "chosen" not in c:
-                c["chosen"] = e["target"]
+    try:
+        events = (folder / "events.jsonl").read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError as exc:
+        raise BadInputError(f"cannot read the event log of run folder {folder}: {exc.strerror or exc}") from exc
+    for line in events:
+        try:
+            e = json.loads(line)
+        except (json.JSONDecodeError, RecursionError):
+            continue  # a last line cut short by a crash
+        if not isinstance(e, dict) or not isinstance(e.get("cycle", 0), int):
+            continue
+        c = logged.setdefault(e.get("cycle", 0), {})
+        if e.get("event") == "detected" and "detected" not in c:
+            c["detected"] = (e.get("objects"), e.get("graspable"))
+        if e.get("event") == "chosen" and "chosen" not in c:
+            c["chosen"] = e.get("target")
     out = []
     for cycle in sorted(k for k in logged if k):
         first = sorted((folder / "frames").glob(f"c{cycle:04d}_*_detect_camera-1.tiff"))
@@ -186,7 +194,7 @@ def replay_run(folder: str | Path) -> list[dict]:
         paths = sorted((folder / "frames").glob(first[0].name.replace("camera-1.tiff", "camera-*.tiff")))
         if not paths:
             continue
-        images = [tifffile.imread(p) for p in paths]
+        images = [read_image(p) for p in paths]
         d = detect(images, frames, run["mode"])
         ids = [c.entry["id"] for c in d.candidates]
         rec = logged[cycle]

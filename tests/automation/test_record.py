@@ -13,7 +13,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from fibrobot_core.automation.record import CSV_COLUMNS, SCHEMA_VERSION, MeasurementRecord
+from fibrobot_core.automation.record import APPLICATION_ID, CSV_COLUMNS, SCHEMA_VERSION, MeasurementRecord
 from fibrobot_core.errors import BadInputError
 
 
@@ -52,13 +52,14 @@ def test_rows_csv_and_summary(tmp_path):
 def test_a_newer_schema_or_a_foreign_file_is_refused_clearly(tmp_path):
     newer = tmp_path / "newer.sqlite"
     db = sqlite3.connect(newer)
+    db.execute(f"PRAGMA application_id = {APPLICATION_ID}")  # a Fibrobot record, of a later Fibrobot
     db.execute("PRAGMA user_version = 99")
     db.close()
     with pytest.raises(BadInputError, match="schema version 99"):
         MeasurementRecord(newer)
     junk = tmp_path / "junk.sqlite"
     junk.write_bytes(b"this is not a database" * 100)
-    with pytest.raises(BadInputError, match="cannot be opened"):
+    with pytest.raises(BadInputError, match="not a Fibrobot record"):
         MeasurementRecord(junk)
 
 
