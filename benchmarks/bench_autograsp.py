@@ -55,21 +55,27 @@ class CollisionWatch:
                     self.collisions += 1
 
 
-def limit_violations(auto) -> int:
-    """Absolute moves the controllers received outside the profile's soft limits."""
-    rig = auto.bench.rig
-    bad = 0
-    by_channel = {(spec.controller, spec.channel): spec for spec in rig.profile.axes}
-    for ctl, sim in auto.bench.simulation.devices.units.items():
-        for line, _reply in sim.log:
-            m = re.match(rb":MPA(\d+),(-?\d+)", line)
-            if m:
-                spec = by_channel.get((ctl, int(m.group(1))))
-                if spec is not None:
-                    v = spec.direction * int(m.group(2)) / 1000.0
-                    bad += not spec.limits[0] - 1e-6 <= v <= spec.limits[1] + 1e-6
-        sim.log.clear()
-    return bad
+class LimitWatch:
+    """Absolute moves the controllers received outside the profile's soft limits: the commands the logs
+    still hold when it starts, then each one as it comes (the simulators' logs keep the newest only)."""
+
+    def __init__(self, auto):
+        self.bad = 0
+        self.by_channel = {(spec.controller, spec.channel): spec for spec in auto.bench.rig.profile.axes}
+        for ctl, sim in auto.bench.simulation.devices.units.items():
+            if sim.log.first_kept:
+                print(f"  limit watch: the first {sim.log.first_kept} commands to {ctl} are no longer logged")
+            for line, _reply in sim.log:
+                self.check(ctl, line)
+            sim.on_command.append(lambda line, _reply, ctl=ctl: self.check(ctl, line))
+
+    def check(self, ctl: str, line: bytes) -> None:
+        m = re.match(rb":MPA(\d+),(-?\d+)", line)
+        if m:
+            spec = self.by_channel.get((ctl, int(m.group(1))))
+            if spec is not None:
+                v = spec.direction * int(m.group(2)) / 1000.0
+                self.bad += not spec.limits[0] - 1e-6 <= v <= spec.limits[1] + 1e-6
 
 
 def mode_figures(mode: str, attempts: int, calibration: Path | None, seed: int) -> Path:
@@ -79,10 +85,11 @@ def mode_figures(mode: str, attempts: int, calibration: Path | None, seed: int) 
         auto = Station(mode, calibration=calibration, run=run)
         setup = time.perf_counter() - t0
         watch = CollisionWatch(auto)
+        limits = LimitWatch(auto)
         t1 = time.perf_counter()
         report = auto.trials(attempts, seed=seed)
         wall = time.perf_counter() - t1
-        violations = limit_violations(auto)
+        violations = limits.bad
         records = run.record.db.execute("SELECT COUNT(*) FROM handled").fetchone()[0]
         auto.close()
         run.close()
@@ -105,6 +112,7 @@ def soak(n_cycles: int, calibration: Path | None, seed: int, disconnect_every: i
         run = RunFolder(Path(tmp), "dry-fiber")
         auto = Station("dry-fiber", calibration=calibration, run=run)
         watch = CollisionWatch(auto)
+        limits = LimitWatch(auto)
         sims = auto.bench.simulation.devices.units
         for k, sim in enumerate(sims.values()):
             sim.faults = Faults(drop_reply=0.01, garble=0.01, seed=seed + k)
@@ -136,7 +144,7 @@ def soak(n_cycles: int, calibration: Path | None, seed: int, disconnect_every: i
                 key = result.cause.split(":")[0] + ": " + result.cause.split(":")[-1].strip()[:60]
                 causes[key] = causes.get(key, 0) + 1
         wall = time.perf_counter() - t0
-        violations = limit_violations(auto)
+        violations = limits.bad
         records = run.record.db.execute("SELECT COUNT(*) FROM handled").fetchone()[0]
         ok = run.record.integrity_ok()
         auto.close()

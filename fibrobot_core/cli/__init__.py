@@ -14,9 +14,10 @@ Commands (``fibrobot COMMAND --help`` lists each one's options):
   record     the measurement record: summary statistics or CSV export
   replay     re-make a run's decisions offline from its folder
 
-One module per command group: :mod:`.parser` (the options), :mod:`.common`,
-:mod:`.images`, :mod:`.stereo`, :mod:`.rig`, :mod:`.profile`, :mod:`.calibrate`, :mod:`.sim`,
-:mod:`.automation`.
+One module per command group: :mod:`.parser` (the options), :mod:`.common`
+(errors and the exit statuses, :class:`~.common.Exit`), :mod:`.images`,
+:mod:`.stereo`, :mod:`.rig`, :mod:`.profile`, :mod:`.calibrate`, :mod:`.sim`,
+:mod:`.automation`, :mod:`.record`.
 """
 
 from __future__ import annotations
@@ -27,11 +28,17 @@ import sys
 
 from fibrobot_core.cli.common import fail
 from fibrobot_core.cli.parser import COMMANDS, build_parser, command_first
+from fibrobot_core.errors import FibrobotError
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; its exit status (:class:`~fibrobot_core.cli.common.Exit`)."""
+    if hasattr(sys.stdout, "reconfigure"):  # a file name that is not UTF-8, printed, is escaped, never a crash
+        sys.stdout.reconfigure(errors="backslashreplace")
     try:
         return _run(list(sys.argv[1:] if argv is None else argv))
+    except FibrobotError as exc:  # a refusal no command caught itself: still one line, and its status
+        return fail(exc)
     except BrokenPipeError:  # the output went to `head` or a closed pipe: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -1,4 +1,4 @@
-"""``fibrobot autograsp``, ``fibrobot record`` and ``fibrobot replay``.
+"""``fibrobot autograsp`` (``record`` and ``replay`` are :mod:`.record`'s).
 
 autograsp JSON (schema_version 1)::
 
@@ -15,18 +15,16 @@ the scenes' objects (fibers, or bonds) judged graspable.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
 
 from fibrobot_core.automation.override import TerminalSupervisor
-from fibrobot_core.automation.record import MeasurementRecord
-from fibrobot_core.automation.run_folder import RunFolder, replay_run
-from fibrobot_core.cli.common import EXIT_CANCELLED, fail, print_error
+from fibrobot_core.automation.run_folder import RunFolder
+from fibrobot_core.cli.common import EXIT_CANCELLED, check_output_file, fail, print_error
 from fibrobot_core.cli.interrupt import ctrl_c_stops
 from fibrobot_core.errors import FibrobotError
-from fibrobot_core.files import write_text_atomically
+from fibrobot_core.files import json_text, write_text_atomically
 from fibrobot_core.hardware.profile import builtin_profile, load_profile
 from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.station.station import Station
@@ -44,6 +42,8 @@ def run_autograsp(args) -> int:
     if not profile.simulated:  # refused before any device is opened
         return fail(f"rig profile {profile.source} names real devices: unattended cycles on generated scenes run "
                     "on the simulated rig only (on real hardware use the application: fibrobot --rig P.toml)")
+    if problem := check_output_file(args.json, "--json"):  # before the session: the report is never lost
+        return fail(problem)
     t0 = time.perf_counter()
     data = DataDir.chosen(args.data_dir)
     run = RunFolder(Path(args.run_dir) if args.run_dir else data.runs, args.mode)
@@ -76,7 +76,7 @@ def run_autograsp(args) -> int:
     report["run_folder"] = str(run.folder)
     report["record"] = str(run.record.path)
     report["wall_s"] = round(time.perf_counter() - t0, 2)
-    text = json.dumps(report, indent=1, ensure_ascii=False)
+    text = json_text(report, indent=1)
     if args.json:
         write_text_atomically(Path(args.json), text)
     else:
@@ -90,38 +90,3 @@ def run_autograsp(args) -> int:
                     "the rig was left in its safe state; the report holds what was done")
         return EXIT_CANCELLED
     return 0
-
-
-def run_record(args) -> int:
-    if not Path(args.database).is_file():
-        return fail(f"no measurement record at {args.database}")
-    try:
-        record = MeasurementRecord(args.database)
-    except FibrobotError as exc:
-        return fail(exc)
-    try:
-        if args.action == "export":
-            if not args.csv:
-                return fail("record export needs --csv OUT")
-            n = record.export_csv(args.csv, run_id=args.run)
-            print(f"{n} rows written to {args.csv}", file=sys.stderr)
-        else:
-            print(json.dumps(record.summary(run_id=args.run), indent=1, ensure_ascii=False))
-    finally:
-        record.close()
-    return 0
-
-
-def run_replay(args) -> int:
-    try:
-        rows = replay_run(args.folder)
-    except FibrobotError as exc:
-        return fail(exc)
-    same = 0
-    for r in rows:
-        agree = r["logged"] is not None and tuple(r["logged"]) == tuple(r["replayed"])
-        same += agree
-        print(f"cycle {r['cycle']}: logged {r['logged']} (objects, graspable), replayed {r['replayed']}, chosen "
-              f"{r['chosen']} graspable again: {r['chosen_graspable_again']}{'' if agree else '  DIFFERS'}")
-    print(f"{same} of {len(rows)} decisions replayed the same", file=sys.stderr)
-    return 0 if same == len(rows) else 1

@@ -16,7 +16,6 @@ Report (schema_version 1)::
 
 from __future__ import annotations
 
-import json
 import sys
 import threading
 from pathlib import Path
@@ -28,10 +27,10 @@ from fibrobot_core.calibration.run import (
     CalibrationSettings,
 )
 from fibrobot_core.calibration.store import CalibrationStore, calibration_document
-from fibrobot_core.cli.common import EXIT_BAD_INPUT, EXIT_CANCELLED, fail, print_error
+from fibrobot_core.cli.common import EXIT_CANCELLED, Exit, fail, print_error
 from fibrobot_core.cli.rig import open_bench_from_args
 from fibrobot_core.errors import BadInputError, FibrobotError
-from fibrobot_core.files import write_text_atomically
+from fibrobot_core.files import json_text, write_text_atomically
 from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.zoom import DEFAULT_ZOOM
 
@@ -79,7 +78,8 @@ def _print_summary(cal, saved_to, out=None) -> None:
 
 
 def run_calibrate(args) -> int:
-    """The command; returns the exit status (0 done, 2 bad input or device trouble, 130 cancelled)."""
+    """The command; returns the exit status (0 done, 2 bad input, 3 a device fault (a run interrupted
+    by one: what was measured is still solved and stored as partial), 130 cancelled)."""
     try:
         return _calibrate(args)
     except FibrobotError as exc:
@@ -125,8 +125,8 @@ def _calibrate(args) -> int:
                     cal = run.solve_partial()
                 except FibrobotError as why:
                     print(f"fibrobot: too few points to solve: {why}", file=sys.stderr)
-                    return EXIT_BAD_INPUT
-                status = EXIT_BAD_INPUT
+                    return Exit.DEVICE_FAULT
+                status = Exit.DEVICE_FAULT
             document = calibration_document(cal, profile=bench.profile, settings=settings)
             saved = store.save(document)
             _print_summary(cal, saved)
@@ -136,7 +136,7 @@ def _calibrate(args) -> int:
                   "um_per_px": None if optics is None else round(optics.um_per_px(), 6),
                   "simulated": bench.simulated, "manipulators": reports}
         if args.json:
-            write_text_atomically(Path(args.json), json.dumps(report, indent=1, ensure_ascii=False))
+            write_text_atomically(Path(args.json), json_text(report, indent=1))
         return status
     except CalibrationCancelled as exc:
         print(f"fibrobot: {exc}", file=sys.stderr)

@@ -1,17 +1,39 @@
-"""What the commands share: how they report trouble.
-
-Exit status: 0 done, 2 bad input or device trouble (:data:`EXIT_BAD_INPUT`),
-130 cancelled.
+"""What the commands share: how they report trouble, and the one table of
+exit statuses every command uses (docs/cli.md, "Errors and exit statuses",
+says which command gives which, and when).
 """
 
 from __future__ import annotations
 
+import os
 import sys
+from enum import IntEnum
+from pathlib import Path
 
-from fibrobot_core.errors import FibrobotError
+from fibrobot_core.errors import DeviceError, FibrobotError
 
-EXIT_BAD_INPUT = 2
-EXIT_CANCELLED = 130
+
+class Exit(IntEnum):
+    """The exit statuses of every ``fibrobot`` command."""
+
+    DONE = 0  #: done: what was asked for was made
+    NOT_MET = 1  #: it ran, but the goal was not met: no picture saved, a replay that differs, nothing to replay
+    BAD_INPUT = 2  #: bad input: an option, a file, a profile, a path that cannot be written (one line says which)
+    DEVICE_FAULT = 3  #: a device could not be opened, or failed while the command ran
+    INTERRUPTED = 130  #: stopped by the operator (Ctrl-C), 128 + SIGINT as shells count it
+
+
+EXIT_BAD_INPUT = Exit.BAD_INPUT
+EXIT_CANCELLED = Exit.INTERRUPTED
+
+
+def exit_status(error: BaseException) -> Exit:
+    """The status a command ends with when ``error`` ends it."""
+    if isinstance(error, KeyboardInterrupt):
+        return Exit.INTERRUPTED
+    if isinstance(error, DeviceError):
+        return Exit.DEVICE_FAULT
+    return Exit.BAD_INPUT
 
 
 def print_error(message: str) -> None:
@@ -25,10 +47,32 @@ def print_warning(message: str) -> None:
     print(f"fibrobot: warning: {message}", file=sys.stderr)
 
 
-def fail(message: object) -> int:
-    """Report ``message`` (text, or an exception) as an error; returns :data:`EXIT_BAD_INPUT`."""
+def fail(message: object, status: Exit | None = None) -> int:
+    """Report ``message`` (text, or an exception) as an error; returns ``status``,
+    by default the one of the exception (:func:`exit_status`), else :data:`Exit.BAD_INPUT`."""
     print_error(str(message))
-    return EXIT_BAD_INPUT
+    if status is not None:
+        return status
+    return exit_status(message) if isinstance(message, BaseException) else Exit.BAD_INPUT
+
+
+def check_output_file(path: str | None, option: str) -> str | None:
+    """Why ``path`` (the value of ``option``) cannot take an output file, or None
+    when it can (or was not given): asked before a command does its work, so that a
+    report is never lost at the end of a long run."""
+    if not path:
+        return None
+    p = Path(path)
+    if p.is_dir() or p.name in ("", ".", ".."):
+        return f"{option} {path} is a folder; give a file name (e.g. {p / 'report.json'})"
+    parent = p.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"{option} {path}: {parent} is a file, not a folder"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"{option} {path}: the folder {parent} cannot be written"
+    return None
 
 
 def one_line_error(name: str, exc: Exception) -> str:

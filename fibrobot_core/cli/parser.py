@@ -25,7 +25,7 @@ COMMANDS = {
     "analyze": "images", "evaluate": "images", "params": "images",
     "rig-check": "rig", "profile": "profile", "calibrate": "calibrate",
     "sim-scene": "sim", "sim-serve": "sim",
-    "autograsp": "automation", "record": "automation", "replay": "automation",
+    "autograsp": "automation", "record": "record", "replay": "record",
 }
 
 
@@ -54,6 +54,28 @@ def _positive_float(text: str) -> float:
     if not value > 0 or value != value or value == float("inf"):
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
     return value
+
+
+def _integer(text: str, low: int, high: int | None, what: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < low or (high is not None and value > high):
+        raise argparse.ArgumentTypeError(f"{what}, got {text!r}")
+    return value
+
+
+def _count(text: str) -> int:
+    return _integer(text, 1, None, "at least 1")
+
+
+def _seed(text: str) -> int:
+    return _integer(text, 0, None, "a seed is zero or more")
+
+
+def _port(text: str) -> int:
+    return _integer(text, 0, 65535, "a TCP port from 1 to 65535 (0: any free port)")
 
 
 def _pixel_size(text: str) -> float:
@@ -126,7 +148,7 @@ def add_commands(sub) -> None:
                      help="which manipulator (default: all, in turn; real hardware: one at a time)")
     cal.add_argument("--zoom", type=_positive_float,
                      help=f"optics zoom factor (simulated rig default: {DEFAULT_ZOOM:g})")
-    cal.add_argument("--seed", type=int, default=0, help="simulated rig: scene and noise seed (default 0)")
+    cal.add_argument("--seed", type=_seed, default=0, help="simulated rig: scene and noise seed (default 0)")
     cal.add_argument("--out", metavar="DIR", help="calibration store folder (default: the data folder's "
                                                    "calibrations/<rig>/)")
     cal.add_argument("--json", metavar="REPORT", help="also write the report as JSON here")
@@ -137,20 +159,20 @@ def add_commands(sub) -> None:
     sc = sub.add_parser("sim-scene", help="render a generated scene on the simulated rig: each camera's view "
                                           "(PNG) and the ground truth (truth.json)")
     sc.add_argument("--out", required=True, metavar="DIR", help="folder for view1.png, view2.png, truth.json")
-    sc.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    sc.add_argument("--seed", type=_seed, default=0, help="scene seed (default 0)")
     sc.add_argument("--zoom", type=_positive_float, default=DEFAULT_ZOOM, help="optics zoom factor (default 2)")
     sc.add_argument("--rig", metavar="P.toml", help="simulated rig profile (default: Fibrobot II; "
                                                     "Fibrobot I's gives one top view of wet fibers)")
     ss = sub.add_parser("sim-serve", help="serve a simulated SmarAct MCS unit over TCP on 127.0.0.1")
-    ss.add_argument("--port", type=int, required=True, help="TCP port (the real controller uses 5000)")
+    ss.add_argument("--port", type=_port, required=True, help="TCP port (the real controller uses 5000)")
     ss.add_argument("--unit", type=int, default=0, choices=(0, 1),
                     help="controller unit of the default rig (0: manipulators N, S, W; 1: grippers and stages)")
     ag = sub.add_parser("autograsp", help="unattended grasp cycles on generated scenes of the simulated rig")
     add_rig_arguments(ag, sim_flag_required=True)
     ag.add_argument("--mode", choices=("wet", "dry-fiber", "bond"), required=True,
                     help="wet: Fibrobot I's top camera; dry-fiber, bond: Fibrobot II's two views")
-    ag.add_argument("--trials", type=int, required=True, help="graspable targets to attempt")
-    ag.add_argument("--seed", type=int, default=0, help="first scene's seed; each cycle takes the next (default 0)")
+    ag.add_argument("--trials", type=_count, required=True, help="graspable targets to attempt")
+    ag.add_argument("--seed", type=_seed, default=0, help="first scene's seed; each cycle takes the next (default 0)")
     ag.add_argument("--run-dir", metavar="DIR",
                     help="where the run folder goes, and the measurement record DIR/record.sqlite (default: the "
                          "data folder's runs/)")
@@ -169,7 +191,7 @@ def add_commands(sub) -> None:
     rec.add_argument("action", choices=("summary", "export"))
     rec.add_argument("database", metavar="RECORD.sqlite")
     rec.add_argument("--csv", metavar="OUT", help="export: the CSV file to write")
-    rec.add_argument("--run", type=int, help="only this run (its id)")
+    rec.add_argument("--run", type=_count, help="only this run (its id)")
     rp = sub.add_parser("replay", help="re-make a run's decisions offline from its folder")
     rp.add_argument("folder", metavar="RUN_FOLDER")
     for command in (an, ev, pa, rc, pr, cal, sc, ss, ag, rec, rp):

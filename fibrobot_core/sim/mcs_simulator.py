@@ -19,6 +19,8 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from fibrobot_core.sim.command_log import DEFAULT_ENTRIES, CommandLog
+
 NO_SENSOR = 0  # GST sensor type codes: 1 = S (linear), 2 = SR (rotary); a channel without one answers error 129
 LINEAR = 1
 ROTARY = 2
@@ -85,14 +87,15 @@ class McsSimulator:
     clock: object
     faults: Faults = field(default_factory=Faults)
     baudrate: int = 115200
-    log: list[tuple[bytes, bytes | None]] = field(default_factory=list)  # (command, reply)
+    log_entries: int = DEFAULT_ENTRIES  # each log keeps the newest this many (and counts them all)
 
     def __post_init__(self):
         self._lock = threading.RLock()  # re-entrant: settle callbacks may read other channels
         self._rng = random.Random(self.faults.seed)
         self._count = 0
-        self.received: list[bytes] = []
-        self.received_at: list[float] = []  # wall time of each received line (latency measurements)
+        self.log = CommandLog(self.log_entries)  # (command, reply); reply None: dropped
+        self.received = CommandLog(self.log_entries)  # each line received
+        self.received_at = CommandLog(self.log_entries)  # wall time of each received line (latency measurements)
         # called as fn(command line) for every line received, with the lock held (a referee's watch)
         self.on_command: list = []
         # called as fn(channel index, read-out position) when a channel's move ends (the

@@ -148,5 +148,5 @@ def test_rig_check_command_reports_every_axis(capsys, tmp_path):
     bad.write_text('name = "x"\nlayout = "top"\n[optics]\nenabled = false\n'
                    '[[cameras]]\nname = "top"\nsource = "replay"\npath = "frames/*.png"\n'
                    '[[controllers]]\nname = "c"\nurl = "socket://127.0.0.1:1"\n')
-    assert main(["rig-check", "--rig", str(bad)]) == 2
+    assert main(["rig-check", "--rig", str(bad)]) == 3  # a device fault (docs/cli.md's exit statuses)
     assert "cannot open socket://127.0.0.1:1" in capsys.readouterr().err

@@ -105,7 +105,7 @@ def test_genicam_camera_without_its_package_or_producer_is_a_clear_error(tmp_pat
                                 'source = "genicam"\nserial = "50-0536900000"')
         head, _, tail = profile.read_text(encoding="utf-8").rpartition("50-0536900000")
         profile.write_text(f"{head}50-0536900001{tail}", encoding="utf-8")  # the second camera: a serial of its own
-        assert main(["rig-check", "--rig", str(profile)]) == 2
+        assert main(["rig-check", "--rig", str(profile)]) == 3  # a device that cannot be used
         err = capsys.readouterr().err
         assert err.startswith("fibrobot: error: camera 1: ") and ("harvesters" in err or ".cti" in err)
         assert "Traceback" not in err
