@@ -102,9 +102,13 @@ def read_limited(path: str | Path, what: str, max_bytes: int) -> bytes:
     except OSError as exc:
         raise BadInputError(f"cannot read {what} {path}: {exc.strerror or exc}") from exc
     if size > max_bytes or len(data) > max_bytes:
-        raise BadInputError(f"{what} {path} is {max(size, len(data)) / 1e6:.1f} MB; the limit is "
-                            f"{max_bytes / 1e6:.0f} MB: is it the right file?")
+        raise BadInputError(f"{what} {path} is {_size(max(size, len(data)))}; the limit is {_size(max_bytes)}: "
+                            "is it the right file?")
     return data
+
+
+def _size(n: int) -> str:
+    return f"{n / 1e6:.1f} MB" if n >= 1e6 else f"{n / 1e3:.0f} kB"
 
 
 def read_json(path: str | Path, what: str, *, corrupt_hint: str = "", max_bytes: int = MAX_JSON_BYTES) -> object:

@@ -34,7 +34,7 @@ from fibrobot_core import __version__
 from fibrobot_core.automation.frames import RigFrames
 from fibrobot_core.automation.record import MeasurementRecord
 from fibrobot_core.automation.targets import detect
-from fibrobot_core.calibration.store import calibration_from_document
+from fibrobot_core.calibration.store import MAX_CALIBRATION_BYTES, calibration_from_document
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.files import json_text, read_json, safe_file_part, write_bytes_atomically, write_text_atomically
 from fibrobot_core.hardware.profile import load_profile
@@ -166,7 +166,7 @@ def replay_run(folder: str | Path) -> list[dict]:
     run = read_json(folder / "run.json", "run description")
     profile = load_profile(folder / "rig_profile.toml") if (folder / "rig_profile.toml").is_file() else \
         load_profile(run.get("rig_profile"))
-    cals = {p.stem: calibration_from_document(read_json(p, "calibration"), p)
+    cals = {p.stem: calibration_from_document(read_json(p, "calibration", max_bytes=MAX_CALIBRATION_BYTES), p)
             for p in sorted((folder / "calibrations").glob("*.json"))}
     frames = RigFrames.from_calibrations(cals, profile)
     logged: dict[int, dict] = {}

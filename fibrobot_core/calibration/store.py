@@ -38,6 +38,9 @@ FORMAT = "fibrobot.calibration"
 CORRUPT_HINT = "; use an older calibration from the history or calibrate again"
 VERSION = 1
 
+#: a calibration file is tens of kilobytes (a few hundred points); one larger than this is refused unread
+MAX_CALIBRATION_BYTES = 16 * 1024 * 1024
+
 
 @dataclass(frozen=True)
 class StoredCalibration:
@@ -187,7 +190,7 @@ class CalibrationStore:
 
 def load_calibration(path: str | Path) -> StoredCalibration:
     path = Path(path)
-    data = read_json(path, "calibration", corrupt_hint=CORRUPT_HINT)
+    data = read_json(path, "calibration", max_bytes=MAX_CALIBRATION_BYTES, corrupt_hint=CORRUPT_HINT)
     return calibration_from_document(data, path)
 
 

@@ -28,35 +28,57 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from fibrobot_core.errors import BadInputError
+from fibrobot_core.files import read_limited
 
 CSV_COLUMNS = ("image", "u1", "v1", "u2", "v2")
 
+#: an operator's CSV larger than this is refused unread (a million rows are about 40 MB)
+MAX_OPERATOR_CSV_BYTES = 64 * 1024 * 1024
 
-def read_operator_csv(path: str | Path) -> dict[str, list[np.ndarray]]:
+
+def read_operator_csv(path: str | Path, *, max_bytes: int = MAX_OPERATOR_CSV_BYTES) -> dict[str, list[np.ndarray]]:
     """Operator choices per image name (the file name, without folders)."""
     path = Path(path)
+    data = read_limited(path, "operator file", max_bytes)
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise BadInputError(f"cannot read operator file {path}: {exc.strerror or exc}") from exc
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise BadInputError(f"operator file {path} is not UTF-8 text (byte {exc.start}); save it as UTF-8 "
+                            "CSV") from exc
     rows = list(csv.reader(text.splitlines()))
     if not rows or [c.strip().lower() for c in rows[0]] != list(CSV_COLUMNS):
         raise BadInputError(f"{path}: the first line must be the header {','.join(CSV_COLUMNS)}")
-    choices: dict[str, list[np.ndarray]] = {}
+    values: list[list[float]] = []
+    lines: list[int] = []  # the line of each value row
+    images: list[str] = []
+    names: dict[str, str] = {}  # the CSV's image column -> the file name (a few distinct values, many rows)
     for number, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        if len(row) != len(CSV_COLUMNS):
-            raise BadInputError(f"{path}, line {number}: expected 5 columns {','.join(CSV_COLUMNS)}, got {len(row)}")
         try:
-            coords = np.array([float(c) for c in row[1:]], dtype=np.float64)
-        except ValueError:
+            if len(row) != len(CSV_COLUMNS):
+                raise IndexError
+            values.append([float(row[1]), float(row[2]), float(row[3]), float(row[4])])
+        except (IndexError, ValueError):
+            if all(not c.strip() for c in row):
+                continue  # a blank line
+            if len(row) != len(CSV_COLUMNS):
+                raise BadInputError(f"{path}, line {number}: expected 5 columns {','.join(CSV_COLUMNS)}, "
+                                    f"got {len(row)}") from None
             raise BadInputError(f"{path}, line {number}: u1,v1,u2,v2 must be numbers (pixels), got {row[1:]}") from None
-        if not np.all(np.isfinite(coords)):
-            raise BadInputError(f"{path}, line {number}: coordinates must be finite numbers")
-        choices.setdefault(Path(row[0].strip()).name, []).append(coords.reshape(2, 2))
+        lines.append(number)
+        name = names.get(row[0])
+        if name is None:
+            name = names[row[0]] = Path(row[0].strip()).name
+        images.append(name)
+    coords = np.array(values, dtype=np.float64).reshape(-1, 2, 2)
+    finite = np.isfinite(coords).all(axis=(1, 2))
+    if not finite.all():
+        raise BadInputError(f"{path}, line {lines[int(np.argmin(finite))]}: coordinates must be finite numbers")
+    choices: dict[str, list[np.ndarray]] = {}
+    for name, pts in zip(images, coords):
+        choices.setdefault(name, []).append(pts)
     return choices
 
 
@@ -96,12 +118,28 @@ class Agreement:
                 "mean_grasp_point_distance_um": r(self.mean_distance_um)}
 
 
-def _distance_to_object_px(obj, point: np.ndarray) -> float:
+def _distances_to_object_px(obj, choices: np.ndarray, tol_px: float) -> np.ndarray:
+    """For each choice (n, 2, 2), the larger of its two grasp points' distances to the
+    nearest pixel of ``obj``; inf where that is over ``tol_px``.  The object's pixels
+    are read once, and only the choices within its box (grown by the tolerance) are
+    measured, through a k-d tree of its pixels."""
+    out = np.full(len(choices), np.inf)
     u0, v0, _u1, _v1 = obj.bbox_px
     rows, cols = np.nonzero(obj.mask)
-    if rows.size == 0:
-        return float("inf")
-    return float(np.hypot(cols + u0 - point[0], rows + v0 - point[1]).min())
+    if rows.size == 0 or not len(choices):
+        return out
+    pixels = np.column_stack([cols + u0, rows + v0]).astype(np.float64)
+    lo, hi = pixels.min(axis=0) - tol_px, pixels.max(axis=0) + tol_px
+    inside = np.all((choices >= lo) & (choices <= hi), axis=(1, 2))
+    if not inside.any():
+        return out
+    points = choices[inside].reshape(-1, 2)
+    bound = tol_px * (1 + 1e-9) + 1e-9  # the tree's bound is strict; the tolerance includes its edge
+    d, _ = cKDTree(pixels).query(points, distance_upper_bound=bound)
+    d = d.reshape(-1, 2).max(axis=1)
+    d[d > tol_px] = np.inf
+    out[inside] = d
+    return out
 
 
 def pair_distance_px(a: np.ndarray, b: np.ndarray) -> float:
@@ -117,16 +155,19 @@ def compare_with_operator(objects, operator_choices: list[np.ndarray], *, um_per
     tol_px = tolerance_um / um_per_px
     chosen_by_operator: dict[int, np.ndarray] = {}
     out = Agreement()
-    for pts in operator_choices:
-        # the fiber meant is the one both grasp points lie on (a curved
-        # fiber's midpoint can be off the fiber)
-        dists = [(max(_distance_to_object_px(o, pts[0]), _distance_to_object_px(o, pts[1])), o.id)
-                 for o in objects]
-        near = [d for d in dists if d[0] <= tol_px]
-        if not near:
+    choices = np.asarray(operator_choices, dtype=np.float64).reshape(-1, 2, 2)
+    # the fiber meant is the one both grasp points lie on (a curved fiber's midpoint can
+    # be off the fiber): the nearest such object, the lower id on a tie
+    best = np.full(len(choices), np.inf)
+    best_id = np.full(len(choices), -1, dtype=np.int64)
+    for obj in objects:
+        d = _distances_to_object_px(obj, choices, tol_px)
+        better = (d < best) | ((d == best) & np.isfinite(d) & (obj.id < best_id))
+        best[better], best_id[better] = d[better], obj.id
+    for pts, obj_id, d in zip(choices, best_id.tolist(), best):
+        if not np.isfinite(d):
             out.fn += 1  # the operator's fiber was not detected at all
             continue
-        obj_id = min(near)[1]
         if obj_id in chosen_by_operator:
             out.fn += 1  # a second choice on the same fiber cannot be matched
             continue
