@@ -106,8 +106,14 @@ class _Screenshot:
                     return
                 self.shot = True
                 target = self.wizard if demo == "calibration" and self.wizard is not None else window
-                ok = grab_window(target).save(path)
-                print(f"screenshot {'saved to' if ok else 'NOT saved to'} {path}", file=sys.stderr)
+                from fibrobot_gui.image_files import save_png
+
+                try:
+                    save_png(grab_window(target), path)
+                    ok, why = True, ""
+                except OSError as exc:
+                    ok, why = False, f": {exc.strerror or exc}"
+                print(f"screenshot {'saved to' if ok else 'NOT saved to'} {path}{why}", file=sys.stderr)
                 self.ok = ok
                 QTimer.singleShot(200, window.close)
                 QTimer.singleShot(400, QApplication.instance().quit)

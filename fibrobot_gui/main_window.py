@@ -342,6 +342,9 @@ class MainWindow(QMainWindow):
 
     def export_csv(self, path: str | None = None) -> None:
         import csv
+        import io
+
+        from fibrobot_core.files import write_text_atomically
 
         if path is None:
             from PySide6.QtWidgets import QFileDialog
@@ -349,14 +352,19 @@ class MainWindow(QMainWindow):
             path, _ = QFileDialog.getSaveFileName(self, "Export results", "results.csv", "CSV (*.csv)")
             if not path:
                 return
-        with open(path, "w", newline="", encoding="utf-8") as f:
-            w = csv.writer(f)
-            w.writerow(["cycle", "kind", "outcome", "cause", "length_um", "width_um", "cycle_s", "compute_s",
-                        "overrides"])
-            for i, r in enumerate(self.results):
-                t = r.target or {}
-                w.writerow([i + 1, t.get("kind"), r.outcome, r.cause, t.get("length_um"), t.get("width_um"),
-                            round(r.cycle_s, 3), round(r.compute_s, 4), len(r.overrides)])
+        text = io.StringIO()
+        w = csv.writer(text)
+        w.writerow(["cycle", "kind", "outcome", "cause", "length_um", "width_um", "cycle_s", "compute_s",
+                    "overrides"])
+        for i, r in enumerate(self.results):
+            t = r.target or {}
+            w.writerow([i + 1, t.get("kind"), r.outcome, r.cause, t.get("length_um"), t.get("width_um"),
+                        round(r.cycle_s, 3), round(r.compute_s, 4), len(r.overrides)])
+        try:
+            write_text_atomically(path, text.getvalue())
+        except OSError as exc:
+            self._log(f"results NOT written to {path}: {exc.strerror or exc}")
+            return
         self._log(f"results written to {path}")
 
     def save_screenshot(self, path: str | None = None) -> None:
@@ -366,8 +374,14 @@ class MainWindow(QMainWindow):
             path, _ = QFileDialog.getSaveFileName(self, "Save screenshot", "fibrobot.png", "PNG (*.png)")
             if not path:
                 return
+        from fibrobot_gui.image_files import save_png
+
         shot = self.screen().grabWindow(self.winId())
-        (shot if not shot.isNull() else self.grab()).save(path)
+        try:
+            save_png(shot if not shot.isNull() else self.grab(), path)
+        except OSError as exc:
+            self._log(f"screenshot NOT saved to {path}: {exc.strerror or exc}")
+            return
         self._log(f"screenshot saved to {path}")
 
     def _event(self, d: dict) -> None:

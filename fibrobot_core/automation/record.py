@@ -197,7 +197,7 @@ class MeasurementRecord:
 
     def start_run(self, *, mode: str, rig: str | None = None, folder: str | None = None) -> int:
         cur = self.db.execute("INSERT INTO runs (started, mode, rig, folder) VALUES (?, ?, ?, ?)",
-                              (_now(), mode, rig, folder))
+                              (_now(), mode, _text(rig), _text(folder)))
         return int(cur.lastrowid)
 
     def add(self, run_id: int, cycle: int, result, *, seed: int | None = None) -> int:
@@ -209,7 +209,7 @@ class MeasurementRecord:
                 """INSERT INTO handled (run_id, cycle, seed, kind, outcome, cause, length_um, width_um, curl,
                    centerline_um, grasp_points_um, break_force_mN, cycle_s, compute_s, steps, created)
                    VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
-                (run_id, cycle, seed, t.get("kind"), result.outcome, result.cause, t.get("length_um"),
+                (run_id, cycle, seed, t.get("kind"), result.outcome, _text(result.cause), t.get("length_um"),
                  t.get("width_um"), t.get("curl"), json.dumps(t.get("centerline_um")) if t else None,
                  json.dumps(result.grasp_points_um), result.break_force_mN, result.cycle_s, result.compute_s,
                  json.dumps([[n, round(s, 4)] for n, s in result.steps]), _now()))
@@ -284,6 +284,14 @@ class MeasurementRecord:
 
     def close(self) -> None:
         self.db.close()
+
+
+def _text(value: str | None) -> str | None:
+    """``value`` as SQLite can hold it (UTF-8): a file name's undecodable bytes (surrogate
+    escapes, :func:`os.fsdecode`) written as ``\\xe9``."""
+    if value is None:
+        return None
+    return value.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
 
 
 def _now() -> str:
