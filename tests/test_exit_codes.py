@@ -129,3 +129,19 @@ def test_statuses_per_command(argv, expected, tmp_path, capsys, monkeypatch):
     assert code == expected, err
     if expected != Exit.DONE:
         assert "Traceback" not in err and err.strip()
+
+
+def test_calibrate_refuses_a_report_it_could_not_write_before_it_moves(tmp_path, capsys):
+    code, err = status(["calibrate", "--sim", "--manipulator", "N", "--out", str(tmp_path / "store"),
+                        "--json", str(tmp_path)], capsys)
+    assert code == Exit.BAD_INPUT and "--json" in err and "is a folder" in err
+    assert not (tmp_path / "store").exists()
+
+
+def test_an_evaluation_report_that_cannot_be_written_is_refused_first(tmp_path, capsys):
+    truth = tmp_path / "op.csv"
+    truth.write_text("image,u1,v1,u2,v2\n")
+    (tmp_path / "plain").write_text("x")
+    code, err = status(["evaluate", str(SAMPLE_IMAGE), "--truth", str(truth), "--um-per-px", "4.49",
+                        "--json", str(tmp_path / "plain" / "e.json")], capsys)
+    assert code == Exit.BAD_INPUT and "is a file, not a folder" in err

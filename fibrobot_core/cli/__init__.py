@@ -39,6 +39,8 @@ def main(argv: list[str] | None = None) -> int:
         return _run(list(sys.argv[1:] if argv is None else argv))
     except FibrobotError as exc:  # a refusal no command caught itself: still one line, and its status
         return fail(exc)
+    except OSError as exc:  # a file that could not be written or read (a full disk, no permission)
+        return fail(f"{exc.filename + ': ' if isinstance(exc.filename, str) else ''}{exc.strerror or exc}")
     except BrokenPipeError:  # the output went to `head` or a closed pipe: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -27,7 +27,7 @@ from fibrobot_core.calibration.run import (
     CalibrationSettings,
 )
 from fibrobot_core.calibration.store import CalibrationStore, calibration_document
-from fibrobot_core.cli.common import EXIT_CANCELLED, Exit, fail, print_error
+from fibrobot_core.cli.common import EXIT_CANCELLED, Exit, check_output_file, fail, print_error
 from fibrobot_core.cli.rig import open_bench_from_args
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.files import json_text, write_text_atomically
@@ -80,6 +80,8 @@ def _print_summary(cal, saved_to, out=None) -> None:
 def run_calibrate(args) -> int:
     """The command; returns the exit status (0 done, 2 bad input, 3 a device fault (a run interrupted
     by one: what was measured is still solved and stored as partial), 130 cancelled)."""
+    if problem := check_output_file(args.json, "--json"):  # before the run: the report is never lost
+        return fail(problem)
     try:
         return _calibrate(args)
     except FibrobotError as exc:

@@ -14,7 +14,14 @@ from pathlib import Path
 from fibrobot_core.analysis.image import SCHEMA_VERSION, analyze_image
 from fibrobot_core.analysis.overlay import write_overlay
 from fibrobot_core.analysis.params import VisionParams
-from fibrobot_core.cli.common import EXIT_BAD_INPUT, fail, one_line_error, print_error, print_warning
+from fibrobot_core.cli.common import (
+    EXIT_BAD_INPUT,
+    check_output_file,
+    fail,
+    one_line_error,
+    print_error,
+    print_warning,
+)
 from fibrobot_core.cli.stereo import run_stereo_analyze
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import json_text, write_text_atomically
@@ -33,6 +40,8 @@ def load_vision_params(path: str | None) -> VisionParams:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
+    if problem := check_output_file(args.json, "--json"):
+        return fail(problem)
     try:
         params = load_vision_params(args.params)
         truth = read_operator_csv(args.truth)

@@ -26,7 +26,7 @@ from fibrobot_core.analysis.pair import analyze_pair
 from fibrobot_core.automation.run_folder import recorded_zoom
 from fibrobot_core.calibration.identity import MANIPULATORS, cameras_disagree
 from fibrobot_core.calibration.store import CalibrationStore, check_calibration, load_calibration
-from fibrobot_core.cli.common import fail
+from fibrobot_core.cli.common import Exit, fail, print_error
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.files import json_text, read_json, write_text_atomically
 from fibrobot_core.vision.frames import as_grey_frame, read_image
@@ -128,7 +128,12 @@ def run_stereo_analyze(args) -> int:
         pairs.append(entry)
     text = json_text({"schema_version": 1, "frame": frame, "pairs": pairs}, indent=1)
     if args.json:
-        write_text_atomically(Path(args.json), text)
+        try:
+            write_text_atomically(Path(args.json), text)
+        except OSError as exc:
+            print_error(f"cannot write {args.json}: {exc.strerror or exc}; the results follow on standard output")
+            sys.stdout.write(text + "\n")  # do not lose the results
+            return Exit.BAD_INPUT
     else:
         sys.stdout.write(text + "\n")
     return status

@@ -62,9 +62,11 @@ def huge_tiled_tiff(path, w=HUGE, h=HUGE, tile=512):
     counts_at = offsets_at + 4 * n
     data_at = counts_at + 4 * n
     entries += [(324, 4, n, offsets_at), (325, 4, n, counts_at)]
-    ifd = struct.pack("<H", len(entries)) + b"".join(
-        struct.pack("<HHI", tag, kind, count) + (struct.pack("<HH", value, 0) if kind == 3 else struct.pack("<I", value))
-        for tag, kind, count, value in entries) + struct.pack("<I", 0)
+    def entry(tag, kind, count, value):
+        return struct.pack("<HHI", tag, kind, count) + (struct.pack("<HH", value, 0) if kind == 3
+                                                         else struct.pack("<I", value))
+
+    ifd = struct.pack("<H", len(entries)) + b"".join(entry(*e) for e in entries) + struct.pack("<I", 0)
     offsets = struct.pack(f"<{n}I", *(data_at + k * len(blob) for k in range(n)))
     counts = struct.pack(f"<{n}I", *([len(blob)] * n))
     path.write_bytes(b"II*\x00" + struct.pack("<I", 8) + ifd + offsets + counts + blob * n)
