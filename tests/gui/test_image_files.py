@@ -32,3 +32,27 @@ def test_a_screenshot_that_cannot_be_saved_raises_and_leaves_nothing(tmp_path):
     with pytest.raises(OSError, match="cannot encode"):
         save_png(QImage(), tmp_path / "null.png")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_windows_results_csv_and_screenshot_go_through_the_atomic_writer(tmp_path, qapp):
+    from types import SimpleNamespace
+
+    from PySide6.QtGui import QPixmap
+
+    from fibrobot_gui.main_window import MainWindow
+
+    said = []
+    result = SimpleNamespace(target={"kind": "fiber", "length_um": 1200.0, "width_um": 30.0}, outcome="success",
+                             cause=None, cycle_s=9.5, compute_s=0.41, overrides=[])
+    pixmap = QPixmap(20, 10)
+    pixmap.fill(QColor(1, 2, 3))
+    window = SimpleNamespace(results=[result], _log=said.append, winId=lambda: 0, grab=lambda: pixmap,
+                             screen=lambda: SimpleNamespace(grabWindow=lambda _id: QPixmap()))
+    folder = tmp_path / os.fsdecode(b"caf\xe9")
+    MainWindow.export_csv(window, str(folder / "results.csv"))
+    assert (folder / "results.csv").read_text().splitlines()[1].startswith("1,fiber,success,,1200.0,30.0,9.5")
+    MainWindow.save_screenshot(window, str(folder / "shot.png"))
+    assert Image.open(folder / "shot.png").size == (20, 10)
+    MainWindow.export_csv(window, str(tmp_path))  # a folder: said, nothing half-written
+    assert said[-1].startswith("results NOT written to") and sorted(os.listdir(os.fsencode(folder))) == [
+        b"results.csv", b"shot.png"]
