@@ -83,9 +83,15 @@ def _mode_for(path: Path) -> int:
     try:
         return path.stat().st_mode & 0o777
     except OSError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return 0o666 & ~umask
+        return new_file_mode()
+
+
+def new_file_mode() -> int:
+    """The permissions a new file gets (``0o666`` less the umask): temporary files are
+    made private, and get these before they take a result file's place."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
 
 
 def read_limited(path: str | Path, what: str, max_bytes: int) -> bytes:

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from fibrobot_core.errors import BadInputError
-from fibrobot_core.files import write_text_atomically
+from fibrobot_core.files import new_file_mode, write_text_atomically
 
 SCHEMA_VERSION = 2
 
@@ -124,6 +124,7 @@ class MeasurementRecord:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=".record-", suffix=".sqlite")
             os.close(fd)
+            os.chmod(tmp, new_file_mode())  # as readable as a record SQLite would have made
         except OSError as exc:
             raise BadInputError(f"cannot make the measurement record {self.path}: {exc.strerror or exc}") from exc
         try:

@@ -210,3 +210,14 @@ def test_export_of_a_run_the_record_does_not_hold(tmp_path, capsys):
     assert not (tmp_path / "o.csv").exists()
     assert main(["record", "export", str(path), "--csv", str(tmp_path / "o.csv"), "--run", "1"]) == 0
     assert len((tmp_path / "o.csv").read_text().splitlines()) == 4
+
+
+def test_a_new_record_is_as_readable_as_any_new_file(tmp_path):
+    import os
+
+    umask = os.umask(0o022)
+    try:
+        path = a_record(tmp_path / "record.sqlite", n=1)
+    finally:
+        os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o644
