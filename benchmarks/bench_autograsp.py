@@ -67,7 +67,7 @@ class LimitWatch:
                 print(f"  limit watch: the first {sim.log.first_kept} commands to {ctl} are no longer logged")
             for line, _reply in sim.log:
                 self.check(ctl, line)
-            sim.on_command.append(lambda line, _reply, ctl=ctl: self.check(ctl, line))
+            sim.on_command.append(lambda line, ctl=ctl: self.check(ctl, line))
 
     def check(self, ctl: str, line: bytes) -> None:
         m = re.match(rb":MPA(\d+),(-?\d+)", line)

@@ -120,14 +120,18 @@ def test_a_calibration_never_names_a_file_outside_the_run_folder(name, tmp_path)
 @pytest.mark.parametrize("name", BAD_NAMES, ids=repr)
 def test_the_store_never_names_a_file_by_an_unchecked_manipulator(name, tmp_path):
     store = CalibrationStore(tmp_path / "store")
-    with pytest.raises(BadInputError, match="cannot name a file"):
+    with pytest.raises(BadInputError, match="cannot name a file|is not one of N, S, W"):
         store.save({"created": "2026-01-01T00:00:00+00:00", "manipulator": name, "zoom": 2.0})
     assert sorted(p.name for p in tmp_path.rglob("*")) == []
 
 
 @pytest.mark.parametrize("name", ["N", "S", "W", "N2", "left_arm", "arm-3"])
-def test_names_a_rig_uses_are_accepted(name, tmp_path):
+def test_names_that_can_name_a_file_are_accepted(name):
     assert safe_file_part(name, "manipulator") == name
+
+
+@pytest.mark.parametrize("name", ["N", "S", "W"])
+def test_the_store_names_its_files_by_the_manipulators_it_knows(name, tmp_path):
     store = CalibrationStore(tmp_path)
     path = store.save({"created": "2026-01-01T00:00:00+00:00", "manipulator": name, "zoom": 2.0})
     assert path.parent == tmp_path and f"_{name}_2x" in path.name

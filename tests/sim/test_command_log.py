@@ -1,5 +1,5 @@
 """The simulated controllers keep the newest commands only (bounded memory in sim-serve and in long
-application sessions), while counting every one and letting a soak see each as it comes."""
+application sessions), while counting every one and letting a referee see each as it comes."""
 
 from __future__ import annotations
 
@@ -28,13 +28,13 @@ def test_the_log_counts_every_entry_keeps_the_newest_and_indexes_absolutely():
 def test_a_simulator_left_running_holds_a_bounded_number_of_commands():
     sim = default_unit(0, VirtualClock())
     seen = []
-    sim.on_command.append(lambda line, reply: seen.append(reply is not None))
+    sim.on_command.append(seen.append)
     n = DEFAULT_ENTRIES + 2500
     for k in range(n):
         sim.handle(f":GP{k % 9}\n".encode())
     for log in (sim.log, sim.received, sim.received_at):
         assert len(log) == n and len(list(log)) == DEFAULT_ENTRIES
-    assert len(seen) == n and all(seen)  # every command passed the hook
+    assert len(seen) == n and seen[-1] == f":GP{(n - 1) % 9}\n".encode()  # every command passed the hook
     assert sim.log[-1] == (f":GP{(n - 1) % 9}\n".encode(), f":P{(n - 1) % 9},0\n".encode())
 
 
