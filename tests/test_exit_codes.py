@@ -145,3 +145,11 @@ def test_an_evaluation_report_that_cannot_be_written_is_refused_first(tmp_path, 
     code, err = status(["evaluate", str(SAMPLE_IMAGE), "--truth", str(truth), "--um-per-px", "4.49",
                         "--json", str(tmp_path / "plain" / "e.json")], capsys)
     assert code == Exit.BAD_INPUT and "is a file, not a folder" in err
+
+
+def test_autograsp_refused_by_its_calibration_leaves_no_empty_run_folder(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    code, err = status(["autograsp", "--sim", "--mode", "wet", "--trials", "1", "--run-dir", str(runs),
+                        "--calibration", str(tmp_path / "nonexistent")], capsys)
+    assert code == Exit.BAD_INPUT and "nonexistent" in err
+    assert not runs.exists() or [p for p in runs.iterdir() if p.is_dir()] == []

@@ -20,8 +20,9 @@ import time
 from pathlib import Path
 
 from fibrobot_core.automation.override import TerminalSupervisor
+from fibrobot_core.automation.record import MeasurementRecord
 from fibrobot_core.automation.run_folder import RunFolder
-from fibrobot_core.cli.common import EXIT_CANCELLED, check_output_file, fail, print_error
+from fibrobot_core.cli.common import EXIT_CANCELLED, Exit, check_output_file, fail, print_error
 from fibrobot_core.cli.interrupt import ctrl_c_stops
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import json_text, write_text_atomically
@@ -46,13 +47,19 @@ def run_autograsp(args) -> int:
         return fail(problem)
     t0 = time.perf_counter()
     data = DataDir.chosen(args.data_dir)
-    run = RunFolder(Path(args.run_dir) if args.run_dir else data.runs, args.mode)
-    station = None
+    station = run = None
     faults = None
+    base = Path(args.run_dir) if args.run_dir else data.runs
+    try:  # the record first (refused before the session when it is not one), the run folder once the rig is open
+        record = MeasurementRecord(base / "record.sqlite")
+    except FibrobotError as exc:
+        return fail(exc)
     try:
-        station = Station(args.mode, profile=profile, zoom=args.zoom, calibration=args.calibration, run=run,
+        station = Station(args.mode, profile=profile, zoom=args.zoom, calibration=args.calibration,
                           data=data, progress=lambda m: print(m, file=sys.stderr, flush=True),
                           realtime=args.realtime)
+        run = RunFolder(base, args.mode, record=record)  # (a refused calibration leaves no empty run behind)
+        station.use_run(run)
         if args.faults:
             faults = station.inject_faults(args.faults)
         if args.supervised:
@@ -72,7 +79,10 @@ def run_autograsp(args) -> int:
     finally:
         if station is not None:
             station.close()
-        run.close()
+        if run is not None:
+            run.close()
+        else:
+            record.close()
     report["run_folder"] = str(run.folder)
     report["record"] = str(run.record.path)
     report["wall_s"] = round(time.perf_counter() - t0, 2)
@@ -89,4 +99,7 @@ def run_autograsp(args) -> int:
         print_error(f"stopped ({report['stopped']}) after {len(report['cycles'])} of {args.trials} attempts; "
                     "the rig was left in its safe state; the report holds what was done")
         return EXIT_CANCELLED
+    if report.get("ended"):
+        print_error(f"the trials ended after {len(report['cycles'])} of {args.trials} attempts: {report['ended']}")
+        return Exit.NOT_MET
     return 0

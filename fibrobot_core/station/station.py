@@ -454,6 +454,12 @@ class Station(CalibrationsInUse):
         if self.run is not None and self.keep_runs:
             self.new_run()
 
+    def use_run(self, run: RunFolder) -> None:
+        """The cycles from now on go to ``run`` (a fresh run folder), its setup written first."""
+        run.write_setup(profile=self.profile, calibrations=self.calibrations, params=self.params, mode=self.mode)
+        self.run = run
+        self.say(f"run folder {run.folder}")
+
     def new_run(self) -> Path:
         """The current run folder closed (all of it on disk), a new one begun in the data folder."""
         old = self.run

@@ -69,7 +69,7 @@ def run_trials(station, n: int, *, seed: int = 0, max_scenes: int | None = None,
     rows, scenes, objects, graspable = [], 0, 0, 0
     max_scenes = max_scenes or 5 * n + 10
     attempted = k = 0
-    stopped = None
+    stopped = ended = None
     while attempted < n and scenes < max_scenes:
         if station.stopped:  # STOP ALL or Ctrl-C: the cycle in progress ended in the safe state
             stopped = station.latch.reason
@@ -88,11 +88,12 @@ def run_trials(station, n: int, *, seed: int = 0, max_scenes: int | None = None,
             before_cycle(s)
         try:
             result = station.cycle(s)
-        except FibrobotError:  # refused (stopped meanwhile): nothing moved
+        except FibrobotError as exc:  # refused (stopped meanwhile, or the rig cannot cycle): nothing moved
             if station.stopped:
                 stopped = station.latch.reason
-                break
-            raise
+            else:
+                ended = str(exc)
+            break
         scenes += 1
         objects += result.objects
         graspable += result.graspable
@@ -106,7 +107,8 @@ def run_trials(station, n: int, *, seed: int = 0, max_scenes: int | None = None,
     report = trials_report(station.mode, rows, scenes, objects, graspable, n)
     if stopped is None and station.stopped:
         stopped = station.latch.reason
-    report["stopped"] = stopped  # None: ran to the end
+    report["stopped"] = stopped  # None: not stopped
+    report["ended"] = ended  # why the trials ended before their count (a refused cycle); None: they did not
     return report
 
 
