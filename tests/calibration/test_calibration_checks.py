@@ -20,6 +20,7 @@ from fibrobot_core.calibration.store import (
 )
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.sim.optics import fibrobot2_cameras
+from tests.calibration.edited_store import edited_store
 
 RIG = "Fibrobot II (simulated)"
 LOOK_AT = (2000.0, 1700.0, 0.0)
@@ -195,16 +196,6 @@ def test_checks_work_on_a_copy_only():
 
 # -- on the simulated rig: the station loads and checks them before anything moves -------------------
 
-def _edited_store(source, folder, edit):
-    """A copy of the calibration store ``source`` with ``edit(document)`` applied to every file."""
-    folder.mkdir()
-    for path in sorted(source.glob("*.json")):
-        doc = json.loads(path.read_text(encoding="utf-8"))
-        edit(doc)
-        (folder / path.name).write_text(json.dumps(doc), encoding="utf-8")
-    return folder
-
-
 def _exchange_entries(doc):
     doc["cameras"].reverse()
 
@@ -243,7 +234,7 @@ def test_a_store_with_the_cameras_exchanged_is_refused_and_no_cycle_runs(stereo_
     """The issue's case: with the cameras exchanged a cycle drove N's jaw 0.78 µm below the glass."""
     from fibrobot_core.station.station import Station
 
-    swapped = _edited_store(stereo_calibration, tmp_path / "swapped", edit)
+    swapped = edited_store(stereo_calibration, tmp_path / "swapped", edit)
     with pytest.raises(BadInputError, match=message) as err:
         Station("dry-fiber", calibration=swapped)  # refused while opening: there is no station to cycle
     assert "recalibrate" in str(err.value) and "swapped" in str(err.value) and "\n" not in str(err.value)
@@ -267,7 +258,7 @@ def test_an_older_store_without_serials_opens_the_simulated_rig_with_a_warning(s
         for cam in doc["cameras"]:
             del cam["serial"], cam["model"]
 
-    older = _edited_store(stereo_calibration, tmp_path / "older", strip)
+    older = edited_store(stereo_calibration, tmp_path / "older", strip)
     said = []
     events = StationEvents()
     events.status.connect(said.append)
@@ -283,7 +274,7 @@ def test_an_older_store_without_serials_opens_the_simulated_rig_with_a_warning(s
 def test_a_damaged_file_in_the_store_is_refused_never_passed_over(stereo_calibration, tmp_path):
     from fibrobot_core.station.station import Station
 
-    store = _edited_store(stereo_calibration, tmp_path / "store", lambda doc: None)
+    store = edited_store(stereo_calibration, tmp_path / "store", lambda doc: None)
     newest_n = sorted(store.glob("*_N_*.json"))[-1]
     newest_n.write_text(newest_n.read_text(encoding="utf-8")[:200], encoding="utf-8")  # cut short
     with pytest.raises(BadInputError, match=newest_n.name + ".*corrupt.*move it out of"):
@@ -320,7 +311,7 @@ def test_on_a_real_rig_an_older_store_or_other_cameras_are_refused(stereo_calibr
         for cam in doc["cameras"]:
             del cam["serial"], cam["model"]
 
-    older = _edited_store(stereo_calibration, tmp_path / "older", strip)
+    older = edited_store(stereo_calibration, tmp_path / "older", strip)
     with pytest.raises(BadInputError, match="records no camera serial numbers.*recalibrate"):
         Station("dry-fiber", profile=real_rig_profile, calibration=older)
     with pytest.raises(BadInputError, match=r"made with other cameras \(camera 1 = serial SIM-WEST, camera 2 = "

@@ -4,23 +4,13 @@ exited 0; a damaged N file made stereo analyze use S's frame)."""
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from fibrobot_core.cli import main
+from tests.calibration.edited_store import edited_store
 from tests.conftest import SAMPLE_IMAGE
 
 PAIR = [str(SAMPLE_IMAGE), str(SAMPLE_IMAGE)]
-
-
-def _copy(source, folder, edit=lambda doc: None):
-    folder.mkdir()
-    for path in sorted(source.glob("*.json")):
-        doc = json.loads(path.read_text(encoding="utf-8"))
-        edit(doc)
-        (folder / path.name).write_text(json.dumps(doc), encoding="utf-8")
-    return folder
 
 
 def _at_3x(doc):
@@ -57,7 +47,7 @@ def test_autograsp_refuses_a_calibration_that_does_not_exist(tmp_path, capsys):
 @pytest.mark.parametrize("what", ["folder", "file"])
 def test_autograsp_refuses_a_calibration_at_another_zoom(stereo_calibration, tmp_path, capsys, what):
     data = tmp_path / "data"
-    store = _copy(stereo_calibration, tmp_path / "at3x", _at_3x)
+    store = edited_store(stereo_calibration, tmp_path / "at3x", _at_3x)
     source = store if what == "folder" else next(store.glob("*_N_*.json"))
     assert _autograsp(data, "--calibration", str(source), "--zoom", "2") == 2
     line = _one_line(capsys.readouterr().err)
@@ -69,7 +59,7 @@ def test_autograsp_refuses_a_calibration_at_another_zoom(stereo_calibration, tmp
 
 def test_autograsp_refuses_a_store_with_the_cameras_exchanged(stereo_calibration, tmp_path, capsys):
     data = tmp_path / "data"
-    store = _copy(stereo_calibration, tmp_path / "swapped", _swapped)
+    store = edited_store(stereo_calibration, tmp_path / "swapped", _swapped)
     assert _autograsp(data, "--calibration", str(store)) == 2
     line = _one_line(capsys.readouterr().err)
     assert "camera 1 and camera 2 exchanged" in line and "recalibrate" in line
@@ -82,7 +72,7 @@ def test_stereo_analyze_refuses_a_calibration_that_does_not_exist(tmp_path, caps
 
 
 def test_stereo_analyze_refuses_a_damaged_n_file_never_using_s_frame(stereo_calibration, tmp_path, capsys):
-    store = _copy(stereo_calibration, tmp_path / "store")
+    store = edited_store(stereo_calibration, tmp_path / "store")
     n_file = next(store.glob("*_N_*.json"))
     n_file.write_text(n_file.read_text(encoding="utf-8")[:300], encoding="utf-8")
     out = tmp_path / "r.json"
@@ -96,11 +86,11 @@ def test_stereo_analyze_refuses_another_zoom_and_exchanged_cameras(stereo_calibr
     assert main(["analyze", "--mode", "dry-fiber", "--calibration", str(stereo_calibration), "--zoom", "3",
                  *PAIR]) == 2
     assert "at 3X" in _one_line(capsys.readouterr().err)
-    at3 = _copy(stereo_calibration, tmp_path / "at3x", _at_3x)
+    at3 = edited_store(stereo_calibration, tmp_path / "at3x", _at_3x)
     assert main(["analyze", "--mode", "dry-fiber", "--calibration", str(next(at3.glob("*_N_*.json"))),
                  "--zoom", "2", *PAIR]) == 2
     assert "made at 3X" in _one_line(capsys.readouterr().err)
-    swapped = _copy(stereo_calibration, tmp_path / "swapped", _swapped)
+    swapped = edited_store(stereo_calibration, tmp_path / "swapped", _swapped)
     assert main(["analyze", "--mode", "dry-fiber", "--calibration", str(swapped), *PAIR]) == 2
     assert "camera 2 east of camera 1" in _one_line(capsys.readouterr().err)
 
@@ -110,7 +100,7 @@ def test_stereo_analyze_refuses_calibrations_made_with_different_cameras(stereo_
         if doc["manipulator"] == "S":
             doc["cameras"][1]["serial"] = "50-0536911111"
 
-    store = _copy(stereo_calibration, tmp_path / "mixed", other_camera_for_s)
+    store = edited_store(stereo_calibration, tmp_path / "mixed", other_camera_for_s)
     assert main(["analyze", "--mode", "dry-fiber", "--calibration", str(store), *PAIR]) == 2
     line = _one_line(capsys.readouterr().err)
     assert "N and S were made with different cameras" in line and "50-0536911111" in line
@@ -120,7 +110,7 @@ def test_a_manipulator_outside_the_set_is_refused_on_the_command_line(stereo_cal
     def escape(doc):
         doc["manipulator"] = "../../../../x"
 
-    store = _copy(stereo_calibration, tmp_path / "escape", escape)
+    store = edited_store(stereo_calibration, tmp_path / "escape", escape)
     one = next(store.glob("*.json"))
     assert main(["analyze", "--mode", "dry-fiber", "--calibration", str(one), *PAIR]) == 2
     assert "'../../../../x' is not one of N, S, W" in _one_line(capsys.readouterr().err)
@@ -131,7 +121,7 @@ def test_a_manipulator_outside_the_set_is_refused_on_the_command_line(stereo_cal
 
 
 def test_rig_check_reports_a_store_with_the_cameras_exchanged(stereo_calibration, tmp_path, capsys):
-    store = _copy(stereo_calibration, tmp_path / "swapped", _swapped)
+    store = edited_store(stereo_calibration, tmp_path / "swapped", _swapped)
     assert main(["rig-check", "--sim", "--zoom", "2", "--calibrations", str(store)]) == 0
     out = capsys.readouterr().out
     assert out.count("camera 1 and camera 2 exchanged") == 3
