@@ -66,7 +66,7 @@ class McsController:
         self._stop_count = 0  # stop_all() calls
         self._channel_stops: collections.Counter = collections.Counter()
         self._stops_lock = threading.Lock()
-        self._reconnecting = False
+        self._reconnecting_on: int | None = None  # the thread redoing the startup (its own queries do not reopen)
         self._reopen_lock = threading.RLock()  # one reopening at a time, whichever thread meets the lost line
         # called before every motion command is sent; raises to refuse it (the rig's stop latch)
         self.guard = None
@@ -202,7 +202,7 @@ class McsController:
                 self.transport.drain()
                 continue
             except Disconnected as exc:
-                if attempt == RETRIES or self._reconnecting:
+                if attempt == RETRIES or self._reconnecting_here():
                     raise
                 self._reopen(exc, used)
                 continue
@@ -258,10 +258,13 @@ class McsController:
                     raise
                 self._incident("retried", f"{exc}; asked again")
             except Disconnected as exc:
-                if reopened or self._reconnecting:
+                if reopened or self._reconnecting_here():
                     raise
                 reopened = True
                 self._reopen(exc, line)
+
+    def _reconnecting_here(self) -> bool:
+        return self._reconnecting_on == threading.get_ident()
 
     def _reopen(self, exc: Exception, line=None) -> None:
         """The line was lost: reopen it and redo the startup once; positions known again.  A channel
@@ -273,7 +276,7 @@ class McsController:
             self._reopen_locked(exc)
 
     def _reopen_locked(self, exc: Exception) -> None:
-        self._reconnecting = True
+        self._reconnecting_on = threading.get_ident()
         try:
             lost = self._reconnect()
         except DeviceError as again:
@@ -281,7 +284,7 @@ class McsController:
             raise Disconnected(f"{self.transport.url}: connection lost ({exc}) and could not be reopened "
                                f"({again}): check the cable and that the controller is powered") from again
         finally:
-            self._reconnecting = False
+            self._reconnecting_on = None
         self._incident("reconnected", f"line lost ({exc}); reopened")
         for channel, speed in list(self._speeds.items()):  # (a controller that restarted forgot them)
             self._command("SCLS", channel, channel, speed)

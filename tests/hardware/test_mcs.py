@@ -291,13 +291,14 @@ def test_a_lost_line_met_by_two_threads_is_reopened_once(rig):
     ctl.transport._port._dead = True  # (the line just died under both)
     errors = []
 
-    def query():
+    def run(fn):
         try:
-            ctl.position(0)
+            fn()
         except Exception as exc:  # noqa: BLE001
             errors.append(exc)
 
-    threads = [threading.Thread(target=query), threading.Thread(target=ctl.stop_all)]
+    threads = [threading.Thread(target=run, args=(lambda: ctl.position(0),)),
+               threading.Thread(target=run, args=(lambda: errors.extend(ctl.stop_all()),))]
     for t in threads:
         t.start()
     for t in threads:
