@@ -15,9 +15,14 @@ Overrides (:class:`OverrideSession`): a grasp point set by hand
 
 Every moved point is checked again against the rules (ending, distance
 between the points, the grippers' clearance of each other, straightness;
-a bond's distances from the bond point), and each failed rule is a
-warning.  A decision with warnings is refused unless forced; forced points
-are marked.  Every override is returned with its displacement in µm for the
+a bond's distances from the bond point; the grippers' order after the
+stage's turn: N north of S, a bond between them, W's point west of the
+bond), and each failed rule is a warning.  A decision with warnings is
+refused unless forced; forced points are marked.  The order cannot be
+forced: N works from the north, S from the south and W from the west, so
+points in the wrong order would have the grippers cross (the cycle would
+hand each point to the gripper on its side, not to the one the operator
+named).  Every override is returned with its displacement in µm for the
 event log and the measurement record.
 """
 
@@ -29,14 +34,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fibrobot_core.automation.cycle_geometry import stage_turn_deg
+from fibrobot_core.automation.motion import MotionParams
 from fibrobot_core.automation.sequence import Decision, Proposal
 from fibrobot_core.automation.targets import project_to_view
+from fibrobot_core.calibration.rotary_axis import rotate_about_axis
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.stereo.curves import arc_length
 
 
 class OverrideRefused(BadInputError):
     """The overridden points break rules and were not forced."""
+
+
+#: the warnings of the grippers' order begin so (a rule that forcing does not lift)
+ORDER_RULE = "order:"
 
 
 @dataclass
@@ -70,9 +82,11 @@ class OverrideRecord:
 class OverrideSession:
     """Overrides of one proposal (``frames``: the rig's calibrated frames)."""
 
-    def __init__(self, proposal: Proposal, frames, rules: OverrideRules | None = None):
+    def __init__(self, proposal: Proposal, frames, rules: OverrideRules | None = None,
+                 params: MotionParams | None = None):
         self.proposal, self.frames = proposal, frames
         self.rules = rules or OverrideRules()
+        self.params = params or MotionParams()  # the cycle's: its stage turn is predicted with them
         self.original = {g: np.asarray(p, dtype=float).copy() for g, p in proposal.points_um.items()}
         self.points = {g: p.copy() for g, p in self.original.items()}
         self.sources: dict[str, str] = {}
@@ -149,11 +163,60 @@ class OverrideSession:
                 sep = float(np.linalg.norm((self.points[g] - self.points[h])[:2]))
                 if sep < r.min_separation_um:
                     out.append(f"{g} and {h} only {sep:.0f} µm apart (at least {r.min_separation_um:g})")
+        return out + self._order_warnings()
+
+    def after_turn(self) -> dict[str, np.ndarray] | None:
+        """The points where the cycle's stage turn will put them (the analysis frame), by gripper, and a
+        bond's bond point as ``"bond"``; None when the points give no line to turn along.  The turn is
+        the cycle's (:func:`~fibrobot_core.automation.cycle_geometry.stage_turn_deg` on these points),
+        about the calibrated rotary axis, or about the vertical through the points without one."""
+        c = self.proposal.candidate
+        kind = "bond" if c.kind == "bond" else "fiber"
+        names = ["N", "S", "W"] if kind == "bond" else ["N", "S"]
+        if any(g not in self.points for g in names):
+            return None
+        pts = [self.points[g] for g in names]
+        try:
+            angle = stage_turn_deg(self.frames, self.params, kind, c, pts)
+        except BadInputError:  # the points coincide: the separation rule says so
+            return None
+        if kind == "bond":
+            names, pts = [*names, "bond"], [*pts, np.asarray(c.bond_point_um, dtype=float)]
+        allp = np.vstack(pts)
+        axis = self.frames["N"].rotary_axis
+        centre, direction = (axis.centre_um, axis.direction) if axis is not None else (allp.mean(axis=0),
+                                                                                        (0.0, 0.0, 1.0))
+        return dict(zip(names, rotate_about_axis(allp, centre, direction, angle)))
+
+    def _order_warnings(self) -> list[str]:
+        """N north of S after the turn (north: smaller y), a bond's bond point between them, W's point
+        west of the bond (smaller x)."""
+        after = self.after_turn()
+        if after is None:
+            return []
+        out = []
+        n_y, s_y = after["N"][1], after["S"][1]
+        if n_y > s_y:
+            out.append(f"{ORDER_RULE} after the stage's turn N's point would lie {n_y - s_y:.0f} µm south of S's "
+                       "(N works from the north, S from the south: they would cross)")
+        if "bond" in after:
+            b = after["bond"]
+            if n_y <= s_y and not n_y < b[1] < s_y:
+                side = "north" if b[1] <= n_y else "south"
+                out.append(f"{ORDER_RULE} after the stage's turn the bond would lie {side} of both N's and S's "
+                           "points, not between them (one primary point each side of the bond)")
+            if after["W"][0] > b[0]:
+                out.append(f"{ORDER_RULE} after the stage's turn W's point would lie {after['W'][0] - b[0]:.0f} µm "
+                           "east of the bond (W works from the west)")
         return out
 
     def decision(self, *, force: bool = False) -> Decision:
         """The override decision; refused (:class:`OverrideRefused`) with warnings unless ``force``."""
         warnings = self.warnings()
+        order = [w for w in warnings if w.startswith(ORDER_RULE)]
+        if order and force:
+            raise OverrideRefused("the grippers' order cannot be forced: " + "; ".join(order)
+                                  + " -- move the points so that N is north of S")
         if warnings and not force:
             raise OverrideRefused("the overridden grasp points break rules: " + "; ".join(warnings)
                                   + " -- move them, or force them")

@@ -141,3 +141,57 @@ def test_a_bond_runs_supervised_with_w_moved_along_its_fiber(bond_rig):
     assert moved["warnings"] == [] and 60.0 < moved["d"] < 100.0
     assert result.outcome == "success", result.cause
     assert result.overrides and result.overrides[0]["gripper"] == "W"
+
+
+def _proposal_of(station, seed: int):
+    """The proposal a supervised cycle would make on sample ``seed`` (detected, nothing moved)."""
+    from fibrobot_core.automation.cycle_geometry import assign_grippers
+    from fibrobot_core.automation.sequence import Proposal
+
+    station.new_sample(seed)
+    detection = station.detect()
+    c = detection.candidates[0]
+    kind = "bond" if c.kind == "bond" else "fiber"
+    return Proposal(station.mode, c, assign_grippers(kind, np.vstack(c.points_um)), {})
+
+
+def test_s_dragged_north_of_n_breaks_the_grippers_order_and_cannot_be_forced(dry_rig):
+    """N and S swapped on the fiber: every distance and ending still passes, but after the stage's turn
+    N's point would lie south of S's (the grippers would cross): a named rule fails, even forced."""
+    proposal = _proposal_of(dry_rig, 301)
+    session = OverrideSession(proposal, dry_rig.frames)
+    assert session.warnings() == []  # as proposed
+    n, s = proposal.points_um["N"], proposal.points_um["S"]
+    session.move("S", point_um=n)
+    warnings = session.move("N", point_um=s)
+    order = [w for w in warnings if w.startswith("order:")]
+    assert order and "N" in order[0] and "south of S" in order[0], warnings
+    assert not [w for w in warnings if not w.startswith("order:")]  # the other rules pass: only the order
+    with pytest.raises(OverrideRefused, match="order:"):
+        session.decision()
+    with pytest.raises(OverrideRefused, match="cannot be forced"):
+        session.decision(force=True)
+    session.reset()
+    assert session.warnings() == []
+
+
+def test_a_bonds_primary_points_must_lie_either_side_of_the_bond(bond_rig):
+    """S dragged along the primary onto N's side of the bond: after the turn the bond is no longer
+    between N and S (W pulls the secondary away from between them): a named order rule fails."""
+    from fibrobot_core.stereo.curves import arc_length
+
+    proposal = _proposal_of(bond_rig, 105)
+    c = proposal.candidate
+    assert c.kind == "bond"
+    session = OverrideSession(proposal, bond_rig.frames)
+    assert session.warnings() == []
+    line = c.centerline_um
+    s = arc_length(line[:, :2])
+    k_bond = int(np.argmin(np.linalg.norm(line - c.bond_point_um, axis=1)))
+    k_n = int(np.argmin(np.linalg.norm(line - proposal.points_um["N"], axis=1)))
+    step = 1 if k_n > k_bond else -1  # from the bond towards N's end
+    j = int(np.argmin(np.abs(s - (s[k_bond] + step * 40.0))))  # just past the bond, on N's side
+    warnings = session.move("S", point_um=line[j])
+    assert any(w.startswith("order:") and "bond" in w for w in warnings), warnings
+    with pytest.raises(OverrideRefused, match="cannot be forced"):
+        session.decision(force=True)
