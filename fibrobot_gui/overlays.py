@@ -1,7 +1,12 @@
 """What the live views draw of a frame's 2D analysis, prepared off the UI
 thread (numpy only): the outlines, the skeletons by class, end and branch
 points and the rule that set an object aside, each layer merged into one
-array so the view draws it with one item."""
+array so the view draws it with one item.
+
+Each overlay carries the :class:`ImageKey` of the image it was computed on;
+a camera view draws an overlay only on that image (a late one, computed on
+frames from before the zoom changed, the live analysis stopped, offline
+images were opened or a wizard closed, is dropped)."""
 
 from __future__ import annotations
 
@@ -10,13 +15,24 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fibrobot_core.analysis.overlay import outline_px
+from fibrobot_gui.palette import rgb
 
-CLASS_COLOURS = {"fiber": (60, 230, 110), "bond": (70, 210, 240), "rejected": (230, 90, 90)}
 MAX_NOTES = 40  # text items cost the UI thread: the rest are in the log of a Detect
+
+
+@dataclass(frozen=True)
+class ImageKey:
+    """What the views show: the live frames or offline images, and the session's view epoch, which
+    the window moves on whenever what the frames show changes (the zoom, the sample, the live
+    analysis switched off, a wizard closed, live and offline swapped)."""
+
+    source: str = "live"  # "live" or "offline"
+    epoch: int = 0
 
 
 @dataclass
 class ViewOverlay:
+    key: ImageKey | None = None  # the image it was computed on (None: whatever is shown, e.g. cleared)
     skeletons: list[tuple[np.ndarray, tuple]] = field(default_factory=list)  # (u, v) points, colour
     outlines: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # NaN-separated polylines
     ends: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
@@ -24,13 +40,20 @@ class ViewOverlay:
     notes: list[tuple[float, float, str]] = field(default_factory=list)  # u, v, why set aside
 
 
-def object_colour(obj) -> tuple:
-    grasp = getattr(obj, "wet_grasp", None)
-    if obj.object_class == "fiber" and (grasp is None or grasp.graspable):
-        return CLASS_COLOURS["fiber"]
+def object_class(obj) -> str:
+    """The meaning its skeleton is drawn in (:data:`fibrobot_gui.palette.CLASSES`): green only when
+    the 2D rules decided it graspable (the wet mode's top view); a stereo rig's 2D analysis finds
+    fibers without judging them ("fiber"); what is not a target is "set aside"."""
+    if rejection_note(obj) is not None:
+        return "set aside"
     if obj.object_class == "bond":
-        return CLASS_COLOURS["bond"]
-    return CLASS_COLOURS["rejected"]
+        return "bond"
+    grasp = getattr(obj, "wet_grasp", None)
+    return "fiber" if grasp is None else "graspable"
+
+
+def object_colour(obj) -> tuple:
+    return rgb(object_class(obj))
 
 
 def rejection_note(obj) -> str | None:
@@ -64,8 +87,8 @@ def skeleton_segments(skeleton: np.ndarray, u0: int, v0: int) -> np.ndarray:
     return np.vstack(out) if out else np.empty((0, 2))
 
 
-def live_overlay(result) -> ViewOverlay:
-    ov = ViewOverlay()
+def live_overlay(result, key: ImageKey | None = None) -> ViewOverlay:
+    ov = ViewOverlay(key=key)
     outlines, ends, branches = [], [], []
     for o in result.objects:
         colour = object_colour(o)

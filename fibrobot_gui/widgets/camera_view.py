@@ -1,11 +1,18 @@
 """A live camera view (pyqtgraph): the frame, and what the analysis saw drawn on it.
 
 Overlays (each layer can be switched off, View menu): the segmentation
-outlines, the skeletons coloured by class (graspable fibers green, bonds
-cyan, the rest red with the rule that set it aside), end and branch points,
-the grasp points labelled N / S / W, the grippers' tips, a scale bar in µm,
-the epipolar line of the other view's cursor, and the cursor's pixel, grey
-value and (with a calibration) its position on the glass.
+outlines, the skeletons coloured by class (:mod:`fibrobot_gui.palette`:
+graspable fibers green, fibers found but not judged grey-blue, bonds cyan,
+the rest red with the rule that set it aside), end and branch points, the
+grasp points labelled N / S / W (a forced one hollow), the grippers' tips,
+a scale bar in µm at the current pixel size, the epipolar line of the other
+view's cursor, and the cursor's pixel, grey value and (with a calibration)
+its position on the glass.
+
+The view knows which image it shows (:meth:`CameraView.show_image`, an
+:class:`~fibrobot_gui.overlays.ImageKey`): when that changes every overlay
+computed on the old one goes, and an overlay of another image is not drawn.
+The reset button (top right) frames the whole image again.
 """
 
 from __future__ import annotations
@@ -13,9 +20,13 @@ from __future__ import annotations
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Signal
-from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QLabel, QToolButton, QVBoxLayout, QWidget
 
-GRIPPER_COLOURS = {"N": (255, 80, 80), "S": (80, 160, 255), "W": (255, 200, 40)}
+from fibrobot_gui import palette
+from fibrobot_gui.overlays import ImageKey
+
+GRIPPER_COLOURS = palette.GRIPPERS
+SCALE_BAR_LENGTHS_UM = (50, 100, 200, 250, 500, 1000, 2000)  # the bar: the longest within a sixth of the width
 
 
 class CameraView(QWidget):
@@ -43,21 +54,22 @@ class CameraView(QWidget):
         self.plot.addItem(self.points)
         self.labels: list[pg.TextItem] = []
         self._point_label_items: dict[str, pg.TextItem] = {}
-        self.scale = pg.PlotDataItem(pen=pg.mkPen((255, 255, 255), width=3))
+        self.scale = pg.PlotDataItem(pen=pg.mkPen(palette.SCALE_BAR, width=3))
         self.plot.addItem(self.scale)
-        self.scale_text = pg.TextItem(color=(255, 255, 255), anchor=(0.5, 1.2))
+        self.scale_text = pg.TextItem(color=palette.SCALE_BAR, anchor=(0.5, 1.2))
         self.plot.addItem(self.scale_text)
         self.tips = pg.ScatterPlotItem(size=14, symbol="+", pen=pg.mkPen("w", width=2))
         self.plot.addItem(self.tips)  # the grippers' jaw tips, from the calibration and the live positions
         self.tip_labels: list[pg.TextItem] = []
         self._tip_label_items: dict[str, pg.TextItem] = {}
         self._tip_pens: dict = {}
-        self.epipolar = pg.PlotDataItem(pen=pg.mkPen((255, 0, 255), width=1, style=pg.QtCore.Qt.PenStyle.DashLine))
+        self.epipolar = pg.PlotDataItem(pen=pg.mkPen(palette.EPIPOLAR, width=1, style=pg.QtCore.Qt.PenStyle.DashLine))
         self.plot.addItem(self.epipolar)  # the line the other view's cursor lies on
-        self.outline_item = pg.PlotDataItem(pen=pg.mkPen((250, 220, 90, 170), width=1), connect="finite")
+        self.outline_item = pg.PlotDataItem(pen=pg.mkPen(palette.OUTLINE, width=1), connect="finite")
         self.plot.addItem(self.outline_item)
-        self.ends = pg.ScatterPlotItem(size=7, symbol="o", pen=pg.mkPen((255, 255, 0), width=1.5), brush=None)
-        self.branches = pg.ScatterPlotItem(size=8, symbol="s", pen=pg.mkPen((255, 0, 255), width=1.5), brush=None)
+        self.ends = pg.ScatterPlotItem(size=7, symbol="o", pen=pg.mkPen(palette.END_POINTS, width=1.5), brush=None)
+        self.branches = pg.ScatterPlotItem(size=8, symbol="s", pen=pg.mkPen(palette.BRANCH_POINTS, width=1.5),
+                                           brush=None)
         self.plot.addItem(self.ends)
         self.plot.addItem(self.branches)
         self.notes: list[pg.TextItem] = []  # reused: creating text items costs the UI thread
@@ -71,8 +83,49 @@ class CameraView(QWidget):
         self.show_overlays = True
         self.targets: dict[str, pg.TargetItem] = {}  # the proposal's grasp points, draggable
         self.last_points: dict = {}
+        self._hollow: set[str] = set()  # grasp points drawn hollow (forced by the operator)
         self._last = None
+        self.image_key = ImageKey()  # what the view shows; overlays of anything else are not drawn
+        self.reset_button = QToolButton(self.plot)  # over the plot's corner: no room taken from the image
+        self.reset_button.setText("reset view")
+        self.reset_button.setToolTip("frame the whole image again (after zooming or panning with the mouse)")
+        self.reset_button.setAutoRaise(True)
+        self.reset_button.clicked.connect(self.reset_view)
         self.plot.scene().sigMouseMoved.connect(self._moved)
+
+    def resizeEvent(self, event) -> None:  # noqa: N802 (Qt's name)
+        super().resizeEvent(event)
+        b = self.reset_button
+        b.adjustSize()
+        b.move(max(0, self.plot.width() - b.width() - 4), 4)
+
+    # -- which image ------------------------------------------------------------
+    def show_image(self, key: ImageKey) -> None:
+        """The view now shows ``key``'s image: what was drawn of another goes."""
+        if key != self.image_key:
+            self.image_key = key
+            self.clear_overlays()
+            self.tips.setVisible(key.source == "live" and "gripper tips" not in self.hidden)
+            for t in self.tip_labels:
+                t.setVisible(key.source == "live" and "gripper tips" not in self.hidden)
+
+    def _current(self, key: ImageKey | None) -> bool:
+        return key is None or key == self.image_key
+
+    def clear_overlays(self) -> None:
+        """Every overlay of the analysis (skeletons, outlines, points, notes, grasp points) gone; the
+        frame, the tips, the scale bar and a waiting proposal stay."""
+        from fibrobot_gui.overlays import ViewOverlay
+
+        self.set_live(ViewOverlay())
+        self.set_grasp_points({})
+        self._hollow = set()
+        self.epipolar.setData([], [])
+
+    def reset_view(self) -> None:
+        """The whole frame in view again (the mouse's zoom and pan undone)."""
+        h, w = getattr(self, "frame_shape", None) or (1, 1)
+        self.plot.setRange(xRange=(0, w), yRange=(0, h), padding=0.02)
 
     def set_frame(self, image: np.ndarray, frame_shape: tuple[int, int] | None = None) -> None:
         """``image`` shown, reduced from a frame of ``frame_shape`` (h, w); coordinates stay the frame's."""
@@ -92,25 +145,35 @@ class CameraView(QWidget):
         ratio = self.devicePixelRatioF()
         return max(1, int(r.width() * ratio)), max(1, int(r.height() * ratio))
 
-    def set_pixel_size(self, um_per_px: float) -> None:
+    def set_pixel_size(self, um_per_px: float | None) -> None:
+        """The pixel's footprint on the glass (µm) of the image shown now: the scale bar follows it (the
+        zoom, or an offline image's own pixel size)."""
         self.um_per_px = um_per_px
         self._draw_scale()
 
     def _draw_scale(self) -> None:
         if self._last is None or not self.um_per_px:
+            self.scale.setData([], [])
+            self.scale_text.setText("")
             return
         h, w = self.frame_shape
-        length_um = 500.0
+        fits = [L for L in SCALE_BAR_LENGTHS_UM if L / self.um_per_px <= w / 6]
+        length_um = float(fits[-1] if fits else SCALE_BAR_LENGTHS_UM[0])
         px = length_um / self.um_per_px
-        x0, y0 = w - px - 60, h - 60
+        x0, y0 = w - px - 0.03 * w, h - 0.03 * h
         self.scale.setData([x0, x0 + px], [y0, y0])
         self.scale_text.setText(f"{length_um:.0f} µm")
         self.scale_text.setPos(x0 + px / 2, y0)
 
-    def set_overlay(self, skeletons: list[tuple[np.ndarray, tuple]], grasp_points: dict[str, np.ndarray]) -> None:
-        """``skeletons``: (points (N, 2) u, v; colour); ``grasp_points``: gripper -> (u, v)."""
+    def set_overlay(self, skeletons: list[tuple[np.ndarray, tuple]], grasp_points: dict[str, np.ndarray],
+                    key: ImageKey | None = None) -> bool:
+        """``skeletons``: (points (N, 2) u, v; colour); ``grasp_points``: gripper -> (u, v); ``key``: the
+        image they were computed on (not drawn on another: returns False)."""
+        if not self._current(key):
+            return False
         self._set_skeletons(skeletons)
         self.set_grasp_points(grasp_points if self.show_overlays else {})
+        return True
 
     def _set_skeletons(self, skeletons) -> None:
         self._skeleton_points = 0
@@ -131,14 +194,24 @@ class CameraView(QWidget):
             self._skeleton_points += int(np.isfinite(xy[:, 0]).sum())
         self.skeletons = list(self._skeleton_items.values())
 
-    def set_grasp_points(self, grasp_points: dict[str, np.ndarray]) -> None:
-        """Only the grasp points (the skeletons drawn stay)."""
+    def set_grasp_points(self, grasp_points: dict[str, np.ndarray], key: ImageKey | None = None,
+                         hollow: set[str] | None = None) -> bool:
+        """Only the grasp points (the skeletons drawn stay); ``hollow``: those the operator forced.
+        While a proposal's draggable points are shown, its grippers' points are not drawn twice."""
+        if not self._current(key):
+            return False
         self.last_points = dict(grasp_points)
-        self.labels = self._place_labels(self._point_label_items, grasp_points, "{g}", (-0.3, 1.0), 0.0,
-                                         "grasp points")
+        if hollow is not None:
+            self._hollow = set(hollow)
+        shown = {g: uv for g, uv in grasp_points.items() if g not in self.targets}
+        self.labels = self._place_labels(self._point_label_items, shown, "{g}", (-0.3, 1.0), 0.0, "grasp points")
         self.points.setData([{"pos": (float(uv[0]), float(uv[1])),
-                              "brush": pg.mkBrush(*GRIPPER_COLOURS.get(g, (255, 255, 255)))}
-                             for g, uv in grasp_points.items()])
+                              "brush": pg.mkBrush(0, 0, 0, 0) if g in self._hollow
+                              else pg.mkBrush(*GRIPPER_COLOURS.get(g, (255, 255, 255))),
+                              "pen": pg.mkPen(GRIPPER_COLOURS.get(g, (255, 255, 255)), width=2.5)
+                              if g in self._hollow else pg.mkPen("w", width=1.5)}
+                             for g, uv in shown.items()])
+        return True
 
     def _place_labels(self, items: dict, points: dict, text: str, anchor, offset_px: float, layer: str) -> list:
         """One text item per gripper, made once and then moved (making text items costs the UI thread);
@@ -156,8 +229,11 @@ class CameraView(QWidget):
                 label.setVisible(False)
         return [items[g] for g in points]
 
-    def set_live(self, ov) -> None:
-        """A live analysis's overlay (a :class:`fibrobot_gui.overlays.ViewOverlay`); the grasp points stay."""
+    def set_live(self, ov) -> bool:
+        """A live analysis's overlay (a :class:`fibrobot_gui.overlays.ViewOverlay`); the grasp points stay.
+        Not drawn (returns False) if it was computed on another image than the one shown."""
+        if not self._current(ov.key):
+            return False
         self._set_skeletons(ov.skeletons)
         if len(ov.outlines):
             self.outline_item.setData(ov.outlines[:, 0], ov.outlines[:, 1])
@@ -169,7 +245,7 @@ class CameraView(QWidget):
             else:
                 item.setData([], [])
         while len(self.notes) < len(ov.notes):
-            t = pg.TextItem(color=(240, 120, 120), anchor=(0.0, 1.0))
+            t = pg.TextItem(color=palette.RULE_NOTE, anchor=(0.0, 1.0))
             self.plot.addItem(t)
             self.notes.append(t)
         show = "rules" not in self.hidden
@@ -180,6 +256,7 @@ class CameraView(QWidget):
                 t.setPos(u, v)
             t.setVisible(show and k < len(ov.notes))
         self._apply_layers()
+        return True
 
     def set_layer(self, name: str, on: bool) -> None:
         (self.hidden.discard if on else self.hidden.add)(name)
@@ -196,13 +273,18 @@ class CameraView(QWidget):
                 t.setVisible(False)
         for t in self.labels:
             t.setVisible("grasp points" not in self.hidden)
+        live = self.image_key.source == "live"  # live positions: not over an offline image
+        self.tips.setVisible(live and "gripper tips" not in self.hidden)
         for t in self.tip_labels:
-            t.setVisible("gripper tips" not in self.hidden)
+            t.setVisible(live and "gripper tips" not in self.hidden)
 
     def show_tips(self, tips_uv: dict[str, np.ndarray]) -> None:
         """The jaw tips (5 Hz while axes move): markers moved, labels made once per gripper and moved."""
         self.tip_labels = self._place_labels(self._tip_label_items, tips_uv, "{g} tip", (0.0, 0.0), 8.0,
                                              "gripper tips")
+        if self.image_key.source != "live":
+            for t in self.tip_labels:
+                t.setVisible(False)
         if not tips_uv:
             self.tips.setData([], [])
             return
@@ -245,11 +327,13 @@ class CameraView(QWidget):
                 t.setPos(float(uv[0]), float(uv[1]))
                 t.blockSignals(False)
             t.setBrush(pg.mkBrush(0, 0, 0, 0) if g in forced else pg.mkBrush(*colour, 120))
+        self.set_grasp_points(self.last_points)  # the proposal's grippers: drawn once, by their draggable points
 
     def clear_proposal(self) -> None:
         for t in self.targets.values():
             self.plot.removeItem(t)
         self.targets = {}
+        self.set_grasp_points(self.last_points)
 
     def _drop(self, gripper: str, item) -> None:
         p = item.pos()

@@ -1,12 +1,16 @@
 """Mode, Detect once, Live analysis, Auto-grasp, Supervised, Pause, Abort and
-Stop all (Esc: stops every axis at once, whatever else is running); the
-current step, its progress and the elapsed time."""
+Stop all (Esc, anywhere in the application: the window's shortcut stops every
+axis at once, whatever else is running); the current step, its progress and
+the elapsed time.  The texts end with what they describe: the progress of a
+cycle that did not succeed stays at the step it reached, a refusal goes when
+its cause does, Pause says PAUSED.  STOPPED, PAUSED and RIG BUSY are also in
+the window's banner, which holds the Resume button."""
 
 from __future__ import annotations
 
 import time
 
-from PySide6.QtCore import Qt, QTimer, Signal
+from PySide6.QtCore import QTimer, Signal
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
@@ -17,12 +21,15 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from fibrobot_core.zoom import same_zoom
+
+REFUSED_STYLE = "<span style='color:#b00020; font-weight:bold'>REFUSED: "
+
 
 class ControlPanel(QWidget):
     detect = Signal()
     autograsp = Signal()
     stop_all = Signal()
-    resume = Signal()  # the operator's word that the rig may move again after a stop
     abort = Signal()
     pause = Signal(bool)
     live = Signal(bool)
@@ -55,7 +62,8 @@ class ControlPanel(QWidget):
         self.abort_button = QPushButton("Abort")
         self.stop_button = QPushButton("STOP ALL (Esc)")
         self.stop_button.setStyleSheet("background: #b00020; color: white; font-weight: bold; padding: 10px;")
-        self.stop_button.setShortcut(Qt.Key.Key_Escape)
+        self.stop_button.setToolTip("stops every axis and whatever runs (Esc anywhere in the application, "
+                                    "wizards included)")
         self.stop_button.setMinimumHeight(44)  # never squeezed unreadable by the texts below it
         g.addWidget(self.detect_button, 1, 0)
         g.addWidget(self.live_box, 1, 1)
@@ -64,10 +72,6 @@ class ControlPanel(QWidget):
         g.addWidget(self.pause_button, 3, 0)
         g.addWidget(self.abort_button, 3, 1)
         g.addWidget(self.stop_button, 4, 0, 1, 2)
-        self.resume_button = QPushButton("Resume after the stop")
-        self.resume_button.setEnabled(False)
-        self.resume_button.setToolTip("after STOP ALL nothing moves until you press this")
-        g.addWidget(self.resume_button, 5, 0, 1, 2)
         self.step_label = QLabel("idle")
         self.progress = QProgressBar()
         self.elapsed = QLabel("")
@@ -81,12 +85,14 @@ class ControlPanel(QWidget):
         self.detect_button.clicked.connect(self.detect)
         self.auto_button.clicked.connect(self.autograsp)
         self.stop_button.clicked.connect(self.stop_all)
-        self.resume_button.clicked.connect(self.resume)
         self.abort_button.clicked.connect(self.abort)
         self.pause_button.toggled.connect(self.pause)
+        self.pause_button.toggled.connect(self._paused)
         self.live_box.toggled.connect(self.live)
         self.supervised_box.toggled.connect(self.supervised)
         self._t0 = None
+        self._step_text = "idle"  # what the step label says when not paused
+        self._refused = ""  # the refusal shown, until its cause goes
         self._tick = QTimer(self)
         self._tick.timeout.connect(self._show_elapsed)
         self.set_ready(False)
@@ -100,7 +106,7 @@ class ControlPanel(QWidget):
             w.setToolTip(why)
         if why:
             self.outcome.setText(f"<span style='color:#b00020'>{why}</span>")
-        elif self.outcome.text().startswith("<span style='color:#b00020'>") and "REFUSED" not in self.outcome.text():
+        elif self.outcome.text().startswith("<span style='color:#b00020'>") and not self._refused:
             self.outcome.setText("")
 
     def cycle_started(self) -> None:
@@ -108,45 +114,72 @@ class ControlPanel(QWidget):
         self._tick.start(200)
         self.auto_button.setEnabled(False)
         self.mode.setEnabled(False)  # not while a cycle runs
+        self._refused = ""
         self.outcome.setText("")
+        self.progress.setValue(0)
+        self.progress.setFormat("%p %")
+        self._set_step("starting the cycle…")
 
     def on_step(self, name: str, index: int, total: int) -> None:
-        self.step_label.setText(f"step {index + 1}/{total}: {name}")
+        self._set_step(f"step {index + 1}/{total}: {name}")
         self.progress.setMaximum(total)
         self.progress.setValue(index + 1)
+
+    def _set_step(self, text: str) -> None:
+        self._step_text = text
+        paused = self.pause_button.isChecked()
+        self.step_label.setText(f"PAUSED at {text}" if paused and text != "idle" else "PAUSED" if paused else text)
+
+    def _paused(self, on: bool) -> None:
+        self._set_step(self._step_text)
 
     def cycle_finished(self, result) -> None:
         self._tick.stop()
         self._show_elapsed()
         self.auto_button.setEnabled(True)
         self.mode.setEnabled(self._switchable)
-        self.progress.setValue(self.progress.maximum())
+        if result.outcome == "success":
+            self.progress.setValue(self.progress.maximum())
+            self.progress.setFormat("%v of %m steps")
+        else:  # where it ended, not 100 %
+            self.progress.setFormat(f"%v of %m steps: {result.outcome}")
         colour = {"success": "#2e7d32", "nothing": "#555"}.get(result.outcome, "#b00020")
         text = f"{result.outcome.upper()}" + (f": {result.cause}" if result.cause else "")
         text += f" — {result.cycle_s:.1f} s (compute {result.compute_s:.2f} s)"
         self.outcome.setText(f"<span style='color:{colour}; font-weight:bold'>{text}</span>")
-        self.step_label.setText("idle")
+        self._set_step("idle")
 
     def cycle_refused(self, why: str) -> None:
         """The cycle could not start (e.g. the zoom differs from the calibrations'): ready again, and why."""
         self._tick.stop()
         self.auto_button.setEnabled(True)
         self.mode.setEnabled(self._switchable)
-        self.step_label.setText("idle")
-        self.outcome.setText(f"<span style='color:#b00020; font-weight:bold'>REFUSED: {why}</span>")
+        self._set_step("idle")
+        self.progress.setValue(0)
+        self.progress.setFormat("refused: nothing moved")
+        self._refused = why
+        self.outcome.setText(f"{REFUSED_STYLE}{why}</span>")
+
+    def imaging_changed(self, state: dict) -> None:
+        """The optics read back: a refusal for the zoom goes once the zoom is the calibrations' again."""
+        zoom, calibrated = state.get("zoom"), state.get("calibrated_zoom")
+        if (self._refused and "zoom" in self._refused and zoom is not None and calibrated is not None
+                and same_zoom(zoom, calibrated)):
+            self._refused = ""
+            self.outcome.setText(f"zoom {zoom:.2f}: the calibrations' again, Auto-grasp can start")
 
     def stopped(self, why: str) -> None:
-        """STOP ALL went out: said, and Resume offered (nothing moves until it is pressed)."""
+        """STOP ALL went out: said (the banner has what was stopped, and Resume)."""
         self._tick.stop()
-        self.resume_button.setEnabled(True)
-        self.step_label.setText("STOPPED")
+        self._set_step("STOPPED")
         self.outcome.setText("<span style='color:#b00020; font-weight:bold'>STOPPED: nothing moves until you "
-                             "press Resume</span>")
+                             "press Resume (above the views)</span>")
         self.outcome.setToolTip(why)
 
     def resumed(self) -> None:
-        self.resume_button.setEnabled(False)
-        self.step_label.setText("idle")
+        self._set_step("idle")
+        if self._refused.startswith("stopped"):
+            self._refused = ""
         self.outcome.setText("")
 
     def _show_elapsed(self) -> None:
