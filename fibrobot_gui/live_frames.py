@@ -1,5 +1,10 @@
 """The session's live frames: grabbed on the worker's timer, reduced to the views' size, and analysed
-beside the acquisition (the newest frames only, at most ``LIVE_ANALYSIS_HZ`` per camera)."""
+beside the acquisition (the newest frames only, at most ``LIVE_ANALYSIS_HZ`` per camera).
+
+Each overlay is stamped with the :class:`~fibrobot_gui.overlays.ImageKey` of the frames it was
+computed on: the view epoch as it was when they were grabbed.  The window moves the epoch on
+(:meth:`LiveFrames.next_view`) whenever what the frames show changes, so an analysis still in
+flight then is not drawn over the new image."""
 
 from __future__ import annotations
 
@@ -13,7 +18,7 @@ import numpy as np
 
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.station.views import analyze_files, analyze_views, pixel_sizes_um
-from fibrobot_gui.overlays import ViewOverlay, live_overlay
+from fibrobot_gui.overlays import ImageKey, ViewOverlay, live_overlay
 
 LIVE_ANALYSIS_HZ = 5.0  # at most, per camera: the overlays' rate (>= 4 Hz); the rest of two cores draws
 BACKGROUND_NICE = 5  # the rig's and the analysis' threads yield the processor to the UI thread's
@@ -45,6 +50,17 @@ class LiveFrames:
         self.dispatch = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fibrobot-live",
                                            initializer=yield_to_the_ui_thread)
         self.display_px = (1226, 1028)  # (w, h) device pixels of the largest camera view, set by the window
+        self.view_epoch = 0  # moved on by the window (UI thread); read where frames are grabbed
+        self.view_why = "opened"
+
+    def next_view(self, why: str) -> int:
+        """What the views show changed (``why``): overlays computed before are not drawn from now on."""
+        self.view_epoch += 1  # (one writer, the UI thread; an int read elsewhere is whole)
+        self.view_why = why
+        return self.view_epoch
+
+    def view_key(self) -> ImageKey:
+        return ImageKey("live" if self.live_view else "offline", self.view_epoch)
 
     # -- live frames and their analysis -----------------------------------------------------
     def _grab(self) -> None:
@@ -57,6 +73,7 @@ class LiveFrames:
                 st.report_devices()
             if not self.live_view:  # offline images shown: the cameras wait
                 return
+            key = ImageKey("live", self.view_epoch)  # before the grab: a change during it drops these
             images, t_frame = st.grab_timed()
             self.show_frames(images, t_frame)
             if self.live_analysis:  # beside the acquisition, on the newest frames
@@ -66,7 +83,7 @@ class LiveFrames:
                     self._say_live_error(str(exc))
                     return
                 with self._latest_lock:
-                    self._latest = (images, sizes)
+                    self._latest = (images, sizes, key)
                 if self._analysis is None or self._analysis.done():
                     self._analysis = self.dispatch.submit(self._analysis_loop)
         except FibrobotError as exc:
@@ -95,13 +112,13 @@ class LiveFrames:
                 self.error.emit(f"live analysis: {type(exc).__name__}: {exc}")
                 return
 
-    def analyze_views(self, images, sizes=None) -> None:
+    def analyze_views(self, images, sizes=None, key: ImageKey | None = None) -> None:
         t = time.perf_counter()
         out = analyze_views(self.station, images, self.pool, sizes=sizes, counting=self._want_counts)
         self._say_live_error("; ".join(f"camera {k + 1}: {a.error}" for k, a in enumerate(out) if a.error))
         if not self.live_view:  # offline images are shown now: these frames' overlays would cover them
             return
-        overlays = [ViewOverlay() if a.result is None else live_overlay(a.result) for a in out]
+        overlays = [ViewOverlay(key=key) if a.result is None else live_overlay(a.result, key) for a in out]
         self.live_objects.emit([a.result for a in out], overlays, time.perf_counter() - t)
         if self._want_counts:
             self.live_counts.emit([a.stats for a in out])
@@ -119,6 +136,10 @@ class LiveFrames:
             out.append(np.ascontiguousarray(im))
         self.frames.emit(out, {"shape": images[0].shape[:2], "t_grab": time.monotonic() if t_grab is None else t_grab})
 
+    def observe_motion(self) -> None:
+        """The positions reported, at most at 5 Hz: for a procedure that holds the worker (a calibration run)."""
+        self._observe_motion()
+
     def _observe_motion(self, force: bool = False) -> None:
         """While a sequence moves the axes (the worker is in it): the positions at 5 Hz and at every step."""
         now = time.monotonic()
@@ -132,6 +153,7 @@ class LiveFrames:
     def analyze_files(self, paths, um_per_px: float | None = None) -> None:
         """Offline analysis of image files; the live view pauses while they are shown."""
         self.live_view = False
+        key = ImageKey("offline", self.next_view(f"offline images {', '.join(str(p) for p in paths)}"))
         paths = [str(p) for p in paths]
 
         def run():
@@ -142,5 +164,5 @@ class LiveFrames:
                 images, results = analyze_files(self.station, paths, self.pool, um_per_px)
             except FibrobotError as exc:
                 raise FibrobotError(f"offline analysis: {exc}") from exc
-            self.offline.emit(paths, images, results, [live_overlay(r) for r in results], time.perf_counter() - t)
+            self.offline.emit(paths, images, results, [live_overlay(r, key) for r in results], time.perf_counter() - t)
         self.call(run)

@@ -28,15 +28,19 @@ from fibrobot_core.errors import FibrobotError
 from fibrobot_core.stereo.epipolar import fundamental_matrix
 from fibrobot_core.vision.frames import read_image
 from fibrobot_gui.overlays import centerlines_of
+from fibrobot_gui.palette import rgb
+from fibrobot_gui.screen_state import ScreenState
 from fibrobot_gui.session import RigSession
 from fibrobot_gui.widgets.camera_view import CameraView
 from fibrobot_gui.widgets.control_panel import ControlPanel
 from fibrobot_gui.widgets.devices_panel import DevicesPanel
+from fibrobot_gui.widgets.overlay_legend import OverlayLegend
 from fibrobot_gui.widgets.override_panel import OverridePanel
+from fibrobot_gui.widgets.status_banner import StatusBanner
 from fibrobot_gui.widgets.view3d import View3D, jaw_poses
 
 DEFAULT_SIZE = (1600, 1000)
-SKELETON_COLOURS = {"fiber": (60, 230, 110), "bond": (70, 210, 240)}
+SKELETON_COLOURS = {"fiber": rgb("graspable"), "bond": rgb("bond")}  # Detect's and the cycles' candidates
 
 
 class MainWindow(QMainWindow):
@@ -49,11 +53,18 @@ class MainWindow(QMainWindow):
         self.frame_latencies_s: list[float] = []
         self.results: list = []
         centre = QWidget()
-        row = QHBoxLayout(centre)
+        column = QVBoxLayout(centre)  # the banner over the views, the colours' legend under them
+        column.setContentsMargins(0, 0, 0, 0)
+        self.banner = StatusBanner()
+        self.legend = OverlayLegend()
+        row = QHBoxLayout()
         n_views = 1 if session.mode == "wet" else 2
         self.views = [CameraView(k, f"camera {k + 1}" if n_views > 1 else "top camera") for k in range(n_views)]
         for v in self.views:
             row.addWidget(v)
+        column.addWidget(self.banner)
+        column.addLayout(row, 1)
+        column.addWidget(self.legend)
         self.setCentralWidget(centre)
         self.controls = ControlPanel(session.mode)
         control_dock = self._dock("Control", self.controls, Qt.DockWidgetArea.RightDockWidgetArea)
@@ -122,11 +133,11 @@ class MainWindow(QMainWindow):
         if self.settings is not None and self.settings.value("geometry") is not None:
             self.restoreGeometry(self.settings.value("geometry"))
             self.restoreState(self.settings.value("state"))
+        self.screen = ScreenState(self)  # connected first (its slots run first); Esc = STOP ALL everywhere
         c = self.controls
         c.detect.connect(session.detect)
         c.autograsp.connect(self._autograsp)
         c.stop_all.connect(self._stop_all)
-        c.resume.connect(session.resume)
         c.abort.connect(session.abort)
         c.pause.connect(session.pause)
         c.live.connect(lambda on: setattr(session, "live_analysis", on))
@@ -212,6 +223,7 @@ class MainWindow(QMainWindow):
 
     def _calibration_done(self, _code: int) -> None:
         saved = self.wizard.saved_to
+        self.screen.new_view("the calibration wizard closed")
         self._log(f"calibration saved to {saved}" if saved else "calibration not saved")
         if saved:
             self.session.use_calibration(saved)  # from the next cycle on
@@ -239,6 +251,7 @@ class MainWindow(QMainWindow):
     def _imaging_done(self, _code: int) -> None:
         w = self.imaging_wizard
         self.controls.live_box.setChecked(self._live_box_before)
+        self.screen.new_view("the imaging setup closed", scene3d=False)  # its trial overlays go
         self._log(f"imaging profile saved to {w.saved_to}" if w.saved_to
                   else "imaging setup cancelled: settings put back")
 
@@ -275,7 +288,7 @@ class MainWindow(QMainWindow):
         import cv2
 
         for v in self.views:
-            v.set_live(type(overlays[0])())  # nothing left of the live analysis
+            v.clear_overlays()  # nothing left of the live analysis, Detect or a cycle
         for v, image, ov in zip(self.views, images, overlays):
             h, w = image.shape[:2]
             f = min(1.0, 1400.0 / max(h, w))
@@ -462,7 +475,7 @@ class MainWindow(QMainWindow):
 
     def _live_objects(self, results: list, overlays: list, seconds: float) -> None:
         """Each view's live 2D analysis, its overlay prepared on the worker thread."""
-        if not self.session.live_view:  # offline images are shown: a late live result is not drawn on them
+        if not self.session.live_view or self.screen.in_cycle:  # offline images, or the cycle's frames, shown
             return
         for v, ov in zip(self.views, overlays):
             v.set_live(ov)
@@ -478,12 +491,11 @@ class MainWindow(QMainWindow):
         self.views[other].show_epipolar_line(F @ np.array([u, v, 1.0]))
 
     def _proposal(self, proposal) -> None:
+        c = proposal.candidate  # the proposed fiber first: drawing the points shows it in the 3D view
+        self._proposed = [(c.centerline_um, c.width_um, c.kind)] + (
+            [] if c.secondary_um is None else [(c.secondary_um, c.width_um, "bond")])
         self.override.show_proposal(proposal, self.rig_frames)
         self.statusBar().showMessage("supervised: accept, reject or drag the grasp points")
-        c = proposal.candidate
-        fibers = [(c.centerline_um, c.width_um, c.kind)] + (
-            [] if c.secondary_um is None else [(c.secondary_um, c.width_um, "bond")])
-        self._proposed = fibers
 
     def _proposal_points(self, uv: dict, forced: set) -> None:
         for k, v in enumerate(self.views):

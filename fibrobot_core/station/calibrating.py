@@ -5,6 +5,9 @@ calibration light on), returns the plan the run will visit and where each
 view finds the marker; :func:`calibrate` runs it (cancelled by the caller's
 event or by the station's stop); :func:`after_calibration` puts the rig back
 for the sequences; :func:`save_calibration` keeps the result in the store.
+:func:`imaging_before` and :func:`restore_imaging` put the optics and
+lights back as they were before a calibration that is cancelled (a run
+leaves the backlight off and the calibration light on where it stops).
 """
 
 from __future__ import annotations
@@ -15,15 +18,21 @@ from fibrobot_core.calibration.marker_tracker import track_marker
 from fibrobot_core.calibration.run import CalibrationRun, CalibrationSettings
 from fibrobot_core.calibration.store import CalibrationStore, calibration_document
 from fibrobot_core.errors import FibrobotError
+from fibrobot_core.zoom import same_zoom
+
+LIGHT_SETTINGS = ("exposure_us", "gain_db", "backlight_percent")
 
 
 class _Either:
-    """Set when any of the events is (the wizard's cancel, the station's stop)."""
+    """Set when any of the events is (the wizard's cancel, the station's stop).  ``on_poll`` is called
+    at each look (the run looks while it waits for each move: a front end follows the axes there)."""
 
-    def __init__(self, *events):
-        self.events = events
+    def __init__(self, *events, on_poll=None):
+        self.events, self.on_poll = events, on_poll
 
     def is_set(self) -> bool:
+        if self.on_poll is not None:
+            self.on_poll()
         return any(e.is_set() for e in self.events)
 
 
@@ -74,13 +83,16 @@ def check_marker(station, name: str, settings: CalibrationSettings | None = None
 
 
 def calibrate(station, name: str, settings: CalibrationSettings | None = None, *, centre_um=None,
-              cancel=None, progress=None, observe=None):
+              cancel=None, progress=None, observe=None, on_poll=None):
     """The calibration run of ``name`` (the grid about ``centre_um``, as previewed); ``observe(run)``
-    is called with the run before it starts (the wizard reads its observations as they come)."""
+    is called with the run before it starts (the wizard reads its observations as they come);
+    ``on_poll()`` each time the run checks for a cancel, while it waits for its moves (a cheap call:
+    the GUI reports the positions from there, throttled)."""
     station._check_not_stopped()
     station.control.reset()
     events = (station._stop,) if cancel is None else (cancel, station._stop)
-    run = _run(station, name, settings, centre_um=centre_um, cancel=_Either(*events), progress=progress)
+    run = _run(station, name, settings, centre_um=centre_um, cancel=_Either(*events, on_poll=on_poll),
+               progress=progress)
     if observe is not None:
         observe(run)
     return run.run()
@@ -105,3 +117,36 @@ def save_calibration(station, cal, folder: str | Path | None = None) -> Path:
         return store.save(calibration_document(cal, profile=station.profile))
     except OSError as exc:
         raise FibrobotError(f"calibration not saved in {store.folder}: {exc.strerror or exc}") from exc
+
+
+def imaging_before(station) -> dict:
+    """The optics, cameras and lights as they are now (for :func:`restore_imaging`)."""
+    state = station.imaging.state(station.zoom)
+    state["calibration_light_percent"] = station.rig.calibration_light.intensity_percent
+    return state
+
+
+def restore_imaging(station, before: dict) -> list[str]:
+    """Lights, exposure and gain as in ``before``, and the zoom and focus unless the station is
+    stopped (they are motion: nothing moves until the operator resumes).  Returns what was said."""
+    said = []
+    optics = station.rig.optics
+    zoom = before.get("zoom")
+    if optics is not None and zoom is not None and not same_zoom(optics.zoom(), zoom):
+        if station.stopped:
+            said.append(f"the zoom stays at {optics.zoom():.2f} (stopped): set it back to {zoom:.2f} in Devices "
+                        "after Resume")
+        else:
+            station.imaging.set({"zoom": zoom, **({"focus_steps": before["focus_steps"]}
+                                                  if "focus_steps" in before else {})})
+            said.append(f"zoom back at {zoom:.2f}")
+    station.rig.calibration_light.set_intensity_percent(float(before.get("calibration_light_percent", 0.0)))
+    station.imaging.apply_settings({k: before[k] for k in LIGHT_SETTINGS if k in before})  # after a zoom's profile
+    units = {"exposure_us": ("exposure", "µs"), "gain_db": ("gain", "dB"), "backlight_percent": ("backlight", "%")}
+    said.append("lights, exposure and gain as before: " + ", ".join(
+        f"{units[k][0]} {before[k]:g} {units[k][1]}" for k in LIGHT_SETTINGS if k in before)
+        + ", calibration light off" * (not before.get("calibration_light_percent")))
+    for line in said:
+        station.say(line)
+    station.imaging.report(station.zoom)
+    return said

@@ -10,7 +10,13 @@ from PySide6.QtCore import QObject, Signal
 
 from fibrobot_core.calibration.camera_matrix import project
 from fibrobot_core.errors import FibrobotError
-from fibrobot_core.station.calibrating import after_calibration, calibrate, check_marker
+from fibrobot_core.station.calibrating import (
+    after_calibration,
+    calibrate,
+    check_marker,
+    imaging_before,
+    restore_imaging,
+)
 
 LIVE_FRAME_STEP = 4  # the run page's live frames: every 4th pixel (the marker positions stay full-frame)
 LIVE_FRAME_INTERVAL_S = 0.5  # an extra frame for the run page at most this often (~25 ms a grab)
@@ -36,18 +42,36 @@ class CalibrationJob(QObject):
         self.session = session
         self.cancel = threading.Event()
         self.centres: dict[str, tuple] = {}  # manipulator -> the previewed grid's centre: the run visits that grid
+        self.busy = ""  # what the job is doing on the worker now ("": nothing), read from the UI thread
+        self.before: dict | None = None  # the optics and lights as the wizard found them
+
+    def remember_imaging(self) -> None:
+        """The optics and lights as they are before the wizard changes anything."""
+        if self.session.station is not None:
+            self.before = imaging_before(self.session.station)
+
+    def restore_imaging(self) -> None:
+        """Back to what :meth:`remember_imaging` found (the wizard cancelled)."""
+        if self.before is None or self.session.station is None:
+            return
+        try:
+            restore_imaging(self.session.station, self.before)
+        except FibrobotError as exc:
+            self.session.error.emit(f"the lights and optics not put back after the calibration wizard: {exc}")
 
     def _settings(self):
         return self.session.calibration_settings or _default_settings()
 
     def check_marker(self, name: str) -> None:
-
+        self.busy = f"the marker check of {name}"
         try:
             plan, found = check_marker(self.session.station, name, self._settings())
             self.centres[name] = plan["centre_um"]
             self.plan.emit(plan)
         except FibrobotError as exc:
             found = [f"{exc}"]
+        finally:
+            self.busy = ""
         self.marker.emit(found)
 
     def run(self, name: str) -> None:
@@ -73,9 +97,10 @@ class CalibrationJob(QObject):
                     images = None  # the run's own grab will say what is wrong
             self.tracked.emit(phase, k - 1, uv, images)
 
+        self.busy = f"the calibration run of {name}"
         try:
             cal = calibrate(station, name, self._settings(), centre_um=self.centres.get(name), cancel=self.cancel,
-                            progress=report, observe=runs.append)
+                            progress=report, observe=runs.append, on_poll=self.session.observe_motion)
             self.done.emit(cal, None)
         except FibrobotError as exc:
             self.done.emit(None, str(exc))
@@ -86,6 +111,8 @@ class CalibrationJob(QObject):
                 after_calibration(station)  # the grippers back where the sequences expect them
             except FibrobotError as exc:
                 self.session.error.emit(f"after the calibration: {exc}")
+            finally:
+                self.busy = ""
 
 
 def residuals_of(cal) -> list[dict]:

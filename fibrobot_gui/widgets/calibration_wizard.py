@@ -19,6 +19,12 @@
 
 The run itself goes on the rig session's worker thread (the UI stays live);
 progress comes back as Qt signals to QObjects of the UI thread.
+
+Cancel (and the run page's "Cancel the run") stops the run first, through
+the station's stop (every axis at once; the rig then waits for Resume), and
+then asks whether to discard it; leaving without saving puts the optics and
+lights back as they were when the wizard opened.  Esc is the application's
+STOP ALL here too: it never closes the wizard.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QKeySequence
 from PySide6.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
@@ -205,7 +212,8 @@ class _RunPage(QWizardPage):
         self.bar = QProgressBar()
         buttons = QHBoxLayout()
         self.cancel = QPushButton("Cancel the run")
-        self.cancel.clicked.connect(lambda: self.wiz.job.cancel.set())  # an Event: safe from any thread
+        self.cancel.setToolTip("stops the run at once (STOP ALL: the rig then waits for Resume)")
+        self.cancel.clicked.connect(self.wiz.stop_run)
         self.again = QPushButton("Run again")
         self.again.clicked.connect(self.start)
         self.again.setEnabled(False)
@@ -460,11 +468,14 @@ class _SavePage(QWizardPage):
 class CalibrationWizard(QWizard):
     request_marker = Signal(str)
     request_run = Signal(str)
+    request_remember = Signal()  # the optics and lights as found, kept on the worker
+    request_restore = Signal()  # ... and put back
 
     def __init__(self, session, store_folder, parent=None, *, view3d=None, frames=None,
                  zoom_now: float | None = None, zoom_range: tuple[float, float] | None = None):
         super().__init__(parent)
         self.setWindowTitle("Calibrate a manipulator")
+        self.stopped_run = ""
         self.resize(1000, 720)
         self.session, self.store_folder = session, store_folder
         self.view3d, self.frames = view3d, frames
@@ -476,6 +487,9 @@ class CalibrationWizard(QWizard):
         self.job.moveToThread(session.thread)
         self.request_marker.connect(self.job.check_marker, Qt.ConnectionType.QueuedConnection)
         self.request_run.connect(self.job.run, Qt.ConnectionType.QueuedConnection)
+        self.request_remember.connect(self.job.remember_imaging, Qt.ConnectionType.QueuedConnection)
+        self.request_restore.connect(self.job.restore_imaging, Qt.ConnectionType.QueuedConnection)
+        self.request_remember.emit()  # before anything the wizard queues
         names = list(session.state.manipulators)
         self.choose = _ChoosePage(self, names, zoom_now, zoom_range)
         self.marker_page = _MarkerPage(self)
@@ -535,28 +549,65 @@ class CalibrationWizard(QWizard):
         self._leave()
         super().accept()
 
+    def running(self) -> str:
+        """What of the wizard's holds the rig now ("" : nothing)."""
+        if self.run_page.running:
+            return f"the calibration run of {self.manipulator()} ({self.run_page.phase.text() or 'starting'})"
+        return self.job.busy
+
+    def stop_run(self) -> bool:
+        """A run or marker check going on is stopped at once, through the station's stop (every axis;
+        nothing moves until Resume).  Returns whether one was."""
+        what = self.running()
+        if not what:
+            return False
+        self.job.cancel.set()  # (the run also meets the station's stop at its next wait)
+        self.session.stop_all()  # (the banner says what it stopped)
+        self.stopped_run = what
+        return True
+
+    def keyPressEvent(self, event) -> None:  # noqa: N802 (Qt's name)
+        """Esc is the application's STOP ALL (its shortcut); it never closes the wizard unasked."""
+        if event.matches(QKeySequence.StandardKey.Cancel) or event.key() == Qt.Key.Key_Escape:
+            event.accept()
+            return
+        super().keyPressEvent(event)
+
     def reject(self) -> None:
-        """Cancel, Esc or the window's X.  A finished calibration not saved yet is not thrown away
-        unasked: a window-modal question (not blocking: the rest of the application keeps running)."""
+        """Cancel or the window's X.  A run going on is stopped first; then, if a run was stopped or
+        a finished calibration is not saved yet, a window-modal question (not blocking: the rest of
+        the application keeps running) before anything is thrown away."""
+        stopped = self.stop_run()
         cal = self.result[0]
-        if cal is not None and self.saved_to is None and not getattr(self, "_discard", False):
-            self._ask_discard(cal)
+        unsaved = cal is not None and self.saved_to is None
+        if (stopped or unsaved) and not getattr(self, "_discard", False):
+            self._ask_discard(cal, stopped=self.stopped_run if stopped else "")
             return
         self.discard()
 
     def discard(self) -> None:
-        """Leave without saving, unasked (the main window closing)."""
+        """Leave without saving, unasked (the main window closing): the optics and lights as before."""
         self.job.cancel.set()  # a run going on stops at its next point
+        self.request_restore.emit()  # queued after the stopped run on the worker
         self._leave()
         super().reject()
 
-    def _ask_discard(self, cal) -> None:
+    def _ask_discard(self, cal, stopped: str = "") -> None:
         from PySide6.QtWidgets import QMessageBox
 
-        box = QMessageBox(QMessageBox.Icon.Warning, "Discard the calibration?",
-                          f"The calibration of {cal.manipulator} just made is not saved. Discard it?",
+        if stopped:
+            text = (f"Stopped {stopped}: every axis stopped, and nothing moves until you press Resume in the "
+                    "main window. Discard this calibration and close the wizard (the lights and optics go back "
+                    "as they were)?")
+        else:
+            text = f"The calibration of {cal.manipulator} just made is not saved. Discard it?"
+        box = QMessageBox(QMessageBox.Icon.Warning, "Discard the calibration?", text,
                           QMessageBox.StandardButton.Discard | QMessageBox.StandardButton.Cancel, self)
-        box.setDefaultButton(QMessageBox.StandardButton.Cancel)  # Esc again, or Enter: keep it
+        box.setDefaultButton(QMessageBox.StandardButton.Cancel)  # Enter: keep it
+        box.button(QMessageBox.StandardButton.Cancel).setText("Keep the wizard open")
+        stop = getattr(self.parentWidget(), "stop_action", None)
+        if stop is not None:
+            box.addAction(stop)  # Esc is STOP ALL here too, not "keep"
 
         def answered(button) -> None:
             if box.standardButton(button) == QMessageBox.StandardButton.Discard:

@@ -131,12 +131,15 @@ class CameraView(QWidget):
         """``image`` shown, reduced from a frame of ``frame_shape`` (h, w); coordinates stay the frame's."""
         first = self._last is None
         self._last = image
-        self.frame_shape = tuple(frame_shape) if frame_shape is not None else image.shape[:2]
+        shape = tuple(frame_shape) if frame_shape is not None else image.shape[:2]
+        resized = shape != getattr(self, "frame_shape", None)
+        self.frame_shape = shape
         self.image.setImage(image, autoLevels=False, levels=(0, 255 if image.dtype == np.uint8 else 65535))
         h, w = self.frame_shape
         self.image.setRect(0, 0, w, h)
         if first:
             self.plot.setRange(xRange=(0, w), yRange=(0, h), padding=0.02)
+        if first or resized:
             self._draw_scale()
 
     def display_size_px(self) -> tuple[int, int]:
@@ -228,6 +231,10 @@ class CameraView(QWidget):
             if g not in points:
                 label.setVisible(False)
         return [items[g] for g in points]
+
+    def set_hollow(self, grippers: set[str]) -> None:
+        """These grippers' grasp points drawn hollow (the operator forced them)."""
+        self.set_grasp_points(self.last_points, hollow=set(grippers))
 
     def set_live(self, ov) -> bool:
         """A live analysis's overlay (a :class:`fibrobot_gui.overlays.ViewOverlay`); the grasp points stay.

@@ -43,6 +43,7 @@ class OverridePanel(QWidget):
         self.accept_button.clicked.connect(self.accept)
         self.reject_button.clicked.connect(lambda: self._decide(Decision("reject")))
         self.reset_button.clicked.connect(self.reset)
+        self.force_box.toggled.connect(self._force_toggled)
         self.session: OverrideSession | None = None
         self.frames = None
         self._enable(False)
@@ -51,9 +52,26 @@ class OverridePanel(QWidget):
         for w in (self.accept_button, self.reject_button, self.reset_button, self.force_box):
             w.setEnabled(on)
 
+    def clear(self) -> None:
+        """The cycle the last proposal belonged to is over: nothing waits, nothing is forced."""
+        self.session = None
+        self._enable(False)
+        self.force_box.blockSignals(True)
+        self.force_box.setChecked(False)
+        self.force_box.blockSignals(False)
+        self.title.setText("no proposal waiting")
+        self.warnings.setText("")
+
+    def _force_toggled(self, _on: bool) -> None:
+        if self.session is not None:  # the points that break a rule drawn hollow (or filled again) at once
+            self._emit_points()
+
     def show_proposal(self, proposal, frames) -> None:
         self.frames = frames
         self.session = OverrideSession(proposal, frames)
+        self.force_box.blockSignals(True)
+        self.force_box.setChecked(False)  # each proposal starts unforced
+        self.force_box.blockSignals(False)
         c = proposal.candidate
         self.title.setText(f"proposed {c.kind} {c.entry['id']} ({c.length_um:.0f} µm): drag N / S"
                            + (" / W" if c.kind == "bond" else "") + " in a view, then Accept")

@@ -28,8 +28,9 @@ from PySide6.QtWidgets import QHBoxLayout, QLabel, QPushButton, QVBoxLayout, QWi
 
 from fibrobot_core.calibration.triangulation import backproject_to_plane
 from fibrobot_core.stereo.curves import resample
+from fibrobot_gui.palette import GRIPPERS
 
-GRIPPER_RGB = {"N": (1.0, 0.3, 0.3), "S": (0.3, 0.6, 1.0), "W": (1.0, 0.8, 0.15)}
+GRIPPER_RGB = {g: tuple(c / 255.0 for c in rgb) for g, rgb in GRIPPERS.items()}  # the views' colours
 BACKGROUND_RGB = (0.08, 0.09, 0.11)
 JAW_LENGTH_UM = 1500.0  # how much of each jaw is drawn, back from its tip
 JAW_THICKNESS_UM = 250.0  # SG-1730-M (the profile's [gripper] jaw_thickness_um)
@@ -134,6 +135,7 @@ class View3D(QWidget):
         self.A = np.diag([1.0, -1.0, 1.0])  # data -> display; SPEC 2's convention (v along +y) until set_rig
         self.camera_axes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # per camera: e_u, e_v, ray up
         self.poses: dict[str, JawPose] = {}
+        self.scene: tuple[list, dict] = ([], {})  # the fibers and grasp points shown (show_scene)
         self.renders = 0  # how many times the view was drawn (the throttle's check)
         self._last_render = 0.0
         self._render_timer = QTimer(self)
@@ -286,6 +288,7 @@ class View3D(QWidget):
     def show_scene(self, fibers: list[tuple[np.ndarray, float, str]], grasp_points: dict | None = None,
                    glass_z_um: float | None = None) -> None:
         """``fibers``: (centerline (N, 3) µm, width µm, kind); ``grasp_points``: gripper -> (3,) µm."""
+        self.scene = (list(fibers), dict(grasp_points or {}))  # what is shown (for checking)
         if not self.available:
             return
         import vtk

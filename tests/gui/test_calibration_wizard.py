@@ -224,3 +224,53 @@ def test_the_wizard_zooms_to_the_chosen_zoom_before_it_checks_the_marker(window,
     assert optics.zoom() == pytest.approx(3.0, abs=0.01)
     assert wizard.plan["zoom"] == pytest.approx(3.0, abs=0.01) and "at zoom 3.00X" in wizard.preview_page.text.text()
     wizard.reject()
+
+
+def test_esc_in_the_wizard_is_stop_all_and_cancel_stops_first_asks_then_puts_the_lights_back(window, qtbot, catch):
+    """Issue 18: Esc with the wizard in front stops every axis and the run (the application's STOP ALL),
+    and does not close the wizard; its Cancel stops a run first and asks; Discard puts the backlight,
+    calibration light and zoom back as the wizard found them (the views were left black)."""
+    from PySide6.QtCore import Qt
+    from PySide6.QtWidgets import QMessageBox
+
+    session = window.session
+    rig = session.station.bench.rig
+    with catch(session.imaging, 10000):
+        session.set_imaging(backlight_percent=70.0)
+    wizard = window.calibrate()
+    qtbot.addWidget(wizard)
+    _to_preview(wizard, qtbot, "N")
+    from PySide6.QtCore import QObject, Slot
+
+    class Positions(QObject):  # the devices table's news while the run holds the rig's thread
+        xs: list = []
+
+        @Slot(dict)
+        def seen(self, positions):
+            self.xs.append(round(positions.get("N.x", 0.0), 1))
+    positions = Positions()
+    session.positions.connect(positions.seen)
+    wizard.next()  # -> the run
+    qtbot.waitUntil(lambda: wizard.run_page.bar.value() >= 3, timeout=60000)
+    assert rig.backlight.intensity_percent == 0.0 and rig.calibration_light.on  # the calibration light
+    assert len(set(positions.xs)) >= 3  # the devices table follows N through the run, not frozen
+    wizard.activateWindow()
+    qtbot.keyClick(wizard, Qt.Key.Key_Escape)  # the wizard has the focus
+    assert session.station.stopped  # at once, from the UI thread
+    qtbot.waitUntil(lambda: wizard.result[1] is not None, timeout=30000)  # the run ended where it was
+    assert wizard.isVisible()  # Esc did not close the wizard
+    assert window.banner.state == "stopped" and "calibration run of N" in window.banner.text()
+    # Resume, run again, and Cancel this time: stopped first, then asked
+    window.banner.resume_button.click()
+    qtbot.waitUntil(lambda: not session.station.stopped, timeout=5000)
+    wizard.run_page.again.click()
+    qtbot.waitUntil(lambda: wizard.run_page.bar.value() >= 2, timeout=60000)
+    wizard.button(wizard.WizardButton.CancelButton).click()
+    assert session.station.stopped and wizard.isVisible()
+    box = wizard.discard_question
+    assert "Stopped the calibration run of N" in box.text()
+    qtbot.waitUntil(lambda: not wizard.run_page.running, timeout=30000)
+    with catch(session.imaging, 30000):
+        box.button(QMessageBox.StandardButton.Discard).click()
+    assert not wizard.isVisible()
+    qtbot.waitUntil(lambda: rig.backlight.intensity_percent == 70.0 and not rig.calibration_light.on, timeout=10000)

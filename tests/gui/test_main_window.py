@@ -83,18 +83,19 @@ def test_stop_all_stops_every_axis_at_once(window, qtbot):
 def test_after_stop_all_nothing_moves_until_the_operator_resumes(window, qtbot, catch):
     """The stop is latched: a jog after it is refused and said, the window says STOPPED and offers
     Resume; after Resume the same jog moves."""
-    c, rig = window.controls, window.session.station.bench.rig
+    c, rig, banner = window.controls, window.session.station.bench.rig, window.banner
     start = rig.manipulators["N"].x.position_um()
-    assert not c.resume_button.isEnabled()
+    assert not banner.resume_button.isVisible()
     c.stop_button.click()
-    assert c.resume_button.isEnabled() and c.step_label.text() == "STOPPED" and "Resume" in c.outcome.text()
+    assert banner.resume_button.isVisible() and c.step_label.text() == "STOPPED" and "Resume" in c.outcome.text()
+    assert banner.state == "stopped" and "every axis" in banner.text()
     with catch(window.session.error, 10000) as got:
         window.session.jog("N.x", 10.0)
     assert "jog N.x: stopped" in got.args[0] and "until you resume" in got.args[0]
     assert rig.manipulators["N"].x.position_um() == pytest.approx(start, abs=0.01)
     with catch(window.session.resumed, 10000):
-        c.resume_button.click()
-    assert not c.resume_button.isEnabled() and c.step_label.text() == "idle"
+        banner.resume_button.click()
+    assert not banner.resume_button.isVisible() and c.step_label.text() == "idle" and banner.state == "ready"
     with catch(window.session.positions, 10000):
         window.session.jog("N.x", 10.0)
     qtbot.waitUntil(lambda: abs(rig.manipulators["N"].x.position_um() - start - 10.0) < 0.01, timeout=10000)
