@@ -136,9 +136,10 @@ class LiveFrames:
             out.append(np.ascontiguousarray(im))
         self.frames.emit(out, {"shape": images[0].shape[:2], "t_grab": time.monotonic() if t_grab is None else t_grab})
 
-    def observe_motion(self) -> None:
-        """The positions reported, at most at 5 Hz: for a procedure that holds the worker (a calibration run)."""
-        self._observe_motion()
+    def observe_motion(self, force: bool = False) -> None:
+        """The positions reported, at most at 5 Hz (``force``: now): for a procedure that holds the worker
+        (a calibration run, at each of its points and while it waits for its moves)."""
+        self._observe_motion(force)
 
     def _observe_motion(self, force: bool = False) -> None:
         """While a sequence moves the axes (the worker is in it): the positions at 5 Hz and at every step."""

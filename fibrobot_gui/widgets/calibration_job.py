@@ -82,6 +82,7 @@ class CalibrationJob(QObject):
 
         def report(phase: str, k: int, n: int) -> None:
             self.progress.emit(phase, k, n)
+            self.session.observe_motion(force=True)  # the devices table at each point (and while moving)
             run = runs[0]
             obs = {"calibration": run.observations, "validation": run.validation_observations}.get(phase)
             if not obs:

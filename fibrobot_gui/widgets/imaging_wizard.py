@@ -9,12 +9,14 @@ open the camera views run the live analysis with the parameters being tried
 tuned by: objects, fibers, bonds, debris, objects broken by the thresholds,
 saturated pixels.  Finish saves the profile (applied again whenever the
 optics reach this zoom); Cancel puts back the settings found at the start.
+Esc is the application's STOP ALL here too: it never closes the wizard.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
+from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
     QDoubleSpinBox,
     QFormLayout,
@@ -233,6 +235,13 @@ class ImagingWizard(QWizard):
         session.live_analysis = True
         session.set_imaging({})  # read the settings back
         self.resize(560, 600)
+
+    def keyPressEvent(self, event) -> None:  # noqa: N802 (Qt's name)
+        """Esc is the application's STOP ALL (its shortcut); it never cancels the wizard unasked."""
+        if event.key() == Qt.Key.Key_Escape:
+            event.accept()
+            return
+        super().keyPressEvent(event)
 
     @property
     def start_state(self) -> dict:

@@ -247,7 +247,7 @@ def test_esc_in_the_wizard_is_stop_all_and_cancel_stops_first_asks_then_puts_the
 
         @Slot(dict)
         def seen(self, positions):
-            self.xs.append(round(positions.get("N.x", 0.0), 1))
+            self.xs.append(tuple(round(positions.get(f"N.{a}", 0.0), 1) for a in "xyz"))
     positions = Positions()
     session.positions.connect(positions.seen)
     wizard.next()  # -> the run

@@ -161,6 +161,11 @@ def test_cancelling_the_imaging_setup_takes_its_trial_overlays_with_it(window, q
     qtbot.addWidget(wizard)
     qtbot.waitUntil(lambda: bool(wizard.stats), timeout=30000)  # the preview's live analysis drew
     qtbot.waitUntil(lambda: _live_drawn(window) > 100, timeout=10000)
+    from PySide6.QtCore import Qt
+
+    qtbot.keyClick(wizard, Qt.Key.Key_Escape)  # STOP ALL, not a silent cancel
+    assert window.session.station.stopped and wizard.isVisible()
+    window.banner.resume_button.click()
     with catch(window.session.imaging, 10000):
         wizard.button(wizard.WizardButton.CancelButton).click()
     assert not wizard.isVisible() and not window.controls.live_box.isChecked()
