@@ -133,7 +133,7 @@ class MainWindow(QMainWindow):
         if self.settings is not None and self.settings.value("geometry") is not None:
             self.restoreGeometry(self.settings.value("geometry"))
             self.restoreState(self.settings.value("state"))
-        self.screen = ScreenState(self)  # connected first (its slots run first); Esc = STOP ALL everywhere
+        self.screen_state = ScreenState(self)  # connected first (its slots run first); Esc = STOP ALL everywhere
         c = self.controls
         c.detect.connect(session.detect)
         c.autograsp.connect(self._autograsp)
@@ -223,7 +223,7 @@ class MainWindow(QMainWindow):
 
     def _calibration_done(self, _code: int) -> None:
         saved = self.wizard.saved_to
-        self.screen.new_view("the calibration wizard closed")
+        self.screen_state.new_view("the calibration wizard closed")
         self._log(f"calibration saved to {saved}" if saved else "calibration not saved")
         if saved:
             self.session.use_calibration(saved)  # from the next cycle on
@@ -251,7 +251,7 @@ class MainWindow(QMainWindow):
     def _imaging_done(self, _code: int) -> None:
         w = self.imaging_wizard
         self.controls.live_box.setChecked(self._live_box_before)
-        self.screen.new_view("the imaging setup closed", scene3d=False)  # its trial overlays go
+        self.screen_state.new_view("the imaging setup closed", scene3d=False)  # its trial overlays go
         self._log(f"imaging profile saved to {w.saved_to}" if w.saved_to
                   else "imaging setup cancelled: settings put back")
 
@@ -475,7 +475,7 @@ class MainWindow(QMainWindow):
 
     def _live_objects(self, results: list, overlays: list, seconds: float) -> None:
         """Each view's live 2D analysis, its overlay prepared on the worker thread."""
-        if not self.session.live_view or self.screen.in_cycle:  # offline images, or the cycle's frames, shown
+        if not self.session.live_view or self.screen_state.in_cycle:  # offline images, or the cycle's frames, shown
             return
         for v, ov in zip(self.views, overlays):
             v.set_live(ov)

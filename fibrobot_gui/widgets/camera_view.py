@@ -48,8 +48,11 @@ class CameraView(QWidget):
         self.plot.setTitle(name)
         self.image = pg.ImageItem(axisOrder="row-major")
         self.plot.addItem(self.image)
-        self.skeletons: list[pg.PlotDataItem] = []  # one polyline item per colour
-        self._skeleton_items: dict[tuple, pg.PlotDataItem] = {}
+        self.skeletons: list[pg.PlotDataItem] = []  # one polyline item per colour and layer
+        # the live analysis's skeletons, and Detect's and the cycles' targets drawn over them (a live
+        # analysis does not wipe out which fibers Detect found graspable)
+        self._skeleton_layers: dict[str, dict[tuple, pg.PlotDataItem]] = {"live": {}, "detect": {}}
+        self._layer_points = {"live": 0, "detect": 0}
         self.points = pg.ScatterPlotItem(size=12, pen=pg.mkPen("w", width=1.5))
         self.plot.addItem(self.points)
         self.labels: list[pg.TextItem] = []
@@ -89,7 +92,8 @@ class CameraView(QWidget):
         self.reset_button = QToolButton(self.plot)  # over the plot's corner: no room taken from the image
         self.reset_button.setText("reset view")
         self.reset_button.setToolTip("frame the whole image again (after zooming or panning with the mouse)")
-        self.reset_button.setAutoRaise(True)
+        self.reset_button.setStyleSheet("QToolButton { color: #ddd; background: rgba(60, 63, 70, 180); "
+                                        "border: 1px solid #777; border-radius: 3px; padding: 1px 6px; }")
         self.reset_button.clicked.connect(self.reset_view)
         self.plot.scene().sigMouseMoved.connect(self._moved)
 
@@ -118,6 +122,7 @@ class CameraView(QWidget):
         from fibrobot_gui.overlays import ViewOverlay
 
         self.set_live(ViewOverlay())
+        self._set_skeletons([], "detect")
         self.set_grasp_points({})
         self._hollow = set()
         self.epipolar.setData([], [])
@@ -174,28 +179,32 @@ class CameraView(QWidget):
         image they were computed on (not drawn on another: returns False)."""
         if not self._current(key):
             return False
-        self._set_skeletons(skeletons)
+        self._set_skeletons(skeletons, "detect")
         self.set_grasp_points(grasp_points if self.show_overlays else {})
         return True
 
-    def _set_skeletons(self, skeletons) -> None:
-        self._skeleton_points = 0
+    def _set_skeletons(self, skeletons, layer: str = "live") -> None:
+        items = self._skeleton_layers[layer]
+        points = 0
         by_colour: dict[tuple, list[np.ndarray]] = {}
         for pts, colour in (skeletons if self.show_overlays else []):
             by_colour.setdefault(tuple(colour), []).append(np.asarray(pts, dtype=float))
-        for colour in set(self._skeleton_items) - set(by_colour):
-            self._skeleton_items[colour].setData([], [])
+        for colour in set(items) - set(by_colour):
+            items[colour].setData([], [])
         for colour, lines in by_colour.items():  # polylines, NaN between objects: one item per colour, reused
             xy = np.vstack([np.vstack([ln, [np.nan, np.nan]]) for ln in lines])
-            item = self._skeleton_items.get(colour)
+            item = items.get(colour)
             if item is None:
-                item = pg.PlotDataItem(pen=pg.mkPen(colour, width=2), connect="finite")
+                item = pg.PlotDataItem(pen=pg.mkPen(colour, width=2.5 if layer == "detect" else 2), connect="finite")
+                item.setZValue(2 if layer == "detect" else 1)
                 self.plot.addItem(item)
-                self._skeleton_items[colour] = item
+                items[colour] = item
             item.setData(xy[:, 0], xy[:, 1])
             item.setVisible("skeletons" not in self.hidden)
-            self._skeleton_points += int(np.isfinite(xy[:, 0]).sum())
-        self.skeletons = list(self._skeleton_items.values())
+            points += int(np.isfinite(xy[:, 0]).sum())
+        self._layer_points[layer] = points
+        self._skeleton_points = sum(self._layer_points.values())
+        self.skeletons = [item for layer_items in self._skeleton_layers.values() for item in layer_items.values()]
 
     def set_grasp_points(self, grasp_points: dict[str, np.ndarray], key: ImageKey | None = None,
                          hollow: set[str] | None = None) -> bool:

@@ -9,6 +9,7 @@ is), or ready (grey).  The stop outranks a pause, a pause a busy rig.  Its heigh
 from __future__ import annotations
 
 from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QFontMetrics
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QPushButton, QSizePolicy, QWidget
 
 STYLES = {"stopped": "#b00020", "paused": "#b26a00", "busy": "#1f4f8f", "ready": "#3a3f47"}
@@ -34,6 +35,7 @@ class StatusBanner(QWidget):
         self._stop: tuple[str, list, list] | None = None  # why, what was stopped, problems
         self._paused = False
         self._busy = ""
+        self._text = ""
         self._show()
 
     # -- what the window tells it ---------------------------------------------------------
@@ -59,7 +61,16 @@ class StatusBanner(QWidget):
         return "stopped" if self._stop else "paused" if self._paused else "busy" if self._busy else "ready"
 
     def text(self) -> str:
-        return self.label.text()
+        """The whole text (the label elides it to its width; its tooltip has it whole)."""
+        return self._text
+
+    def resizeEvent(self, event) -> None:  # noqa: N802 (Qt's name)
+        super().resizeEvent(event)
+        self._elide()
+
+    def _elide(self) -> None:
+        width = max(40, self.label.width())
+        self.label.setText(QFontMetrics(self.label.font()).elidedText(self._text, Qt.TextElideMode.ElideRight, width))
 
     # -- drawing ----------------------------------------------------------------------------
     def _show(self) -> None:
@@ -67,7 +78,7 @@ class StatusBanner(QWidget):
         if state == "stopped":
             why, what, problems = self._stop
             stopped = "; ".join(what) if what else "every axis"
-            text = f"STOPPED ({why}): {stopped}. Nothing moves until you press Resume."
+            text = f"STOPPED: nothing moves until you press Resume. Stopped {stopped} ({why})."
             if problems:
                 text += " Problems: " + "; ".join(problems)
         elif state == "paused":
@@ -76,7 +87,8 @@ class StatusBanner(QWidget):
             text = f"RIG BUSY: {self._busy}"
         else:
             text = "ready"
-        self.label.setText(text)
+        self._text = text
+        self._elide()
         self.label.setToolTip(text)
         self.resume_button.setVisible(state == "stopped")
         colour = STYLES[state]

@@ -175,3 +175,16 @@ def test_the_banner_says_stopped_with_what_was_stopped_and_offers_resume(qtbot):
     assert "RIG BUSY" in b.text() and "opening the rig" in b.text()
     b.set_busy("")
     assert "STOPPED" not in b.text() and "BUSY" not in b.text() and "PAUSED" not in b.text()
+
+
+def test_the_live_analysis_does_not_wipe_out_what_detect_found_graspable(view):
+    from fibrobot_gui.overlays import ImageKey
+    from fibrobot_gui.palette import rgb
+
+    line = np.column_stack([np.linspace(100, 900, 40), np.linspace(100, 600, 40)])
+    view.set_overlay([(line, rgb("graspable"))], {"N": line[5], "S": line[-5]})
+    view.set_live(_overlay(ImageKey("live", 0)))  # the next live analysis: its fibers "found", not judged
+    green = view._skeleton_layers["detect"][rgb("graspable")]
+    assert len(green.getData()[0]) > 0 and green.zValue() > max(i.zValue() for i in view._skeleton_layers["live"].values())
+    view.show_image(ImageKey("live", 1))  # e.g. a new sample: Detect's find goes too
+    assert green.getData()[0] is None or len(green.getData()[0]) == 0
