@@ -33,7 +33,7 @@ class ScreenState(QObject):
         s, c = window.session, window.controls
         s.opened.connect(self._opened)
         s.imaging.connect(self._imaging)
-        s.mode_changed.connect(lambda mode: self.new_view(f"mode {mode}"))
+        s.mode_changed.connect(self._mode_changed)  # (methods: a lambda would keep the window alive)
         s.stopped.connect(self._stopped)
         s.resumed.connect(window.banner.resumed)
         s.finished.connect(self._cycle_ended)
@@ -94,6 +94,9 @@ class ScreenState(QObject):
             v.set_pixel_size(r.um_per_px)
         self.w._scene_key = None
         self.w.view3d.show_scene([], None)
+
+    def _mode_changed(self, mode: str) -> None:
+        self.new_view(f"mode {mode}")
 
     def _live_analysis(self, on: bool) -> None:
         if not on:
@@ -174,7 +177,7 @@ class ScreenState(QObject):
         if self.opening:
             out.append("the rig's opening")
         if self.in_cycle:
-            out.append(f"the auto-grasp cycle ({self.w.controls._step_text})")
+            out.append(f"the auto-grasp cycle ({self.w.controls.current_step})")
         wizard = getattr(self.w, "wizard", None)
         if wizard is not None and wizard.isVisible() and wizard.running():
             out.append(wizard.running())

@@ -125,6 +125,11 @@ class ControlPanel(QWidget):
         self.progress.setMaximum(total)
         self.progress.setValue(index + 1)
 
+    @property
+    def current_step(self) -> str:
+        """What the step label says, without the PAUSED mark ("idle" between cycles)."""
+        return self._step_text
+
     def _set_step(self, text: str) -> None:
         self._step_text = text
         paused = self.pause_button.isChecked()

@@ -185,6 +185,7 @@ def test_the_live_analysis_does_not_wipe_out_what_detect_found_graspable(view):
     view.set_overlay([(line, rgb("graspable"))], {"N": line[5], "S": line[-5]})
     view.set_live(_overlay(ImageKey("live", 0)))  # the next live analysis: its fibers "found", not judged
     green = view._skeleton_layers["detect"][rgb("graspable")]
-    assert len(green.getData()[0]) > 0 and green.zValue() > max(i.zValue() for i in view._skeleton_layers["live"].values())
+    live_z = max(i.zValue() for i in view._skeleton_layers["live"].values())
+    assert len(green.getData()[0]) > 0 and green.zValue() > live_z  # drawn, over the live analysis
     view.show_image(ImageKey("live", 1))  # e.g. a new sample: Detect's find goes too
     assert green.getData()[0] is None or len(green.getData()[0]) == 0
