@@ -15,9 +15,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from fibrobot_core.calibration.marker_tracker import track_marker
-from fibrobot_core.calibration.run import CalibrationRun, CalibrationSettings
+from fibrobot_core.calibration.run import CalibrationCancelled, CalibrationRun, CalibrationSettings
 from fibrobot_core.calibration.store import CalibrationStore, calibration_document
 from fibrobot_core.errors import FibrobotError
+from fibrobot_core.station.stop import Stopped
 from fibrobot_core.zoom import same_zoom
 
 LIGHT_SETTINGS = ("exposure_us", "gain_db", "backlight_percent")
@@ -88,7 +89,11 @@ def calibrate(station, name: str, settings: CalibrationSettings | None = None, *
     is called with the run before it starts (the wizard reads its observations as they come);
     ``on_poll()`` each time the run checks for a cancel, while it waits for its moves (a cheap call:
     the GUI reports the positions from there, throttled)."""
-    station._begin()
+    try:
+        station._begin()
+    except Stopped as exc:
+        raise CalibrationCancelled(f"calibration of {name} cancelled before it began: stopped "
+                                   f"({station.latch.reason}); press Resume, then run it again") from exc
     events = (station.latch,) if cancel is None else (cancel, station.latch)
     run = _run(station, name, settings, centre_um=centre_um, cancel=_Either(*events, on_poll=on_poll),
                progress=progress)
@@ -98,6 +103,9 @@ def calibrate(station, name: str, settings: CalibrationSettings | None = None, *
     lights = [(light, light.intensity_percent) for light in (rig.backlight, rig.calibration_light)]
     try:
         return run.run()
+    except Stopped as exc:  # (met at the driver's edge before the run's own check: the same cancel)
+        raise CalibrationCancelled(f"calibration of {name} cancelled: stopped ({station.latch.reason}) after "
+                                   f"{len(run.observations)} calibration points; they are kept") from exc
     finally:  # the lights as they were, however the run ended (a stop or a cancel leaves no dark views)
         for light, percent in lights:
             try:

@@ -111,6 +111,7 @@ def test_the_wizard_previews_runs_shows_residuals_redoes_accepts_and_saves(windo
     # Esc (or the window's X) on a finished calibration asks first; Cancel keeps it
     from PySide6.QtWidgets import QMessageBox
 
+    qtbot.waitUntil(lambda: not wizard.running(), timeout=60000)  # (the grippers back after the run: motion too)
     wizard.reject()
     question = wizard.discard_question
     assert question.isVisible() and wizard.isVisible() and "not saved" in question.text()

@@ -37,7 +37,7 @@ def test_a_cancelled_calibration_gets_the_lights_exposure_gain_and_zoom_back(sta
     station.set_imaging({"zoom": 2.5})  # the wizard's first page went to another zoom
     _cancelled_run(station, 3)
     rig = station.rig
-    assert rig.backlight.intensity_percent == 0.0 and rig.calibration_light.on  # as the run left them
+    assert not rig.calibration_light.on  # the run itself puts its lights back, however it ends
     said = restore_imaging(station, before)
     assert rig.backlight.intensity_percent == 70.0 and not rig.calibration_light.on
     cam = station.bench.cameras[0]
