@@ -1,45 +1,40 @@
 """The operator's main window: both camera views, the 3D view, the control
-panel, device positions, results and the log, in docks (layout remembered)."""
+panel, device positions, results and the log, in docks (layout remembered).
+
+Its docks and their layout are :mod:`fibrobot_gui.window_layout`, its menus
+:mod:`fibrobot_gui.window_menus`, the File menu's work
+:mod:`fibrobot_gui.window_files`; this module connects the session's signals
+to what the window shows."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
-from PySide6.QtCore import QSettings, Qt
-from PySide6.QtWidgets import (
-    QComboBox,
-    QDockWidget,
-    QHBoxLayout,
-    QLabel,
-    QLineEdit,
-    QMainWindow,
-    QPlainTextEdit,
-    QTableWidget,
-    QTableWidgetItem,
-    QVBoxLayout,
-    QWidget,
-)
+from PySide6.QtCore import QSettings
+from PySide6.QtWidgets import QMainWindow
 
 from fibrobot_core.analysis.params import VisionParams
-from fibrobot_core.automation.sequence import CycleResult
 from fibrobot_core.automation.targets import pixel_size_on_glass, project_to_view
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.stereo.epipolar import fundamental_matrix
 from fibrobot_core.vision.frames import read_image
+from fibrobot_gui import window_layout, window_menus
+from fibrobot_gui.log_sentences import cycle_summary, sentence
 from fibrobot_gui.overlays import centerlines_of
 from fibrobot_gui.session import RigSession
-from fibrobot_gui.widgets.camera_view import CameraView
 from fibrobot_gui.widgets.control_panel import ControlPanel
 from fibrobot_gui.widgets.devices_panel import DevicesPanel
+from fibrobot_gui.widgets.log_panel import LogPanel
 from fibrobot_gui.widgets.override_panel import OverridePanel
+from fibrobot_gui.widgets.parameters_panel import ParametersPanel
+from fibrobot_gui.widgets.results_panel import MAX_ROWS, ResultsPanel
 from fibrobot_gui.widgets.view3d import View3D, jaw_poses
+from fibrobot_gui.window_files import FileActions
 
-DEFAULT_SIZE = (1600, 1000)
+DEFAULT_SIZE = window_layout.DEFAULT_SIZE
 SKELETON_COLOURS = {"fiber": (60, 230, 110), "bond": (70, 210, 240)}
 
 
-class MainWindow(QMainWindow):
+class MainWindow(FileActions, QMainWindow):
     def __init__(self, session: RigSession, *, remember_layout: bool = True):
         super().__init__()
         self.session = session
@@ -47,81 +42,28 @@ class MainWindow(QMainWindow):
         self.resize(*DEFAULT_SIZE)
         self.rig_frames = None
         self.frame_latencies_s: list[float] = []
-        self.results: list = []
-        centre = QWidget()
-        row = QHBoxLayout(centre)
-        n_views = 1 if session.mode == "wet" else 2
-        self.views = [CameraView(k, f"camera {k + 1}" if n_views > 1 else "top camera") for k in range(n_views)]
-        for v in self.views:
-            row.addWidget(v)
-        self.setCentralWidget(centre)
+        self.run_rows: list = []  # (cycle number, CycleResult) of this session's run, the newest MAX_ROWS
+        self.cycles_done = 0  # in this run folder
         self.controls = ControlPanel(session.mode)
-        control_dock = self._dock("Control", self.controls, Qt.DockWidgetArea.RightDockWidgetArea)
         self.override = OverridePanel()
-        supervised_dock = self._dock("Supervised", self.override, Qt.DockWidgetArea.RightDockWidgetArea)
         self.view3d = View3D()
-        view3d_dock = self._dock("3D", self.view3d, Qt.DockWidgetArea.RightDockWidgetArea)
         self.devices = DevicesPanel()
         self.positions = self.devices.table
-        devices_dock = self._dock("Devices", self.devices, Qt.DockWidgetArea.LeftDockWidgetArea)
-        self.table = QTableWidget(0, 6)
-        self.table.setHorizontalHeaderLabels(["cycle", "kind", "outcome", "cause", "length µm", "cycle s"])
-        self.table.horizontalHeader().setStretchLastSection(True)
-        results_dock = self._dock("Results", self.table, Qt.DockWidgetArea.BottomDockWidgetArea)
-        self.results_dock = results_dock
+        self.results_panel = ResultsPanel()
+        self.table = self.results_panel  # (the results table)
         self.shown_run = None  # an opened run folder shown in the table (None: this session's run)
-        self._shown_results: list = []
-        import pyqtgraph as pg
-
-        self.histograms = pg.GraphicsLayoutWidget()
-        self.hist_plots = {}
-        for k, (key, label) in enumerate((("length_um", "length (µm)"), ("width_um", "width (µm)"),
-                                          ("curl", "curl"))):
-            plot = self.histograms.addPlot(row=0, col=k, title=f"handled fibers: {label}")
-            self.hist_plots[key] = plot
-        hist_dock = self._dock("Histograms", self.histograms, Qt.DockWidgetArea.BottomDockWidgetArea)
-        self.tabifyDockWidget(results_dock, hist_dock)
-        results_dock.raise_()
-        from fibrobot_gui.widgets.parameters_panel import ParametersPanel
-
         self.parameters = ParametersPanel(VisionParams)
-        self.parameters.applied.connect(lambda p: (setattr(self.session, "vision_params", p),
-                                                    self._log("vision parameters applied")))
-        params_dock = self._dock("Parameters", self.parameters, Qt.DockWidgetArea.LeftDockWidgetArea)
-        self.tabifyDockWidget(devices_dock, params_dock)
-        devices_dock.raise_()
-        self.log = QPlainTextEdit()
-        self.log.setReadOnly(True)
-        self.log.setMaximumBlockCount(5000)
-        self.log_lines: list[tuple[str, str]] = []  # (level, text), all of them, for the filter
-        log_box = QWidget()
-        log_layout = QVBoxLayout(log_box)
-        log_layout.setContentsMargins(0, 0, 0, 0)
-        filters = QHBoxLayout()
-        self.log_level = QComboBox()
-        self.log_level.addItems(["all", "info", "warning", "error"])
-        self.log_filter = QLineEdit()
-        self.log_filter.setPlaceholderText("filter text")
-        filters.addWidget(QLabel("level"))
-        filters.addWidget(self.log_level)
-        filters.addWidget(self.log_filter)
-        log_layout.addLayout(filters)
-        log_layout.addWidget(self.log)
-        self.log_level.currentTextChanged.connect(self._refilter)
-        self.log_filter.textChanged.connect(self._refilter)
-        log_dock = self._dock("Log", log_box, Qt.DockWidgetArea.BottomDockWidgetArea)
-        self.splitDockWidget(results_dock, log_dock, Qt.Orientation.Horizontal)
-        # the default layout: the 3D view gets the right column's room, the bottom row a strip
-        self.resizeDocks([control_dock, supervised_dock, view3d_dock], [290, 140, 430], Qt.Orientation.Vertical)
-        self.resizeDocks([results_dock], [210], Qt.Orientation.Vertical)
-        self.resizeDocks([results_dock, log_dock], [800, 800], Qt.Orientation.Horizontal)
-        self.resizeDocks([control_dock], [380], Qt.Orientation.Horizontal)
+        self.parameters.applied.connect(self._vision_applied_here)
+        self.log_panel = LogPanel()
+        self.log, self.log_level, self.log_filter = self.log_panel.text, self.log_panel.level, self.log_panel.filter
+        window_layout.build(self)
+        self.results_dock = self.docks["results"]
         self.statusBar().showMessage("starting…")
-        self._menus()
+        window_menus.build(self)
         self.settings = QSettings("Fibrobot", "operator") if remember_layout else None
         if self.settings is not None and self.settings.value("geometry") is not None:
             self.restoreGeometry(self.settings.value("geometry"))
-            self.restoreState(self.settings.value("state"))
+            self.restoreState(self.settings.value("state"), window_layout.LAYOUT_VERSION)
         c = self.controls
         c.detect.connect(session.detect)
         c.autograsp.connect(self._autograsp)
@@ -164,34 +106,6 @@ class MainWindow(QMainWindow):
         session.status.connect(self._status)
         session.error.connect(self._error)
         session.event.connect(self._event)  # a method: delivered on the UI thread (a lambda would run on the worker)
-
-    def _menus(self) -> None:
-        m = self.menuBar().addMenu("&File")
-        m.addAction("New run folder", self.session.new_run)
-        m.addAction("Open run folder…", self.open_run)
-        m.addAction("Open images for offline analysis…", self.open_images)
-        m.addSeparator()
-        m.addAction("Export results as CSV…", self.export_csv)
-        m.addAction("Save screenshot…", self.save_screenshot)
-        m.addSeparator()
-        m.addAction("Quit", self.close)
-        v = self.menuBar().addMenu("&View")
-        self.live_action = v.addAction("Live view")
-        self.live_action.setCheckable(True)
-        self.live_action.setChecked(True)
-        self.live_action.toggled.connect(self._live_view)
-        v.addSeparator()
-        self.overlay_actions = {}
-        for name in ("outlines", "skeletons", "end and branch points", "rules", "grasp points", "gripper tips",
-                     "scale bar", "epipolar line"):
-            a = v.addAction(f"Show {name}")
-            a.setCheckable(True)
-            a.setChecked(True)
-            a.toggled.connect(lambda on, name=name: [view.set_layer(name, on) for view in self.views])
-            self.overlay_actions[name] = a
-        r = self.menuBar().addMenu("&Rig")
-        r.addAction("Calibrate a manipulator…", self.calibrate)
-        r.addAction("Imaging setup for this zoom…", self.imaging_setup)
 
     def calibrate(self):
         from fibrobot_gui.widgets.calibration_wizard import CalibrationWizard
@@ -291,99 +205,25 @@ class MainWindow(QMainWindow):
                       f"bonds) at {r.um_per_px:.3f} µm/px in {1000 * seconds:.0f} ms")
         self.statusBar().showMessage(f"offline analysis of {len(paths)} image(s); View > Live view to go back")
 
-    def _runs_folder(self) -> str:
-        state = self.session.state
-        return str(Path(state.run_folder).parent) if state is not None and state.run_folder else "."
-
-    def open_run(self, folder=None) -> None:
-        """A run folder's cycles in the results table and histograms (read back from cycles.jsonl)."""
-        import json
-
-        if folder is None:
-            from PySide6.QtWidgets import QFileDialog
-
-            folder = QFileDialog.getExistingDirectory(self, "Open run folder", self._runs_folder())
-            if not folder:
-                return
-        path = Path(folder) / "cycles.jsonl"
-        try:
-            lines = path.read_text(encoding="utf-8").splitlines()
-        except OSError as exc:
-            self._error(f"{folder} is not a run folder (no readable cycles.jsonl: {exc.strerror or exc})")
-            return
-        results, bad = [], 0
-        fields = set(CycleResult.__dataclass_fields__)
-        for line in lines:
-            try:
-                doc = json.loads(line)
-                results.append(CycleResult(**{k: v for k, v in doc.items() if k in fields}))
-            except (ValueError, TypeError):
-                bad += 1  # a line cut short by a crash: the others are whole (one fsync per cycle)
-        self.shown_run = Path(folder)
-        self._show_results(results)
-        skipped = f"; {bad} unreadable line(s) skipped" if bad else ""
-        self._log(f"run folder {folder}: {len(results)} cycles{skipped}", level="warning" if bad else "info")
-        self.results_dock.setWindowTitle(f"Results — {Path(folder).name} (opened; a new cycle brings back this run's)")
-
-    def _show_results(self, results: list) -> None:
-        self.table.setRowCount(0)
-        for r in results:
-            self._add_row(r)
-        self._shown_results = list(results)
-        self._update_histograms()
-
-    def _add_row(self, result) -> None:
-        r = self.table.rowCount()
-        self.table.insertRow(r)
-        t = result.target or {}
-        for col, value in enumerate([r + 1, t.get("kind", ""), result.outcome, result.cause or "",
-                                     f"{t.get('length_um', float('nan')):.0f}", f"{result.cycle_s:.1f}"]):
-            self.table.setItem(r, col, QTableWidgetItem(str(value)))
-
-    def export_csv(self, path: str | None = None) -> None:
-        import csv
-
-        if path is None:
-            from PySide6.QtWidgets import QFileDialog
-
-            path, _ = QFileDialog.getSaveFileName(self, "Export results", "results.csv", "CSV (*.csv)")
-            if not path:
-                return
-        with open(path, "w", newline="", encoding="utf-8") as f:
-            w = csv.writer(f)
-            w.writerow(["cycle", "kind", "outcome", "cause", "length_um", "width_um", "cycle_s", "compute_s",
-                        "overrides"])
-            for i, r in enumerate(self.results):
-                t = r.target or {}
-                w.writerow([i + 1, t.get("kind"), r.outcome, r.cause, t.get("length_um"), t.get("width_um"),
-                            round(r.cycle_s, 3), round(r.compute_s, 4), len(r.overrides)])
-        self._log(f"results written to {path}")
-
-    def save_screenshot(self, path: str | None = None) -> None:
-        if path is None:
-            from PySide6.QtWidgets import QFileDialog
-
-            path, _ = QFileDialog.getSaveFileName(self, "Save screenshot", "fibrobot.png", "PNG (*.png)")
-            if not path:
-                return
-        shot = self.screen().grabWindow(self.winId())
-        (shot if not shot.isNull() else self.grab()).save(path)
-        self._log(f"screenshot saved to {path}")
-
     def _event(self, d: dict) -> None:
-        self._log(f"{d.get('event')}: " + ", ".join(f"{k}={v}" for k, v in d.items()
-                                                    if k not in ("event", "mode", "tips_um")))
+        said = sentence(d)  # the station's event document as a sentence
+        if said is not None:
+            self._log(said[1], said[0])
         if d.get("event") == "grasp points" and self.rig_frames is not None and d.get("tips_um"):
             for k, v in enumerate(self.views):  # where the jaws will close, in each gripper's own calibration
                 v.set_grasp_points({g: project_to_view(self.rig_frames, g, tip, k)[0]
                                     for g, tip in d["tips_um"].items() if g in self.rig_frames})
 
-    def _dock(self, title: str, widget, area) -> QDockWidget:
-        d = QDockWidget(title, self)
-        d.setObjectName(title)
-        d.setWidget(widget)
-        self.addDockWidget(area, d)
-        return d
+    def default_layout(self) -> None:
+        """View > Default layout: every dock back where it starts, at its default size."""
+        for d in self.docks.values():
+            d.setFloating(False)
+            d.show()
+        window_layout.default_sizes(self)
+
+    def _vision_applied_here(self, params) -> None:
+        self.session.vision_params = params
+        self._log("Vision parameters applied.")
 
     # -- session -> window ----------------------------------------------------
     def _opened(self, state) -> None:
@@ -495,10 +335,7 @@ class MainWindow(QMainWindow):
     def _decided(self, decision) -> None:
         for v in self.views:
             v.clear_proposal()
-        self._log(f"operator: {decision.action}" + "".join(
-            f"; {o['gripper']} moved {o['displacement_um']:.0f} µm{' (forced)' if o['forced'] else ''}"
-            for o in decision.overrides))
-        self.session.submit(decision)
+        self.session.submit(decision)  # (the cycle's decision event says it in the log)
 
     def _choose_mode(self, _index: int) -> None:
         mode = self.controls.mode.currentText()
@@ -519,33 +356,28 @@ class MainWindow(QMainWindow):
 
     def _finished(self, result) -> None:
         self.controls.cycle_finished(result)
-        self.results.append(result)
+        self.cycles_done += 1
+        self.run_rows.append((self.cycles_done, result))
+        del self.run_rows[:-MAX_ROWS]  # (the run folder has them all)
         if self.shown_run is not None:  # an opened run was shown: back to this run's results
             self.shown_run = None
             self.results_dock.setWindowTitle("Results")
-            self._show_results(self.results)
+            self.results_panel.show_rows(self.run_rows)
         else:
-            self._add_row(result)
-            self._shown_results = list(self.results)
-            self._update_histograms()
-        self._log(f"cycle {len(self.results)}: {result.outcome}" + (f" ({result.cause})" if result.cause else ""))
+            self.results_panel.add(self.cycles_done, result)
+        level, text = cycle_summary(self.cycles_done, result)
+        self._log(text, level)
 
     def _run_started(self, folder: str) -> None:
-        self.results.clear()
+        if self.cycles_done:
+            self._log(f"New run folder {folder}: the results table starts empty (the last run's "
+                      f"{self.cycles_done} cycle{'s' if self.cycles_done != 1 else ''} stay in its folder; "
+                      "File > Open run folder shows them).")
+        self.run_rows.clear()
+        self.cycles_done = 0
         self.shown_run = None
         self.results_dock.setWindowTitle("Results")
-        self._show_results([])
-
-    def _update_histograms(self) -> None:
-        import pyqtgraph as pg
-
-        done = [r.target for r in self._shown_results if r.outcome == "success" and r.target]
-        for key, plot in self.hist_plots.items():
-            values = np.array([t[key] for t in done if t.get(key) is not None], dtype=float)
-            plot.clear()
-            if len(values):
-                counts, edges = np.histogram(values, bins=min(12, max(1, len(values))))
-                plot.addItem(pg.BarGraphItem(x0=edges[:-1], x1=edges[1:], height=counts, brush=(80, 160, 230)))
+        self.results_panel.show_rows([])
 
     def _stop_all(self) -> None:
         problems = self.session.stop_all()
@@ -565,29 +397,16 @@ class MainWindow(QMainWindow):
 
     def _error(self, text: str) -> None:
         self.statusBar().showMessage("error: " + text.splitlines()[0])
-        self._log("ERROR: " + text)
+        self._log(text, "error")
 
-    LEVELS = {"all": 0, "info": 1, "warning": 2, "error": 3}
-
-    def _log(self, text: str, level: str | None = None) -> None:
-        if level is None:
-            level = "error" if text.startswith("ERROR") else "warning" if (
-                "warning" in text.lower() or "STOP ALL" in text) else "info"
-        self.log_lines.append((level, text))
-        if self._shown(level, text):
-            self.log.appendPlainText(f"[{level}] {text}")
-
-    def _shown(self, level: str, text: str) -> bool:
-        return (self.LEVELS[level] >= self.LEVELS[self.log_level.currentText()]
-                and self.log_filter.text().lower() in text.lower())
-
-    def _refilter(self, *_) -> None:
-        self.log.setPlainText("\n".join(f"[{lv}] {t}" for lv, t in self.log_lines[-5000:] if self._shown(lv, t)))
+    def _log(self, text: str, level: str = "info") -> None:
+        """A sentence in the operator's log at ``level`` (info, warning or error)."""
+        self.log_panel.add(text, level)
 
     def closeEvent(self, event) -> None:  # noqa: N802 (Qt's name)
         if self.settings is not None:
             self.settings.setValue("geometry", self.saveGeometry())
-            self.settings.setValue("state", self.saveState())
+            self.settings.setValue("state", self.saveState(window_layout.LAYOUT_VERSION))
         for wizard in (getattr(self, "wizard", None), getattr(self, "imaging_wizard", None)):
             if wizard is not None and wizard.isVisible():
                 # a calibration run stops at its next point (an unsaved one is dropped: the operator

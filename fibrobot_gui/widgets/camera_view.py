@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Signal
-from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QLabel, QSizePolicy, QVBoxLayout, QWidget
 
 GRIPPER_COLOURS = {"N": (255, 80, 80), "S": (80, 160, 255), "W": (255, 200, 40)}
 
@@ -65,7 +65,9 @@ class CameraView(QWidget):
                        "grasp points": [self.points], "gripper tips": [self.tips], "scale bar": [self.scale,
                        self.scale_text], "epipolar line": [self.epipolar]}
         self.hidden: set[str] = set()
-        self.readout = QLabel(" ")
+        self.readout = QLabel(" ")  # fixed size: its text changes under the mouse, the layout must not
+        self.readout.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Fixed)
+        self.readout.setFixedHeight(self.readout.fontMetrics().lineSpacing() + 4)
         layout.addWidget(self.plot)
         layout.addWidget(self.readout)
         self.show_overlays = True

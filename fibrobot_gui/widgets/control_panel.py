@@ -17,6 +17,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from fibrobot_gui.widgets.scrolling_text import ScrollingText
+
 
 class ControlPanel(QWidget):
     detect = Signal()
@@ -71,11 +73,10 @@ class ControlPanel(QWidget):
         self.step_label = QLabel("idle")
         self.progress = QProgressBar()
         self.elapsed = QLabel("")
-        self.outcome = QLabel("")
-        self.outcome.setWordWrap(True)
-        g.addWidget(self.step_label, 6, 0, 1, 2)
+        self.outcome = ScrollingText(lines=3)  # any length, in a fixed height (STOP ALL keeps its room)
+        g.addWidget(self.step_label, 6, 0)
+        g.addWidget(self.elapsed, 6, 1)
         g.addWidget(self.progress, 7, 0, 1, 2)
-        g.addWidget(self.elapsed, 8, 0, 1, 2)
         g.addWidget(self.outcome, 9, 0, 1, 2)
         g.setRowStretch(10, 1)
         self.detect_button.clicked.connect(self.detect)

@@ -11,11 +11,12 @@ event log and the measurement record with its displacement in µm.
 from __future__ import annotations
 
 from PySide6.QtCore import Signal
-from PySide6.QtWidgets import QCheckBox, QGridLayout, QLabel, QPushButton, QWidget
+from PySide6.QtWidgets import QCheckBox, QGridLayout, QPushButton, QWidget
 
 from fibrobot_core.automation.override import OverrideRefused, OverrideSession
 from fibrobot_core.automation.sequence import Decision
 from fibrobot_core.automation.targets import project_to_view
+from fibrobot_gui.widgets.scrolling_text import ScrollingText
 
 
 class OverridePanel(QWidget):
@@ -25,10 +26,9 @@ class OverridePanel(QWidget):
     def __init__(self, parent=None):
         super().__init__(parent)
         g = QGridLayout(self)
-        self.title = QLabel("no proposal waiting")
-        self.title.setWordWrap(True)
-        self.warnings = QLabel("")
-        self.warnings.setWordWrap(True)
+        self.title = ScrollingText(lines=2)  # any length, in a fixed height, whole in its tooltip
+        self.title.setText("no proposal waiting")
+        self.warnings = ScrollingText(lines=3)
         self.warnings.setStyleSheet("color: #c77700;")
         self.accept_button = QPushButton("Accept")
         self.reject_button = QPushButton("Reject (next target)")

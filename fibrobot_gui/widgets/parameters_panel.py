@@ -41,10 +41,10 @@ class ParametersPanel(QWidget):
         g.addWidget(self.message, 1, 0, 1, 4)
         buttons = [("Apply", self.apply), ("Load preset…", self.load), ("Save preset…", self.save),
                    ("Reset to defaults", self.reset)]
-        for k, (text, fn) in enumerate(buttons):
+        for k, (text, fn) in enumerate(buttons):  # two by two: the dock stays narrow
             b = QPushButton(text)
             b.clicked.connect(lambda _c=False, fn=fn: fn())
-            g.addWidget(b, 2, k)
+            g.addWidget(b, 2 + k // 2, 2 * (k % 2), 1, 2)
         self.editors: dict[tuple[str, str], QWidget] = {}
         self.show_params(params_type())
 

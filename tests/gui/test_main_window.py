@@ -280,7 +280,7 @@ def test_the_grippers_tips_are_drawn_where_the_calibration_puts_them(window, qtb
 
 
 def test_the_log_filters_by_level_and_text(window):
-    window._log("ERROR: a controller did not answer")
+    window._log("A controller did not answer.", "error")
     window._log("step: approach")
     window.log_level.setCurrentText("error")
     text = window.log.toPlainText()
