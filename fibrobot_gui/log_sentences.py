@@ -108,5 +108,5 @@ def sentence(d: dict) -> tuple[str, str] | None:
 
 def cycle_summary(number: int, result) -> tuple[str, str]:
     """The cycle's end as one sentence, at its outcome's level."""
-    took = f" in {result.cycle_s:.1f} s" if result.cycle_s else ""
-    return _outcome_level(result.outcome), f"Cycle {number}: {result.outcome}{_cause(result.cause)}{took}."
+    took = f" after {result.cycle_s:.1f} s" if result.cycle_s else ""
+    return _outcome_level(result.outcome), f"Cycle {number}: {result.outcome}{took}{_cause(result.cause)}."

@@ -126,8 +126,9 @@ class MainWindow(FileActions, QMainWindow):
 
     def _calibration_done(self, _code: int) -> None:
         saved = self.wizard.saved_to
-        self._log(f"calibration saved to {saved}" if saved else "calibration not saved")
+        self._log(f"Calibration saved to {saved}." if saved else "Calibration not saved.")
         if saved:
+            self._say_new_run_folder("Using the new calibration")
             self.session.use_calibration(saved)  # from the next cycle on
 
     def imaging_setup(self):
@@ -341,7 +342,8 @@ class MainWindow(FileActions, QMainWindow):
         mode = self.controls.mode.currentText()
         if mode != self.session.mode:
             self.controls.set_ready(False)  # until the rig is ready in the new mode
-            self._log(f"mode: switching to {mode}", "info")
+            self._log(f"Switching to the {mode} mode.")
+            self._say_new_run_folder(f"The {mode} mode")
             self.session.set_mode(mode)
 
     def _mode_changed(self, mode: str) -> None:
@@ -368,11 +370,19 @@ class MainWindow(FileActions, QMainWindow):
         level, text = cycle_summary(self.cycles_done, result)
         self._log(text, level)
 
+    def _say_new_run_folder(self, what: str) -> None:
+        """Before the run folder changes (a mode switch, a new calibration): said in the log and the
+        status bar, with where this run's cycles stay."""
+        n = self.cycles_done
+        state = self.session.state
+        where = f" in {state.run_folder}" if state is not None and state.run_folder else ""
+        cycles = f"{n} cycle stays" if n == 1 else f"{n} cycles stay"
+        text = (f"{what} starts a new run folder: this run's {cycles}{where} and the results table starts "
+                "empty (File > Open run folder shows them again).")
+        self._log(text)
+        self.statusBar().showMessage(text)
+
     def _run_started(self, folder: str) -> None:
-        if self.cycles_done:
-            self._log(f"New run folder {folder}: the results table starts empty (the last run's "
-                      f"{self.cycles_done} cycle{'s' if self.cycles_done != 1 else ''} stay in its folder; "
-                      "File > Open run folder shows them).")
         self.run_rows.clear()
         self.cycles_done = 0
         self.shown_run = None

@@ -73,7 +73,7 @@ def test_a_cycles_end_is_one_sentence_at_its_outcomes_level():
     from fibrobot_core.automation.sequence import CycleResult
 
     assert cycle_summary(3, CycleResult("dry-fiber", "failure", "S did not close", cycle_s=41.25)) == (
-        "error", "Cycle 3: failure: S did not close in 41.2 s.")
+        "error", "Cycle 3: failure after 41.2 s: S did not close.")
     assert cycle_summary(4, CycleResult("dry-fiber", "success", None, cycle_s=30.0))[0] == "info"
     assert cycle_summary(5, CycleResult("dry-fiber", "aborted", "Abort pressed"))[0] == "warning"
 

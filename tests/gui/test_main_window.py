@@ -60,7 +60,7 @@ def test_the_mode_switches_between_fibers_and_bonds_on_the_open_rig(window, qtbo
     result = finished.args[0]
     assert result.mode == "bond" and result.outcome == "success", result.cause
     assert "pull" in [name for name, _s in result.steps]  # W pulled the secondary fiber: a bond's cycle
-    assert "mode: switching to bond" in window.log.toPlainText()
+    assert "Switching to the bond mode" in window.log.toPlainText()
 
 
 def test_stop_all_stops_every_axis_at_once(window, qtbot):
