@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 from fibrobot_gui.screenshot import Screenshot
@@ -47,6 +48,28 @@ def quick_calibration():
     return CalibrationSettings(grid=(4, 4, 3), validation=(4, 4, 2))  # the rotary axis as usual: -30..30 by 5
 
 
+HEADLESS_PLATFORMS = ("offscreen", "minimal", "vnc", "linuxfb", "eglfs", "vkkhrdisplay")
+
+
+def no_display(screenshot: bool) -> str | None:
+    """Why the window cannot open here -- Linux with neither DISPLAY nor WAYLAND_DISPLAY, and Qt not
+    asked for a headless platform -- said before Qt would abort on it; None: it can.  A screenshot
+    needs no display: it is then taken offscreen (the environment set for it)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    if os.environ.get("QT_QPA_PLATFORM", "").split(":")[0] in HEADLESS_PLATFORMS:
+        return None
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return None
+    if screenshot:
+        os.environ["QT_QPA_PLATFORM"] = "offscreen"
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkOSOpenGLRenderWindow")  # (VTK drawn by OSMesa)
+        return None
+    return ("no display to open the window on (neither DISPLAY nor WAYLAND_DISPLAY is set): start it from "
+            "the desktop or set DISPLAY (e.g. DISPLAY=:0); without a display, fibrobot --screenshot OUT.png "
+            "saves a picture of the window offscreen")
+
+
 def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibration=None, seed: int = 0,
             screenshot: str | None = None, quit_after_s: float | None = None, after_s: float | None = None,
             demo: str | None = None, rig: str | None = None, fast_sim: bool = False, data_dir=None) -> int:
@@ -55,6 +78,10 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
         from PySide6.QtWidgets import QApplication
     except ImportError:
         print("fibrobot: error: the application needs the GUI packages: pip install -e \".[gui]\"", file=sys.stderr)
+        return 2
+    problem = None if QApplication.instance() is not None else no_display(bool(screenshot))
+    if problem:
+        print(f"fibrobot: error: {problem}", file=sys.stderr)
         return 2
     from fibrobot_core.hardware.profile import builtin_profile, load_profile
     from fibrobot_core.station.data_dir import DataDir

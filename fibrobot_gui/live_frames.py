@@ -143,4 +143,4 @@ class LiveFrames:
             except FibrobotError as exc:
                 raise FibrobotError(f"offline analysis: {exc}") from exc
             self.offline.emit(paths, images, results, [live_overlay(r) for r in results], time.perf_counter() - t)
-        self.call(run)
+        self.call(run, "analysing the images")

@@ -18,9 +18,11 @@ from fibrobot_core.errors import FibrobotError
 from fibrobot_core.stereo.epipolar import fundamental_matrix
 from fibrobot_core.vision.frames import read_image
 from fibrobot_gui import window_layout, window_menus
+from fibrobot_gui.keyboard_jog import KeyboardJog
 from fibrobot_gui.log_sentences import cycle_summary, sentence
 from fibrobot_gui.overlays import centerlines_of
 from fibrobot_gui.session import RigSession
+from fibrobot_gui.widgets.busy_indicator import BusyIndicator
 from fibrobot_gui.widgets.control_panel import ControlPanel
 from fibrobot_gui.widgets.devices_panel import DevicesPanel
 from fibrobot_gui.widgets.log_panel import LogPanel
@@ -58,6 +60,11 @@ class MainWindow(FileActions, QMainWindow):
         self.log, self.log_level, self.log_filter = self.log_panel.text, self.log_panel.level, self.log_panel.filter
         window_layout.build(self)
         self.results_dock = self.docks["results"]
+        self.busy = BusyIndicator()
+        self.statusBar().addPermanentWidget(self.busy)
+        session.working.connect(self.busy.working)
+        self.opening = True  # until the rig is open: the control panel says what the start is doing
+        self.controls.step_label.setText("opening the rig…")
         self.statusBar().showMessage("starting…")
         window_menus.build(self)
         self.settings = QSettings("Fibrobot", "operator") if remember_layout else None
@@ -84,6 +91,7 @@ class MainWindow(FileActions, QMainWindow):
             v.dragged.connect(self.override.drop)
             v.cursor.connect(self._cursor)
         session.opened.connect(self._opened)
+        session.open_failed.connect(self._open_failed)
         session.frames.connect(self._frames)
         session.detection.connect(self._detection)
         session.live_objects.connect(self._live_objects)
@@ -97,6 +105,7 @@ class MainWindow(FileActions, QMainWindow):
         session.positions.connect(self._tips)
         session.connections.connect(self.devices.set_connections)
         self.devices.jog.connect(session.jog)
+        self.keyboard_jog = KeyboardJog(self, self.devices)
         self.devices.move_to.connect(session.move_to)
         self.devices.gripper.connect(session.gripper)
         self.devices.reconnect.connect(session.reconnect)
@@ -227,7 +236,15 @@ class MainWindow(FileActions, QMainWindow):
         self._log("Vision parameters applied.")
 
     # -- session -> window ----------------------------------------------------
+    def _open_failed(self, why: str) -> None:
+        self.controls.step_label.setText("the rig did not open: Devices > Reconnect tries again")
+        self.controls.step_label.setToolTip(why)
+
     def _opened(self, state) -> None:
+        if self.opening:
+            self.opening = False
+            self.controls.step_label.setText("idle")
+            self.controls.step_label.setToolTip("")
         frames, image_shape = state.frames, state.image_shape
         self.image_shape = tuple(image_shape)
         self.view3d.set_rig(frames, image_shape)  # the display map, camera presets and sample holder
@@ -403,6 +420,9 @@ class MainWindow(FileActions, QMainWindow):
 
     def _status(self, text: str) -> None:
         self.statusBar().showMessage(text)
+        if self.opening:  # preparing the analysis, calibrating the simulated rig: said, not "idle"
+            self.controls.step_label.setText(text)
+            self.controls.step_label.setToolTip(text)
         self._log(text)
 
     def _error(self, text: str) -> None:
@@ -422,6 +442,7 @@ class MainWindow(FileActions, QMainWindow):
                 # a calibration run stops at its next point (an unsaved one is dropped: the operator
                 # closed the application); the imaging settings are put back
                 (getattr(wizard, "discard", None) or wizard.reject)()
+        self.keyboard_jog.remove()
         self.session.shutdown()
         super().closeEvent(event)
 

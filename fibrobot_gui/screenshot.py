@@ -69,6 +69,14 @@ class Screenshot:
                 elif after_s is None:
                     QTimer.singleShot(5000, self.shoot)
 
+            @Slot(str)
+            def open_failed(self, why):
+                """The rig did not open: no picture to wait for (exit 1)."""
+                print(f"fibrobot: error: the rig did not open: {why}", file=sys.stderr)
+                self.shot = True
+                QTimer.singleShot(200, window.close)
+                QTimer.singleShot(400, QApplication.instance().quit)
+
             @Slot(str, int, int)
             def step(self, name, *_):
                 if demo == "grasp" and after_s is None and name in ("lift", "pull"):
@@ -122,6 +130,7 @@ class Screenshot:
                     session.control.pause()  # the jaws closed on the fiber (the simulator's virtual clock
             session.events.step.connect(hold)  # runs faster than the eye): the cycle waits for the picture
         session.opened.connect(shooter.opened)
+        session.open_failed.connect(shooter.open_failed)
         session.step.connect(shooter.step)
         session.finished.connect(shooter.finished)
         return shooter

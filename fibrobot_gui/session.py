@@ -33,13 +33,17 @@ class Worker(QObject):
         self.timer: QTimer | None = None
 
     @Slot(object)
-    def call(self, fn) -> None:
+    def call(self, job) -> None:
+        fn, what = job
+        self.s.working.emit(what)  # (the window shows it when it takes over 300 ms)
         try:
             fn()
         except FibrobotError as exc:
             self.s.error.emit(str(exc))
         except Exception as exc:  # noqa: BLE001 -- an unexpected fault is shown, not a dead window
             self.s.error.emit(f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}")
+        finally:
+            self.s.working.emit("")
 
     def start_timer(self) -> None:
         self.timer = QTimer()
@@ -77,6 +81,8 @@ class RigSession(LiveFrames, QObject):
     vision_applied = Signal(object)
     stopped = Signal(str, list)  # why, problems met
     resumed = Signal()
+    working = Signal(str)  # what the worker thread has begun ("": done)
+    open_failed = Signal(str)  # the rig could not open (why)
     _call = Signal(object)
     _close = Signal()
 
@@ -144,9 +150,10 @@ class RigSession(LiveFrames, QObject):
         return None if self.station is None else self.station.imaging.store
 
     # -- the worker thread -----------------------------------------------------------------
-    def call(self, fn) -> None:
-        """``fn()`` on the worker thread (its errors come back as ``error``)."""
-        self._call.emit(fn)
+    def call(self, fn, what: str = "working") -> None:
+        """``fn()`` on the worker thread (its errors come back as ``error``); ``what`` it does, for the
+        window's busy indicator."""
+        self._call.emit((fn, what))
 
     def on_station(self, method: str, *args, then_devices: bool = True, failed: str = "", **kwargs) -> None:
         """``station.<method>(*args)`` on the worker thread, then the devices reported again; an error
@@ -161,17 +168,23 @@ class RigSession(LiveFrames, QObject):
             finally:
                 if then_devices:
                     self.station.report_devices()
-        self.call(run)
+        self.call(run, method.replace("_", " "))
 
     def start(self) -> None:
-        self.call(self._open)
+        def open_or_say():
+            try:
+                self._open()
+            except Exception as exc:
+                self.open_failed.emit(str(exc))
+                raise
+        self.call(open_or_say, "opening the rig")
 
     def _open(self) -> None:
         yield_to_the_ui_thread()  # this thread, and the rig's threads it starts
         t = time.perf_counter()
-        self.status.emit("compiling the image kernels (once per machine; loaded from the cache after)…")
+        self.status.emit("preparing the analysis (its kernels compile once per machine, then load from the cache)…")
         warm = warm_up_kernels()  # the first Detect is then as fast as the next
-        self.status.emit(f"kernels ready in {warm.seconds:.1f} s ({warm.compiled} compiled)")
+        self.status.emit(f"analysis ready in {warm.seconds:.1f} s ({warm.compiled} kernels compiled)")
         self.status.emit(f"opening the rig ({self.mode}); the simulated rig is calibrated if no calibration is stored…")
         self.station = Station(control=self.control, events=self.events, **self.options)
         self.station.vision_params = self._vision_params
@@ -200,7 +213,7 @@ class RigSession(LiveFrames, QObject):
             images = self.station.grab()
             self.show_frames(images)
             self.station.detect(images)  # (its detection event is forwarded)
-        self.call(run)
+        self.call(run, "detecting")
 
     def autograsp(self, new_sample: bool = True) -> None:
         def run():
@@ -221,7 +234,7 @@ class RigSession(LiveFrames, QObject):
                 self.busy = False
                 self.station.report_devices()
             self.finished.emit(result)  # (after the run folder and the record have it)
-        self.call(run)
+        self.call(run, "auto-grasp cycle")
 
     def jog(self, axis: str, step: float) -> None:
         self.on_station("jog", axis, step, failed=f"jog {axis}")
@@ -236,7 +249,8 @@ class RigSession(LiveFrames, QObject):
         if self.station is None:  # the rig did not open (e.g. a controller unplugged): try again
             self.start()
             return
-        self.call(lambda: [self.status.emit(f"reconnect: {line}") for line in self.station.recover()])
+        self.call(lambda: [self.status.emit(f"reconnect: {line}") for line in self.station.recover()],
+                  "reconnecting")
 
     def set_mode(self, mode: str) -> None:
         def run():
@@ -251,7 +265,7 @@ class RigSession(LiveFrames, QObject):
                 raise FibrobotError(f"mode not changed: {exc}" if kept != mode else f"mode {mode}: {exc}") from exc
             missing = self.station.missing
             self.status.emit(f"mode {mode}" + (f"; {', '.join(missing)} not calibrated" if missing else ""))
-        self.call(run)
+        self.call(run, f"switching to the {mode} mode")
 
     def new_run(self) -> None:
         self.on_station("new_run", then_devices=False, failed="new run folder")

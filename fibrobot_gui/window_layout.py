@@ -60,6 +60,8 @@ def build(window) -> None:
     window.setDockOptions(QMainWindow.DockOption.AnimatedDocks | QMainWindow.DockOption.AllowTabbedDocks)
 
     keep_own_height(window.controls)
+    # the step label says what the start or the cycle does: any length, never widening the column
+    window.controls.step_label.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
     keep_own_height(window.override)
     window.view3d.setMinimumHeight(VIEW3D_MIN_HEIGHT)
     window.view3d.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Expanding)

@@ -23,6 +23,8 @@ from PySide6.QtWidgets import (
 from fibrobot_core.zoom import same_zoom
 
 STEPS = ("1", "10", "100", "1000")
+JOG_KEYS = {Qt.Key.Key_Left: ("x", -1), Qt.Key.Key_Right: ("x", 1), Qt.Key.Key_Up: ("y", -1),
+            Qt.Key.Key_Down: ("y", 1), Qt.Key.Key_PageUp: ("z", 1), Qt.Key.Key_PageDown: ("z", -1)}
 
 
 class DevicesPanel(QWidget):
@@ -143,13 +145,15 @@ class DevicesPanel(QWidget):
         self.connection.setText("controllers: " + ", ".join(
             f"{k} {'connected' if ok else 'LOST'}" for k, ok in sorted(states.items())))
 
-    def keyPressEvent(self, event) -> None:  # noqa: N802 (Qt's name)
-        """Arrows: x / y of the manipulator of the chosen axis; Page Up / Down: its z."""
+    def jog_key(self, key) -> bool:
+        """Arrows: x / y of the manipulator of the chosen axis; Page Up / Down: its z.  True: jogged."""
         name = self.axis.currentText().split(".")[0]
-        keys = {Qt.Key.Key_Left: ("x", -1), Qt.Key.Key_Right: ("x", 1), Qt.Key.Key_Up: ("y", -1),
-                Qt.Key.Key_Down: ("y", 1), Qt.Key.Key_PageUp: ("z", 1), Qt.Key.Key_PageDown: ("z", -1)}
-        if name in ("N", "S", "W") and event.key() in keys:
-            axis, sign = keys[event.key()]
+        if name in ("N", "S", "W") and key in JOG_KEYS:
+            axis, sign = JOG_KEYS[key]
             self.jog.emit(f"{name}.{axis}", sign * float(self.step.currentText()))
-            return
-        super().keyPressEvent(event)
+            return True
+        return False
+
+    def keyPressEvent(self, event) -> None:  # noqa: N802 (Qt's name)
+        if not self.jog_key(event.key()):
+            super().keyPressEvent(event)
