@@ -121,6 +121,13 @@ def display_map(e_u: np.ndarray, e_v: np.ndarray) -> np.ndarray:
     return A
 
 
+def _widened(bounds, fraction: float) -> tuple:
+    """(xmin, xmax, ymin, ymax, zmin, zmax) grown by ``fraction`` of each extent on either side."""
+    b = np.asarray(bounds, dtype=float).reshape(3, 2)
+    pad = (b[:, 1] - b[:, 0])[:, None] * fraction * np.array([-1.0, 1.0])
+    return tuple((b + pad).ravel())
+
+
 class View3D(QWidget):
     RENDER_INTERVAL_S = 0.5  # live updates re-render at most at 2 Hz
 
@@ -178,14 +185,26 @@ class View3D(QWidget):
         self.trajectory_actors: list = []
         self.jaw_actors: dict[str, list] = {}
         self.focus_bounds: tuple | None = None  # what the presets frame
-        self.axes = vtk.vtkCubeAxesActor()
+        # the axes drawn in 2D along the box's edges from its min corner, x and y on the glass: two or
+        # three labels each (as the view's size has room for), in a size that follows the view, so
+        # they never run together in a narrow dock
+        self.axes = vtk.vtkCubeAxesActor2D()
         self.axes.SetCamera(self.renderer.GetActiveCamera())
-        self.axes.SetLabelScaling(False, 0, 0, 0)  # plain µm on the labels, no x10^3
-        self.axes.SetScreenSize(7.0)  # smaller labels: the dock is narrow
-        for k in range(3):
-            getattr(self.axes, f"Set{'XYZ'[k]}LabelFormat")("%.0f")
+        self.axes.SetFlyModeToNone()  # the x, y and z actors along the x, y and z edges from the min corner
+        self.axes.SetNumberOfLabels(3)
+        self.axes.SetLabelFormat("%.0f")
+        self.axes.SetFontFactor(2.0)
+        self.axes.SetCornerOffset(0.0)
+        self.axes.ScalingOff()  # the text's size from the viewport, not the box's
+        self.axes.SetUseRanges(True)
+        self.axes.SetZAxisVisibility(False)
+        for prop in (self.axes.GetAxisLabelTextProperty(), self.axes.GetAxisTitleTextProperty()):
+            prop.ItalicOff()
+            prop.ShadowOff()
+            prop.SetColor(0.92, 0.92, 0.92)
         self.axes.SetVisibility(False)
-        self.renderer.AddActor(self.axes)
+        self.renderer.AddViewProp(self.axes)
+        self.renderer.AddObserver("StartEvent", self._fit_axes_labels)  # before every draw
         self._label_axes()
         self.holder = vtk.vtkCubeSource()
         holder_mapper = vtk.vtkPolyDataMapper()
@@ -217,7 +236,7 @@ class View3D(QWidget):
         flips)."""
         for k in range(3):
             j = int(np.argmax(np.abs(self.A[k])))
-            getattr(self.axes, f"Set{'XYZ'[k]}Title")(f"{'xyz'[j]} (um)")  # VTK's fonts have no µ
+            getattr(self.axes, f"Set{'XYZ'[k]}Label")(f"{'xyz'[j]} (um)")  # VTK's fonts have no µ
 
     def _orient_marker(self) -> None:
         """The corner axes show N's frame's x, y, z as drawn."""
@@ -265,12 +284,38 @@ class View3D(QWidget):
         lo, hi = d.min(axis=0) - margin_um, d.max(axis=0) + margin_um
         return (lo[0], hi[0], lo[1], hi[1], lo[2], hi[2])
 
+    AXIS_MIN_PX = 50  # an axis shorter on the screen has no room for its labels: not drawn
+    THREE_LABELS_PX = 140  # both axes this long on the screen: ends and middle labelled, else the ends
+
+    def _fit_axes_labels(self, *_) -> None:
+        """Before every draw: as many labels as the axes' lengths on the screen have room for (a
+        narrow dock: the ends only), an axis too short for them not drawn."""
+        b = self.axes.GetBounds()
+        if b is None or b[1] <= b[0]:
+            return
+        lo = np.array([b[0], b[2], b[4]])
+        ends = [lo] + [lo + np.eye(3)[k] * (b[2 * k + 1] - b[2 * k]) for k in range(3)]
+        px = []
+        for p in ends:
+            self.renderer.SetWorldPoint(*p, 1.0)
+            self.renderer.WorldToDisplay()
+            px.append(np.array(self.renderer.GetDisplayPoint()[:2]))
+        lengths = [float(np.linalg.norm(px[k + 1] - px[0])) for k in range(2)]
+        self.axes.SetNumberOfLabels(3 if min(lengths) >= self.THREE_LABELS_PX else 2)
+        for k, name in enumerate("XY"):
+            getattr(self.axes, f"Set{name}AxisVisibility")(lengths[k] >= self.AXIS_MIN_PX)
+
     def _set_axes_bounds(self, bounds: tuple) -> None:
-        self.axes.SetBounds(*bounds)
+        # x and y on the glass's plane (the box's bottom): a z edge, short and seen nearly end-on from
+        # the top and from the cameras, would pile its labels up (z: the corner marker)
+        flat = (*bounds[:4], bounds[4], bounds[4])
+        self.axes.SetBounds(*flat)
+        ranges = []
         for k in range(3):
             j = int(np.argmax(np.abs(self.A[k])))
             s = self.A[k, j]
-            getattr(self.axes, f"Set{'XYZ'[k]}AxisRange")(s * bounds[2 * k], s * bounds[2 * k + 1])
+            ranges += [s * flat[2 * k], s * flat[2 * k + 1]]
+        self.axes.SetRanges(*ranges)
         self.axes.SetVisibility(True)
 
     def _place_holder(self, glass_z_um: float, lo_xy, hi_xy) -> None:
@@ -498,8 +543,8 @@ class View3D(QWidget):
         if not self.available:
             return
         self.current_preset = name
-        if self.focus_bounds is not None:
-            self.renderer.ResetCamera(*self.focus_bounds)
+        if self.focus_bounds is not None:  # framed with room around for the axes' labels and titles
+            self.renderer.ResetCamera(*_widened(self.focus_bounds, 0.15))
         else:
             self.renderer.ResetCamera()
         cam = self.renderer.GetActiveCamera()

@@ -194,3 +194,38 @@ def test_fibrobot_one_with_its_single_top_camera(qtbot, top_calibration):
                                f.glass_z_um)
     screen = v.world_to_screen(pts)
     assert screen[1][0] - screen[0][0] > 10 and screen[2][1] - screen[0][1] < -10
+
+
+def _axis_on_screen(view, axis) -> tuple[np.ndarray, np.ndarray]:
+    """An axis actor's two ends in the render window's pixels."""
+    ends = []
+    for c in (axis.GetPositionCoordinate(), axis.GetPosition2Coordinate()):
+        ends.append(np.array(c.GetComputedDisplayValue(view.renderer), dtype=float))
+    return ends[0], ends[1]
+
+
+@pytest.mark.parametrize("size", [(430, 400), (330, 250), (250, 180)])
+def test_the_axes_labels_have_room_at_every_size(view, qtbot, size):
+    """x and y along the glass with as many labels as fit (never run together), inside the view; no z
+    axis seen end-on with its labels piled up in the middle (issue 18)."""
+    fiber = np.column_stack([np.linspace(-200.0, 1000.0, 40), np.linspace(800.0, 2700.0, 40), np.full(40, -150.0)])
+    view.show_scene([(fiber, 20.0, "fiber")], {"N": fiber[5], "S": fiber[30]}, -150.0)
+    view.resize(*size)
+    for preset in ("top", "camera 1", "camera 2"):
+        view.preset(preset)
+        qtbot.wait(50)
+        view._render_now()
+        w, h = view.window.GetSize()
+        assert not view.axes.GetZAxisVisibility()
+        shown = 0
+        for axis, visible in ((view.axes.GetXAxisActor2D(), view.axes.GetXAxisVisibility()),
+                              (view.axes.GetYAxisActor2D(), view.axes.GetYAxisVisibility())):
+            if not visible:
+                continue
+            shown += 1
+            a, b = _axis_on_screen(view, axis)
+            n = axis.GetNumberOfLabels()
+            assert np.linalg.norm(b - a) / (n - 1) >= 45, (preset, size, n, a, b)  # a 5-digit label's room
+            for p in (a, b):
+                assert 20 <= p[0] <= w - 20 and 20 <= p[1] <= h - 20, (preset, size, p, (w, h))  # labels inside
+        assert shown == 2, (preset, size)
