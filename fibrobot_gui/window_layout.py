@@ -10,7 +10,7 @@ squeezed below, and the camera views give way first.  Usable down to 1280 x 800.
 from __future__ import annotations
 
 from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QDockWidget, QHBoxLayout, QMainWindow, QSizePolicy, QWidget
+from PySide6.QtWidgets import QDockWidget, QHBoxLayout, QMainWindow, QSizePolicy, QTabWidget, QWidget
 
 DEFAULT_SIZE = (1600, 1000)
 SIDE_WIDTH = (370, 340)  # the left (devices) and right (control) columns' default widths
@@ -21,11 +21,12 @@ LAYOUT_VERSION = 2  # a layout remembered by an older version (other docks, othe
 Area = Qt.DockWidgetArea
 
 
-def dock(window: QMainWindow, title: str, widget: QWidget, area) -> QDockWidget:
+def dock(window: QMainWindow, title: str, widget: QWidget, area,
+         orientation=Qt.Orientation.Vertical) -> QDockWidget:
     d = QDockWidget(title, window)
     d.setObjectName(title)  # the layout is remembered by name
     d.setWidget(widget)
-    window.addDockWidget(area, d)
+    window.addDockWidget(area, d, orientation)
     return d
 
 
@@ -73,11 +74,16 @@ def build(window) -> None:
     d["parameters"] = dock(window, "Parameters", window.parameters, Area.LeftDockWidgetArea)
     window.tabifyDockWidget(d["devices"], d["parameters"])
     d["devices"].raise_()
-    d["results"] = dock(window, "Results", window.results_panel, Area.BottomDockWidgetArea)
-    d["log"] = dock(window, "Log", window.log_panel, Area.BottomDockWidgetArea)
-    d["histograms"] = dock(window, "Histograms", window.results_panel.histograms, Area.BottomDockWidgetArea)
-    window.splitDockWidget(d["results"], d["log"], Qt.Orientation.Horizontal)
-    window.tabifyDockWidget(d["results"], d["histograms"])
+    # the table and its histograms as tabs inside one dock (a second group of tabbed docks gets a
+    # stray copy of its tab bar drawn over the status bar in Qt 6.12)
+    results = QTabWidget()
+    results.setDocumentMode(True)
+    results.addTab(window.results_panel, "Table")
+    results.addTab(window.results_panel.histograms, "Histograms")
+    window.results_tabs = results
+    side_by_side = Qt.Orientation.Horizontal
+    d["results"] = dock(window, "Results", results, Area.BottomDockWidgetArea, side_by_side)
+    d["log"] = dock(window, "Log", window.log_panel, Area.BottomDockWidgetArea, side_by_side)
     d["results"].raise_()
     default_sizes(window)
 

@@ -16,12 +16,13 @@ from PySide6.QtWidgets import (
     QHeaderView,
     QLineEdit,
     QSlider,
+    QTabBar,
     QWidget,
 )
 
 pytestmark = pytest.mark.slow  # the application's window on the simulated rig
 
-INTERACTIVE = (QAbstractButton, QComboBox, QAbstractSpinBox, QLineEdit, QAbstractItemView, QSlider)
+INTERACTIVE = (QAbstractButton, QComboBox, QAbstractSpinBox, QLineEdit, QAbstractItemView, QSlider, QTabBar)
 
 
 @pytest.fixture
@@ -76,6 +77,11 @@ def layout_problems(window) -> list[str]:
             problems.append(f"{name} at {r} leaves the window {frame}")
         if not _in_scrolling_content(w) and w.visibleRegion().boundingRect() != w.rect():
             problems.append(f"{name} cut: {w.visibleRegion().boundingRect()} of {w.rect()} shown")
+    bars = [tuple(b.tabText(i) for i in range(b.count())) for b in shown if isinstance(b, QTabBar)]
+    problems += [f"tab bar {tabs} drawn twice" for tabs in set(bars) if bars.count(tabs) > 1]
+    status = _global_rect(window.statusBar())
+    problems += [f"{type(w).__name__} over the status bar" for w in shown
+                 if _global_rect(w).intersects(status) and not window.statusBar().isAncestorOf(w)]
     for w in shown:
         for o in shown:
             if o is w or o.parentWidget() is not w.parentWidget() or id(o) < id(w):
