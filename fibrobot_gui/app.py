@@ -72,7 +72,8 @@ def no_display(screenshot: bool) -> str | None:
 
 def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibration=None, seed: int = 0,
             screenshot: str | None = None, quit_after_s: float | None = None, after_s: float | None = None,
-            demo: str | None = None, rig: str | None = None, fast_sim: bool = False, data_dir=None) -> int:
+            demo: str | None = None, rig: str | None = None, fast_sim: bool = False, data_dir=None,
+            window_size: tuple[int, int] | None = None) -> int:
     try:
         from PySide6.QtCore import QTimer
         from PySide6.QtWidgets import QApplication
@@ -102,6 +103,8 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
                          calibration_settings=quick_calibration() if profile.simulated else None,
                          profile=profile, fast_sim=fast_sim)
     window = MainWindow(session, remember_layout=not screenshot)  # screenshots: the default 1600 x 1000 layout
+    if window_size is not None:
+        window.resize(*window_size)
     window.show()
     shooter = None
     window._freezer = _UiThreadFreezer()  # the session's signal comes from its worker thread: a slot here

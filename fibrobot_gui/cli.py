@@ -30,9 +30,12 @@ def add_gui_arguments(p) -> None:
     p.add_argument("--screenshot", metavar="PNG", help="save the window as PNG and quit (with --after-s, --demo)")
     p.add_argument("--after-s", type=float, metavar="S", help="with --screenshot: after S seconds of running "
                                                               "(default: at the demo's moment, or 5 s)")
-    p.add_argument("--demo", choices=("grasp", "calibration"),
-                   help="grasp: start an auto-grasp (shot as the jaws close on the fiber); calibration: run "
-                        "the calibration wizard to its results page (the wizard is shot)")
+    p.add_argument("--demo", choices=("grasp", "detect", "calibration"),
+                   help="grasp: start an auto-grasp (shot as the jaws close on the fiber); detect: Detect once "
+                        "(shot with what it found); calibration: run the calibration wizard to its results page "
+                        "(the wizard is shot)")
+    p.add_argument("--window-size", metavar="WxH", help="the window's size in pixels, e.g. 1280x800 (default: "
+                                                        "the remembered layout's, or 1600x1000)")
     p.add_argument("--fast-sim", action="store_true",
                    help="the simulated rig's motion as fast as the computation goes (default: as long as on "
                         "the rig, once the rig is prepared)")
@@ -60,11 +63,20 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--after-s and --demo go with --screenshot PNG")
     if args.after_s is not None and args.after_s <= 0:
         parser.error(f"--after-s must be a positive number of seconds, got {args.after_s:g}")
+    size = None
+    if args.window_size is not None:
+        try:
+            size = tuple(int(x) for x in args.window_size.lower().split("x"))
+        except ValueError:
+            size = ()
+        if len(size) != 2 or min(size) < 200:
+            parser.error(f"--window-size is WIDTHxHEIGHT in pixels (each at least 200), e.g. 1280x800; "
+                         f"got {args.window_size}")
     from fibrobot_gui.app import run_app  # Qt, pyqtgraph and VTK load only for the application
 
     return run_app(mode=args.mode, calibration=args.calibration, screenshot=args.screenshot,
                    quit_after_s=args.quit_after, after_s=args.after_s, demo=args.demo, rig=args.rig,
-                   fast_sim=args.fast_sim, data_dir=args.data_dir)
+                   fast_sim=args.fast_sim, data_dir=args.data_dir, window_size=size)
 
 
 if __name__ == "__main__":

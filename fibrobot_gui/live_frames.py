@@ -29,6 +29,24 @@ def yield_to_the_ui_thread() -> None:
         pass
 
 
+def reduced_for_display(im: np.ndarray, dw: int, dh: int) -> np.ndarray:
+    """``im`` reduced to fit ``dw`` x ``dh`` pixels, area-averaged: by a whole factor first (OpenCV's
+    fast path, a few times cheaper than an area resize by any factor: the live view's main cost when
+    idle), the rest (less than 2x) linearly.  The last rows and columns short of a whole block are
+    dropped: under one displayed pixel."""
+    h, w = im.shape[:2]
+    f = min(1.0, max(0.1, min(dw / w, dh / h)))
+    if f >= 0.999:
+        return im
+    k = int(1.0 / f)
+    if k >= 2:
+        im = cv2.resize(im[: h // k * k, : w // k * k], (w // k, h // k), interpolation=cv2.INTER_AREA)
+    size = (max(1, round(w * f)), max(1, round(h * f)))
+    if (im.shape[1], im.shape[0]) != size:
+        im = cv2.resize(im, size, interpolation=cv2.INTER_LINEAR)
+    return im
+
+
 class LiveFrames:
     """Mixed into the session (its station, signals and flags)."""
 
@@ -109,14 +127,7 @@ class LiveFrames:
     def show_frames(self, images, t_grab: float | None = None) -> None:
         """The frames reduced (area-averaged) to about the size the views show them at, so the UI thread
         draws a few hundred thousand pixels, not ten million (the views keep full-frame coordinates)."""
-        out = []
-        for im in images:
-            h, w = im.shape[:2]
-            dw, dh = self.display_px
-            f = min(1.0, max(0.1, min(dw / w, dh / h)))
-            if f < 0.999:
-                im = cv2.resize(im, (max(1, round(w * f)), max(1, round(h * f))), interpolation=cv2.INTER_AREA)
-            out.append(np.ascontiguousarray(im))
+        out = [np.ascontiguousarray(reduced_for_display(im, *self.display_px)) for im in images]
         self.frames.emit(out, {"shape": images[0].shape[:2], "t_grab": time.monotonic() if t_grab is None else t_grab})
 
     def _observe_motion(self, force: bool = False) -> None:

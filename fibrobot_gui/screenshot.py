@@ -64,6 +64,8 @@ class Screenshot:
                     QTimer.singleShot(int(after_s * 1000), self.shoot)
                 if demo == "grasp":
                     QTimer.singleShot(1500, window.controls.auto_button.click)
+                elif demo == "detect":
+                    QTimer.singleShot(1500, window.controls.detect_button.click)
                 elif demo == "calibration":
                     QTimer.singleShot(1000, self.calibrate)
                 elif after_s is None:
@@ -81,6 +83,11 @@ class Screenshot:
             def step(self, name, *_):
                 if demo == "grasp" and after_s is None and name in ("lift", "pull"):
                     QTimer.singleShot(1500, self.shoot)
+
+            @Slot(object, float)
+            def detected(self, *_):
+                if demo == "detect" and after_s is None:
+                    QTimer.singleShot(1500, self.shoot)  # (the 3D view drawn)
 
             @Slot(object)
             def finished(self, *_):
@@ -132,5 +139,6 @@ class Screenshot:
         session.opened.connect(shooter.opened)
         session.open_failed.connect(shooter.open_failed)
         session.step.connect(shooter.step)
+        session.detection.connect(shooter.detected)
         session.finished.connect(shooter.finished)
         return shooter

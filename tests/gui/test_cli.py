@@ -120,3 +120,18 @@ def test_a_broken_rig_profile_is_named_before_any_window_opens(tmp_path, capsys,
     broken.write_text("[[controllers]\n", encoding="utf-8")
     assert main(["--rig", str(broken)]) == 2
     assert "broken.toml" in capsys.readouterr().err
+
+
+def test_the_window_size_and_the_detect_demo_reach_the_application_and_a_bad_size_is_named(monkeypatch,
+                                                                                            capsys):
+    seen = {}
+    import fibrobot_gui.app as app
+
+    monkeypatch.setattr(app, "run_app", lambda **kw: seen.update(kw) or 0)
+    assert main(["--screenshot", "s.png", "--window-size", "1280x800", "--demo", "detect"]) == 0
+    assert seen["window_size"] == (1280, 800) and seen["demo"] == "detect"
+    assert main(["--sim"]) == 0 and seen["window_size"] is None
+    for bad in ("1280", "wide", "100x50", "1280x800x2"):
+        with pytest.raises(SystemExit) as exc:
+            main(["--window-size", bad])
+        assert exc.value.code == 2 and "--window-size is WIDTHxHEIGHT" in capsys.readouterr().err
