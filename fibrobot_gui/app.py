@@ -2,133 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
-
-def grab_window(widget):
-    """The widget as a person sees it.  On a display: the screen's pixels (the 3D view draws with
-    OpenGL, which a widget grab does not see).  Offscreen: the widget grab, with the 3D view's
-    own rendering painted in where it sits."""
-    from PySide6.QtGui import QGuiApplication, QImage, QPainter
-
-    if QGuiApplication.platformName() != "offscreen":
-        shot = widget.screen().grabWindow(widget.winId())
-        if not shot.isNull():
-            return shot
-    shot = widget.grab()
-    view = getattr(widget, "view3d", None)
-    if view is not None and getattr(view, "available", False) and view.isVisible() \
-            and widget.isAncestorOf(view.vtk_widget):
-        import numpy as np
-        import vtk
-        from vtkmodules.util.numpy_support import vtk_to_numpy
-
-        view.window.Render()
-        grab = vtk.vtkWindowToImageFilter()
-        grab.SetInput(view.window)
-        grab.ReadFrontBufferOff()
-        grab.Update()
-        img = grab.GetOutput()
-        w, h, _ = img.GetDimensions()
-        rgb = vtk_to_numpy(img.GetPointData().GetScalars()).reshape(h, w, -1)[::-1, :, :3]
-        rgb = np.ascontiguousarray(rgb)
-        qimg = QImage(rgb.data, w, h, 3 * w, QImage.Format.Format_RGB888)
-        target = view.vtk_widget
-        corner = target.mapTo(widget, target.rect().topLeft())
-        painter = QPainter(shot)
-        painter.drawImage(corner, qimg.scaled(target.width(), target.height()))
-        painter.end()
-    return shot
-
-
-class _Screenshot:
-    """``--screenshot``: once the rig is open, the demo (an auto-grasp, or the calibration wizard
-    driven to its results page), then the picture after ``after_s`` seconds of running (or, without
-    it, at the demo's moment: the grippers closing on the fiber, the wizard's results shown), then
-    the application quits with 0.  The driver's slots are methods of a QObject on the UI thread, so
-    the session's signals (emitted on the worker thread) are delivered here, queued."""
-
-    def __new__(cls, window, session, path, *, after_s=None, demo=None):
-        from PySide6.QtCore import QObject, QTimer, Slot
-        from PySide6.QtWidgets import QApplication
-
-        class Shooter(QObject):
-            wizard = None
-            shot = False
-
-            @Slot(object)
-            def opened(self, *_):
-                if after_s is not None:
-                    QTimer.singleShot(int(after_s * 1000), self.shoot)
-                if demo == "grasp":
-                    QTimer.singleShot(1500, window.controls.auto_button.click)
-                elif demo == "calibration":
-                    QTimer.singleShot(1000, self.calibrate)
-                elif after_s is None:
-                    QTimer.singleShot(5000, self.shoot)
-
-            @Slot(str, int, int)
-            def step(self, name, *_):
-                if demo == "grasp" and after_s is None and name in ("lift", "pull"):
-                    QTimer.singleShot(1500, self.shoot)
-
-            @Slot(object)
-            def finished(self, *_):
-                if demo == "grasp" and after_s is None:
-                    QTimer.singleShot(500, self.shoot)  # (a cycle without a lift: its outcome shown)
-
-            @Slot()
-            def calibrate(self):
-                self.wizard = window.calibrate()
-                self.poll = QTimer(self)
-                self.poll.timeout.connect(self.drive)
-                self.poll.start(250)
-
-            @Slot()
-            def drive(self):
-                """Next on every page that is complete, up to the results."""
-                w = self.wizard
-                if w is None:
-                    return
-                results = getattr(w, "result_page", None)
-                if w.currentPage() is results:
-                    self.poll.stop()
-                    if after_s is None:
-                        QTimer.singleShot(1000, self.shoot)
-                    return
-                page = w.currentPage()
-                if page is not None and page.isComplete() and not getattr(page, "running", False):
-                    w.next()
-
-            @Slot()
-            def shoot(self):
-                if self.shot:
-                    return
-                self.shot = True
-                target = self.wizard if demo == "calibration" and self.wizard is not None else window
-                from fibrobot_gui.image_files import save_png
-
-                try:
-                    save_png(grab_window(target), path)
-                    ok, why = True, ""
-                except OSError as exc:
-                    ok, why = False, f": {exc.strerror or exc}"
-                print(f"screenshot {'saved to' if ok else 'NOT saved to'} {path}{why}", file=sys.stderr)
-                self.ok = ok
-                QTimer.singleShot(200, window.close)
-                QTimer.singleShot(400, QApplication.instance().quit)
-
-        shooter = Shooter(window)
-        shooter.ok = False
-        if demo == "grasp" and after_s is None:
-            def hold(name, *_):  # on the worker thread, in the cycle: held there at once
-                if name in ("lift", "pull"):
-                    session.control.pause()  # the jaws closed on the fiber (the simulator's virtual clock
-            session.events.step.connect(hold)  # runs faster than the eye): the cycle waits for the picture
-        session.opened.connect(shooter.opened)
-        session.step.connect(shooter.step)
-        session.finished.connect(shooter.finished)
-        return shooter
+from fibrobot_gui.screenshot import Screenshot
 
 
 def collect_on_ui_thread():
@@ -171,14 +48,41 @@ def quick_calibration():
     return CalibrationSettings(grid=(4, 4, 3), validation=(4, 4, 2))  # the rotary axis as usual: -30..30 by 5
 
 
+HEADLESS_PLATFORMS = ("offscreen", "minimal", "vnc", "linuxfb", "eglfs", "vkkhrdisplay")
+
+
+def no_display(screenshot: bool) -> str | None:
+    """Why the window cannot open here -- Linux with neither DISPLAY nor WAYLAND_DISPLAY, and Qt not
+    asked for a headless platform -- said before Qt would abort on it; None: it can.  A screenshot
+    needs no display: it is then taken offscreen (the environment set for it)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    if os.environ.get("QT_QPA_PLATFORM", "").split(":")[0] in HEADLESS_PLATFORMS:
+        return None
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return None
+    if screenshot:
+        os.environ["QT_QPA_PLATFORM"] = "offscreen"
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkOSOpenGLRenderWindow")  # (VTK drawn by OSMesa)
+        return None
+    return ("no display to open the window on (neither DISPLAY nor WAYLAND_DISPLAY is set): start it from "
+            "the desktop or set DISPLAY (e.g. DISPLAY=:0); without a display, fibrobot --screenshot OUT.png "
+            "saves a picture of the window offscreen")
+
+
 def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibration=None, seed: int = 0,
             screenshot: str | None = None, quit_after_s: float | None = None, after_s: float | None = None,
-            demo: str | None = None, rig: str | None = None, fast_sim: bool = False, data_dir=None) -> int:
+            demo: str | None = None, rig: str | None = None, fast_sim: bool = False, data_dir=None,
+            window_size: tuple[int, int] | None = None) -> int:
     try:
         from PySide6.QtCore import QTimer
         from PySide6.QtWidgets import QApplication
     except ImportError:
         print("fibrobot: error: the application needs the GUI packages: pip install -e \".[gui]\"", file=sys.stderr)
+        return 2
+    problem = None if QApplication.instance() is not None else no_display(bool(screenshot))
+    if problem:
+        print(f"fibrobot: error: {problem}", file=sys.stderr)
         return 2
     from fibrobot_core.hardware.profile import builtin_profile, load_profile
     from fibrobot_core.station.data_dir import DataDir
@@ -199,12 +103,14 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
                          calibration_settings=quick_calibration() if profile.simulated else None,
                          profile=profile, fast_sim=fast_sim)
     window = MainWindow(session, remember_layout=not screenshot)  # screenshots: the default 1600 x 1000 layout
+    if window_size is not None:
+        window.resize(*window_size)
     window.show()
     shooter = None
     window._freezer = _UiThreadFreezer()  # the session's signal comes from its worker thread: a slot here
     session.opened.connect(window._freezer.opened)
     if screenshot:  # connected before the session starts: its "opened" is not missed
-        shooter = _Screenshot(window, session, screenshot, after_s=after_s, demo=demo)
+        shooter = Screenshot(window, session, screenshot, after_s=after_s, demo=demo)
         window._shooter = shooter
     session.start()
     if quit_after_s:

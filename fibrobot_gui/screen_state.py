@@ -148,7 +148,7 @@ class ScreenState(QObject):
         if isinstance(result, str):
             self.w.statusBar().showMessage(f"cycle refused: {result.splitlines()[0]}")
         else:
-            self.w.statusBar().showMessage(f"cycle {len(self.w.results) + 1}: {result.outcome}"
+            self.w.statusBar().showMessage(f"cycle {self.w.cycles_done + 1}: {result.outcome}"
                                            + (f" ({result.cause})" if result.cause else ""))
         self._refresh_busy()
 

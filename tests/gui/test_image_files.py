@@ -39,20 +39,20 @@ def test_the_windows_results_csv_and_screenshot_go_through_the_atomic_writer(tmp
 
     from PySide6.QtGui import QPixmap
 
-    from fibrobot_gui.main_window import MainWindow
+    from fibrobot_gui.image_files import save_png
+    from fibrobot_gui.widgets.results_panel import ResultsPanel
 
-    said = []
     result = SimpleNamespace(target={"kind": "fiber", "length_um": 1200.0, "width_um": 30.0}, outcome="success",
                              cause=None, cycle_s=9.5, compute_s=0.41, overrides=[])
     pixmap = QPixmap(20, 10)
     pixmap.fill(QColor(1, 2, 3))
-    window = SimpleNamespace(results=[result], _log=said.append, winId=lambda: 0, grab=lambda: pixmap,
-                             screen=lambda: SimpleNamespace(grabWindow=lambda _id: QPixmap()))
+    panel = ResultsPanel()
+    panel.add(1, result)
     folder = tmp_path / os.fsdecode(b"caf\xe9")
-    MainWindow.export_csv(window, str(folder / "results.csv"))
-    assert (folder / "results.csv").read_text().splitlines()[1].startswith("1,fiber,success,,1200.0,30.0,9.5")
-    MainWindow.save_screenshot(window, str(folder / "shot.png"))
+    assert panel.export_csv(str(folder / "results.csv")) == 1
+    assert (folder / "results.csv").read_text().splitlines()[1].startswith("1,fiber,success,,1200.0,30.0")
+    save_png(pixmap, str(folder / "shot.png"))
     assert Image.open(folder / "shot.png").size == (20, 10)
-    MainWindow.export_csv(window, str(tmp_path))  # a folder: said, nothing half-written
-    assert said[-1].startswith("results NOT written to") and sorted(os.listdir(os.fsencode(folder))) == [
-        b"results.csv", b"shot.png"]
+    with pytest.raises(OSError):  # a folder: refused, nothing half-written
+        panel.export_csv(str(tmp_path))
+    assert sorted(os.listdir(os.fsencode(folder))) == [b"results.csv", b"shot.png"]

@@ -60,7 +60,7 @@ def test_the_mode_switches_between_fibers_and_bonds_on_the_open_rig(window, qtbo
     result = finished.args[0]
     assert result.mode == "bond" and result.outcome == "success", result.cause
     assert "pull" in [name for name, _s in result.steps]  # W pulled the secondary fiber: a bond's cycle
-    assert "mode: switching to bond" in window.log.toPlainText()
+    assert "Switching to the bond mode" in window.log.toPlainText()
 
 
 def test_stop_all_stops_every_axis_at_once(window, qtbot):
@@ -281,7 +281,7 @@ def test_the_grippers_tips_are_drawn_where_the_calibration_puts_them(window, qtb
 
 
 def test_the_log_filters_by_level_and_text(window):
-    window._log("ERROR: a controller did not answer")
+    window._log("A controller did not answer.", "error")
     window._log("step: approach")
     window.log_level.setCurrentText("error")
     text = window.log.toPlainText()
