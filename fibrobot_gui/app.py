@@ -59,15 +59,41 @@ def no_display(screenshot: bool) -> str | None:
         return None
     if os.environ.get("QT_QPA_PLATFORM", "").split(":")[0] in HEADLESS_PLATFORMS:
         return None
-    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+    display = os.environ.get("DISPLAY", "")
+    if os.environ.get("WAYLAND_DISPLAY") or (display and _x_server_answers(display)):
         return None
     if screenshot:
         os.environ["QT_QPA_PLATFORM"] = "offscreen"
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkOSOpenGLRenderWindow")  # (VTK drawn by OSMesa)
         return None
+    if display:
+        return (f"no X server answers on DISPLAY={display}: start one there or set DISPLAY to the desktop's "
+                "(e.g. DISPLAY=:0); without a display, fibrobot --screenshot OUT.png saves a picture of the "
+                "window offscreen")
     return ("no display to open the window on (neither DISPLAY nor WAYLAND_DISPLAY is set): start it from "
             "the desktop or set DISPLAY (e.g. DISPLAY=:0); without a display, fibrobot --screenshot OUT.png "
             "saves a picture of the window offscreen")
+
+
+def _x_server_answers(display: str) -> bool:
+    """Whether a local X display (``:N`` or ``:N.S``) has a server listening (its abstract or file
+    socket); a remote one (``host:N``) is taken as given -- Qt will say if it is not there."""
+    import socket
+
+    if not display.startswith(":"):
+        return True
+    number = display[1:].split(".")[0]
+    if not number.isdigit():
+        return True
+    for address in (f"\0/tmp/.X11-unix/X{number}", f"/tmp/.X11-unix/X{number}"):
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as sock:
+            sock.settimeout(1.0)
+            try:
+                sock.connect(address)
+                return True
+            except OSError:
+                continue
+    return False
 
 
 def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibration=None, seed: int = 0,

@@ -36,6 +36,14 @@ def test_without_a_display_fibrobot_says_so_in_one_line_and_exits_2(tmp_path):
     assert "--screenshot" in lines[0] and "libxcb" not in proc.stderr
 
 
+def test_a_display_no_x_server_answers_on_is_said_in_one_line(tmp_path):
+    proc = _fibrobot(["--sim"], {"DISPLAY": ":97"}, tmp_path)  # (no server there: Qt would abort, blaming xcb)
+    assert proc.returncode == 2, proc.stderr[-1500:]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no X server answers on DISPLAY=:97" in lines[0], proc.stderr
+    assert "libxcb" not in proc.stderr
+
+
 @pytest.mark.slow
 def test_a_screenshot_exits_1_when_the_rig_cannot_open(tmp_path):
     """Both controllers' ports refuse the connection: the rig does not open, the picture is not
