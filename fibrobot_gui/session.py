@@ -221,7 +221,9 @@ class RigSession(LiveFrames, QObject):
         def run():
             self.busy = True
             try:
-                if new_sample and self.station.simulated:  # (a real rig's is the one on the holder)
+                # a cycle that will be refused moves nothing, not even the stage's reset for a new sample
+                # (a real rig's sample is the one on the holder)
+                if new_sample and self.station.simulated and self.station.refuse_cycle() is None:
                     self.station.new_sample()
                 result = self.station.cycle(supervised=self.supervised)
             except CycleRefused:
