@@ -9,11 +9,12 @@ auto-grasp cycles (target <= 50 MB from minute 5 to minute 65).
 nothing else; the process's CPU time over ``--seconds``, split by thread (Linux: /proc), and with
 ``--profile`` where the rig's worker thread and the UI thread spend it (cProfile, top functions).
 
-``soak``: live view, live analysis and auto-grasp cycles back to back (``--fast-sim``: the cycles'
-motion on the simulated clock, so an hour's cycles take minutes), the RSS sampled every 10 s; after
-``--warm-minutes`` (the start's one-off allocations, the caches filling) the growth is fitted per
-minute of wall time, per cycle and per frame shown, and extrapolated to an hour of the application
-as an operator runs it (10 frame pairs a second, a cycle a minute).
+``soak``: live view, live analysis and auto-grasp cycles back to back (their motion on the
+simulated clock, unpaced, so an hour's cycles take minutes), the RSS sampled every 10 s; after
+``--warm-minutes`` (the start's one-off allocations, the caches filling) its trend is fitted and
+charged to the cycles (an hour at a cycle a minute: 60 of them); ``--live-only``: the live view and
+live analysis alone, charged to the minutes.  ``--clear-sim-logs`` clears the simulated
+controllers' command logs (unbounded in the simulator) at every sample: the application's own.
 """
 
 from __future__ import annotations
@@ -195,7 +196,7 @@ def soak(args) -> None:
         @Slot(object)
         def finished(self, result):
             counts["cycles"] += 1
-            QTimer.singleShot(200, window.controls.auto_button.click)
+            QTimer.singleShot(200, window.controls.auto_button.click)  # the next at once
 
         @Slot(list, object)
         def frame(self, *_):
@@ -222,7 +223,8 @@ def soak(args) -> None:
     sampler.timeout.connect(d.sample)
     sampler.start(10000)
     d.sample()
-    window.controls.auto_button.click()
+    if not args.live_only:
+        window.controls.auto_button.click()
     pump(app, args.minutes * 60.0)
     sampler.stop()
     if snapshots:
@@ -240,17 +242,18 @@ def soak(args) -> None:
         print("too short to fit a growth")
         return
     t, rss, cyc, frm = (np.array(x, dtype=float) for x in zip(*warm))
-    per_min = np.polyfit(t / 60.0, rss, 1)[0]
-    d_cycles, d_frames = cyc[-1] - cyc[0], frm[-1] - frm[0]
-    grown = rss[-1] - rss[0]
-    # the growth charged to cycles and frames by least squares on both counts
-    design = np.column_stack([cyc - cyc[0], frm - frm[0], np.ones_like(cyc)])
-    per_cycle, per_frame, _ = np.linalg.lstsq(design, rss, rcond=None)[0]
-    print(f"after {args.warm_minutes:g} min warm-up, over {(t[-1] - t[0]) / 60:.1f} min: RSS {rss[0]:.0f} -> "
-          f"{rss[-1]:.0f} MB ({grown:+.1f} MB), {d_cycles:.0f} cycles, {d_frames:.0f} frame pairs shown; "
-          f"fit {per_min:+.2f} MB/min wall, {per_cycle * 1000:+.0f} kB/cycle, {per_frame * 1000:+.2f} kB/frame")
-    hour = per_cycle * 60 + per_frame * 36000
-    print(f"an hour as the operator runs it (60 cycles, 36000 frame pairs): {hour:+.1f} MB (target <= 50 MB)")
+    per_min = np.polyfit(t / 60.0, rss, 1)[0]  # the trend, robust to a collection's ups and downs
+    minutes, d_cycles, d_frames = (t[-1] - t[0]) / 60.0, cyc[-1] - cyc[0], frm[-1] - frm[0]
+    trend = per_min * minutes
+    print(f"after {args.warm_minutes:g} min warm-up, over {minutes:.1f} min: RSS {rss[0]:.0f} -> {rss[-1]:.0f} MB "
+          f"(trend {trend:+.1f} MB, {per_min:+.2f} MB/min), {d_cycles:.0f} cycles, {d_frames:.0f} frame pairs shown")
+    if d_cycles:  # the cycles' pace (back to back) far above the live view's: the growth charged to them
+        per_cycle = trend / d_cycles
+        print(f"  {per_cycle * 1000:+.0f} kB per cycle; 60 cycles (an hour at a cycle a minute): "
+              f"{per_cycle * 60:+.1f} MB")
+    else:
+        print(f"  {trend / max(d_frames, 1) * 1000:+.2f} kB per frame pair; an hour of live view: "
+              f"{per_min * 60:+.1f} MB")
 
 
 def main() -> None:
@@ -262,6 +265,7 @@ def main() -> None:
     s = sub.add_parser("soak", help="RSS through live view, live analysis and cycles back to back")
     s.add_argument("--minutes", type=float, default=12.0)
     s.add_argument("--warm-minutes", type=float, default=2.0)
+    s.add_argument("--live-only", action="store_true", help="live view and live analysis, no cycles")
     s.add_argument("--tracemalloc", action="store_true",
                    help="after the run, the Python allocations that grew most since the warm-up, with where")
     s.add_argument("--clear-sim-logs", action="store_true",

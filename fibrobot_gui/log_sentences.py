@@ -77,7 +77,7 @@ def sentence(d: dict) -> tuple[str, str] | None:
     if event == "finished":
         return None
     if event == "step":
-        return "info", f"Cycle step: {d.get('step')}."
+        return "info", f"Cycle step: {str(d.get('step')).replace('_', ' ')}."
     if event == "detected":
         return "info", f"Detected {d.get('objects', 0)} objects, {d.get('graspable', 0)} of them graspable."
     if event == "skipped":

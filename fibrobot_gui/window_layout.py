@@ -15,7 +15,7 @@ from PySide6.QtWidgets import QDockWidget, QHBoxLayout, QMainWindow, QSizePolicy
 DEFAULT_SIZE = (1600, 1000)
 SIDE_WIDTH = (370, 340)  # the left (devices) and right (control) columns' default widths
 VIEW3D_MIN_HEIGHT = 160  # the 3D view and its preset buttons, at the smallest window (1024 x 700)
-BOTTOM_HEIGHT = 210  # the results and log strip's default height
+BOTTOM_HEIGHT = 270  # the results and log strip's default height (the views' images are width-bound)
 LAYOUT_VERSION = 2  # a layout remembered by an older version (other docks, other corners) is not restored
 
 Area = Qt.DockWidgetArea
