@@ -10,6 +10,7 @@ import pytest
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QApplication, QMessageBox
 
+from tests.gui.conftest import _Catcher
 from tests.gui.test_layout import layout_problems, settle
 
 pytestmark = pytest.mark.slow
@@ -52,9 +53,16 @@ def test_an_operators_session(open_window, qtbot, catch, tmp_path):
 
     # -- supervised: reject the first proposal, accept the next --------------------------------------
     c.supervised_box.setChecked(True)
-    with catch(session.proposal, 60000) as got:
+    proposals, ended = _Catcher(qtbot, session.proposal), _Catcher(qtbot, session.finished)
+    for _attempt in range(4):  # a fresh sample with nothing graspable ends its cycle without a proposal
+        qtbot.waitUntil(c.auto_button.isEnabled, timeout=60000)  # (the rig free again after Detect)
+        n_proposals, n_ended = len(proposals.seen), len(ended.seen)
         c.auto_button.click()
-    first = got.args[0]
+        qtbot.waitUntil(lambda p=n_proposals, e=n_ended: len(proposals.seen) > p or len(ended.seen) > e,
+                        timeout=90000)
+        if len(proposals.seen) > n_proposals:
+            break
+    first = proposals.seen[-1][0]
     with catch(session.proposal, 60000) as got:
         window.override.reject_button.click()
     assert got.args[0].candidate.entry["id"] != first.candidate.entry["id"]
