@@ -3,8 +3,8 @@
 :class:`ScreenState` sits beside the main window and listens to the same session and widgets (its
 slots connected first, so they run before the window's).  It moves the views on to a new
 :class:`~fibrobot_gui.overlays.ImageKey` whenever what they show changes — the zoom, a new cycle
-(a new sample), the live analysis switched off, live and offline swapped, the mode, a wizard
-closed — and every overlay computed on the old image goes (those still in flight are not drawn);
+(a new sample), the stage moved, the live analysis switched off, live and offline swapped, the
+mode, a wizard closed — and every overlay computed on the old image goes (those still in flight are not drawn);
 the scale bars follow the current pixel size.  It keeps the banner (STOPPED with what was stopped
 and Resume, PAUSED, RIG BUSY) and Esc as STOP ALL in every window, and ends the texts that
 describe something over: the supervised prompt and the override panel after the cycle, a refused
@@ -20,6 +20,7 @@ from fibrobot_core.automation.targets import pixel_size_on_glass
 from fibrobot_core.zoom import same_zoom
 
 BUSY_POLL_MS = 500  # the banner's RIG BUSY follows the wizards' runs at this rate
+SAMPLE_AXES = ("stage.x", "stage.y", "rotary")  # the axes that move the sample under the cameras
 
 
 class ScreenState(QObject):
@@ -45,6 +46,8 @@ class ScreenState(QObject):
         c.autograsp.connect(self._cycle_starting)
         c.detect.connect(self._back_to_live)
         window.live_action.toggled.connect(self._live_view)
+        window.devices.jog.connect(self._axis_moving)
+        window.devices.move_to.connect(self._axis_moving)
         window.override.decided.connect(self._decided)
         window.banner.resume.connect(s.resume)
         # Esc is STOP ALL wherever the focus is, wizards included: an action's application shortcut
@@ -101,6 +104,12 @@ class ScreenState(QObject):
     def _live_analysis(self, on: bool) -> None:
         if not on:
             self.new_view("live analysis off", scene3d=False)
+
+    def _axis_moving(self, axis: str, _amount: float) -> None:
+        """The stage carries the sample: moving it moves the fibers from under their overlays (the
+        grippers' axes do not)."""
+        if axis in SAMPLE_AXES:
+            self.new_view(f"{axis} moved")
 
     def _opened(self, state) -> None:
         self.opening = False

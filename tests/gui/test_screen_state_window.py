@@ -172,3 +172,21 @@ def test_cancelling_the_imaging_setup_takes_its_trial_overlays_with_it(window, q
     assert _live_drawn(window) == 0
     qtbot.wait(1500)
     assert _live_drawn(window) == 0
+
+
+def test_moving_the_stage_takes_the_overlays_of_the_sample_where_it_was(window, qtbot, catch):
+    """Detect's grasp points are on the sample where it lay: a stage jog or move moves the sample under
+    them, so they go; a gripper's jog leaves the sample (and them) where they are."""
+    view = window.views[0]
+    with catch(window.session.detection, 30000):
+        window.controls.detect_button.click()
+    assert view.overlay_counts()[1] == 2
+    window.devices.jog.emit("N.x", 10.0)
+    assert view.overlay_counts()[1] == 2
+    window.devices.jog.emit("stage.x", 50.0)
+    assert view.overlay_counts() == (0, 0)
+    with catch(window.session.detection, 30000):
+        window.controls.detect_button.click()
+    assert view.overlay_counts()[1] == 2
+    window.devices.move_to.emit("rotary", 5.0)
+    assert view.overlay_counts() == (0, 0)
