@@ -31,7 +31,8 @@ from fibrobot_gui.widgets.log_panel import LogPanel
 from fibrobot_gui.widgets.override_panel import OverridePanel
 from fibrobot_gui.widgets.parameters_panel import ParametersPanel
 from fibrobot_gui.widgets.results_panel import MAX_ROWS, ResultsPanel
-from fibrobot_gui.widgets.view3d import View3D, jaw_poses
+from fibrobot_gui.widgets.scene3d_geometry import jaw_poses
+from fibrobot_gui.widgets.view3d import View3D
 from fibrobot_gui.window_files import FileActions
 
 DEFAULT_SIZE = window_layout.DEFAULT_SIZE

@@ -43,7 +43,8 @@ def _positions(**extra):
 
 
 def test_the_jaws_sit_where_the_calibration_maps_each_live_tip(view, frames):
-    from fibrobot_gui.widgets.view3d import JAW_THICKNESS_UM, jaw_poses
+    from fibrobot_gui.widgets.scene3d_geometry import jaw_poses
+    from fibrobot_gui.widgets.view3d import JAW_THICKNESS_UM
 
     positions = _positions()
     assert view.show_jaws(jaw_poses(frames, positions))
@@ -71,7 +72,7 @@ def test_the_jaws_sit_where_the_calibration_maps_each_live_tip(view, frames):
 
 
 def test_live_jaw_updates_move_actors_and_render_at_most_twice_a_second(view, frames, qtbot):
-    from fibrobot_gui.widgets.view3d import jaw_poses
+    from fibrobot_gui.widgets.scene3d_geometry import jaw_poses
 
     view.show_jaws(jaw_poses(frames, _positions()))
     qtbot.waitUntil(lambda: not view._render_timer.isActive(), timeout=2000)
@@ -132,7 +133,7 @@ def test_the_sample_holder_is_a_translucent_slide_whose_top_is_the_glass(view, f
 
 
 def test_a_trajectory_in_a_manipulators_own_frame_hides_the_scene_until_cleared(view, frames):
-    from fibrobot_gui.widgets.view3d import jaw_poses
+    from fibrobot_gui.widgets.scene3d_geometry import jaw_poses
 
     view.show_jaws(jaw_poses(frames, _positions()))
     pts = np.array([[0.0, 0.0, 0.0], [500.0, 0.0, 0.0], [500.0, 500.0, 100.0]])
@@ -169,7 +170,8 @@ def test_fibrobot_one_with_its_single_top_camera(qtbot, top_calibration):
     from fibrobot_core.calibration.store import CalibrationStore
     from fibrobot_core.calibration.triangulation import backproject_to_plane
     from fibrobot_core.hardware.profile import builtin_profile, load_profile
-    from fibrobot_gui.widgets.view3d import View3D, jaw_poses
+    from fibrobot_gui.widgets.scene3d_geometry import jaw_poses
+    from fibrobot_gui.widgets.view3d import View3D
 
     store = CalibrationStore(top_calibration)
     frames = RigFrames.from_calibrations({m: store.latest(m) for m in "NS"}, load_profile(builtin_profile("wet")))
