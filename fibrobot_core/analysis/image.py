@@ -15,9 +15,11 @@ from fibrobot_core.errors import BadInputError
 from fibrobot_core.grasp.wet import Obstacle, WetGraspDecision, inspect_wet
 from fibrobot_core.modes import MODES
 from fibrobot_core.params import validate
+from fibrobot_core.vision.frame_warnings import code_of
 from fibrobot_core.vision.frames import as_grey_frame
+from fibrobot_core.vision.illumination import FlatField, correct_illumination
 from fibrobot_core.vision.limits import MAX_UM_PER_PX, MIN_UM_PER_PX
-from fibrobot_core.vision.segmentation import Debris, segment, skeleton_of
+from fibrobot_core.vision.segmentation import Debris, grey_scale_factor, segment, skeleton_of
 from fibrobot_core.vision.skeleton import describe_skeleton
 
 SCHEMA_VERSION = 1
@@ -86,6 +88,7 @@ class AnalysisResult:
             "mode": self.mode,
             "error": self.error,
             "warnings": list(self.warnings),
+            "warning_codes": [code_of(w) for w in self.warnings],
             "objects": [o.to_dict() for o in self.objects],
         }
 
@@ -102,13 +105,16 @@ def analyze_image(
     um_per_px: float,
     params: VisionParams | None = None,
     mode: str = "wet",
+    flat_field: FlatField | None = None,
 ) -> AnalysisResult:
     """Analyse one 2D frame (uint8 or uint16, or as :func:`as_grey_frame` accepts).
 
     ``mode``: "wet" (default) adds the wet-fiber grasp decision of every object
     (:mod:`fibrobot_core.grasp.wet`); "dry-fiber" and "bond" give the 2D
     analysis of one view, whose grasp points come from the stereo
-    reconstruction of two views.  Returns an :class:`AnalysisResult`; raises
+    reconstruction of two views.  ``flat_field``: the imaging profile's dark
+    and backlight frames, used when ``params.illumination.method`` is
+    "flat-field" (:mod:`fibrobot_core.vision.illumination`).  Returns an :class:`AnalysisResult`; raises
     :class:`BadInputError` for a frame that cannot be analysed (the message
     says why).
     """
@@ -129,6 +135,13 @@ def analyze_image(
     if np.asarray(image).dtype == np.uint16:
         full_scale = 2**params.segmentation.sixteen_bit_depth - 1
     frame, warnings = as_grey_frame(image, full_scale=full_scale)
+    t_checked = time.perf_counter()
+    if flat_field is not None and not isinstance(flat_field, FlatField):
+        raise BadInputError(f"flat_field must be a FlatField, got {type(flat_field).__name__}")
+    frame, corrected = correct_illumination(
+        frame, params.illumination, um_per_px=um_per_px, scale=grey_scale_factor(frame, params.segmentation),
+        flat_field=flat_field)
+    warnings += corrected
     max_spur_px = int(round(params.skeleton.max_spur_um / um_per_px))
     # half the widest fiber: the reach of the local ridge brightness (edge
     # refinement) and how much of a skeleton branch may go missing
@@ -180,6 +193,6 @@ def analyze_image(
         mode=mode,
         warnings=warnings,
         debris=particles,
-        timings_s={"check": t1 - t0, "segment": t2 - t1, "describe": t3 - t2, "inspect": t4 - t3,
-                   "total": t4 - t0},
+        timings_s={"check": t_checked - t0, "correct": t1 - t_checked, "segment": t2 - t1, "describe": t3 - t2,
+                   "inspect": t4 - t3, "total": t4 - t0},
     )

@@ -58,6 +58,34 @@ class SegmentationParams:
 
 
 @dataclass(frozen=True)
+class IlluminationParams:
+    """Background and illumination correction before thresholding
+    (:mod:`fibrobot_core.vision.illumination`); grey levels on the 8-bit scale."""
+
+    method: str = param(
+        "estimate", unit="", choices=("estimate", "flat-field", "none"),
+        doc="'estimate': the background estimated from the frame itself (median over background_window_um); "
+        "'flat-field': the imaging profile's dark and backlight frames (else the estimate, with a warning); "
+        "'none': the frame as it is",
+    )
+    background_window_um: float = param(
+        400.0, unit="µm", min=50.0, max=100000.0,
+        doc="side of the median window of the estimate: 8x Table V's widest fiber (50 µm), so a fiber "
+        "covers at most ~1/8 of it and the median stays on the background",
+    )
+    background_level: int = param(
+        10, unit="grey (8-bit)", min=0, max=100,
+        doc="grey level the corrected background is brought to (the middle of SPEC 8's 6-14), so the "
+        "thresholds keep their meaning on clean frames",
+    )
+    defect_delta: int = param(
+        25, unit="grey (8-bit)", min=0, max=255,
+        doc="a pixel this far above (hot) or below (dead) all 8 neighbours is a sensor defect and is "
+        "repaired (a blurred image has no single-pixel peaks; 0: off)",
+    )
+
+
+@dataclass(frozen=True)
 class SkeletonParams:
     max_spur_um: float = param(
         40.0, unit="µm", min=0.0, max=10000.0,
