@@ -15,11 +15,12 @@ from fibrobot_core.errors import BadInputError
 from fibrobot_core.grasp.wet import Obstacle, WetGraspDecision, inspect_wet
 from fibrobot_core.modes import MODES
 from fibrobot_core.params import validate
+from fibrobot_core.vision.defects import repair_defects
 from fibrobot_core.vision.frame_warnings import code_of
 from fibrobot_core.vision.frames import as_grey_frame
 from fibrobot_core.vision.illumination import FlatField, correct_illumination
 from fibrobot_core.vision.limits import MAX_UM_PER_PX, MIN_UM_PER_PX
-from fibrobot_core.vision.segmentation import Debris, grey_scale_factor, segment, skeleton_of
+from fibrobot_core.vision.segmentation import MIN_DEBRIS_PX, Debris, grey_scale_factor, segment, skeleton_of
 from fibrobot_core.vision.skeleton import describe_skeleton
 
 SCHEMA_VERSION = 1
@@ -80,6 +81,7 @@ class AnalysisResult:
     warnings: list[str] = field(default_factory=list)
     timings_s: dict[str, float] = field(default_factory=dict)
     debris: list[Obstacle] = field(default_factory=list, repr=False)  # particles set aside: obstacles for the jaws
+    defect_pixels: int = 0  # hot and dead pixels repaired before the analysis
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -89,6 +91,7 @@ class AnalysisResult:
             "error": self.error,
             "warnings": list(self.warnings),
             "warning_codes": [code_of(w) for w in self.warnings],
+            "defect_pixels": self.defect_pixels,
             "objects": [o.to_dict() for o in self.objects],
         }
 
@@ -138,9 +141,14 @@ def analyze_image(
     t_checked = time.perf_counter()
     if flat_field is not None and not isinstance(flat_field, FlatField):
         raise BadInputError(f"flat_field must be a FlatField, got {type(flat_field).__name__}")
+    scale = grey_scale_factor(frame, params.segmentation)
+    known = None
+    if (params.illumination.method == "flat-field" and flat_field is not None
+            and flat_field.shape == frame.shape):
+        known = flat_field.defect_map()
+    frame, n_defects = repair_defects(frame, params.illumination.defect_delta * scale, known)
     frame, corrected = correct_illumination(
-        frame, params.illumination, um_per_px=um_per_px, scale=grey_scale_factor(frame, params.segmentation),
-        flat_field=flat_field)
+        frame, params.illumination, um_per_px=um_per_px, scale=scale, flat_field=flat_field)
     warnings += corrected
     max_spur_px = int(round(params.skeleton.max_spur_um / um_per_px))
     # half the widest fiber: the reach of the local ridge brightness (edge
@@ -148,7 +156,8 @@ def analyze_image(
     radius_px = max(1, int(np.ceil(params.skeleton.max_fiber_width_um / um_per_px / 2)))
     t1 = time.perf_counter()
     debris: list[Debris] = []
-    segmented = segment(frame, params.segmentation, max_spur_px, radius_px, debris)
+    min_debris_px = max(MIN_DEBRIS_PX, params.segmentation.min_debris_diameter_um / um_per_px)
+    segmented = segment(frame, params.segmentation, max_spur_px, radius_px, debris, min_debris_px)
     t2 = time.perf_counter()
     objects = []
     h, w = frame.shape
@@ -193,6 +202,7 @@ def analyze_image(
         mode=mode,
         warnings=warnings,
         debris=particles,
+        defect_pixels=n_defects,
         timings_s={"check": t_checked - t0, "correct": t1 - t_checked, "segment": t2 - t1, "describe": t3 - t2,
                    "inspect": t4 - t3, "total": t4 - t0},
     )

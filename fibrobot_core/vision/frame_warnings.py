@@ -22,7 +22,6 @@ CODES = {
     "bit-depth-12-high": "16-bit frame read as 12-bit data aligned high (every value a multiple of 16)",
     "bit-depth-12-low": "16-bit frame read as 12-bit data aligned low (no value above 4095)",
     "bit-depth-metadata": "16-bit frame read with the significant bits its TIFF metadata gives",
-    "defects-repaired": "hot or dead pixels were repaired",
     OTHER: "a warning without a code of its own",
 }
 

@@ -119,6 +119,10 @@ class FlatField:
         """Hot pixels (bright in the dark frame) and dead pixels (dark in the
         backlight frame, where the illumination says they should not be),
         each against its 5x5 neighbourhood (bool, the frame's shape)."""
+        return self._defects.copy()
+
+    @cached_property
+    def _defects(self) -> np.ndarray:
         scale = _full_scale(self.dark) / 255.0
         hot = _outliers(self.dark.astype(np.float32), scale) > 0
         dead = _outliers(self.backlight.astype(np.float32), scale) < 0

@@ -46,6 +46,12 @@ class SegmentationParams:
         100.0, unit="px", min=0.0, max=100000.0,
         doc="objects whose maximum diameter is below this are debris (Table V: 100 px)",
     )
+    min_debris_diameter_um: float = param(
+        15.0, unit="µm", min=0.0, max=1000.0,
+        doc="specks whose maximum diameter is below this (and below 5 px whatever the pixel size) are noise, "
+        "not debris for the clearance rule: a sixth of the grippers' 100 µm tips; 6.7 px at 2X, more than "
+        "the 4.2 px a pair of hot pixels spreads to through the 3x3 mean",
+    )
     sixteen_bit_depth: int = param(
         16, unit="bit", min=9, max=16, doc="significant bits of a 16-bit image (12 for Mono12)",
     )

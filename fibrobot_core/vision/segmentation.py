@@ -92,12 +92,14 @@ class Debris:
     mask: np.ndarray
 
 
-MIN_DEBRIS_PX = 3  # smaller specks are sensor noise, not particles
+MIN_DEBRIS_PX = 5.0  # specks less than this across are noise whatever the pixel size (a hot pixel pair: 4.2 px)
 
 
-def _objects_at(image: np.ndarray, threshold: float, params: SegmentationParams, debris: list[Debris] | None = None):
+def _objects_at(image: np.ndarray, threshold: float, params: SegmentationParams, debris: list[Debris] | None = None,
+                min_debris_px: float = MIN_DEBRIS_PX):
     """Components of (image >= threshold) that are not debris: (bbox, crop mask).
-    Debris particles are appended to ``debris`` when given."""
+    Debris particles are appended to ``debris`` when given, except specks
+    whose maximum diameter is below ``min_debris_px`` (noise)."""
     mask = np.greater_equal(image, threshold).view(np.uint8)
     n, labels, stats = _label(mask)
     h, w = image.shape
@@ -109,9 +111,10 @@ def _objects_at(image: np.ndarray, threshold: float, params: SegmentationParams,
     for lab in range(1, n):
         u0, v0, bw, bh, area = stats[lab]
         if not large[lab]:
-            if debris is not None and area >= MIN_DEBRIS_PX:
-                debris.append(Debris((int(v0), int(u0), int(v0 + bh), int(u0 + bw)),
-                                     labels[v0 : v0 + bh, u0 : u0 + bw] == lab))
+            if debris is not None and np.hypot(*extent[lab]) >= min_debris_px:
+                crop = labels[v0 : v0 + bh, u0 : u0 + bw] == lab
+                if max_diameter_px(crop) >= min_debris_px:
+                    debris.append(Debris((int(v0), int(u0), int(v0 + bh), int(u0 + bw)), crop))
             continue
         crop = labels[v0 : v0 + bh, u0 : u0 + bw] == lab
         if max(bw, bh) - 1 < d_max and max_diameter_px(crop) < d_max:
@@ -148,6 +151,7 @@ def segment(
     max_spur_px: int,
     end_tolerance_px: int = 10,
     debris: list[Debris] | None = None,
+    min_debris_px: float = MIN_DEBRIS_PX,
 ) -> list[SegmentedObject]:
     """Segment a 2D uint8/uint16 frame into objects (SPEC 3.1).
 
@@ -157,18 +161,19 @@ def segment(
     level when one component (ignoring pieces under ``min_fragment_px``) covers,
     within one pixel, at least ``intact_fraction`` of the reference skeleton,
     and of each branch of it all but ``end_tolerance_px`` pixels or that
-    fraction: no end and no middle section has dropped out.
+    fraction: no end and no middle section has dropped out.  Particles less
+    than ``min_debris_px`` across are noise and are not added to ``debris``.
     """
     scale = grey_scale_factor(image, params)
     image = smooth(image, params.denoise_px)
     if params.method == "global":
-        found, touches = _objects_at(image, params.global_threshold * scale, params, debris)
+        found, touches = _objects_at(image, params.global_threshold * scale, params, debris, min_debris_px)
         return [
             SegmentedObject(bbox=b, mask=m, threshold=float(params.global_threshold), touches_border=t)
             for (b, m), t in zip(found, touches)
         ]
     t_low = params.t_low * scale
-    found, touches = _objects_at(image, t_low, params, debris)
+    found, touches = _objects_at(image, t_low, params, debris, min_debris_px)
     levels_8bit = np.arange(params.t_high, params.t_low, -params.t_step, dtype=np.float64)
     levels = np.ceil(levels_8bit * scale).astype(image.dtype)
     objects = []
