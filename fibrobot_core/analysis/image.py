@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numbers
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -15,9 +15,10 @@ from fibrobot_core.errors import BadInputError
 from fibrobot_core.grasp.wet import Obstacle, WetGraspDecision, inspect_wet
 from fibrobot_core.modes import MODES
 from fibrobot_core.params import validate
+from fibrobot_core.vision.bit_depth import significant_bits as significant_bits_of
 from fibrobot_core.vision.defects import repair_defects
 from fibrobot_core.vision.frame_warnings import code_of
-from fibrobot_core.vision.frames import as_grey_frame
+from fibrobot_core.vision.frames import as_grey_frame, check_saturation
 from fibrobot_core.vision.illumination import FlatField, correct_illumination
 from fibrobot_core.vision.limits import MAX_UM_PER_PX, MIN_UM_PER_PX
 from fibrobot_core.vision.segmentation import MIN_DEBRIS_PX, Debris, grey_scale_factor, segment, skeleton_of
@@ -102,6 +103,12 @@ def _to_uv(rc: np.ndarray, v0: int, u0: int) -> np.ndarray:
     return np.column_stack([rc[:, 1] + u0, rc[:, 0] + v0])
 
 
+def _forced_full_scale(image, params: VisionParams, significant_bits: int | None) -> int | None:
+    """The saturation level of a 16-bit frame when its depth is already known."""
+    bits = params.segmentation.sixteen_bit_depth or significant_bits
+    return 2**bits - 1 if bits and np.asarray(image).dtype == np.uint16 else None
+
+
 def analyze_image(
     image: np.ndarray,
     *,
@@ -109,6 +116,8 @@ def analyze_image(
     params: VisionParams | None = None,
     mode: str = "wet",
     flat_field: FlatField | None = None,
+    significant_bits: int | None = None,
+    name: str = "image",
 ) -> AnalysisResult:
     """Analyse one 2D frame (uint8 or uint16, or as :func:`as_grey_frame` accepts).
 
@@ -117,7 +126,13 @@ def analyze_image(
     analysis of one view, whose grasp points come from the stereo
     reconstruction of two views.  ``flat_field``: the imaging profile's dark
     and backlight frames, used when ``params.illumination.method`` is
-    "flat-field" (:mod:`fibrobot_core.vision.illumination`).  Returns an :class:`AnalysisResult`; raises
+    "flat-field" (:mod:`fibrobot_core.vision.illumination`).
+    ``significant_bits``: what the source says of a 16-bit frame's depth (the
+    camera's pixel format, :func:`~fibrobot_core.vision.bit_depth.bits_of_pixel_format`;
+    a TIFF file's metadata); ``segmentation.sixteen_bit_depth`` (when not 0)
+    overrides it, and without either the values decide, with a warning
+    (:mod:`fibrobot_core.vision.bit_depth`).  ``name`` starts the warnings
+    (the file's name).  Returns an :class:`AnalysisResult`; raises
     :class:`BadInputError` for a frame that cannot be analysed (the message
     says why).
     """
@@ -134,10 +149,19 @@ def analyze_image(
         raise BadInputError(f"params must be a VisionParams, got {type(params).__name__}")
     validate(params)
     t0 = time.perf_counter()
-    full_scale = None
-    if np.asarray(image).dtype == np.uint16:
-        full_scale = 2**params.segmentation.sixteen_bit_depth - 1
-    frame, warnings = as_grey_frame(image, full_scale=full_scale)
+    if significant_bits is not None and (isinstance(significant_bits, bool)
+                                         or not isinstance(significant_bits, numbers.Integral)
+                                         or not 8 <= significant_bits <= 16):
+        raise BadInputError(f"significant_bits must be 8 to 16, got {significant_bits!r}")
+    frame, warnings = as_grey_frame(image, name=name,
+                                   full_scale=_forced_full_scale(image, params, significant_bits))
+    bits, bit_warnings = significant_bits_of(frame, forced=params.segmentation.sixteen_bit_depth,
+                                             known=significant_bits, name=name)
+    warnings += bit_warnings
+    if frame.dtype == np.uint16 and bits < 16:
+        check_saturation(frame, 2**bits - 1, name)
+    if frame.dtype == np.uint16 and bits != params.segmentation.sixteen_bit_depth:
+        params = replace(params, segmentation=replace(params.segmentation, sixteen_bit_depth=bits))
     t_checked = time.perf_counter()
     if flat_field is not None and not isinstance(flat_field, FlatField):
         raise BadInputError(f"flat_field must be a FlatField, got {type(flat_field).__name__}")
@@ -148,7 +172,7 @@ def analyze_image(
         known = flat_field.defect_map()
     frame, n_defects = repair_defects(frame, params.illumination.defect_delta * scale, known)
     frame, corrected = correct_illumination(
-        frame, params.illumination, um_per_px=um_per_px, scale=scale, flat_field=flat_field)
+        frame, params.illumination, um_per_px=um_per_px, scale=scale, flat_field=flat_field, name=name)
     warnings += corrected
     max_spur_px = int(round(params.skeleton.max_spur_um / um_per_px))
     # half the widest fiber: the reach of the local ridge brightness (edge

@@ -50,7 +50,7 @@ def _analyse(image: np.ndarray, um_per_px: float) -> list:
     description (end and branch points, the geodesic path, length, width)."""
 
     params = VisionParams()
-    full_scale = 2**params.segmentation.sixteen_bit_depth - 1 if image.dtype == np.uint16 else None
+    full_scale = 2 ** (params.segmentation.sixteen_bit_depth or 16) - 1 if image.dtype == np.uint16 else None
     frame, _warnings = as_grey_frame(image, full_scale=full_scale)
     max_spur_px = int(round(params.skeleton.max_spur_um / um_per_px))
     radius_px = max(1, int(np.ceil(params.skeleton.max_fiber_width_um / um_per_px / 2)))

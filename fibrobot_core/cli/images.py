@@ -27,6 +27,7 @@ from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import json_text, write_text_atomically
 from fibrobot_core.grasp.evaluation import Agreement, compare_with_operator, read_operator_csv
 from fibrobot_core.params import commented_toml, load_params
+from fibrobot_core.vision.bit_depth import file_significant_bits
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 
@@ -57,7 +58,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
     for name in args.images:
         try:
             frame, _ = as_grey_frame(read_image(name), name=name)
-            result = analyze_image(frame, um_per_px=args.um_per_px, params=params, mode="wet")
+            result = analyze_image(frame, um_per_px=args.um_per_px, params=params, mode="wet", name=name,
+                                   significant_bits=file_significant_bits(name))
         except Exception as exc:  # noqa: BLE001 - one bad image must not end the evaluation
             message = one_line_error(name, exc)
             status = fail(message)
@@ -117,7 +119,8 @@ def run_analyze(args: argparse.Namespace) -> int:
         try:
             raw = read_image(name)
             frame, warnings = as_grey_frame(raw, name=name)
-            result = analyze_image(frame, um_per_px=args.um_per_px, params=params, mode=args.mode)
+            result = analyze_image(frame, um_per_px=args.um_per_px, params=params, mode=args.mode, name=name,
+                                   significant_bits=file_significant_bits(name))
             result.path = name
             result.warnings = warnings + result.warnings
             entry = result.to_dict()

@@ -15,6 +15,7 @@ from fibrobot_core.analysis import VisionParams, analyze_image
 from fibrobot_core.analysis.preview import preview_counts
 from fibrobot_core.automation.targets import pixel_size_on_glass, pixel_steps_on_glass
 from fibrobot_core.errors import BadInputError, FibrobotError
+from fibrobot_core.vision.bit_depth import significant_bits
 from fibrobot_core.vision.frames import read_image
 
 STATS_STEP = 4  # the imaging setup's grey-level statistics on every 4th pixel
@@ -60,7 +61,7 @@ def analyze_views(station, images, pool, *, sizes=None, params: VisionParams | N
         stats = None
         if counting:
             sample = image[::STATS_STEP, ::STATS_STEP]
-            full = 255 if image.dtype == np.uint8 else 2 ** params.segmentation.sixteen_bit_depth - 1
+            full = 2 ** significant_bits(sample, forced=params.segmentation.sixteen_bit_depth)[0] - 1
             to_8bit = 255.0 / full
             steps = (sizes[k], sizes[k]) if f is None else \
                 pixel_steps_on_glass(f.matrices[k], image.shape, f.glass_z_um)

@@ -76,14 +76,20 @@ def as_grey_frame(
     if lo == hi:
         what = "all black" if hi == 0 else f"uniform (every pixel {hi})"
         raise BadInputError(f"{name}: frame is {what}; check the backlight, exposure and camera")
+    check_saturation(a, full_scale, name)
+    return np.ascontiguousarray(a), warnings
+
+
+def check_saturation(a: np.ndarray, full_scale: int | None = None, name: str = "image") -> None:
+    """Refuse a frame of which half the pixels or more are at ``full_scale``
+    (default: the dtype's maximum)."""
     full = np.iinfo(a.dtype).max if full_scale is None else min(int(full_scale), np.iinfo(a.dtype).max)
-    if hi >= full:
+    if int(a.max()) >= full:
         share = float(np.count_nonzero(a >= full)) / a.size
         if share >= SATURATED_SHARE:
             raise BadInputError(
                 f"{name}: {share:.0%} of pixels are saturated; lower the exposure or backlight"
             )
-    return np.ascontiguousarray(a), warnings
 
 
 def read_image(path: str | Path, *, max_pixels: int = MAX_IMAGE_PIXELS) -> np.ndarray:

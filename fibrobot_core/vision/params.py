@@ -53,10 +53,17 @@ class SegmentationParams:
         "the 4.2 px a pair of hot pixels spreads to through the 3x3 mean",
     )
     sixteen_bit_depth: int = param(
-        16, unit="bit", min=9, max=16, doc="significant bits of a 16-bit image (12 for Mono12)",
+        0, unit="bit", min=0, max=16,
+        doc="significant bits of a 16-bit image (12 for Mono12 aligned low); 0: from the camera's pixel format, "
+        "the TIFF metadata, else the values (vision/bit_depth.py)",
     )
 
     def check(self) -> None:
+        if 0 < self.sixteen_bit_depth < 9:
+            raise ParameterError(
+                f"segmentation.sixteen_bit_depth = {self.sixteen_bit_depth}: give 9..16 bits, or 0 to read it "
+                "from the camera, the file or the values"
+            )
         if self.t_low >= self.t_high:
             raise ParameterError(
                 f"segmentation.t_low ({self.t_low}) must be below segmentation.t_high ({self.t_high})"

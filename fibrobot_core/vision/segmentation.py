@@ -35,9 +35,10 @@ class SegmentedObject:
 
 
 def grey_scale_factor(image: np.ndarray, params: SegmentationParams) -> float:
-    """Factor from the 8-bit grey levels of the parameters to the image's units."""
+    """Factor from the 8-bit grey levels of the parameters to the image's units
+    (``sixteen_bit_depth`` 0, not yet resolved: the 16-bit scale)."""
     if image.dtype == np.uint16:
-        return (2**params.sixteen_bit_depth - 1) / 255.0
+        return (2 ** (params.sixteen_bit_depth or 16) - 1) / 255.0
     return 1.0
 
 
