@@ -17,6 +17,7 @@ from fibrobot_core.modes import MODES
 from fibrobot_core.params import validate
 from fibrobot_core.vision.bit_depth import significant_bits as significant_bits_of
 from fibrobot_core.vision.defects import repair_defects
+from fibrobot_core.vision.frame_checks import check_backlit_frame
 from fibrobot_core.vision.frame_warnings import code_of
 from fibrobot_core.vision.frames import as_grey_frame, check_saturation
 from fibrobot_core.vision.illumination import FlatField, correct_illumination
@@ -171,6 +172,7 @@ def analyze_image(
             and flat_field.shape == frame.shape):
         known = flat_field.defect_map()
     frame, n_defects = repair_defects(frame, params.illumination.defect_delta * scale, known)
+    warnings += check_backlit_frame(frame, params.illumination, um_per_px=um_per_px, scale=scale, name=name)
     frame, corrected = correct_illumination(
         frame, params.illumination, um_per_px=um_per_px, scale=scale, flat_field=flat_field, name=name)
     warnings += corrected

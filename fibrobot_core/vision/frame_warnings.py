@@ -13,7 +13,6 @@ OTHER = "other"  # a warning given as a plain string
 
 CODES = {
     "colour-converted": "a colour image was converted to luminance",
-    "not-monochrome": "a colour photograph, not a monochrome camera's frame",
     "background-not-dark": "the background is not dark: not the crossed-polarizer backlight the analysis expects",
     "inverted": "dark objects on a bright background: an inverted or bright-field frame",
     "not-sparse": "most of the frame is above the background: not fibers on a backlight",

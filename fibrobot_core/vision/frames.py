@@ -9,6 +9,7 @@ import numpy as np
 
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.files import write_bytes_atomically
+from fibrobot_core.vision.frame_warnings import FrameWarning
 from fibrobot_core.vision.image_header import check_header, check_pixel_limit
 from fibrobot_core.vision.limits import MAX_IMAGE_PIXELS
 
@@ -39,7 +40,7 @@ def as_grey_frame(
         if np.array_equal(rgb[..., 0], rgb[..., 1]) and np.array_equal(rgb[..., 1], rgb[..., 2]):
             a = rgb[..., 0]
         else:
-            warnings.append(f"{name}: colour image converted to luminance")
+            warnings.append(FrameWarning("colour-converted", f"{name}: colour image converted to luminance"))
             lum = rgb[..., 0] * 0.299 + rgb[..., 1] * 0.587 + rgb[..., 2] * 0.114
             a = np.rint(lum).astype(a.dtype) if a.dtype.kind in "ui" else lum
     if a.ndim != 2:

@@ -91,6 +91,11 @@ class IlluminationParams:
         doc="grey level the corrected background is brought to (the middle of SPEC 8's 6-14), so the "
         "thresholds keep their meaning on clean frames",
     )
+    max_background_grey: int = param(
+        60, unit="grey (8-bit)", min=1, max=255,
+        doc="a frame whose median (its background) is brighter gets a warning: crossed polarizers give a dark "
+        "background (SPEC 8: 6-14; an uneven rig's +30 stays below 60)",
+    )
     defect_delta: int = param(
         25, unit="grey (8-bit)", min=0, max=255,
         doc="a pixel this far above (hot) or below (dead) all 8 neighbours is a sensor defect and is "
