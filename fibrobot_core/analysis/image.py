@@ -20,7 +20,7 @@ from fibrobot_core.vision.defects import repair_defects
 from fibrobot_core.vision.frame_checks import check_backlit_frame
 from fibrobot_core.vision.frame_warnings import code_of
 from fibrobot_core.vision.frames import as_grey_frame, check_saturation
-from fibrobot_core.vision.illumination import FlatField, correct_illumination
+from fibrobot_core.vision.illumination import FlatField, correct_illumination, estimate_background
 from fibrobot_core.vision.limits import MAX_UM_PER_PX, MIN_UM_PER_PX
 from fibrobot_core.vision.segmentation import MIN_DEBRIS_PX, Debris, grey_scale_factor, segment, skeleton_of
 from fibrobot_core.vision.skeleton import describe_skeleton
@@ -172,9 +172,11 @@ def analyze_image(
             and flat_field.shape == frame.shape):
         known = flat_field.defect_map()
     frame, n_defects = repair_defects(frame, params.illumination.defect_delta * scale, known)
-    warnings += check_backlit_frame(frame, params.illumination, um_per_px=um_per_px, scale=scale, name=name)
+    background = estimate_background(frame, params.illumination.background_window_um / um_per_px, scale)
+    warnings += check_backlit_frame(frame, background, params.illumination, scale=scale, name=name)
     frame, corrected = correct_illumination(
-        frame, params.illumination, um_per_px=um_per_px, scale=scale, flat_field=flat_field, name=name)
+        frame, params.illumination, um_per_px=um_per_px, scale=scale, flat_field=flat_field, name=name,
+        background=background)
     warnings += corrected
     max_spur_px = int(round(params.skeleton.max_spur_um / um_per_px))
     # half the widest fiber: the reach of the local ridge brightness (edge

@@ -14,22 +14,41 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-_RING = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.uint8)
-
 
 def isolated_outliers(frame: np.ndarray, delta: float) -> np.ndarray:
     """(K, 2) row, column of the pixels more than ``delta`` (in the frame's
     grey levels) above all eight neighbours or below all of them; the frame's
-    border pixels are judged on the neighbours they have."""
-    d = int(min(round(delta), np.iinfo(frame.dtype).max))
-    ring_max = cv2.dilate(frame, _RING, borderType=cv2.BORDER_REFLECT_101)
-    hot = cv2.compare(frame, cv2.add(ring_max, np.full_like(ring_max, d)), cv2.CMP_GT)
-    ring_min = cv2.erode(frame, _RING, borderType=cv2.BORDER_REFLECT_101)
-    dead = cv2.compare(frame, cv2.subtract(ring_min, np.full_like(ring_min, d)), cv2.CMP_LT)
-    found = cv2.findNonZero(cv2.bitwise_or(hot, dead))
-    if found is None:
+    border pixels are judged on the neighbours they have (mirrored).
+
+    Such a pixel departs from its 3x3 mean by more than 8/9 ``delta``, which
+    a box filter finds in one pass; only those candidates are checked
+    against their eight neighbours one by one."""
+    if frame.shape[0] < 3 or frame.shape[1] < 3:
         return np.empty((0, 2), dtype=np.int64)
-    return found.reshape(-1, 2)[:, ::-1].astype(np.int64)
+    margin = max(0, int(np.floor(8 * delta / 9 - 1)))
+    departure = cv2.absdiff(frame, cv2.blur(frame, (3, 3), borderType=cv2.BORDER_REFLECT_101))
+    candidates = cv2.findNonZero((departure > margin).view(np.uint8))
+    if candidates is None:
+        return np.empty((0, 2), dtype=np.int64)
+    rc = candidates.reshape(-1, 2)[:, ::-1].astype(np.int64)
+    neighbours = _neighbours(frame, rc).astype(np.int64)
+    p = frame[rc[:, 0], rc[:, 1]].astype(np.int64)
+    outlier = (p > neighbours.max(axis=1) + delta) | (p < neighbours.min(axis=1) - delta)
+    return rc[outlier]
+
+
+def _neighbours(frame: np.ndarray, rc: np.ndarray) -> np.ndarray:
+    """(K, 8) the eight neighbours of each pixel, mirrored at the border."""
+    h, w = frame.shape
+    out = []
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr or dc:
+                r, c = np.abs(rc[:, 0] + dr), np.abs(rc[:, 1] + dc)
+                r = np.where(r >= h, 2 * (h - 1) - r, r)
+                c = np.where(c >= w, 2 * (w - 1) - c, c)
+                out.append(frame[r, c])
+    return np.stack(out, axis=1)
 
 
 def repair(frame: np.ndarray, defects_rc: np.ndarray) -> np.ndarray:
@@ -37,10 +56,7 @@ def repair(frame: np.ndarray, defects_rc: np.ndarray) -> np.ndarray:
     eight neighbours (``frame`` itself when there is none)."""
     if len(defects_rc) == 0:
         return frame
-    h, w = frame.shape
-    padded = np.pad(frame, 1, mode="reflect")
-    r, c = defects_rc[:, 0] + 1, defects_rc[:, 1] + 1
-    neighbours = np.stack([padded[r + dr, c + dc] for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc], axis=1)
+    neighbours = _neighbours(frame, defects_rc)
     out = frame.copy()
     out[defects_rc[:, 0], defects_rc[:, 1]] = np.median(neighbours, axis=1).astype(frame.dtype)
     return out

@@ -2,7 +2,7 @@
 even, dark background of a polarized backlight seen through crossed
 polarizers?  If not, a warning says what is wrong (issue 15).
 
-Judged on every 4th pixel of the frame (after the defects' repair, before
+Judged on every 8th pixel of the frame (after the defects' repair, before
 the illumination correction), in 8-bit grey levels:
 
 - ``background-not-dark``: the median (the background: fibers cover a few
@@ -11,7 +11,7 @@ the illumination correction), in 8-bit grey levels:
   background than above it: dark objects on a bright background (a negative,
   a bright-field image, polarizers parallel);
 - ``not-sparse``: more than :data:`MAX_STRUCTURED_SHARE` of the frame
-  departs from its local background (:func:`estimate_background`) by more
+  departs from its local background (the illumination's estimate) by more
   than :data:`DEPARTURE_GREY`: a textured scene (a photograph), not fibers on
   an even backlight.
 """
@@ -21,25 +21,23 @@ from __future__ import annotations
 import numpy as np
 
 from fibrobot_core.vision.frame_warnings import FrameWarning
-from fibrobot_core.vision.illumination import estimate_background
 from fibrobot_core.vision.params import IlluminationParams
 
-STEP = 4
+STEP = 8
 DEPARTURE_GREY = 20.0  # 8-bit grey: T_low of Table V's segmentation, what the analysis calls an object
 MAX_STRUCTURED_SHARE = 0.3  # dense fiber frames cover ~5-15 %
 MIN_DARK_SHARE = 0.005
 
 
 def check_backlit_frame(
-    frame: np.ndarray, params: IlluminationParams, *, um_per_px: float, scale: float, name: str = "image"
+    frame: np.ndarray, background: np.ndarray, params: IlluminationParams, *, scale: float, name: str = "image"
 ) -> list[FrameWarning]:
-    """Warnings for a frame that is not a polarized-backlight fiber frame."""
-    sample = np.ascontiguousarray(frame[::STEP, ::STEP])
-    if min(sample.shape) < 3:
-        return []
-    grey = sample.astype(np.float32) / scale
-    background = estimate_background(sample, params.background_window_um / um_per_px / STEP, scale)
-    departure = grey - background.astype(np.float32)
+    """Warnings for a frame that is not a polarized-backlight fiber frame;
+    ``background`` is its :func:`~fibrobot_core.vision.illumination.estimate_background`."""
+    grey = frame[::STEP, ::STEP].astype(np.float32)
+    if scale != 1.0:
+        grey /= scale
+    departure = grey - background[::STEP, ::STEP]
     bright = float(np.count_nonzero(departure > DEPARTURE_GREY)) / departure.size
     dark = float(np.count_nonzero(departure < -DEPARTURE_GREY)) / departure.size
     median = float(np.median(grey))

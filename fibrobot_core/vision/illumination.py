@@ -155,7 +155,9 @@ def estimate_background(frame: np.ndarray, window_px: float, scale: float = 1.0)
     h, w = frame.shape
     factor = max(1, int(round(window_px / ESTIMATE_WINDOW_COARSE_PX)))
     ch, cw = max(1, h // factor), max(1, w // factor)
-    coarse = cv2.resize(frame, (cw, ch), interpolation=cv2.INTER_AREA)
+    # a whole factor (the remainder's rows and columns left out) takes OpenCV's fast path
+    whole = frame[:ch * factor, :cw * factor] if h >= factor and w >= factor else frame
+    coarse = cv2.resize(whole, (cw, ch), interpolation=cv2.INTER_AREA)
     if coarse.dtype != np.uint8:
         coarse = np.clip(np.rint(coarse.astype(np.float32) / scale), 0, 255).astype(np.uint8)
     k = min(ESTIMATE_WINDOW_COARSE_PX, 2 * ((min(ch, cw) - 1) // 2) + 1)
@@ -175,10 +177,9 @@ def _level_shift(frame: np.ndarray, background: np.ndarray, level: int) -> np.nd
     return cv2.subtract(cv2.add(frame, up), down)
 
 
-def subtract_estimate(frame: np.ndarray, window_px: float, level_grey: float, scale: float) -> np.ndarray:
-    """The frame with its estimated background (:func:`estimate_background`)
-    replaced by ``level_grey`` (8-bit grey), in ``frame``'s dtype."""
-    background = estimate_background(frame, window_px, scale)
+def subtract_background(frame: np.ndarray, background: np.ndarray, level_grey: float, scale: float) -> np.ndarray:
+    """The frame with its ``background`` (:func:`estimate_background`, 8-bit
+    grey) replaced by ``level_grey`` (8-bit grey), in ``frame``'s dtype."""
     level = int(round(level_grey * scale))
     if frame.dtype != np.uint8:
         background = np.rint(background.astype(np.float32) * scale).astype(frame.dtype)
@@ -203,10 +204,12 @@ def correct_illumination(
     scale: float,
     flat_field: FlatField | None = None,
     name: str = "image",
+    background: np.ndarray | None = None,
 ) -> tuple[np.ndarray, list[FrameWarning]]:
     """The frame after ``params.method``'s correction (same dtype), and the
     warnings it gave.  ``scale`` is the factor from 8-bit grey levels to the
-    frame's (1 for 8-bit frames)."""
+    frame's (1 for 8-bit frames); ``background``: the frame's
+    :func:`estimate_background` when already computed."""
     warnings: list[FrameWarning] = []
     if params.method == "none":
         return frame, warnings
@@ -226,5 +229,6 @@ def correct_illumination(
             ))
         else:
             return apply_flat_field(frame, flat_field, params.background_level, scale), warnings
-    window_px = params.background_window_um / um_per_px
-    return subtract_estimate(frame, window_px, params.background_level, scale), warnings
+    if background is None:
+        background = estimate_background(frame, params.background_window_um / um_per_px, scale)
+    return subtract_background(frame, background, params.background_level, scale), warnings
