@@ -46,15 +46,61 @@ class SegmentationParams:
         100.0, unit="px", min=0.0, max=100000.0,
         doc="objects whose maximum diameter is below this are debris (Table V: 100 px)",
     )
+    min_debris_diameter_um: float = param(
+        15.0, unit="µm", min=0.0, max=1000.0,
+        doc="specks whose maximum diameter is below this (and below 5 px whatever the pixel size) are noise, "
+        "not debris for the clearance rule: a sixth of the grippers' 100 µm tips; 6.7 px at 2X, more than "
+        "the 4.2 px a pair of hot pixels spreads to through the 3x3 mean",
+    )
     sixteen_bit_depth: int = param(
-        16, unit="bit", min=9, max=16, doc="significant bits of a 16-bit image (12 for Mono12)",
+        0, unit="bit", min=0, max=16,
+        doc="significant bits of a 16-bit image (12 for Mono12 aligned low); 0: from the camera's pixel format, "
+        "the TIFF metadata, else the values (vision/bit_depth.py)",
     )
 
     def check(self) -> None:
+        if 0 < self.sixteen_bit_depth < 9:
+            raise ParameterError(
+                f"segmentation.sixteen_bit_depth = {self.sixteen_bit_depth}: give 9..16 bits, or 0 to read it "
+                "from the camera, the file or the values"
+            )
         if self.t_low >= self.t_high:
             raise ParameterError(
                 f"segmentation.t_low ({self.t_low}) must be below segmentation.t_high ({self.t_high})"
             )
+
+
+@dataclass(frozen=True)
+class IlluminationParams:
+    """Background and illumination correction before thresholding
+    (:mod:`fibrobot_core.vision.illumination`); grey levels on the 8-bit scale."""
+
+    method: str = param(
+        "estimate", unit="", choices=("estimate", "flat-field", "none"),
+        doc="'estimate': the background estimated from the frame itself (median over background_window_um); "
+        "'flat-field': the imaging profile's dark and backlight frames (else the estimate, with a warning); "
+        "'none': the frame as it is",
+    )
+    background_window_um: float = param(
+        400.0, unit="µm", min=50.0, max=100000.0,
+        doc="side of the median window of the estimate: 8x Table V's widest fiber (50 µm), so a fiber "
+        "covers at most ~1/8 of it and the median stays on the background",
+    )
+    background_level: int = param(
+        10, unit="grey (8-bit)", min=0, max=100,
+        doc="grey level the corrected background is brought to (the middle of SPEC 8's 6-14), so the "
+        "thresholds keep their meaning on clean frames",
+    )
+    max_background_grey: int = param(
+        60, unit="grey (8-bit)", min=1, max=255,
+        doc="a frame whose median (its background) is brighter gets a warning: crossed polarizers give a dark "
+        "background (SPEC 8: 6-14; an uneven rig's +30 stays below 60)",
+    )
+    defect_delta: int = param(
+        25, unit="grey (8-bit)", min=0, max=255,
+        doc="a pixel this far above (hot) or below (dead) all 8 neighbours is a sensor defect and is "
+        "repaired (a blurred image has no single-pixel peaks; 0: off)",
+    )
 
 
 @dataclass(frozen=True)
