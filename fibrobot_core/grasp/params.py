@@ -9,8 +9,9 @@ from fibrobot_core.params import param
 
 
 @dataclass(frozen=True)
-class WetGraspParams:
-    """Defaults for Fibrobot I: SG-06-EX grippers with 100 µm tips, opening up to 1 mm."""
+class PairRuleParams:
+    """The pair rules shared by wet and dry fibers.  Defaults for Fibrobot I:
+    SG-06-EX grippers with 100 µm tips, opening up to 1 mm."""
 
     theta_min_deg: float = param(
         150.0, unit="deg", min=90.0, max=180.0,
@@ -40,8 +41,54 @@ class WetGraspParams:
             )
 
 
+#: Where the noise defaults come from: ``python benchmarks/bench_rule_noise.py``
+#: (docs/benchmarks.md#wet-fiber-decisions-the-rules-noise): the 95th
+#: percentile, over the candidate pairs of generated fibers, of the range of a
+#: rule's value across the frame's four 90-degree rotations and sub-pixel shifts.
+NOISE_SOURCE = "benchmarks/bench_rule_noise.py"
+
+
 @dataclass(frozen=True)
-class DryGraspParams(WetGraspParams):
+class WetGraspParams(PairRuleParams):
+    """The wet-fiber rules (SPEC 4) and how stable a decision must be.
+
+    A pair's margin to a rule is its slack over the rule's measurement noise
+    (unit-free; :mod:`fibrobot_core.grasp.margins`); a fiber whose best pair
+    has a margin under 1 is borderline."""
+
+    noise_length_um: float = param(
+        4.0, unit="µm", min=0.01, max=1000.0,
+        doc=f"measurement noise of the fiber's length (the length rule's margin unit; from {NOISE_SOURCE})",
+    )
+    noise_middle_length_um: float = param(
+        4.0, unit="µm", min=0.01, max=1000.0,
+        doc=f"measurement noise of L' (the middle_length rule's margin unit; from {NOISE_SOURCE})",
+    )
+    noise_straightness_deg: float = param(
+        0.5, unit="deg", min=0.001, max=30.0,
+        doc=f"measurement noise of the straightness angle (its margin unit; from {NOISE_SOURCE})",
+    )
+    noise_fold_deg: float = param(
+        0.5, unit="deg", min=0.001, max=30.0,
+        doc=f"measurement noise of the fold angle (its margin unit; from {NOISE_SOURCE})",
+    )
+    noise_clearance_um: float = param(
+        4.0, unit="µm", min=0.01, max=1000.0,
+        doc=f"measurement noise of the free distance around a grasp point (its margin unit; from {NOISE_SOURCE})",
+    )
+    safe_margin: float = param(
+        3.0, unit="", min=1.0, max=100.0,
+        doc="a pair this many noises clear of every threshold is as safe as any: among such pairs the "
+            "longest L' is chosen, then the straightest",
+    )
+    allow_borderline: bool = param(
+        False, unit="",
+        doc="a borderline fiber (best margin under one noise) may be graspable; by default it is not",
+    )
+
+
+@dataclass(frozen=True)
+class DryGraspParams(PairRuleParams):
     """Dry fibers on Fibrobot II (SG-1730-M, 250 µm jaws; SPEC 6.3): the 2D
     pair rules on the 3D centerline's XY, plus flatness of each grasping
     section, and a limit on how uncertain the reconstruction may be there."""

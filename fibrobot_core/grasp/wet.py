@@ -19,8 +19,11 @@ F the same around E.  A pair is valid when, in this order:
 The skeleton path is continued to the fiber's tips (thinning stops short of
 them) and smoothed; candidates are walked along it from each end,
 every ``candidate_step_um``, for endings in [e_min, e_max].  Choice among
-valid pairs: the longest L' (the most fiber between the grippers for the
-experiment), then the straightest.  Before the pair rules, the object must be
+valid pairs: the largest margin to the rules' thresholds, counted up to a
+safe margin (:mod:`fibrobot_core.grasp.margins`), then the longest L' (the
+most fiber between the grippers for the experiment), then the straightest.
+A fiber whose chosen pair is within one measurement noise of a threshold is
+borderline, and not graspable unless ``allow_borderline``.  Before the pair rules, the object must be
 a fiber (class), not cut by the image border (border) and long enough for two
 endings and a middle section (length).  A rejected fiber names the first rule
 that failed; its values come from the candidate pair that got furthest
@@ -37,6 +40,7 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from fibrobot_core.grasp._grasp_kernels import pair_cosines
+from fibrobot_core.grasp.margins import Margins, noises
 from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.grasp.rules import RuleResult, first_failed
 
@@ -52,6 +56,10 @@ class WetGraspDecision:
     e2_um: float | None = None
     l_prime_um: float | None = None
     failed_rule: str | None = field(default=None)
+    # a pair passed every rule but one of them is within its measurement noise of the threshold
+    borderline: bool = False
+    borderline_rule: str | None = None  # the rule nearest its threshold at the chosen pair
+    margin: float | None = None  # that rule's margin, in units of its noise
 
     def to_dict(self, um_per_px: float) -> dict[str, Any]:
         pts = self.grasp_points_px
@@ -64,6 +72,9 @@ class WetGraspDecision:
             "l_prime_um": _r(self.l_prime_um),
             "rules": [r.to_dict() for r in self.rules],
             "failed_rule": self.failed_rule,
+            "borderline": self.borderline,
+            "borderline_rule": self.borderline_rule,
+            "margin": _r(self.margin),
         }
 
 
@@ -224,17 +235,34 @@ def inspect_wet_fiber(
     reach = max(2, int(round(obj.width_um / um_per_px)))
     path = extend_to_tips(recentre_on_ridge(obj.path_px, obj.mask, origin), obj.mask, origin, reach)
     pts, s_px = smoothed_path(path, window)
-    s = s_px * um_per_px
+    return decide_on_path(pts, s_px * um_per_px, p, lambda point: clearance.distance(point, obj.id) * um_per_px,
+                          rules)
+
+
+def decide_on_path(pts: np.ndarray, s: np.ndarray, p: WetGraspParams, clearance_at,
+                   rules: list[RuleResult] | None = None) -> WetGraspDecision:
+    """The length rule, the pair search and the borderline mark on a fiber's
+    centerline ``pts`` (N, 2) with arc length ``s`` (µm); ``rules``: those
+    already passed (class, border)."""
+    rules = list(rules or [])
     length = float(s[-1])
     needed = 2 * p.e_min_um + p.l_min_um
     rules.append(RuleResult("length", length >= needed, length, "µm"))
     if not rules[-1].passed:
         return _rejected(rules)
 
-    choice = choose_pair(pts, s, p, lambda point: clearance.distance(point, obj.id) * um_per_px)
+    choice = choose_pair(pts, s, p, clearance_at, by_margin=True)
     if choice.chosen is None:
         return _rejected(rules + choice.rules)
-    return _chosen(rules + choice.rules, *choice.chosen)
+    rules = rules + choice.rules
+    margins = Margins.of({r.name: r.value for r in rules}, p)
+    border = margins.borderline
+    rules.append(RuleResult("borderline", not border or p.allow_borderline, round(margins.smallest, 3), "noise"))
+    decision = _chosen(rules, *choice.chosen)
+    decision.borderline, decision.borderline_rule, decision.margin = border, margins.nearest_rule, margins.smallest
+    if border and not p.allow_borderline:
+        decision.graspable, decision.failed_rule = False, "borderline"
+    return decision
 
 
 @dataclass
@@ -247,13 +275,18 @@ class PairChoice:
 
 
 def choose_pair(pts: np.ndarray, s: np.ndarray, p, clearance_at, *, section_range=None,
-                max_section_range_um: float | None = None) -> PairChoice:
+                max_section_range_um: float | None = None, by_margin: bool = False) -> PairChoice:
     """The grasp-pair search of SPEC 4 on a planar path: ``pts`` (N, 2) in any
     unit (angles only), ``s`` (N,) its arc length in µm; ``clearance_at(point)``
     the free distance (µm) around a point.  ``section_range(arcs, half)``, if
     given, measures each grasping section (e.g. its height range, for dry
     fibers) and the rule ``flatness`` requires it at most
-    ``max_section_range_um``."""
+    ``max_section_range_um``.
+
+    The choice: with ``by_margin`` (``p`` then carries the rules' noises, as
+    :class:`WetGraspParams`), the pair with the largest margin up to
+    ``p.safe_margin``, then the longest L', then the straightest; without,
+    the longest L', then the straightest."""
     length = float(s[-1])
     e_hi = min(p.e_max_um, length - p.e_min_um - p.l_min_um)
     # at most MAX_CANDIDATES endings a side (pairs grow with the square)
@@ -314,6 +347,9 @@ def choose_pair(pts: np.ndarray, s: np.ndarray, p, clearance_at, *, section_rang
             clear_e[j] = clearance_at(e[j])
         return min(clear_b[i], clear_e[j])
 
+    if ok_pair.any() and by_margin:
+        return _choose_by_margin(ok_pair, l_prime, straight_cos, fold_cos, b, e, p, clearance_at, pair_rules,
+                                 (s_b, length - s_e))
     if ok_pair.any():
         # longest L' first: L' falls by one step with each step of i + j, so
         # walk the anti-diagonals; within one, the straightest pair first
@@ -343,6 +379,61 @@ def choose_pair(pts: np.ndarray, s: np.ndarray, p, clearance_at, *, section_rang
             i, j = np.unravel_index(np.argmax(np.where(stage, score, -np.inf)), score.shape)
             return PairChoice(pair_rules(int(i), int(j), None), None)
     raise AssertionError("unreachable: candidates exist when the length rule passed")
+
+
+def _choose_by_margin(ok_pair, l_prime, straight_cos, fold_cos, b, e, p, clearance_at, pair_rules,
+                      endings) -> PairChoice:
+    """The margin-based choice (:mod:`fibrobot_core.grasp.margins`) among the
+    pairs that pass every rule but clearance, which is measured lazily (a
+    probe per grasp point): first the longest L' among the pairs safe on
+    every rule, else the largest margin over all of them."""
+    noise = noises(p)
+    safe = p.safe_margin
+    straight_deg = np.degrees(np.arccos(np.clip(straight_cos, -1.0, 1.0)))
+    fold_deg = np.degrees(np.arccos(np.clip(fold_cos, -1.0, 1.0)))
+    score = np.minimum.reduce([(l_prime - p.l_min_um) / noise["middle_length"],
+                               (straight_deg - p.theta_min_deg) / noise["straightness"],
+                               (fold_deg - 90.0) / noise["fold"]])
+    score = np.where(ok_pair, np.minimum(score, safe), -np.inf)
+    nb, ne = ok_pair.shape
+    clear_b = np.full(nb, np.nan)
+    clear_e = np.full(ne, np.nan)
+
+    def measured(cache, points, idx):
+        todo = idx[np.isnan(cache[idx])]
+        for k in np.unique(todo):
+            cache[k] = clearance_at(points[k])
+        return cache[idx]
+
+    def chosen(i: int, j: int) -> PairChoice:
+        clear = float(min(clear_b[i], clear_e[j]))
+        return PairChoice(pair_rules(i, j, clear), (b[i], e[j], endings[0][i], endings[1][j], l_prime[i, j]))
+
+    # the pairs safe on every rule: the longest L' (an anti-diagonal), the straightest on it
+    safe_pairs = score >= safe
+    for diag in range(nb + ne - 1):
+        i_all = np.arange(max(0, diag - ne + 1), min(nb, diag + 1))
+        j_all = diag - i_all
+        keep = safe_pairs[i_all, j_all]
+        if not keep.any():
+            continue
+        i_all, j_all = i_all[keep], j_all[keep]
+        clear = np.minimum(measured(clear_b, b, i_all), measured(clear_e, e, j_all))
+        ok = (clear - p.jaw_clearance_um) / noise["clearance"] >= safe
+        if ok.any():
+            k = np.flatnonzero(ok)[np.argmin(straight_cos[i_all[ok], j_all[ok]])]
+            return chosen(int(i_all[k]), int(j_all[k]))
+    # no pair is safe everywhere: the largest margin, clearance included
+    clear = np.minimum(measured(clear_b, b, np.arange(nb))[:, None], measured(clear_e, e, np.arange(ne))[None, :])
+    passing = ok_pair & (clear >= p.jaw_clearance_um)
+    if not passing.any():
+        i, j = np.unravel_index(np.argmax(np.where(ok_pair, clear, -np.inf)), clear.shape)
+        return PairChoice(pair_rules(int(i), int(j), float(clear[i, j])), None)
+    total = np.where(passing, np.minimum(score, (clear - p.jaw_clearance_um) / noise["clearance"]), -np.inf)
+    best = total >= total.max() - 1e-9
+    longest = best & (l_prime >= np.where(best, l_prime, -np.inf).max() - 1e-9)
+    i, j = np.unravel_index(np.argmin(np.where(longest, straight_cos, np.inf)), total.shape)
+    return chosen(int(i), int(j))
 
 
 def _rejected(rules: list[RuleResult]) -> WetGraspDecision:

@@ -11,7 +11,7 @@ from tests.vision.drawing import frame, stroke, to_uint8
 
 UM = 4.0  # µm per pixel: a 1000 µm fiber is 250 px
 RULE_ORDER = ["class", "border", "length", "ending_e1", "ending_e2", "middle_length", "straightness", "fold",
-              "clearance"]
+              "clearance", "borderline"]  # borderline: a chosen pair is not within the noise of a threshold
 
 
 def analyse(img, **grasp):
