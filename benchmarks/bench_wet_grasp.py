@@ -9,12 +9,20 @@ rotated by 90, 180 and 270 degrees (np.rot90); the chosen grasp points are
 mapped back to the first orientation.  Real images: ../shared/data's fiber
 images at an assumed 4.49 µm/px with the rules' lengths quartered (e_min 50 µm,
 e_max 150, l_min 100, clearance 37.5), as their fibers are short.  Definitions in fibrobot_core.grasp.repeatability.
+
+Independent scenes (``tests/independent_scenes.py``, no code shared with the
+simulator; issue 15): 1200 x 1000 frames at 4.49 µm/px with 8 fibers, in the
+four 90-degree rotations and re-rendered with the sample turned by 0, 37, 128
+and 251 degrees about the frame's centre.  A borderline fiber is not
+graspable (``allow_borderline`` false), so it counts as not chosen; the share
+of borderline fibers among those that pass every rule is printed too.
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 from pathlib import Path
 
 import cv2
@@ -29,7 +37,12 @@ from fibrobot_core.vision import SegmentationParams, SkeletonParams
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 UM_PER_PX = 4.49
-REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "fibers"
+ROOT = Path(__file__).resolve().parents[1]
+REAL = ROOT.parent / "shared" / "data" / "fibers"
+sys.path.insert(0, str(ROOT))
+from tests import independent_scenes  # noqa: E402
+
+INDEPENDENT_SHAPE = (1000, 1200)
 
 
 def wet_frame(seed: int) -> np.ndarray:
@@ -39,14 +52,56 @@ def wet_frame(seed: int) -> np.ndarray:
     return image
 
 
+BORDERLINE = [0, 0]  # fibers that passed every rule, and how many of them were borderline
+
+
+def count_borderline(result) -> None:
+    for o in result.objects:
+        g = o.wet_grasp
+        if g is not None and (g.graspable or g.borderline):
+            BORDERLINE[0] += 1
+            BORDERLINE[1] += bool(g.borderline)
+
+
 def orientations(image: np.ndarray, um_per_px: float, params: VisionParams | None) -> list[list[np.ndarray]]:
     out = []
     for k in range(4):
         rotated = np.ascontiguousarray(np.rot90(image, k))
         result = analyze_image(rotated, um_per_px=um_per_px, params=params)
+        count_borderline(result)
         out.append([rot90_point_back(o.wet_grasp.grasp_points_px, k, rotated.shape)
                     for o in result.objects if o.wet_grasp.graspable])
     return out
+
+
+def independent_scene(seed: int, within_disc: bool = False):
+    h, w = INDEPENDENT_SHAPE
+    return independent_scenes.random_scene(seed, n_fibers=8, field_um=(w * UM_PER_PX, h * UM_PER_PX),
+                                           within_disc=within_disc)
+
+
+def independent_orientations(n_scenes: int) -> Repeatability:
+    total = Repeatability(0, 0, [])
+    for seed in range(n_scenes):
+        image = independent_scenes.render(independent_scene(5000 + seed), um_per_px=UM_PER_PX, seed=seed)
+        total.add(repeatability(orientations(image, UM_PER_PX, None), um_per_px=UM_PER_PX))
+    return total
+
+
+def independent_stage_angles(n_scenes: int) -> Repeatability:
+    total = Repeatability(0, 0, [])
+    for seed in range(n_scenes):
+        scene = independent_scene(7000 + seed, within_disc=True)
+        choices = []
+        for k, angle in enumerate((0.0, 37.0, 128.0, 251.0)):
+            image = independent_scenes.render(independent_scenes.rotate_scene(scene, angle), um_per_px=UM_PER_PX,
+                                              seed=10 * seed + k)
+            result = analyze_image(image, um_per_px=UM_PER_PX)
+            count_borderline(result)
+            choices.append([independent_scenes.turn_back(o.wet_grasp.grasp_points_px, scene, angle, UM_PER_PX)
+                            for o in result.objects if o.wet_grasp.graspable])
+        total.add(repeatability(choices, um_per_px=UM_PER_PX))
+    return total
 
 
 def report(name: str, rep: Repeatability) -> None:
@@ -60,6 +115,7 @@ def report(name: str, rep: Repeatability) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=10)
+    ap.add_argument("--no-real", action="store_true", help="leave out ../shared/data's images and the timing")
     args = ap.parse_args()
     cv2.setNumThreads(1)
     print("repeatability over four orientations (targets: agreement >= 98%, spread <= 20 µm)")
@@ -69,6 +125,15 @@ def main() -> None:
     report(f"generated wet scenes ({args.scenes} x 20 fibers)", total)
     report(f"rendered at stage angles 0/37/128/251 deg ({max(1, args.scenes // 2)} scenes)",
            stage_angles(max(1, args.scenes // 2)))
+    print(f"  borderline: {BORDERLINE[1]} of {BORDERLINE[0]} fibers that pass every rule (target <= 10%)")
+    BORDERLINE[:] = [0, 0]
+    n_independent = 4 * args.scenes
+    report(f"independent scenes ({n_independent} x 8 fibers)", independent_orientations(n_independent))
+    report(f"independent, turned 0/37/128/251 deg ({n_independent // 2} scenes)",
+           independent_stage_angles(n_independent // 2))
+    print(f"  borderline: {BORDERLINE[1]} of {BORDERLINE[0]} fibers that pass every rule (target <= 10%)")
+    if args.no_real:
+        return
     if REAL.exists():
         # these images' fibers are 0.1-2 mm at this scale: the rules' lengths quartered
         real_params = VisionParams(

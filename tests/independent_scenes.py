@@ -56,9 +56,12 @@ def _curve(rng: np.random.Generator, length_um: float, bend_deg_per_mm: float) -
 
 def random_scene(seed: int, *, n_fibers: int = 10, field_um: tuple[float, float] = (5400.0, 4500.0),
                  length_um: tuple[float, float] = (800.0, 3000.0), width_um: tuple[float, float] = (20.0, 45.0),
-                 bend_deg_per_mm: float = 60.0, n_specks: int = 12, margin_um: float = 150.0) -> Scene:
+                 bend_deg_per_mm: float = 60.0, n_specks: int = 12, margin_um: float = 150.0,
+                 within_disc: bool = False) -> Scene:
     """Fibers at random places (crossings allowed, as on a real slide), kept
-    ``margin_um`` inside the field, and dust specks 4-15 µm in radius."""
+    ``margin_um`` inside the field (``within_disc``: inside the disc the field
+    inscribes, so that any turn about its centre keeps them in view), and dust
+    specks 4-15 µm in radius."""
     rng = np.random.default_rng(seed)
     fibers = []
     while len(fibers) < n_fibers:
@@ -68,10 +71,25 @@ def random_scene(seed: int, *, n_fibers: int = 10, field_um: tuple[float, float]
         if (span <= 0).any():
             continue
         pts = pts - lo + margin_um + rng.uniform(0, 1, 2) * span
+        centre = np.asarray(field_um) / 2
+        if within_disc and np.hypot(*(pts - centre).T).max() > min(field_um) / 2 - margin_um:
+            continue
         fibers.append(Fiber(pts, float(rng.uniform(*width_um)), float(rng.uniform(70.0, 230.0))))
     specks = np.column_stack([rng.uniform(0, field_um[0], n_specks), rng.uniform(0, field_um[1], n_specks),
                               rng.uniform(4.0, 15.0, n_specks)])
     return Scene(fibers, specks, field_um)
+
+
+def pixel_to_um(uv: np.ndarray, um_per_px: float) -> np.ndarray:
+    """A pixel's centre (u, v) in scene µm (pixel u spans [u, u + 1) pixels)."""
+    return (np.asarray(uv, dtype=float) + 0.5) * um_per_px
+
+
+def turn_back(uv: np.ndarray, scene: Scene, angle_deg: float, um_per_px: float) -> np.ndarray:
+    """Pixels of a frame of ``rotate_scene(scene, angle_deg)`` mapped back to the unturned frame's pixels."""
+    xy = rotate_scene(Scene([Fiber(pixel_to_um(uv, um_per_px).reshape(-1, 2), 1.0, 1.0)], np.empty((0, 3)),
+                            scene.field_um), -angle_deg).fibers[0].centerline_um
+    return (xy / um_per_px - 0.5).reshape(np.shape(uv))
 
 
 def rotate_scene(scene: Scene, angle_deg: float) -> Scene:

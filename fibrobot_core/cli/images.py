@@ -77,7 +77,11 @@ def run_evaluate(args: argparse.Namespace) -> int:
           f"operator choices on them {n_choices}, tolerance {args.tolerance_um:g} µm")
     print(f"TP {total.tp}  FN {total.fn}  FP {total.fp}  TN {total.tn}")
     print(f"sensitivity {fmt(total.sensitivity)}  specificity {fmt(total.specificity)}  "
-          f"mean grasp-point distance {fmt(total.mean_distance_um, '.1f')} µm")
+          "(per object, tangles included)")
+    print(f"grasp points on the {len(total.distances_um)} fibers both chose: mean distance "
+          f"{fmt(total.mean_distance_um, '.1f')} µm, median {fmt(total.median_distance_um, '.1f')} µm")
+    if total.repeated_rows:
+        print_warning(f"{args.truth}: {total.repeated_rows} rows list an object already listed (counted once)")
     if args.json:
         document = {"schema_version": 1, "tolerance_um": args.tolerance_um, "total": summary, "images": per_image}
         try:

@@ -129,7 +129,7 @@ def add_commands(sub) -> None:
                     help="CSV with columns image,u1,v1,u2,v2: one row per fiber the operator would grasp")
     ev.add_argument("--um-per-px", type=_pixel_size, required=True, help="pixel size in µm")
     ev.add_argument("--tolerance-um", type=_positive_float, default=150.0,
-                    help="grasp-point midpoints this close are the same choice (default 150)")
+                    help="an operator's grasp point this close to an object's pixels is on it (default 150)")
     ev.add_argument("--params", metavar="P.toml", help="parameter file")
     ev.add_argument("--json", metavar="OUT", help="also write the figures as JSON here")
     pa = sub.add_parser("params", help="print all parameters with defaults, units and ranges as TOML")

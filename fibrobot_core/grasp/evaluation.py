@@ -1,23 +1,28 @@
 """Agreement with a human operator (the thesis's validation of SPEC 4).
 
 The operator lists, per image, the fibers they would grasp with their two
-grasp points (CSV columns ``image,u1,v1,u2,v2``, pixels); a fiber not listed
-counts as rejected by the operator.  Each operator choice is assigned to the
-detected object both its grasp points lie on (nearest, within the
-tolerance); per object:
+grasp points (CSV columns ``image,u1,v1,u2,v2``, pixels); an object not
+listed counts as rejected by the operator.  Two figures, kept apart:
 
-- operator chose it and the algorithm chose it with grasp-point midpoints
-  within the tolerance: true positive;
-- operator chose it, the algorithm did not (or chose elsewhere): false negative;
-- operator did not choose it and the algorithm did: false positive;
-- neither, and it is a single fiber: true negative (tangles, bonds and other
-  objects nobody would grasp with two grippers are not counted, so they do
-  not inflate the specificity).
+**The classification, per object.**  Each operator row is assigned to the
+detected object both its grasp points lie on (each within ``tolerance_um``
+of the object's pixels; the nearest such object).  Then every detected
+object is one case, whatever its class:
 
-An operator choice near no detected object is a false negative too (a fiber
-the segmentation missed), and so is a second choice on an object already
-chosen (the algorithm makes one choice per fiber).  Sensitivity = TP / (TP + FN), specificity =
-TN / (TN + FP); the distance between matched grasp points is the mean over
+- the operator listed it and the algorithm judged it graspable: true positive
+  (wherever on it either put the grasp points);
+- listed, not graspable (rejected, or borderline): false negative;
+- not listed, graspable: false positive;
+- not listed, not graspable: true negative — tangles, bonds and fragments
+  included: the operator rejected them too, by not listing them.
+
+A row whose points lie on no detected object is a false negative (a fiber
+the operator would grasp that the segmentation missed); a second row on an
+object already listed adds no case (``repeated_rows``).
+Sensitivity = TP / (TP + FN), specificity = TN / (TN + FP).
+
+**The grasp points**, on the objects both chose (the true positives): the
+distance between the operator's and the algorithm's pair, the mean over
 both points, paired the closer way round.
 """
 
@@ -89,6 +94,7 @@ class Agreement:
     fp: int = 0
     tn: int = 0
     distances_um: list[float] = field(default_factory=list)
+    repeated_rows: int = 0  # operator rows on an object already listed (not cases)
 
     def add(self, other: Agreement) -> None:
         self.tp += other.tp
@@ -96,6 +102,7 @@ class Agreement:
         self.fp += other.fp
         self.tn += other.tn
         self.distances_um.extend(other.distances_um)
+        self.repeated_rows += other.repeated_rows
 
     @property
     def sensitivity(self) -> float | None:
@@ -109,13 +116,19 @@ class Agreement:
     def mean_distance_um(self) -> float | None:
         return float(np.mean(self.distances_um)) if self.distances_um else None
 
+    @property
+    def median_distance_um(self) -> float | None:
+        return float(np.median(self.distances_um)) if self.distances_um else None
+
     def to_dict(self) -> dict:
         def r(x):
             return None if x is None else round(x, 4)
 
         return {"tp": self.tp, "fn": self.fn, "fp": self.fp, "tn": self.tn,
                 "sensitivity": r(self.sensitivity), "specificity": r(self.specificity),
-                "mean_grasp_point_distance_um": r(self.mean_distance_um)}
+                "mean_grasp_point_distance_um": r(self.mean_distance_um),
+                "median_grasp_point_distance_um": r(self.median_distance_um),
+                "grasp_point_pairs": len(self.distances_um), "repeated_rows": self.repeated_rows}
 
 
 def _distances_to_object_px(obj, choices: np.ndarray, tol_px: float) -> np.ndarray:
@@ -151,7 +164,9 @@ def pair_distance_px(a: np.ndarray, b: np.ndarray) -> float:
 
 def compare_with_operator(objects, operator_choices: list[np.ndarray], *, um_per_px: float,
                           tolerance_um: float = 150.0) -> Agreement:
-    """Score one image's wet-mode objects against the operator's choices."""
+    """Score one image's wet-mode objects against the operator's choices;
+    ``tolerance_um``: how far from an object's pixels an operator's grasp
+    point may lie and still be on it."""
     tol_px = tolerance_um / um_per_px
     chosen_by_operator: dict[int, np.ndarray] = {}
     out = Agreement()
@@ -169,21 +184,20 @@ def compare_with_operator(objects, operator_choices: list[np.ndarray], *, um_per
             out.fn += 1  # the operator's fiber was not detected at all
             continue
         if obj_id in chosen_by_operator:
-            out.fn += 1  # a second choice on the same fiber cannot be matched
+            out.repeated_rows += 1  # the object is one case however often it is listed
             continue
         chosen_by_operator[obj_id] = pts
     for obj in objects:
         grasp = obj.wet_grasp
         algo = grasp is not None and grasp.graspable
         op = chosen_by_operator.get(obj.id)
-        if op is not None:
-            if algo and np.hypot(*(op.mean(axis=0) - grasp.grasp_points_px.mean(axis=0))) <= tol_px:
-                out.tp += 1
-                out.distances_um.append(pair_distance_px(op, grasp.grasp_points_px) * um_per_px)
-            else:
-                out.fn += 1
+        if op is not None and algo:
+            out.tp += 1
+            out.distances_um.append(pair_distance_px(op, grasp.grasp_points_px) * um_per_px)
+        elif op is not None:
+            out.fn += 1
         elif algo:
             out.fp += 1
-        elif obj.object_class == "fiber":
-            out.tn += 1
+        else:
+            out.tn += 1  # every object the operator did not list, tangles included
     return out

@@ -57,23 +57,23 @@ class WetGraspParams(PairRuleParams):
     has a margin under 1 is borderline."""
 
     noise_length_um: float = param(
-        4.0, unit="µm", min=0.01, max=1000.0,
+        7.5, unit="µm", min=0.01, max=1000.0,
         doc=f"measurement noise of the fiber's length (the length rule's margin unit; from {NOISE_SOURCE})",
     )
     noise_middle_length_um: float = param(
-        4.0, unit="µm", min=0.01, max=1000.0,
+        7.5, unit="µm", min=0.01, max=1000.0,
         doc=f"measurement noise of L' (the middle_length rule's margin unit; from {NOISE_SOURCE})",
     )
     noise_straightness_deg: float = param(
-        0.5, unit="deg", min=0.001, max=30.0,
+        1.4, unit="deg", min=0.001, max=30.0,
         doc=f"measurement noise of the straightness angle (its margin unit; from {NOISE_SOURCE})",
     )
     noise_fold_deg: float = param(
-        0.5, unit="deg", min=0.001, max=30.0,
+        1.8, unit="deg", min=0.001, max=30.0,
         doc=f"measurement noise of the fold angle (its margin unit; from {NOISE_SOURCE})",
     )
     noise_clearance_um: float = param(
-        4.0, unit="µm", min=0.01, max=1000.0,
+        4.5, unit="µm", min=0.01, max=1000.0,
         doc=f"measurement noise of the free distance around a grasp point (its margin unit; from {NOISE_SOURCE})",
     )
     safe_margin: float = param(

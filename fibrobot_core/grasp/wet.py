@@ -230,13 +230,19 @@ def inspect_wet_fiber(
     rules.append(RuleResult("border", not obj.touches_border, bool(obj.touches_border), ""))
     if not rules[-1].passed:
         return _rejected(rules)
+    pts, s = wet_centerline(obj, um_per_px, p)
+    return decide_on_path(pts, s, p, lambda point: clearance.distance(point, obj.id) * um_per_px, rules)
+
+
+def wet_centerline(obj: Any, um_per_px: float, p: WetGraspParams) -> tuple[np.ndarray, np.ndarray]:
+    """The centerline the wet rules measure on: the skeleton path on the
+    ridge, continued to the tips and smoothed, in pixels, and its arc length in µm."""
     window = int(round(p.smoothing_um / um_per_px)) | 1
     origin = (obj.bbox_px[0], obj.bbox_px[1])
     reach = max(2, int(round(obj.width_um / um_per_px)))
     path = extend_to_tips(recentre_on_ridge(obj.path_px, obj.mask, origin), obj.mask, origin, reach)
     pts, s_px = smoothed_path(path, window)
-    return decide_on_path(pts, s_px * um_per_px, p, lambda point: clearance.distance(point, obj.id) * um_per_px,
-                          rules)
+    return pts, s_px * um_per_px
 
 
 def decide_on_path(pts: np.ndarray, s: np.ndarray, p: WetGraspParams, clearance_at,
@@ -295,15 +301,7 @@ def choose_pair(pts: np.ndarray, s: np.ndarray, p, clearance_at, *, section_rang
     s_b = endings
     s_e = length - endings
     half = p.e_min_um / 2
-
-    # B, A, C and E, D, F at their arc lengths, interpolated along the path in one go
-    arcs = np.clip(np.concatenate([s_b, s_b - half, s_b + half, s_e, s_e - half, s_e + half]), 0.0, length)
-    where = np.column_stack([np.interp(arcs, s, pts[:, 0]), np.interp(arcs, s, pts[:, 1])])
-    b, a, c, e, d, f = np.split(where, 6)
-    start, end = pts[0], pts[-1]
-    # Angles are compared through their cosines (cos falls on 0..180 deg):
-    # angle >= theta  <=>  cos <= cos(theta); degrees only for the reported pair.
-    straight_cos, fold_cos = pair_cosines(b, a, c, e, d, f, start, end)
+    b, e, straight_cos, fold_cos = _pair_geometry(pts, s, s_b, s_e, half)
 
     def degrees(cos: float) -> float:
         return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
@@ -379,6 +377,33 @@ def choose_pair(pts: np.ndarray, s: np.ndarray, p, clearance_at, *, section_rang
             i, j = np.unravel_index(np.argmax(np.where(stage, score, -np.inf)), score.shape)
             return PairChoice(pair_rules(int(i), int(j), None), None)
     raise AssertionError("unreachable: candidates exist when the length rule passed")
+
+
+def _pair_geometry(pts, s, s_b, s_e, half):
+    """Grasp points B (at arc lengths ``s_b``) and E (``s_e``) and, for every
+    pair, the cosines of the straightness and fold angles."""
+    length = float(s[-1])
+    # B, A, C and E, D, F at their arc lengths, interpolated along the path in one go
+    arcs = np.clip(np.concatenate([s_b, s_b - half, s_b + half, s_e, s_e - half, s_e + half]), 0.0, length)
+    where = np.column_stack([np.interp(arcs, s, pts[:, 0]), np.interp(arcs, s, pts[:, 1])])
+    b, a, c, e, d, f = np.split(where, 6)
+    # Angles are compared through their cosines (cos falls on 0..180 deg):
+    # angle >= theta  <=>  cos <= cos(theta); degrees only for the reported pair.
+    straight_cos, fold_cos = pair_cosines(b, a, c, e, d, f, pts[0], pts[-1])
+    return b, e, straight_cos, fold_cos
+
+
+def rule_values(pts: np.ndarray, s: np.ndarray, p, e1_um: np.ndarray, e2_um: np.ndarray) -> dict[str, np.ndarray]:
+    """The pair rules' values for every pair of endings (e1 from the path's
+    start, e2 from its end): ``middle_length``, ``straightness`` and ``fold``
+    (len(e1), len(e2)) and the grasp points ``B`` (len(e1), 2), ``E``
+    (len(e2), 2) in the path's units — for measuring the rules' noise."""
+    e1, e2 = np.asarray(e1_um, dtype=float), np.asarray(e2_um, dtype=float)
+    length = float(s[-1])
+    b, e, straight_cos, fold_cos = _pair_geometry(pts, s, e1, length - e2, p.e_min_um / 2)
+    return {"middle_length": length - e1[:, None] - e2[None, :],
+            "straightness": np.degrees(np.arccos(np.clip(straight_cos, -1.0, 1.0))),
+            "fold": np.degrees(np.arccos(np.clip(fold_cos, -1.0, 1.0))), "B": b, "E": e}
 
 
 def _choose_by_margin(ok_pair, l_prime, straight_cos, fold_cos, b, e, p, clearance_at, pair_rules,

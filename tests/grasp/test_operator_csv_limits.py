@@ -54,22 +54,20 @@ def _reference(objects, choices, *, um_per_px, tolerance_um):
             continue
         k = min(near)[1]
         if k in chosen:
-            fn += 1
-            continue
+            continue  # one case per object
         chosen[k] = pts
     for o in objects:
         g = o.wet_grasp
         algo = g is not None and g.graspable
         op = chosen.get(o.id)
-        if op is not None:
-            if algo and np.hypot(*(op.mean(axis=0) - g.grasp_points_px.mean(axis=0))) <= tol:
-                tp += 1
-                distances.append(pair_distance_px(op, g.grasp_points_px) * um_per_px)
-            else:
-                fn += 1
+        if op is not None and algo:
+            tp += 1
+            distances.append(pair_distance_px(op, g.grasp_points_px) * um_per_px)
+        elif op is not None:
+            fn += 1
         elif algo:
             fp += 1
-        elif o.object_class == "fiber":
+        else:
             tn += 1
     return tp, fn, fp, tn, distances
 
