@@ -43,7 +43,10 @@ class ViewOverlay:
 def object_class(obj) -> str:
     """The meaning its skeleton is drawn in (:data:`fibrobot_gui.palette.CLASSES`): green only when
     the 2D rules decided it graspable (the wet mode's top view); a stereo rig's 2D analysis finds
-    fibers without judging them ("fiber"); what is not a target is "set aside"."""
+    fibers without judging them ("fiber"); a fiber whose decision is within a rule's measurement noise
+    is "borderline" (graspable only with ``allow_borderline``); what is not a target is "set aside"."""
+    if getattr(getattr(obj, "wet_grasp", None), "borderline", False):
+        return "borderline"
     if rejection_note(obj) is not None:
         return "set aside"
     if obj.object_class == "bond":
@@ -60,6 +63,8 @@ def rejection_note(obj) -> str | None:
     """Why the object is not a target, in a few words (None: it is one)."""
     grasp = getattr(obj, "wet_grasp", None)
     if grasp is not None and not grasp.graspable:
+        if grasp.failed_rule == "borderline":
+            return f"{obj.id}: borderline ({grasp.borderline_rule})"
         return f"{obj.id}: {grasp.failed_rule}"
     if obj.object_class not in ("fiber", "bond"):
         return f"{obj.id}: {obj.reason or obj.object_class}"

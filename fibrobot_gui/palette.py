@@ -12,7 +12,7 @@ from __future__ import annotations
 CLASSES: dict[str, tuple[tuple[int, int, int], str]] = {
     "graspable": ((60, 230, 110), "graspable fiber"),
     "fiber": ((175, 185, 205), "fiber found (not judged in 2D: Detect decides)"),
-    "borderline": ((255, 120, 0), "borderline"),
+    "borderline": ((255, 120, 0), "borderline (a rule within its noise: not grasped unless allowed)"),
     "set aside": ((235, 55, 55), "set aside (the rule beside it)"),
     "bond": ((70, 210, 240), "bond"),
 }

@@ -16,6 +16,7 @@ CLASS_COLOURS = {"fiber": (80, 220, 80), "bond": (255, 160, 40), "other": (60, 6
 END_POINT_COLOUR = (0, 255, 255)
 GRASP_COLOUR = (0, 140, 255)  # orange
 REJECTED_COLOUR = (90, 90, 230)
+BORDERLINE_COLOUR = (0, 120, 255)  # the application's borderline orange (fibrobot_gui.palette), BGR
 BRANCH_POINT_COLOUR = (255, 0, 255)
 
 
@@ -40,7 +41,7 @@ def outline_px(obj) -> np.ndarray:
 
 def render_overlay(frame: np.ndarray, result: AnalysisResult) -> np.ndarray:
     """BGR uint8 image: outlines and skeletons coloured by class (fibers that
-    cannot be grasped in red-violet), end points (yellow), branch points
+    cannot be grasped in red-violet, borderline ones in orange), end points (yellow), branch points
     (magenta), object ids, and in wet mode the chosen grasp points (orange, N
     and S) or the rule that rejected the fiber."""
     grey = _display_grey(frame)
@@ -52,6 +53,8 @@ def render_overlay(frame: np.ndarray, result: AnalysisResult) -> np.ndarray:
         colour = CLASS_COLOURS.get(obj.object_class, (200, 200, 200))
         if obj.object_class == "fiber" and obj.wet_grasp is not None and not obj.wet_grasp.graspable:
             colour = REJECTED_COLOUR
+        if obj.wet_grasp is not None and obj.wet_grasp.borderline:
+            colour = BORDERLINE_COLOUR
         u0, v0, _u1, _v1 = obj.bbox_px
         contours, _ = cv2.findContours(obj.mask.astype(np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
         cv2.drawContours(out, contours, -1, colour, line, offset=(u0, v0))
@@ -63,6 +66,8 @@ def render_overlay(frame: np.ndarray, result: AnalysisResult) -> np.ndarray:
             cv2.circle(out, (int(u), int(v)), radius, BRANCH_POINT_COLOUR, line)
         label = f"{obj.id} {obj.object_class}"
         grasp = obj.wet_grasp
+        if grasp is not None and grasp.borderline:
+            label += f" borderline ({grasp.borderline_rule})"
         if grasp is not None and grasp.graspable:
             label += " graspable"
             for name, (u, v) in zip(("N", "S"), grasp.grasp_points_px):
@@ -70,7 +75,7 @@ def render_overlay(frame: np.ndarray, result: AnalysisResult) -> np.ndarray:
                 cv2.drawMarker(out, centre, GRASP_COLOUR, cv2.MARKER_CROSS, 4 * radius, line + 1)
                 cv2.putText(out, name, (centre[0] + 2 * radius, centre[1] - radius),
                             cv2.FONT_HERSHEY_SIMPLEX, font_scale, GRASP_COLOUR, line)
-        elif grasp is not None:
+        elif grasp is not None and not grasp.borderline:
             label += f" x {grasp.failed_rule}"
         cv2.putText(out, label, (u0, max(12, v0 - 4)), cv2.FONT_HERSHEY_SIMPLEX, font_scale, colour, line)
     return out

@@ -22,10 +22,11 @@ are not measured but placed: the search puts the grasp points at those arc
 lengths from the tips, so their rules hold by construction and carry no
 margin (the tips' own error is the length's).
 
-Choice: among the pairs that pass every rule, the largest margin, counted up
-to ``safe_margin`` (3 noises: past that, every rule passes in every
-orientation alike, and more margin would only pull the grippers together);
-among the pairs equally safe, the longest L', then the straightest.
+Choice (:func:`fibrobot_core.grasp.wet.choose_pair`): among the pairs that
+pass every rule, those within one noise of the best margin, counted up to
+``safe_margin`` (1.5 noises: past that a rule decides alike in every view;
+more would move more grasp points away from e_min, and each such move is
+itself noisy); of those, the longest L', then the straightest.
 Borderline: the chosen pair's margin is under 1 — a rule is within one noise
 of its threshold, so another orientation of the same frame may decide
 otherwise.  A borderline fiber is not graspable unless ``allow_borderline``.

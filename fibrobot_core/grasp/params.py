@@ -77,7 +77,7 @@ class WetGraspParams(PairRuleParams):
         doc=f"measurement noise of the free distance around a grasp point (its margin unit; from {NOISE_SOURCE})",
     )
     safe_margin: float = param(
-        3.0, unit="", min=1.0, max=100.0,
+        1.5, unit="", min=1.0, max=100.0,
         doc="a pair this many noises clear of every threshold is as safe as any: among such pairs the "
             "longest L' is chosen, then the straightest",
     )

@@ -410,8 +410,15 @@ def _choose_by_margin(ok_pair, l_prime, straight_cos, fold_cos, b, e, p, clearan
                       endings) -> PairChoice:
     """The margin-based choice (:mod:`fibrobot_core.grasp.margins`) among the
     pairs that pass every rule but clearance, which is measured lazily (a
-    probe per grasp point): first the longest L' among the pairs safe on
-    every rule, else the largest margin over all of them."""
+    probe per grasp point).
+
+    With m* the best margin of any passing pair, the pairs within one noise
+    of it (and at least one noise clear, when m* allows), counted up to
+    ``safe_margin``, qualify: threshold tau = min(safe, max(m* - 1, min(m*, 1))).
+    Of those, the longest L', then the straightest.  Taking the longest of
+    the nearly best rather than the very best keeps the choice where it was
+    when noise moves the best pair along the fiber, and tau changes
+    continuously with m*, so no orientation jumps to another pair."""
     noise = noises(p)
     safe = p.safe_margin
     straight_deg = np.degrees(np.arccos(np.clip(straight_cos, -1.0, 1.0)))
@@ -419,44 +426,51 @@ def _choose_by_margin(ok_pair, l_prime, straight_cos, fold_cos, b, e, p, clearan
     score = np.minimum.reduce([(l_prime - p.l_min_um) / noise["middle_length"],
                                (straight_deg - p.theta_min_deg) / noise["straightness"],
                                (fold_deg - 90.0) / noise["fold"]])
-    score = np.where(ok_pair, np.minimum(score, safe), -np.inf)
+    score = np.where(ok_pair, score, -np.inf)
     nb, ne = ok_pair.shape
     clear_b = np.full(nb, np.nan)
     clear_e = np.full(ne, np.nan)
 
     def measured(cache, points, idx):
-        todo = idx[np.isnan(cache[idx])]
-        for k in np.unique(todo):
+        idx = np.atleast_1d(idx)
+        for k in np.unique(idx[np.isnan(cache[idx])]):
             cache[k] = clearance_at(points[k])
         return cache[idx]
+
+    def clear_margin(i, j):
+        return (np.minimum(measured(clear_b, b, i), measured(clear_e, e, j)) - p.jaw_clearance_um) / noise["clearance"]
 
     def chosen(i: int, j: int) -> PairChoice:
         clear = float(min(clear_b[i], clear_e[j]))
         return PairChoice(pair_rules(i, j, clear), (b[i], e[j], endings[0][i], endings[1][j], l_prime[i, j]))
 
-    # the pairs safe on every rule: the longest L' (an anti-diagonal), the straightest on it
-    safe_pairs = score >= safe
-    for diag in range(nb + ne - 1):
-        i_all = np.arange(max(0, diag - ne + 1), min(nb, diag + 1))
-        j_all = diag - i_all
-        keep = safe_pairs[i_all, j_all]
-        if not keep.any():
-            continue
-        i_all, j_all = i_all[keep], j_all[keep]
-        clear = np.minimum(measured(clear_b, b, i_all), measured(clear_e, e, j_all))
-        ok = (clear - p.jaw_clearance_um) / noise["clearance"] >= safe
-        if ok.any():
-            k = np.flatnonzero(ok)[np.argmin(straight_cos[i_all[ok], j_all[ok]])]
-            return chosen(int(i_all[k]), int(j_all[k]))
-    # no pair is safe everywhere: the largest margin, clearance included
+    i0, j0 = np.unravel_index(np.argmax(score), score.shape)
+    if score[i0, j0] >= safe + 1 and clear_margin(i0, j0)[0] >= safe + 1:
+        # m* >= safe + 1, so tau = safe: the longest L' (an anti-diagonal) of the
+        # pairs safe on every rule, the straightest on it (clearance measured lazily)
+        safe_pairs = score >= safe
+        for diag in range(nb + ne - 1):
+            i_all = np.arange(max(0, diag - ne + 1), min(nb, diag + 1))
+            j_all = diag - i_all
+            keep = safe_pairs[i_all, j_all]
+            if not keep.any():
+                continue
+            i_all, j_all = i_all[keep], j_all[keep]
+            ok = clear_margin(i_all, j_all) >= safe
+            if ok.any():
+                k = np.flatnonzero(ok)[np.argmin(straight_cos[i_all[ok], j_all[ok]])]
+                return chosen(int(i_all[k]), int(j_all[k]))
+    # otherwise every grasp point's clearance, and the margins in full
     clear = np.minimum(measured(clear_b, b, np.arange(nb))[:, None], measured(clear_e, e, np.arange(ne))[None, :])
     passing = ok_pair & (clear >= p.jaw_clearance_um)
     if not passing.any():
         i, j = np.unravel_index(np.argmax(np.where(ok_pair, clear, -np.inf)), clear.shape)
         return PairChoice(pair_rules(int(i), int(j), float(clear[i, j])), None)
     total = np.where(passing, np.minimum(score, (clear - p.jaw_clearance_um) / noise["clearance"]), -np.inf)
-    best = total >= total.max() - 1e-9
-    longest = best & (l_prime >= np.where(best, l_prime, -np.inf).max() - 1e-9)
+    best = float(total.max())
+    tau = min(safe, max(best - 1.0, min(best, 1.0)))
+    qualify = total >= tau - 1e-9
+    longest = qualify & (l_prime >= np.where(qualify, l_prime, -np.inf).max() - 1e-9)
     i, j = np.unravel_index(np.argmin(np.where(longest, straight_cos, np.inf)), total.shape)
     return chosen(int(i), int(j))
 

@@ -36,7 +36,7 @@ def test_a_pair_at_the_threshold_is_passed_over_for_a_safe_one():
     d = decide_on_path(pts, s, P, lambda _p: FREE)
     assert d.graspable and not d.borderline
     straightness = next(r.value for r in d.rules if r.name == "straightness")
-    # three noises clear of theta_min, and no further in than that needs (one candidate step)
+    # safe_margin noises clear of theta_min, and no further in than that needs (a candidate step)
     assert straightness >= P.theta_min_deg + P.safe_margin * P.noise_straightness_deg - 1e-6
     deficit_allowed = np.radians(180 - P.theta_min_deg - P.safe_margin * P.noise_straightness_deg)
     longest = 2 * radius * deficit_allowed - 100
@@ -104,3 +104,19 @@ def test_margins_are_slack_over_noise():
     assert margin("straightness", 151.0, P) == pytest.approx(1.0 / P.noise_straightness_deg)
     m = Margins.of({"length": 900.0, "straightness": 150.1, "fold": 170.0}, P)
     assert m.nearest_rule == "straightness" and m.borderline
+
+
+def test_the_overlay_png_draws_a_borderline_fiber_in_its_own_colour():
+    from fibrobot_core.analysis import analyze_image
+    from fibrobot_core.analysis.overlay import BORDERLINE_COLOUR, render_overlay
+    from tests.vision.drawing import frame, stroke
+
+    img = stroke(frame((200, 400)), [(40, 100), (360, 100)], 8, 150)
+    result = analyze_image(img, um_per_px=4.0)
+    (fiber,) = [o for o in result.objects if o.object_class == "fiber"]
+    before = render_overlay(img, result)
+    assert not (before == BORDERLINE_COLOUR).all(axis=2).any()
+    needed = 2 * P.e_min_um + P.l_min_um
+    fiber.wet_grasp = decide_on_path(*straight(needed + 0.5 * P.noise_length_um), P, lambda _p: FREE)
+    after = render_overlay(img, result)
+    assert (after == BORDERLINE_COLOUR).all(axis=2).sum() > 100  # its skeleton and outline

@@ -104,6 +104,20 @@ def test_colours_mean_one_thing_each_and_a_found_fiber_is_not_called_graspable()
             assert np.linalg.norm(np.subtract(a, b)) > 60, (a, b)  # told apart at a glance
 
 
+def test_a_borderline_fiber_is_drawn_in_its_own_colour_with_the_rule_beside_it():
+    from fibrobot_gui.overlays import object_class, rejection_note
+
+    def obj(graspable):
+        grasp = SimpleNamespace(graspable=graspable, failed_rule=None if graspable else "borderline",
+                                borderline=True, borderline_rule="straightness")
+        return SimpleNamespace(id=7, object_class="fiber", wet_grasp=grasp, touches_border=False, reason=None)
+    assert object_class(obj(False)) == "borderline"
+    assert rejection_note(obj(False)) == "7: borderline (straightness)"
+    # allowed (allow_borderline): graspable, still drawn as borderline, and no rejection note
+    assert object_class(obj(True)) == "borderline"
+    assert rejection_note(obj(True)) is None
+
+
 def test_the_legend_names_every_colour_the_views_draw(qtbot):
     from fibrobot_gui.palette import CLASSES, GRIPPERS
     from fibrobot_gui.widgets.overlay_legend import OverlayLegend
