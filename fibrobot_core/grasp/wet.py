@@ -19,8 +19,11 @@ F the same around E.  A pair is valid when, in this order:
 The skeleton path is continued to the fiber's tips (thinning stops short of
 them) and smoothed; candidates are walked along it from each end,
 every ``candidate_step_um``, for endings in [e_min, e_max].  Choice among
-valid pairs: the longest L' (the most fiber between the grippers for the
-experiment), then the straightest.  Before the pair rules, the object must be
+valid pairs: the largest margin to the rules' thresholds, counted up to a
+safe margin (:mod:`fibrobot_core.grasp.margins`), then the longest L' (the
+most fiber between the grippers for the experiment), then the straightest.
+A fiber whose chosen pair is within one measurement noise of a threshold is
+borderline, and not graspable unless ``allow_borderline``.  Before the pair rules, the object must be
 a fiber (class), not cut by the image border (border) and long enough for two
 endings and a middle section (length).  A rejected fiber names the first rule
 that failed; its values come from the candidate pair that got furthest
@@ -37,6 +40,7 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from fibrobot_core.grasp._grasp_kernels import pair_cosines
+from fibrobot_core.grasp.margins import Margins, noises
 from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.grasp.rules import RuleResult, first_failed
 
@@ -52,6 +56,10 @@ class WetGraspDecision:
     e2_um: float | None = None
     l_prime_um: float | None = None
     failed_rule: str | None = field(default=None)
+    # a pair passed every rule but one of them is within its measurement noise of the threshold
+    borderline: bool = False
+    borderline_rule: str | None = None  # the rule nearest its threshold at the chosen pair
+    margin: float | None = None  # that rule's margin, in units of its noise
 
     def to_dict(self, um_per_px: float) -> dict[str, Any]:
         pts = self.grasp_points_px
@@ -64,6 +72,9 @@ class WetGraspDecision:
             "l_prime_um": _r(self.l_prime_um),
             "rules": [r.to_dict() for r in self.rules],
             "failed_rule": self.failed_rule,
+            "borderline": self.borderline,
+            "borderline_rule": self.borderline_rule,
+            "margin": _r(self.margin),
         }
 
 
@@ -219,22 +230,45 @@ def inspect_wet_fiber(
     rules.append(RuleResult("border", not obj.touches_border, bool(obj.touches_border), ""))
     if not rules[-1].passed:
         return _rejected(rules)
+    pts, s = wet_centerline(obj, um_per_px, p)
+    return decide_on_path(pts, s, p, lambda point: clearance.distance(point, obj.id) * um_per_px, rules)
+
+
+def wet_centerline(obj: Any, um_per_px: float, p: WetGraspParams) -> tuple[np.ndarray, np.ndarray]:
+    """The centerline the wet rules measure on: the skeleton path on the
+    ridge, continued to the tips and smoothed, in pixels, and its arc length in µm."""
     window = int(round(p.smoothing_um / um_per_px)) | 1
     origin = (obj.bbox_px[0], obj.bbox_px[1])
     reach = max(2, int(round(obj.width_um / um_per_px)))
     path = extend_to_tips(recentre_on_ridge(obj.path_px, obj.mask, origin), obj.mask, origin, reach)
     pts, s_px = smoothed_path(path, window)
-    s = s_px * um_per_px
+    return pts, s_px * um_per_px
+
+
+def decide_on_path(pts: np.ndarray, s: np.ndarray, p: WetGraspParams, clearance_at,
+                   rules: list[RuleResult] | None = None) -> WetGraspDecision:
+    """The length rule, the pair search and the borderline mark on a fiber's
+    centerline ``pts`` (N, 2) with arc length ``s`` (µm); ``rules``: those
+    already passed (class, border)."""
+    rules = list(rules or [])
     length = float(s[-1])
     needed = 2 * p.e_min_um + p.l_min_um
     rules.append(RuleResult("length", length >= needed, length, "µm"))
     if not rules[-1].passed:
         return _rejected(rules)
 
-    choice = choose_pair(pts, s, p, lambda point: clearance.distance(point, obj.id) * um_per_px)
+    choice = choose_pair(pts, s, p, clearance_at, by_margin=True)
     if choice.chosen is None:
         return _rejected(rules + choice.rules)
-    return _chosen(rules + choice.rules, *choice.chosen)
+    rules = rules + choice.rules
+    margins = Margins.of({r.name: r.value for r in rules}, p)
+    border = margins.borderline
+    rules.append(RuleResult("borderline", not border or p.allow_borderline, round(margins.smallest, 3), "noise"))
+    decision = _chosen(rules, *choice.chosen)
+    decision.borderline, decision.borderline_rule, decision.margin = border, margins.nearest_rule, margins.smallest
+    if border and not p.allow_borderline:
+        decision.graspable, decision.failed_rule = False, "borderline"
+    return decision
 
 
 @dataclass
@@ -247,13 +281,18 @@ class PairChoice:
 
 
 def choose_pair(pts: np.ndarray, s: np.ndarray, p, clearance_at, *, section_range=None,
-                max_section_range_um: float | None = None) -> PairChoice:
+                max_section_range_um: float | None = None, by_margin: bool = False) -> PairChoice:
     """The grasp-pair search of SPEC 4 on a planar path: ``pts`` (N, 2) in any
     unit (angles only), ``s`` (N,) its arc length in µm; ``clearance_at(point)``
     the free distance (µm) around a point.  ``section_range(arcs, half)``, if
     given, measures each grasping section (e.g. its height range, for dry
     fibers) and the rule ``flatness`` requires it at most
-    ``max_section_range_um``."""
+    ``max_section_range_um``.
+
+    The choice: with ``by_margin`` (``p`` then carries the rules' noises, as
+    :class:`WetGraspParams`), the pair with the largest margin up to
+    ``p.safe_margin``, then the longest L', then the straightest; without,
+    the longest L', then the straightest."""
     length = float(s[-1])
     e_hi = min(p.e_max_um, length - p.e_min_um - p.l_min_um)
     # at most MAX_CANDIDATES endings a side (pairs grow with the square)
@@ -262,15 +301,7 @@ def choose_pair(pts: np.ndarray, s: np.ndarray, p, clearance_at, *, section_rang
     s_b = endings
     s_e = length - endings
     half = p.e_min_um / 2
-
-    # B, A, C and E, D, F at their arc lengths, interpolated along the path in one go
-    arcs = np.clip(np.concatenate([s_b, s_b - half, s_b + half, s_e, s_e - half, s_e + half]), 0.0, length)
-    where = np.column_stack([np.interp(arcs, s, pts[:, 0]), np.interp(arcs, s, pts[:, 1])])
-    b, a, c, e, d, f = np.split(where, 6)
-    start, end = pts[0], pts[-1]
-    # Angles are compared through their cosines (cos falls on 0..180 deg):
-    # angle >= theta  <=>  cos <= cos(theta); degrees only for the reported pair.
-    straight_cos, fold_cos = pair_cosines(b, a, c, e, d, f, start, end)
+    b, e, straight_cos, fold_cos = _pair_geometry(pts, s, s_b, s_e, half)
 
     def degrees(cos: float) -> float:
         return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
@@ -314,6 +345,9 @@ def choose_pair(pts: np.ndarray, s: np.ndarray, p, clearance_at, *, section_rang
             clear_e[j] = clearance_at(e[j])
         return min(clear_b[i], clear_e[j])
 
+    if ok_pair.any() and by_margin:
+        return _choose_by_margin(ok_pair, l_prime, straight_cos, fold_cos, b, e, p, clearance_at, pair_rules,
+                                 (s_b, length - s_e))
     if ok_pair.any():
         # longest L' first: L' falls by one step with each step of i + j, so
         # walk the anti-diagonals; within one, the straightest pair first
@@ -343,6 +377,102 @@ def choose_pair(pts: np.ndarray, s: np.ndarray, p, clearance_at, *, section_rang
             i, j = np.unravel_index(np.argmax(np.where(stage, score, -np.inf)), score.shape)
             return PairChoice(pair_rules(int(i), int(j), None), None)
     raise AssertionError("unreachable: candidates exist when the length rule passed")
+
+
+def _pair_geometry(pts, s, s_b, s_e, half):
+    """Grasp points B (at arc lengths ``s_b``) and E (``s_e``) and, for every
+    pair, the cosines of the straightness and fold angles."""
+    length = float(s[-1])
+    # B, A, C and E, D, F at their arc lengths, interpolated along the path in one go
+    arcs = np.clip(np.concatenate([s_b, s_b - half, s_b + half, s_e, s_e - half, s_e + half]), 0.0, length)
+    where = np.column_stack([np.interp(arcs, s, pts[:, 0]), np.interp(arcs, s, pts[:, 1])])
+    b, a, c, e, d, f = np.split(where, 6)
+    # Angles are compared through their cosines (cos falls on 0..180 deg):
+    # angle >= theta  <=>  cos <= cos(theta); degrees only for the reported pair.
+    straight_cos, fold_cos = pair_cosines(b, a, c, e, d, f, pts[0], pts[-1])
+    return b, e, straight_cos, fold_cos
+
+
+def rule_values(pts: np.ndarray, s: np.ndarray, p, e1_um: np.ndarray, e2_um: np.ndarray) -> dict[str, np.ndarray]:
+    """The pair rules' values for every pair of endings (e1 from the path's
+    start, e2 from its end): ``middle_length``, ``straightness`` and ``fold``
+    (len(e1), len(e2)) and the grasp points ``B`` (len(e1), 2), ``E``
+    (len(e2), 2) in the path's units — for measuring the rules' noise."""
+    e1, e2 = np.asarray(e1_um, dtype=float), np.asarray(e2_um, dtype=float)
+    length = float(s[-1])
+    b, e, straight_cos, fold_cos = _pair_geometry(pts, s, e1, length - e2, p.e_min_um / 2)
+    return {"middle_length": length - e1[:, None] - e2[None, :],
+            "straightness": np.degrees(np.arccos(np.clip(straight_cos, -1.0, 1.0))),
+            "fold": np.degrees(np.arccos(np.clip(fold_cos, -1.0, 1.0))), "B": b, "E": e}
+
+
+def _choose_by_margin(ok_pair, l_prime, straight_cos, fold_cos, b, e, p, clearance_at, pair_rules,
+                      endings) -> PairChoice:
+    """The margin-based choice (:mod:`fibrobot_core.grasp.margins`) among the
+    pairs that pass every rule but clearance, which is measured lazily (a
+    probe per grasp point).
+
+    With m* the best margin of any passing pair, the pairs within one noise
+    of it (and at least one noise clear, when m* allows), counted up to
+    ``safe_margin``, qualify: threshold tau = min(safe, max(m* - 1, min(m*, 1))).
+    Of those, the longest L', then the straightest.  Taking the longest of
+    the nearly best rather than the very best keeps the choice where it was
+    when noise moves the best pair along the fiber, and tau changes
+    continuously with m*, so no orientation jumps to another pair."""
+    noise = noises(p)
+    safe = p.safe_margin
+    straight_deg = np.degrees(np.arccos(np.clip(straight_cos, -1.0, 1.0)))
+    fold_deg = np.degrees(np.arccos(np.clip(fold_cos, -1.0, 1.0)))
+    score = np.minimum.reduce([(l_prime - p.l_min_um) / noise["middle_length"],
+                               (straight_deg - p.theta_min_deg) / noise["straightness"],
+                               (fold_deg - 90.0) / noise["fold"]])
+    score = np.where(ok_pair, score, -np.inf)
+    nb, ne = ok_pair.shape
+    clear_b = np.full(nb, np.nan)
+    clear_e = np.full(ne, np.nan)
+
+    def measured(cache, points, idx):
+        idx = np.atleast_1d(idx)
+        for k in np.unique(idx[np.isnan(cache[idx])]):
+            cache[k] = clearance_at(points[k])
+        return cache[idx]
+
+    def clear_margin(i, j):
+        return (np.minimum(measured(clear_b, b, i), measured(clear_e, e, j)) - p.jaw_clearance_um) / noise["clearance"]
+
+    def chosen(i: int, j: int) -> PairChoice:
+        clear = float(min(clear_b[i], clear_e[j]))
+        return PairChoice(pair_rules(i, j, clear), (b[i], e[j], endings[0][i], endings[1][j], l_prime[i, j]))
+
+    i0, j0 = np.unravel_index(np.argmax(score), score.shape)
+    if score[i0, j0] >= safe + 1 and clear_margin(i0, j0)[0] >= safe + 1:
+        # m* >= safe + 1, so tau = safe: the longest L' (an anti-diagonal) of the
+        # pairs safe on every rule, the straightest on it (clearance measured lazily)
+        safe_pairs = score >= safe
+        for diag in range(nb + ne - 1):
+            i_all = np.arange(max(0, diag - ne + 1), min(nb, diag + 1))
+            j_all = diag - i_all
+            keep = safe_pairs[i_all, j_all]
+            if not keep.any():
+                continue
+            i_all, j_all = i_all[keep], j_all[keep]
+            ok = clear_margin(i_all, j_all) >= safe
+            if ok.any():
+                k = np.flatnonzero(ok)[np.argmin(straight_cos[i_all[ok], j_all[ok]])]
+                return chosen(int(i_all[k]), int(j_all[k]))
+    # otherwise every grasp point's clearance, and the margins in full
+    clear = np.minimum(measured(clear_b, b, np.arange(nb))[:, None], measured(clear_e, e, np.arange(ne))[None, :])
+    passing = ok_pair & (clear >= p.jaw_clearance_um)
+    if not passing.any():
+        i, j = np.unravel_index(np.argmax(np.where(ok_pair, clear, -np.inf)), clear.shape)
+        return PairChoice(pair_rules(int(i), int(j), float(clear[i, j])), None)
+    total = np.where(passing, np.minimum(score, (clear - p.jaw_clearance_um) / noise["clearance"]), -np.inf)
+    best = float(total.max())
+    tau = min(safe, max(best - 1.0, min(best, 1.0)))
+    qualify = total >= tau - 1e-9
+    longest = qualify & (l_prime >= np.where(qualify, l_prime, -np.inf).max() - 1e-9)
+    i, j = np.unravel_index(np.argmin(np.where(longest, straight_cos, np.inf)), total.shape)
+    return chosen(int(i), int(j))
 
 
 def _rejected(rules: list[RuleResult]) -> WetGraspDecision:
