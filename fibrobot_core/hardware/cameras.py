@@ -21,6 +21,7 @@ import numpy as np
 from psygnal import Signal
 
 from fibrobot_core.errors import BadInputError, CommTimeout, DeviceError, LimitError
+from fibrobot_core.hardware.profile_specs import PIXEL_FORMATS
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 EXPOSURE_RANGE_US = (10.0, 10_000_000.0)
@@ -52,6 +53,11 @@ class Camera:
         self._exposure_us = exposure_us
         self._gain_db = gain_db
         self._index = 0
+
+    @property
+    def significant_bits(self) -> int:
+        """The bits of each pixel that carry data (8 for Mono8, 12 for Mono12 and Mono12p)."""
+        return PIXEL_FORMATS.get(self.pixel_format.replace("Mono12p", "Mono12"), 8)
 
     @property
     def exposure_us(self) -> float:

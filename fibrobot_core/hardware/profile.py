@@ -21,6 +21,7 @@ and Fibrobot I (``fibrobot1_sim.toml``, the wet mode's).
 from __future__ import annotations
 
 import tomllib
+from dataclasses import replace
 from importlib.resources import files
 from pathlib import Path
 
@@ -35,6 +36,7 @@ from fibrobot_core.hardware.profile_specs import (  # noqa: F401 (the profile's 
     AxisSpec,
     CameraSpec,
     ControllerSpec,
+    IDEAL_CAMERA,
     GripperSpec,
     KeepOut,
     OpticsSpec,
@@ -89,6 +91,13 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
 
 def _fields(entry: dict, *leave_out: str) -> dict:
     return {k: v for k, v in entry.items() if k != "where" and k not in leave_out}
+
+
+def with_ideal_cameras(profile: RigProfile) -> RigProfile:
+    """The profile with its simulated cameras rendering the ideal camera (a uniform dark
+    background, constant noise, no defects: what tests of other things than imaging ask for)."""
+    return replace(profile, cameras=tuple(replace(c, simulated=IDEAL_CAMERA) if c.source == "sim" else c
+                                          for c in profile.cameras))
 
 
 def load_profile(path: str | Path | None = None) -> RigProfile:

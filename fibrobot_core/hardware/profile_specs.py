@@ -52,16 +52,54 @@ class KeepOut:
         return all(lo <= v <= hi for lo, v, hi in zip(self.low, p, self.high))
 
 
+PIXEL_FORMATS = {"Mono8": 8, "Mono12": 12, "Mono16": 16}  # GenICam PFNC name -> significant bits
+
+
+@dataclass(frozen=True)
+class SimulatedCameraSpec:
+    """How a simulated camera renders (``[cameras.simulated]``): the flaws of a
+    real camera behind crossed polarizers.  Grey levels are on the 8-bit scale
+    at the nominal exposure (20 ms), 0 dB gain and full backlight; the
+    defaults are SPEC 8's assumed camera flaws, about midway in its ranges
+    (docs/hardware.md gives the reasoning per key).  ``ideal``: the ideal
+    camera instead (a uniform dark background, constant Gaussian noise, no
+    defects, brightness independent of the fiber's angle), for tests."""
+
+    ideal: bool = False
+    pixel_format: str = "Mono8"
+    background_grey: float = 12.0  # light leaking through the crossed polarizers at the frame's centre
+    leak_rise: float = 0.6  # the leak grows by this share towards the corners (oblique rays extinguish worse)
+    backlight_gradient: float = 0.8  # the backlight from 1 - g/2 at the left edge to 1 + g/2 at the right
+    vignetting_corner: float = 0.7  # the optics' transmission in the corners, relative to the centre
+    read_noise_grey: float = 2.0  # at 0 dB
+    full_well_e: float = 6000.0  # electrons at full scale at 0 dB (shot noise: sqrt(electrons))
+    black_level_grey: float = 2.0  # the sensor's offset
+    hot_pixel_fraction: float = 5e-4  # at the nominal exposure; their dark current grows with it
+    dead_pixel_fraction: float = 5e-5
+    dust_shadows: int = 8  # soft shadows of dust on the sensor window, 10-35 % deep, 15-60 px radius
+    polarizer_floor: float = 0.25  # a fiber along a polarizer axis keeps this share of its 45-degree brightness
+    polarizer_deg: float = 0.0  # the polarizer's axis in the image, from the u axis
+
+    @property
+    def significant_bits(self) -> int:
+        return PIXEL_FORMATS[self.pixel_format]
+
+
+IDEAL_CAMERA = SimulatedCameraSpec(ideal=True)
+
+
 @dataclass(frozen=True)
 class CameraSpec:
     """One camera: ``source`` "sim" (the simulated rig's), "genicam" (by
-    ``serial``) or "replay" (``path``: an image folder or a video file)."""
+    ``serial``) or "replay" (``path``: an image folder or a video file);
+    ``simulated``: how a simulated camera renders."""
 
     name: str
     source: str = "sim"
     serial: str = ""
     path: str = ""
     cti: str = ""  # GenTL producer (.cti) for genicam; default: $GENICAM_GENTL64_PATH's first .cti
+    simulated: SimulatedCameraSpec = SimulatedCameraSpec()
 
 
 @dataclass(frozen=True)

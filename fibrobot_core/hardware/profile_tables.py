@@ -32,13 +32,21 @@ from fibrobot_core.hardware.profile_schema import (
     fmt,
     key_path,
 )
-from fibrobot_core.hardware.profile_specs import AXIS_KINDS, LAYOUTS, MANIPULATORS, GripperSpec, OpticsSpec
+from fibrobot_core.hardware.profile_specs import (
+    AXIS_KINDS,
+    LAYOUTS,
+    MANIPULATORS,
+    PIXEL_FORMATS,
+    GripperSpec,
+    OpticsSpec,
+    SimulatedCameraSpec,
+)
 
 TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "optics", "gripper", "marker", "sample")
 CONTROLLER_KEYS = ("name", "url", "baudrate", "timeout_s", "sim_unit")
 AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed")
 KEEP_OUT_KEYS = ("manipulator", "low", "high")
-CAMERA_KEYS = ("name", "source", "serial", "path", "cti")
+CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "simulated")
 CAMERA_SOURCES = ("sim", "genicam", "replay")
 OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors")
 GRIPPER_KEYS = ("model", "jaw_thickness_um", "tip_width_um", "max_opening_um", "marker_to_tip_um")
@@ -153,7 +161,8 @@ def read_cameras(value: object, layout: str | None, problems: Problems) -> list[
         t = Table(raw, key_path("cameras", i), problems, CAMERA_KEYS)
         entry = {"where": t.where, "name": t.text("name", nonempty=True),
                  "source": t.text("source", "sim", allowed=CAMERA_SOURCES),
-                 "serial": t.text("serial", ""), "path": t.text("path", ""), "cti": t.text("cti", "")}
+                 "serial": t.text("serial", ""), "path": t.text("path", ""), "cti": t.text("cti", ""),
+                 "simulated": read_simulated_camera(t, problems)}
         if entry["source"] == "genicam" and t.ok and not entry["serial"]:
             problems.add(t.where, 'a genicam camera needs its serial number (serial = "...")')
         if entry["source"] == "replay" and t.ok and not entry["path"]:
@@ -165,6 +174,37 @@ def read_cameras(value: object, layout: str | None, problems: Problems) -> list[
             problems.add("", f"layout {layout!r} needs {wanted} camera(s), the profile has {len(out)} "
                              "([[cameras]] tables)")
     return out
+
+
+#: ``[cameras.simulated]``: key -> (range, unit, whole number); the ranges are what a camera could show
+SIMULATED_CAMERA_RANGES = {
+    "background_grey": ((0.0, 100.0), "grey"), "leak_rise": ((0.0, 5.0), ""),
+    "backlight_gradient": ((0.0, 1.5), ""), "vignetting_corner": ((0.2, 1.0), ""),
+    "read_noise_grey": ((0.0, 20.0), "grey"), "full_well_e": ((100.0, 1_000_000.0), "e-"),
+    "black_level_grey": ((0.0, 50.0), "grey"), "hot_pixel_fraction": ((0.0, 0.01), ""),
+    "dead_pixel_fraction": ((0.0, 0.01), ""), "dust_shadows": ((0, 100), ""),
+    "polarizer_floor": ((0.0, 1.0), ""), "polarizer_deg": ((-180.0, 180.0), "deg"),
+}
+
+
+def read_simulated_camera(camera: Table, problems: Problems) -> SimulatedCameraSpec | None:
+    """A camera's ``[cameras.simulated]`` table (only for source = "sim"); absent: the defaults."""
+    if not camera.has("simulated"):
+        return SimulatedCameraSpec()
+    where = camera.path("simulated")
+    if camera.data.get("source", "sim") != "sim":
+        problems.add(where, 'only a simulated camera (source = "sim") renders; leave the table out for this one')
+        return None
+    t = Table(camera.data["simulated"], where, problems, ("ideal", "pixel_format", *SIMULATED_CAMERA_RANGES))
+    if not t.ok:
+        return None
+    default = SimulatedCameraSpec()
+    values = {"ideal": t.flag("ideal", default.ideal),
+              "pixel_format": t.text("pixel_format", default.pixel_format, allowed=tuple(PIXEL_FORMATS))}
+    for key, (between, unit) in SIMULATED_CAMERA_RANGES.items():
+        values[key] = t.number(key, getattr(default, key), between=between, unit=unit,
+                               whole=isinstance(between[0], int))
+    return None if any(v is None for v in values.values()) else SimulatedCameraSpec(**values)
 
 
 def read_optics(value: object, problems: Problems) -> dict | None:

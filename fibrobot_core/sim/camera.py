@@ -3,7 +3,10 @@
 views.  They render the scene where the XY and rotary stages put it, at the
 zoom's pixel size, with the polarized-backlight look.  Noise frames are made
 once and cycled, so a full 2452 x 2056 frame renders in a fraction of the
-camera's 111 ms."""
+camera's 111 ms.  ``sensor`` (a profile's ``[cameras.simulated]``) makes it a
+real camera's rendering (:mod:`fibrobot_core.sim.sensor`): uneven light,
+vignetting, dust, shot and read noise, hot and dead pixels, Mono8 or Mono12,
+and fibers whose brightness follows their angle to the crossed polarizers."""
 
 from __future__ import annotations
 
@@ -14,10 +17,12 @@ import cv2
 import numpy as np
 
 from fibrobot_core.hardware.cameras import Camera
+from fibrobot_core.hardware.profile_specs import SimulatedCameraSpec
 from fibrobot_core.sim.markers import JawMarker
 from fibrobot_core.sim.optics import PinholeCamera
 from fibrobot_core.sim.render import DEFAULT_RENDER, RenderSettings, draw_fibers
 from fibrobot_core.sim.scene import FiberScene
+from fibrobot_core.sim.sensor import SensorModel, polarizer_factor
 from fibrobot_core.sim.stage import scene_on_stage
 
 NOMINAL_EXPOSURE_US = 20_000.0
@@ -48,15 +53,22 @@ class SimCamera(Camera):
                  calibration_light: Callable[[], bool] | None = None, backlight: Callable[[], bool] | None = None,
                  backlight_level: Callable[[], float] | None = None,
                  blur_sigma_px: Callable[[float | None], float] | None = None,
-                 marker_offset_px: Callable[[], np.ndarray] | None = None, serial: str = "SIM"):
+                 marker_offset_px: Callable[[], np.ndarray] | None = None, serial: str = "SIM",
+                 sensor: SimulatedCameraSpec | None = None):
         """``geometry`` (or a callable giving it per frame, when the zoom can
         change) projects stage µm to pixels; without it the camera looks
         straight down at ``um_per_px``.  ``blur_sigma_px(z_um)`` gives the
         optics' blur per frame for an object at height z (None: the sample;
         default: the render settings' PSF).  ``marker_offset_px()`` shifts
         the jaw markers in this view per frame (simulated tracking noise).  ``serial``: the simulated
-        camera's own serial number (the simulated rig's say where the camera sits)."""
+        camera's own serial number (the simulated rig's say where the camera sits; it seeds the
+        sensor's fixed pattern).  ``sensor``: a real camera's flaws (None or ``ideal``: the ideal
+        camera, a uniform dark background with constant noise)."""
         super().__init__(name, exposure_us=NOMINAL_EXPOSURE_US, model=MODEL, serial=serial)
+        if sensor is not None and sensor.ideal:
+            sensor = None
+        self.sensor = None if sensor is None else SensorModel(sensor, shape=image_shape, serial=serial, seed=seed)
+        self.pixel_format = "Mono8" if sensor is None else sensor.pixel_format
         self._scene = scene if callable(scene) else (lambda: scene)  # a callable: the sample changes
         self.clock = clock
         self._um_per_px = um_per_px if callable(um_per_px) else (lambda: float(um_per_px))
@@ -75,6 +87,9 @@ class SimCamera(Camera):
         self._backlight_level = backlight_level or (lambda: 1.0)
         self._next_time = clock.now()
         self._rendered = None  # (key, radiance): the last rendering of the sample
+        self._noise = []
+        if self.sensor is not None:
+            return  # the sensor model's own background and noise
         rng = np.random.default_rng(seed)
         lo, hi = settings.background
         gradient = np.linspace(lo, hi, w, dtype=np.float32)[None, :]
@@ -120,8 +135,10 @@ class SimCamera(Camera):
         else:
             view = scene_on_stage(scene, angle_deg=angle_deg, xy_um=(x_um, y_um), axis_um=axis)
             if backlight:
+                gain = None if self.sensor is None else (lambda uv: polarizer_factor(uv, self.sensor.spec))
                 radiance, _truth = draw_fibers(view, um_per_px=um_per_px, image_shape=self.image_shape,
-                                               project=project, segments_per_call=8, dtype=np.uint8)
+                                               project=project, segments_per_call=8, dtype=np.uint8,
+                                               brightness_factor=gain)
             else:
                 radiance = np.zeros(self.image_shape, dtype=np.uint8)
             if sigma > 0:
@@ -133,6 +150,10 @@ class SimCamera(Camera):
         markers = self._markers() if self._calibration_light() else []
         if markers:
             radiance = np.maximum(radiance, self._draw_markers(markers, project, um_per_px))
+        if self.sensor is not None:
+            return self.sensor.frame(radiance, level=level if backlight else 0.0,
+                                     exposure_scale=self.exposure_us / NOMINAL_EXPOSURE_US,
+                                     gain=10 ** (self.gain_db / 20), key=None if markers else key), now
         scale = self.exposure_us / NOMINAL_EXPOSURE_US * 10 ** (self.gain_db / 20)
         if scale != 1.0:
             radiance = cv2.convertScaleAbs(radiance, alpha=scale)  # saturates at 255, as a sensor does

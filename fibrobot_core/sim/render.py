@@ -64,6 +64,7 @@ def draw_fibers(
     project=None,
     segments_per_call: int = 1,
     dtype=np.float32,
+    brightness_factor=None,
 ) -> tuple[np.ndarray, list[FiberTruth]]:
     """The scene's fibers as radiance (float32 grey levels, before blur and
     noise), and each fiber's ground truth in the image.
@@ -72,7 +73,10 @@ def draw_fibers(
     view); ``um_per_px`` is the pixel size on the sample, for the widths.
     ``segments_per_call`` > 1 draws that many segments at a time with one
     brightness (live cameras: faster, the brightness a little coarser);
-    ``dtype`` uint8 for them too (grey levels rounded).
+    ``dtype`` uint8 for them too (grey levels rounded).  ``brightness_factor(uv)``
+    gives a factor per centerline point from its image position (a real camera's
+    crossed polarizers: :func:`fibrobot_core.sim.sensor.polarizer_factor`);
+    grey levels are capped at 255 either way.
     """
     h, w = image_shape
     radiance = np.zeros((h, w), dtype=dtype)
@@ -83,6 +87,9 @@ def draw_fibers(
             uv = top_view_px(fiber.centerline_um, um_per_px, origin_px)
         else:
             uv = project(fiber.centerline_um)
+        brightness = fiber.brightness
+        if brightness_factor is not None:
+            brightness = np.minimum(brightness * brightness_factor(uv), 255.0)
         thickness = max(1, int(round(fiber.width_um / um_per_px)))
         pad = thickness + 2
         u0 = max(0, int(np.floor(uv[:, 0].min())) - pad)
@@ -97,11 +104,11 @@ def draw_fibers(
             k = segments_per_call
             for i in range(0, len(fixed_a) - 1, k):
                 piece = fixed_a[i:i + k + 1]
-                grey_i = float(np.mean(fiber.brightness[i:i + k + 1]))
+                grey_i = float(np.mean(brightness[i:i + k + 1]))
                 cv2.polylines(canvas, [piece.reshape(-1, 1, 2)], False, grey_i, thickness, cv2.LINE_8, shift)
         else:
             fixed = np.round((uv - [u0, v0]) * (1 << shift)).astype(np.int64).tolist()
-            grey = (0.5 * (fiber.brightness[:-1] + fiber.brightness[1:])).tolist()
+            grey = (0.5 * (brightness[:-1] + brightness[1:])).tolist()
             for i in range(len(fixed) - 1):
                 cv2.line(canvas, fixed[i], fixed[i + 1], grey[i], thickness, cv2.LINE_8, shift)
         mask = canvas > 0

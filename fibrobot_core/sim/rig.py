@@ -85,7 +85,8 @@ class SimulatedRig:
                       backlight=lambda: self.rig.backlight.on,
                       backlight_level=lambda: self.rig.backlight.intensity_percent / 100.0,
                       blur_sigma_px=self.blur_sigma_px,
-                      marker_offset_px=self._marker_offset, seed=seed + k, serial=self.camera_serial(k))
+                      marker_offset_px=self._marker_offset, seed=seed + k, serial=self.camera_serial(k),
+                      sensor=spec.simulated)
             for k, spec in enumerate(profile.cameras)
         ]
         self.rig.backlight.set_intensity_percent(100.0)
