@@ -79,11 +79,34 @@ def fit_circle_3d(points_um: np.ndarray, angles_deg=()) -> RotaryAxis:
                       rms_um=rms, angles_deg=tuple(float(a) for a in angles_deg))
 
 
+BACKGROUND_CELL_PX = 32  # the background is estimated on cells this large (a debris particle is smaller)
+NOISE_SIGMAS = 8.0  # what stands out of the background by more than this many sigmas of its noise is bright
+
+
+def bright_mask(image: np.ndarray) -> np.ndarray:
+    """What stands out bright (uint8 0/255): the frame less its slowly varying background (a real
+    backlight is uneven and vignetted: the median of 32 px cells over 5 x 5 cells), with single hot
+    pixels taken out (3 x 3 median), above the noise by NOISE_SIGMAS robust sigmas.  A threshold
+    this low keeps a fiber whole where it runs along a polarizer and dims, so that its brighter
+    stretches are not taken for compact particles (a threshold between the grey levels, Otsu's,
+    cuts such a fiber into blobs that change as the stage turns)."""
+    frame = image.astype(np.float32)
+    h, w = frame.shape
+    coarse = cv2.resize(frame, (max(1, w // BACKGROUND_CELL_PX), max(1, h // BACKGROUND_CELL_PX)),
+                        interpolation=cv2.INTER_AREA)
+    if min(coarse.shape) >= 7:
+        coarse = cv2.medianBlur(coarse, 5)
+    background = cv2.resize(coarse, (w, h), interpolation=cv2.INTER_LINEAR)
+    lifted = cv2.medianBlur(frame - background, 3)
+    sample = lifted[::4, ::4]
+    centre = float(np.median(sample))
+    sigma = max(1.4826 * float(np.median(np.abs(sample - centre))), 1e-3 * float(max(frame.max(), 1.0)))
+    return np.where(lifted > centre + NOISE_SIGMAS * sigma, 255, 0).astype(np.uint8)
+
+
 def bright_blobs(image: np.ndarray, *, max_area_px: int = 2000, min_area_px: int = 12) -> np.ndarray:
     """(N, 2) centroids of small, compact bright blobs (debris under the backlight)."""
-    small = image if image.dtype == np.uint8 else cv2.normalize(image, None, 0, 255, cv2.NORM_MINMAX, cv2.CV_8U)
-    _, mask = cv2.threshold(small, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-    n, _labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    n, _labels, stats, centroids = cv2.connectedComponentsWithStats(bright_mask(image), connectivity=8)
     out = []
     for i in range(1, n):
         x, y, w, h, area = stats[i]
@@ -95,9 +118,7 @@ def bright_blobs(image: np.ndarray, *, max_area_px: int = 2000, min_area_px: int
 def blob_minor_axis_px(image: np.ndarray, point_px) -> float:
     """The smaller full width (px) of the bright blob at ``point_px``, from its
     second moments (a filled ellipse's full axis is four standard deviations)."""
-    small = image if image.dtype == np.uint8 else cv2.normalize(image, None, 0, 255, cv2.NORM_MINMAX, cv2.CV_8U)
-    _, mask = cv2.threshold(small, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-    _n, labels = cv2.connectedComponents(mask, connectivity=8)
+    _n, labels = cv2.connectedComponents(bright_mask(image), connectivity=8)
     u, v = (int(round(c)) for c in point_px)
     label = labels[v, u]
     if label == 0:
