@@ -6,7 +6,10 @@ zoom and exposure and must be tuned per zoom level (SPEC 3).  The imaging
 setup wizard saves one profile per zoom; the application applies it whenever
 the optics reach that zoom.  Files are TOML, one per zoom, named
 ``zoom-<z>x.toml`` in the rig's ``imaging/`` folder (beside its calibration
-store), written atomically so a crash never leaves half a profile.
+store), written atomically so a crash never leaves half a profile.  A profile
+may hold a flat field (each camera's dark and backlight frames, captured in
+the wizard: :mod:`.flat_field_store`), kept beside it as
+``zoom-<z>x.flatfield.npz``.
 """
 
 from __future__ import annotations
@@ -21,6 +24,12 @@ from pathlib import Path
 import tomli_w
 
 from fibrobot_core.analysis.params import VisionParams
+from fibrobot_core.automation.flat_field_store import (
+    FlatFieldRecord,
+    flat_field_file_name,
+    load_flat_fields,
+    save_flat_fields,
+)
 from fibrobot_core.errors import ParameterError
 from fibrobot_core.files import write_text_atomically
 from fibrobot_core.hardware.cameras import EXPOSURE_RANGE_US, GAIN_RANGE_DB
@@ -38,6 +47,7 @@ class ImagingProfile:
     vision: VisionParams = field(default_factory=VisionParams)
     saved_at: str = ""  # UTC, ISO 8601
     notes: str = ""
+    flat_field: FlatFieldRecord | None = None  # the dark and backlight frames captured for it, if any
 
     def check(self) -> None:
         """Raise ParameterError naming the first field out of its range."""
@@ -59,15 +69,19 @@ class ImagingProfile:
         need(isinstance(self.vision, VisionParams), "vision must be a VisionParams")
 
     def to_document(self) -> dict:
-        return {"zoom": float(self.zoom), "exposure_us": float(self.exposure_us), "gain_db": float(self.gain_db),
-                "backlight_percent": float(self.backlight_percent), "um_per_px": float(self.um_per_px),
-                "saved_at": self.saved_at, "notes": self.notes, "vision": params_to_mapping(self.vision)}
+        doc = {"zoom": float(self.zoom), "exposure_us": float(self.exposure_us), "gain_db": float(self.gain_db),
+               "backlight_percent": float(self.backlight_percent), "um_per_px": float(self.um_per_px),
+               "saved_at": self.saved_at, "notes": self.notes, "vision": params_to_mapping(self.vision)}
+        if self.flat_field is not None:
+            doc["flat_field"] = self.flat_field.to_document()
+        return doc
 
     @classmethod
     def from_document(cls, doc: dict, where: str = "imaging profile") -> ImagingProfile:
         if not isinstance(doc, dict):
             raise ParameterError(f"{where}: not a table")
-        known = {"zoom", "exposure_us", "gain_db", "backlight_percent", "um_per_px", "saved_at", "notes", "vision"}
+        known = {"zoom", "exposure_us", "gain_db", "backlight_percent", "um_per_px", "saved_at", "notes", "vision",
+                 "flat_field"}
         unknown = sorted(set(doc) - known)
         if unknown:
             raise ParameterError(f"{where}: unknown key {unknown[0]!r}; known: {', '.join(sorted(known))}")
@@ -78,9 +92,10 @@ class ImagingProfile:
             vision = params_from_mapping(VisionParams, doc.get("vision", {}), "vision")
         except ParameterError as exc:
             raise ParameterError(f"{where}: {exc}") from exc
+        flat = None if "flat_field" not in doc else FlatFieldRecord.from_document(doc["flat_field"], where)
         profile = cls(zoom=doc["zoom"], exposure_us=doc["exposure_us"], gain_db=doc["gain_db"],
                       backlight_percent=doc["backlight_percent"], um_per_px=doc["um_per_px"], vision=vision,
-                      saved_at=str(doc.get("saved_at", "")), notes=str(doc.get("notes", "")))
+                      saved_at=str(doc.get("saved_at", "")), notes=str(doc.get("notes", "")), flat_field=flat)
         try:
             profile.check()
         except ParameterError as exc:
@@ -98,10 +113,22 @@ class ImagingProfileStore:
     def __init__(self, folder: str | Path):
         self.folder = Path(folder)
 
-    def save(self, profile: ImagingProfile) -> Path:
+    def save(self, profile: ImagingProfile, flat_fields: list | None = None, *, cameras: tuple[str, ...] = (),
+             captured_at: str = "") -> Path:
+        """Write ``profile``; with ``flat_fields`` (one FlatField per camera, named ``cameras``, captured
+        at the profile's exposure and gain at ``captured_at``, default now) its flat field beside it."""
         profile.check()
         if not profile.saved_at:
             profile = replace(profile, saved_at=datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"))
+        if flat_fields is not None:
+            if len(cameras) != len(flat_fields):
+                raise ParameterError(f"the flat field has {len(flat_fields)} cameras' frames, {len(cameras)} names")
+            name = flat_field_file_name(zoom_file_name(profile.zoom))
+            self.folder.mkdir(parents=True, exist_ok=True)
+            save_flat_fields(self.folder / name, flat_fields)
+            profile = replace(profile, flat_field=FlatFieldRecord(
+                file=name, captured_at=captured_at or profile.saved_at, exposure_us=profile.exposure_us,
+                gain_db=profile.gain_db, cameras=tuple(cameras)))
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
             path = write_text_atomically(self.folder / zoom_file_name(profile.zoom),
@@ -127,6 +154,12 @@ class ImagingProfileStore:
             return []
         files = sorted(p for p in self.folder.glob("zoom-*x.toml") if re.match(r"zoom-[0-9.]+x\.toml$", p.name))
         return sorted((self.load(p) for p in files), key=lambda p: p.zoom)
+
+    def flat_fields(self, profile: ImagingProfile) -> list:
+        """The FlatFields of ``profile`` (one per camera), [] when it has none."""
+        if profile.flat_field is None:
+            return []
+        return load_flat_fields(self.folder / profile.flat_field.file, len(profile.flat_field.cameras))
 
     def for_zoom(self, zoom: float) -> ImagingProfile | None:
         """The profile saved for this zoom level, or None."""

@@ -119,14 +119,16 @@ class GraspCycle:
     def __init__(self, bench, frames, mode: str, *, params: MotionParams = MotionParams(), vision_params=None,
                  control: SequenceControl | None = None, events: SequenceEvents | None = None,
                  supervisor: Supervisor | None = None, recorder=None,
-                 exclude: Callable[[Candidate], bool] | None = None, prepare: Callable[[], None] | None = None):
+                 exclude: Callable[[Candidate], bool] | None = None, prepare: Callable[[], None] | None = None,
+                 flat_fields=None):
         """``prepare``: what must happen before the steps (the station's recovery after a fault, the
         grippers' ready approach), run inside the cycle's handler: a stop or fault there ends the
-        cycle as one in a step would, in the safe state."""
+        cycle as one in a step would, in the safe state.  ``flat_fields``: each camera's FlatField
+        (the imaging profile's), for the analysis when its illumination method is "flat-field"."""
         if mode not in ("wet", "dry-fiber", "bond"):
             raise BadInputError(f"mode must be wet, dry-fiber or bond, got {mode!r}")
         self.bench, self.rig, self.frames, self.mode = bench, bench.rig, frames, mode
-        self.params, self.vision_params = params, vision_params
+        self.params, self.vision_params, self.flat_fields = params, vision_params, flat_fields
         self.control = control or SequenceControl()
         self.events = events or SequenceEvents()
         self.supervisor = supervisor
@@ -261,7 +263,8 @@ class GraspCycle:
 
     def _detect(self):
         with self._computing():
-            self.state.detection = detect(self.state.images, self.frames, self.mode, params=self.vision_params)
+            self.state.detection = detect(self.state.images, self.frames, self.mode, params=self.vision_params,
+                                          flat_fields=self.flat_fields)
         d = self.state.detection
         if not self.state.looked_again:
             self.result.objects = d.objects
@@ -394,9 +397,10 @@ class GraspCycle:
                 whole = moved if c.secondary_um is None else np.vstack(
                     [moved, rotate_about_axis(c.secondary_um, axis.centre_um, axis.direction, turn)])
                 crops, corners = crop_around(images, self.frames, "N", whole)
-                again = detect(crops, self.frames, self.mode, params=self.vision_params, corners=corners)
+                again = detect(crops, self.frames, self.mode, params=self.vision_params, corners=corners,
+                               flat_fields=self.flat_fields)
             else:
-                again = detect(images, self.frames, self.mode, params=self.vision_params)
+                again = detect(images, self.frames, self.mode, params=self.vision_params, flat_fields=self.flat_fields)
             found = find_again(c, again, self.state.turn_deg, predicted_centroid_um=predicted)
             if found is None and axis is not None and self._still_there(c, again, axis):
                 # seen where predicted, its 3D result flagged: trust the axis

@@ -26,6 +26,7 @@ from fibrobot_core.calibration.camera_matrix import project
 from fibrobot_core.calibration.triangulation import backproject_to_plane
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.stereo.curves import resample
+from fibrobot_core.vision.illumination import FlatField
 
 MODES = ("wet", "dry-fiber", "bond")
 
@@ -93,19 +94,34 @@ def _shift(P: np.ndarray, corner) -> np.ndarray:
     return T @ P
 
 
-def detect(images, frames, mode: str, *, frame: str = "N", params=None, corners=None) -> Detection:
+def crop_flat_fields(flat_fields, images, corners):
+    """The flat fields cut as ``images`` were, crops starting at ``corners`` (u0, v0)."""
+    if flat_fields is None or corners is None:
+        return flat_fields
+    return [FlatField(dark=ff.dark[v0:v0 + im.shape[0], u0:u0 + im.shape[1]],
+                      backlight=ff.backlight[v0:v0 + im.shape[0], u0:u0 + im.shape[1]])
+            for ff, im, (u0, v0) in zip(flat_fields, images, corners)]
+
+
+def detect(images, frames, mode: str, *, frame: str = "N", params=None, corners=None,
+           flat_fields=None) -> Detection:
     """Graspable candidates of ``mode`` in ``images`` (one per camera, the
     calibration's order); the points are in ``frame``'s coordinates.
-    ``corners``: the images are crops starting at these pixels (u0, v0)."""
+    ``corners``: the images are crops starting at these pixels (u0, v0).
+    ``flat_fields``: each camera's FlatField of the whole frame (the imaging
+    profile's; used when the illumination method is "flat-field")."""
     if mode not in MODES:
         raise BadInputError(f"mode must be one of {', '.join(MODES)}; got {mode!r}")
     f = frames[frame]
     matrices = list(f.matrices) if corners is None else [_shift(P, c) for P, c in zip(f.matrices, corners)]
+    flat_fields = crop_flat_fields(flat_fields, images, corners)
     if mode == "wet":
-        return _detect_wet(images[0], frames, frame, params, matrices[0])
+        return _detect_wet(images[0], frames, frame, params, matrices[0],
+                           None if flat_fields is None else flat_fields[0])
     if len(images) < 2 or len(f.matrices) < 2:
         raise BadInputError(f"{mode} needs two calibrated camera views")
-    res = analyze_pair(images[:2], matrices[:2], mode=mode, params=params, glass_z_um=f.glass_z_um)
+    res = analyze_pair(images[:2], matrices[:2], mode=mode, params=params, glass_z_um=f.glass_z_um,
+                       flat_fields=None if flat_fields is None else flat_fields[:2])
     kind = "fiber" if mode == "dry-fiber" else "bond"
     out, rejected, seen, flagged, seen_at = [], [], 0, [], []
     for e in res["objects"]:
@@ -164,10 +180,10 @@ def _better_view_turn(entry: dict) -> float | None:
     return float(((90.0 - direction) + 90.0) % 180.0 - 90.0)
 
 
-def _detect_wet(image, frames, frame, params, P) -> Detection:
+def _detect_wet(image, frames, frame, params, P, flat_field=None) -> Detection:
     f = frames[frame]
     um_per_px = pixel_size_on_glass(P, image.shape, f.glass_z_um)
-    result = analyze_image(image, um_per_px=um_per_px, params=params, mode="wet")
+    result = analyze_image(image, um_per_px=um_per_px, params=params, mode="wet", flat_field=flat_field)
     out, rejected, seen = [], [], 0
     for o in result.objects:
         if o.object_class != "fiber":

@@ -32,11 +32,11 @@ from fibrobot_core.hardware import profile_tables as tables
 from fibrobot_core.hardware.profile_schema import Problems, Table
 from fibrobot_core.hardware.profile_specs import (  # noqa: F401 (the profile's types, imported from here)
     AXIS_KINDS,
+    IDEAL_CAMERA,
     LAYOUTS,
     AxisSpec,
     CameraSpec,
     ControllerSpec,
-    IDEAL_CAMERA,
     GripperSpec,
     KeepOut,
     OpticsSpec,

@@ -78,7 +78,7 @@ class SimulatedRig:
         self.set_marker_noise(0.0)
         self.pattern = profile.marker
         self.cameras = [
-            SimCamera(spec.name, self.handling.visible_scene, clock=self.clock, um_per_px=lambda: self.um_per_px,
+            SimCamera(spec.name, self._visible_scene, clock=self.clock, um_per_px=lambda: self.um_per_px,
                       geometry=(lambda k=k: self.geometry[k]), stage=self._stage_pose,
                       axis_um=self.field_centre_um[:2], markers=self.markers,
                       calibration_light=lambda: self.rig.calibration_light.on,
@@ -90,6 +90,19 @@ class SimulatedRig:
             for k, spec in enumerate(profile.cameras)
         ]
         self.rig.backlight.set_intensity_percent(100.0)
+
+    sample_present = True  # False while the operator has taken the sample off the stage
+
+    def _visible_scene(self) -> FiberScene:
+        """What lies in view: the sample, or nothing but the glass while it is taken away."""
+        if not self.sample_present:
+            return FiberScene(fibers=(), field_um=self.scene.field_um)
+        return self.handling.visible_scene()
+
+    def take_sample_away(self, away: bool = True) -> None:
+        """The simulator's operator lifts the sample off the stage (``away``) or puts it back, as for
+        the imaging setup's backlight frame: the cameras see the bare glass meanwhile."""
+        self.sample_present = not away
 
     def camera_serial(self, k: int) -> str:
         """Camera ``k``'s serial number: the simulated device's own, from where it sits (SIM-TOP looking

@@ -1,9 +1,23 @@
-"""The station's optics and light: zoom, focus, exposure, gain, backlight, and each zoom's imaging profile."""
+"""The station's optics and light: zoom, focus, exposure, gain, backlight, and each zoom's imaging profile
+with its flat field (the dark and backlight frames the analysis corrects the frames by)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+from fibrobot_core.automation.flat_field_store import FlatFieldRecord
 from fibrobot_core.automation.imaging_profile import ImagingProfileStore
 from fibrobot_core.errors import BadInputError, FibrobotError
+from fibrobot_core.station import flat_field_capture as capture
+
+
+@dataclass
+class FlatFieldInUse:
+    """A flat field the station has: captured now in the imaging setup (``record.file`` "") or the
+    zoom's imaging profile's; ``frames`` one FlatField per camera."""
+
+    record: FlatFieldRecord
+    frames: list
 
 SETTINGS = ("zoom", "focus_steps", "exposure_us", "gain_db", "backlight_percent")
 
@@ -16,6 +30,9 @@ class StationImaging:
         self.bench, self.store, self.events, self.say = bench, store, events, say
         self.on_vision = on_vision or (lambda params: None)
         self.zoom_locked = ""  # a reason the zoom may not change now (the imaging setup is open), or ""
+        self.captured: FlatFieldInUse | None = None  # captured in the imaging setup, not saved yet
+        self._stored: tuple[object, FlatFieldInUse | None] | None = None  # (the profile's record, loaded)
+        self._said_stale = ""
 
     @property
     def optics(self):
@@ -79,11 +96,88 @@ class StationImaging:
                  f"(exposure {profile.exposure_us:g} µs, gain {profile.gain_db:g} dB, backlight "
                  f"{profile.backlight_percent:g} %)")
 
+    # -- the flat field --------------------------------------------------------------
+    def capture_flat_field(self, *, sample_removed: bool = False,
+                           frames: int = capture.FRAMES_PER_CAPTURE) -> FlatFieldInUse:
+        """Each camera's dark frame (lights off) and backlight frame (no sample), held as the imaging
+        setup's until it saves the profile (:meth:`save_profile`) or cancels (:meth:`drop_capture`)."""
+        darks = capture.capture_dark(self.bench, frames)
+        self.say("dark frames captured (backlight off)")
+        backlights = capture.capture_backlight(self.bench, frames, sample_removed=sample_removed)
+        cam = self.bench.cameras[0]
+        self.captured = FlatFieldInUse(
+            FlatFieldRecord(file="", captured_at=capture.now_utc(), exposure_us=cam.exposure_us, gain_db=cam.gain_db,
+                            cameras=tuple(c.name for c in self.bench.cameras)),
+            capture.flat_fields_of(darks, backlights))
+        self.say("backlight frames captured (no sample in view)" +
+                 ("; the simulator put the sample back" if self.bench.simulation is not None else
+                  ": put the sample back"))
+        return self.captured
+
+    def drop_capture(self) -> None:
+        self.captured = None
+
+    def save_profile(self, profile):
+        """The imaging setup's profile saved, with the flat field captured in it (if any)."""
+        if self.store is None:
+            raise BadInputError("this station has no imaging profile folder")
+        c = self.captured
+        if c is None:
+            path = self.store.save(profile)
+        else:
+            path = self.store.save(profile, c.frames, cameras=c.record.cameras, captured_at=c.record.captured_at)
+        self.captured, self._stored = None, None
+        return path
+
+    def flat_field_state(self) -> dict | None:
+        """The flat field the analysis would use, as shown: captured_at, source ("capture" or
+        "profile"), stale (why, or None); None when there is none."""
+        use, source = (self.captured, "capture") if self.captured is not None else (self._profile_flat(), "profile")
+        if use is None:
+            return None
+        cam = self.bench.cameras[0]
+        return {"captured_at": use.record.captured_at, "source": source,
+                "stale": use.record.stale(exposure_us=cam.exposure_us, gain_db=cam.gain_db)}
+
+    def flat_fields(self) -> list | None:
+        """One FlatField per camera for the analysis of the frames now (the imaging setup's capture,
+        else the zoom's profile's), or None when there is none or it is stale (said once)."""
+        use = self.captured if self.captured is not None else self._profile_flat()
+        if use is None:
+            return None
+        cam = self.bench.cameras[0]
+        why = use.record.stale(exposure_us=cam.exposure_us, gain_db=cam.gain_db)
+        if why is not None:
+            if why != self._said_stale:
+                self.say(f"flat field not used: {why} (Rig > Imaging setup)")
+                self._said_stale = why
+            return None
+        if len(use.frames) != len(self.bench.cameras):
+            return None
+        return use.frames
+
+    def _profile_flat(self) -> FlatFieldInUse | None:
+        optics = self.optics
+        if optics is None or self.store is None:
+            return None
+        try:
+            profile = self.store.for_zoom(optics.zoom())
+            record = None if profile is None else profile.flat_field
+            if self._stored is not None and self._stored[0] == record:
+                return self._stored[1]
+            use = None if record is None else FlatFieldInUse(record, self.store.flat_fields(profile))
+        except FibrobotError as exc:
+            self.events.error.emit(f"imaging profile's flat field: {exc}")
+            use, record = None, None
+        self._stored = (record, use)
+        return use
+
     def state(self, calibrated_zoom: float) -> dict:
         """The settings as read back from the devices."""
         rig, cam = self.bench.rig, self.bench.cameras[0]
         state = {"exposure_us": cam.exposure_us, "gain_db": cam.gain_db,
-                 "backlight_percent": rig.backlight.intensity_percent, "calibrated_zoom": calibrated_zoom}
+                 "backlight_percent": rig.backlight.intensity_percent, "calibrated_zoom": calibrated_zoom,
+                 "flat_field": self.flat_field_state()}
         try:
             if rig.optics is not None:
                 state.update(zoom=rig.optics.zoom(), um_per_px=rig.optics.um_per_px(),

@@ -340,7 +340,8 @@ class Station(CalibrationsInUse):
             chosen = self.queue_supervisor
         cycle = GraspCycle(self.bench, self.frames, self.mode, params=self.params, vision_params=self.vision_params,
                            control=self.control, events=self.events, supervisor=chosen,
-                           recorder=_Recorder(self.events, self.run), prepare=self._before_cycle)
+                           recorder=_Recorder(self.events, self.run), prepare=self._before_cycle,
+                           flat_fields=self.imaging.flat_fields())
         result = cycle.run()
         self._needs_recovery = result.outcome in ("fault", "aborted")
         if self._needs_recovery:
@@ -376,7 +377,8 @@ class Station(CalibrationsInUse):
                                 "calibrate first (Rig > Calibrate)")
         images = self.grab() if images is None else images
         t = time.perf_counter()
-        found = detect(images, self.frames, self.mode, params=self.vision_params)
+        found = detect(images, self.frames, self.mode, params=self.vision_params,
+                       flat_fields=self.imaging.flat_fields())
         self.events.detection.emit(found, time.perf_counter() - t)
         return found
 
