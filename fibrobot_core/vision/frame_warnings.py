@@ -13,7 +13,6 @@ OTHER = "other"  # a warning given as a plain string
 
 CODES = {
     "colour-converted": "a colour image was converted to luminance",
-    "not-monochrome": "a colour photograph, not a monochrome camera's frame",
     "background-not-dark": "the background is not dark: not the crossed-polarizer backlight the analysis expects",
     "inverted": "dark objects on a bright background: an inverted or bright-field frame",
     "not-sparse": "most of the frame is above the background: not fibers on a backlight",
@@ -22,7 +21,6 @@ CODES = {
     "bit-depth-12-high": "16-bit frame read as 12-bit data aligned high (every value a multiple of 16)",
     "bit-depth-12-low": "16-bit frame read as 12-bit data aligned low (no value above 4095)",
     "bit-depth-metadata": "16-bit frame read with the significant bits its TIFF metadata gives",
-    "defects-repaired": "hot or dead pixels were repaired",
     OTHER: "a warning without a code of its own",
 }
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.files import write_bytes_atomically
+from fibrobot_core.vision.frame_warnings import FrameWarning
 from fibrobot_core.vision.image_header import check_header, check_pixel_limit
 from fibrobot_core.vision.limits import MAX_IMAGE_PIXELS
 
@@ -39,7 +40,7 @@ def as_grey_frame(
         if np.array_equal(rgb[..., 0], rgb[..., 1]) and np.array_equal(rgb[..., 1], rgb[..., 2]):
             a = rgb[..., 0]
         else:
-            warnings.append(f"{name}: colour image converted to luminance")
+            warnings.append(FrameWarning("colour-converted", f"{name}: colour image converted to luminance"))
             lum = rgb[..., 0] * 0.299 + rgb[..., 1] * 0.587 + rgb[..., 2] * 0.114
             a = np.rint(lum).astype(a.dtype) if a.dtype.kind in "ui" else lum
     if a.ndim != 2:
@@ -76,14 +77,20 @@ def as_grey_frame(
     if lo == hi:
         what = "all black" if hi == 0 else f"uniform (every pixel {hi})"
         raise BadInputError(f"{name}: frame is {what}; check the backlight, exposure and camera")
+    check_saturation(a, full_scale, name)
+    return np.ascontiguousarray(a), warnings
+
+
+def check_saturation(a: np.ndarray, full_scale: int | None = None, name: str = "image") -> None:
+    """Refuse a frame of which half the pixels or more are at ``full_scale``
+    (default: the dtype's maximum)."""
     full = np.iinfo(a.dtype).max if full_scale is None else min(int(full_scale), np.iinfo(a.dtype).max)
-    if hi >= full:
+    if int(a.max()) >= full:
         share = float(np.count_nonzero(a >= full)) / a.size
         if share >= SATURATED_SHARE:
             raise BadInputError(
                 f"{name}: {share:.0%} of pixels are saturated; lower the exposure or backlight"
             )
-    return np.ascontiguousarray(a), warnings
 
 
 def read_image(path: str | Path, *, max_pixels: int = MAX_IMAGE_PIXELS) -> np.ndarray:
