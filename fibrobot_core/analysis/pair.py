@@ -125,20 +125,22 @@ def _clearance_from(obstacles, own_id: int):
 
 
 def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict | None = None,
-                 frame: str = "N", glass_z_um: float = 0.0, flat_fields=None) -> dict:
+                 frame: str = "N", glass_z_um: float = 0.0, flat_fields=None, significant_bits=None) -> dict:
     """One stereo pair's JSON entry: ``{"objects": [...]}`` (see the README).
 
     ``matrices``: [P1, P2] in the chosen frame; ``calibrations``: stored
     calibrations by manipulator, for the hand-off (optional); ``glass_z_um``:
     the glass's height in the matrices' frame (where the jaws' clearance from
     other objects and debris is measured); ``flat_fields``: each view's
-    FlatField (used when the illumination method is "flat-field")."""
+    FlatField (used when the illumination method is "flat-field"); ``significant_bits``: each
+    view's, from its camera's pixel format."""
     P1, P2 = (np.asarray(P, dtype=np.float64) for P in matrices)
     results = []
     for k, (image, P) in enumerate(zip(images, (P1, P2))):
         um_per_px = pixel_size_at_centre(P, image.shape)
         results.append(analyze_image(image, um_per_px=um_per_px, params=params, mode=mode,
-                                     flat_field=None if flat_fields is None else flat_fields[k]))
+                                     flat_field=None if flat_fields is None else flat_fields[k],
+                                     significant_bits=None if significant_bits is None else significant_bits[k]))
     objs1, objs2 = results[0].objects, results[1].objects
     pairs = pair_objects(P1, P2, objs1, objs2)
     paired1 = {i for i, _ in pairs}

@@ -129,6 +129,7 @@ class GraspCycle:
             raise BadInputError(f"mode must be wet, dry-fiber or bond, got {mode!r}")
         self.bench, self.rig, self.frames, self.mode = bench, bench.rig, frames, mode
         self.params, self.vision_params, self.flat_fields = params, vision_params, flat_fields
+        self.bits = [cam.significant_bits for cam in bench.cameras]  # from each camera's pixel format
         self.control = control or SequenceControl()
         self.events = events or SequenceEvents()
         self.supervisor = supervisor
@@ -264,7 +265,7 @@ class GraspCycle:
     def _detect(self):
         with self._computing():
             self.state.detection = detect(self.state.images, self.frames, self.mode, params=self.vision_params,
-                                          flat_fields=self.flat_fields)
+                                          flat_fields=self.flat_fields, significant_bits=self.bits)
         d = self.state.detection
         if not self.state.looked_again:
             self.result.objects = d.objects
@@ -398,9 +399,10 @@ class GraspCycle:
                     [moved, rotate_about_axis(c.secondary_um, axis.centre_um, axis.direction, turn)])
                 crops, corners = crop_around(images, self.frames, "N", whole)
                 again = detect(crops, self.frames, self.mode, params=self.vision_params, corners=corners,
-                               flat_fields=self.flat_fields)
+                               flat_fields=self.flat_fields, significant_bits=self.bits)
             else:
-                again = detect(images, self.frames, self.mode, params=self.vision_params, flat_fields=self.flat_fields)
+                again = detect(images, self.frames, self.mode, params=self.vision_params, flat_fields=self.flat_fields,
+                               significant_bits=self.bits)
             found = find_again(c, again, self.state.turn_deg, predicted_centroid_um=predicted)
             if found is None and axis is not None and self._still_there(c, again, axis):
                 # seen where predicted, its 3D result flagged: trust the axis

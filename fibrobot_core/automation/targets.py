@@ -104,7 +104,7 @@ def crop_flat_fields(flat_fields, images, corners):
 
 
 def detect(images, frames, mode: str, *, frame: str = "N", params=None, corners=None,
-           flat_fields=None) -> Detection:
+           flat_fields=None, significant_bits=None) -> Detection:
     """Graspable candidates of ``mode`` in ``images`` (one per camera, the
     calibration's order); the points are in ``frame``'s coordinates.
     ``corners``: the images are crops starting at these pixels (u0, v0).
@@ -117,11 +117,13 @@ def detect(images, frames, mode: str, *, frame: str = "N", params=None, corners=
     flat_fields = crop_flat_fields(flat_fields, images, corners)
     if mode == "wet":
         return _detect_wet(images[0], frames, frame, params, matrices[0],
-                           None if flat_fields is None else flat_fields[0])
+                           None if flat_fields is None else flat_fields[0],
+                           None if significant_bits is None else significant_bits[0])
     if len(images) < 2 or len(f.matrices) < 2:
         raise BadInputError(f"{mode} needs two calibrated camera views")
     res = analyze_pair(images[:2], matrices[:2], mode=mode, params=params, glass_z_um=f.glass_z_um,
-                       flat_fields=None if flat_fields is None else flat_fields[:2])
+                       flat_fields=None if flat_fields is None else flat_fields[:2],
+                       significant_bits=None if significant_bits is None else significant_bits[:2])
     kind = "fiber" if mode == "dry-fiber" else "bond"
     out, rejected, seen, flagged, seen_at = [], [], 0, [], []
     for e in res["objects"]:
@@ -180,10 +182,11 @@ def _better_view_turn(entry: dict) -> float | None:
     return float(((90.0 - direction) + 90.0) % 180.0 - 90.0)
 
 
-def _detect_wet(image, frames, frame, params, P, flat_field=None) -> Detection:
+def _detect_wet(image, frames, frame, params, P, flat_field=None, significant_bits=None) -> Detection:
     f = frames[frame]
     um_per_px = pixel_size_on_glass(P, image.shape, f.glass_z_um)
-    result = analyze_image(image, um_per_px=um_per_px, params=params, mode="wet", flat_field=flat_field)
+    result = analyze_image(image, um_per_px=um_per_px, params=params, mode="wet", flat_field=flat_field,
+                           significant_bits=significant_bits)
     out, rejected, seen = [], [], 0
     for o in result.objects:
         if o.object_class != "fiber":

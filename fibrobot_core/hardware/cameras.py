@@ -21,7 +21,7 @@ import numpy as np
 from psygnal import Signal
 
 from fibrobot_core.errors import BadInputError, CommTimeout, DeviceError, LimitError
-from fibrobot_core.hardware.profile_specs import PIXEL_FORMATS
+from fibrobot_core.vision.bit_depth import bits_of_pixel_format
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 EXPOSURE_RANGE_US = (10.0, 10_000_000.0)
@@ -57,7 +57,7 @@ class Camera:
     @property
     def significant_bits(self) -> int:
         """The bits of each pixel that carry data (8 for Mono8, 12 for Mono12 and Mono12p)."""
-        return PIXEL_FORMATS.get(self.pixel_format.replace("Mono12p", "Mono12"), 8)
+        return bits_of_pixel_format(self.pixel_format)
 
     @property
     def exposure_us(self) -> float:
@@ -207,6 +207,10 @@ class GenICamCamera(Camera):
         self._nodes = self._ia.remote_device.node_map
         try:
             self.model, self.serial = device_identity(self._nodes, name)
+            try:
+                self.pixel_format = str(self._nodes.PixelFormat.value)  # what the analysis reads its bits from
+            except Exception:  # noqa: BLE001 - a camera without the feature: Mono8 assumed
+                self.pixel_format = "Mono8"
             if self.serial != serial_number:
                 raise DeviceError(f"{name}: asked for camera {serial_number}, the one opened says it is "
                                   f"{self.serial}: check the profile's serial")

@@ -378,7 +378,8 @@ class Station(CalibrationsInUse):
         images = self.grab() if images is None else images
         t = time.perf_counter()
         found = detect(images, self.frames, self.mode, params=self.vision_params,
-                       flat_fields=self.imaging.flat_fields())
+                       flat_fields=self.imaging.flat_fields(),
+                       significant_bits=[cam.significant_bits for cam in self.bench.cameras])
         self.events.detection.emit(found, time.perf_counter() - t)
         return found
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from fibrobot_core.analysis import VisionParams, analyze_image
@@ -55,13 +56,17 @@ def analyze_views(station, images, pool, *, sizes=None, params: VisionParams | N
     zoom_factor = 1.0 if f is None else sizes[0] / pixel_size_on_glass(f.matrices[0], images[0].shape, f.glass_z_um)
     params = params or station.vision_params or VisionParams()
     mode = station.mode
+    flat_fields = station.imaging.flat_fields()
+    cameras = station.bench.cameras
+    bits = [cameras[k].significant_bits if k < len(cameras) else None for k in range(len(images))]
 
     def one(k: int) -> ViewAnalysis:
         image = images[k]
         stats = None
+        flat_field = None if flat_fields is None or k >= len(flat_fields) else flat_fields[k]
         if counting:
             sample = image[::STATS_STEP, ::STATS_STEP]
-            full = 2 ** significant_bits(sample, forced=params.segmentation.sixteen_bit_depth)[0] - 1
+            full = 2 ** significant_bits(sample, forced=params.segmentation.sixteen_bit_depth, known=bits[k])[0] - 1
             to_8bit = 255.0 / full
             steps = (sizes[k], sizes[k]) if f is None else \
                 pixel_steps_on_glass(f.matrices[k], image.shape, f.glass_z_um)
@@ -69,9 +74,11 @@ def analyze_views(station, images, pool, *, sizes=None, params: VisionParams | N
                      "um_per_px_uv": tuple(v * zoom_factor for v in steps),
                      "saturated_percent": float(np.count_nonzero(sample >= full)) / sample.size * 100.0,
                      "background_grey": float(np.median(sample)) * to_8bit,
-                     "bright_grey": float(np.percentile(sample, 99.9)) * to_8bit}
+                     "bright_grey": float(np.percentile(sample, 99.9)) * to_8bit,
+                     "previews": None if flat_field is None else flat_field_previews(image, flat_field, full)}
         try:
-            result = analyze_image(image, um_per_px=sizes[k], params=params, mode=mode)
+            result = analyze_image(image, um_per_px=sizes[k], params=params, mode=mode, flat_field=flat_field,
+                                   significant_bits=bits[k])
         except FibrobotError as exc:  # e.g. a frame half saturated: the counts carry it
             if stats is not None:
                 stats["error"] = str(exc)
@@ -81,6 +88,21 @@ def analyze_views(station, images, pool, *, sizes=None, params: VisionParams | N
         return ViewAnalysis(result, stats, None)
 
     return list(pool.map(one, range(len(images))))
+
+
+PREVIEW_STEP = 8  # the imaging setup's raw and corrected views beside each other: 1/8 of the frame a side
+
+
+def flat_field_previews(image: np.ndarray, flat_field, full: float) -> tuple[np.ndarray, np.ndarray]:
+    """(raw, corrected): the frame and its flat-field correction, reduced to 1/8 a side, as 8-bit grey
+    levels stretched alike (four times: a dark-background frame shows its background's unevenness)."""
+    size = (max(1, image.shape[1] // PREVIEW_STEP), max(1, image.shape[0] // PREVIEW_STEP))
+    stretch = 4.0 * 255.0 / full
+    raw = cv2.resize(image.astype(np.float32), size, interpolation=cv2.INTER_AREA)
+    corrected = cv2.resize(flat_field.correct(image), size, interpolation=cv2.INTER_AREA)
+    # the corrected background sits at 0: lifted to the raw frame's median, so the two compare
+    corrected += float(np.median(raw))
+    return tuple(np.clip(a * stretch, 0, 255).astype(np.uint8) for a in (raw, corrected))
 
 
 def analyze_files(station, paths, pool, um_per_px: float | None = None) -> tuple[list, list]:

@@ -7,8 +7,14 @@ zoom and the exposure and must be tuned per zoom level.  While the wizard is
 open the camera views run the live analysis with the parameters being tried
 (the segmentation drawn on both views), and each analysis brings the counts
 tuned by: objects, fibers, bonds, debris, objects broken by the thresholds,
-saturated pixels.  Finish saves the profile (applied again whenever the
-optics reach this zoom); Cancel puts back the settings found at the start.
+saturated pixels.  The flat-field page captures each camera's dark frame
+(backlight off) and backlight frame (no sample: on the simulated rig the
+simulator takes the sample away and puts it back; on a real rig the operator
+removes it first) and shows the corrected view beside the raw one; the
+capture is tried on the live analysis at once and kept with the profile.
+Finish saves the profile (applied again whenever the
+optics reach this zoom); Cancel puts back the settings found at the start
+and drops a capture.
 Esc is the application's STOP ALL here too: it never closes the wizard.
 """
 
@@ -16,11 +22,16 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 from PySide6.QtCore import Qt
+from PySide6.QtGui import QImage, QPixmap
 from PySide6.QtWidgets import (
+    QCheckBox,
     QDoubleSpinBox,
     QFormLayout,
+    QHBoxLayout,
     QLabel,
+    QPushButton,
     QVBoxLayout,
     QWizard,
     QWizardPage,
@@ -101,6 +112,72 @@ class ExposurePage(QWizardPage):
             w.blockSignals(False)
         if "zoom" in state:
             self.zoom.setText(f"{state['zoom']:.2f}X ({state['um_per_px']:.3f} µm/px by the optics' table)")
+
+
+def grey_pixmap(image: np.ndarray) -> QPixmap:
+    """An 8-bit grey image as a pixmap (copied: the array may go)."""
+    image = np.ascontiguousarray(image)
+    h, w = image.shape
+    return QPixmap.fromImage(QImage(image.data, w, h, w, QImage.Format.Format_Grayscale8).copy())
+
+
+class FlatFieldPage(QWizardPage):
+    """The dark and backlight frames of each camera, and the corrected view beside the raw one."""
+
+    def __init__(self, wiz: ImagingWizard):
+        super().__init__()
+        self.wiz = wiz
+        self.setTitle("Flat field")
+        self.setSubTitle("The dark frame (backlight off) and the backlight frame (no sample in view) of each "
+                         "camera: the analysis corrects the uneven light and the sensor's defects by them when "
+                         "the illumination method is 'flat-field'. Capture them at the exposure and gain set "
+                         "before; a change of either, or 7 days, makes them stale.")
+        lay = QVBoxLayout(self)
+        self.removed = QCheckBox("the sample is off the stage (a real rig: take it away first, put it back after)")
+        self.capture = QPushButton("Capture dark and backlight frames")
+        self.capture.clicked.connect(self.capture_frames)
+        self.state = QLabel("no flat field yet")
+        self.state.setWordWrap(True)
+        views = QHBoxLayout()
+        self.raw, self.corrected = QLabel("raw"), QLabel("corrected")
+        for label in (self.raw, self.corrected):
+            label.setAlignment(Qt.AlignmentFlag.AlignCenter)
+            label.setMinimumSize(160, 120)
+            views.addWidget(label)
+        for w in (self.removed, self.capture, self.state):
+            lay.addWidget(w)
+        lay.addLayout(views)
+        self.counts = _CountsLabel()
+        lay.addWidget(self.counts)
+
+    def capture_frames(self) -> None:
+        station = self.wiz.session.station
+        if station is None:
+            return
+        removed = self.removed.isChecked()
+        self.state.setText("capturing: backlight off for the dark frames, then the backlight frames without "
+                           "the sample…")
+        self.wiz.session.call(lambda: (station.imaging.capture_flat_field(sample_removed=removed),
+                                       station.imaging.report(station.zoom)), "capturing the flat field")
+
+    def show_state(self, state: dict) -> None:
+        ff = state.get("flat_field")
+        if not ff:
+            self.state.setText("no flat field yet: the analysis estimates the background from each frame")
+            return
+        where = "captured now (saved with the profile)" if ff["source"] == "capture" else "the profile's"
+        stale = f" <b style='color:#b00020'>stale: {ff['stale']}</b>" if ff["stale"] else ""
+        self.state.setText(f"flat field {where}, {ff['captured_at']}{stale}")
+
+    def show_previews(self, stats: list) -> None:
+        first = next((st for st in stats if st is not None), None)
+        previews = None if first is None else first.get("previews")
+        if previews is None:
+            return
+        for label, image, what in ((self.raw, previews[0], "raw"), (self.corrected, previews[1], "corrected")):
+            label.setPixmap(grey_pixmap(image).scaledToWidth(max(160, label.width()),
+                                                             Qt.TransformationMode.SmoothTransformation))
+            label.setToolTip(f"{self.wiz.cameras[0] if self.wiz.cameras else 'camera'}: {what} (grey x 4)")
 
 
 class ThresholdsPage(QWizardPage):
@@ -224,10 +301,12 @@ class ImagingWizard(QWizard):
         self.trial = self.start_vision
         self._start_live = session.live_analysis
         self.exposure_page = ExposurePage(self)
+        self.flat_field_page = FlatFieldPage(self)
         self.thresholds_page = ThresholdsPage(self)
         self.scale_page = ScalePage(self)
         self.save_page = SavePage(self)
-        for page in (self.exposure_page, self.thresholds_page, self.scale_page, self.save_page):
+        for page in (self.exposure_page, self.flat_field_page, self.thresholds_page, self.scale_page,
+                     self.save_page):
             self.addPage(page)
         session.imaging.connect(self.show_state)
         session.live_counts.connect(self.show_counts)
@@ -252,11 +331,14 @@ class ImagingWizard(QWizard):
             self._start_state = dict(state)
         self.state = state
         self.exposure_page.show_state(state)
+        self.flat_field_page.show_state(state)
         self.scale_page.show_scale(state, self.stats)
 
     def show_counts(self, stats: list) -> None:
         self.stats = stats
         self.exposure_page.counts.show_counts(self.cameras, stats)
+        self.flat_field_page.counts.show_counts(self.cameras, stats)
+        self.flat_field_page.show_previews(stats)
         self.thresholds_page.counts.show_counts(self.cameras, stats)
         if self.state:
             self.scale_page.show_scale(self.state, stats)
@@ -281,7 +363,7 @@ class ImagingWizard(QWizard):
         try:
             if store is None:
                 raise ParameterError("this session has no imaging profile folder")
-            self.saved_to = store.save(self.profile())
+            self.saved_to = self.session.station.imaging.save_profile(self.profile())  # with its flat field
         except (ParameterError, KeyError, IndexError) as exc:
             self.error = f"not saved: {exc}"
             self.save_page.text.setText(f"<span style='color:#b00020'>{self.error}</span>")
@@ -292,7 +374,9 @@ class ImagingWizard(QWizard):
         super().accept()
 
     def reject(self) -> None:
-        """Cancel: the settings found at the start are put back."""
+        """Cancel: the settings found at the start are put back, a flat field captured here dropped."""
+        if self.session.station is not None:
+            self.session.station.imaging.drop_capture()
         self.session.vision_params = self._session_vision
         back = {k: self.start_state[k] for k in ("exposure_us", "gain_db", "backlight_percent")
                 if k in self.start_state}
