@@ -21,10 +21,11 @@ unpacked Mono12 is; Mono16: uint16).
 
 The fixed pattern (gradient, vignetting, dust, hot and dead pixels) is the
 camera's own: drawn from its serial number, the same at every opening.  Speed:
-the noise-free frame and its noise's sigma are kept while the sample, light
-and exposure stay; the unit noise is drawn once as a few int8 frames and
-cycled, so a new frame costs two passes over the pixels (about 10 ms for
-2452 x 2056 on one core; docs/benchmarks.md).
+the unit noise is drawn once as a few int8 frames and cycled (as the ideal
+camera cycles its noise frames); while the sample, light and exposure stay,
+the frame made with each noise frame is kept and handed out again, so the
+live view's frames cost a copy; a change costs the noise-free frame (four
+passes over the pixels) and then one pass per new frame (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -96,7 +97,8 @@ class SensorModel:
         self._noise = [np.clip(noise.normal(0.0, NOISE_SCALE, size=shape), -127, 127).astype(np.int8)
                        for _ in range(n_noise_frames)]
         self._next_noise = 0
-        self._mean: tuple[object, np.ndarray, np.ndarray] | None = None  # (key, mean, sigma / NOISE_SCALE)
+        self._mean: tuple[object, np.ndarray | None, np.ndarray | None] | None = None  # key, mean, sigma / 16
+        self._finished: list[np.ndarray | None] = []  # the frames made with each noise frame, for the key
 
     def _dust(self, rng: np.random.Generator, h: int, w: int) -> np.ndarray:
         """The dust shadows' transmission (1 where there is none)."""
@@ -120,17 +122,26 @@ class SensorModel:
               key: object | None = None) -> np.ndarray:
         """One frame of ``radiance`` (uint8, the sample's light at full backlight, nominal exposure):
         ``level`` the backlight's share, ``exposure_scale`` the exposure over the nominal, ``gain``
-        linear.  ``key``: what ``radiance`` shows (None: new); an equal key reuses the noise-free frame."""
+        linear.  ``key``: what ``radiance`` shows (None: new); while it stays, the frames made with
+        each noise frame are kept and handed out again in turn (a copy each)."""
         full = (key, level, exposure_scale, gain)
         if key is None or self._mean is None or self._mean[0] != full:
             self._mean = (full, *self._noise_free(radiance, level, exposure_scale, gain))
-        _key, mean, sigma = self._mean
-        noise = self._noise[self._next_noise]
-        self._next_noise = (self._next_noise + 1) % len(self._noise)
-        out = cv2.add(mean, cv2.multiply(sigma, noise, dtype=cv2.CV_32F), dtype=self._cv_depth)
-        if self.full_scale < np.iinfo(self.dtype).max:
-            cv2.min(out, self.full_scale, dst=out)
-        return out
+            self._finished = [None] * len(self._noise)
+        k = self._next_noise
+        self._next_noise = (k + 1) % len(self._noise)
+        done = self._finished[k]
+        if done is None:
+            _key, mean, sigma = self._mean
+            done = cv2.add(mean, cv2.multiply(sigma, self._noise[k], dtype=cv2.CV_32F), dtype=self._cv_depth)
+            if self.full_scale < np.iinfo(self.dtype).max:
+                cv2.min(done, self.full_scale, dst=done)
+            if key is None:
+                return done
+            self._finished[k] = done
+            if all(f is not None for f in self._finished):
+                self._mean = (full, None, None)  # every frame made: the float frames can go
+        return done.copy()
 
     def _noise_free(self, radiance: np.ndarray, level: float, exposure_scale: float,
                     gain: float) -> tuple[np.ndarray, np.ndarray]:
@@ -138,16 +149,16 @@ class SensorModel:
         spec = self.spec
         to_format = self.full_scale / 255.0
         k = exposure_scale * gain * to_format
+        black = spec.black_level_grey * to_format
         lit = cv2.multiply(radiance, self.illumination, dtype=cv2.CV_32F)  # V * s
-        mean = cv2.addWeighted(self.leak, k * level, lit, k, spec.black_level_grey * to_format)
+        mean = cv2.addWeighted(self.leak, k * level, lit, k, black, dst=lit)
         mean.flat[self.hot_index] += self.hot_grey * k  # dark current: exposure and gain, not the light
-        mean.flat[self.dead_index] = spec.black_level_grey * to_format  # no response to light
+        mean.flat[self.dead_index] = black  # no response to light
         # variance in the format's grey levels: read noise, and shot noise of the electrons collected
+        # (the signal, mean - black, is never negative); scaled to the int8 noise frames' unit
         e_per_grey = spec.full_well_e / self.full_scale  # electrons per grey level of the format, at 0 dB
         read = spec.read_noise_grey * gain * to_format
-        signal = cv2.subtract(mean, spec.black_level_grey * to_format)
-        cv2.max(signal, 0.0, dst=signal)
-        variance = cv2.addWeighted(signal, gain / e_per_grey, signal, 0.0, read * read)
-        sigma = cv2.sqrt(variance)
-        sigma *= 1.0 / NOISE_SCALE
+        per_signal = gain / e_per_grey / NOISE_SCALE ** 2
+        variance = cv2.addWeighted(mean, per_signal, mean, 0.0, (read * read) / NOISE_SCALE ** 2 - black * per_signal)
+        sigma = cv2.sqrt(variance, dst=variance)
         return mean, sigma

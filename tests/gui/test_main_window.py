@@ -506,3 +506,33 @@ def test_a_frame_the_analysis_refuses_is_said_once_and_shown_in_the_imaging_setu
     assert len(said) == 1, said
     monkeypatch.undo()
     wizard.reject()
+
+
+def test_the_imaging_setup_captures_the_flat_field_and_shows_the_corrected_view(window, qtbot, catch):
+    """Issue 15, Deliver 7: dark and backlight frames captured from the wizard, the corrected view
+    beside the raw one, kept with the zoom's profile on Finish."""
+    from fibrobot_core.automation.imaging_profile import ImagingProfileStore
+
+    session = window.session
+    wizard = window.imaging_setup()
+    qtbot.addWidget(wizard)
+    qtbot.waitUntil(lambda: bool(wizard.state), timeout=30000)
+    wizard.next()  # -> flat field
+    page = wizard.flat_field_page
+    assert wizard.currentPage() is page and "no flat field" in page.state.text()
+    with catch(session.imaging, 30000):
+        page.capture.click()
+    assert "captured now" in page.state.text() and "stale" not in page.state.text()
+    qtbot.waitUntil(lambda: page.corrected.pixmap() is not None and not page.corrected.pixmap().isNull(),
+                    timeout=30000)  # the next live analysis ran with the capture and brought its views
+    assert not page.raw.pixmap().isNull() and "objects" in page.counts.text()
+    with catch(session.imaging, 10000):  # another exposure: the capture no longer holds
+        wizard.exposure_page.exposure.setValue(wizard.state["exposure_us"] * 1.5)
+    assert "stale" in page.state.text() and "exposure" in page.state.text()
+    with catch(session.imaging, 10000):
+        wizard.exposure_page.exposure.setValue(wizard.state["exposure_us"] / 1.5)
+    assert "stale" not in page.state.text()
+    wizard.accept()
+    saved = ImagingProfileStore(session.imaging_store.folder).for_zoom(2.0)
+    assert saved.flat_field is not None and len(saved.flat_field.cameras) == len(session.station.bench.cameras)
+    assert session.station.imaging.flat_fields() is not None  # the profile's, from now on
