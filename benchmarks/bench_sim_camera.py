@@ -53,7 +53,7 @@ def main() -> None:
             still = median_ms(cam.grab, args.repeats)
             stage = sim.rig.axes["stage.x"]
             moving = median_ms(cam.grab, args.repeats,
-                               between=lambda i: stage.move_to(10.0 * (i % 2 + 1)).wait())
+                               between=lambda i, stage=stage: stage.move_to(10.0 * (i % 2 + 1)).wait())
             print(f"{name} | {still:.1f} | {moving:.1f}")
         finally:
             sim.close()
