@@ -188,13 +188,12 @@ SIMULATED_CAMERA_RANGES = {
 
 
 def read_simulated_camera(camera: Table, problems: Problems) -> SimulatedCameraSpec | None:
-    """A camera's ``[cameras.simulated]`` table (only for source = "sim"); absent: the defaults."""
+    """A camera's ``[cameras.simulated]`` table (what a simulated camera renders; a real one's is
+    checked, and unused); absent: the defaults."""
     if not camera.has("simulated"):
         return SimulatedCameraSpec()
     where = camera.path("simulated")
-    if camera.data.get("source", "sim") != "sim":
-        problems.add(where, 'only a simulated camera (source = "sim") renders; leave the table out for this one')
-        return None
+    # checked whatever the source (a copy of a simulated profile made real keeps it), used only by "sim"
     t = Table(camera.data["simulated"], where, problems, ("ideal", "pixel_format", *SIMULATED_CAMERA_RANGES))
     if not t.ok:
         return None

@@ -18,8 +18,11 @@ def test_sim_scene_writes_views_and_truth_that_match(tmp_path, capsys):
     scene = scene_from_dict(doc)
     assert doc["seed"] == 3 and abs(doc["capture"]["um_per_px"] - 18970 * 0.58 / 2 / 2452) < 1e-3
     for view in doc["capture"]["views"]:
-        image = cv2.imread(str(tmp_path / view["image"]), cv2.IMREAD_GRAYSCALE)
+        image = cv2.imread(str(tmp_path / view["image"]), cv2.IMREAD_UNCHANGED)
         assert image.shape == (2056, 2452)
+        if image.dtype == np.uint16:  # the built-in Fibrobot II's cameras are Mono12: 12-bit data as it came
+            assert image.max() <= 4095
+            image = image * (255.0 / 4095.0)
         P = np.asarray(view["P_stage"])
         for fiber in scene.fibers:  # the stage is at its zero pose, so the scene is where the truth says
             pts = np.column_stack([fiber.centerline_um, np.ones(len(fiber.centerline_um))]) @ P.T

@@ -27,6 +27,11 @@ def test_both_views_show_the_scene_under_the_backlight(sim):
     assert min(counts) >= 6  # of 8 separate fibers; a few may leave the tilted field of view
 
 
+def grey8(image: np.ndarray) -> np.ndarray:
+    """A frame on the 8-bit grey scale (the built-in Fibrobot II's cameras are Mono12)."""
+    return image.astype(float) * (255.0 / 4095.0) if image.dtype == np.uint16 else image.astype(float)
+
+
 def test_markers_appear_under_the_calibration_light_and_follow_the_manipulator(sim):
     rig = sim.rig
     rig.backlight.set_intensity_percent(0)
@@ -34,7 +39,7 @@ def test_markers_appear_under_the_calibration_light_and_follow_the_manipulator(s
     cam = sim.cameras[0]
     before = sim.designated_dot_um("N")
     u0, v0 = cam.geometry.project(before[None, :])[0]
-    img = cam.grab().image
+    img = grey8(cam.grab().image)
     assert img[int(round(v0)), int(round(u0))] < 80  # a dark dot on the bright jaw
 
     for status in rig.manipulators["N"].move_to_um((300.0, 200.0, 0.0)):
@@ -42,7 +47,7 @@ def test_markers_appear_under_the_calibration_light_and_follow_the_manipulator(s
     after = sim.designated_dot_um("N")
     assert np.linalg.norm(after - before) == pytest.approx(np.hypot(300, 200), abs=1e-6)
     u1, v1 = cam.geometry.project(after[None, :])[0]
-    img = cam.grab().image
+    img = grey8(cam.grab().image)
     assert img[int(round(v1)), int(round(u1))] < 80
     assert np.hypot(u1 - u0, v1 - v0) > 100  # it moved across the image
     rig.calibration_light.set_intensity_percent(0)
@@ -134,18 +139,18 @@ def test_a_still_sample_is_rendered_once_and_any_change_renders_it_again(monkeyp
         calls = []
         real = camera_module.draw_fibers
         monkeypatch.setattr(camera_module, "draw_fibers", lambda *a, **k: calls.append(1) or real(*a, **k))
-        first, second = cam.grab().image, cam.grab().image
+        first, second = grey8(cam.grab().image), grey8(cam.grab().image)
         assert len(calls) == 1 and not np.array_equal(first, second)  # new noise, the same sample
-        assert np.abs(first.astype(int) - second.astype(int)).mean() < 3
+        assert np.abs(first - second).mean() < 3
         s.rig.axes["stage.x"].move_to(200.0).wait()
-        moved = cam.grab().image
+        moved = grey8(cam.grab().image)
         assert len(calls) == 2
         fiber = s.handling.scene.fibers[0]
         lifted = dataclasses.replace(fiber, centerline_um=fiber.centerline_um + [0.0, 0.0, 300.0])
         s.handling.scene = dataclasses.replace(s.handling.scene, fibers=(lifted,) + s.handling.scene.fibers[1:])
         cam.grab()
         assert len(calls) == 3
-        assert np.abs(moved.astype(int) - first.astype(int)).max() > 50  # the stage's move is seen
+        assert np.abs(moved - first).max() > 50  # the stage's move is seen
     finally:
         s.close()
 

@@ -1,6 +1,6 @@
 """Speed of the simulated cameras' realistic rendering (issue 15) on full 2452 x 2056 frames.
 
-    python benchmarks/bench_sim_camera.py [--repeats 20]
+    python benchmarks/bench_simulated_camera.py [--repeats 20]
 
 Prints the median time of a grab on one core (OpenCV single-threaded) for the
 ideal and the realistic camera, Mono8 and Mono12: with the sample unchanged
