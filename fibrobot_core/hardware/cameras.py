@@ -41,9 +41,12 @@ class Frame:
 class Camera:
     """``name``: the rig profile's name for it; ``model`` and ``serial``: what the device says it is
     (GenICam's DeviceModelName and DeviceSerialNumber; "" when it says nothing, as a replay), stored
-    with every calibration made with it and checked when one is loaded."""
+    with every calibration made with it and checked when one is loaded.  ``pixel_format``: the GenICam
+    PFNC name of its frames ("Mono8"; "Mono12": 12-bit data in a uint16 frame, aligned low; ...), whose
+    ``significant_bits`` the analysis of its live frames uses."""
 
     name = "camera"
+    pixel_format = "Mono8"
 
     def __init__(self, name: str, *, exposure_us: float = 20_000.0, gain_db: float = 0.0, model: str = "",
                  serial: str = ""):

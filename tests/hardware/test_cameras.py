@@ -148,3 +148,19 @@ def test_a_genicam_camera_reports_its_model_and_serial_from_its_node_map():
 def test_a_replay_camera_reports_the_recorded_camera_s_serial_if_given():
     assert (ReplayCamera("c", [str(SAMPLE_IMAGE)]).serial, ReplayCamera("c", [str(SAMPLE_IMAGE)], serial="A1").serial) \
         == ("", "A1")
+
+
+def test_every_camera_reports_its_pixel_format_and_significant_bits():
+    """The analysis of live frames takes their significant bits from the camera's pixel format."""
+    replay = ReplayCamera("replay", [str(SAMPLE_IMAGE)])
+    assert replay.pixel_format == "Mono8" and replay.significant_bits == 8
+    from fibrobot_core.hardware.profile_specs import SimulatedCameraSpec
+
+    scene = random_fiber_scene(1, n_fibers=2)
+    mono12 = SimTopCamera("top", scene, clock=VirtualClock(), um_per_px=4.0, image_shape=(64, 80),
+                          sensor=SimulatedCameraSpec(pixel_format="Mono12"))
+    assert mono12.pixel_format == "Mono12" and mono12.significant_bits == 12
+    assert SimTopCamera("ideal", scene, clock=VirtualClock(), um_per_px=4.0, image_shape=(64, 80)).significant_bits == 8
+    replay.pixel_format = "BayerRG8"  # not a monochrome format: said, never guessed
+    with pytest.raises(BadInputError, match="monochrome"):
+        replay.significant_bits
