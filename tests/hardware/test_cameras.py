@@ -163,4 +163,4 @@ def test_every_camera_reports_its_pixel_format_and_significant_bits():
     assert SimTopCamera("ideal", scene, clock=VirtualClock(), um_per_px=4.0, image_shape=(64, 80)).significant_bits == 8
     replay.pixel_format = "BayerRG8"  # not a monochrome format: said, never guessed
     with pytest.raises(BadInputError, match="monochrome"):
-        replay.significant_bits
+        _ = replay.significant_bits
