@@ -21,6 +21,7 @@ import numpy as np
 from psygnal import Signal
 
 from fibrobot_core.errors import BadInputError, CommTimeout, DeviceError, LimitError
+from fibrobot_core.vision.bit_depth import bits_of_pixel_format
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 EXPOSURE_RANGE_US = (10.0, 10_000_000.0)
@@ -40,9 +41,12 @@ class Frame:
 class Camera:
     """``name``: the rig profile's name for it; ``model`` and ``serial``: what the device says it is
     (GenICam's DeviceModelName and DeviceSerialNumber; "" when it says nothing, as a replay), stored
-    with every calibration made with it and checked when one is loaded."""
+    with every calibration made with it and checked when one is loaded.  ``pixel_format``: the GenICam
+    PFNC name of its frames ("Mono8"; "Mono12": 12-bit data in a uint16 frame, aligned low; ...), whose
+    ``significant_bits`` the analysis of its live frames uses."""
 
     name = "camera"
+    pixel_format = "Mono8"
 
     def __init__(self, name: str, *, exposure_us: float = 20_000.0, gain_db: float = 0.0, model: str = "",
                  serial: str = ""):
@@ -52,6 +56,11 @@ class Camera:
         self._exposure_us = exposure_us
         self._gain_db = gain_db
         self._index = 0
+
+    @property
+    def significant_bits(self) -> int:
+        """The bits of each pixel that carry data (8 for Mono8, 12 for Mono12 and Mono12p)."""
+        return bits_of_pixel_format(self.pixel_format)
 
     @property
     def exposure_us(self) -> float:
@@ -201,6 +210,10 @@ class GenICamCamera(Camera):
         self._nodes = self._ia.remote_device.node_map
         try:
             self.model, self.serial = device_identity(self._nodes, name)
+            try:
+                self.pixel_format = str(self._nodes.PixelFormat.value)  # what the analysis reads its bits from
+            except Exception:  # noqa: BLE001 - a camera without the feature: Mono8 assumed
+                self.pixel_format = "Mono8"
             if self.serial != serial_number:
                 raise DeviceError(f"{name}: asked for camera {serial_number}, the one opened says it is "
                                   f"{self.serial}: check the profile's serial")
