@@ -16,7 +16,7 @@ from fibrobot_core.analysis import VisionParams, analyze_image
 from fibrobot_core.analysis.preview import preview_counts
 from fibrobot_core.automation.targets import pixel_size_on_glass, pixel_steps_on_glass
 from fibrobot_core.errors import BadInputError, FibrobotError
-from fibrobot_core.vision.bit_depth import significant_bits
+from fibrobot_core.vision.bit_depth import file_significant_bits, significant_bits
 from fibrobot_core.vision.frames import read_image
 
 STATS_STEP = 4  # the imaging setup's grey-level statistics on every 4th pixel
@@ -124,6 +124,7 @@ def analyze_files(station, paths, pool, um_per_px: float | None = None) -> tuple
             raise BadInputError(f"{paths[k]}: {im.shape[1]} x {im.shape[0]} px is not this camera's frame size: "
                                 "give its µm per pixel")
     mode = station.mode
+    bits = [file_significant_bits(p) for p in paths]  # what a TIFF's metadata says of its depth
     results = list(pool.map(lambda k: analyze_image(images[k], um_per_px=sizes[k], params=station.vision_params,
-                                                    mode=mode), range(len(images))))
+                                                    mode=mode, significant_bits=bits[k]), range(len(images))))
     return images, results

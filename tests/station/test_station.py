@@ -67,3 +67,27 @@ def test_trials_refuse_a_count_below_one(station):
     for n in (0, -3):
         with pytest.raises(BadInputError, match="at least 1"):
             run_trials(station, n)
+
+
+def test_image_files_opened_in_the_station_take_their_depth_from_the_tiff_metadata(station, tmp_path):
+    """File > Open images: a 12-bit TIFF that says so is read as 12-bit without a guess's warning."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numpy as np
+    import tifffile
+
+    from fibrobot_core.station.views import analyze_files
+    from fibrobot_core.vision.frame_warnings import code_of
+
+    grey = np.full((400, 600), 10.0)
+    grey[190:201, 50:550] = 140.0  # one fiber, 500 px long
+    twelve = np.rint(grey * 4095 / 255).astype(np.uint16)
+    tagged, untagged = tmp_path / "tagged.tif", tmp_path / "untagged.tif"
+    tifffile.imwrite(tagged, twelve, extratags=[(281, "H", 1, 4095, True)])  # MaxSampleValue
+    tifffile.imwrite(untagged, twelve)
+    with ThreadPoolExecutor(2) as pool:
+        _, (with_tag,) = analyze_files(station, [tagged], pool, um_per_px=2.24)
+        _, (without,) = analyze_files(station, [untagged], pool, um_per_px=2.24)
+    assert "bit-depth-12-low" in [code_of(w) for w in without.warnings]
+    assert "bit-depth-12-low" not in [code_of(w) for w in with_tag.warnings]
+    assert [o.object_class for o in with_tag.objects] == ["fiber"]
