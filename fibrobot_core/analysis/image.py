@@ -15,8 +15,10 @@ from fibrobot_core.errors import BadInputError
 from fibrobot_core.grasp.wet import Obstacle, WetGraspDecision, inspect_wet
 from fibrobot_core.modes import MODES
 from fibrobot_core.params import validate
+from fibrobot_core.vision.centerline import FiberMeasure, measure_fiber
 from fibrobot_core.vision.frames import as_grey_frame
 from fibrobot_core.vision.limits import MAX_UM_PER_PX, MIN_UM_PER_PX
+from fibrobot_core.vision.params import MeasureParams
 from fibrobot_core.vision.segmentation import Debris, segment, skeleton_of
 from fibrobot_core.vision.skeleton import describe_skeleton
 
@@ -26,7 +28,14 @@ SCHEMA_VERSION = 1
 @dataclass
 class DetectedObject:
     """One object of a frame.  Pixel coordinates are (u, v) = (column, row) of
-    the full frame; ``mask`` and ``skeleton`` are crops at ``bbox_px``'s corner."""
+    the full frame; ``mask`` and ``skeleton`` are crops at ``bbox_px``'s corner.
+
+    A fiber's ``length_px``/``length_um``, ``width_um`` and ``curl`` are
+    measured on its sub-pixel centerline and edges (``centerline_px``, tip to
+    tip; :mod:`fibrobot_core.vision.centerline`); ``length_steps_um`` is the
+    count of the skeleton's pixel steps (SPEC 3.4 before issue 15), which is
+    also the length of bonds and other objects.  ``path_px`` (the pixel path)
+    is what the grasp rules and overlays walk."""
 
     id: int
     object_class: str
@@ -45,6 +54,8 @@ class DetectedObject:
     skeleton: np.ndarray = field(repr=False)
     wet_grasp: WetGraspDecision | None = None  # wet mode only
     um_per_px: float = 1.0
+    length_steps_um: float = 0.0
+    centerline_px: np.ndarray | None = field(default=None, repr=False)  # (K, 2) float (u, v), tip to tip
 
     def to_dict(self) -> dict[str, Any]:
         out = {
@@ -61,6 +72,9 @@ class DetectedObject:
             "curl": None if self.curl is None else round(self.curl, 4),
             "threshold": self.threshold,
             "touches_border": self.touches_border,
+            "length_steps_um": round(self.length_steps_um, 3),
+            "tips_px": None if self.centerline_px is None
+            else np.round(self.centerline_px[[0, -1]], 2).tolist(),
         }
         if self.wet_grasp is not None:
             out.update(self.wet_grasp.to_dict(self.um_per_px))
@@ -94,6 +108,20 @@ def _to_uv(rc: np.ndarray, v0: int, u0: int) -> np.ndarray:
     if len(rc) == 0:
         return np.empty((0, 2), dtype=np.int64)
     return np.column_stack([rc[:, 1] + u0, rc[:, 0] + v0])
+
+
+def _measure(frame: np.ndarray, object_class: str, path_uv: np.ndarray, width_px: float, um_per_px: float,
+             params: VisionParams) -> FiberMeasure | None:
+    """A fiber's sub-pixel measures, or None (not a fiber, the 'steps'
+    method, or too few cross-sections found both edges)."""
+    m: MeasureParams = params.measure
+    if object_class != "fiber" or m.method != "edges":
+        return None
+    return measure_fiber(
+        frame, path_uv, width_guess_px=width_px, max_width_px=params.skeleton.max_fiber_width_um / um_per_px,
+        spacing_px=m.station_spacing_um / um_per_px, smoothing_px=m.smoothing_um / um_per_px,
+        edge_level=m.edge_level, denoise_px=params.segmentation.denoise_px,
+    )
 
 
 def analyze_image(
@@ -139,10 +167,17 @@ def analyze_image(
     t2 = time.perf_counter()
     objects = []
     h, w = frame.shape
+    measure_s = 0.0
     for obj in segmented:
         skel = skeleton_of(obj.mask, max_spur_px)
         v0, u0, v1, u1 = obj.bbox
         desc = describe_skeleton(skel, obj.mask, um_per_px=um_per_px, params=params.skeleton)
+        path_uv = _to_uv(desc.path_rc, v0, u0)
+        tm = time.perf_counter()
+        measured = _measure(frame, desc.object_class, path_uv, desc.width_px, um_per_px, params)
+        measure_s += time.perf_counter() - tm
+        length_px = desc.length_px if measured is None else measured.length_px
+        width_px = desc.width_px if measured is None or measured.width_px is None else measured.width_px
         objects.append(
             DetectedObject(
                 id=len(objects) + 1,
@@ -151,16 +186,18 @@ def analyze_image(
                 bbox_px=(u0, v0, u1 - 1, v1 - 1),
                 end_points_px=_to_uv(desc.end_points_rc, v0, u0),
                 branch_points_px=_to_uv(desc.branch_points_rc, v0, u0),
-                path_px=_to_uv(desc.path_rc, v0, u0),
-                length_px=desc.length_px,
-                length_um=desc.length_px * um_per_px,
-                width_um=desc.width_px * um_per_px,
-                curl=desc.curl,
+                path_px=path_uv,
+                length_px=length_px,
+                length_um=length_px * um_per_px,
+                width_um=width_px * um_per_px,
+                curl=desc.curl if measured is None else measured.curl,
                 threshold=obj.threshold,
                 touches_border=obj.touches_border,
                 mask=obj.mask,
                 skeleton=skel[1:-1, 1:-1].astype(bool),
                 um_per_px=float(um_per_px),
+                length_steps_um=desc.length_px * um_per_px,
+                centerline_px=None if measured is None else measured.centerline_uv,
             )
         )
     t3 = time.perf_counter()
@@ -180,6 +217,6 @@ def analyze_image(
         mode=mode,
         warnings=warnings,
         debris=particles,
-        timings_s={"check": t1 - t0, "segment": t2 - t1, "describe": t3 - t2, "inspect": t4 - t3,
-                   "total": t4 - t0},
+        timings_s={"check": t1 - t0, "segment": t2 - t1, "describe": t3 - t2 - measure_s, "measure": measure_s,
+                   "inspect": t4 - t3, "total": t4 - t0},
     )

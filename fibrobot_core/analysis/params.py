@@ -1,5 +1,5 @@
 """The parameters of the 2D analysis of a frame (:func:`~fibrobot_core.analysis.analyze_image`):
-segmentation and skeleton (vision) and the wet-fiber grasp rules, one TOML
+segmentation, skeleton and measures (vision) and the wet-fiber grasp rules, one TOML
 table each (``fibrobot params`` prints them)."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from fibrobot_core.grasp.params import WetGraspParams
-from fibrobot_core.vision.params import SegmentationParams, SkeletonParams
+from fibrobot_core.vision.params import MeasureParams, SegmentationParams, SkeletonParams
 
 
 @dataclass(frozen=True)
@@ -16,4 +16,5 @@ class VisionParams:
 
     segmentation: SegmentationParams = field(default_factory=SegmentationParams)
     skeleton: SkeletonParams = field(default_factory=SkeletonParams)
+    measure: MeasureParams = field(default_factory=MeasureParams)
     grasp_wet: WetGraspParams = field(default_factory=WetGraspParams)

@@ -43,6 +43,35 @@ class FiberTruth:
     width_px: float
     length_px: float
 
+    @property
+    def drawn_width_px(self) -> float:
+        """The width of the fiber as drawn: the mask's area is a band of this
+        width along the centerline plus its two rounded ends (a disc of the
+        same width), so area = w·L + π·w²/4.  OpenCV draws thick lines an odd
+        number of pixels wide, so this is 1–2 px more than ``width_um`` says."""
+        area = float(np.count_nonzero(self.mask))
+        length = self.length_px
+        return float((np.sqrt(length**2 + np.pi * area) - length) * 2.0 / np.pi)
+
+    @property
+    def tip_to_tip_px(self) -> float:
+        """The fiber's physical length as drawn: the centerline's length plus
+        how far the mask reaches beyond each end of it (the rounded ends, about
+        half a width each), measured on the mask's pixels."""
+        v, u = np.nonzero(self.mask)
+        pixels = np.column_stack([u + self.bbox[1], v + self.bbox[0]]).astype(np.float64)
+        line = self.centerline_px[:, :2]
+        reach = self.drawn_width_px
+        total = self.length_px
+        for end, inner in ((line[0], line[1]), (line[-1], line[-2])):
+            direction = end - inner
+            direction = direction / max(float(np.hypot(*direction)), 1e-12)
+            rel = pixels - end
+            near = np.hypot(rel[:, 0], rel[:, 1]) <= reach
+            if near.any():
+                total += max(0.0, float((rel[near] @ direction).max()) + 0.5)  # the pixel's far edge
+        return total
+
     def full_mask(self, shape: tuple[int, int]) -> np.ndarray:
         out = np.zeros(shape, dtype=bool)
         v0, u0, v1, u1 = self.bbox

@@ -68,3 +68,30 @@ class SkeletonParams:
         100.0, unit="µm", min=0.0, max=10000.0,
         doc="a bond's two branch points lie at most this far apart (SPEC 3.4: 2 x max fiber width)",
     )
+
+
+@dataclass(frozen=True)
+class MeasureParams:
+    """How a fiber's length and width are measured (SPEC 3.4;
+    :mod:`fibrobot_core.vision.centerline`)."""
+
+    method: str = param(
+        "edges", unit="", choices=("edges", "steps"),
+        doc="'edges': sub-pixel centerline between the fiber's edges, tip to tip (length includes the rounded "
+        "ends), width between the edges; 'steps': the skeleton's pixel steps (1 and sqrt 2) and the distance "
+        "transform, as before issue 15",
+    )
+    station_spacing_um: float = param(
+        4.0, unit="µm", min=0.5, max=200.0,
+        doc="spacing of the cross-sections along a fiber (about 2 px at 2X zoom: many sections average the "
+        "noise, and a chord of 2 px shortens a curve of 70°/mm by under 1e-5)",
+    )
+    smoothing_um: float = param(
+        20.0, unit="µm", min=0.0, max=1000.0,
+        doc="moving average of the centerline along the fiber (0: off); shorter than the bends of a curly fiber",
+    )
+    edge_level: float = param(
+        0.5, unit="", min=0.1, max=0.9,
+        doc="the edge is where the grey level falls to this share between the background beside the fiber "
+        "and its ridge (0.5: the half maximum, the true edge of a blurred fiber wider than the blur)",
+    )
