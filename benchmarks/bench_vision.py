@@ -84,8 +84,9 @@ def stage_times(frame: np.ndarray, repeats: int) -> dict[str, float]:
         "prune": median_ms(prune_all, repeats),
         "describe (points, path, width, class)": median_ms(describe_all, repeats),
     }
-    totals = [analyze_image(frame, um_per_px=UM_PER_PX).timings_s["total"] for _ in range(repeats)]
-    out["WHOLE ANALYSIS (analyze_image)"] = 1000 * statistics.median(totals)
+    timings = [analyze_image(frame, um_per_px=UM_PER_PX).timings_s for _ in range(repeats)]
+    out["measure (sub-pixel centerline and edges)"] = 1000 * statistics.median(t["measure"] for t in timings)
+    out["WHOLE ANALYSIS (analyze_image)"] = 1000 * statistics.median(t["total"] for t in timings)
     return out
 
 

@@ -15,7 +15,7 @@ from tests.conftest import REAL_FIBER_IMAGES, SAMPLE_IMAGE
 
 OBJECT_KEYS = {
     "id", "class", "reason", "bbox_px", "end_points_px", "branch_points_px", "path_px",
-    "length_px", "length_um", "width_um", "curl", "threshold", "touches_border",
+    "length_px", "length_um", "width_um", "curl", "threshold", "touches_border", "length_steps_um", "tips_px",
 }
 
 

@@ -16,22 +16,26 @@ level falls to the same level: the tip of the fiber's rounded end.  The
 length is the centerline's arc length from tip to tip, so it includes the
 rounded ends (a straight fiber's length is its centerline's plus one width).
 
-Everything is vectorised over the stations (one ``cv2.remap`` per fiber for
-the cross-sections): a few milliseconds for the fibers of a full frame.
+The grey levels are those of the frame under the segmentation's mean filter
+(against noise), read at sub-pixel points by compiled kernels
+(:mod:`fibrobot_core.vision._centerline_kernels`) straight from the frame:
+a few milliseconds for the fibers of a full frame.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
-from scipy.ndimage import median_filter, uniform_filter1d
+from scipy.ndimage import uniform_filter1d
 
-SAMPLE_STEP_PX = 0.25  # along a cross-section
+from fibrobot_core.vision._centerline_kernels import cross_sections, walk_to_level
+
+SAMPLE_STEP_PX = 0.5  # along a cross-section (the blur makes the edge smooth over a pixel: linear between samples)
 OUTSIDE_PX = 1.5  # the background is read on the outermost 1.5 px of each side
 MIN_CONTRAST = 3.0  # grey levels (of the frame's scale) between ridge and background, at the least
 MIN_STATIONS = 3
+RIDGE_SEARCH_PX = 1.5  # the ridge is looked for this far either side of the skeleton
 
 
 @dataclass
@@ -84,40 +88,6 @@ def _directions(points: np.ndarray, reach: int) -> np.ndarray:
     return d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)[:, None]
 
 
-class _Crop:
-    """The frame around a fiber as float32, smoothed, sampled in frame coordinates."""
-
-    def __init__(self, grey: np.ndarray, points: np.ndarray, margin: float, denoise_px: int):
-        h, w = grey.shape
-        self.u0 = max(0, int(np.floor(points[:, 0].min() - margin)))
-        self.v0 = max(0, int(np.floor(points[:, 1].min() - margin)))
-        u1 = min(w, int(np.ceil(points[:, 0].max() + margin)) + 1)
-        v1 = min(h, int(np.ceil(points[:, 1].max() + margin)) + 1)
-        crop = np.asarray(grey[self.v0:v1, self.u0:u1], dtype=np.float32)
-        self.image = cv2.blur(crop, (denoise_px, denoise_px)) if denoise_px > 1 else crop
-
-    def sample(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Bilinear grey levels at (u, v) (same shapes; fewer than 32767 rows)."""
-        return cv2.remap(self.image, (u - self.u0).astype(np.float32), (v - self.v0).astype(np.float32),
-                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-
-
-def _first_below(values: np.ndarray, level: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per row of ``values``, the sub-pixel index past ``start`` where the
-    values first fall below ``level`` (linear interpolation), and whether
-    they do."""
-    k = values.shape[1]
-    idx = np.arange(k)
-    below = (values < level[:, None]) & (idx[None, :] > start[:, None])
-    found = below.any(axis=1)
-    j = np.where(found, np.argmax(below, axis=1), 1)
-    j = np.maximum(j, 1)
-    rows = np.arange(len(values))
-    before, after = values[rows, j - 1], values[rows, j]
-    frac = np.clip((before - level) / np.maximum(before - after, 1e-6), 0.0, 1.0)
-    return j - 1 + frac, found
-
-
 def measure_fiber(
     grey: np.ndarray,
     path_uv: np.ndarray,
@@ -146,7 +116,8 @@ def measure_fiber(
         return None
     guess = max(1.0, float(width_guess_px))
     half = 0.5 * max(float(max_width_px), 1.5 * guess) + 4.0
-    crop = _Crop(grey, pts, half + guess + 4.0, denoise_px)
+    side = max(1, int(denoise_px)) | 1
+    img = np.ascontiguousarray(grey)
 
     # stations evenly spaced along the smoothed pixel path
     path = smooth_polyline(pts, _odd(max(5.0, guess)))
@@ -155,65 +126,49 @@ def measure_fiber(
         return None
     n = max(MIN_STATIONS, int(np.ceil(s[-1] / spacing_px)) + 1)
     at = np.linspace(0.0, s[-1], n)
+    spacing = s[-1] / (n - 1)
     centres = np.column_stack([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])])
-    tangents = _directions(centres, max(1, int(round(0.5 * guess / (s[-1] / (n - 1))))))
+    tangents = _directions(centres, max(1, int(round(0.5 * guess / spacing))))
     normals = np.column_stack([-tangents[:, 1], tangents[:, 0]])
 
-    offsets = np.arange(-half, half + 1e-9, SAMPLE_STEP_PX)
-    k = len(offsets)
-    values = crop.sample(centres[:, 0, None] + normals[:, 0, None] * offsets,
-                         centres[:, 1, None] + normals[:, 1, None] * offsets)
-    inner = np.abs(offsets) <= max(1.0, 0.5 * guess)
-    inner_idx = np.flatnonzero(inner)
-    peak_at = inner_idx[np.argmax(values[:, inner], axis=1)]
     n_out = max(1, int(round(OUTSIDE_PX / SAMPLE_STEP_PX)))
-    background = np.minimum(np.median(values[:, :n_out], axis=1), np.median(values[:, -n_out:], axis=1))
-    peak = values[np.arange(n), peak_at]
-    # the ridge and the background change slowly along a fiber; noise does not
-    size = min(n, 5)
-    background = median_filter(background, size=size, mode="nearest")
-    peak = median_filter(peak, size=size, mode="nearest")
-    level = background + edge_level * (peak - background)
-
-    right, found_r = _first_below(values, level, peak_at)
-    left_rev, found_l = _first_below(values[:, ::-1], level, k - 1 - peak_at)
-    left = k - 1 - left_rev
-    ok = found_r & found_l & (peak - background >= MIN_CONTRAST)
+    # the skeleton runs within a pixel or so of the fiber's middle: the ridge is near it
+    o_left, o_right, level = cross_sections(img, centres, normals, RIDGE_SEARCH_PX, half, SAMPLE_STEP_PX, n_out,
+                                            side, float(edge_level), MIN_CONTRAST, max(0.0, 0.5 * guess - 2.0))
+    ok = np.isfinite(o_right) & np.isfinite(o_left)
     if np.count_nonzero(ok) < MIN_STATIONS:
         return None
-    o_right = offsets[0] + right * SAMPLE_STEP_PX
-    o_left = offsets[0] + left * SAMPLE_STEP_PX
     mid = 0.5 * (o_right + o_left)
     widths = o_right - o_left
     line = (centres + normals * mid[:, None])[ok]
-    line = smooth_polyline(line, _odd(smoothing_px / (s[-1] / (n - 1))))
+    line = smooth_polyline(line, _odd(smoothing_px / spacing))
 
     # the width away from the rounded ends (where a cross-section cuts the cap)
     away = ok & (at >= guess) & (at <= s[-1] - guess)
     width = float(np.median(widths[away] if away.any() else widths[ok]))
 
-    tips = [_tip(crop, line[::-1], level[ok][::-1], guess, half), _tip(crop, line, level[ok], guess, half)]
-    centerline = np.vstack([tips[0], line, tips[1]])
+    tips = _tips(img, line, level[ok], spacing, guess, half, side)
+    centerline = np.vstack([tips[:1], line, tips[1:]])
     return FiberMeasure(centerline_uv=centerline, length_px=float(_arc(centerline)[-1]), width_px=width,
                         n_sections=int(np.count_nonzero(ok)))
 
 
-def _tip(crop: _Crop, line: np.ndarray, level: np.ndarray, guess: float, half: float) -> np.ndarray:
-    """Where the fiber ends beyond ``line[-1]``: along the direction of the
-    line's last width, the first point whose grey level is below the level of
-    the last cross-sections."""
-    end = line[-1]
-    back = _arc(line[::-1])
-    j = min(len(line) - 1, int(np.searchsorted(back, max(guess, 2.0))))
-    direction = end - line[-1 - j]
-    norm = float(np.hypot(*direction))
-    if norm == 0:
-        return end
-    direction = direction / norm
-    steps = np.arange(0.0, guess + half + 1e-9, SAMPLE_STEP_PX)
-    values = crop.sample((end[0] + direction[0] * steps)[None, :], (end[1] + direction[1] * steps)[None, :])
-    lv = np.array([float(np.median(level[-3:]))])
-    where, found = _first_below(values, lv, np.zeros(1, dtype=np.int64))
-    if not found[0]:
-        return end
-    return end + direction * where[0] * SAMPLE_STEP_PX
+def _tips(img: np.ndarray, line: np.ndarray, level: np.ndarray, spacing: float, guess: float, half: float,
+          side: int) -> np.ndarray:
+    """Where the fiber ends beyond each end of ``line``: along the direction
+    of the line's last width, the first point whose grey level is below the
+    level of the end's last cross-sections.  (2, 2): before the first point,
+    after the last."""
+    ends = line[[0, -1]]
+    reach = max(guess, 2.0)
+    directions = np.empty((2, 2))
+    levels = np.empty(2)
+    for k, part in enumerate((line[: len(line) // 2 + 1][::-1], line[len(line) // 2:])):
+        tail = part[-min(len(part), int(np.ceil(reach / spacing)) + 2):]  # a width's worth of points
+        back = _arc(tail[::-1])
+        j = min(len(tail) - 1, int(np.searchsorted(back, reach)))
+        d = tail[-1] - tail[-1 - j]
+        directions[k] = d / max(float(np.hypot(*d)), 1e-12)
+        levels[k] = float(np.median(level[:3] if k == 0 else level[-3:]))
+    where = walk_to_level(img, ends, directions, np.zeros(2), levels, guess + half, SAMPLE_STEP_PX, side)
+    return ends + directions * np.where(np.isfinite(where), where, 0.0)[:, None]
