@@ -148,7 +148,7 @@ def test_overlays_of_images_with_the_same_stem_do_not_overwrite(tmp_path, capsys
 
 
 def test_an_internal_error_costs_only_its_image(tmp_path, capsys, monkeypatch):
-    import fibrobot_core.cli.images as command
+    import fibrobot_core.cli.batch as command  # where `fibrobot analyze` analyses each image
 
     real = command.analyze_image
     calls = []

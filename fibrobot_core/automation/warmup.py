@@ -23,6 +23,7 @@ from fibrobot_core.analysis.params import VisionParams
 from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.grasp.wet import choose_pair
 from fibrobot_core.stereo.epipolar_match import match_epipolar
+from fibrobot_core.vision.centerline import measure_fiber
 from fibrobot_core.vision.frames import as_grey_frame
 from fibrobot_core.vision.pruning import end_and_branch_points, prune
 from fibrobot_core.vision.segmentation import segment, skeleton_of
@@ -47,7 +48,8 @@ def _drawn_frame() -> np.ndarray:
 
 def _analyse(image: np.ndarray, um_per_px: float) -> list:
     """Segmentation (thinning and pruning inside), then each object's skeleton
-    description (end and branch points, the geodesic path, length, width)."""
+    description (end and branch points, the geodesic path, length, width) and
+    a fiber's sub-pixel measures."""
 
     params = VisionParams()
     full_scale = 2**params.segmentation.sixteen_bit_depth - 1 if image.dtype == np.uint16 else None
@@ -57,7 +59,13 @@ def _analyse(image: np.ndarray, um_per_px: float) -> list:
     out = []
     for obj in segment(frame, params.segmentation, max_spur_px, radius_px, []):
         skel = skeleton_of(obj.mask, max_spur_px)
-        out.append(describe_skeleton(skel, obj.mask, um_per_px=um_per_px, params=params.skeleton))
+        desc = describe_skeleton(skel, obj.mask, um_per_px=um_per_px, params=params.skeleton)
+        if desc.object_class == "fiber":
+            path_uv = desc.path_rc[:, ::-1] + [obj.bbox[1], obj.bbox[0]]
+            measure_fiber(frame, path_uv, width_guess_px=desc.width_px, max_width_px=20.0, spacing_px=2.0,
+                          smoothing_px=10.0, edge_level=params.measure.edge_level,
+                          denoise_px=params.segmentation.denoise_px)
+        out.append(desc)
     return out
 
 

@@ -12,8 +12,8 @@ import sys
 from pathlib import Path
 
 from fibrobot_core.analysis.image import SCHEMA_VERSION, analyze_image
-from fibrobot_core.analysis.overlay import write_overlay
 from fibrobot_core.analysis.params import VisionParams
+from fibrobot_core.cli.batch import ImageJob, Progress, analyse_all, document_text, parse_jobs
 from fibrobot_core.cli.common import (
     EXIT_BAD_INPUT,
     check_output_file,
@@ -94,9 +94,15 @@ def run_analyze(args: argparse.Namespace) -> int:
                         "or --mode bond")
         if args.calibration and args.camera_matrices:
             return fail("give --calibration or --camera-matrices, not both")
+        if args.jobs != "1":
+            return fail("--jobs is for the one-view analysis; stereo pairs are analysed one by one: "
+                        "leave out --jobs")
         return run_stereo_analyze(args)
     if args.um_per_px is None:
         return fail("--um-per-px is required (or --calibration / --camera-matrices for stereo pairs)")
+    n_processes, problem = parse_jobs(args.jobs)
+    if problem:
+        return fail(problem)
     try:
         params = load_vision_params(args.params)
     except FibrobotError as exc:
@@ -108,32 +114,27 @@ def run_analyze(args: argparse.Namespace) -> int:
         except OSError as exc:
             return fail(f"cannot create overlay folder {overlay_dir}: {exc.strerror}")
 
+    overlay_names: set[str] = set()  # named in the images' order, whichever process draws them
+    jobs = [ImageJob(name, args.um_per_px, args.mode, None if overlay_dir is None
+                     else str(overlay_dir / _unique_overlay_name(Path(name), overlay_names)))
+            for name in args.images]
     entries = []
     status = 0
-    overlay_names: set[str] = set()
-    for name in args.images:
-        entry = {"path": name, "um_per_px": args.um_per_px, "mode": args.mode, "error": None, "warnings": [],
-                 "objects": []}
-        try:
-            raw = read_image(name)
-            frame, warnings = as_grey_frame(raw, name=name)
-            result = analyze_image(frame, um_per_px=args.um_per_px, params=params, mode=args.mode)
-            result.path = name
-            result.warnings = warnings + result.warnings
-            entry = result.to_dict()
-            for w in result.warnings:
-                print_warning(w)
-            if overlay_dir is not None:
-                overlay = overlay_dir / _unique_overlay_name(Path(name), overlay_names)
-                write_overlay(overlay, frame, result)
-                entry["overlay"] = str(overlay)
-        except Exception as exc:  # noqa: BLE001 - one bad image must not end the batch
-            entry["error"] = one_line_error(name, exc)
-            status = fail(entry["error"])
-        entries.append(entry)
+    progress = Progress(len(jobs))
+    try:
+        for outcome in analyse_all(jobs, params, n_processes):
+            for kind, message in outcome.messages:
+                if kind == "warning":
+                    progress.say(print_warning, message)
+                else:
+                    progress.say(print_error, message)
+                    status = EXIT_BAD_INPUT
+            entries.append(outcome.text)
+            progress.step()
+    finally:
+        progress.finish()
 
-    document = {"schema_version": SCHEMA_VERSION, "images": entries}
-    text = json_text(document, indent=1, allow_nan=False)
+    text = document_text(SCHEMA_VERSION, entries)
     if args.json:
         try:
             write_text_atomically(Path(args.json), text)

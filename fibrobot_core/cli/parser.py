@@ -123,6 +123,8 @@ def add_commands(sub) -> None:
     an.add_argument("--overlay-dir", metavar="DIR", help="write one overlay PNG per image here")
     an.add_argument("--mode", choices=MODES, default="wet",
                     help="wet: one camera, 2D grasp pairs (default); dry-fiber, bond: the 2D analysis of one view")
+    an.add_argument("--jobs", metavar="N", default="1",
+                    help="analyse the images in N processes (0: one per core; default 1); the output is the same")
     ev = sub.add_parser("evaluate", help="compare wet-mode grasp choices with an operator's (sensitivity, ...)")
     ev.add_argument("images", nargs="+", metavar="IMAGE")
     ev.add_argument("--truth", required=True, metavar="OPERATOR.csv",
