@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from fibrobot_core.analysis.image import SCHEMA_VERSION, analyze_image
@@ -131,6 +132,9 @@ def run_analyze(args: argparse.Namespace) -> int:
                     status = EXIT_BAD_INPUT
             entries.append(outcome.text)
             progress.step()
+    except BrokenProcessPool as exc:
+        progress.finish()
+        return fail(f"the worker processes of --jobs {args.jobs} stopped ({exc}); run again without --jobs")
     finally:
         progress.finish()
 
