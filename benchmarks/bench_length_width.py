@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from fibrobot_core.analysis import VisionParams, analyze_image
-from fibrobot_core.sim.render import render_top_view
+from fibrobot_core.sim.render import RenderSettings, render_top_view
 from fibrobot_core.sim.scene import FiberModel, FiberScene, random_fiber_scene
 from fibrobot_core.vision.params import MeasureParams
 
@@ -122,6 +122,24 @@ def curved(n_scenes: int) -> None:
             print(line(m, *errors(pairs[m])))
 
 
+def conditions(n_scenes: int) -> None:
+    """The same curly scenes under a blurrier, noisier or dimmer camera."""
+    shape = (1400, 1600)
+    for name, settings, gain in (("optics blur σ 2.5 px", RenderSettings(psf_sigma_px=2.5), 1.0),
+                                 ("noise σ 6 grey", RenderSettings(noise_sigma=6.0), 1.0),
+                                 ("exposure 40 %", RenderSettings(), 0.4)):
+        pairs = []
+        for seed in range(n_scenes):
+            scene = random_fiber_scene(500 + seed, n_fibers=8, field_um=(shape[1] * UM_PER_PX, shape[0] * UM_PER_PX),
+                                       length_um=(600.0, 1800.0), min_gap_um=60.0)
+            image, truths = render_top_view(scene, um_per_px=UM_PER_PX, image_shape=shape, seed=seed,
+                                            settings=settings)
+            if gain != 1.0:
+                image = np.rint(image * gain).astype(np.uint8)
+            pairs += matched(image, truths, analyze_image(image, um_per_px=UM_PER_PX))
+        print(line(f"edges, {name}", *errors(pairs)))
+
+
 def nominal(n_scenes: int) -> None:
     """How the drawn fibers differ from the scene's nominal sizes."""
     shape = (1400, 1600)
@@ -148,6 +166,8 @@ def main() -> None:
     t0 = time.perf_counter()
     orientations(args.angles, args.per_angle)
     curved(args.scenes)
+    print(f"curly fibers (70 °/mm), {args.scenes} scenes of 8, other imaging")
+    conditions(args.scenes)
     nominal(args.scenes)
     print(f"({time.perf_counter() - t0:.0f} s)")
 

@@ -41,16 +41,18 @@ def run(args, capsys):
     return code, out.out, out.err
 
 
-def test_two_jobs_give_the_serial_output(images, tmp_path, capsys):
-    results = {}
-    for jobs in ("1", "2"):
-        out = tmp_path / jobs
-        code, stdout, err = run(["analyze", *images, "--um-per-px", str(UM), "--json", str(out / "r.json"),
-                                 "--overlay-dir", str(out / "overlays"), "--jobs", jobs], capsys)
-        text = (out / "r.json").read_text().replace(str(out), "OUT")
-        overlays = {p.name: p.read_bytes() for p in sorted((out / "overlays").iterdir())}
-        results[jobs] = (code, stdout, err, text, overlays)
-    serial, parallel = results["1"], results["2"]
+def _analyse(images, folder, jobs, capsys):
+    code, stdout, err = run(["analyze", *images, "--um-per-px", str(UM), "--json", str(folder / "r.json"),
+                             "--overlay-dir", str(folder / "overlays"), "--jobs", jobs], capsys)
+    text = (folder / "r.json").read_text().replace(str(folder), "OUT")
+    overlays = {p.name: p.read_bytes() for p in sorted((folder / "overlays").iterdir())}
+    return code, stdout, err, text, overlays
+
+
+@pytest.mark.parametrize("jobs", ["2", "3"])
+def test_jobs_give_the_serial_output(jobs, images, tmp_path, capsys):
+    serial = _analyse(images, tmp_path / "serial", "1", capsys)
+    parallel = _analyse(images, tmp_path / "parallel", jobs, capsys)
     assert serial[0] == parallel[0] == 2  # the broken image is bad input; the others are analysed
     assert "broken.png" in serial[2] and serial[2] == parallel[2]  # the same lines, in the same order
     assert serial[3] == parallel[3]

@@ -165,6 +165,8 @@ def analyse_all(jobs: list[ImageJob], params: Any, n_processes: int) -> Iterator
             if taken < len(jobs):
                 done[taken] = analyse_one(jobs[taken], params)
                 taken += 1
+            elif (k := _take_back(queue)) is not None:  # the last images: not left waiting for a worker
+                done[k] = analyse_one(jobs[k], params)
             elif following not in done:
                 finished, _ = wait(queue.values(), return_when=FIRST_COMPLETED)
                 _collect(queue, finished, done)
@@ -184,6 +186,15 @@ def _context():
                                         "fibrobot_core.analysis.overlay", "fibrobot_core.vision.frames"])
         return context
     return multiprocessing.get_context("spawn")
+
+
+def _take_back(queue: dict[int, Future]) -> int | None:
+    """The last image still waiting for a worker, taken off its queue."""
+    for k in sorted(queue, reverse=True):
+        if queue[k].cancel():
+            del queue[k]
+            return k
+    return None
 
 
 def _collect(queue: dict[int, Future], finished, done: dict[int, ImageOutcome]) -> None:
