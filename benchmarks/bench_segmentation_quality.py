@@ -7,7 +7,9 @@ Each scene: a 2452 x 2056 8-bit frame at 2.24 µm/px with 20 curly fibers
 fibers, crossings allowed.  A fiber is found when one object covers >= 50% of
 its pixels; broken when two or more objects share it or the largest covers
 < 90% of its length; the width error is |measured - true| / true for found,
-unbroken fibers alone in their object.
+unbroken fibers alone in their object, with the width of the segmented mask
+(measure method 'steps': the distance transform) — the sub-pixel width from
+the grey levels does not depend on the mask; bench_length_width.py measures it.
 """
 
 from __future__ import annotations
@@ -21,8 +23,10 @@ from fibrobot_core.sim.quality import segmentation_quality
 from fibrobot_core.sim.render import RenderSettings, render_top_view
 from fibrobot_core.sim.scene import random_fiber_scene
 from fibrobot_core.vision import SegmentationParams
+from fibrobot_core.vision.params import MeasureParams
 
 UM_PER_PX = 2.24
+MASK_WIDTH = MeasureParams(method="steps")  # the mask's width: what segmentation decides
 METHODS = {
     "iterative threshold + half-max edges (default)": SegmentationParams(),
     "iterative threshold alone (edge_fraction 0)": SegmentationParams(edge_fraction=0.0),
@@ -44,7 +48,7 @@ def run(n_scenes: int, psf_sigma_px: float) -> None:
         errors: list[float] = []
         for image, truth in frames:
             q = segmentation_quality(truth, analyze_image(image, um_per_px=UM_PER_PX,
-                                                          params=VisionParams(segmentation=seg)))
+                                                          params=VisionParams(segmentation=seg, measure=MASK_WIDTH)))
             found += q.found
             broken += q.broken
             errors.extend(q.width_errors)

@@ -50,9 +50,21 @@ def _analyse(images, folder, jobs, capsys):
 
 
 @pytest.mark.parametrize("jobs", ["2", "3"])
-def test_jobs_give_the_serial_output(jobs, images, tmp_path, capsys):
+def test_jobs_give_the_serial_output(jobs, images, tmp_path, capsys, monkeypatch):
+    import fibrobot_core.cli.batch as batch
+
     serial = _analyse(images, tmp_path / "serial", "1", capsys)
+    from_workers = []
+    submit = batch.ProcessPoolExecutor.submit
+
+    def counted(pool, fn, *a):
+        future = submit(pool, fn, *a)
+        future.add_done_callback(lambda f: from_workers.append(not f.cancelled()))
+        return future
+
+    monkeypatch.setattr(batch.ProcessPoolExecutor, "submit", counted)
     parallel = _analyse(images, tmp_path / "parallel", jobs, capsys)
+    assert sum(from_workers) >= 1  # the workers did analyse images
     assert serial[0] == parallel[0] == 2  # the broken image is bad input; the others are analysed
     assert "broken.png" in serial[2] and serial[2] == parallel[2]  # the same lines, in the same order
     assert serial[3] == parallel[3]
