@@ -14,6 +14,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -27,6 +28,7 @@ from fibrobot_core.files import json_text
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 MAX_JOBS = 64
+QUEUED_PER_WORKER = 3
 
 
 def parse_jobs(text: str) -> tuple[int | None, str | None]:
@@ -147,16 +149,23 @@ def analyse_all(jobs: list[ImageJob], params: Any, n_processes: int) -> Iterator
     cv2.setNumThreads(1)  # one core for this process too, like each worker
     pool = ProcessPoolExecutor(max_workers=n_workers, mp_context=_context(), initializer=_start_worker,
                                initargs=(params,))
+    # the workers start on another thread (their server imports the analysis
+    # first, a second or so), while this one gets on with the first images
+    ready = threading.Event()
+    starter = threading.Thread(target=_start_workers, args=(pool, n_workers, ready), daemon=True,
+                               name="fibrobot-jobs-start")
+    starter.start()
     try:
-        queue: dict[int, Future] = {}  # a couple of images waiting for each worker
+        queue: dict[int, Future] = {}  # the images given to the workers, until collected here
         done: dict[int, ImageOutcome] = {}  # finished, waiting for their turn to be handed on
         following = 0
         taken = 0
         while following < len(jobs):
-            while len(queue) < 2 * n_workers and taken < len(jobs):
+            _collect(queue, [f for f in queue.values() if f.done()], done)
+            # enough images ahead of each worker that it never waits while this process analyses one
+            while ready.is_set() and len(queue) < QUEUED_PER_WORKER * n_workers and taken < len(jobs):
                 queue[taken] = pool.submit(analyse_one, jobs[taken])
                 taken += 1
-            _collect(queue, [f for f in queue.values() if f.done()], done)
             while following in done:
                 yield done.pop(following)
                 following += 1
@@ -171,8 +180,26 @@ def analyse_all(jobs: list[ImageJob], params: Any, n_processes: int) -> Iterator
                 finished, _ = wait(queue.values(), return_when=FIRST_COMPLETED)
                 _collect(queue, finished, done)
     finally:
+        starter.join()
         pool.shutdown(wait=True, cancel_futures=True)
         cv2.setNumThreads(threads)
+
+
+def _start_workers(pool: ProcessPoolExecutor, n_workers: int, ready: threading.Event) -> None:
+    """Start every worker (one task each, which returns once it runs), then
+    say the pool is ready; a pool that cannot start says so at the first
+    image given to it."""
+    try:
+        for future in [pool.submit(_started) for _ in range(n_workers)]:
+            future.result()
+    except Exception:  # noqa: BLE001, S110 - the images given to the pool will raise it where it is handled
+        pass
+    finally:
+        ready.set()
+
+
+def _started() -> bool:
+    return True
 
 
 def _context():
