@@ -15,11 +15,11 @@ from fibrobot_core.errors import BadInputError
 from fibrobot_core.grasp.wet import Obstacle, WetGraspDecision, inspect_wet
 from fibrobot_core.modes import MODES
 from fibrobot_core.params import validate
-from fibrobot_core.vision.centerline import FiberMeasure, measure_fiber
+from fibrobot_core.vision.centerline import MIN_CONTRAST, FiberMeasure, measure_fiber
 from fibrobot_core.vision.frames import as_grey_frame
 from fibrobot_core.vision.limits import MAX_UM_PER_PX, MIN_UM_PER_PX
 from fibrobot_core.vision.params import MeasureParams
-from fibrobot_core.vision.segmentation import Debris, segment, skeleton_of
+from fibrobot_core.vision.segmentation import Debris, grey_scale_factor, segment, skeleton_of
 from fibrobot_core.vision.skeleton import describe_skeleton
 
 SCHEMA_VERSION = 1
@@ -121,6 +121,7 @@ def _measure(frame: np.ndarray, object_class: str, path_uv: np.ndarray, width_px
         frame, path_uv, width_guess_px=width_px, max_width_px=params.skeleton.max_fiber_width_um / um_per_px,
         spacing_px=m.station_spacing_um / um_per_px, smoothing_px=m.smoothing_um / um_per_px,
         edge_level=m.edge_level, denoise_px=params.segmentation.denoise_px,
+        min_contrast=MIN_CONTRAST * grey_scale_factor(frame, params.segmentation),
     )
 
 

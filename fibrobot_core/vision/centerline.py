@@ -5,7 +5,7 @@ Counting the skeleton's pixel steps (1 and √2) over-estimates a fiber's
 length by up to 8 % at 22.5° (about 3 % on average) and stops half a width
 short of each tip; the distance transform gives the width to half a pixel.
 Here the fiber is cut across at evenly spaced *stations* along its pixel
-path: on each cross-section (grey levels interpolated every quarter pixel)
+path: on each cross-section (grey levels interpolated every half pixel)
 the two edges are where the grey level falls to ``edge_level`` between the
 background beside the fiber and the ridge's brightness (0.5: the half
 maximum, the true edge of a blurred fiber wider than the blur), found to a
@@ -33,7 +33,7 @@ from fibrobot_core.vision._centerline_kernels import cross_sections, walk_to_lev
 
 SAMPLE_STEP_PX = 0.5  # along a cross-section (the blur makes the edge smooth over a pixel: linear between samples)
 OUTSIDE_PX = 1.5  # the background is read on the outermost 1.5 px of each side
-MIN_CONTRAST = 3.0  # grey levels (of the frame's scale) between ridge and background, at the least
+MIN_CONTRAST = 3.0  # grey levels (8-bit) between ridge and background, at the least
 MIN_STATIONS = 3
 RIDGE_SEARCH_PX = 1.5  # the ridge is looked for this far either side of the skeleton
 
@@ -98,6 +98,7 @@ def measure_fiber(
     smoothing_px: float,
     edge_level: float,
     denoise_px: int = 3,
+    min_contrast: float = MIN_CONTRAST,
 ) -> FiberMeasure | None:
     """Measure one fiber on ``grey`` (the frame, any numeric dtype) along its
     pixel path ``path_uv`` ((N, 2) (u, v), end to end).
@@ -107,7 +108,9 @@ def measure_fiber(
     (the cross-sections reach half of it and a few pixels beyond);
     ``spacing_px``: between stations; ``smoothing_px``: the centerline's
     moving average; ``edge_level``: the edge's share between background and
-    ridge; ``denoise_px``: the mean filter applied to the crop first.
+    ridge; ``denoise_px``: the side of the mean filter the grey levels are
+    read through; ``min_contrast``: how far the ridge must stand above the background (in
+    the frame's grey levels) for a cross-section to count.
     Returns None when fewer than three cross-sections find both edges (the
     caller keeps the count of steps).
     """
@@ -134,7 +137,7 @@ def measure_fiber(
     n_out = max(1, int(round(OUTSIDE_PX / SAMPLE_STEP_PX)))
     # the skeleton runs within a pixel or so of the fiber's middle: the ridge is near it
     o_left, o_right, level = cross_sections(img, centres, normals, RIDGE_SEARCH_PX, half, SAMPLE_STEP_PX, n_out,
-                                            side, float(edge_level), MIN_CONTRAST, max(0.0, 0.5 * guess - 2.0))
+                                            side, float(edge_level), float(min_contrast), max(0.0, 0.5 * guess - 2.0))
     ok = np.isfinite(o_right) & np.isfinite(o_left)
     if np.count_nonzero(ok) < MIN_STATIONS:
         return None

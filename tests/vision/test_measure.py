@@ -94,3 +94,20 @@ def test_a_neighbour_beside_the_fiber_does_not_widen_it():
     for o in fibers:
         assert o.width_um / UM == pytest.approx(truths[0].drawn_width_px, rel=0.05)
         assert o.length_px == pytest.approx(truths[0].tip_to_tip_px, rel=0.01)
+
+
+def test_sixteen_bit_frames_measure_the_same():
+    image, (truth,) = render_top_view(straight(30.0, 680.0, 24.0), um_per_px=UM, image_shape=SHAPE)
+    eight = [o for o in analyze_image(image, um_per_px=UM).objects if o.object_class == "fiber"]
+    sixteen = [o for o in analyze_image(image.astype(np.uint16) * 257, um_per_px=UM).objects
+               if o.object_class == "fiber"]
+    assert len(eight) == len(sixteen) == 1
+    assert sixteen[0].length_um == pytest.approx(eight[0].length_um, rel=1e-3)
+    assert sixteen[0].width_um == pytest.approx(eight[0].width_um, rel=1e-2)
+    assert sixteen[0].centerline_px is not None
+
+
+def test_a_fiber_cut_by_the_frame_edge_is_measured_without_error():
+    obj, _truth = the_fiber(straight(0.0, 1100.0, 20.0, offset_px=(-70.0, 0.0)))
+    assert obj.touches_border and obj.centerline_px is not None
+    assert obj.centerline_px[:, 0].min() >= -1.0  # the tip found at the frame's edge, not beyond it
