@@ -15,7 +15,8 @@ Commands (``fibrobot COMMAND --help`` lists each one's options):
   replay     re-make a run's decisions offline from its folder
 
 One module per command group: :mod:`.parser` (the options), :mod:`.common`
-(errors and the exit statuses, :class:`~.common.Exit`), :mod:`.images`,
+(errors and the exit statuses, :class:`~.common.Exit`), :mod:`.images` (with
+:mod:`.batch`: analyze's images in one process or several),
 :mod:`.stereo`, :mod:`.rig`, :mod:`.profile`, :mod:`.calibrate`, :mod:`.sim`,
 :mod:`.automation`, :mod:`.record`.
 """
