@@ -138,11 +138,13 @@ def measure_fiber(
     # the skeleton runs within a pixel or so of the fiber's middle: the ridge is near it
     o_left, o_right, level = cross_sections(img, centres, normals, RIDGE_SEARCH_PX, half, SAMPLE_STEP_PX, n_out,
                                             side, float(edge_level), float(min_contrast), max(0.0, 0.5 * guess - 2.0))
-    ok = np.isfinite(o_right) & np.isfinite(o_left)
-    if np.count_nonzero(ok) < MIN_STATIONS:
-        return None
     mid = 0.5 * (o_right + o_left)
     widths = o_right - o_left
+    # a section whose edges are far from the mask's (a neighbour close enough
+    # to merge with the fiber at the edge level) is left out, not followed
+    ok = np.isfinite(widths) & (widths <= 1.3 * guess + 1.5) & (np.abs(mid) <= 0.15 * guess + 1.5)
+    if np.count_nonzero(ok) < MIN_STATIONS:
+        return None
     line = (centres + normals * mid[:, None])[ok]
     line = smooth_polyline(line, _odd(smoothing_px / spacing))
 

@@ -111,3 +111,19 @@ def test_a_fiber_cut_by_the_frame_edge_is_measured_without_error():
     obj, _truth = the_fiber(straight(0.0, 1100.0, 20.0, offset_px=(-70.0, 0.0)))
     assert obj.touches_border and obj.centerline_px is not None
     assert obj.centerline_px[:, 0].min() >= -1.0  # the tip found at the frame's edge, not beyond it
+
+
+def test_a_particle_stuck_to_the_fiber_is_left_out_of_its_centerline_and_width():
+    """A debris particle touching the fiber's side joins its mask; the
+    cross-sections through it are wider than a fiber and are not followed."""
+    from fibrobot_core.sim.scene import DebrisModel
+
+    fiber = straight(0.0, 680.0, 20.0).fibers[0]
+    centre = fiber.centerline_um[len(fiber.centerline_um) // 2]
+    blob = DebrisModel(centre_um=(float(centre[0]), float(centre[1]) + 18.0, 10.0), axes_um=(40.0, 26.0),
+                       heading_deg=0.0, brightness=120.0)
+    scene = FiberScene(fibers=(fiber,), field_um=(SHAPE[1] * UM, SHAPE[0] * UM), debris=(blob,))
+    obj, truth = the_fiber(scene)
+    assert obj.length_px == pytest.approx(truth.tip_to_tip_px, rel=0.01)
+    assert obj.width_um / UM == pytest.approx(truth.drawn_width_px, rel=0.05)
+    assert np.ptp(obj.centerline_px[:, 1]) < 1.5  # nearly straight past the particle (followed: 3.9 px)
