@@ -152,18 +152,19 @@ def measure_fiber(
     away = ok & (at >= guess) & (at <= s[-1] - guess)
     width = float(np.median(widths[away] if away.any() else widths[ok]))
 
-    tips = _tips(img, line, level[ok], spacing, guess, half, side)
+    tips = _tips(img, line, level[ok], pts[[0, -1]], spacing, guess, half, side)
     centerline = np.vstack([tips[:1], line, tips[1:]])
     return FiberMeasure(centerline_uv=centerline, length_px=float(_arc(centerline)[-1]), width_px=width,
                         n_sections=int(np.count_nonzero(ok)))
 
 
-def _tips(img: np.ndarray, line: np.ndarray, level: np.ndarray, spacing: float, guess: float, half: float,
-          side: int) -> np.ndarray:
+def _tips(img: np.ndarray, line: np.ndarray, level: np.ndarray, path_ends: np.ndarray, spacing: float,
+          guess: float, half: float, side: int) -> np.ndarray:
     """Where the fiber ends beyond each end of ``line``: along the direction
     of the line's last width, the first point whose grey level is below the
-    level of the end's last cross-sections.  (2, 2): before the first point,
-    after the last."""
+    level of the end's last cross-sections, looked for from the pixel path's
+    end on (which lies inside the fiber: a dim neck before it is not its
+    tip).  (2, 2): before the first point, after the last."""
     ends = line[[0, -1]]
     reach = max(guess, 2.0)
     directions = np.empty((2, 2))
@@ -175,5 +176,7 @@ def _tips(img: np.ndarray, line: np.ndarray, level: np.ndarray, spacing: float, 
         d = tail[-1] - tail[-1 - j]
         directions[k] = d / max(float(np.hypot(*d)), 1e-12)
         levels[k] = float(np.median(level[:3] if k == 0 else level[-3:]))
-    where = walk_to_level(img, ends, directions, np.zeros(2), levels, guess + half, SAMPLE_STEP_PX, side)
+    start = np.maximum(0.0, np.einsum("ij,ij->i", path_ends - ends, directions))
+    where = walk_to_level(img, ends, directions, start, levels, float(start.max()) + guess + half, SAMPLE_STEP_PX,
+                          side)
     return ends + directions * np.where(np.isfinite(where), where, 0.0)[:, None]
