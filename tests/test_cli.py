@@ -15,7 +15,7 @@ from tests.conftest import REAL_FIBER_IMAGES, SAMPLE_IMAGE
 
 OBJECT_KEYS = {
     "id", "class", "reason", "bbox_px", "end_points_px", "branch_points_px", "path_px",
-    "length_px", "length_um", "width_um", "curl", "threshold", "touches_border",
+    "length_px", "length_um", "width_um", "curl", "threshold", "touches_border", "length_steps_um", "tips_px",
 }
 
 
@@ -148,7 +148,7 @@ def test_overlays_of_images_with_the_same_stem_do_not_overwrite(tmp_path, capsys
 
 
 def test_an_internal_error_costs_only_its_image(tmp_path, capsys, monkeypatch):
-    import fibrobot_core.cli.images as command
+    import fibrobot_core.cli.batch as command  # where `fibrobot analyze` analyses each image
 
     real = command.analyze_image
     calls = []
