@@ -109,7 +109,8 @@ def condition_quality(truths: list[FiberTruth], result: AnalysisResult) -> Condi
         if (t.index in isolated and intact and counts.max() >= FOUND_SHARE * t.mask.sum()
                 and by_id[best].object_class == "fiber"):
             whole += 1
-            length_errors.append(by_id[best].length_um / result.um_per_px / t.length_px - 1.0)
+            # the fiber's physical length as drawn, tip to tip (what the analysis measures)
+            length_errors.append(by_id[best].length_um / result.um_per_px / t.tip_to_tip_px - 1.0)
     false_fibers = 0
     graspable: set[int] = set()
     for obj in result.objects:

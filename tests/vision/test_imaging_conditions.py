@@ -51,6 +51,8 @@ def test_the_analysis_holds_under_each_imaging_condition(scenes, condition):
     assert breakage <= 0.05, condition
     assert sum(q.false_fibers for _, q in pairs) == 0, condition
     assert np.mean([jaccard(q.graspable, c.graspable) for c, q in pairs]) >= 0.8, condition
+    errors = np.concatenate([q.length_errors for _, q in pairs])
+    assert np.median(np.abs(errors)) <= 0.01, condition  # tip to tip, as the fibers were drawn
 
 
 def test_without_correction_an_uneven_backlight_defeats_the_analysis(scenes):
