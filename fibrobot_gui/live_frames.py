@@ -52,6 +52,15 @@ def reduced_for_display(im: np.ndarray, dw: int, dh: int) -> np.ndarray:
     return im
 
 
+def on_screen_scale(im: np.ndarray, bits: int | None) -> np.ndarray:
+    """A 16-bit frame as 8-bit grey levels for the screen, its full scale that of its camera's
+    ``bits`` (a Mono12 frame holds 0..4095: shown on a 16-bit scale it would be near black)."""
+    if im.dtype != np.uint16:
+        return im
+    shift = max(0, (bits or 16) - 8)
+    return np.minimum(im >> shift, 255).astype(np.uint8)
+
+
 class LiveFrames:
     """Mixed into the session (its station, signals and flags)."""
 
@@ -144,7 +153,10 @@ class LiveFrames:
     def show_frames(self, images, t_grab: float | None = None) -> None:
         """The frames reduced (area-averaged) to about the size the views show them at, so the UI thread
         draws a few hundred thousand pixels, not ten million (the views keep full-frame coordinates)."""
-        out = [np.ascontiguousarray(reduced_for_display(im, *self.display_px)) for im in images]
+        bits = self.state.significant_bits if self.state is not None else ()
+        out = [np.ascontiguousarray(on_screen_scale(reduced_for_display(im, *self.display_px),
+                                                    bits[k] if k < len(bits) else None))
+               for k, im in enumerate(images)]
         self.frames.emit(out, {"shape": images[0].shape[:2], "t_grab": time.monotonic() if t_grab is None else t_grab})
 
     def observe_motion(self, force: bool = False) -> None:

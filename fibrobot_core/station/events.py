@@ -29,6 +29,7 @@ class StationState:
     zoom: float  # the zoom the calibrations in use hold for
     calibration_store: str | None  # the folder the calibrations are kept in
     run_folder: str | None
+    significant_bits: tuple[int, ...] = ()  # each camera's (its pixel format: 8 Mono8, 12 Mono12, ...)
 
 
 class StationEvents(SequenceEvents):

@@ -197,7 +197,8 @@ class Station(CalibrationsInUse):
             mode=self.mode, profile_name=self.profile.name, simulated=self.bench.simulated,
             manipulators=tuple(self.rig.manipulators), cameras=tuple(c.name for c in self.bench.cameras),
             image_shape=tuple(self.image_shape), frames=self.frames, missing=tuple(self.missing), zoom=self.zoom,
-            calibration_store=str(self.store.folder), run_folder=None if self.run is None else str(self.run.folder))
+            calibration_store=str(self.store.folder), run_folder=None if self.run is None else str(self.run.folder),
+            significant_bits=tuple(c.significant_bits for c in self.bench.cameras))
 
     # -- preparing ----------------------------------------------------------------
     def _prepare(self) -> None:

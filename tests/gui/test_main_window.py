@@ -5,6 +5,7 @@ from __future__ import annotations
 import threading
 import time
 
+import numpy as np
 import pytest
 from PySide6.QtCore import QObject, Qt, Slot
 
@@ -536,3 +537,14 @@ def test_the_imaging_setup_captures_the_flat_field_and_shows_the_corrected_view(
     saved = ImagingProfileStore(session.imaging_store.folder).for_zoom(2.0)
     assert saved.flat_field is not None and len(saved.flat_field.cameras) == len(session.station.bench.cameras)
     assert session.station.imaging.flat_fields() is not None  # the profile's, from now on
+
+
+def test_twelve_bit_cameras_are_shown_at_their_own_full_scale(window, qtbot):
+    """The simulated Fibrobot II's cameras are Mono12 (0..4095 in 16-bit frames): the views show them
+    on their 12-bit scale, not as a sixteenth of a 16-bit one (near black)."""
+    assert window.session.state.significant_bits == (12, 12)
+    qtbot.waitUntil(lambda: all(v._last is not None for v in window.views), timeout=10000)
+    for v in window.views:
+        low, high = v.image.getLevels()
+        bright = float(np.percentile(v._last, 99.9))
+        assert bright / (high - low) > 0.25  # the backlit fibers bright on the screen
