@@ -16,6 +16,12 @@ four 90-degree rotations and re-rendered with the sample turned by 0, 37, 128
 and 251 degrees about the frame's centre.  A borderline fiber is not
 graspable (``allow_borderline`` false), so it counts as not chosen; the share
 of borderline fibers among those that pass every rule is printed too.
+
+Realistic camera (issue 15): the same generated scenes through the simulated
+Fibrobot I camera of the built-in wet profile (``[cameras.simulated]``: uneven
+backlight, vignetting, dust, noise, hot and dead pixels, fibers as bright as
+their angle to the crossed polarizers), so that turning the stage changes a
+fiber's brightness as well as its pixels.
 """
 
 from __future__ import annotations
@@ -45,11 +51,36 @@ from tests import independent_scenes  # noqa: E402
 INDEPENDENT_SHAPE = (1000, 1200)
 
 
+def wet_scene(seed: int):
+    return random_fiber_scene(seed, n_fibers=20, field_um=(2452 * UM_PER_PX, 2056 * UM_PER_PX),
+                              length_um=(800.0, 3000.0), width_um=(20.0, 45.0), curl_deg_per_mm=40.0)
+
+
 def wet_frame(seed: int) -> np.ndarray:
-    scene = random_fiber_scene(seed, n_fibers=20, field_um=(2452 * UM_PER_PX, 2056 * UM_PER_PX),
-                               length_um=(800.0, 3000.0), width_um=(20.0, 45.0), curl_deg_per_mm=40.0)
-    image, _ = render_top_view(scene, um_per_px=UM_PER_PX, seed=seed)
+    image, _ = render_top_view(wet_scene(seed), um_per_px=UM_PER_PX, seed=seed)
     return image
+
+
+class RealisticCamera:
+    """Frames as the built-in wet profile's simulated camera renders them (its sensor model and the
+    polarizers), for scenes already placed in the image (µm from the frame's corner)."""
+
+    def __init__(self, shape=(2056, 2452), seed: int = 0):
+        from fibrobot_core.hardware.profile import builtin_profile, load_profile
+        from fibrobot_core.sim.sensor import SensorModel
+
+        self.spec = load_profile(builtin_profile("wet")).cameras[0].simulated
+        self.shape = shape
+        self.sensor = SensorModel(self.spec, shape=shape, serial="SIM-TOP", seed=seed)
+
+    def frame(self, scene) -> np.ndarray:
+        from fibrobot_core.sim.render import DEFAULT_RENDER, draw_fibers
+        from fibrobot_core.sim.sensor import polarizer_factor
+
+        radiance, _ = draw_fibers(scene, um_per_px=UM_PER_PX, image_shape=self.shape, segments_per_call=8,
+                                  dtype=np.uint8, brightness_factor=lambda uv: polarizer_factor(uv, self.spec))
+        radiance = cv2.GaussianBlur(radiance, (0, 0), DEFAULT_RENDER.psf_sigma_px)
+        return self.sensor.frame(radiance, level=1.0, exposure_scale=1.0, gain=1.0)
 
 
 BORDERLINE = [0, 0]  # fibers that passed every rule, and how many of them were borderline
@@ -127,6 +158,16 @@ def main() -> None:
            stage_angles(max(1, args.scenes // 2)))
     print(f"  borderline: {BORDERLINE[1]} of {BORDERLINE[0]} fibers that pass every rule (target <= 10%)")
     BORDERLINE[:] = [0, 0]
+    camera = RealisticCamera()
+    real_cam = Repeatability(0, 0, [])
+    for seed in range(args.scenes):
+        real_cam.add(repeatability(orientations(camera.frame(wet_scene(100 + seed)), UM_PER_PX, None),
+                                   um_per_px=UM_PER_PX))
+    report(f"realistic camera, generated ({args.scenes} x 20 fibers)", real_cam)
+    report(f"realistic camera, stage angles ({max(1, args.scenes // 2)} scenes)",
+           stage_angles(max(1, args.scenes // 2), camera))
+    print(f"  borderline: {BORDERLINE[1]} of {BORDERLINE[0]} fibers that pass every rule (target <= 10%)")
+    BORDERLINE[:] = [0, 0]
     n_independent = 4 * args.scenes
     report(f"independent scenes ({n_independent} x 8 fibers)", independent_orientations(n_independent))
     report(f"independent, turned 0/37/128/251 deg ({n_independent // 2} scenes)",
@@ -170,7 +211,7 @@ def main() -> None:
 
 
 
-def stage_angles(n_scenes: int) -> Repeatability:
+def stage_angles(n_scenes: int, camera: RealisticCamera | None = None) -> Repeatability:
     """The same sample rendered at four rotary-stage angles (not multiples of
     90 degrees, so the pixels differ), the grasp points mapped back to the
     sample's frame through the (here exactly known) rotary axis."""
@@ -190,8 +231,13 @@ def stage_angles(n_scenes: int) -> Repeatability:
         choices = []
         for k, angle in enumerate(angles):
             view = scene_on_stage(scene, angle_deg=angle, axis_um=axis)
-            image, _ = render_top_view(view, um_per_px=UM_PER_PX, image_shape=shape, seed=1000 * seed + k)
-            result = analyze_image(image, um_per_px=UM_PER_PX)
+            if camera is None:
+                image, _ = render_top_view(view, um_per_px=UM_PER_PX, image_shape=shape, seed=1000 * seed + k)
+            else:
+                image = camera.frame(view)
+            result = analyze_image(image, um_per_px=UM_PER_PX, significant_bits=None if camera is None
+                                   else camera.spec.significant_bits)
+            count_borderline(result)
             pairs = []
             for o in result.objects:
                 if o.wet_grasp.graspable:
