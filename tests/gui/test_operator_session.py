@@ -4,7 +4,6 @@ cycle that moves nothing, a stop during a cycle, the window at 1280 x 800 and ba
 
 from __future__ import annotations
 
-import contextlib
 import csv
 
 import pytest
@@ -47,6 +46,23 @@ class Outcomes:
                 return n, self.signals[n].seen[since[n]]
         raise AssertionError("unreachable")
 
+    def auto_grasp_until(self, wanted: str, controls, *, before=None, after_miss=None, samples: int = 6):
+        """Auto-grasp until a cycle emits ``wanted`` (its args): a fresh sample with nothing graspable
+        ends its cycle before a step or a proposal, and the next sample is tried."""
+        for _attempt in range(samples):
+            self.qtbot.waitUntil(controls.auto_button.isEnabled, timeout=HANG_MS)  # (the rig free again)
+            if before is not None:
+                before()
+            since = self.count()
+            controls.auto_button.click()
+            name, args = self.next(wanted, "finished", "refused", since=since)
+            assert name != "refused", args
+            if name == wanted:
+                return args
+            if after_miss is not None:
+                after_miss()
+        raise AssertionError(f"{samples} samples without a cycle's {wanted}")
+
 
 def test_an_operators_session(open_window, qtbot, catch, tmp_path):
     window = open_window(321)
@@ -86,17 +102,7 @@ def test_an_operators_session(open_window, qtbot, catch, tmp_path):
 
     # -- supervised: reject the first proposal, accept the next --------------------------------------
     c.supervised_box.setChecked(True)
-    for _attempt in range(6):  # a fresh sample with nothing graspable ends its cycle without a proposal
-        qtbot.waitUntil(c.auto_button.isEnabled, timeout=HANG_MS)  # (the rig free again)
-        since = said.count()
-        c.auto_button.click()
-        name, args = said.next("proposal", "finished", "refused", since=since)
-        assert name != "refused", args
-        if name == "proposal":
-            break
-    else:
-        raise AssertionError("six samples without a proposal")
-    first = args[0]
+    first = said.auto_grasp_until("proposal", c)[0]
     since = said.count()
     window.override.reject_button.click()
     name, args = said.next("proposal", "finished", "refused", since=since)
@@ -132,19 +138,8 @@ def test_an_operators_session(open_window, qtbot, catch, tmp_path):
         station.pause(True)
         station.events.step.disconnect(pause_at_first_step)
 
-    for _attempt in range(6):  # (a sample with nothing graspable ends before a step: the next sample)
-        qtbot.waitUntil(c.auto_button.isEnabled, timeout=HANG_MS)
-        station.events.step.connect(pause_at_first_step)
-        since = said.count()
-        c.auto_button.click()
-        name, args = said.next("step", "finished", "refused", since=since)
-        assert name != "refused", args
-        if name == "step":
-            break
-        with contextlib.suppress(Exception):
-            station.events.step.disconnect(pause_at_first_step)
-    else:
-        raise AssertionError("six samples without a cycle's step")
+    said.auto_grasp_until("step", c, before=lambda: station.events.step.connect(pause_at_first_step),
+                          after_miss=lambda: station.events.step.disconnect(pause_at_first_step))
     qtbot.waitUntil(lambda: station.control.paused, timeout=HANG_MS)
     c.pause_button.click()  # the operator's Pause (the cycle already held): the window says so
     assert banner.state == "paused"
