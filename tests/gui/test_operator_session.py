@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 
+import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QApplication, QMessageBox
@@ -102,12 +103,19 @@ def test_an_operators_session(open_window, qtbot, catch, tmp_path):
 
     # -- supervised: reject the first proposal, accept the next --------------------------------------
     c.supervised_box.setChecked(True)
-    first = said.auto_grasp_until("proposal", c)[0]
-    since = said.count()
-    window.override.reject_button.click()
-    name, args = said.next("proposal", "finished", "refused", since=since)
-    assert name == "proposal", (name, args)
-    assert args[0].candidate.entry["id"] != first.candidate.entry["id"]
+    for _sample in range(6):  # a sample whose only target the operator rejects ends its cycle: the next
+        first = said.auto_grasp_until("proposal", c)[0]
+        since = said.count()
+        window.override.reject_button.click()
+        name, args = said.next("proposal", "finished", "refused", since=since)
+        assert name != "refused", args
+        if name == "proposal":
+            break
+        assert args[0].outcome != "success", args[0]  # nothing grasped after its only target was rejected
+    else:
+        raise AssertionError("six samples without a second target to propose")
+    centre = np.mean(np.asarray(first.candidate.centerline_um), axis=0)
+    assert np.linalg.norm(np.mean(np.asarray(args[0].candidate.centerline_um), axis=0) - centre) > 1.0
     since = said.count()
     window.override.accept_button.click()
     name, args = said.next("finished", "refused", since=since)
