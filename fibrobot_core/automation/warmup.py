@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 from numba.core.event import install_recorder
 
+from fibrobot_core.analysis.image import analyze_image
 from fibrobot_core.analysis.params import VisionParams
 from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.grasp.wet import choose_pair
@@ -74,6 +75,10 @@ def _run_kernels() -> None:
     img8 = _drawn_frame()
     for image in (img8, img8.astype(np.uint16) * 16):  # 8-bit frames, and 12-bit data in 16-bit pixels
         _analyse(image, um_per_px=2.0)
+    # the whole analysis as the cameras' frames meet it (correction, defects, measures): Mono8, and
+    # Mono12 as the realistic simulated cameras and a real Mono12 camera deliver it (0..4095 in uint16)
+    analyze_image(img8, um_per_px=2.0)
+    analyze_image(img8.astype(np.uint16) * 16, um_per_px=2.0, significant_bits=12)
     skeleton = prune(thin(img8 > 80), 10)
     end_and_branch_points(skeleton)
     # the grasp-pair search along a straight 2 mm path
