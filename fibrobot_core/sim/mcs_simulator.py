@@ -44,6 +44,7 @@ class SimChannel:
     busy_until: float = 0.0  # calibration end
     pending_zero: bool = False
     t_last: float | None = None  # simulated time the motion was last advanced to
+    safe_direction: int = 0  # SSD / GSD: 0 forward, 1 backward
 
     def read(self) -> float:
         return self.phys - self.zero
@@ -70,11 +71,11 @@ _I32 = 2**31 - 1
 # name -> (parameter count without the channel, has a channel first)
 _SIGNATURES: dict[str, tuple[int, bool]] = {
     "SCM": (1, False), "GNC": (0, False), "GSI": (0, False), "GIV": (0, False), "GSE": (0, False),
-    "SSE": (1, False), "R": (0, False), "CB": (1, False),
+    "SSE": (1, False), "R": (0, False), "CB": (1, False), "GCM": (0, False), "K": (1, False),
     "GST": (0, True), "GP": (0, True), "GA": (0, True), "GS": (0, True), "GPPK": (0, True),
     "GCLS": (0, True), "GPL": (0, True), "MPA": (2, True), "MPR": (2, True), "MAA": (3, True),
     "MAR": (3, True), "S": (0, True), "FRM": (3, True), "CS": (0, True), "SCLS": (1, True),
-    "SPL": (2, True), "SP": (1, True),
+    "SPL": (2, True), "SP": (1, True), "GSD": (0, True), "SSD": (1, True), "GCT": (0, True),
 }
 
 
@@ -101,6 +102,9 @@ class McsSimulator:
         # called as fn(channel index, read-out position) when a channel's move ends (the
         # simulated rig's handling model watches the grippers); called with the lock held
         self.on_settled: list = []
+        self.keep_alive_ms = 0  # K: every positioner stopped when no command came for this long (0: off)
+        self.keep_alive_trips = 0
+        self._last_command_s: float | None = None
 
     def set_faults(self, faults: Faults) -> None:
         """Inject these faults from the next command on (their own random stream, counted from here)."""
@@ -120,6 +124,8 @@ class McsSimulator:
                 raise SimDisconnected(f"simulated disconnect (every {f.disconnect_every} commands)")
             if f.latency_s:
                 self.clock.sleep(f.latency_s)
+            self._keep_alive_check()
+            self._last_command_s = self.clock.now()
             self.received.append(line)
             self.received_at.append(time.monotonic())
             for fn in self.on_command:
@@ -138,6 +144,7 @@ class McsSimulator:
         """The channel's read-out position now (nm or micro-degrees), off the wire:
         the simulator's truth, for the simulated rig's own models."""
         with self._lock:
+            self._keep_alive_check()
             ch = self.channels[channel]
             self._advance(ch)
             return ch.read()
@@ -150,8 +157,24 @@ class McsSimulator:
             self.power_cycle_unlocked()
 
     # -- the model ----------------------------------------------------------
-    def _advance(self, ch: SimChannel) -> None:
-        now = self.clock.now()
+    def _keep_alive_check(self) -> None:
+        """The controller's watchdog: if the host has been silent for longer than ``K`` set, every
+        positioner was stopped at that moment (motion advanced to it, then stopped)."""
+        last, limit_s = self._last_command_s, self.keep_alive_ms / 1000.0
+        if not limit_s or last is None or self.clock.now() - last <= limit_s:
+            return
+        fired = last + limit_s
+        stopped = False
+        for ch in self.channels:
+            self._advance(ch, fired)
+            if ch.status in (3, 4, 7):
+                ch.status, ch.target = 0, ch.phys
+                stopped = True
+        self.keep_alive_trips += stopped
+        self._last_command_s = fired  # (once per silence)
+
+    def _advance(self, ch: SimChannel, now: float | None = None) -> None:
+        now = self.clock.now() if now is None else now
         dt = 0.0 if ch.t_last is None else max(0.0, now - ch.t_last)
         ch.t_last = now
         if ch.status in (4, 7):
@@ -225,6 +248,13 @@ class McsSimulator:
             return ":IV1,5,0"
         if name == "GSE":
             return ":SE1"
+        if name == "GCM":
+            return ":CM0"  # synchronous: the only mode simulated (SCM)
+        if name == "K":
+            if p[0] < 0:
+                return ":E-1,7"
+            self.keep_alive_ms = p[0]
+            return ":E-1,0"
         if name == "SSE":
             return ":E-1,0" if p[0] in (0, 1, 2) else ":E-1,7"
         if name == "CB":
@@ -248,6 +278,15 @@ class McsSimulator:
             return f":E{i},129"  # no sensor present
         if name == "GST":
             return f":ST{i},{ch.sensor}"
+        if name == "GCT":
+            return f":CT{i},0"  # every simulated channel is a positioner (0; 1: an end effector)
+        if name == "GSD":
+            return f":SD{i},{ch.safe_direction}"
+        if name == "SSD":
+            if a[0] not in (0, 1):
+                return f":E{i},7"
+            ch.safe_direction = a[0]
+            return ack
         if name == "GP":
             return f":E{i},143" if rotary else f":P{i},{round(ch.read())}"
         if name == "GA":
