@@ -135,6 +135,20 @@ def test_json_path_that_is_a_folder_keeps_the_results_on_stdout(tmp_path, capsys
     assert not list(tmp_path.glob("*.tmp"))
 
 
+def test_a_report_file_that_fails_to_write_at_the_end_keeps_the_results_on_stdout(tmp_path, capsys,
+                                                                                   monkeypatch):
+    """A disk that fills during a long run: the results are not lost, and the exit says so."""
+    import fibrobot_core.cli.common as common
+
+    def full_disk(path, text):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(common, "write_text_atomically", full_disk)
+    out_file = tmp_path / "report.json"
+    code, out, err = run(["analyze", str(SAMPLE_IMAGE), "--um-per-px", "4.49", "--json", str(out_file)], capsys)
+    assert code == 2 and f"cannot write {out_file}: No space left on device" in err
+    assert json.loads(out)["images"][0]["objects"] and not out_file.exists()
+
+
 def test_overlays_of_images_with_the_same_stem_do_not_overwrite(tmp_path, capsys):
     other = tmp_path / "sample_fibers.tif"
     import tifffile

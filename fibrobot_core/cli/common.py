@@ -11,6 +11,7 @@ from enum import IntEnum
 from pathlib import Path
 
 from fibrobot_core.errors import DeviceError, FibrobotError
+from fibrobot_core.files import write_text_atomically
 
 
 class Exit(IntEnum):
@@ -85,3 +86,18 @@ def one_line_error(name: str, exc: Exception) -> str:
         return f"{name}: {exc.strerror or exc}"
     # anything else is a bug: keep the batch going and say so
     return f"{name}: internal error ({type(exc).__name__}: {exc}); please report it"
+
+
+def write_results(text: str, json_path: str | None, status: int) -> int:
+    """The results to ``--json``'s file (atomically) or to standard output; a file that cannot be
+    written is said, and the results follow on standard output instead (nothing lost)."""
+    if json_path:
+        try:
+            write_text_atomically(Path(json_path), text)
+        except OSError as exc:
+            print_error(f"cannot write {json_path}: {exc.strerror or exc}; the results follow on standard output")
+            sys.stdout.write(text + "\n")  # do not lose the results
+            return Exit.BAD_INPUT
+        return status
+    sys.stdout.write(text + "\n")
+    return status

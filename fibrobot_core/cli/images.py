@@ -22,6 +22,7 @@ from fibrobot_core.cli.common import (
     one_line_error,
     print_error,
     print_warning,
+    write_results,
 )
 from fibrobot_core.cli.stereo import run_stereo_analyze
 from fibrobot_core.errors import FibrobotError
@@ -145,16 +146,7 @@ def run_analyze(args: argparse.Namespace) -> int:
         progress.finish()
 
     text = document_text(SCHEMA_VERSION, entries)
-    if args.json:
-        try:
-            write_text_atomically(Path(args.json), text)
-        except OSError as exc:
-            print_error(f"cannot write {args.json}: {exc.strerror or exc}; the results follow on standard output")
-            sys.stdout.write(text + "\n")  # do not lose the results
-            return EXIT_BAD_INPUT
-    else:
-        sys.stdout.write(text + "\n")
-    return status
+    return write_results(text, args.json, status)
 
 
 def _unique_overlay_name(image: Path, used: set[str]) -> str:

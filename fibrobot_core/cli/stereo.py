@@ -17,7 +17,6 @@ of the grippers are given, else in the matrices' frame); for a bond
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,9 +25,9 @@ from fibrobot_core.analysis.pair import analyze_pair
 from fibrobot_core.automation.run_folder import recorded_zoom
 from fibrobot_core.calibration.identity import MANIPULATORS, cameras_disagree
 from fibrobot_core.calibration.store import CalibrationStore, check_calibration, load_calibration
-from fibrobot_core.cli.common import Exit, fail, print_error
+from fibrobot_core.cli.common import fail, write_results
 from fibrobot_core.errors import BadInputError, FibrobotError
-from fibrobot_core.files import json_text, read_json, write_text_atomically
+from fibrobot_core.files import json_text, read_json
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 from fibrobot_core.zoom import same_zoom
 
@@ -127,13 +126,4 @@ def run_stereo_analyze(args) -> int:
             status = fail(f"{names[0]} + {names[1]}: {exc}")
         pairs.append(entry)
     text = json_text({"schema_version": 1, "frame": frame, "pairs": pairs}, indent=1)
-    if args.json:
-        try:
-            write_text_atomically(Path(args.json), text)
-        except OSError as exc:
-            print_error(f"cannot write {args.json}: {exc.strerror or exc}; the results follow on standard output")
-            sys.stdout.write(text + "\n")  # do not lose the results
-            return Exit.BAD_INPUT
-    else:
-        sys.stdout.write(text + "\n")
-    return status
+    return write_results(text, args.json, status)
