@@ -20,15 +20,10 @@ import numpy as np
 from numba.core.event import install_recorder
 
 from fibrobot_core.analysis.image import analyze_image
-from fibrobot_core.analysis.params import VisionParams
 from fibrobot_core.grasp.params import WetGraspParams
 from fibrobot_core.grasp.wet import choose_pair
 from fibrobot_core.stereo.epipolar_match import match_epipolar
-from fibrobot_core.vision.centerline import measure_fiber
-from fibrobot_core.vision.frames import as_grey_frame
 from fibrobot_core.vision.pruning import end_and_branch_points, prune
-from fibrobot_core.vision.segmentation import segment, skeleton_of
-from fibrobot_core.vision.skeleton import describe_skeleton
 from fibrobot_core.vision.thinning import thin
 
 
@@ -47,36 +42,12 @@ def _drawn_frame() -> np.ndarray:
     return cv2.GaussianBlur(img, (0, 0), 1.0)
 
 
-def _analyse(image: np.ndarray, um_per_px: float) -> list:
-    """Segmentation (thinning and pruning inside), then each object's skeleton
-    description (end and branch points, the geodesic path, length, width) and
-    a fiber's sub-pixel measures."""
-
-    params = VisionParams()
-    full_scale = 2 ** (params.segmentation.sixteen_bit_depth or 16) - 1 if image.dtype == np.uint16 else None
-    frame, _warnings = as_grey_frame(image, full_scale=full_scale)
-    max_spur_px = int(round(params.skeleton.max_spur_um / um_per_px))
-    radius_px = max(1, int(np.ceil(params.skeleton.max_fiber_width_um / um_per_px / 2)))
-    out = []
-    for obj in segment(frame, params.segmentation, max_spur_px, radius_px, []):
-        skel = skeleton_of(obj.mask, max_spur_px)
-        desc = describe_skeleton(skel, obj.mask, um_per_px=um_per_px, params=params.skeleton)
-        if desc.object_class == "fiber":
-            path_uv = desc.path_rc[:, ::-1] + [obj.bbox[1], obj.bbox[0]]
-            measure_fiber(frame, path_uv, width_guess_px=desc.width_px, max_width_px=20.0, spacing_px=2.0,
-                          smoothing_px=10.0, edge_level=params.measure.edge_level,
-                          denoise_px=params.segmentation.denoise_px)
-        out.append(desc)
-    return out
-
-
 def _run_kernels() -> None:
 
     img8 = _drawn_frame()
-    for image in (img8, img8.astype(np.uint16) * 16):  # 8-bit frames, and 12-bit data in 16-bit pixels
-        _analyse(image, um_per_px=2.0)
-    # the whole analysis as the cameras' frames meet it (correction, defects, measures): Mono8, and
-    # Mono12 as the realistic simulated cameras and a real Mono12 camera deliver it (0..4095 in uint16)
+    # the whole analysis as the cameras' frames meet it (correction, defects, segmentation with its
+    # thinning and pruning, skeletons, sub-pixel measures): Mono8, and Mono12 as the realistic
+    # simulated cameras and a real Mono12 camera deliver it (0..4095 in uint16)
     analyze_image(img8, um_per_px=2.0)
     analyze_image(img8.astype(np.uint16) * 16, um_per_px=2.0, significant_bits=12)
     skeleton = prune(thin(img8 > 80), 10)
