@@ -189,6 +189,11 @@ class Station(CalibrationsInUse):
         self._progress(message)
 
     @property
+    def significant_bits(self) -> tuple[int, ...]:
+        """Each camera's significant bits (its pixel format), what the analysis of its frames uses."""
+        return tuple(c.significant_bits for c in self.bench.cameras)
+
+    @property
     def simulated(self) -> bool:
         return self.bench.simulated
 
@@ -198,7 +203,7 @@ class Station(CalibrationsInUse):
             manipulators=tuple(self.rig.manipulators), cameras=tuple(c.name for c in self.bench.cameras),
             image_shape=tuple(self.image_shape), frames=self.frames, missing=tuple(self.missing), zoom=self.zoom,
             calibration_store=str(self.store.folder), run_folder=None if self.run is None else str(self.run.folder),
-            significant_bits=tuple(c.significant_bits for c in self.bench.cameras))
+            significant_bits=self.significant_bits)
 
     # -- preparing ----------------------------------------------------------------
     def _prepare(self) -> None:
@@ -380,7 +385,7 @@ class Station(CalibrationsInUse):
         t = time.perf_counter()
         found = detect(images, self.frames, self.mode, params=self.vision_params,
                        flat_fields=self.imaging.flat_fields(),
-                       significant_bits=[cam.significant_bits for cam in self.bench.cameras])
+                       significant_bits=list(self.significant_bits))
         self.events.detection.emit(found, time.perf_counter() - t)
         return found
 

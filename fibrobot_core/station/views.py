@@ -57,8 +57,8 @@ def analyze_views(station, images, pool, *, sizes=None, params: VisionParams | N
     params = params or station.vision_params or VisionParams()
     mode = station.mode
     flat_fields = station.imaging.flat_fields()
-    cameras = station.bench.cameras
-    bits = [cameras[k].significant_bits if k < len(cameras) else None for k in range(len(images))]
+    own = station.significant_bits
+    bits = [own[k] if k < len(own) else None for k in range(len(images))]
 
     def one(k: int) -> ViewAnalysis:
         image = images[k]
