@@ -17,6 +17,7 @@ import random
 import re
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from fibrobot_core.sim.command_log import DEFAULT_ENTRIES, CommandLog
@@ -45,6 +46,12 @@ class SimChannel:
     pending_zero: bool = False
     t_last: float | None = None  # simulated time the motion was last advanced to
     safe_direction: int = 0  # SSD / GSD: 0 forward, 1 backward
+    # something in the positioner's way: obstacle(from_phys, to_phys) -> the physical position (nm)
+    # where a motion from ``from_phys`` towards ``to_phys`` is stopped by contact, or None (free).
+    # A blocked closed-loop positioner stays there and keeps driving (status 4, never at target),
+    # as a real stick-slip drive against a fiber or the glass does.  Set by the simulated rig's models.
+    obstacle: Callable[[float, float], float | None] | None = field(default=None, repr=False)
+    blocked: bool = False  # the last motion was stopped by the obstacle (the truth, off the wire)
 
     def read(self) -> float:
         return self.phys - self.zero
@@ -181,8 +188,9 @@ class McsSimulator:
             speed = ch.speed or FULL_SPEED[ch.sensor]
             step = speed * dt
             gap = ch.target - ch.phys
-            if abs(gap) <= step:
-                ch.phys = ch.target
+            if abs(gap) > step:
+                self._step_to(ch, ch.phys + (step if gap > 0 else -step))
+            elif not self._step_to(ch, ch.target):
                 if ch.status == 7:
                     ch.referenced = True
                     if ch.pending_zero:
@@ -194,10 +202,21 @@ class McsSimulator:
                         index = next(i for i, c in enumerate(self.channels) if c is ch)
                         for fn in self.on_settled:
                             fn(index, ch.read())
-            else:
-                ch.phys += step if gap > 0 else -step
         elif ch.status == 6 and now >= ch.busy_until:
             ch.status = 0
+
+    @staticmethod
+    def _step_to(ch: SimChannel, phys: float) -> bool:
+        """Move the channel's physical position to ``phys`` unless an obstacle stops it first;
+        True when it was stopped (it stays in contact, still driving)."""
+        if phys == ch.phys:
+            return ch.blocked  # no time passed: still where it was, in contact or not
+        stop = ch.obstacle(ch.phys, phys) if ch.obstacle is not None else None
+        if stop is None:
+            ch.phys, ch.blocked = phys, False
+            return False
+        ch.phys, ch.blocked = float(stop), True
+        return True
 
     def _reply(self, raw: bytes) -> bytes:
         try:
