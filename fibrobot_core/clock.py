@@ -11,6 +11,20 @@ import threading
 import time
 
 
+def _wall_ticker(period_s: float, fn, clock) -> threading.Event:
+    """Call ``fn()`` every ``period_s`` of wall time on a daemon thread while ``clock`` is not
+    virtual (a real clock, or a virtual one paced); set the returned event to end it."""
+    done = threading.Event()
+
+    def run() -> None:
+        while not done.wait(period_s):
+            if not getattr(clock, "virtual", False):
+                fn()
+
+    threading.Thread(target=run, name="clock-ticker", daemon=True).start()
+    return done
+
+
 class RealClock:
     virtual = False
     def now(self) -> float:
@@ -19,6 +33,10 @@ class RealClock:
     def sleep(self, seconds: float) -> None:
         if seconds > 0:
             time.sleep(seconds)
+
+    def every(self, period_s: float, fn):
+        """Call ``fn()`` every ``period_s`` (a heartbeat); returns the function that ends it."""
+        return _wall_ticker(period_s, fn, self).set
 
 
 class VirtualClock:
@@ -33,6 +51,23 @@ class VirtualClock:
         self._t = float(start_s)
         self._lock = threading.Lock()
         self._paced_at: float | None = None  # time.monotonic() when paced
+        self._tickers: list[list] = []  # [next due (simulated s), period, fn]
+
+    def every(self, period_s: float, fn):
+        """Call ``fn()`` every ``period_s`` of simulated time (a heartbeat): unpaced, at each moment
+        a sleep passes (in the sleeping thread, so a long simulated wait is not a silence); paced,
+        on a thread in wall time.  Returns the function that ends it."""
+        ticker = [self.now() + period_s, float(period_s), fn]
+        with self._lock:
+            self._tickers.append(ticker)
+        wall = _wall_ticker(period_s, fn, self)
+
+        def cancel() -> None:
+            wall.set()
+            with self._lock:
+                if ticker in self._tickers:
+                    self._tickers.remove(ticker)
+        return cancel
 
     @property
     def paced(self) -> bool:
@@ -65,7 +100,19 @@ class VirtualClock:
                 time.sleep(seconds)
                 return
             with self._lock:
-                self._t += seconds
+                end = self._t + seconds
+                while True:
+                    due = min((t for t in self._tickers if t[0] <= end), key=lambda t: t[0], default=None)
+                    if due is None:
+                        break
+                    self._t = max(self._t, due[0])
+                    due[0] += due[1]
+                    self._lock.release()
+                    try:
+                        due[2]()
+                    finally:
+                        self._lock.acquire()
+                self._t = max(self._t, end)
 
 
 def is_virtual(clock) -> bool:

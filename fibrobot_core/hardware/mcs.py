@@ -56,8 +56,9 @@ class ChannelState:
 
 
 class McsController:
-    def __init__(self, transport: LineTransport):
+    def __init__(self, transport: LineTransport, *, keep_alive_ms: int = 0):
         self.transport = transport
+        self.keep_alive_ms = int(keep_alive_ms)  # K sent at connection (0: the watchdog off)
         self.n_channels = 0
         self.sensor_types: dict[int, int | None] = {}
         self.referenced: dict[int, bool] = {}
@@ -74,9 +75,12 @@ class McsController:
 
     # -- startup -------------------------------------------------------------
     def connect(self) -> None:
-        """Drain junk, select synchronous mode, read channels, sensors, referencing."""
+        """Drain junk, select synchronous mode, set the keep-alive watchdog, read channels, sensors,
+        referencing."""
         self.transport.drain()
         self._command("SCM", None, 0)
+        if self.keep_alive_ms:
+            self._command("K", None, self.keep_alive_ms)
         (self.n_channels,) = self._query("GNC", None)
         for ch in range(self.n_channels):
             try:
@@ -113,6 +117,20 @@ class McsController:
     def _incident(self, kind: str, what: str) -> None:
         self.counts[kind] += 1
         self.incidents.append((time.time(), what))
+
+    def beat(self) -> bool:
+        """The keep-alive heartbeat: a harmless query when the line is idle; False when it was busy
+        (then it is not silent either)."""
+        line = self.transport.query_if_idle(format_command("GNC"))
+        if line is None:
+            return False
+        proto.parse_query(line, "GNC", None)
+        return True
+
+    def release_keep_alive(self) -> None:
+        """``K0``: the watchdog off, for a host that closes the line on purpose."""
+        if self.keep_alive_ms:
+            self._command("K", None, 0)
 
     def is_rotary(self, channel: int) -> bool:
         return proto.sensor_kind(self.sensor_types.get(channel)) == "rotary"

@@ -73,6 +73,7 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
     gripper = tables.read_gripper(d.get("gripper"), problems)
     marker = tables.read_marker(d.get("marker"), problems)
     glass = tables.read_glass(d.get("sample"), problems)
+    order = tables.read_referencing(d.get("referencing"), [a["name"] for a in axes or ()], problems)
     names = checks.check_controllers(controllers, optics, problems)
     checks.check_axes(axes, names, problems)
     checks.check_manipulator_names(axes, keep_out, glass, problems)
@@ -86,6 +87,7 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
         cameras=tuple(CameraSpec(**_fields(c)) for c in cameras),
         optics=OpticsSpec(**_fields(optics, "enabled")) if optics["enabled"] else None,
         gripper=GripperSpec(**gripper), marker=MarkerPattern(**marker), glass_z_um=dict(glass),
+        reference_groups=order,
     )
 
 

@@ -10,6 +10,11 @@ from dataclasses import dataclass, field
 from fibrobot_core.calibration.marker_pattern import MarkerPattern
 
 AXIS_KINDS = ("linear", "rotary")
+#: FRM's direction codes (SmarAct MCS ASCII; HARDWARE.md): where the controller searches for the
+#: reference mark first; without "abort" it turns at an end stop and searches the other way
+REFERENCE_DIRECTIONS = {"forward": 0, "backward": 1, "forward-backward": 2, "backward-forward": 3,
+                        "forward-abort": 4, "backward-abort": 5, "forward-backward-abort": 6,
+                        "backward-forward-abort": 7}
 LAYOUTS = ("stereo", "top")
 MANIPULATORS = ("N", "S", "W")  # a manipulator is three linear axes M.x, M.y, M.z
 
@@ -27,6 +32,7 @@ class ControllerSpec:
     baudrate: int = 115200
     timeout_s: float = 1.0
     sim_unit: int | None = None
+    keep_alive_ms: int = 2000  # K: the controller stops every positioner after this long without a command (0: off)
 
 
 @dataclass(frozen=True)
@@ -38,6 +44,18 @@ class AxisSpec:
     direction: int = 1
     limits: tuple[float, float] = (-10_000.0, 10_000.0)  # µm, or degrees for rotary
     speed: float = 1000.0  # µm/s or deg/s
+    # FRM's search direction, in the controller's terms (see REFERENCE_DIRECTIONS); "" = the default:
+    # the one that moves a Z axis up first, forward then backward for the others
+    reference: str = ""
+
+    @property
+    def reference_code(self) -> int:
+        """FRM's direction code for this axis."""
+        if self.reference:
+            return REFERENCE_DIRECTIONS[self.reference]
+        if self.name.endswith(".z") and self.direction == -1:
+            return REFERENCE_DIRECTIONS["backward-forward"]  # the controller's backward is the axis's up
+        return REFERENCE_DIRECTIONS["forward-backward"]
 
 
 @dataclass(frozen=True)
@@ -138,6 +156,27 @@ class RigProfile:
     glass_z_um: dict = field(default_factory=dict)
     marker: MarkerPattern = MarkerPattern()
     source: str = "built-in"  # where the profile was read from
+    # the order axes are referenced in: groups referenced one after the other, the axes of a group
+    # together; () = the default order (see :func:`reference_order`)
+    reference_groups: tuple[tuple[str, ...], ...] = ()
+
+    def reference_order(self) -> tuple[tuple[str, ...], ...]:
+        """The groups of axes referenced one after the other: the profile's ``[referencing] order``,
+        then every axis it leaves out; by default the manipulators' Z axes first (the tips up, away
+        from the glass), then their x and y, the grippers, the XY stage, the rotary stage."""
+        names = [a.name for a in self.axes]
+        groups = [tuple(g) for g in self.reference_groups]
+        if not groups:
+            rank = {"z": 0, "x": 1, "y": 1}
+            def group_of(name: str) -> int:
+                head, _, tail = name.partition(".")
+                if head in MANIPULATORS:
+                    return rank[tail]
+                return {"gripper": 2, "stage": 3}.get(head, 4)
+            groups = [tuple(n for n in names if group_of(n) == k) for k in range(5)]
+        listed = {n for g in groups for n in g}
+        rest = tuple(n for n in names if n not in listed)
+        return tuple(g for g in (*groups, rest) if g)
 
     @property
     def simulated(self) -> bool:

@@ -34,6 +34,7 @@ from fibrobot_core.hardware.profile_schema import (
 )
 from fibrobot_core.hardware.profile_specs import (
     AXIS_KINDS,
+    REFERENCE_DIRECTIONS,
     LAYOUTS,
     MANIPULATORS,
     PIXEL_FORMATS,
@@ -42,9 +43,12 @@ from fibrobot_core.hardware.profile_specs import (
     SimulatedCameraSpec,
 )
 
-TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "optics", "gripper", "marker", "sample")
-CONTROLLER_KEYS = ("name", "url", "baudrate", "timeout_s", "sim_unit")
-AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed")
+TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "optics", "gripper", "marker", "sample",
+            "referencing")
+CONTROLLER_KEYS = ("name", "url", "baudrate", "timeout_s", "sim_unit", "keep_alive_ms")
+AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed", "reference")
+REFERENCING_KEYS = ("order",)
+KEEP_ALIVE_RANGE_MS = (0, 60_000)
 KEEP_OUT_KEYS = ("manipulator", "low", "high")
 CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "simulated")
 CAMERA_SOURCES = ("sim", "genicam", "replay")
@@ -82,7 +86,8 @@ def read_controllers(value: object, problems: Problems) -> list[dict] | None:
                                       unit="baud", choices=BAUD_RATES),
                  "timeout_s": t.number("timeout_s", 1.0, between=TIMEOUT_RANGE_S, unit="s"),
                  "sim_unit": t.number("sim_unit", None, between=(min(SIM_UNITS), max(SIM_UNITS)), whole=True,
-                                      choices=SIM_UNITS)}
+                                      choices=SIM_UNITS),
+                 "keep_alive_ms": t.number("keep_alive_ms", 2000, between=KEEP_ALIVE_RANGE_MS, whole=True, unit="ms")}
         if url == "sim" and t.ok and not t.has("sim_unit"):
             problems.add(t.where, "url 'sim' needs sim_unit (0 or 1: the simulator's unit of manipulators, or of "
                                   "grippers and stages)")
@@ -109,7 +114,8 @@ def read_axes(value: object, problems: Problems) -> list[dict] | None:
                  "controller": a.text("controller", nonempty=True),
                  "channel": a.number("channel", between=(0, MAX_CHANNEL), whole=True),
                  "kind": kind, "direction": a.number("direction", 1, between=(-1, 1), whole=True, choices=(1, -1)),
-                 "limits": None, "speed": None}
+                 "limits": None, "speed": None,
+                 "reference": a.text("reference", "", allowed=("", *REFERENCE_DIRECTIONS))}
         if kind is not None:
             entry["limits"] = _limits(a, kind)
             entry["speed"] = a.number("speed", DEFAULT_SPEED[kind], between=SPEED_RANGE[kind], unit=UNIT[kind] + "/s",
@@ -286,3 +292,28 @@ def read_glass(value: object, problems: Problems) -> dict | None:
     heights = {k: check_number(problems, key_path(where, k), v, between=LINEAR_RANGE_UM, unit="µm")
                for k, v in raw.items()}
     return None if any(v is None for v in heights.values()) else heights
+
+
+def read_referencing(value: object, axis_names: list[str], problems: Problems) -> tuple[tuple[str, ...], ...] | None:
+    """``[referencing] order``: groups of axis names, referenced one group after the other (the axes of
+    a group together); each name an axis of the profile, none twice."""
+    t = Table({} if value is None else value, "referencing", problems, REFERENCING_KEYS)
+    if not t.has("order"):
+        return () if t.ok else None
+    raw, where = t.data["order"], t.path("order")
+    hint = 'expected a list of groups of axis names, e.g. [["N.z", "S.z", "W.z"], ["N.x", "N.y"]]'
+    if not isinstance(raw, list) or not all(isinstance(g, list) and g and all(isinstance(n, str) for n in g)
+                                            for g in raw):
+        problems.value(where, raw, hint)
+        return None
+    seen: set[str] = set()
+    for group in raw:
+        for name in group:
+            if name not in axis_names:
+                problems.value(where, name, f"not an axis of this profile ({', '.join(axis_names)})")
+                return None
+            if name in seen:
+                problems.value(where, name, "listed twice: each axis is referenced once")
+                return None
+            seen.add(name)
+    return tuple(tuple(g) for g in raw)

@@ -24,10 +24,12 @@ from fibrobot_core.clock import RealClock
 from fibrobot_core.errors import DeviceError, Disconnected, LimitError, ParameterError, ProfileError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus, RotaryAxis, SoftLimits
 from fibrobot_core.hardware.devices import Gripper, Light, XYStage, ZoomFocus
+from fibrobot_core.hardware.keep_alive import Heartbeat
 from fibrobot_core.hardware.mcs import McsController
 from fibrobot_core.hardware.navitar import MagnificationTable, NavitarController
 from fibrobot_core.hardware.profile import KeepOut, OpticsSpec, RigProfile
 from fibrobot_core.hardware.profile_checks import check_connected
+from fibrobot_core.hardware.referencing import AxisReference, reference_axes, unreferenced_axes
 from fibrobot_core.hardware.transport import LineTransport
 
 SIMULATED = "sim"  # a profile's url for the built-in simulator's device
@@ -100,6 +102,7 @@ class Rig:
         self.rotary = self.axes.get("rotary")
         self.backlight = Light("backlight")
         self.calibration_light = Light("calibration light")
+        self.heartbeats: dict[str, Heartbeat] = {}  # controller name -> its keep-alive heartbeat (open())
         self._stop_lock = threading.Lock()
         self._safe = threading.local()  # this thread is bringing the rig to its safe state
         self._guard = None
@@ -121,7 +124,8 @@ class Rig:
         try:
             for spec in profile.controllers:
                 url = _url_of(f"controller {spec.name}", urls.get(spec.name, spec.url))
-                ctl = McsController(LineTransport(url, baudrate=spec.baudrate, timeout_s=spec.timeout_s))
+                ctl = McsController(LineTransport(url, baudrate=spec.baudrate, timeout_s=spec.timeout_s),
+                                    keep_alive_ms=spec.keep_alive_ms)
                 controllers[spec.name] = ctl
                 ctl.connect()
             check_connected(profile, controllers)
@@ -138,9 +142,20 @@ class Rig:
         except DeviceError:
             rig.close()
             raise
+        rig.heartbeats = {spec.name: Heartbeat(controllers[spec.name], clock, spec.keep_alive_ms)
+                          for spec in profile.controllers}
         for name in controllers:
             rig.events.connection_changed.emit(name, True)
         return rig
+
+    def unreferenced(self) -> list[str]:
+        """The axes whose position is unknown until referenced (asked now)."""
+        return unreferenced_axes(self)
+
+    def reference(self, axes: list[str] | None = None, *, check=None, on_group=None) -> list[AxisReference]:
+        """Find the reference marks (:func:`.referencing.reference_axes`): ``axes`` or every axis, in
+        the profile's order; ``check`` raises to stop (the axes searching are stopped)."""
+        return reference_axes(self, axes, check=check, on_group=on_group)
 
     def set_motion_guard(self, check) -> None:
         """``check()`` is asked before every motion command of every controller and raises to refuse
@@ -222,7 +237,13 @@ class Rig:
         return out
 
     def close(self) -> None:
+        for beat in self.heartbeats.values():
+            beat.stop()
         for ctl in self.controllers.values():
+            try:
+                ctl.release_keep_alive()  # closed on purpose: not a dead host
+            except DeviceError:
+                pass
             ctl.transport.close()
         if self.optics is not None:
             self.optics.navitar.close()

@@ -100,5 +100,26 @@ class LineTransport:
             except (serial.SerialException, OSError) as exc:
                 raise Disconnected(f"{self.url}: {exc}") from exc
 
+    def query_if_idle(self, command: bytes) -> bytes | None:
+        """One exchange if nobody owns the line or waits for it (a heartbeat); None when busy."""
+        with self._gate:
+            if self._busy or self._urgent_waiting:
+                return None
+            self._busy = True
+        try:
+            self._port.reset_input_buffer()
+            self._port.write(command)
+            line = self._port.read_until(b"\n")
+            if not line.endswith(b"\n"):
+                raise CommTimeout(f"{self.url}: no reply to {command.strip().decode(errors='replace')!r} "
+                                  f"within {self.timeout_s:g} s")
+            return line
+        except (serial.SerialException, OSError) as exc:
+            raise Disconnected(f"{self.url}: {exc}") from exc
+        finally:
+            with self._gate:
+                self._busy = False
+                self._gate.notify_all()
+
     def query(self, command: bytes, *, urgent: bool = False) -> bytes:
         return self.query_many([command], urgent=urgent)[0]

@@ -41,8 +41,10 @@ class SimulatedDevices:
         self._lines = lines  # (unregister, registered, name) of each in-process line
 
     @classmethod
-    def open(cls, profile: RigProfile, *, clock=None) -> SimulatedDevices:
-        """Register a simulator for each "sim" device and connect the rig (default: a virtual clock)."""
+    def open(cls, profile: RigProfile, *, clock=None, reference: bool = True) -> SimulatedDevices:
+        """Register a simulator for each "sim" device and connect the rig (default: a virtual clock).
+        The simulated controllers power up unreferenced, as real ones do; ``reference``: find the
+        reference marks at once, through the driver (``Rig.reference``), as a bring-up would."""
         clock = clock or VirtualClock()
         prefix = f"rig{next(_rig_ids)}"
         units: dict[str, McsSimulator] = {}
@@ -70,6 +72,12 @@ class SimulatedDevices:
             raise
         out = cls(rig, units, optics, lines)
         out.limit_watch = watch  # every absolute move on the wire against the profile's soft limits
+        if reference:
+            try:
+                rig.reference()
+            except BaseException:
+                out.close()
+                raise
         return out
 
     def open_lines(self) -> list[str]:

@@ -52,6 +52,8 @@ class SimChannel:
     # as a real stick-slip drive against a fiber or the glass does.  Set by the simulated rig's models.
     obstacle: Callable[[float, float], float | None] | None = field(default=None, repr=False)
     blocked: bool = False  # the last motion was stopped by the obstacle (the truth, off the wire)
+    search: list[float] = field(default_factory=list, repr=False)  # FRM: the waypoints still ahead (phys)
+    mark_at: float | None = None  # FRM: where the search meets the mark (phys; a rotary's next crossing)
 
     def read(self) -> float:
         return self.phys - self.zero
@@ -175,7 +177,7 @@ class McsSimulator:
         for ch in self.channels:
             self._advance(ch, fired)
             if ch.status in (3, 4, 7):
-                ch.status, ch.target = 0, ch.phys
+                ch.status, ch.target, ch.search = 0, ch.phys, []
                 stopped = True
         self.keep_alive_trips += stopped
         self._last_command_s = fired  # (once per silence)
@@ -184,25 +186,30 @@ class McsSimulator:
         now = self.clock.now() if now is None else now
         dt = 0.0 if ch.t_last is None else max(0.0, now - ch.t_last)
         ch.t_last = now
-        if ch.status in (4, 7):
+        while ch.status in (4, 7):
             speed = ch.speed or FULL_SPEED[ch.sensor]
-            step = speed * dt
             gap = ch.target - ch.phys
-            if abs(gap) > step:
-                self._step_to(ch, ch.phys + (step if gap > 0 else -step))
-            elif not self._step_to(ch, ch.target):
-                if ch.status == 7:
-                    ch.referenced = True
-                    if ch.pending_zero:
-                        ch.zero = ch.mark
-                    ch.status = 0
-                else:
-                    ch.status = 3 if ch.hold_ms else 0
-                    if self.on_settled:
-                        index = next(i for i, c in enumerate(self.channels) if c is ch)
-                        for fn in self.on_settled:
-                            fn(index, ch.read())
-        elif ch.status == 6 and now >= ch.busy_until:
+            if abs(gap) > speed * dt:
+                self._step_to(ch, ch.phys + (speed * dt if gap > 0 else -speed * dt))
+                return
+            dt -= abs(gap) / speed  # the time left after arriving (a search turns and goes on)
+            if ch.target != ch.phys and self._step_to(ch, ch.target):
+                return  # in contact: stays there, driving
+            if ch.status == 7 and ch.search:
+                ch.target = ch.search.pop(0)  # turned: the search goes on the other way
+            elif ch.status == 7:
+                found = ch.target == ch.mark_at  # else: an end stop, with abort on end stop
+                ch.referenced = ch.referenced or found
+                if found and ch.pending_zero:
+                    ch.zero = ch.mark_at
+                ch.status = 0
+            else:
+                ch.status = 3 if ch.hold_ms else 0
+                if self.on_settled:
+                    index = next(i for i, c in enumerate(self.channels) if c is ch)
+                    for fn in self.on_settled:
+                        fn(index, ch.read())
+        if ch.status == 6 and now >= ch.busy_until:
             ch.status = 0
 
     @staticmethod
@@ -289,6 +296,7 @@ class McsSimulator:
     def power_cycle_unlocked(self) -> None:
         for ch in self.channels:
             ch.zero, ch.referenced, ch.status, ch.target, ch.limits = ch.phys, False, 0, ch.phys, None
+            ch.search = []
 
     def _channel_command(self, name: str, i: int, ch: SimChannel, a: list[int]) -> str:
         ack = f":E{i},0"
@@ -324,7 +332,7 @@ class McsSimulator:
             lo, hi = ch.limits or (0, 0)
             return f":PL{i},{lo},{hi}"
         if name == "S":
-            ch.status, ch.target = 0, ch.phys
+            ch.status, ch.target, ch.search = 0, ch.phys, []
             return ack
         if name == "SCLS":
             if not 0 <= a[0] <= 100_000_000:
@@ -346,7 +354,8 @@ class McsSimulator:
             direction, hold, auto_zero = a
             if not 0 <= direction <= 7 or not 0 <= hold <= 60000 or auto_zero not in (0, 1):
                 return f":E{i},7"
-            ch.status, ch.target, ch.hold_ms, ch.pending_zero = 7, ch.mark, hold, bool(auto_zero)
+            ch.search, ch.mark_at = _reference_search(ch, direction)
+            ch.status, ch.target, ch.hold_ms, ch.pending_zero = 7, ch.search.pop(0), hold, bool(auto_zero)
             return ack
         if name in ("MPA", "MPR"):
             if rotary:
@@ -377,6 +386,43 @@ class McsSimulator:
         return f":E{i},0"
 
 
+SEARCH_START_NM = 100_000.0  # FRM forward-backward: the first sweep's amplitude, doubled at each turn
+
+
+def _reference_search(ch: SimChannel, direction: int) -> tuple[list[float], float | None]:
+    """The waypoints (physical positions) of an FRM search from where the channel is: the model of how
+    the controller looks for its reference mark (HARDWARE.md: 0 forward, 1 backward, 2 forward then
+    backward, 3 backward then forward; 4-7 the same, aborting at an end stop).  One-way searches turn at
+    an end stop; two-way searches sweep about the start with a doubling amplitude.  The search ends on
+    the mark, or (abort) on the end stop where it gave up.  A rotary stage has no end stop: it turns
+    to the mark's next crossing in the first direction.  Returns the waypoints and where the mark is
+    met (None: the search gives up at an end stop)."""
+    first = -1.0 if direction in (1, 3, 5, 7) else 1.0
+    abort = direction >= 4
+    if ch.sensor == ROTARY:
+        turn = 360_000_000.0
+        ahead = (first * (ch.mark - ch.phys)) % turn
+        return [ch.phys + first * ahead], ch.phys + first * ahead
+    ends = (-float(TRAVEL_NM), float(TRAVEL_NM))
+    if direction in (0, 1, 4, 5):
+        legs = [ends[1] if first > 0 else ends[0], ends[0] if first > 0 else ends[1]]
+    else:
+        legs, amplitude = [], SEARCH_START_NM
+        while amplitude < 4 * TRAVEL_NM:
+            legs += [ch.phys + first * amplitude, ch.phys - first * amplitude]
+            amplitude *= 2
+    out, at = [], ch.phys
+    for leg in legs:
+        leg = min(max(leg, ends[0]), ends[1])
+        if min(at, leg) <= ch.mark <= max(at, leg):
+            return [*out, ch.mark], ch.mark
+        if leg in ends and abort:
+            return [*out, leg], None
+        out.append(leg)
+        at = leg
+    return [*out, ch.mark], ch.mark
+
+
 #: What is mounted on the default rig's controller units: each channel's positioner, by its
 #: sensor type.  The simulator's own knowledge of the hardware (it answers GST from it), never
 #: taken from a rig profile: a profile that calls a channel something else is caught at connection.
@@ -386,17 +432,28 @@ MOUNTED: dict[int, tuple[int, ...]] = {
 }
 
 
-def default_unit(unit: int, clock) -> McsSimulator:
-    """A controller unit of the default simulated rig (Fibrobot II), its channels as :data:`MOUNTED` says.
+#: Where each channel of the default rig stands at power-up (nm or micro-degrees from its reference
+#: mark, which lies at the middle of the travel): where the last session left it.  The Z axes stand
+#: above their marks (the tips raised), so that referencing them "up first" is what the rig needs.
+POWER_UP: dict[int, tuple[float, ...]] = {
+    0: (240_000.0, -180_000.0, 320_000.0, -150_000.0, 210_000.0, 280_000.0, 130_000.0, -260_000.0, 350_000.0),
+    1: (200_000.0, 250_000.0, 180_000.0, -400_000.0, 300_000.0, 12_000_000.0),
+}
+
+
+def default_unit(unit: int, clock, *, referenced: bool = False) -> McsSimulator:
+    """A controller unit of the default simulated rig (Fibrobot II), its channels as :data:`MOUNTED` says,
+    powered up as a real MCS is: unreferenced, each position read as 0 where the channel stands
+    (:data:`POWER_UP`), until ``FRM`` finds the reference mark (the middle of the travel: read 0 there
+    after referencing).  ``referenced``: already referenced, standing on the marks (protocol tests).
 
     Unit 0: manipulators N (channels 0-2: x, y, z), S (3-5), W (6-8).
     Unit 1: grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5).
     """
     if unit not in MOUNTED:
         raise ValueError(f"the default rig has controller units {', '.join(map(str, MOUNTED))}, not {unit}")
-    if unit == 0:
-        marks = [1_000_000.0 + 250_000 * k for k in range(len(MOUNTED[0]))]
-    else:
-        marks = [0.0] * len(MOUNTED[unit])
-    channels = [SimChannel(sensor=sensor, mark=mark) for sensor, mark in zip(MOUNTED[unit], marks)]
+    channels = []
+    for sensor, start in zip(MOUNTED[unit], POWER_UP[unit]):
+        phys = 0.0 if referenced else start
+        channels.append(SimChannel(sensor=sensor, mark=0.0, phys=phys, zero=phys, referenced=referenced))
     return McsSimulator(channels=channels, clock=clock)

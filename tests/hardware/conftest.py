@@ -15,11 +15,13 @@ _names = itertools.count()
 
 
 @contextlib.contextmanager
-def simulated_unit(unit: int = 0, *, timeout_s: float = 0.05, options: str = "", connect: bool = True):
+def simulated_unit(unit: int = 0, *, timeout_s: float = 0.05, options: str = "", connect: bool = True,
+                   referenced: bool = True):
     """(clock, simulator, driver) for a unit of the default rig on an in-process
-    ``mcssim://`` line (``options``: the URL's query, e.g. ``"?baud=9600"``)."""
+    ``mcssim://`` line (``options``: the URL's query, e.g. ``"?baud=9600"``); ``referenced``: the
+    unit's reference marks already found (False: as powered up)."""
     clock = VirtualClock()
-    sim = default_unit(unit, clock)
+    sim = default_unit(unit, clock, referenced=referenced)
     name = f"test-unit-{next(_names)}"
     ctl = McsController(LineTransport(register(name, sim) + options, timeout_s=timeout_s))
     try:

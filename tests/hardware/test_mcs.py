@@ -41,7 +41,7 @@ def test_golden_startup_transcript(rig):
     (b":MPA0,20000000,0\n", b":E0,142\n"), (b":GA0\n", b":E0,143\n"),
 ])
 def test_simulator_answers_like_the_controller(command, reply):
-    sim = default_unit(0, VirtualClock())
+    sim = default_unit(0, VirtualClock(), referenced=True)
     assert sim.handle(command) == reply
 
 
@@ -133,8 +133,10 @@ def test_power_cycle_demands_referencing(rig):
     assert axis.position_um() == 0
     with pytest.raises(NotReferenced, match="find the reference mark"):
         axis.move_to_um(50)
-    ctl.find_reference(0)
+    ctl.find_reference(0)  # forward from 100 µm above the mark: to the end stop (10.5 mm) and back
     clock.sleep(5)
+    assert not ctl.is_referenced(0) and ctl.status(0) == 7
+    clock.sleep(7)
     assert ctl.is_referenced(0)
     assert axis.move_to_um(50).wait() == pytest.approx(50)
 
@@ -187,7 +189,7 @@ def _run_moves(moves, clock, sim, ctl):
 
 def test_driver_over_tcp_loopback():
     clock = VirtualClock()
-    sim = default_unit(0, clock)
+    sim = default_unit(0, clock, referenced=True)
     server = McsTcpServer(sim)
     server.start_in_thread()
     try:
@@ -240,7 +242,7 @@ def test_stop_all_jumps_ahead_of_a_busy_poll_loop():
     import threading
     import time
 
-    sim = default_unit(0, VirtualClock())
+    sim = default_unit(0, VirtualClock(), referenced=True)
     server = McsTcpServer(sim)
     server.start_in_thread()
     ctl = McsController(LineTransport(server.url, timeout_s=1.0))

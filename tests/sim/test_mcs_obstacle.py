@@ -46,3 +46,14 @@ def test_a_stop_ends_the_push():
     _ask(sim, "MPA0,0,0")
     sim.clock.sleep(5.0)
     assert _ask(sim, "S0") == ":E0,0" and _ask(sim, "GS0") == ":S0,0" and _ask(sim, "GP0") == ":P0,120000"
+
+
+def test_re_targeted_at_the_contact_it_arrives_and_holds():
+    """What a gripper does once its jaw is blocked: a new target at the reached position ends the push."""
+    sim = McsSimulator(channels=[SimChannel(phys=500_000.0)], clock=VirtualClock())
+    sim.channels[0].obstacle = _closing_on(120_000.0)
+    _ask(sim, "MPA0,0,0")
+    sim.clock.sleep(5.0)
+    assert _ask(sim, "MPA0,120000,1000") == ":E0,0"
+    sim.clock.sleep(0.1)
+    assert _ask(sim, "GS0") == ":S0,3" and _ask(sim, "GP0") == ":P0,120000"  # holding, not driving
