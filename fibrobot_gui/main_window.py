@@ -30,6 +30,7 @@ from fibrobot_gui.widgets.devices_panel import DevicesPanel
 from fibrobot_gui.widgets.log_panel import LogPanel
 from fibrobot_gui.widgets.override_panel import OverridePanel
 from fibrobot_gui.widgets.parameters_panel import ParametersPanel
+from fibrobot_gui.widgets.reference_dialog import confirm_referencing
 from fibrobot_gui.widgets.results_panel import MAX_ROWS, ResultsPanel
 from fibrobot_gui.widgets.scene3d_geometry import jaw_poses
 from fibrobot_gui.widgets.view3d import View3D
@@ -118,6 +119,26 @@ class MainWindow(FileActions, QMainWindow):
         session.status.connect(self._status)
         session.error.connect(self._error)
         session.event.connect(self._event)  # a method: delivered on the UI thread (a lambda would run on the worker)
+
+    def reference(self, controller: str | None = None, *, confirm: bool = True) -> bool:
+        """Rig > Reference: every axis (or ``controller``'s) finds its reference mark, after the operator
+        has read what will move; returns whether it was started."""
+        state = self.session.state
+        if state is None:
+            self._error("the rig is not open yet")
+            return False
+        axes = None if controller is None else list(dict(state.controllers)[controller])
+        if confirm and not confirm_referencing(self, controller, axes):
+            self._log("referencing not started")
+            return False
+        self.session.reference(axes)
+        return True
+
+    def _fill_reference_menu(self, state) -> None:
+        menu = self.reference_menu
+        menu.clear()
+        for name, axes in state.controllers:
+            menu.addAction(f"{name} ({', '.join(axes)})…", lambda name=name: self.reference(name))
 
     def calibrate(self):
         from fibrobot_gui.widgets.calibration_wizard import CalibrationWizard
@@ -260,8 +281,13 @@ class MainWindow(FileActions, QMainWindow):
                 v.set_pixel_size(pixel_size_on_glass(frames["N"].matrices[k], image_shape, frames["N"].glass_z_um))
         self.view3d.warm_up()
         missing = state.missing
-        self.controls.set_ready(frames is not None, why="" if frames is not None else
-                                f"{', '.join(missing)} not calibrated: Rig > Calibrate first")
+        self._fill_reference_menu(state)
+        why = ""
+        if state.unreferenced:
+            why = f"{len(state.unreferenced)} axes not referenced: Rig > Reference all axes first"
+        elif frames is None:
+            why = f"{', '.join(missing)} not calibrated: Rig > Calibrate first"
+        self.controls.set_ready(not why, why=why)
         self.controls.live_box.setEnabled(True)  # (without a calibration: at the optics' pixel size)
 
     def _frames(self, images: list, meta: dict) -> None:

@@ -271,6 +271,21 @@ class RigSession(LiveFrames, QObject):
             self.status.emit(f"mode {mode}" + (f"; {', '.join(missing)} not calibrated" if missing else ""))
         self.call(run, f"switching to the {mode} mode")
 
+    def reference(self, axes: list[str] | None = None) -> None:
+        """Find the reference marks of ``axes`` (None: every axis) on the worker thread; the window's
+        state follows (cycles are refused while an axis is unreferenced)."""
+        def run():
+            if self.station is None:
+                raise FibrobotError("the rig is not open yet")
+            try:
+                self.station.reference(axes)
+            except FibrobotError as exc:
+                raise FibrobotError(f"referencing: {exc}") from exc
+            finally:
+                self.events.opened.emit(self.station.state())
+                self.station.report_devices()
+        self.call(run, "referencing")
+
     def new_run(self) -> None:
         self.on_station("new_run", then_devices=False, failed="new run folder")
 

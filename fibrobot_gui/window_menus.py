@@ -33,5 +33,8 @@ def build(window) -> None:
     v.addSeparator()
     v.addAction("Default layout", window.default_layout)
     r = window.menuBar().addMenu("&Rig")
+    r.addAction("Reference all axes…", window.reference)
+    window.reference_menu = r.addMenu("Reference one controller")  # filled when the rig opens
+    r.addSeparator()
     r.addAction("Calibrate a manipulator…", window.calibrate)
     r.addAction("Imaging setup for this zoom…", window.imaging_setup)

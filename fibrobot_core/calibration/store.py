@@ -80,8 +80,11 @@ class StoredCalibration:
         return None if v is None else np.asarray(v, dtype=np.float64)
 
 
-def calibration_document(cal, *, profile, created: dt.datetime | None = None, settings=None) -> dict:
-    """The JSON document of a :class:`~fibrobot_core.calibration.run.ManipulatorCalibration`."""
+def calibration_document(cal, *, profile, created: dt.datetime | None = None, settings=None,
+                         referenced: bool = True) -> dict:
+    """The JSON document of a :class:`~fibrobot_core.calibration.run.ManipulatorCalibration`.
+    ``referenced``: the manipulator's axes knew their absolute positions (their reference marks found)
+    when it was made; one made before is refused when used (:func:`check_calibration`)."""
     created = created or dt.datetime.now(dt.UTC)
     v = cal.validation
     return {
@@ -89,6 +92,7 @@ def calibration_document(cal, *, profile, created: dt.datetime | None = None, se
         "version": VERSION,
         "created": created.isoformat(timespec="seconds"),
         "manipulator": cal.manipulator,
+        "referenced": bool(referenced),
         "rig": {"name": profile.name, "profile": str(profile.source)},
         "zoom": None if cal.zoom is None else round(cal.zoom, 4),
         "um_per_px": None if cal.um_per_px is None else round(cal.um_per_px, 6),
@@ -250,6 +254,10 @@ def check_calibration(cal: StoredCalibration, *, zoom: float | None, profile_nam
     age_days = (now - cal.created).total_seconds() / 86400
     if age_days > max_age_days:
         problems.append(f"calibration {cal.path} is {age_days:.0f} days old (limit {max_age_days:g}): calibrate again")
+    if cal.document.get("referenced") is False:  # (older files say nothing: made on referenced axes)
+        problems.append(f"calibration {cal.path} was made before {cal.manipulator}'s axes were referenced: its "
+                        "positions are not absolute and mean nothing after a power cycle: reference the rig "
+                        "(Rig > Reference, or fibrobot reference), then calibrate again")
     if cal.document.get("partial"):
         problems.append(f"calibration {cal.path} is partial ({cal.document.get('notes', [''])[0]})")
     return problems

@@ -31,6 +31,7 @@ from fibrobot_core.cli.common import EXIT_CANCELLED, Exit, check_output_file, fa
 from fibrobot_core.cli.rig import open_bench_from_args
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.files import json_text, write_text_atomically
+from fibrobot_core.hardware.referencing import manipulator_referenced, refuse_unreferenced
 from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.zoom import DEFAULT_ZOOM
 
@@ -100,6 +101,8 @@ def _calibrate(args) -> int:
         names = list(rig.manipulators) if args.manipulator == "all" else [args.manipulator]
         if args.manipulator != "all" and args.manipulator not in rig.manipulators:
             raise BadInputError(f"no manipulator {args.manipulator!r} (this rig has {', '.join(rig.manipulators)})")
+        for name in names:
+            refuse_unreferenced(rig, name, f"calibration of {name} not started")
         if not bench.simulated and len(names) > 1:
             raise BadInputError("on real hardware calibrate one manipulator at a time (--manipulator N|W|S): "
                                 "jog its jaw to the middle of both views first")
@@ -129,7 +132,8 @@ def _calibrate(args) -> int:
                     print(f"fibrobot: too few points to solve: {why}", file=sys.stderr)
                     return Exit.DEVICE_FAULT
                 status = Exit.DEVICE_FAULT
-            document = calibration_document(cal, profile=bench.profile, settings=settings)
+            document = calibration_document(cal, profile=bench.profile, settings=settings,
+                                            referenced=manipulator_referenced(rig, name))
             saved = store.save(document)
             _print_summary(cal, saved)
             reports.append(manipulator_report(cal, saved))

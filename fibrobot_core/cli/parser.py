@@ -23,7 +23,7 @@ DESCRIPTION = "Fibrobot operator software"
 #: command -> the module of fibrobot_core.cli that runs it (imported when the command runs)
 COMMANDS = {
     "analyze": "images", "evaluate": "images", "params": "images",
-    "rig-check": "rig", "profile": "profile", "calibrate": "calibrate",
+    "rig-check": "rig", "reference": "reference", "profile": "profile", "calibrate": "calibrate",
     "sim-scene": "sim", "sim-serve": "sim",
     "autograsp": "automation", "record": "record", "replay": "record",
 }
@@ -140,6 +140,13 @@ def add_commands(sub) -> None:
     rc.add_argument("--calibrations", metavar="DIR", help="calibration store to report on (default: the rig's)")
     rc.add_argument("--zoom", type=_positive_float, default=DEFAULT_ZOOM,
                     help=f"simulated rig: the optics' zoom (default {DEFAULT_ZOOM:g})")
+    rf = sub.add_parser("reference", help="find the reference marks of the rig's axes (after power-up: positions "
+                                          "are unknown and absolute moves refused until then)")
+    add_rig_arguments(rf)
+    rf.add_argument("--axes", default="all", metavar="all|N|N.x,N.y",
+                    help="which axes: all (default, in the profile's order: Z axes first), a manipulator's three, "
+                         "or axis names separated by commas")
+    rf.add_argument("--json", metavar="OUT", help="also write each axis's state (referenced, position) as JSON here")
     pr = sub.add_parser("profile", help="check rig profiles offline (no hardware): every problem, one line each")
     pr.add_argument("action", choices=("check",))
     pr.add_argument("profiles", nargs="+", metavar="P.toml", help="rig profiles to check")

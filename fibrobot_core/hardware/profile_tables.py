@@ -34,10 +34,10 @@ from fibrobot_core.hardware.profile_schema import (
 )
 from fibrobot_core.hardware.profile_specs import (
     AXIS_KINDS,
-    REFERENCE_DIRECTIONS,
     LAYOUTS,
     MANIPULATORS,
     PIXEL_FORMATS,
+    REFERENCE_DIRECTIONS,
     GripperSpec,
     OpticsSpec,
     SimulatedCameraSpec,

@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from fibrobot_core.errors import DeviceError, ParameterError
+from fibrobot_core.errors import DeviceError, NotReferenced, ParameterError
 from fibrobot_core.hardware.axes import POLL_S
 
 SEARCHING = 7  # GS status: finding the reference mark
@@ -44,6 +44,19 @@ class AxisReference:
 def unreferenced_axes(rig) -> list[str]:
     """The axes whose controller does not know their position (asked now, ``GPPK``)."""
     return [name for name, axis in rig.axes.items() if not axis.controller.is_referenced(axis.channel)]
+
+
+def manipulator_referenced(rig, manipulator: str) -> bool:
+    """The manipulator's three axes know their absolute positions (asked now)."""
+    m = rig.manipulators[manipulator]
+    return all(a.controller.is_referenced(a.channel) for a in (m.x, m.y, m.z))
+
+
+def refuse_unreferenced(rig, manipulator: str, what: str) -> None:
+    """:class:`NotReferenced` naming what cannot be done while ``manipulator``'s positions are unknown."""
+    if not manipulator_referenced(rig, manipulator):
+        raise NotReferenced(f"{what}: {manipulator}'s axes are not referenced (positions unknown since power-up): "
+                            "reference the rig first (Rig > Reference, or fibrobot reference)")
 
 
 def reference_plan(rig, axes: list[str] | None = None) -> list[tuple[str, ...]]:

@@ -81,16 +81,18 @@ def _default_cti() -> str | None:
 
 
 def open_bench(profile: RigProfile | str | Path | None = None, *, realtime: bool = False, zoom: float = 3.0,
-               seed: int = 0, scene=None) -> Bench:
+               seed: int = 0, scene=None, reference: bool = True) -> Bench:
     """Connect the bench of ``profile`` (default: the simulated Fibrobot II).
 
     ``zoom`` and ``seed`` (and ``scene``) set up the simulated rig; real
-    optics stay where they are.
+    optics stay where they are.  The simulated rig powers up unreferenced;
+    ``reference``: it is referenced at once (through the driver, as
+    ``Rig.reference``); a real rig is never referenced here.
     """
     profile = profile if isinstance(profile, RigProfile) else load_profile(profile)
     if profile.simulated:
         clock = RealClock() if realtime else VirtualClock()
-        sim = SimulatedRig(profile=profile, clock=clock, zoom=zoom, seed=seed, scene=scene)
+        sim = SimulatedRig(profile=profile, clock=clock, zoom=zoom, seed=seed, scene=scene, reference=reference)
         return Bench(rig=sim.rig, cameras=list(sim.cameras), clock=clock, simulated=True, simulation=sim)
     if profile.partly_simulated:
         raise ParameterError(f"rig profile {profile.source} mixes simulated (\"sim\") and real devices: "

@@ -18,6 +18,7 @@ from fibrobot_core.calibration.marker_tracker import track_marker
 from fibrobot_core.calibration.run import CalibrationCancelled, CalibrationRun, CalibrationSettings
 from fibrobot_core.calibration.store import CalibrationStore, calibration_document
 from fibrobot_core.errors import FibrobotError
+from fibrobot_core.hardware.referencing import manipulator_referenced, refuse_unreferenced
 from fibrobot_core.station.stop import Stopped
 from fibrobot_core.zoom import same_zoom
 
@@ -94,6 +95,7 @@ def calibrate(station, name: str, settings: CalibrationSettings | None = None, *
     except Stopped as exc:
         raise CalibrationCancelled(f"calibration of {name} cancelled before it began: stopped "
                                    f"({station.latch.reason}); press Resume, then run it again") from exc
+    refuse_unreferenced(station.rig, name, f"calibration of {name} not started")
     events = (station.latch,) if cancel is None else (cancel, station.latch)
     run = _run(station, name, settings, centre_um=centre_um, cancel=_Either(*events, on_poll=on_poll),
                progress=progress)
@@ -130,7 +132,8 @@ def save_calibration(station, cal, folder: str | Path | None = None) -> Path:
     """The calibration kept in ``folder`` (default: the station's store); returns its file."""
     store = station.store if folder is None else CalibrationStore(folder)
     try:
-        return store.save(calibration_document(cal, profile=station.profile))
+        return store.save(calibration_document(cal, profile=station.profile,
+                                               referenced=manipulator_referenced(station.rig, cal.manipulator)))
     except OSError as exc:
         raise FibrobotError(f"calibration not saved in {store.folder}: {exc.strerror or exc}") from exc
 

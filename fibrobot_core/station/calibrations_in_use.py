@@ -22,6 +22,7 @@ from fibrobot_core.calibration.store import (
     load_calibration,
 )
 from fibrobot_core.errors import BadInputError
+from fibrobot_core.hardware.referencing import manipulator_referenced
 from fibrobot_core.zoom import same_zoom
 
 NEEDED = {"wet": ("N", "S"), "dry-fiber": ("N", "S"), "bond": ("N", "S", "W")}
@@ -85,7 +86,8 @@ class CalibrationsInUse:
                 cal = CalibrationRun(self.bench, name, self.calibration_settings or CalibrationSettings(),
                                      centre_um=self.bench.simulation.calibration_start(name),
                                      cancel=self.latch).run()
-                doc = calibration_document(cal, profile=self.profile)
+                doc = calibration_document(cal, profile=self.profile,
+                                           referenced=manipulator_referenced(self.rig, name))
                 path = self.store.save(doc)
                 out[name] = calibration_from_document(doc, path)
                 self.say(f"calibration of {name} kept in {path}")

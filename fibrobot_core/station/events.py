@@ -30,6 +30,8 @@ class StationState:
     calibration_store: str | None  # the folder the calibrations are kept in
     run_folder: str | None
     significant_bits: tuple[int, ...] = ()  # each camera's (its pixel format: 8 Mono8, 12 Mono12, ...)
+    unreferenced: tuple[str, ...] = ()  # axes whose positions are unknown until referenced (Rig > Reference)
+    controllers: tuple[tuple[str, tuple[str, ...]], ...] = ()  # each controller's name and its axes
 
 
 class StationEvents(SequenceEvents):
@@ -39,6 +41,7 @@ class StationEvents(SequenceEvents):
     frames_taken = Signal(str, list)  # why, the full frames a cycle's decision was made on
     detection = Signal(object, float)  # Detection (detect(): Detect once), seconds it took
     refused = Signal(str)  # a cycle that could not start, and why
+    referenced = Signal(list)  # AxisReference of each axis referenced (reference())
     positions = Signal(dict)  # axis name -> position (µm or degrees)
     connections = Signal(dict)  # controller name -> connected
     imaging = Signal(dict)  # zoom, um_per_px, focus_steps, zoom_range, exposure_us, gain_db, backlight_percent, ...

@@ -38,6 +38,7 @@ from fibrobot_core.calibration.store import (
 )
 from fibrobot_core.errors import BadInputError, Disconnected, FibrobotError
 from fibrobot_core.hardware.profile import builtin_profile, load_profile
+from fibrobot_core.hardware.referencing import reference_plan
 from fibrobot_core.sim.fault_spec import faults_for_unit, parse_faults
 from fibrobot_core.sim.sample_mix import make_scene
 from fibrobot_core.station.bench import open_bench
@@ -104,9 +105,10 @@ class Station(CalibrationsInUse):
         self.source = None if calibration is None else Path(calibration)
         self.say(f"opening {self.profile.name} ({mode})")
         self.bench = open_bench(self.profile, zoom=zoom, seed=RIG_SEED, scene=make_scene(mode, seed),
-                                realtime=realtime)
+                                realtime=realtime, reference=False)
         self.rig = self.bench.rig
         self.latch.attach(self.rig)  # (a stop that came during the opening stops the rig now)
+        self.unreferenced: tuple[str, ...] = ()
         self._checks = {"rig": self.bench.identity(), "warn": self.say}  # what a calibration is checked against
         self.imaging = StationImaging(self.bench, ImagingProfileStore(self.data.imaging(self.profile.name)),
                                       self.events, self.say, on_vision=self._vision_from_profile)
@@ -114,6 +116,7 @@ class Station(CalibrationsInUse):
         self.run = run
         try:
             self._check_not_stopped()
+            self._reference_at_opening()
             self.calibrations = self._calibrations(zoom)
             self._use(self.calibrations)
             self._prepare()
@@ -132,6 +135,52 @@ class Station(CalibrationsInUse):
             self.say(f"real rig {self.profile.name}: nothing moves until you jog or auto-grasp"
                      + (f"; {', '.join(self.missing)} not calibrated at zoom {self.zoom:g} (Rig > Calibrate)"
                         if self.missing else ""))
+
+    # -- referencing ----------------------------------------------------------------
+    def _reference_at_opening(self) -> None:
+        """The simulated rig powers up unreferenced, as a real one does, and is referenced here by the
+        operator's own procedure (:meth:`reference`: said in the log, stoppable); a real rig moves
+        nothing at opening: what is unreferenced is said, with what to do."""
+        self.unreferenced = tuple(self.rig.unreferenced())
+        if not self.unreferenced:
+            return
+        if self.bench.simulated:
+            self.say("the simulated rig powered up unreferenced, as a real one does: referencing every axis "
+                     "(the procedure of Rig > Reference; STOP ALL stops it)")
+            self.reference()
+        else:
+            self.say(f"{len(self.unreferenced)} axes are not referenced ({', '.join(self.unreferenced)}): their "
+                     "positions are unknown and nothing moves absolutely until Rig > Reference (or fibrobot "
+                     "reference) has found their reference marks")
+
+    def reference(self, axes: list[str] | None = None) -> list:
+        """Find the reference marks of ``axes`` (None: every axis) in the profile's order (Z axes first,
+        upward): the axes move while their positions are unknown, so the keep-out zones cannot be
+        checked until it is done.  Progress as events; STOP ALL or Abort stops the searching axes."""
+        self._begin()
+        plan = reference_plan(self.rig, axes)
+        self.say("referencing " + "; then ".join(", ".join(g) for g in plan) + ": the axes move to find their "
+                 "reference marks, and the keep-out zones cannot be checked until their positions are known")
+
+        def on_group(names, k, n) -> None:
+            self.say(f"referencing {', '.join(names)} ({k + 1} of {n})")
+            self.events.progress.emit(f"referencing {', '.join(names)}", k / n)
+
+        self._at_ready = False
+        try:
+            done = self.rig.reference(axes, check=self.control.checkpoint, on_group=on_group)
+        except BaseException as exc:
+            self.unreferenced = tuple(self.rig.unreferenced()) if not isinstance(exc, KeyboardInterrupt) else \
+                self.unreferenced
+            self.events.error.emit(f"referencing: {exc}")
+            raise
+        self.unreferenced = tuple(self.rig.unreferenced())
+        self.events.progress.emit("referenced", 1.0)
+        self.say(f"referenced {len(done)} axes: their positions are absolute now"
+                 + (f"; still unreferenced: {', '.join(self.unreferenced)}" if self.unreferenced else ""))
+        self.events.referenced.emit(done)
+        self.report_devices()
+        return done
 
     def _vision_from_profile(self, params) -> None:
         self.vision_params = params
@@ -203,7 +252,9 @@ class Station(CalibrationsInUse):
             manipulators=tuple(self.rig.manipulators), cameras=tuple(c.name for c in self.bench.cameras),
             image_shape=tuple(self.image_shape), frames=self.frames, missing=tuple(self.missing), zoom=self.zoom,
             calibration_store=str(self.store.folder), run_folder=None if self.run is None else str(self.run.folder),
-            significant_bits=self.significant_bits)
+            significant_bits=self.significant_bits, unreferenced=self.unreferenced,
+            controllers=tuple((c.name, tuple(a.name for a in self.profile.axes if a.controller == c.name))
+                              for c in self.profile.controllers))
 
     # -- preparing ----------------------------------------------------------------
     def _prepare(self) -> None:
@@ -319,6 +370,9 @@ class Station(CalibrationsInUse):
         """Why a cycle cannot start now (None: it can); checked before anything moves."""
         if self.latch.is_set():
             return f"stopped ({self.latch.reason}): resume first"
+        if self.unreferenced:
+            return (f"{', '.join(self.unreferenced)} not referenced (positions unknown since power-up): "
+                    "Rig > Reference first")
         if self.frames is None:
             return (f"{', '.join(self.missing)} not calibrated at zoom {self.zoom:g}: calibrate "
                     f"{'it' if len(self.missing) == 1 else 'them'} first (Rig > Calibrate)")

@@ -13,16 +13,34 @@ from fibrobot_core.station.bench import open_bench
 from tests.conftest import SAMPLE_IMAGE, write_real_profile
 
 
-@pytest.fixture
-def real_profile(tmp_path):
-    servers = [McsTcpServer(default_unit(unit, RealClock())) for unit in (0, 1)]
+def _served(tmp_path, *, referenced: bool):
+    servers = [McsTcpServer(default_unit(unit, RealClock(), referenced=referenced)) for unit in (0, 1)]
     for s in servers:
         s.start_in_thread()
-    yield write_real_profile(tmp_path, (servers[0].url, servers[1].url),
-                             f'source = "replay"\npath = "{SAMPLE_IMAGE.as_posix()}"')
+    return servers, write_real_profile(tmp_path, (servers[0].url, servers[1].url),
+                                       f'source = "replay"\npath = "{SAMPLE_IMAGE.as_posix()}"')
+
+
+def _shut(servers) -> None:
     for s in servers:
         s.shutdown()
         s.server_close()
+
+
+@pytest.fixture
+def real_profile(tmp_path):
+    """Controllers referenced earlier (a real MCS keeps its reference while it stays powered)."""
+    servers, profile = _served(tmp_path, referenced=True)
+    yield profile
+    _shut(servers)
+
+
+@pytest.fixture
+def powered_up_profile(tmp_path):
+    """Controllers just powered up: every position unknown."""
+    servers, profile = _served(tmp_path, referenced=False)
+    yield profile
+    _shut(servers)
 
 
 def _open(qtbot, catch, tmp_path, profile, calibration=None):
@@ -102,5 +120,28 @@ def test_unreachable_devices_are_named_in_the_window_and_reconnect_tries_again(q
         with catch(session.error, 30000) as again:
             session.reconnect()  # the rig did not open: Reconnect opens it again (and says why not)
         assert "127.0.0.1:9" in again.args[0]
+    finally:
+        w.close()
+
+
+def test_powered_up_the_window_says_to_reference_and_rig_reference_makes_the_positions_known(
+        qtbot, catch, tmp_path, powered_up_profile):
+    w, (state,) = _open(qtbot, catch, tmp_path, powered_up_profile)
+    try:
+        assert len(state.unreferenced) == 15  # every axis of both controllers
+        assert not w.controls.auto_button.isEnabled() and "Reference" in w.controls.auto_button.toolTip()
+        with catch(w.session.error, 10000) as errors:  # a jog cannot be made on an unknown position
+            w.session.jog("N.x", 100.0)
+        assert "N.x" in errors.args[0] and "reference" in errors.args[0]
+        titles = [a.text() for a in w.reference_menu.actions()]
+        assert titles and titles[0].startswith("mcs0 (N.x, N.y, N.z")  # Rig > Reference one controller
+        with catch(w.session.opened, 60000) as opened:
+            assert w.reference("mcs0", confirm=False)  # the manipulators' controller only: wall-clock motion
+        after = opened.args[0]
+        assert set(after.unreferenced) == {n for c, axes in after.controllers if c == "mcs1" for n in axes}
+        qtbot.waitUntil(lambda: "referencing N.z, S.z, W.z (1 of 2)" in w.log.toPlainText(), timeout=5000)
+        with catch(w.session.positions, 10000):
+            w.session.jog("N.x", 100.0)
+        qtbot.waitUntil(lambda: abs(w.session.station.positions()["N.x"] - 100.0) < 1.0, timeout=10000)
     finally:
         w.close()
