@@ -47,7 +47,14 @@ def run_rig_check(args: argparse.Namespace) -> int:
             ctl = rig.controllers[spec.name]
             unreferenced = [ch for ch, ok in ctl.referenced.items() if not ok]
             print(f"  controller {spec.name} ({spec.url}): connected, {ctl.n_channels} channels"
-                  + (f", NOT REFERENCED: channels {unreferenced}" if unreferenced else ", all referenced"))
+                  + (f", NOT REFERENCED: channels {unreferenced}" if unreferenced else ", all referenced")
+                  + (f", keep-alive {spec.keep_alive_ms} ms" if spec.keep_alive_ms else ", keep-alive off"))
+        unreferenced_axes = rig.unreferenced()
+        if unreferenced_axes:
+            print(f"  to do: {len(unreferenced_axes)} axes are not referenced ({', '.join(unreferenced_axes)}): "
+                  "their positions are unknown and every absolute move is refused; run "
+                  f"`fibrobot reference{' --rig ' + args.rig if args.rig else ''}` (or Rig > Reference all axes "
+                  "in the application) with the grippers' way clear")
         positions = rig.positions()
         for spec in profile.axes:
             unit = "deg" if spec.kind == "rotary" else "µm"
