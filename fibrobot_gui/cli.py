@@ -39,6 +39,9 @@ def add_gui_arguments(p) -> None:
     p.add_argument("--fast-sim", action="store_true",
                    help="the simulated rig's motion as fast as the computation goes (default: as long as on "
                         "the rig, once the rig is prepared)")
+    p.add_argument("--bring-up", action="store_true",
+                   help="the simulated rig left as it powered up: unreferenced, nothing calibrated on first use, so "
+                        "that it is brought up as a real rig is (Rig > Reference, Calibrate, ...)")
     p.add_argument("--quit-after", type=float, metavar="S", help="close the window after S seconds")
     add_data_dir_argument(p)
 
@@ -76,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
 
     return run_app(mode=args.mode, calibration=args.calibration, screenshot=args.screenshot,
                    quit_after_s=args.quit_after, after_s=args.after_s, demo=args.demo, rig=args.rig,
-                   fast_sim=args.fast_sim, data_dir=args.data_dir, window_size=size)
+                   fast_sim=args.fast_sim, data_dir=args.data_dir, window_size=size, bring_up=args.bring_up)
 
 
 if __name__ == "__main__":

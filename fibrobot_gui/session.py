@@ -91,10 +91,12 @@ class RigSession(LiveFrames, QObject):
                  "vision_applied", "run_started", "status", "error", "step", "proposal", "target", "stopped", "resumed")
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, seed: int = 0, live_hz: float = 10.0,
-                 calibration_settings=None, fast_sim: bool = False, profile=None, data=None, keep_runs: bool = True):
+                 calibration_settings=None, fast_sim: bool = False, profile=None, data=None, keep_runs: bool = True,
+                 bring_up: bool = False):
         super().__init__()
         self.options = dict(mode=mode, calibration=calibration, seed=seed, calibration_settings=calibration_settings,
-                            profile=profile, data=data, keep_runs=keep_runs, allow_uncalibrated=True)
+                            profile=profile, data=data, keep_runs=keep_runs, allow_uncalibrated=True,
+                            bring_up=bring_up)
         self.mode, self.fast_sim, self.live_hz = mode, fast_sim, live_hz
         self.calibration_settings = calibration_settings  # (the calibration wizard's runs too)
         self.control = SequenceControl()

@@ -57,7 +57,7 @@ class CalibrationsInUse:
                                 f"{zoom:g}" + (f" (it holds zooms {', '.join(f'{z:g}' for z in zooms)}: choose one "
                                                "with --zoom)" if zooms else "")
                                 + "; calibrate them (fibrobot calibrate) or give another --calibration")
-        if not self.bench.simulated:
+        if not self.bench.simulated or getattr(self, "bring_up", False):
             if self.allow_uncalibrated:
                 return found
             raise BadInputError(f"no calibration of {', '.join(missing)} at zoom {zoom:g} in {self.store.folder}: "

@@ -68,7 +68,8 @@ class Station(CalibrationsInUse):
                  progress=None, params: MotionParams | None = None, supervisor=None,
                  control: SequenceControl | None = None, events: StationEvents | None = None,
                  realtime: bool = False, calibration_settings: CalibrationSettings | None = None,
-                 allow_uncalibrated: bool = False, seed: int = 0, latch: StopLatch | None = None):
+                 allow_uncalibrated: bool = False, seed: int = 0, latch: StopLatch | None = None,
+                 bring_up: bool = False):
         """``profile``: a RigProfile, a path, or None for the mode's built-in simulated rig.
         ``calibration``: a store folder or one calibration file to use (refused, never replaced,
         when it lacks what the mode needs); None: the rig's store in ``data``.  ``run``: the run
@@ -76,7 +77,10 @@ class Station(CalibrationsInUse):
         one on :meth:`new_run`).  ``allow_uncalibrated`` (the application): a real rig opens
         without the mode's calibrations (``frames`` None, ``missing`` names them) so that they can
         be made; cycles are refused until they are there.  ``latch``: the stop (a front end makes it
-        before the opening, so that STOP ALL during the opening stops it too)."""
+        before the opening, so that STOP ALL during the opening stops it too).  ``bring_up``: the
+        simulated rig is left as it powered up -- unreferenced, nothing calibrated on first use -- so
+        that it is brought up with the operator's own actions, as a real rig is (reference,
+        calibrate, autofocus, touch-down)."""
         if mode not in NEEDED:
             raise BadInputError(f"mode must be one of {', '.join(NEEDED)}; got {mode!r}")
         self.mode, self.params, self.seed = mode, params or MotionParams(), seed
@@ -90,7 +94,8 @@ class Station(CalibrationsInUse):
         self.supervisor = supervisor
         self.queue_supervisor = QueueSupervisor(self.control)  # answered by another thread (the GUI)
         self.calibration_settings = calibration_settings
-        self.allow_uncalibrated = allow_uncalibrated
+        self.allow_uncalibrated = allow_uncalibrated or bring_up
+        self.bring_up = bring_up
         self.data = data or DataDir.default()
         self.vision_params = None  # the core's defaults until others are applied
         self._needs_recovery = False  # the last procedure ended in a fault or a stop: recover before a cycle
@@ -144,7 +149,7 @@ class Station(CalibrationsInUse):
         self.unreferenced = tuple(self.rig.unreferenced())
         if not self.unreferenced:
             return
-        if self.bench.simulated:
+        if self.bench.simulated and not self.bring_up:
             self.say("the simulated rig powered up unreferenced, as a real one does: referencing every axis "
                      "(the procedure of Rig > Reference; STOP ALL stops it)")
             self.reference()
