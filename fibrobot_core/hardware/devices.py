@@ -74,6 +74,7 @@ class ZoomFocus:
 
     def __init__(self, navitar):
         self.navitar = navitar
+        self.homed_motors: tuple[int, ...] = ()  # the motors homed when the rig opened
 
     def set_zoom(self, zoom: float) -> None:
         self.navitar.set_zoom(zoom)

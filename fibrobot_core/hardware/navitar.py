@@ -6,11 +6,22 @@ to 0 mod 256; the reply has the same layout (HARDWARE.md section 2b; 38400
 baud 8N1).  Registers of motor 1 are 0x1_, of motor 2 0x2_.  Which motor is
 the zoom is configurable (the public sources disagree).  A magnification
 table maps zoom steps to the zoom factor and so to µm per pixel.
+
+**Homing.**  The controller counts steps from wherever a motor stood when
+it was powered up (the count reads 0 there); only homing (0 to the limit
+register 0x_3: into the home sensor and off it, the count set to 0 at its
+edge) makes the count a position.  The protocol has no "homed" flag, so
+:meth:`NavitarController.home_at_start` takes a count of 0 as "not homed
+since power-up" (``"auto"``: after a homing the motor also reads 0 until it
+moves, and homing it again costs only coming off the sensor); ``"always"``
+homes both motors, ``"never"`` trusts the counts.
 """
 
 from __future__ import annotations
 
+import logging
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +36,12 @@ REG_TARGET, REG_INCREMENT, REG_POSITION, REG_LIMIT, REG_STATUS = 0x10, 0x11, 0x1
 REG_MAX_STEPS = 0x1C
 PRODUCT_ID = 0x4001
 BAUDRATE = 38400
+LIMIT_HOME, LIMIT_FAR, LIMIT_ABORT = 0, 1, 2  # what the limit register (0x_3) is written
+STATUS_PHASE, STATUS_ON_HOME, STATUS_ON_LIMIT = 0xFF, 1 << 8, 1 << 9
+HOMING_MODES = ("auto", "always", "never")
+HOMING_POLL_S = 0.05
+
+_log = logging.getLogger(__name__)
 
 
 def checksum(frame6: bytes) -> int:
@@ -135,7 +152,58 @@ class NavitarController:
         self.write_register(self._reg(motor, REG_TARGET), steps)
 
     def is_idle(self, motor: int) -> bool:
-        return (self.read_register(self._reg(motor, REG_STATUS)) & 0xFF) == 0
+        return (self.read_register(self._reg(motor, REG_STATUS)) & STATUS_PHASE) == 0
+
+    def motor_name(self, motor: int) -> str:
+        return f"motor {motor} ({'zoom' if motor == self.zoom_motor else 'focus'})"
+
+    def needs_homing(self, motor: int) -> bool:
+        """The count reads 0, as at power-up: where the motor is is not known (see the module's note)."""
+        return self.position(motor) == 0
+
+    def home(self, motor: int) -> None:
+        """Start homing ``motor`` (into its home sensor and off it; the count is 0 at its edge)."""
+        self.write_register(self._reg(motor, REG_LIMIT), LIMIT_HOME)
+
+    def abort(self, motor: int) -> None:
+        self.write_register(self._reg(motor, REG_LIMIT), LIMIT_ABORT)
+
+    def home_at_start(self, mode: str, *, clock, timeout_s: float,
+                      say: Callable[[str], None] | None = None) -> list[int]:
+        """Home the motors that need it (``mode``: auto, always or never; see the module's note), both
+        at once, each said as it starts and ends; returns the motors homed.  A homing that has not
+        ended within ``timeout_s`` is aborted (the motors stopped) and :class:`CommTimeout` raised."""
+        if mode not in HOMING_MODES:
+            raise ValueError(f"homing mode must be one of {', '.join(HOMING_MODES)}, got {mode!r}")
+        say = say or _log.info
+        if mode == "never":
+            return []
+        motors = [m for m in (self.zoom_motor, self.focus_motor) if mode == "always" or self.needs_homing(m)]
+        for m in motors:
+            say(f"Navitar: homing {self.motor_name(m)}" + (" (its count reads 0: position unknown since "
+                                                            "power-up)" if mode == "auto" else ""))
+            self.home(m)
+        t0 = clock.now()
+        waiting = list(motors)
+        while waiting:
+            for m in list(waiting):
+                if self.is_idle(m):
+                    waiting.remove(m)
+                    at = self.position(m)
+                    if at != 0:
+                        raise ProtocolError(f"Navitar {self.motor_name(m)}: homing ended at step {at}, not 0: "
+                                            "check the motor's home sensor")
+                    say(f"Navitar: {self.motor_name(m)} homed in {clock.now() - t0:.1f} s")
+            if waiting and clock.now() - t0 > timeout_s:
+                for m in waiting:
+                    self.abort(m)
+                names = ", ".join(self.motor_name(m) for m in waiting)
+                raise CommTimeout(f"the Navitar's {names} did not finish homing within {timeout_s:g} s "
+                                  "(stopped): check the controller's power, the motor cable and the home "
+                                  "sensor, then open the rig again")
+            if waiting:
+                clock.sleep(HOMING_POLL_S)
+        return motors
 
     def set_zoom(self, zoom: float) -> None:
         self.move(self.zoom_motor, self.table.steps_for(zoom))

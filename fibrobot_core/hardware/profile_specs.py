@@ -110,6 +110,8 @@ class OpticsSpec:
     zoom_motor: int = 1
     zoom_steps: tuple[int, ...] = (0, 2000, 5000, 9000, 14000, 20000, 26000)  # assumed nominal table
     zoom_factors: tuple[float, ...] = (0.58, 0.8, 1.2, 2.0, 3.3, 5.0, 7.0)
+    home: str = "auto"  # homing at opening: auto (the motors whose count reads 0), always, never
+    home_timeout_s: float = 60.0
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ from fibrobot_core.hardware.profile_schema import (
     fmt,
     key_path,
 )
+from fibrobot_core.hardware.navitar import HOMING_MODES
 from fibrobot_core.hardware.profile_specs import (
     AXIS_KINDS,
     LAYOUTS,
@@ -48,7 +49,8 @@ AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed")
 KEEP_OUT_KEYS = ("manipulator", "low", "high")
 CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "simulated")
 CAMERA_SOURCES = ("sim", "genicam", "replay")
-OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors")
+OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors", "home", "home_timeout_s")
+HOME_TIMEOUT_S = (1.0, 600.0)
 GRIPPER_KEYS = ("model", "jaw_thickness_um", "tip_width_um", "max_opening_um", "marker_to_tip_um")
 MARKER_KEYS = ("rows", "cols", "pitch_um", "dot_diameter_um")
 SAMPLE_KEYS = ("glass_z_um",)
@@ -210,7 +212,8 @@ def read_optics(value: object, problems: Problems) -> dict | None:
     """The optics' fields (``enabled`` among them), or None when the table is malformed."""
     if value is None:
         return {"where": "optics", "enabled": True, "url": "sim", "zoom_motor": 1,
-                "zoom_steps": OpticsSpec.zoom_steps, "zoom_factors": OpticsSpec.zoom_factors}
+                "zoom_steps": OpticsSpec.zoom_steps, "zoom_factors": OpticsSpec.zoom_factors,
+                "home": OpticsSpec.home, "home_timeout_s": OpticsSpec.home_timeout_s}
     t = Table(value, "optics", problems, OPTICS_KEYS)
     if not t.ok:
         return None
@@ -219,7 +222,10 @@ def read_optics(value: object, problems: Problems) -> dict | None:
              "zoom_steps": _increasing(t, "zoom_steps", OpticsSpec.zoom_steps, between=NAVITAR_STEPS, whole=True,
                                        unit="steps"),
              "zoom_factors": _increasing(t, "zoom_factors", OpticsSpec.zoom_factors, between=ZOOM_FACTORS,
-                                         above=True, unit="X")}
+                                         above=True, unit="X"),
+             "home": t.text("home", OpticsSpec.home, allowed=HOMING_MODES),
+             "home_timeout_s": t.number("home_timeout_s", OpticsSpec.home_timeout_s, between=HOME_TIMEOUT_S,
+                                        unit="s")}
     steps, factors = entry["zoom_steps"], entry["zoom_factors"]
     if steps is not None and factors is not None and len(steps) != len(factors):
         problems.add("optics", f"zoom_steps has {len(steps)} values, zoom_factors {len(factors)}: the table needs "

@@ -126,7 +126,7 @@ class Rig:
                 ctl.connect()
             check_connected(profile, controllers)
             if profile.optics is not None:
-                optics = _open_optics(profile.optics, optics_url or profile.optics.url)
+                optics = _open_optics(profile.optics, optics_url or profile.optics.url, clock)
         except (DeviceError, ParameterError, ProfileError):
             for ctl in controllers.values():
                 ctl.transport.close()
@@ -235,13 +235,17 @@ def _url_of(what: str, url: str) -> str:
     return url
 
 
-def _open_optics(spec: OpticsSpec, url: str) -> ZoomFocus:
-    """The Navitar controller of the profile on ``url``, checked by reading its product id."""
+def _open_optics(spec: OpticsSpec, url: str, clock) -> ZoomFocus:
+    """The Navitar controller of the profile on ``url``, checked by reading its product id, its motors
+    homed if they need it (``[optics] home``)."""
     table = MagnificationTable(steps=spec.zoom_steps, zoom=spec.zoom_factors)
     navitar = NavitarController(_url_of("optics", url), zoom_motor=spec.zoom_motor, table=table)
     try:
         navitar.product_id()
+        homed = navitar.home_at_start(spec.home, clock=clock, timeout_s=spec.home_timeout_s)
     except DeviceError:
         navitar.close()
         raise
-    return ZoomFocus(navitar)
+    optics = ZoomFocus(navitar)
+    optics.homed_motors = tuple(homed)
+    return optics

@@ -131,10 +131,19 @@ class SimulatedRig:
             self.clock.sleep(0.01)
         raise DeviceError("simulated optics did not settle")
 
+    def _true_steps(self, motor: int) -> float:
+        """Where an optics motor truly is (the simulated controller's physical position: an unhomed
+        motor's count says otherwise); the driver's reading for optics that are not simulated."""
+        sim = self.devices.optics
+        if sim is None:
+            return float(self.rig.optics.navitar.position(motor))
+        return sim.physical_steps(motor)
+
     @property
     def um_per_px(self) -> float:
-        """The pixel footprint on the sample at the optics' current zoom."""
-        return self.rig.optics.um_per_px()
+        """The pixel footprint on the sample at the optics' true zoom."""
+        navitar = self.rig.optics.navitar
+        return navitar.table.um_per_px(self._true_steps(navitar.zoom_motor))
 
     @property
     def geometry(self) -> tuple[PinholeCamera, ...]:
@@ -149,9 +158,10 @@ class SimulatedRig:
         """The optics' blur now for an object at height ``z_um`` (stage frame;
         None: the sample, taken at ``SAMPLE_HEIGHT_UM``): the PSF and, out of
         focus, defocus."""
-        optics = self.rig.optics
-        um_per_px = optics.um_per_px()
-        defocus_um = self.focus.blur_sigma_um(zoom=optics.zoom(), focus_steps=optics.focus_steps(),
+        navitar = self.rig.optics.navitar
+        um_per_px = self.um_per_px
+        zoom = navitar.table.zoom_at(self._true_steps(navitar.zoom_motor))
+        defocus_um = self.focus.blur_sigma_um(zoom=zoom, focus_steps=self._true_steps(navitar.focus_motor),
                                               object_z_um=SAMPLE_HEIGHT_UM if z_um is None else z_um)
         return float(np.hypot(DEFAULT_RENDER.psf_sigma_px, defocus_um / um_per_px))
 

@@ -159,6 +159,9 @@ BAD_PROFILES = [
                                            _set(("optics", "url"), "/dev/ttyUSB0")),
      ["optics.url = '/dev/ttyUSB0'", "controllers[0] (mcs0)"]),
     ("name not a string", _set(("name",), 2), ["name = 2", "a string"]),
+    ("unknown homing mode", _set(("optics", "home"), "sometimes"), ["optics.home = 'sometimes'", "auto, always, never"]),
+    ("homing timeout of a day", _set(("optics", "home_timeout_s"), 86400), ["optics.home_timeout_s = 86400 s",
+                                                                            "1 .. 600 s"]),
     ("an empty url", _set(("controllers", 0, "url"), ""), ["controllers[0].url", "empty"]),
 ]
 

@@ -79,6 +79,31 @@ def test_fibrobot1_profile_is_one_top_camera_over_wet_fibers():
         s.close()
 
 
+def test_the_simulated_navitar_powers_up_unhomed_and_the_rig_homes_it_at_opening():
+    """Its counts read 0 wherever the motors were: opening the rig homes both ("auto"), so the zoom the
+    driver reads is the one the optics truly have; a profile that says never would read a wrong zoom."""
+    from dataclasses import replace
+
+    from fibrobot_core.hardware.profile import load_profile
+
+    s = SimulatedRig(scene=_straight_fiber_scene(), zoom=2.0, seed=1)
+    try:
+        assert [m.homings for m in s.devices.optics.motors.values()] == [1, 1]
+        assert s.rig.optics.homed_motors == (1, 2)
+        assert s.rig.optics.zoom() == pytest.approx(2.0)
+        assert s.um_per_px == pytest.approx(18970 * 0.58 / 2.0 / 2452, rel=1e-3)  # the truth agrees
+    finally:
+        s.close()
+    profile = load_profile()
+    never = replace(profile, optics=replace(profile.optics, home="never"))
+    s = SimulatedRig(profile=never, scene=_straight_fiber_scene(), zoom=2.0, seed=1)
+    try:
+        assert s.rig.optics.homed_motors == () and s.rig.optics.zoom() == pytest.approx(2.0)  # it says 2X
+        assert s.um_per_px < 0.5 * 18970 * 0.58 / 2.0 / 2452  # and is far beyond (11000 steps further)
+    finally:
+        s.close()
+
+
 def test_zoom_through_the_navitar_driver_rescales_the_views():
     s = SimulatedRig(scene=_straight_fiber_scene(), zoom=2.0, seed=1)
     try:
