@@ -1,12 +1,18 @@
-"""Cameras: the interface, a replay camera, the GenICam adapter, and the
-acquisition worker with its one-slot latest-frame buffer.
+"""Cameras: the interface, a replay camera, and the acquisition worker with
+its one-slot latest-frame buffer (the GenICam driver is
+:mod:`fibrobot_core.hardware.genicam`).
 
 A camera's public methods validate (exposure and gain ranges) before the
-implementation's ``_do_*`` runs (python-microscope's template methods).  The
-GenICam adapter needs the optional ``harvesters`` package and a GenTL
-producer (``.cti``, e.g. Vimba X's ``VimbaGigETL.cti``); when either is
-missing :func:`genicam_status` says so and the application falls back to the
-simulated cameras -- never a crash.
+implementation's ``_do_*`` runs (python-microscope's template methods).
+
+**Settled frames.**  Every :class:`Frame` carries its exposure start on the
+rig's clock.  A procedure asks for a frame exposed after a time
+(:meth:`Camera.grab_after`: when the last move settled): older frames still
+in the camera's buffer are discarded and counted as ``stale``, beside the
+``dropped`` ones (frames the camera exposed that nobody fetched).  A camera
+that exposes on a software trigger (``triggered``) is triggered by the grab,
+or beforehand by :meth:`Camera.trigger` (both views of a stereo pair at
+once: :mod:`fibrobot_core.hardware.frame_sync`).
 """
 
 from __future__ import annotations
@@ -20,22 +26,28 @@ from pathlib import Path
 import numpy as np
 from psygnal import Signal
 
-from fibrobot_core.errors import BadInputError, CommTimeout, DeviceError, LimitError
+from fibrobot_core.errors import BadInputError, DeviceError, LimitError
 from fibrobot_core.vision.bit_depth import bits_of_pixel_format
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 EXPOSURE_RANGE_US = (10.0, 10_000_000.0)
 GAIN_RANGE_DB = (0.0, 40.0)
+MAX_STALE = 10  # frames a grab after a time may discard before it gives up (a camera's buffers hold a few)
+
+
+class StaleFrames(DeviceError):
+    """No frame exposed after the time asked for came within the frames allowed."""
 
 
 @dataclass(frozen=True)
 class Frame:
     image: np.ndarray  # 2D uint8 or uint16, row-major
     index: int
-    timestamp_s: float  # the camera's clock (monotonic or simulated)
+    timestamp_s: float  # when it was delivered, on the rig's clock (monotonic or simulated)
     exposure_us: float
     gain_db: float
     camera: str
+    exposure_start_s: float  # when its exposure began, on the rig's clock
 
 
 class Camera:
@@ -56,6 +68,11 @@ class Camera:
         self._exposure_us = exposure_us
         self._gain_db = gain_db
         self._index = 0
+        self.stale = 0  # frames discarded because they were exposed before the time asked for
+        self.dropped = 0  # frames the camera exposed that were never fetched (newer ones took their place)
+        self._pending = 0  # software triggers whose frame has not been fetched yet
+
+    triggered = False  # True: it exposes one frame per software trigger, rather than free-running
 
     @property
     def significant_bits(self) -> int:
@@ -84,10 +101,36 @@ class Camera:
         self._do_set_gain(float(value))
         self._gain_db = float(value)
 
+    def trigger(self) -> None:
+        """Expose a frame now (a triggered camera; a free-running one exposes anyway): fetched by the
+        next grab."""
+        if self.triggered:
+            self._do_trigger()
+            self._pending += 1
+
     def grab(self, timeout_s: float = 2.0) -> Frame:
-        image, timestamp = self._do_grab(timeout_s)
+        """The next frame (a triggered camera is triggered first unless a trigger is pending)."""
+        if self.triggered and self._pending == 0:
+            self.trigger()
+        image, timestamp, *start = self._do_grab(timeout_s)
+        self._pending = max(0, self._pending - 1)
         self._index += 1
-        return Frame(image, self._index, timestamp, self._exposure_us, self._gain_db, self.name)
+        return Frame(image, self._index, timestamp, self._exposure_us, self._gain_db, self.name,
+                     start[0] if start else timestamp)
+
+    def grab_after(self, since_s: float, timeout_s: float = 2.0, *, max_stale: int = MAX_STALE) -> Frame:
+        """The first frame exposed at or after ``since_s`` (the rig's clock): the older ones the
+        camera still holds are discarded and counted (``stale``)."""
+        newest = None
+        for _ in range(max_stale + 1):
+            frame = self.grab(timeout_s)
+            if frame.exposure_start_s >= since_s:
+                return frame
+            self.stale += 1
+            newest = frame
+        raise StaleFrames(f"{self.name}: no frame exposed after the last move settled (at {since_s:.3f} s) in "
+                          f"{max_stale + 1} frames, the newest exposed at {newest.exposure_start_s:.3f} s: "
+                          "check the camera's clock and trigger settings, then try again")
 
     def close(self) -> None:
         pass
@@ -99,8 +142,13 @@ class Camera:
     def _do_set_gain(self, value_db: float) -> None:
         pass
 
-    def _do_grab(self, timeout_s: float) -> tuple[np.ndarray, float]:
+    def _do_grab(self, timeout_s: float) -> tuple[np.ndarray, float] | tuple[np.ndarray, float, float]:
+        """(image, delivered at[, exposure started at]) on the rig's clock; without the third, the
+        exposure is taken to start when the frame is delivered (a replay)."""
         raise DeviceError(f"{self.name}: this camera cannot grab frames")
+
+    def _do_trigger(self) -> None:
+        raise DeviceError(f"{self.name}: this camera has no software trigger")
 
 
 class ReplayCamera(Camera):
@@ -153,94 +201,6 @@ class ReplayCamera(Camera):
     def close(self) -> None:
         if self._video is not None:
             self._video.release()
-
-
-def genicam_status(cti_path: str | None = None) -> str | None:
-    """None when GenICam cameras can be used, else why not (one line)."""
-    try:
-        import harvesters  # noqa: F401
-    except ImportError:
-        return "GenICam cameras need the optional 'harvesters' package: pip install 'fibrobot[cameras]'"
-    if cti_path is None:
-        return "no GenTL producer (.cti) configured: install Vimba X and give its VimbaGigETL.cti in the rig profile"
-    if not Path(cti_path).exists():
-        return f"the GenTL producer {cti_path} does not exist"
-    return None
-
-
-def device_identity(nodes, name: str) -> tuple[str, str]:
-    """(model, serial number) from a GenICam node map: the SFNC's DeviceModelName and
-    DeviceSerialNumber (older Allied Vision GigE firmware names the serial DeviceID)."""
-
-    def read(*features: str) -> str | None:
-        for feature in features:
-            try:
-                value = getattr(nodes, feature).value
-            except Exception:  # noqa: BLE001 - a feature the camera lacks (genicam raises several types)
-                continue
-            if value not in (None, ""):
-                return str(value).strip()
-        return None
-
-    serial = read("DeviceSerialNumber", "DeviceID")
-    if serial is None:
-        raise DeviceError(f"{name}: the camera reports no serial number (DeviceSerialNumber, DeviceID): "
-                          "calibrations could not be checked against it")
-    return read("DeviceModelName") or "", serial
-
-
-class GenICamCamera(Camera):
-    """A GigE Vision camera through harvesters (Allied Vision Manta G-504B)."""
-
-    def __init__(self, name: str, *, serial_number: str, cti_path: str):
-        super().__init__(name)
-        problem = genicam_status(cti_path)
-        if problem:
-            raise DeviceError(f"{name}: {problem}")
-        from harvesters.core import Harvester
-
-        self._h = Harvester()
-        self._h.add_file(cti_path)
-        self._h.update()
-        try:
-            self._ia = self._h.create({"serial_number": serial_number})
-        except Exception as exc:  # noqa: BLE001 - harvesters raises several types
-            self._h.reset()
-            raise DeviceError(f"{name}: camera {serial_number} not found ({exc})") from exc
-        self._nodes = self._ia.remote_device.node_map
-        try:
-            self.model, self.serial = device_identity(self._nodes, name)
-            try:
-                self.pixel_format = str(self._nodes.PixelFormat.value)  # what the analysis reads its bits from
-            except Exception:  # noqa: BLE001 - a camera without the feature: Mono8 assumed
-                self.pixel_format = "Mono8"
-            if self.serial != serial_number:
-                raise DeviceError(f"{name}: asked for camera {serial_number}, the one opened says it is "
-                                  f"{self.serial}: check the profile's serial")
-        except BaseException:
-            self._ia.destroy()
-            self._h.reset()
-            raise
-        self._ia.start()
-
-    def _do_set_exposure(self, value_us: float) -> None:
-        self._nodes.ExposureTimeAbs.value = value_us
-
-    def _do_set_gain(self, value_db: float) -> None:
-        self._nodes.Gain.value = value_db
-
-    def _do_grab(self, timeout_s: float) -> tuple[np.ndarray, float]:
-        try:
-            with self._ia.fetch(timeout=timeout_s) as buffer:
-                c = buffer.payload.components[0]
-                return c.data.reshape(c.height, c.width).copy(), time.monotonic()
-        except Exception as exc:  # noqa: BLE001
-            raise CommTimeout(f"{self.name}: no frame within {timeout_s:g} s ({exc})") from exc
-
-    def close(self) -> None:
-        self._ia.stop()
-        self._ia.destroy()
-        self._h.reset()
 
 
 class AcquisitionWorker:

@@ -95,8 +95,9 @@ def _fields(entry: dict, *leave_out: str) -> dict:
 
 def with_ideal_cameras(profile: RigProfile) -> RigProfile:
     """The profile with its simulated cameras rendering the ideal camera (a uniform dark
-    background, constant noise, no defects: what tests of other things than imaging ask for)."""
-    return replace(profile, cameras=tuple(replace(c, simulated=IDEAL_CAMERA) if c.source == "sim" else c
+    background, constant noise, no defects, Mono8: what tests of other things than imaging ask for)."""
+    return replace(profile, cameras=tuple(replace(c, simulated=IDEAL_CAMERA, pixel_format=IDEAL_CAMERA.pixel_format)
+                                          if c.source == "sim" else c
                                           for c in profile.cameras))
 
 

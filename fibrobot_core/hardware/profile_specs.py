@@ -52,7 +52,9 @@ class KeepOut:
         return all(lo <= v <= hi for lo, v, hi in zip(self.low, p, self.high))
 
 
-PIXEL_FORMATS = {"Mono8": 8, "Mono12": 12, "Mono16": 16}  # GenICam PFNC name -> significant bits
+#: a camera's pixel formats (GenICam PFNC name -> significant bits): Mono12 12-bit data in 16-bit pixels,
+#: aligned low; Mono12p packed on the wire, unpacked to 16-bit pixels by the driver
+PIXEL_FORMATS = {"Mono8": 8, "Mono12": 12, "Mono12p": 12, "Mono16": 16}
 
 
 @dataclass(frozen=True)
@@ -61,7 +63,8 @@ class SimulatedCameraSpec:
     real camera behind crossed polarizers.  Grey levels are on the 8-bit scale
     at the nominal exposure (20 ms), 0 dB gain and full backlight; the
     defaults are SPEC 8's assumed camera flaws, about midway in its ranges
-    (docs/hardware.md gives the reasoning per key).  ``ideal``: the ideal
+    (docs/hardware.md gives the reasoning per key).  ``pixel_format``: the
+    camera's (``[[cameras]] pixel_format``, copied here).  ``ideal``: the ideal
     camera instead (a uniform dark background, constant Gaussian noise, no
     defects, brightness independent of the fiber's angle), for tests."""
 
@@ -100,6 +103,7 @@ class CameraSpec:
     path: str = ""
     cti: str = ""  # GenTL producer (.cti) for genicam; default: $GENICAM_GENTL64_PATH's first .cti
     simulated: SimulatedCameraSpec = SimulatedCameraSpec()
+    pixel_format: str = "Mono8"  # set on the camera at opening (PIXEL_FORMATS)
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ specs when nothing was wrong."""
 
 from __future__ import annotations
 
+from fibrobot_core.hardware.navitar import HOMING_MODES
 from fibrobot_core.hardware.profile_schema import (
     BAUD_RATES,
     DEFAULT_SPEED,
@@ -32,12 +33,12 @@ from fibrobot_core.hardware.profile_schema import (
     fmt,
     key_path,
 )
-from fibrobot_core.hardware.navitar import HOMING_MODES
 from fibrobot_core.hardware.profile_specs import (
     AXIS_KINDS,
     LAYOUTS,
     MANIPULATORS,
     PIXEL_FORMATS,
+    CameraSpec,
     GripperSpec,
     OpticsSpec,
     SimulatedCameraSpec,
@@ -47,7 +48,7 @@ TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "opt
 CONTROLLER_KEYS = ("name", "url", "baudrate", "timeout_s", "sim_unit")
 AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed")
 KEEP_OUT_KEYS = ("manipulator", "low", "high")
-CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "simulated")
+CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "pixel_format", "simulated")
 CAMERA_SOURCES = ("sim", "genicam", "replay")
 OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors", "home", "home_timeout_s")
 HOME_TIMEOUT_S = (1.0, 600.0)
@@ -164,7 +165,8 @@ def read_cameras(value: object, layout: str | None, problems: Problems) -> list[
         entry = {"where": t.where, "name": t.text("name", nonempty=True),
                  "source": t.text("source", "sim", allowed=CAMERA_SOURCES),
                  "serial": t.text("serial", ""), "path": t.text("path", ""), "cti": t.text("cti", ""),
-                 "simulated": read_simulated_camera(t, problems)}
+                 "pixel_format": t.text("pixel_format", CameraSpec.pixel_format, allowed=tuple(PIXEL_FORMATS))}
+        entry["simulated"] = read_simulated_camera(t, problems, entry["pixel_format"] or CameraSpec.pixel_format)
         if entry["source"] == "genicam" and t.ok and not entry["serial"]:
             problems.add(t.where, 'a genicam camera needs its serial number (serial = "...")')
         if entry["source"] == "replay" and t.ok and not entry["path"]:
@@ -189,19 +191,23 @@ SIMULATED_CAMERA_RANGES = {
 }
 
 
-def read_simulated_camera(camera: Table, problems: Problems) -> SimulatedCameraSpec | None:
+def read_simulated_camera(camera: Table, problems: Problems, pixel_format: str) -> SimulatedCameraSpec | None:
     """A camera's ``[cameras.simulated]`` table (what a simulated camera renders; a real one's is
-    checked, and unused); absent: the defaults."""
+    checked, and unused), rendering the camera's ``pixel_format``; absent: the defaults."""
     if not camera.has("simulated"):
-        return SimulatedCameraSpec()
+        return SimulatedCameraSpec(pixel_format=pixel_format)
     where = camera.path("simulated")
+    data = camera.data["simulated"]
+    if isinstance(data, dict) and "pixel_format" in data:  # one key for a camera's format, real or simulated
+        problems.add(where, f"pixel_format belongs to the camera itself now: move it to its [[cameras]] entry "
+                            f"(pixel_format = {data['pixel_format']!r} under name = ...)")
+        data = {k: v for k, v in data.items() if k != "pixel_format"}
     # checked whatever the source (a copy of a simulated profile made real keeps it), used only by "sim"
-    t = Table(camera.data["simulated"], where, problems, ("ideal", "pixel_format", *SIMULATED_CAMERA_RANGES))
+    t = Table(data, where, problems, ("ideal", *SIMULATED_CAMERA_RANGES))
     if not t.ok:
         return None
     default = SimulatedCameraSpec()
-    values = {"ideal": t.flag("ideal", default.ideal),
-              "pixel_format": t.text("pixel_format", default.pixel_format, allowed=tuple(PIXEL_FORMATS))}
+    values = {"ideal": t.flag("ideal", default.ideal), "pixel_format": pixel_format}
     for key, (between, unit) in SIMULATED_CAMERA_RANGES.items():
         values[key] = t.number(key, getattr(default, key), between=between, unit=unit,
                                whole=isinstance(between[0], int))

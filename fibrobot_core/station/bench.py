@@ -19,7 +19,8 @@ from pathlib import Path
 from fibrobot_core.calibration.identity import CameraIdentity, RigIdentity
 from fibrobot_core.clock import RealClock, VirtualClock, is_virtual
 from fibrobot_core.errors import DeviceError, ParameterError
-from fibrobot_core.hardware.cameras import Camera, GenICamCamera, ReplayCamera
+from fibrobot_core.hardware.cameras import Camera, ReplayCamera
+from fibrobot_core.hardware.genicam import GenICamCamera
 from fibrobot_core.hardware.profile import CameraSpec, RigProfile, load_profile
 from fibrobot_core.hardware.rig import Rig
 from fibrobot_core.sim.rig import SimulatedRig
@@ -68,7 +69,7 @@ def open_camera(spec: CameraSpec) -> Camera:
         return ReplayCamera(spec.name, spec.path, serial=spec.serial)
     if spec.source == "genicam":
         cti = spec.cti or _default_cti()
-        return GenICamCamera(spec.name, serial_number=spec.serial, cti_path=cti)
+        return GenICamCamera(spec.name, serial_number=spec.serial, cti_path=cti, pixel_format=spec.pixel_format)
     raise ParameterError(f"camera {spec.name!r} is simulated (source = \"sim\"): use the simulated rig (--sim)")
 
 

@@ -11,7 +11,8 @@ import pytest
 from fibrobot_core.analysis import analyze_image
 from fibrobot_core.clock import VirtualClock
 from fibrobot_core.errors import BadInputError, DeviceError, LimitError
-from fibrobot_core.hardware.cameras import AcquisitionWorker, GenICamCamera, ReplayCamera, genicam_status
+from fibrobot_core.hardware.cameras import AcquisitionWorker, ReplayCamera
+from fibrobot_core.hardware.genicam import GenICamCamera, genicam_status
 from fibrobot_core.sim.camera import SimTopCamera
 from fibrobot_core.sim.scene import random_fiber_scene
 from tests.conftest import SAMPLE_IMAGE
@@ -127,7 +128,7 @@ def test_a_genicam_camera_reports_its_model_and_serial_from_its_node_map():
     DeviceID; a camera that reports none cannot have its calibrations checked, and is refused."""
     from types import SimpleNamespace
 
-    from fibrobot_core.hardware.cameras import device_identity
+    from fibrobot_core.hardware.genicam import device_identity
 
     class Nodes:
         def __init__(self, **features):

@@ -159,7 +159,12 @@ BAD_PROFILES = [
                                            _set(("optics", "url"), "/dev/ttyUSB0")),
      ["optics.url = '/dev/ttyUSB0'", "controllers[0] (mcs0)"]),
     ("name not a string", _set(("name",), 2), ["name = 2", "a string"]),
-    ("unknown homing mode", _set(("optics", "home"), "sometimes"), ["optics.home = 'sometimes'", "auto, always, never"]),
+    ("a colour pixel format", _set(("cameras", 0, "pixel_format"), "BayerRG8"),
+     ["cameras[0].pixel_format = 'BayerRG8'", "Mono8, Mono12, Mono12p"]),
+    ("the simulated camera's old pixel_format key", _set(("cameras", 1, "simulated", "pixel_format"), "Mono12"),
+     ["cameras[1].simulated", "move it to its [[cameras]] entry", "'Mono12'"]),
+    ("unknown homing mode", _set(("optics", "home"), "sometimes"),
+     ["optics.home = 'sometimes'", "auto, always, never"]),
     ("homing timeout of a day", _set(("optics", "home_timeout_s"), 86400), ["optics.home_timeout_s = 86400 s",
                                                                             "1 .. 600 s"]),
     ("an empty url", _set(("controllers", 0, "url"), ""), ["controllers[0].url", "empty"]),
@@ -200,6 +205,16 @@ def test_a_profile_error_is_bad_input():
 def test_every_builtin_profile_passes(path):
     profile = load_profile(path)
     assert profile.axes and profile.keep_out
+
+
+def test_a_camera_s_pixel_format_is_one_key_that_the_simulated_camera_renders():
+    data = fibrobot2()
+    data["cameras"][0]["pixel_format"] = "Mono12p"
+    data["cameras"][1]["pixel_format"] = "Mono8"
+    profile = profile_from_mapping(data)
+    assert [c.pixel_format for c in profile.cameras] == ["Mono12p", "Mono8"]
+    assert [c.simulated.pixel_format for c in profile.cameras] == ["Mono12p", "Mono8"]
+    assert [c.simulated.significant_bits for c in profile.cameras] == [12, 8]
 
 
 def test_a_valid_profile_keeps_its_values():
