@@ -234,10 +234,8 @@ class GraspCycle:
             self.recorder.event(doc)
 
     def _grab(self, why: str) -> list[np.ndarray]:
-        frames = []
-        for cam in self.bench.cameras:
-            self.control.checkpoint()
-            frames.append(cam.grab().image)
+        self.control.checkpoint()
+        frames = [f.image for f in self.bench.views()]  # exposed after the last move settled, in sync
         self.image_shape = frames[0].shape
         if self.recorder is not None:
             self.recorder.frames(why, frames, self._metadata())

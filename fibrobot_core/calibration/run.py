@@ -194,14 +194,14 @@ class CalibrationRun:
             self.bench.clock.sleep(self.settings.settle_s)
         measured = tuple(self.manipulator.position_um())
         image_px, confidence = [], []
-        for k, cam in enumerate(self.bench.cameras):
-            try:
-                frame = cam.grab()
-            except DeviceError as exc:
-                raise CalibrationInterrupted(
-                    f"{cam.name} failed during calibration of {self.name} ({exc}); "
-                    f"{len(self.observations)} calibration and {len(self.validation_observations)} validation points "
-                    "are kept: fix the camera and resume, or solve with what there is") from exc
+        try:
+            frames = self.bench.views()  # exposed after the move settled, the views together
+        except DeviceError as exc:
+            raise CalibrationInterrupted(
+                f"a camera failed during calibration of {self.name} ({exc}); "
+                f"{len(self.observations)} calibration and {len(self.validation_observations)} validation points "
+                "are kept: fix the camera and resume, or solve with what there is") from exc
+        for k, frame in enumerate(frames):
             hint = hints[k] if hints else None
             found = track_marker(frame.image, self.bench.profile.marker,
                                  near_px=None if hint is None else tuple(hint),
@@ -314,8 +314,8 @@ class CalibrationRun:
         self.bench.clock.sleep(self.settings.settle_s)
         measured = np.array(self.manipulator.position_um())
         tips = []
-        for k, cam in enumerate(self.bench.cameras):
-            image = cam.grab().image
+        for k, frame in enumerate(self.bench.views()):
+            image = frame.image
             hint = project(cameras[k].P, measured[None])[0]
             marker = track_marker(image, self.bench.profile.marker, near_px=tuple(hint))
             tip = None if marker is None else find_jaw_tip(image, marker)
@@ -339,7 +339,7 @@ class CalibrationRun:
         angles = self.settings.rotary_angles_deg
         try:
             rotary.move_to_deg(angles[0]).wait(check=self._check_cancel)
-            images = [cam.grab().image for cam in self.bench.cameras]
+            images = [f.image for f in self.bench.views()]
             um_per_px = self.rig.optics.um_per_px() if self.rig.optics is not None else 4.49
 
             def blobs_in(image):  # debris-sized: 8 .. 100 µm across (SPEC 6.4's largest trash particle)
@@ -367,9 +367,9 @@ class CalibrationRun:
                 self._check_cancel()
                 rotary.move_to_deg(angle).wait(check=self._check_cancel)
                 nxt = []
-                for k, cam in enumerate(self.bench.cameras):
+                for k, (cam, frame) in enumerate(zip(self.bench.cameras, self.bench.views())):
                     max_step = 2.0 * np.linalg.norm(positions[-1][k] - centre) * step_rad + 10.0
-                    found = follow(positions[-1][k], blobs_in(cam.grab().image), max_step)
+                    found = follow(positions[-1][k], blobs_in(frame.image), max_step)
                     if found is None:
                         return None, f"lost the feature at {angle:g} degrees in {cam.name}"
                     nxt.append(found)

@@ -11,6 +11,7 @@ from pathlib import Path
 from fibrobot_core.calibration.store import CalibrationStore, check_calibration
 from fibrobot_core.cli.common import fail
 from fibrobot_core.errors import FibrobotError, ParameterError
+from fibrobot_core.hardware.frame_sync import DEFAULT_SYNC, spread_s
 from fibrobot_core.hardware.profile import load_profile
 from fibrobot_core.station.bench import Bench, open_bench
 from fibrobot_core.station.data_dir import DataDir
@@ -54,12 +55,20 @@ def run_rig_check(args: argparse.Namespace) -> int:
             lo, hi = spec.limits
             print(f"  {spec.name:<10} {positions[spec.name]:12.3f} {unit:<3}  limits {lo:g} .. {hi:g}")
         if rig.optics is not None:
+            homed = rig.optics.homed_motors
             print(f"  optics ({profile.optics.url}): zoom {rig.optics.zoom():.2f}X, "
-                  f"{rig.optics.um_per_px():.3f} µm/px, focus at {rig.optics.focus_steps()} steps")
-        for cam in bench.cameras:
-            frame = cam.grab()
+                  f"{rig.optics.um_per_px():.3f} µm/px, focus at {rig.optics.focus_steps()} steps"
+                  + (f", homed at opening: motor{'s' if len(homed) > 1 else ''} {', '.join(map(str, homed))}"
+                     if homed else ""))
+        frames = bench.views()  # exposed after the last move, the stereo pair within its tolerance
+        for cam, frame in zip(bench.cameras, frames):
             h, w = frame.image.shape
-            print(f"  camera {cam.name!r}: {w} x {h} px, {frame.image.dtype}, grabbed one frame")
+            print(f"  camera {cam.name!r}: {w} x {h} px, {cam.pixel_format} ({frame.image.dtype}), "
+                  f"{'software-triggered' if cam.triggered else 'free-running'}, grabbed one frame; "
+                  f"frames so far: {cam.stale} stale, {cam.dropped} dropped")
+        if len(frames) > 1:
+            print(f"  stereo pair: exposed {spread_s(frames) * 1000:.0f} ms apart "
+                  f"(at most {DEFAULT_SYNC.pair_tolerance_ms:g} ms)")
         _print_calibration_status(bench, args.calibrations, args.data_dir)
     except FibrobotError as exc:
         return fail(exc)

@@ -131,6 +131,8 @@ class MoveStatus:
                 return
             self.done = True
             callbacks, self._callbacks = self._callbacks, []
+        if self.axis.motion is not None:
+            self.axis.motion.ended()
         for fn in callbacks:
             fn(self)
 
@@ -140,11 +142,12 @@ class _McsAxis:
     scale = 1.0  # controller units per public unit
 
     def __init__(self, name: str, controller: McsController, channel: int, limits: SoftLimits, *,
-                 clock, direction: int = 1, speed: float = 1000.0, timeout_margin_s: float = 2.0):
+                 clock, direction: int = 1, speed: float = 1000.0, timeout_margin_s: float = 2.0, motion=None):
         if direction not in (1, -1):
             raise ValueError(f"{name}: direction must be +1 or -1, got {direction!r}")
         self.name, self.controller, self.channel, self.limits = name, controller, channel, limits
         self.clock, self.direction, self.speed, self.margin = clock, direction, speed, timeout_margin_s
+        self.motion = motion  # the rig's MotionRecord: each move noted when sent and when seen to end
 
     def position(self) -> float:
         return self.direction * self.controller.position(self.channel) / self.scale
@@ -174,6 +177,8 @@ class _McsAxis:
             raise NotReferenced(f"{self.name}: position unknown (power cycled?): find the reference mark first")
         distance = abs(target - (self.position() if current is None else current))
         self.controller.move_absolute(self.channel, round(self.direction * target * self.scale))
+        if self.motion is not None:
+            self.motion.commanded()
         return MoveStatus(self, target, distance / self.speed + self.margin)
 
     def move_by(self, delta: float) -> MoveStatus:

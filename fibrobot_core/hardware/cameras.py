@@ -80,6 +80,11 @@ class Camera:
         return bits_of_pixel_format(self.pixel_format)
 
     @property
+    def grabbed(self) -> int:
+        """Frames fetched so far (stale ones included)."""
+        return self._index
+
+    @property
     def exposure_us(self) -> float:
         return self._exposure_us
 
@@ -118,15 +123,16 @@ class Camera:
         return Frame(image, self._index, timestamp, self._exposure_us, self._gain_db, self.name,
                      start[0] if start else timestamp)
 
-    def grab_after(self, since_s: float, timeout_s: float = 2.0, *, max_stale: int = MAX_STALE) -> Frame:
+    def grab_after(self, since_s: float, timeout_s: float = 2.0, *, max_stale: int = MAX_STALE,
+                   count_stale: bool = True) -> Frame:
         """The first frame exposed at or after ``since_s`` (the rig's clock): the older ones the
-        camera still holds are discarded and counted (``stale``)."""
+        camera still holds are discarded and counted (``stale``; not ``count_stale``: a retake)."""
         newest = None
         for _ in range(max_stale + 1):
             frame = self.grab(timeout_s)
             if frame.exposure_start_s >= since_s:
                 return frame
-            self.stale += 1
+            self.stale += count_stale
             newest = frame
         raise StaleFrames(f"{self.name}: no frame exposed after the last move settled (at {since_s:.3f} s) in "
                           f"{max_stale + 1} frames, the newest exposed at {newest.exposure_start_s:.3f} s: "

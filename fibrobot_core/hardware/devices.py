@@ -75,9 +75,15 @@ class ZoomFocus:
     def __init__(self, navitar):
         self.navitar = navitar
         self.homed_motors: tuple[int, ...] = ()  # the motors homed when the rig opened
+        self.motion = None  # the rig's MotionRecord: zoom and focus moves noted as the axes' are
+
+    def _commanded(self) -> None:
+        if self.motion is not None:
+            self.motion.commanded()
 
     def set_zoom(self, zoom: float) -> None:
         self.navitar.set_zoom(zoom)
+        self._commanded()
 
     def zoom(self) -> float:
         return self.navitar.zoom()
@@ -90,6 +96,7 @@ class ZoomFocus:
 
     def move_focus(self, steps: int) -> None:
         self.navitar.move(self.navitar.focus_motor, int(steps))
+        self._commanded()
 
     def zoom_range(self) -> tuple[float, float]:
         table = self.navitar.table
@@ -104,3 +111,5 @@ class ZoomFocus:
                 raise CommTimeout(f"the Navitar optics did not stop moving within {timeout_s:g} s: check the "
                                     "controller's power and cable, then try again")
             clock.sleep(0.02)
+        if self.motion is not None:
+            self.motion.ended()

@@ -25,6 +25,7 @@ from fibrobot_core.errors import DeviceError, Disconnected, LimitError, Paramete
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus, RotaryAxis, SoftLimits
 from fibrobot_core.hardware.devices import Gripper, Light, XYStage, ZoomFocus
 from fibrobot_core.hardware.mcs import McsController
+from fibrobot_core.hardware.motion_record import MotionRecord
 from fibrobot_core.hardware.navitar import MagnificationTable, NavitarController
 from fibrobot_core.hardware.profile import KeepOut, OpticsSpec, RigProfile
 from fibrobot_core.hardware.profile_checks import check_connected
@@ -82,12 +83,15 @@ class Rig:
         self.controllers = controllers
         self.clock = clock
         self.events = RigEvents()
+        self.motion = MotionRecord(clock)  # when what the cameras see last changed (frames are exposed after)
+        if optics is not None:
+            optics.motion = self.motion
         self.axes: dict[str, LinearAxis | RotaryAxis] = {}
         for spec in profile.axes:
             cls = RotaryAxis if spec.kind == "rotary" else LinearAxis
             self.axes[spec.name] = cls(spec.name, controllers[spec.controller], spec.channel,
                                        SoftLimits(*spec.limits), clock=clock, direction=spec.direction,
-                                       speed=spec.speed)
+                                       speed=spec.speed, motion=self.motion)
         self.manipulators: dict[str, Manipulator] = {}
         for m in profile.manipulators:
             zones = tuple(k for k in profile.keep_out if k.manipulator == m)

@@ -26,6 +26,7 @@ from fibrobot_core.sim.sensor import SensorModel, polarizer_factor
 from fibrobot_core.sim.stage import scene_on_stage
 
 NOMINAL_EXPOSURE_US = 20_000.0
+GIGE_BYTES_S = 115e6  # a GigE Vision link's payload rate
 MODEL = "simulated Manta G-504B"
 
 
@@ -54,7 +55,7 @@ class SimCamera(Camera):
                  backlight_level: Callable[[], float] | None = None,
                  blur_sigma_px: Callable[[float | None], float] | None = None,
                  marker_offset_px: Callable[[], np.ndarray] | None = None, serial: str = "SIM",
-                 sensor: SimulatedCameraSpec | None = None):
+                 sensor: SimulatedCameraSpec | None = None, phase_s: float = 0.0, transfer_s: float | None = None):
         """``geometry`` (or a callable giving it per frame, when the zoom can
         change) projects stage µm to pixels; without it the camera looks
         straight down at ``um_per_px``.  ``blur_sigma_px(z_um)`` gives the
@@ -63,7 +64,9 @@ class SimCamera(Camera):
         the jaw markers in this view per frame (simulated tracking noise).  ``serial``: the simulated
         camera's own serial number (the simulated rig's say where the camera sits; it seeds the
         sensor's fixed pattern).  ``sensor``: a real camera's flaws (None or ``ideal``: the ideal
-        camera, a uniform dark background with constant noise)."""
+        camera, a uniform dark background with constant noise).  ``phase_s``: where the free-running
+        frame clock's ticks fall (two cameras are not synchronised); ``transfer_s``: a frame's
+        transfer after its exposure (default: its bytes over a gigabit link)."""
         super().__init__(name, exposure_us=NOMINAL_EXPOSURE_US, model=MODEL, serial=serial)
         if sensor is not None and sensor.ideal:
             sensor = None
@@ -85,7 +88,10 @@ class SimCamera(Camera):
         self._calibration_light = calibration_light or (lambda: False)
         self._backlight = backlight or (lambda: True)
         self._backlight_level = backlight_level or (lambda: 1.0)
-        self._next_time = clock.now()
+        self._t0 = clock.now() + phase_s  # the free-running frame clock's phase
+        self._last_k = -1
+        bytes_per_px = 1.0 if self.pixel_format == "Mono8" else 1.5 if self.pixel_format == "Mono12p" else 2.0
+        self.transfer_s = h * w * bytes_per_px / GIGE_BYTES_S if transfer_s is None else transfer_s
         self._rendered = None  # (key, radiance): the last rendering of the sample
         self._noise = []
         if self.sensor is not None:
@@ -107,17 +113,30 @@ class SimCamera(Camera):
         """The camera's true projection now (the simulator's secret)."""
         return None if self._geometry is None else self._geometry()
 
-    def _do_grab(self, timeout_s: float) -> tuple[np.ndarray, float]:
-        wait = self._next_time - self.clock.now()
+    def _exposure_start(self) -> float:
+        """The exposure start of the frame this grab gets (waiting for its delivery if it is not there):
+        the camera free-runs, frame k exposed from ``t0 + k * frame_interval_s`` and delivered after
+        its exposure and transfer; a grab gets the newest frame delivered, the ones it skipped are
+        dropped.  Right after a move a grab so gets a frame exposed before the move ended."""
+        latency = self.exposure_us * 1e-6 + self.transfer_s
+        period = self.frame_interval_s
+        now = self.clock.now()
+        k = math.floor((now - latency - self._t0) / period + 1e-9)
+        if k <= self._last_k:
+            k = self._last_k + 1
+        elif self._last_k >= 0:
+            self.dropped += k - self._last_k - 1
+        self._last_k = k
+        start = self._t0 + k * period
+        wait = start + latency - now
         if wait > 0:
             self.clock.sleep(wait)  # the camera's frame rate
+        return start
+
+    def _do_grab(self, timeout_s: float) -> tuple[np.ndarray, float, float]:
+        start = self._exposure_start()
         now = self.clock.now()
-        # a fixed frame clock, as a free-running camera has: a late grab gets the newest frame
-        # and the next one is due at the clock's next tick (the frames in between were dropped)
-        self._next_time += self.frame_interval_s
-        if self._next_time <= now:
-            self._next_time += math.ceil((now - self._next_time) / self.frame_interval_s + 1e-9) \
-                * self.frame_interval_s
+        # the content is rendered at delivery (the sample as it lies then), stamped with its exposure start
         x_um, y_um, angle_deg = self._stage()
         um_per_px = self._um_per_px()
         h, w = self.image_shape
@@ -153,11 +172,11 @@ class SimCamera(Camera):
         if self.sensor is not None:
             return self.sensor.frame(radiance, level=level if backlight else 0.0,
                                      exposure_scale=self.exposure_us / NOMINAL_EXPOSURE_US,
-                                     gain=10 ** (self.gain_db / 20), key=None if markers else key), now
+                                     gain=10 ** (self.gain_db / 20), key=None if markers else key), now, start
         scale = self.exposure_us / NOMINAL_EXPOSURE_US * 10 ** (self.gain_db / 20)
         if scale != 1.0:
             radiance = cv2.convertScaleAbs(radiance, alpha=scale)  # saturates at 255, as a sensor does
-        return cv2.add(radiance, self._noise[self._index % len(self._noise)]), now
+        return cv2.add(radiance, self._noise[self._index % len(self._noise)]), now, start
 
     def _draw_markers(self, markers: list[JawMarker], project, um_per_px: float) -> np.ndarray:
         """The jaws under the calibration light, blurred for their own height,

@@ -19,7 +19,8 @@ from pathlib import Path
 from fibrobot_core.calibration.identity import CameraIdentity, RigIdentity
 from fibrobot_core.clock import RealClock, VirtualClock, is_virtual
 from fibrobot_core.errors import DeviceError, ParameterError
-from fibrobot_core.hardware.cameras import Camera, ReplayCamera
+from fibrobot_core.hardware.cameras import Camera, Frame, ReplayCamera
+from fibrobot_core.hardware.frame_sync import DEFAULT_SYNC, SyncParams, settled_views
 from fibrobot_core.hardware.genicam import GenICamCamera
 from fibrobot_core.hardware.profile import CameraSpec, RigProfile, load_profile
 from fibrobot_core.hardware.rig import Rig
@@ -42,6 +43,15 @@ class Bench:
     def virtual_time(self) -> bool:
         """Simulated time that passes only in sleeps (not once paced): computing costs it nothing."""
         return is_virtual(self.clock)
+
+    def views(self, params: SyncParams = DEFAULT_SYNC) -> list[Frame]:
+        """One frame of each camera, exposed after the rig's last move settled, the views within
+        ``params.pair_tolerance_ms`` of each other (a pair out of sync retaken, then refused)."""
+        return settled_views(self.cameras, self.rig.motion.settled_s, params=params)
+
+    def frame_counts(self) -> dict[str, dict[str, int]]:
+        """Each camera's frames so far: grabbed, stale (exposed before a settle, discarded), dropped."""
+        return {c.name: {"grabbed": c.grabbed, "stale": c.stale, "dropped": c.dropped} for c in self.cameras}
 
     def identity(self) -> RigIdentity:
         """What a calibration must have been made on to be used here: the profile, its cameras as they

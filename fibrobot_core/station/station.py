@@ -390,8 +390,9 @@ class Station(CalibrationsInUse):
         return found
 
     def grab(self) -> list:
-        """One frame of each camera (2D arrays, the cameras' order)."""
-        return self.grab_timed()[0]
+        """One frame of each camera (2D arrays, the cameras' order), exposed after the rig's last move
+        settled, the views in sync (what a decision is made on; the live view takes ``grab_timed``)."""
+        return [f.image for f in self.bench.views()]
 
     def grab_timed(self) -> tuple[list, float]:
         """(frames, monotonic time the first was delivered): a camera paces its grabs."""

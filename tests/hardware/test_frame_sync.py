@@ -1,0 +1,61 @@
+"""Frames exposed after the last move settled, and stereo pairs taken within the tolerance: against the
+simulated cameras (free-running: a frame delivered right after a move was exposed during it) and the
+simulated rig's moves."""
+
+from __future__ import annotations
+
+import pytest
+
+from fibrobot_core.clock import VirtualClock
+from fibrobot_core.hardware.cameras import StaleFrames
+from fibrobot_core.hardware.frame_sync import OutOfSync, SyncParams, settled_views
+from fibrobot_core.sim.camera import SimTopCamera
+from fibrobot_core.sim.scene import random_fiber_scene
+
+SCENE = random_fiber_scene(4, n_fibers=2, field_um=(800.0, 600.0), length_um=(200.0, 400.0))
+
+
+def camera(clock, name="top", **kw):
+    return SimTopCamera(name, SCENE, clock=clock, um_per_px=2.0, image_shape=(120, 160), transfer_s=0.03, **kw)
+
+
+def test_a_frame_exposed_before_the_move_ended_is_discarded_and_counted_stale():
+    """Frames every 1/9 s, delivered 50 ms after their exposure starts: right after a move ends the
+    newest frame delivered was exposed before it ended."""
+    clock, other_clock = VirtualClock(), VirtualClock()
+    cam, same = camera(clock), camera(other_clock)
+    cam.grab(), same.grab()
+    clock.sleep(1.0)  # a move, meanwhile
+    other_clock.sleep(1.0)
+    settled = clock.now()
+    assert same.grab().exposure_start_s < settled  # what a plain grab gets
+    frame = cam.grab_after(settled)
+    assert frame.exposure_start_s >= settled
+    assert cam.stale == 1  # the frame exposed during the move, discarded
+    assert cam.dropped == 8  # the second's frames at 9 Hz before it, never fetched
+    assert cam.grab_after(settled).exposure_start_s > frame.exposure_start_s and cam.stale == 1
+
+
+def test_a_camera_whose_frames_never_come_after_the_settle_is_refused_in_one_line():
+    clock = VirtualClock()
+    cam = camera(clock)
+    with pytest.raises(StaleFrames, match=r"top: no frame exposed after the last move settled \(at 1000.000 s\) "
+                                          r"in 3 frames"):
+        cam.grab_after(1000.0, max_stale=2)  # a time the camera's clock will not reach in three frames
+    assert cam.stale == 3
+
+
+def test_a_stereo_pair_in_step_is_taken_and_one_out_of_sync_is_retaken_then_refused():
+    clock = VirtualClock()
+    west, east = camera(clock, "west"), camera(clock, "east", phase_s=0.02)
+    views = settled_views([west, east], clock.now())
+    assert abs(views[0].exposure_start_s - views[1].exposure_start_s) == pytest.approx(0.02, abs=1e-9)
+    # 60 ms apart at 9 Hz: the nearest frames of the two are 51 ms or 60 ms apart, never within 50 ms
+    clock2 = VirtualClock()
+    west, east = camera(clock2, "west"), camera(clock2, "east", phase_s=0.06)
+    with pytest.raises(OutOfSync, match=r"west, east: the two views were exposed 5\d ms apart, also when retaken "
+                                        r"\(at most 50 ms\)"):
+        settled_views([west, east], clock2.now())
+    assert west.grabbed + east.grabbed == 3  # one of them retaken once
+    wide = settled_views([west, east], clock2.now(), params=SyncParams(pair_tolerance_ms=70.0))
+    assert abs(wide[0].exposure_start_s - wide[1].exposure_start_s) <= 0.07
