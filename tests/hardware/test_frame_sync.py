@@ -59,3 +59,22 @@ def test_a_stereo_pair_in_step_is_taken_and_one_out_of_sync_is_retaken_then_refu
     assert west.grabbed + east.grabbed == 3  # one of them retaken once
     wide = settled_views([west, east], clock2.now(), params=SyncParams(pair_tolerance_ms=70.0))
     assert abs(wide[0].exposure_start_s - wide[1].exposure_start_s) <= 0.07
+
+
+def test_after_a_move_of_the_simulated_rig_its_views_are_exposed_after_the_move_ended():
+    from fibrobot_core.hardware.profile import load_profile, with_ideal_cameras
+    from fibrobot_core.station.bench import open_bench
+
+    bench = open_bench(with_ideal_cameras(load_profile()), zoom=2.0)
+    try:
+        bench.views()
+        before = sum(c.stale for c in bench.cameras)
+        bench.rig.axes["stage.x"].move_to_um(300.0).wait()
+        ended = bench.rig.motion.settled_s
+        assert ended == pytest.approx(bench.clock.now())
+        views = bench.views()
+        assert all(f.exposure_start_s >= ended for f in views)
+        assert sum(c.stale for c in bench.cameras) == before + 2  # each camera's frame exposed during the move
+        assert bench.frame_counts()["camera 1"]["stale"] >= 1
+    finally:
+        bench.close()
