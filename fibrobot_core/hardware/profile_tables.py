@@ -7,6 +7,7 @@ specs when nothing was wrong."""
 
 from __future__ import annotations
 
+from fibrobot_core.hardware.navitar import HOMING_MODES
 from fibrobot_core.hardware.profile_schema import (
     BAUD_RATES,
     DEFAULT_SPEED,
@@ -38,6 +39,7 @@ from fibrobot_core.hardware.profile_specs import (
     MANIPULATORS,
     PIXEL_FORMATS,
     REFERENCE_DIRECTIONS,
+    CameraSpec,
     GripperSpec,
     OpticsSpec,
     SimulatedCameraSpec,
@@ -50,9 +52,10 @@ AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed", "r
 REFERENCING_KEYS = ("order",)
 KEEP_ALIVE_RANGE_MS = (0, 60_000)
 KEEP_OUT_KEYS = ("manipulator", "low", "high")
-CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "simulated")
+CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "pixel_format", "simulated")
 CAMERA_SOURCES = ("sim", "genicam", "replay")
-OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors")
+OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors", "home", "home_timeout_s")
+HOME_TIMEOUT_S = (1.0, 600.0)
 GRIPPER_KEYS = ("model", "jaw_thickness_um", "tip_width_um", "max_opening_um", "marker_to_tip_um")
 MARKER_KEYS = ("rows", "cols", "pitch_um", "dot_diameter_um")
 SAMPLE_KEYS = ("glass_z_um",)
@@ -168,7 +171,8 @@ def read_cameras(value: object, layout: str | None, problems: Problems) -> list[
         entry = {"where": t.where, "name": t.text("name", nonempty=True),
                  "source": t.text("source", "sim", allowed=CAMERA_SOURCES),
                  "serial": t.text("serial", ""), "path": t.text("path", ""), "cti": t.text("cti", ""),
-                 "simulated": read_simulated_camera(t, problems)}
+                 "pixel_format": t.text("pixel_format", CameraSpec.pixel_format, allowed=tuple(PIXEL_FORMATS))}
+        entry["simulated"] = read_simulated_camera(t, problems, entry["pixel_format"] or CameraSpec.pixel_format)
         if entry["source"] == "genicam" and t.ok and not entry["serial"]:
             problems.add(t.where, 'a genicam camera needs its serial number (serial = "...")')
         if entry["source"] == "replay" and t.ok and not entry["path"]:
@@ -193,19 +197,23 @@ SIMULATED_CAMERA_RANGES = {
 }
 
 
-def read_simulated_camera(camera: Table, problems: Problems) -> SimulatedCameraSpec | None:
+def read_simulated_camera(camera: Table, problems: Problems, pixel_format: str) -> SimulatedCameraSpec | None:
     """A camera's ``[cameras.simulated]`` table (what a simulated camera renders; a real one's is
-    checked, and unused); absent: the defaults."""
+    checked, and unused), rendering the camera's ``pixel_format``; absent: the defaults."""
     if not camera.has("simulated"):
-        return SimulatedCameraSpec()
+        return SimulatedCameraSpec(pixel_format=pixel_format)
     where = camera.path("simulated")
+    data = camera.data["simulated"]
+    if isinstance(data, dict) and "pixel_format" in data:  # one key for a camera's format, real or simulated
+        problems.add(where, f"pixel_format belongs to the camera itself now: move it to its [[cameras]] entry "
+                            f"(pixel_format = {data['pixel_format']!r} under name = ...)")
+        data = {k: v for k, v in data.items() if k != "pixel_format"}
     # checked whatever the source (a copy of a simulated profile made real keeps it), used only by "sim"
-    t = Table(camera.data["simulated"], where, problems, ("ideal", "pixel_format", *SIMULATED_CAMERA_RANGES))
+    t = Table(data, where, problems, ("ideal", *SIMULATED_CAMERA_RANGES))
     if not t.ok:
         return None
     default = SimulatedCameraSpec()
-    values = {"ideal": t.flag("ideal", default.ideal),
-              "pixel_format": t.text("pixel_format", default.pixel_format, allowed=tuple(PIXEL_FORMATS))}
+    values = {"ideal": t.flag("ideal", default.ideal), "pixel_format": pixel_format}
     for key, (between, unit) in SIMULATED_CAMERA_RANGES.items():
         values[key] = t.number(key, getattr(default, key), between=between, unit=unit,
                                whole=isinstance(between[0], int))
@@ -216,7 +224,8 @@ def read_optics(value: object, problems: Problems) -> dict | None:
     """The optics' fields (``enabled`` among them), or None when the table is malformed."""
     if value is None:
         return {"where": "optics", "enabled": True, "url": "sim", "zoom_motor": 1,
-                "zoom_steps": OpticsSpec.zoom_steps, "zoom_factors": OpticsSpec.zoom_factors}
+                "zoom_steps": OpticsSpec.zoom_steps, "zoom_factors": OpticsSpec.zoom_factors,
+                "home": OpticsSpec.home, "home_timeout_s": OpticsSpec.home_timeout_s}
     t = Table(value, "optics", problems, OPTICS_KEYS)
     if not t.ok:
         return None
@@ -225,7 +234,10 @@ def read_optics(value: object, problems: Problems) -> dict | None:
              "zoom_steps": _increasing(t, "zoom_steps", OpticsSpec.zoom_steps, between=NAVITAR_STEPS, whole=True,
                                        unit="steps"),
              "zoom_factors": _increasing(t, "zoom_factors", OpticsSpec.zoom_factors, between=ZOOM_FACTORS,
-                                         above=True, unit="X")}
+                                         above=True, unit="X"),
+             "home": t.text("home", OpticsSpec.home, allowed=HOMING_MODES),
+             "home_timeout_s": t.number("home_timeout_s", OpticsSpec.home_timeout_s, between=HOME_TIMEOUT_S,
+                                        unit="s")}
     steps, factors = entry["zoom_steps"], entry["zoom_factors"]
     if steps is not None and factors is not None and len(steps) != len(factors):
         problems.add("optics", f"zoom_steps has {len(steps)} values, zoom_factors {len(factors)}: the table needs "

@@ -26,6 +26,7 @@ from fibrobot_core.hardware.axes import LinearAxis, MoveStatus, RotaryAxis, Soft
 from fibrobot_core.hardware.devices import Gripper, Light, XYStage, ZoomFocus
 from fibrobot_core.hardware.keep_alive import Heartbeat
 from fibrobot_core.hardware.mcs import McsController
+from fibrobot_core.hardware.motion_record import MotionRecord
 from fibrobot_core.hardware.navitar import MagnificationTable, NavitarController
 from fibrobot_core.hardware.profile import KeepOut, OpticsSpec, RigProfile
 from fibrobot_core.hardware.profile_checks import check_connected
@@ -84,12 +85,15 @@ class Rig:
         self.controllers = controllers
         self.clock = clock
         self.events = RigEvents()
+        self.motion = MotionRecord(clock)  # when what the cameras see last changed (frames are exposed after)
+        if optics is not None:
+            optics.motion = self.motion
         self.axes: dict[str, LinearAxis | RotaryAxis] = {}
         for spec in profile.axes:
             cls = RotaryAxis if spec.kind == "rotary" else LinearAxis
             self.axes[spec.name] = cls(spec.name, controllers[spec.controller], spec.channel,
                                        SoftLimits(*spec.limits), clock=clock, direction=spec.direction,
-                                       speed=spec.speed)
+                                       speed=spec.speed, motion=self.motion)
         self.manipulators: dict[str, Manipulator] = {}
         for m in profile.manipulators:
             zones = tuple(k for k in profile.keep_out if k.manipulator == m)
@@ -130,7 +134,7 @@ class Rig:
                 ctl.connect()
             check_connected(profile, controllers)
             if profile.optics is not None:
-                optics = _open_optics(profile.optics, optics_url or profile.optics.url)
+                optics = _open_optics(profile.optics, optics_url or profile.optics.url, clock)
         except (DeviceError, ParameterError, ProfileError):
             for ctl in controllers.values():
                 ctl.transport.close()
@@ -256,13 +260,17 @@ def _url_of(what: str, url: str) -> str:
     return url
 
 
-def _open_optics(spec: OpticsSpec, url: str) -> ZoomFocus:
-    """The Navitar controller of the profile on ``url``, checked by reading its product id."""
+def _open_optics(spec: OpticsSpec, url: str, clock) -> ZoomFocus:
+    """The Navitar controller of the profile on ``url``, checked by reading its product id, its motors
+    homed if they need it (``[optics] home``)."""
     table = MagnificationTable(steps=spec.zoom_steps, zoom=spec.zoom_factors)
     navitar = NavitarController(_url_of("optics", url), zoom_motor=spec.zoom_motor, table=table)
     try:
         navitar.product_id()
+        homed = navitar.home_at_start(spec.home, clock=clock, timeout_s=spec.home_timeout_s)
     except DeviceError:
         navitar.close()
         raise
-    return ZoomFocus(navitar)
+    optics = ZoomFocus(navitar)
+    optics.homed_motors = tuple(homed)
+    return optics
