@@ -1,5 +1,5 @@
-"""Device interfaces composed of axes and lines: gripper, XY stage, lights,
-zoom and focus.  Units: µm, degrees, percent; every target is checked before
+"""Device interfaces composed of axes and lines: gripper, XY stage, zoom and
+focus (the lights: :mod:`.lights`).  Units: µm, degrees, percent; every target is checked before
 anything is sent."""
 
 from __future__ import annotations
@@ -8,6 +8,7 @@ import math
 
 from fibrobot_core.errors import CommTimeout, LimitError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus
+from fibrobot_core.hardware.lights import Light  # noqa: F401 (the lights' interface, long imported from here)
 
 
 class Gripper:
@@ -41,32 +42,6 @@ class XYStage:
         self.x.limits.check(self.x.name, tx, "µm")  # both checked before either moves
         self.y.limits.check(self.y.name, ty, "µm")
         return [self.x.move_to_um(tx), self.y.move_to_um(ty)]
-
-
-class Light:
-    """An illumination source with an intensity in percent (the polarized
-    backlight, or the calibration light that shows the gripper markers)."""
-
-    def __init__(self, name: str):
-        self.name = name
-        self._percent = 0.0
-
-    @property
-    def intensity_percent(self) -> float:
-        return self._percent
-
-    @property
-    def on(self) -> bool:
-        return self._percent > 0
-
-    def set_intensity_percent(self, percent: float) -> None:
-        if not (isinstance(percent, (int, float)) and 0.0 <= percent <= 100.0):
-            raise LimitError(f"{self.name}: intensity must be 0 .. 100 %, got {percent!r}")
-        self._do_set(float(percent))
-        self._percent = float(percent)
-
-    def _do_set(self, percent: float) -> None:
-        """A simulated light only remembers its setting; real drivers override this."""
 
 
 class ZoomFocus:

@@ -29,6 +29,7 @@ from fibrobot_core.calibration.marker_pattern import MarkerPattern
 from fibrobot_core.errors import ParameterError, ProfileError
 from fibrobot_core.hardware import profile_checks as checks
 from fibrobot_core.hardware import profile_tables as tables
+from fibrobot_core.hardware.profile_lights import check_light_ports, read_lights
 from fibrobot_core.hardware.profile_schema import Problems, Table
 from fibrobot_core.hardware.profile_specs import (  # noqa: F401 (the profile's types, imported from here)
     AXIS_KINDS,
@@ -73,10 +74,12 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
     gripper = tables.read_gripper(d.get("gripper"), problems)
     marker = tables.read_marker(d.get("marker"), problems)
     glass = tables.read_glass(d.get("sample"), problems)
+    lights = read_lights(d.get("lights"), problems)
     names = checks.check_controllers(controllers, optics, problems)
     checks.check_axes(axes, names, problems)
     checks.check_manipulator_names(axes, keep_out, glass, problems)
     checks.check_cameras(cameras, problems)
+    check_light_ports(lights, controllers, optics, problems)
     problems.raise_if_any()
     return RigProfile(
         name=name, layout=layout, source=source,
@@ -85,7 +88,7 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
         keep_out=tuple(KeepOut(**_fields(k)) for k in keep_out),
         cameras=tuple(CameraSpec(**_fields(c)) for c in cameras),
         optics=OpticsSpec(**_fields(optics, "enabled")) if optics["enabled"] else None,
-        gripper=GripperSpec(**gripper), marker=MarkerPattern(**marker), glass_z_um=dict(glass),
+        gripper=GripperSpec(**gripper), marker=MarkerPattern(**marker), glass_z_um=dict(glass), lights=lights,
     )
 
 

@@ -138,17 +138,21 @@ class RigProfile:
     glass_z_um: dict = field(default_factory=dict)
     marker: MarkerPattern = MarkerPattern()
     source: str = "built-in"  # where the profile was read from
+    # "backlight", "calibration" -> the light's driver spec (profile_lights); a light left out has no driver
+    lights: dict = field(default_factory=dict)
 
     @property
     def simulated(self) -> bool:
         """Every device of the profile is the built-in simulator's."""
         return (all(c.url == "sim" for c in self.controllers) and all(c.source == "sim" for c in self.cameras)
-                and (self.optics is None or self.optics.url == "sim"))
+                and (self.optics is None or self.optics.url == "sim")
+                and all(light.simulated for light in self.lights.values()))
 
     @property
     def partly_simulated(self) -> bool:
         return (any(c.url == "sim" for c in self.controllers) or any(c.source == "sim" for c in self.cameras)
-                or (self.optics is not None and self.optics.url == "sim"))
+                or (self.optics is not None and self.optics.url == "sim")
+                or any(light.simulated for light in self.lights.values()))
 
     @property
     def manipulators(self) -> tuple[str, ...]:

@@ -42,7 +42,8 @@ from fibrobot_core.hardware.profile_specs import (
     SimulatedCameraSpec,
 )
 
-TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "optics", "gripper", "marker", "sample")
+TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "optics", "gripper", "marker", "sample",
+            "lights")
 CONTROLLER_KEYS = ("name", "url", "baudrate", "timeout_s", "sim_unit")
 AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed")
 KEEP_OUT_KEYS = ("manipulator", "low", "high")

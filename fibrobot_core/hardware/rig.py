@@ -23,7 +23,9 @@ from psygnal import Signal
 from fibrobot_core.clock import RealClock
 from fibrobot_core.errors import DeviceError, Disconnected, LimitError, ParameterError, ProfileError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus, RotaryAxis, SoftLimits
-from fibrobot_core.hardware.devices import Gripper, Light, XYStage, ZoomFocus
+from fibrobot_core.hardware.devices import Gripper, XYStage, ZoomFocus
+from fibrobot_core.hardware.light_open import open_lights
+from fibrobot_core.hardware.lights import Light
 from fibrobot_core.hardware.mcs import McsController
 from fibrobot_core.hardware.navitar import MagnificationTable, NavitarController
 from fibrobot_core.hardware.profile import KeepOut, OpticsSpec, RigProfile
@@ -76,7 +78,7 @@ class Manipulator:
 
 class Rig:
     def __init__(self, profile: RigProfile, controllers: dict[str, McsController], clock,
-                 optics: ZoomFocus | None = None):
+                 optics: ZoomFocus | None = None, lights: Mapping[str, Light] | None = None):
         self.profile = profile
         self.optics = optics  # zoom and focus, or None when the profile has no motorized optics
         self.controllers = controllers
@@ -98,19 +100,21 @@ class Rig:
         self.xy_stage = XYStage(self.axes["stage.x"], self.axes["stage.y"]) if {
             "stage.x", "stage.y"} <= set(self.axes) else None
         self.rotary = self.axes.get("rotary")
-        self.backlight = Light("backlight")
-        self.calibration_light = Light("calibration light")
+        lights = dict(lights or {})  # the profile's [lights] keys -> their drivers; a light left out has none
+        self.backlight = lights.get("backlight") or Light("backlight")
+        self.calibration_light = lights.get("calibration") or Light("calibration light")
         self._stop_lock = threading.Lock()
         self._safe = threading.local()  # this thread is bringing the rig to its safe state
         self._guard = None
 
     @classmethod
     def open(cls, profile: RigProfile, *, clock=None, urls: Mapping[str, str] | None = None,
-             optics_url: str | None = None) -> Rig:
+             optics_url: str | None = None, light_urls: Mapping[str, str] | None = None, daq=None) -> Rig:
         """Connect every controller of the profile, and its optics, on ``clock``
         (default: the real clock).  ``urls`` (controller name -> URL) and
         ``optics_url`` replace the profile's URLs: the simulator's lines for
-        the devices whose url is "sim".  Each axis is checked against what its
+        the devices whose url is "sim"; ``light_urls`` (``[lights]`` key -> URL) and ``daq`` (a
+        ``nidaqmx``-shaped module) likewise for the lights.  Each axis is checked against what its
         controller reports (its channel exists, its sensor is of the axis's
         kind) before anything is sent to it: :class:`ProfileError` names the
         axes that do not match."""
@@ -118,6 +122,7 @@ class Rig:
         urls = dict(urls or {})
         controllers = {}
         optics = None
+        lights = {}
         try:
             for spec in profile.controllers:
                 url = _url_of(f"controller {spec.name}", urls.get(spec.name, spec.url))
@@ -127,11 +132,14 @@ class Rig:
             check_connected(profile, controllers)
             if profile.optics is not None:
                 optics = _open_optics(profile.optics, optics_url or profile.optics.url)
+            lights = open_lights(profile.lights, urls=light_urls, daq=daq)
         except (DeviceError, ParameterError, ProfileError):
             for ctl in controllers.values():
                 ctl.transport.close()
+            if optics is not None:
+                optics.navitar.close()
             raise
-        rig = cls(profile, controllers, clock, optics)
+        rig = cls(profile, controllers, clock, optics, lights)
         try:
             for axis in rig.axes.values():
                 axis.apply_speed()
@@ -226,6 +234,8 @@ class Rig:
             ctl.transport.close()
         if self.optics is not None:
             self.optics.navitar.close()
+        for light in (self.backlight, self.calibration_light):
+            light.close()
 
 
 def _url_of(what: str, url: str) -> str:

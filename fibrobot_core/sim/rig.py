@@ -81,9 +81,9 @@ class SimulatedRig:
             SimCamera(spec.name, self._visible_scene, clock=self.clock, um_per_px=lambda: self.um_per_px,
                       geometry=(lambda k=k: self.geometry[k]), stage=self._stage_pose,
                       axis_um=self.field_centre_um[:2], markers=self.markers,
-                      calibration_light=lambda: self.rig.calibration_light.on,
-                      backlight=lambda: self.rig.backlight.on,
-                      backlight_level=lambda: self.rig.backlight.intensity_percent / 100.0,
+                      calibration_light=lambda: self.light_level("calibration") > 0,
+                      backlight=lambda: self.light_level("backlight") > 0,
+                      backlight_level=lambda: self.light_level("backlight"),
                       blur_sigma_px=self.blur_sigma_px,
                       marker_offset_px=self._marker_offset, seed=seed + k, serial=self.camera_serial(k),
                       sensor=spec.simulated)
@@ -92,6 +92,15 @@ class SimulatedRig:
         self.rig.backlight.set_intensity_percent(100.0)
 
     sample_present = True  # False while the operator has taken the sample off the stage
+
+    def light_level(self, key: str) -> float:
+        """The share of full light light ``key`` ("backlight", "calibration") gives: its simulated
+        device's physical output, or, for a light without a driver, what the rig was asked."""
+        level = self.devices.light_level(key)
+        if level is None:
+            light = self.rig.backlight if key == "backlight" else self.rig.calibration_light
+            level = light.intensity_percent / 100.0
+        return level
 
     def _visible_scene(self) -> FiberScene:
         """What lies in view: the sample, or nothing but the glass while it is taken away."""

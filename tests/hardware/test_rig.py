@@ -97,7 +97,7 @@ def test_the_hardware_layer_alone_refuses_the_simulators_devices():
 def test_the_simulators_lines_go_when_its_rig_closes():
     d = SimulatedDevices.open(load_profile())
     lines = d.open_lines()
-    assert len(lines) == 3  # two MCS units and the optics
+    assert len(lines) == 4  # two MCS units, the optics and the LED controller
     d.close()
     assert d.open_lines() == []
 
