@@ -3,7 +3,8 @@
 ``task.close``, ``errors.Error`` / ``errors.DaqError``), so that the real
 NI-DAQmx light driver runs against it.
 
-The device (``sim``) has the analog outputs ``ao0`` .. ``ao3``, ±10 V; what
+The device (``sim``) has the analog outputs ``ao0`` .. ``ao3``, ±10 V (another
+range can be given, as NI's USB-6008 has 0 .. 5 V); what
 each holds is the volts last written.  The LED drivers behind them take a
 0 .. 5 V modulation input (full light at 5 V and above, as Thorlabs' LEDD1B's
 modulation input: assumed), so what light an output gives is the device's
@@ -36,8 +37,9 @@ class DaqError(Error):
 class SimulatedDaq:
     """The ``nidaqmx``-shaped module of one simulated device named ``device``."""
 
-    def __init__(self, device: str = "sim", outputs: int = 4):
+    def __init__(self, device: str = "sim", outputs: int = 4, output_range_v: tuple[float, float] = OUTPUT_RANGE_V):
         self.device = device
+        self.output_range_v = output_range_v
         self.errors = SimpleNamespace(Error=Error, DaqError=DaqError)
         self.DaqError = DaqError
         self.volts = {f"{device}/ao{k}": 0.0 for k in range(outputs)}
@@ -65,7 +67,7 @@ class _Task:
         if physical_channel not in self._daq.volts:
             raise DaqError(f"Physical channel specified does not exist on this device.\nChannel Name: "
                            f"{physical_channel}", NO_SUCH_CHANNEL)
-        lo, hi = OUTPUT_RANGE_V
+        lo, hi = self._daq.output_range_v
         if not lo <= min_val < max_val <= hi:
             raise DaqError(f"Requested value is not a supported value for this property.\nRange: {min_val} .. "
                            f"{max_val} V", UNSUPPORTED_VALUE)
