@@ -56,6 +56,8 @@ def run_rig_check(args: argparse.Namespace) -> int:
         if rig.optics is not None:
             print(f"  optics ({profile.optics.url}): zoom {rig.optics.zoom():.2f}X, "
                   f"{rig.optics.um_per_px():.3f} µm/px, focus at {rig.optics.focus_steps()} steps")
+        for light in (rig.backlight, rig.calibration_light):
+            print(f"  light {light.describe()}")
         for cam in bench.cameras:
             frame = cam.grab()
             h, w = frame.image.shape

@@ -103,7 +103,7 @@ class LedControllerSimulator:
         if cmd == "m?":
             return str(self.mode)
         if cmd == "m":
-            self.mode = int(self._number(args, 1, 0, (0, 2)))
+            self.mode = int(self._number(args, 1, 0, (0, 2), whole=True))
             return None
         if cmd in ("bp", "bp?", "o", "o?"):
             ch = self._channel(args)
@@ -114,7 +114,7 @@ class LedControllerSimulator:
             if cmd == "bp":
                 self.brightness[ch] = round(self._number(args, 2, 1, (0.0, 100.0)), 1)
             else:
-                self.lit[ch] = bool(int(self._number(args, 2, 1, (0, 1))))
+                self.lit[ch] = bool(self._number(args, 2, 1, (0, 1), whole=True))
             return None
         raise _Refused(1)
 
@@ -127,13 +127,13 @@ class LedControllerSimulator:
         return ch
 
     @staticmethod
-    def _number(args: list[str], count: int, index: int, span: tuple[float, float]) -> float:
+    def _number(args: list[str], count: int, index: int, span: tuple[float, float], *, whole: bool = False) -> float:
         if len(args) != count:
             raise _Refused(1)
         try:
             value = float(args[index])
         except ValueError:
             raise _Refused(2) from None
-        if not span[0] <= value <= span[1]:
+        if not span[0] <= value <= span[1] or (whole and not value.is_integer()):
             raise _Refused(2)
         return value

@@ -200,3 +200,39 @@ def test_a_missing_nidaqmx_package_is_one_line_saying_what_to_install(monkeypatc
         NidaqLight(nidaq_spec(device="Dev1"))
     assert str(info.value) == f"backlight: {INSTALL}"
     assert "pip install 'fibrobot[daq]'" in str(info.value)
+
+
+# -- the rig ------------------------------------------------------------------------------------------------
+
+def test_rig_check_shows_each_light_with_its_read_back(capsys, tmp_path):
+    from fibrobot_core.cli import main
+
+    assert main(["rig-check", "--sim", "--data-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "  light backlight: serial-ascii on ledsim://" in out and "channel 0: 100 %, read back 100 %" in out
+    assert "  light calibration light: serial-ascii on ledsim://" in out and "channel 1: 0 %, read back 0 %" in out
+
+
+def test_a_rig_whose_led_controller_does_not_answer_does_not_open():
+    from fibrobot_core.hardware.rig import Rig
+    from fibrobot_core.sim import protocol_mcssim
+    from fibrobot_core.sim.mcs_simulator import default_unit
+
+    clock = VirtualClock()
+    unit = default_unit(1, clock)
+    leds = LedControllerSimulator(clock)
+    leds.faults.silent = True
+    name = f"test-rig-{next(_names)}"
+    data = {"controllers": [{"name": "mcs1", "url": "COM3"}], "optics": {"enabled": False},
+            "axes": {"gripper.N": {"controller": "mcs1", "channel": 0, "limits": [0, 1000]}},
+            "lights": {"backlight": {**builtin_lights()["backlight"], "url": "COM4"}}}
+    try:
+        urls = {"mcs1": protocol_mcssim.register(name, unit)}
+        light_urls = {"backlight": protocol_ledsim.register(name, leds)}
+        with pytest.raises(CommTimeout) as info:
+            Rig.open(profile_from_mapping(data, "P.toml"), clock=clock, urls=urls, light_urls=light_urls)
+        assert str(info.value).startswith("backlight: the LED controller on ledsim://")
+        assert leds.received == ["m 1", "e?"]  # the first error query unanswered: nothing else was tried
+    finally:
+        protocol_mcssim.unregister(name)
+        protocol_ledsim.unregister(name)
