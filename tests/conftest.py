@@ -23,8 +23,11 @@ REAL_FIBER_IMAGES = sorted(
 
 def write_real_profile(tmp_path: Path, urls: tuple[str, str], camera: str) -> Path:
     """Fibrobot II's profile naming "real" devices: the two controllers at ``urls`` (e.g. the
-    simulator served over TCP), no zoom optics, the cameras as ``camera`` says (e.g. a replay)."""
+    simulator served over TCP), no zoom optics, no light drivers (the lights set by hand), the cameras as
+    ``camera`` says (e.g. a replay)."""
     text = (ROOT / "fibrobot_core" / "hardware" / "rigs" / "fibrobot2_sim.toml").read_text(encoding="utf-8")
+    lights = text.index("# The lights:")
+    text = text[:lights] + text[text.index("[[cameras]]", lights):]
     text = text.replace('url = "sim"            # the Navitar', 'enabled = false  # the Navitar', 1)
     text = text.replace('url = "sim"\nsim_unit = 0', f'url = "{urls[0]}"', 1)
     text = text.replace('url = "sim"\nsim_unit = 1', f'url = "{urls[1]}"', 1)

@@ -67,6 +67,8 @@ def run_rig_check(args: argparse.Namespace) -> int:
                   f"{rig.optics.um_per_px():.3f} µm/px, focus at {rig.optics.focus_steps()} steps"
                   + (f", homed at opening: motor{'s' if len(homed) > 1 else ''} {', '.join(map(str, homed))}"
                      if homed else ""))
+        for light in (rig.backlight, rig.calibration_light):
+            print(f"  light {light.describe()}")
         frames = bench.views()  # exposed after the last move, the stereo pair within its tolerance
         for cam, frame in zip(bench.cameras, frames):
             h, w = frame.image.shape

@@ -46,7 +46,7 @@ from fibrobot_core.hardware.profile_specs import (
 )
 
 TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "optics", "gripper", "marker", "sample",
-            "referencing")
+            "referencing", "lights")
 CONTROLLER_KEYS = ("name", "url", "baudrate", "timeout_s", "sim_unit", "keep_alive_ms")
 AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed", "reference")
 REFERENCING_KEYS = ("order",)
