@@ -25,6 +25,7 @@ class Light:
     def __init__(self, name: str):
         self.name = name
         self._percent = 0.0
+        self.changed = None  # fn() after each set: the view changed (the rig's MotionRecord: frames after it)
 
     @property
     def intensity_percent(self) -> float:
@@ -43,6 +44,8 @@ class Light:
             raise LimitError(f"{self.name}: intensity must be 0 .. 100 %, got {percent!r}")
         self._do_set(float(percent))
         self._percent = float(percent)
+        if self.changed is not None:
+            self.changed()
 
     def _do_set(self, percent: float) -> None:
         """A light without a driver only remembers its setting; the drivers send it."""

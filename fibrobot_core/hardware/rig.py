@@ -109,6 +109,8 @@ class Rig:
         lights = dict(lights or {})  # the profile's [lights] keys -> their drivers; a light left out has none
         self.backlight = lights.get("backlight") or Light("backlight")
         self.calibration_light = lights.get("calibration") or Light("calibration light")
+        for light in (self.backlight, self.calibration_light):
+            light.changed = self.motion.ended  # a frame decided on is exposed after the light changed, too
         self.heartbeats: dict[str, Heartbeat] = {}  # controller name -> its keep-alive heartbeat (open())
         self._stop_lock = threading.Lock()
         self._safe = threading.local()  # this thread is bringing the rig to its safe state

@@ -78,3 +78,17 @@ def test_after_a_move_of_the_simulated_rig_its_views_are_exposed_after_the_move_
         assert bench.frame_counts()["camera 1"]["stale"] >= 1
     finally:
         bench.close()
+
+
+def test_a_frame_decided_on_is_exposed_after_the_last_light_change():
+    """The calibration light switched on: a view taken next is not one exposed before it (a dark marker)."""
+    from fibrobot_core.hardware.profile import load_profile
+    from fibrobot_core.sim.rig import SimulatedRig
+
+    sim = SimulatedRig(profile=load_profile())
+    try:
+        sim.rig.calibration_light.set_intensity_percent(100.0)
+        switched = sim.clock.now()
+        assert sim.rig.motion.settled_s >= switched
+    finally:
+        sim.close()
