@@ -167,13 +167,14 @@ class _McsAxis:
             raise LimitError(f"{self.name}: {exc}") from None
         self.speed = float(speed)  # once the controller has it
 
-    def move_to(self, target: float, *, current: float | None = None) -> MoveStatus:
-        """``current``: the position just read, if the caller has it (saves a query)."""
+    def move_to(self, target: float, *, current: float | None = None, hold_ms: int = 60000) -> MoveStatus:
+        """``current``: the position just read, if the caller has it (saves a query); ``hold_ms``: how
+        long the controller holds the target once there (60000: until the next command)."""
         self.limits.check(self.name, target, self.unit)
         if not self.controller.is_referenced(self.channel):
             raise NotReferenced(f"{self.name}: position unknown (power cycled?): find the reference mark first")
         distance = abs(target - (self.position() if current is None else current))
-        self.controller.move_absolute(self.channel, round(self.direction * target * self.scale))
+        self.controller.move_absolute(self.channel, round(self.direction * target * self.scale), hold_ms)
         return MoveStatus(self, target, distance / self.speed + self.margin)
 
     def move_by(self, delta: float) -> MoveStatus:

@@ -61,6 +61,7 @@ class McsController:
         self.n_channels = 0
         self.sensor_types: dict[int, int | None] = {}
         self.referenced: dict[int, bool] = {}
+        self.end_effectors: set[int] = set()  # channels that GCT reports as end effectors (no sensor)
         self.incidents: collections.deque = collections.deque(maxlen=INCIDENTS_KEPT)  # (wall time, what)
         self.counts: collections.Counter = collections.Counter()  # incidents by kind, never cut
         self._stop_count = 0  # stop_all() calls
@@ -82,12 +83,22 @@ class McsController:
             try:
                 (self.sensor_types[ch],) = self._query("GST", ch, ch)
             except ControllerError as exc:
-                if exc.code != NO_SENSOR:
+                if self._end_effector(ch):  # a gripper driven by voltage: no sensor, no reference
+                    self.end_effectors.add(ch)
+                elif exc.code != NO_SENSOR:
                     raise
                 self.sensor_types[ch] = None
                 continue
             (ppk,) = self._query("GPPK", ch, ch)
             self.referenced[ch] = bool(ppk)
+
+    def _end_effector(self, channel: int) -> bool:
+        """Whether GCT says the channel is an end effector (a controller that does not know GCT: no)."""
+        try:
+            (kind,) = self._query("GCT", channel, channel)
+        except ControllerError:
+            return False
+        return kind == proto.END_EFFECTOR_CHANNEL
 
     def reconnect(self) -> list[int]:
         """Reopen the line and redo the startup; returns the channels that were
@@ -220,6 +231,22 @@ class McsController:
             channels = again
             self._incident("retried", f"stop of channels {again}: no clear acknowledgement; sent again")
         return errors + [DeviceError(f"channel {ch}: the stop was not acknowledged") for ch in channels]
+
+    # -- end effectors (grippers driven by voltage: hardware/grippers.py) ------------------------
+    def gripper_opening(self, channel: int) -> int:
+        """GGO: the opening value the end effector applies (1/100 V)."""
+        (value,) = self._query("GGO", channel, channel)
+        return value
+
+    def move_gripper_opening(self, channel: int, value: int, speed: int) -> None:
+        """MGOA: ramp to the opening ``value`` (1/100 V) at ``speed`` (1/100 V/s); absolute, so retried."""
+        self._may_move()
+        self._command("MGOA", channel, channel, int(value), int(speed))
+
+    def move_gripper_opening_relative(self, channel: int, diff: int, speed: int) -> None:
+        """MGOR: never retried (a lost acknowledgement must not move the jaws twice)."""
+        self._may_move()
+        self._command("MGOR", channel, channel, int(diff), int(speed), retry=False)
 
     def find_reference(self, channel: int, direction: int = 0, hold_ms: int = 60000, auto_zero: bool = True) -> None:
         self._may_move()

@@ -70,7 +70,15 @@ QUERY_REPLIES: dict[str, tuple[str, bool]] = {
     "GNC": ("N", False), "GSI": ("ID", False), "GIV": ("IV", False), "GSE": ("SE", False),
     "GST": ("ST", True), "GP": ("P", True), "GA": ("A", True), "GS": ("S", True), "GPPK": ("PPK", True),
     "GCLS": ("CLS", True), "GCLA": ("CLA", True), "GPL": ("PL", True), "GSD": ("SD", True),
+    "GCT": ("CT", True), "GGO": ("GO", True),  # channel type; an end effector's gripper opening [tags: I]
 }
+
+#: Channel types of GCT [V: ALBA's client, the SDK's SA_*_CHANNEL_TYPE].
+POSITIONER_CHANNEL, END_EFFECTOR_CHANNEL = 0, 1
+#: An end effector's gripper opening (MGOA/MGOR/GGO), in 1/100 V, and its speed, 1/100 V per s
+#: [V: ALBA's client's ranges; the units its docstrings give].
+GRIPPER_VALUE_RANGE = (0, 22_500)
+GRIPPER_SPEED_RANGE = (1, 225_000)
 
 _LINE = re.compile(rb"^:([A-Z]+)(-?\d+(?:,-?\d+)*)?$")
 

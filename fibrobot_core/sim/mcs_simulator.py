@@ -20,11 +20,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from fibrobot_core.sim import end_effector
 from fibrobot_core.sim.command_log import DEFAULT_ENTRIES, CommandLog
+from fibrobot_core.sim.end_effector import SimEndEffector
 
 NO_SENSOR = 0  # GST sensor type codes: 1 = S (linear), 2 = SR (rotary); a channel without one answers error 129
 LINEAR = 1
 ROTARY = 2
+END_EFFECTOR = -1  # in MOUNTED: an end-effector channel (a gripper driven by voltage), no GST code
 FULL_SPEED = {1: 2_000_000.0, 2: 30_000_000.0}  # "speed control off" (SCLS 0): 2 mm/s, 30 deg/s
 TRAVEL_NM = 10_500_000  # an SLC-1730 travels 21 mm: +-10.5 mm about its centre
 CALIBRATION_S = 2.0
@@ -52,9 +55,12 @@ class SimChannel:
     # as a real stick-slip drive against a fiber or the glass does.  Set by the simulated rig's models.
     obstacle: Callable[[float, float], float | None] | None = field(default=None, repr=False)
     blocked: bool = False  # the last motion was stopped by the obstacle (the truth, off the wire)
+    # an end effector instead of a positioner (a gripper driven by voltage; sim/end_effector.py):
+    # ``phys`` is then its jaws' opening in nm, which no power cycle re-zeroes
+    effector: SimEndEffector | None = field(default=None, repr=False)
 
     def read(self) -> float:
-        return self.phys - self.zero
+        return self.phys - self.zero if self.effector is None else self.phys
 
 
 @dataclass
@@ -83,6 +89,7 @@ _SIGNATURES: dict[str, tuple[int, bool]] = {
     "GCLS": (0, True), "GPL": (0, True), "MPA": (2, True), "MPR": (2, True), "MAA": (3, True),
     "MAR": (3, True), "S": (0, True), "FRM": (3, True), "CS": (0, True), "SCLS": (1, True),
     "SPL": (2, True), "SP": (1, True), "GSD": (0, True), "SSD": (1, True), "GCT": (0, True),
+    "MGOA": (2, True), "MGOR": (2, True), "GGO": (0, True),  # end effectors (sim/end_effector.py)
 }
 
 
@@ -184,6 +191,10 @@ class McsSimulator:
         now = self.clock.now() if now is None else now
         dt = 0.0 if ch.t_last is None else max(0.0, now - ch.t_last)
         ch.t_last = now
+        if ch.effector is not None:  # its jaws follow the voltage ramp
+            if end_effector.advance(ch, dt, self._step_to):
+                self._notify_settled(ch)
+            return
         if ch.status in (4, 7):
             speed = ch.speed or FULL_SPEED[ch.sensor]
             step = speed * dt
@@ -204,6 +215,11 @@ class McsSimulator:
                             fn(index, ch.read())
         elif ch.status == 6 and now >= ch.busy_until:
             ch.status = 0
+
+    def _notify_settled(self, ch: SimChannel) -> None:
+        index = next(i for i, c in enumerate(self.channels) if c is ch)
+        for fn in self.on_settled:
+            fn(index, ch.read())
 
     @staticmethod
     def _step_to(ch: SimChannel, phys: float) -> bool:
@@ -293,6 +309,8 @@ class McsSimulator:
     def _channel_command(self, name: str, i: int, ch: SimChannel, a: list[int]) -> str:
         ack = f":E{i},0"
         rotary = ch.sensor == ROTARY
+        if ch.effector is not None or name in end_effector.COMMANDS:
+            return end_effector.command(name, i, ch, a)
         if ch.sensor == NO_SENSOR and name in ("GST", "GP", "GA", "GPPK", "MPA", "MPR", "MAA", "MAR", "FRM", "CS"):
             return f":E{i},129"  # no sensor present
         if name == "GST":
@@ -374,6 +392,7 @@ class McsSimulator:
         if ch.sensor == LINEAR and abs(target_phys) > TRAVEL_NM:
             return f":E{i},142"  # end stop
         ch.status, ch.target, ch.hold_ms = 4, target_phys, hold
+        ch.blocked = False  # a new target: reached at once if it is where the positioner stands in contact
         return f":E{i},0"
 
 
@@ -383,6 +402,8 @@ class McsSimulator:
 MOUNTED: dict[int, tuple[int, ...]] = {
     0: (LINEAR,) * 9,  # manipulators N (channels 0-2: x, y, z), S (3-5), W (6-8): SLC-1730 linear stages
     1: (LINEAR,) * 5 + (ROTARY,),  # grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5)
+    # Fibrobot I's: SG-06-EX grippers N, S, W driven by voltage (end effectors 0-2), XY stage, rotary stage
+    2: (END_EFFECTOR,) * 3 + (LINEAR, LINEAR, ROTARY),
 }
 
 
@@ -391,6 +412,7 @@ def default_unit(unit: int, clock) -> McsSimulator:
 
     Unit 0: manipulators N (channels 0-2: x, y, z), S (3-5), W (6-8).
     Unit 1: grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5).
+    Unit 2 (Fibrobot I's): SG-06-EX grippers N, S, W on end-effector channels (0-2), the stages as unit 1.
     """
     if unit not in MOUNTED:
         raise ValueError(f"the default rig has controller units {', '.join(map(str, MOUNTED))}, not {unit}")
@@ -398,5 +420,12 @@ def default_unit(unit: int, clock) -> McsSimulator:
         marks = [1_000_000.0 + 250_000 * k for k in range(len(MOUNTED[0]))]
     else:
         marks = [0.0] * len(MOUNTED[unit])
-    channels = [SimChannel(sensor=sensor, mark=mark) for sensor, mark in zip(MOUNTED[unit], marks)]
+    channels = [SimChannel(sensor=sensor, mark=mark) if sensor != END_EFFECTOR else _end_effector_channel()
+                for sensor, mark in zip(MOUNTED[unit], marks)]
     return McsSimulator(channels=channels, clock=clock)
+
+
+def _end_effector_channel() -> SimChannel:
+    """An SG-06-EX at rest on its end-effector channel: no voltage, the jaws open."""
+    effector = SimEndEffector()
+    return SimChannel(sensor=NO_SENSOR, phys=effector.opening_nm(), referenced=False, effector=effector)
