@@ -25,7 +25,7 @@ def run_profile(args: argparse.Namespace) -> int:
             print_error(exc)
             status = EXIT_BAD_INPUT
             continue
-        print(f"{path}: ok ({_count(len(profile.axes), 'axis', 'axes')}, "
+        print(f"{path}: ok ({_count(len(profile.axes) + len(profile.end_effectors), 'axis', 'axes')}, "
               f"{_count(len(profile.controllers), 'controller', 'controllers')}, "
               f"{_count(len(profile.keep_out), 'keep-out zone', 'keep-out zones')})")
     return status

@@ -1,32 +1,11 @@
-"""Device interfaces composed of axes and lines: gripper, XY stage, lights,
-zoom and focus.  Units: µm, degrees, percent; every target is checked before
-anything is sent."""
+"""Device interfaces composed of axes and lines: XY stage, lights, zoom and
+focus (the grippers are in :mod:`.grippers`).  Units: µm, degrees, percent;
+every target is checked before anything is sent."""
 
 from __future__ import annotations
 
-import math
-
 from fibrobot_core.errors import CommTimeout, LimitError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus
-
-
-class Gripper:
-    """An SG-1730-M microgripper on its linear stage: the opening in µm
-    (0 = closed, up to 1000 µm)."""
-
-    def __init__(self, name: str, axis: LinearAxis):
-        self.name, self.axis = name, axis
-
-    def opening_um(self) -> float:
-        return self.axis.position_um()
-
-    def open_to_um(self, opening_um: float) -> MoveStatus:
-        if not (isinstance(opening_um, (int, float)) and math.isfinite(opening_um)):
-            raise LimitError(f"gripper {self.name}: opening must be a number of µm, got {opening_um!r}")
-        return self.axis.move_to_um(opening_um)
-
-    def close(self) -> MoveStatus:
-        return self.open_to_um(self.axis.limits.low)
 
 
 class XYStage:

@@ -383,3 +383,23 @@ class VoltageClosing(Closing):
         if not self.move.poll():
             return None
         return GripResult(self.gripper.name, self.target, None, "open-loop", self.expected)
+
+
+def rig_grippers(profile, axes: dict, controllers: dict, clock) -> dict:
+    """The grippers N, S, W a rig profile has: closed-loop on their ``gripper.M`` axes, or driven by
+    voltage on the end-effector channels the profile names (with its ``[gripper.voltage]`` table)."""
+    spec = profile.gripper
+    out: dict = {m: ClosedLoopGripper(m, axes[f"gripper.{m}"], hold_ms=spec.max_hold_ms)
+                 for m in ("N", "S", "W") if f"gripper.{m}" in axes}
+    if profile.end_effectors:
+        table = OpeningTable(spec.voltage_opening_um, spec.voltage_value)
+        for e in profile.end_effectors:
+            m = e.name.split(".", 1)[1]
+            out[m] = VoltageGripper(m, controllers[e.controller], e.channel, table, clock=clock, speed_um_s=e.speed,
+                                    limits=SoftLimits(*e.limits))
+    return out
+
+
+def voltage_openings(grippers: dict) -> dict[str, float]:
+    """``gripper.M`` -> the opening (µm) of each voltage gripper, read back (its channel is no axis)."""
+    return {f"gripper.{m}": g.opening_um() for m, g in grippers.items() if isinstance(g, VoltageGripper)}

@@ -77,11 +77,13 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
     checks.check_axes(axes, names, problems)
     checks.check_manipulator_names(axes, keep_out, glass, problems)
     checks.check_cameras(cameras, problems)
+    checks.check_voltage_grippers(axes, gripper, problems)
     problems.raise_if_any()
     return RigProfile(
         name=name, layout=layout, source=source,
         controllers=tuple(ControllerSpec(**_fields(c)) for c in controllers),
-        axes=tuple(AxisSpec(**_fields(a, "known")) for a in axes),
+        axes=tuple(AxisSpec(**_fields(a, "known")) for a in axes if a["kind"] != "end-effector"),
+        end_effectors=tuple(AxisSpec(**_fields(a, "known")) for a in axes if a["kind"] == "end-effector"),
         keep_out=tuple(KeepOut(**_fields(k)) for k in keep_out),
         cameras=tuple(CameraSpec(**_fields(c)) for c in cameras),
         optics=OpticsSpec(**_fields(optics, "enabled")) if optics["enabled"] else None,

@@ -121,13 +121,35 @@ def check_cameras(cameras: list[dict] | None, problems: Problems) -> None:
             serials.setdefault(c["serial"], c["where"])
 
 
+def check_voltage_grippers(axes: list[dict] | None, gripper: dict | None, problems: Problems) -> None:
+    """Grippers driven by voltage (axes of kind "end-effector") need the ``[gripper.voltage]``
+    calibration, their limits inside it; a calibration no axis uses is a mistake too."""
+    if axes is None or gripper is None or gripper.get("voltage_opening_um") is None:
+        return
+    voltage = [a for a in axes if a["kind"] == "end-effector"]
+    table = gripper["voltage_opening_um"]
+    if voltage and not table:
+        problems.add("gripper", f"{', '.join(a['name'] for a in voltage)}: kind = 'end-effector' (a gripper driven "
+                                "by voltage) needs [gripper.voltage] with opening_um and the value measured for each")
+        return
+    if table and not voltage:
+        problems.add("gripper.voltage", "no gripper axis has kind = 'end-effector': the table calibrates grippers "
+                                        "driven by voltage; remove it, or give the gripper axes that kind")
+        return
+    for a in voltage:
+        if a["limits"] is not None and not (table[0] <= a["limits"][0] and a["limits"][1] <= table[-1]):
+            problems.value(key_path(a["where"], "limits"), list(a["limits"]),
+                           f"outside the calibrated openings {table[0]:g} .. {table[-1]:g} µm ([gripper.voltage])",
+                           "µm")
+
+
 def check_connected(profile: RigProfile, controllers: Mapping[str, object]) -> None:
     """Each axis against what its controller reported when it connected
     (``n_channels``, ``sensor_types``: channel -> GST code, None without a
     sensor); :class:`ProfileError` naming every axis that does not match.
     Only the axes of the controllers in ``controllers`` are checked (one that reconnected)."""
     problems = Problems(profile.source)
-    for spec in profile.axes:
+    for spec in (*profile.axes, *profile.end_effectors):
         if spec.controller not in controllers:
             continue
         ctl = controllers[spec.controller]
@@ -138,6 +160,17 @@ def check_connected(profile: RigProfile, controllers: Mapping[str, object]) -> N
             continue
         code = ctl.sensor_types.get(spec.channel)
         kind = proto.sensor_kind(code)
+        effector = spec.channel in getattr(ctl, "end_effectors", ())
+        if spec.kind == "end-effector" or effector:
+            if spec.kind != "end-effector":
+                problems.add(where, f"controller {spec.controller} channel {spec.channel} is an end effector (a "
+                                    "gripper driven by voltage, no sensor): give the axis kind = 'end-effector' "
+                                    "and [gripper.voltage], or fix its channel")
+            elif not effector:
+                problems.add(where, f"kind = 'end-effector', but controller {spec.controller} channel "
+                                    f"{spec.channel} reports a positioner (sensor type {proto.sensor_name(code)}): a "
+                                    "gripper with a position sensor is kind = 'linear'; or fix its channel")
+            continue
         if code in (None, proto.NO_SENSOR_TYPE):
             problems.add(where, f"controller {spec.controller} channel {spec.channel} has no position sensor "
                                 "(closed-loop moves need one): check the positioner's cable, or the axis's channel")

@@ -27,16 +27,18 @@ from fibrobot_core.errors import ProfileError
 LINEAR_RANGE_UM = (-2_147_483.0, 2_147_483.0)  # an MCS position is a signed 32-bit count of nm
 ROTARY_RANGE_DEG = (-32_767 * 360.0, 32_767 * 360.0)  # the MCS counts turns from -32768 to 32767
 #: closed-loop speeds (SCLS): whole nm/s or micro-degrees/s from 1 to 1e8, in the profile's units
-SPEED_RANGE = {"linear": (0.001, 100_000.0), "rotary": (0.000_001, 100.0)}
+SPEED_RANGE = {"linear": (0.001, 100_000.0), "rotary": (0.000_001, 100.0), "end-effector": (0.001, 100_000.0)}
 SPEED_HINT = ("the MCS is sent whole nm/s (micro-degrees/s) from 1 to 100000000; below 1 it would be sent as 0, "
               "which switches its speed control off: full speed")
-DEFAULT_SPEED = {"linear": 1000.0, "rotary": 30.0}
-UNIT = {"linear": "µm", "rotary": "deg"}
+DEFAULT_SPEED = {"linear": 1000.0, "rotary": 30.0, "end-effector": 500.0}
+UNIT = {"linear": "µm", "rotary": "deg", "end-effector": "µm"}
 BAUD_RATES = (9600, 19200, 38400, 57600, 115200)
-SIM_UNITS = (0, 1)  # the built-in simulator's controller units (manipulators; grippers and stages)
+SIM_UNITS = (0, 1, 2)  # the built-in simulator's units: manipulators; grippers and stages; Fibrobot I's voltage
+# grippers and stages
 MAX_CHANNEL = 99
 TIMEOUT_RANGE_S = (0.01, 60.0)
 GRIPPER_RANGE_UM = (0.0, 10_000.0)  # jaws, tips and openings: above 0, at most 10 mm
+HOLD_MS = (0, 60_000)  # an MCS move's hold time (60000: held until the next command)
 TIP_OFFSET_RANGE_UM = (-10_000.0, 10_000.0)
 MARKER_GRID = (2, 100)  # rows and columns of the jaw's dot grid
 MARKER_SIZE_UM = (0.0, 5_000.0)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 from fibrobot_core.calibration.marker_pattern import MarkerPattern
 
-AXIS_KINDS = ("linear", "rotary")
+AXIS_KINDS = ("linear", "rotary", "end-effector")  # end-effector: a gripper driven by voltage (no sensor)
 LAYOUTS = ("stereo", "top")
 MANIPULATORS = ("N", "S", "W")  # a manipulator is three linear axes M.x, M.y, M.z
 
@@ -121,6 +121,10 @@ class GripperSpec:
     # from the tracked marker dot to the jaw's tip, in the manipulator's frame: the
     # nominal value for when a calibration has not measured it (Fibrobot I's one camera cannot)
     marker_to_tip_um: tuple[float, float, float] | None = None
+    max_hold_ms: int = 60000  # how long the controller holds a closed jaw where it met the fiber (MCS hold, ms)
+    # a voltage gripper's calibration ([gripper.voltage]): openings (µm, increasing) and the MGOA values for them
+    voltage_opening_um: tuple[float, ...] = ()
+    voltage_value: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -137,6 +141,8 @@ class RigProfile:
     # once by touching down; used when the calibration has no rotary axis (which lies on the glass)
     glass_z_um: dict = field(default_factory=dict)
     marker: MarkerPattern = MarkerPattern()
+    # grippers driven by voltage on end-effector channels (axes of kind "end-effector": not positioners)
+    end_effectors: tuple[AxisSpec, ...] = ()
     source: str = "built-in"  # where the profile was read from
 
     @property

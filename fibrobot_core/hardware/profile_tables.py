@@ -7,10 +7,12 @@ specs when nothing was wrong."""
 
 from __future__ import annotations
 
+from fibrobot_core.hardware import mcs_protocol as proto
 from fibrobot_core.hardware.profile_schema import (
     BAUD_RATES,
     DEFAULT_SPEED,
     GRIPPER_RANGE_UM,
+    HOLD_MS,
     LINEAR_RANGE_UM,
     MARKER_GRID,
     MARKER_SIZE_UM,
@@ -49,7 +51,9 @@ KEEP_OUT_KEYS = ("manipulator", "low", "high")
 CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "simulated")
 CAMERA_SOURCES = ("sim", "genicam", "replay")
 OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors")
-GRIPPER_KEYS = ("model", "jaw_thickness_um", "tip_width_um", "max_opening_um", "marker_to_tip_um")
+GRIPPER_KEYS = ("model", "jaw_thickness_um", "tip_width_um", "max_opening_um", "marker_to_tip_um", "max_hold_ms",
+                "voltage")
+VOLTAGE_KEYS = ("opening_um", "value")
 MARKER_KEYS = ("rows", "cols", "pitch_um", "dot_diameter_um")
 SAMPLE_KEYS = ("glass_z_um",)
 
@@ -60,7 +64,7 @@ AXIS_ROLES: dict[str, tuple[str, str]] = {
     "stage.x": ("the XY stage's x axis", "linear"), "stage.y": ("the XY stage's y axis", "linear"),
     "rotary": ("the rotary stage", "rotary"),
 }
-LIMIT_RANGE = {"linear": LINEAR_RANGE_UM, "rotary": ROTARY_RANGE_DEG}
+LIMIT_RANGE = {"linear": LINEAR_RANGE_UM, "rotary": ROTARY_RANGE_DEG, "end-effector": GRIPPER_RANGE_UM}
 
 
 def read_controllers(value: object, problems: Problems) -> list[dict] | None:
@@ -84,8 +88,8 @@ def read_controllers(value: object, problems: Problems) -> list[dict] | None:
                  "sim_unit": t.number("sim_unit", None, between=(min(SIM_UNITS), max(SIM_UNITS)), whole=True,
                                       choices=SIM_UNITS)}
         if url == "sim" and t.ok and not t.has("sim_unit"):
-            problems.add(t.where, "url 'sim' needs sim_unit (0 or 1: the simulator's unit of manipulators, or of "
-                                  "grippers and stages)")
+            problems.add(t.where, "url 'sim' needs sim_unit (0, 1 or 2: the simulator's unit of manipulators, of "
+                                  "grippers and stages, or of Fibrobot I's voltage grippers and stages)")
             entry["sim_unit"] = None
         out.append(entry)
     return out
@@ -102,7 +106,8 @@ def read_axes(value: object, problems: Problems) -> list[dict] | None:
         a = Table(raw, key_path("axes", name), problems, AXIS_KEYS)
         kind = a.text("kind", "linear", allowed=AXIS_KINDS)
         role = AXIS_ROLES.get(name)
-        if kind is not None and role is not None and kind != role[1]:
+        voltage_gripper = kind == "end-effector" and name.startswith("gripper.")
+        if kind is not None and role is not None and kind != role[1] and not voltage_gripper:
             problems.value(a.path("kind"), kind, f"{name} is {role[0]}, a {role[1]} axis")
             kind = None
         entry = {"where": a.where, "name": name, "known": role is not None and a.ok,
@@ -229,7 +234,7 @@ def read_optics(value: object, problems: Problems) -> dict | None:
 
 def _increasing(t: Table, key: str, default: tuple, **check) -> tuple | None:
     if not t.has(key):
-        return default
+        return t.absent(key, default)
     values = check_list(t.problems, t.path(key), t.data[key], "numbers")
     if values is None:
         return None
@@ -254,7 +259,45 @@ def read_gripper(value: object, problems: Problems) -> dict | None:
             "jaw_thickness_um": t.number("jaw_thickness_um", GripperSpec.jaw_thickness_um, **size),
             "tip_width_um": t.number("tip_width_um", GripperSpec.tip_width_um, **size),
             "max_opening_um": t.number("max_opening_um", GripperSpec.max_opening_um, **size),
-            "marker_to_tip_um": t.vector("marker_to_tip_um", 3, None, between=TIP_OFFSET_RANGE_UM, unit="µm")}
+            "marker_to_tip_um": t.vector("marker_to_tip_um", 3, None, between=TIP_OFFSET_RANGE_UM, unit="µm"),
+            "max_hold_ms": t.number("max_hold_ms", GripperSpec.max_hold_ms, between=HOLD_MS, whole=True, unit="ms"),
+            **read_voltage_table(t, problems)}
+
+
+def read_voltage_table(gripper: Table, problems: Problems) -> dict:
+    """``[gripper.voltage]``: a voltage gripper's calibration, the MGOA opening values (1/100 V) measured
+    for openings in µm; the openings increasing, the values monotonic and within what MGOA takes."""
+    empty = {"voltage_opening_um": (), "voltage_value": ()}
+    if not gripper.has("voltage"):
+        return empty
+    t = Table(gripper.data["voltage"], gripper.path("voltage"), problems, VOLTAGE_KEYS)
+    if not t.ok:
+        return {"voltage_opening_um": None, "voltage_value": None}
+    openings = _increasing(t, "opening_um", MISSING, between=(0.0, GRIPPER_RANGE_UM[1]), unit="µm")
+    values = _number_list(t, "value", between=proto.GRIPPER_VALUE_RANGE, whole=True, unit="1/100 V")
+    if openings is None or values is None:
+        return {"voltage_opening_um": None, "voltage_value": None}
+    if len(values) != len(openings):
+        problems.add(t.where, f"{len(openings)} openings but {len(values)} values: one value per opening")
+        return {"voltage_opening_um": None, "voltage_value": None}
+    if any(b == a for a, b in zip(values, values[1:])) or not (
+            all(b > a for a, b in zip(values, values[1:])) or all(b < a for a, b in zip(values, values[1:]))):
+        problems.value(t.path("value"), list(values), "must be monotonic (all increasing or all decreasing): one "
+                                                      "value cannot mean two openings")
+        return {"voltage_opening_um": None, "voltage_value": None}
+    return {"voltage_opening_um": openings, "voltage_value": values}
+
+
+def _number_list(t: Table, key: str, **check):
+    if not t.has(key):
+        t.absent(key, MISSING)
+        return None
+    raw = t.data[key]
+    if not isinstance(raw, list) or len(raw) < 2:
+        t.problems.value(t.path(key), raw, "expected a list of at least 2 numbers")
+        return None
+    out = [check_number(t.problems, key_path(t.path(key), i), v, **check) for i, v in enumerate(raw)]
+    return None if any(v is None for v in out) else tuple(out)
 
 
 def read_marker(value: object, problems: Problems) -> dict | None:

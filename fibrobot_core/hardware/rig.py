@@ -23,7 +23,8 @@ from psygnal import Signal
 from fibrobot_core.clock import RealClock
 from fibrobot_core.errors import DeviceError, Disconnected, LimitError, ParameterError, ProfileError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus, RotaryAxis, SoftLimits
-from fibrobot_core.hardware.devices import Gripper, Light, XYStage, ZoomFocus
+from fibrobot_core.hardware.devices import Light, XYStage, ZoomFocus
+from fibrobot_core.hardware.grippers import rig_grippers, voltage_openings
 from fibrobot_core.hardware.mcs import McsController
 from fibrobot_core.hardware.navitar import MagnificationTable, NavitarController
 from fibrobot_core.hardware.profile import KeepOut, OpticsSpec, RigProfile
@@ -93,8 +94,7 @@ class Rig:
             zones = tuple(k for k in profile.keep_out if k.manipulator == m)
             self.manipulators[m] = Manipulator(m, self.axes[f"{m}.x"], self.axes[f"{m}.y"], self.axes[f"{m}.z"],
                                                zones)
-        self.grippers = {m: Gripper(m, self.axes[f"gripper.{m}"]) for m in ("N", "S", "W")
-                         if f"gripper.{m}" in self.axes}
+        self.grippers = rig_grippers(profile, self.axes, controllers, clock)  # closed-loop or voltage
         self.xy_stage = XYStage(self.axes["stage.x"], self.axes["stage.y"]) if {
             "stage.x", "stage.y"} <= set(self.axes) else None
         self.rotary = self.axes.get("rotary")
@@ -218,6 +218,7 @@ class Rig:
             for spec, state in zip(specs, states):
                 axis = self.axes[spec.name]
                 out[spec.name] = axis.direction * state.position / axis.scale
+        out.update(voltage_openings(self.grippers))  # (end effectors: read back, not polled as positioners)
         self.events.positions.emit(out)
         return out
 
