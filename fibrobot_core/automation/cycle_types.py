@@ -48,6 +48,7 @@ class CycleResult:
     objects: int = 0
     safe_state: list[str] | None = None  # problems reaching the safe state (None: not needed)
     judge: list | None = None  # the simulated rig's verdicts, per gripper
+    grips: list | None = None  # each gripper's close: the opening reached, whether it holds (GripResult.to_dict)
 
     def to_dict(self) -> dict:
         return {"mode": self.mode, "outcome": self.outcome, "cause": self.cause, "cycle_s": round(self.cycle_s, 3),
@@ -55,7 +56,7 @@ class CycleResult:
                 "grasp_points_um": self.grasp_points_um, "overrides": self.overrides,
                 "break_force_mN": self.break_force_mN, "steps": [[n, round(s, 4)] for n, s in self.steps],
                 "graspable": self.graspable, "objects": self.objects, "safe_state": self.safe_state,
-                "judge": self.judge}
+                "judge": self.judge, "grips": self.grips}
 
 
 class SequenceEvents:

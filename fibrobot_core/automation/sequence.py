@@ -66,6 +66,7 @@ from fibrobot_core.automation.targets import (
 )
 from fibrobot_core.calibration.rotary_axis import rotate_about_axis
 from fibrobot_core.errors import BadInputError, Disconnected, FibrobotError
+from fibrobot_core.hardware.grippers import wait_grips
 
 __all__ = ["BOND_STEPS", "BOND_TABLE", "FIBER_STEPS", "FIBER_TABLE", "GRIPPERS", "STEP_TIMEOUT_S", "CycleResult",
            "CycleState", "Decision", "GraspCycle", "Proposal", "SequenceEvents", "Step", "Supervisor",
@@ -463,9 +464,19 @@ class GraspCycle:
         self._run("final descent")
 
     def _close(self):
-        statuses = [self.rig.grippers[g].close() for g in self.grippers]
-        for st in statuses:
-            st.wait(check=self.control.checkpoint)
+        """The jaws close together and hold where they meet the fiber (hardware/grippers.py): a fiber's
+        jaws no further than its measured width less the squeeze margin; an empty close ends the cycle."""
+        width = self.state.target.width_um if self.kind == "fiber" and self.state.target.width_um > 0 else None
+        grips = wait_grips([self.rig.grippers[g].close(expected_width_um=width) for g in self.grippers],
+                           check=self.control.checkpoint)
+        self.result.grips = [r.to_dict() for r in grips]
+        self._log("closed", grips=self.result.grips)
+        empty = [r for r in grips if r.empty]
+        if empty:  # nothing to lift: the jaws are let go where they are and the grippers go back
+            self.result.outcome, self.result.cause = "failure", "nothing in the jaws: " + "; ".join(
+                r.describe() for r in empty)
+            return "release"
+        return None
 
     def _lift(self):
         self.state.before = self.state.images

@@ -8,10 +8,14 @@ naming the first condition that fails:
    of the opening used;
 2. ``height``: the jaw bottom is 0-40 µm above the glass and the fiber's true
    height lies within the jaws' height;
-3. ``angle``: the fiber between the jaws runs within ``max_angle_deg`` of
+3. ``squeeze``: the jaws press on what lies between them: the opening they
+   stopped at is at least ``min_squeeze_um`` below the fibers' extent across
+   the jaws (from the simulated jaws' contact, not from what a driver
+   reports; a jaw stopped short of the fiber holds nothing);
+4. ``angle``: the fiber between the jaws runs within ``max_angle_deg`` of
    perpendicular to the closing direction;
-4. ``other_fiber``: no other fiber lies between the jaws;
-5. ``ending``: at least ``d_e_um`` of fiber beyond the grasp point toward the
+5. ``other_fiber``: no other fiber lies between the jaws;
+6. ``ending``: at least ``d_e_um`` of fiber beyond the grasp point toward the
    fiber's (nearer) end.
 
 All numbers are assumptions of SPEC 8, hence parameters.
@@ -34,6 +38,7 @@ class JudgeParams:
     jaw_length_um: float = 200.0  # the grasping section along the fiber
     max_angle_deg: float = 30.0
     d_e_um: float = 100.0
+    min_squeeze_um: float = 0.2  # the jaws pressed at least this far into the fibers' extent (assumed)
 
     @classmethod
     def for_gripper(cls, gripper) -> JudgeParams:
@@ -52,6 +57,8 @@ class GraspCommand:
     closing_deg: float
     opening_um: float
     jaw_bottom_um: float
+    # how far the jaws stopped inside the fibers' extent across them (µm; negative: short of it); None: not judged
+    squeeze_um: float | None = None
 
 
 @dataclass
@@ -95,6 +102,11 @@ def judge_grasp(scene: FiberScene, cmd: GraspCommand, params: JudgeParams = DEFA
     jaw_top = cmd.jaw_bottom_um + params.jaw_height_um
     if not lo <= cmd.jaw_bottom_um <= hi or not cmd.jaw_bottom_um <= z_fiber <= jaw_top:
         return Verdict(False, "height", k, measured)
+
+    if cmd.squeeze_um is not None:
+        measured["squeeze_um"] = cmd.squeeze_um
+        if cmd.squeeze_um < params.min_squeeze_um:
+            return Verdict(False, "squeeze", k, measured)
 
     j0, j1 = max(0, i - 3), min(len(line) - 1, i + 3)
     tangent = line[j1, :2] - line[j0, :2]

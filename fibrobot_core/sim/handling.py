@@ -4,11 +4,15 @@ The model watches the gripper channels of the simulated controllers (a
 callback when a gripper's move ends) and the manipulators' true tip
 positions:
 
+- a closing gripper's jaws are stopped by the fibers between them (the
+  obstacle of its simulated channel, :mod:`~fibrobot_core.sim.jaw_contact`:
+  they stall at the fibers' extent across them, less what the fibers give);
 - a gripper that *closes* (opening falls below ``CLOSED_UM``) is judged by
   :func:`~fibrobot_core.sim.grasp_judge.judge_grasp` at its tip: the true
-  tip point, the closing direction of its mount, the opening it closed from
-  and the jaw bottom's height; the verdict (holds, or the first condition
-  that failed) is kept;
+  tip point, the closing direction of its mount, the opening it closed from,
+  the jaw bottom's height and how far the jaws pressed into the fibers (the
+  squeeze, from where they physically stopped); the verdict (holds, or the
+  first condition that failed) is kept;
 - a fiber held by two or more grippers whose tips have all risen
   ``LIFT_UM`` above where they closed has come up: it leaves the glass and
   is no longer seen (out of focus, off the sample);
@@ -26,12 +30,14 @@ kraft fiber bonds).
 
 from __future__ import annotations
 
+import math
 import threading
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from fibrobot_core.sim.grasp_judge import GraspCommand, JudgeParams, Verdict, judge_grasp
+from fibrobot_core.sim.jaw_contact import DRY_GIVE, WET_GIVE, Jaws, contact_opening_um, extent_between
 from fibrobot_core.sim.mounts import MOUNTS
 from fibrobot_core.sim.scene import FiberScene
 from fibrobot_core.sim.stage import scene_on_stage
@@ -74,8 +80,11 @@ class HandlingModel:
         self.judge = judge or JudgeParams.for_gripper(sim.profile.gripper)
         self._lock = threading.RLock()
         self._grippers = self._gripper_channels()
+        self.give = WET_GIVE if sim.profile.layout == "top" else DRY_GIVE  # Fibrobot I's fibers are wet
         for unit in {id(u): u for u, _ch in self._grippers.values()}.values():
             unit.on_settled.append(lambda ch, pos, unit=unit: self._settled_on(unit, ch, pos))
+        for g, (unit, ch) in self._grippers.items():
+            unit.channels[ch].obstacle = lambda frm, to, g=g: self._jaw_obstacle(g, frm, to)
         self.load(scene, seed=seed)
 
     def load(self, scene: FiberScene, *, seed: int = 0) -> None:
@@ -97,7 +106,7 @@ class HandlingModel:
     def _gripper_channels(self) -> dict[str, tuple[object, int]]:
         units = self.sim.devices.units
         out = {}
-        for spec in self.sim.profile.axes:
+        for spec in (*self.sim.profile.axes, *self.sim.profile.end_effectors):
             if spec.name.startswith("gripper.") and spec.controller in units:
                 out[spec.name.split(".", 1)[1]] = (units[spec.controller], spec.channel)
         return out
@@ -123,22 +132,52 @@ class HandlingModel:
             before = self._opening.get(gripper, opening_um)
             self._opening[gripper] = opening_um
             if opening_um < CLOSED_UM <= before:
-                self._close(gripper, before)
+                self._close(gripper, before, opening_um)
             elif opening_um >= CLOSED_UM > before:
                 self._release(gripper)
 
-    def _close(self, gripper: str, opening_um: float) -> None:
+    def _close(self, gripper: str, opening_um: float, closed_um: float) -> None:
         tip = self._tips[gripper]
-        present = self._scene_for_judging()
-        x, y, angle = self.sim.true_stage_pose()  # the judge sees the sample where the stages put it
-        present = scene_on_stage(present, angle_deg=angle, xy_um=(x, y), axis_um=self.sim.field_centre_um[:2])
+        present = self._present_on_stage()
+        extent = extent_between(present, self._jaws(gripper, tip, opening_um))
         cmd = GraspCommand(point_um=(float(tip[0]), float(tip[1])), closing_deg=MOUNTS[gripper].heading_deg,
-                           opening_um=float(opening_um), jaw_bottom_um=float(tip[2]))
+                           opening_um=float(opening_um), jaw_bottom_um=float(tip[2]),
+                           squeeze_um=round(extent - closed_um, 3) if extent > 0 else None)
         verdict = judge_grasp(present, cmd, self.judge)
         if verdict.fiber is not None:  # back to the sample's own fiber numbering
             verdict = replace(verdict, fiber=self._present_index[verdict.fiber])
         self.grips[gripper] = Grip(gripper, verdict, tip)
         self.log.grasps.append((gripper, verdict))
+
+    def _present_on_stage(self) -> FiberScene:
+        """The fibers on the glass now, where the stages put them (the jaws and the judge see them there)."""
+        present = self._scene_for_judging()
+        x, y, angle = self.sim.true_stage_pose()
+        return scene_on_stage(present, angle_deg=angle, xy_um=(x, y), axis_um=self.sim.field_centre_um[:2])
+
+    def _jaws(self, gripper: str, tip: np.ndarray, opening_um: float) -> Jaws:
+        return Jaws(tip_um=tuple(float(v) for v in tip), closing_deg=MOUNTS[gripper].heading_deg,
+                    opening_um=float(opening_um), height_um=self.judge.jaw_height_um,
+                    length_um=self.judge.jaw_length_um)
+
+    def _jaw_obstacle(self, gripper: str, frm: float, to: float) -> float | None:
+        """The simulated channel's obstacle: a closing jaw (``frm`` -> ``to``, physical nm) is stopped
+        where it meets the fibers between the jaws; opening is free."""
+        if to >= frm or gripper not in self.sim.rig.manipulators:
+            return None
+        unit, ch = self._grippers[gripper]
+        channel = unit.channels[ch]
+        offset = channel.phys - channel.read()  # physical position of read-out 0
+        tips = self._read_tips()
+        with self._lock:
+            self._tips = tips
+            present = self._present_on_stage()
+        extent = extent_between(present, self._jaws(gripper, tips[gripper], (frm - offset) / 1000.0))
+        contact = contact_opening_um(extent, self.give)
+        if contact is None:
+            return None
+        contact_phys = offset + math.ceil(contact * 1000.0)  # a whole nm of read-out: where the driver re-targets
+        return contact_phys if to < contact_phys <= frm else None
 
     def _release(self, gripper: str) -> None:
         grip = self.grips.pop(gripper, None)

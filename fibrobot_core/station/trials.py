@@ -16,7 +16,8 @@ import numpy as np
 from fibrobot_core.errors import BadInputError, FibrobotError
 
 SCHEMA_VERSION = 1
-FAILURE_KEYS = ("did not come up", "did not break", "lost the target", "outside the rotary", "would come within",
+FAILURE_KEYS = ("nothing in the jaws", "did not come up", "did not break", "lost the target", "outside the rotary",
+                "would come within",
                 "below the glass", "keep-out", "soft limits")
 CAUSE_CHARS = 80  # a cause without a known key is counted by its first sentence, cut to this
 
