@@ -167,8 +167,9 @@ def add_commands(sub) -> None:
                                                     "Fibrobot I's gives one top view of wet fibers)")
     ss = sub.add_parser("sim-serve", help="serve a simulated SmarAct MCS unit over TCP on 127.0.0.1")
     ss.add_argument("--port", type=_port, required=True, help="TCP port (the real controller uses 5000)")
-    ss.add_argument("--unit", type=int, default=0, choices=(0, 1),
-                    help="controller unit of the default rig (0: manipulators N, S, W; 1: grippers and stages)")
+    ss.add_argument("--unit", type=int, default=0, choices=(0, 1, 2),
+                    help="simulated controller unit (0: manipulators N, S, W; 1: grippers and stages; 2: Fibrobot I's "
+                         "voltage grippers and stages)")
     ag = sub.add_parser("autograsp", help="unattended grasp cycles on generated scenes of the simulated rig")
     add_rig_arguments(ag, sim_flag_required=True)
     ag.add_argument("--mode", choices=("wet", "dry-fiber", "bond"), required=True,
