@@ -28,12 +28,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fibrobot_core.errors import DeviceError, LimitError, ParameterError
+from fibrobot_core.errors import CommTimeout, ControllerError, DeviceError, LimitError, ParameterError, ProtocolError
 from fibrobot_core.hardware import mcs_protocol as proto
-from fibrobot_core.hardware.axes import ARRIVED, POLL_S, LinearAxis, MoveStatus, MoveStopped, MoveTimeout, SoftLimits
+from fibrobot_core.hardware.axes import (
+    ARRIVED,
+    MISSED_POLLS,
+    POLL_S,
+    LinearAxis,
+    MoveStatus,
+    MoveStopped,
+    MoveTimeout,
+    SoftLimits,
+)
+from fibrobot_core.hardware.mcs import TRANSIENT_ERRORS
 from fibrobot_core.params import param, validate
 
 TIMEOUT_MARGIN_S = 2.0
+
+
+def transient(exc: Exception) -> bool:
+    """A failed status poll that may simply be asked again (the jaw moves on either way)."""
+    if isinstance(exc, ControllerError):
+        return exc.code in TRANSIENT_ERRORS
+    return isinstance(exc, (CommTimeout, ProtocolError))
 
 
 @dataclass(frozen=True)
@@ -189,6 +206,7 @@ class ClosedLoopClosing(Closing):
         self._stops, self._timeout_s = stops, timeout_s
         self._t0 = self.clock.now()
         self._deadline = self._t0 + timeout_s
+        self._missed = 0  # status polls that failed in a row
         self._seen: deque[tuple[float, float]] = deque()  # (time, opening) over the last stall window
         self.result: GripResult | None = None
 
@@ -199,17 +217,29 @@ class ClosedLoopClosing(Closing):
         if self.result is not None:
             return self.result
         g, axis = self.gripper, self.gripper.axis
-        (state,) = axis.controller.poll([axis.channel])
-        opening = axis.direction * state.position / axis.scale
+        try:  # each query asked again by the driver after a garbled or busy reply
+            status, opening = axis.controller.status(axis.channel), axis.position()
+            self._missed = 0
+        except DeviceError as exc:
+            self._missed += 1
+            if not transient(exc) or self._missed >= MISSED_POLLS:
+                raise
+            return None  # unknown this time: looked at again at the next poll
         now = self.clock.now()
-        if not state.moving:  # the move ended: at its target, or stopped by someone
-            if axis.controller.stops(axis.channel) != self._stops and abs(opening - self.target) > ARRIVED:
-                raise MoveStopped(f"gripper {g.name}: the close was stopped at {opening:.1f} µm")
-            if abs(opening - self.target) > ARRIVED:
-                raise DeviceError(f"gripper {g.name}: the close ended at {opening:.1f} µm, short of its target "
-                                  f"{self.target:.1f} µm: check the positioner (end stop, limits)")
-            width_stop = self.expected is not None and self.target > g.limits.low
-            return self._done(opening, "width" if width_stop else "closed")
+        if status in proto.MOVING_STATUS:
+            return self._watch(now, opening)
+        # the move ended: at its target, or stopped by someone
+        if axis.controller.stops(axis.channel) != self._stops and abs(opening - self.target) > ARRIVED:
+            raise MoveStopped(f"gripper {g.name}: the close was stopped at {opening:.1f} µm")
+        if abs(opening - self.target) > ARRIVED:
+            raise DeviceError(f"gripper {g.name}: the close ended at {opening:.1f} µm, short of its target "
+                              f"{self.target:.1f} µm: check the positioner (end stop, limits)")
+        width_stop = self.expected is not None and self.target > g.limits.low
+        return self._done(opening, "width" if width_stop else "closed")
+
+    def _watch(self, now: float, opening: float) -> GripResult | None:
+        """A jaw still driving: blocked when it made no progress over the stall window."""
+        g, axis = self.gripper, self.gripper.axis
         window = g.params.stall_ms / 1000.0
         self._seen.append((now, opening))
         while len(self._seen) > 1 and self._seen[1][0] <= now - window:
@@ -341,11 +371,19 @@ class VoltageMove:
         self.clock = gripper.clock
         self._stops = gripper.controller.stops(gripper.channel)
         self._deadline = self.clock.now() + timeout_s
+        self._missed = 0
         self.done = False
 
     def poll(self) -> bool:
         g = self.gripper
-        now = g.controller.gripper_opening(g.channel)
+        try:
+            now = g.controller.gripper_opening(g.channel)
+            self._missed = 0
+        except DeviceError as exc:
+            self._missed += 1
+            if not transient(exc) or self._missed >= MISSED_POLLS:
+                raise
+            return False
         if now == self.value:
             self.done = True
             return True
