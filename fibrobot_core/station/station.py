@@ -562,7 +562,11 @@ class Station(CalibrationsInUse):
         g = self.rig.grippers.get(name)
         if g is None:
             raise BadInputError(f"no gripper {name!r} on this rig; its grippers: {', '.join(self.rig.grippers)}")
-        (g.open_to_um(self.params.opening_um) if open_ else g.close()).wait(check=self._check_not_stopped)
+        if open_:
+            g.open_to_um(self.params.opening_um).wait(check=self._check_not_stopped)
+            return
+        result = g.close().wait(check=self._check_not_stopped)
+        self.say(f"gripper {result.describe()}")  # held, empty, or open loop: the operator sees which
 
     def positions(self) -> dict:
         return self.rig.positions()
