@@ -105,13 +105,16 @@ class VirtualClock:
                     due = min((t for t in self._tickers if t[0] <= end), key=lambda t: t[0], default=None)
                     if due is None:
                         break
-                    self._t = max(self._t, due[0])
+                    self._t = at = max(self._t, due[0])
                     due[0] += due[1]
                     self._lock.release()
                     try:
                         due[2]()
                     finally:
                         self._lock.acquire()
+                        # a ticker runs beside the sleeper (a heartbeat's own thread on a real rig): what
+                        # its exchange waited (a lost reply's timeout) is not the sleeper's time
+                        self._t = at
                 self._t = max(self._t, end)
 
 

@@ -76,3 +76,10 @@ class InProcessSerial(SerialBase):
 
     def reset_output_buffer(self):
         pass
+
+    @property
+    def in_waiting(self):
+        return len(self._buffer)
+
+    def reset_input_buffer(self):
+        self._buffer.clear()

@@ -19,13 +19,6 @@ registered = _REGISTRY.registered
 class Serial(InProcessSerial):
     registry = _REGISTRY
 
-    @property
-    def in_waiting(self):
-        return len(self._buffer)
-
-    def reset_input_buffer(self):
-        self._buffer.clear()
-
     def write(self, data):
         if not self.is_open:
             raise PortNotOpenError()

@@ -136,3 +136,16 @@ def test_a_host_that_goes_silent_has_the_axes_stopped(powered_up):
     assert at_um == pytest.approx(100.0 * 2.0, abs=5.0)  # stopped 2 s (K2000) after the last command
     rig.clock.sleep(10.0)
     assert unit.read_channel(0) / 1000.0 == pytest.approx(at_um)
+
+
+def test_a_heartbeat_that_waits_for_a_lost_reply_costs_the_sleeper_no_time(powered_up):
+    """On the virtual clock the heartbeat runs beside the sleeping procedure, as its own thread does on a
+    real rig: a heartbeat whose reply is lost (a line timeout) does not lengthen a camera's or a move's wait."""
+    from fibrobot_core.sim.mcs_simulator import Faults
+
+    rig, unit = powered_up.rig, powered_up.units["mcs0"]
+    unit.set_faults(Faults(drop_reply=1.0))  # every reply lost: each beat waits the line's timeout
+    t0 = rig.clock.now()
+    rig.clock.sleep(2.0)
+    assert rig.clock.now() == pytest.approx(t0 + 2.0)
+    assert rig.heartbeats["mcs0"].failures >= 4  # the beats were sent, and met the lost replies
