@@ -9,10 +9,12 @@ own positions (the marker dot's) to pixels.  From them:
   glass);
 - ``command_for_tip``: the position to send a manipulator so that its jaw's
   tip is at a point of its own frame (less the marker-to-tip offset);
-- ``glass_z_um``: the glass's height in each frame: the calibrated rotary
-  axis passes through a debris particle lying on the glass (less half its
-  thickness), else the rig
-  profile's touched-down value;
+- ``glass_z_um``: the glass's height in each frame: measured by touch-down
+  (:mod:`.touch_down`: the contact's z plus the marker-to-tip offset) when
+  there is one; else guessed: the calibrated rotary axis passes through a
+  debris particle lying on the glass (less half its thickness), else the rig
+  profile's value (``glass_source`` says which; ``guessed`` names the frames
+  whose glass is not measured);
 - ``field_on_glass``: where the image's corners meet the glass.
 """
 
@@ -35,6 +37,7 @@ class ManipulatorFrame:
     marker_to_tip_um: np.ndarray
     glass_z_um: float
     rotary_axis: RotaryAxis | None
+    glass_source: str = ""  # "touch-down <date>", "debris particle" or "rig profile"
 
     def tip_um(self, position_um) -> np.ndarray:
         return np.asarray(position_um, dtype=np.float64) + self.marker_to_tip_um
@@ -46,8 +49,11 @@ class RigFrames:
         self.camera_names = camera_names
 
     @classmethod
-    def from_calibrations(cls, calibrations: dict, profile) -> RigFrames:
-        """``calibrations``: manipulator -> :class:`~fibrobot_core.calibration.store.StoredCalibration`."""
+    def from_calibrations(cls, calibrations: dict, profile, touch_downs: dict | None = None) -> RigFrames:
+        """``calibrations``: manipulator -> :class:`~fibrobot_core.calibration.store.StoredCalibration`;
+        ``touch_downs``: manipulator -> :class:`~fibrobot_core.automation.touch_down.TouchDown` (the glass
+        measured; the others' guessed)."""
+        touch_downs = touch_downs or {}
         frames, names = {}, None
         for name, cal in calibrations.items():
             if names is None:
@@ -66,16 +72,24 @@ class RigFrames:
                 radius_um=float(axis_doc.get("radius_um", 0.0)), rms_um=float(axis_doc.get("rms_um", 0.0)),
                 angles_deg=tuple(axis_doc.get("angles_deg", ())),
                 feature_height_um=float(axis_doc.get("feature_height_um", 0.0)))
-            if axis is not None:
-                glass = axis.glass_z_um
+            if name in touch_downs:
+                glass = touch_downs[name].contact_z_um + float(tip[2])
+                source = f"touch-down {touch_downs[name].measured_at}"
+            elif axis is not None:
+                glass, source = axis.glass_z_um, "debris particle"
             elif name in profile.glass_z_um:
-                glass = float(profile.glass_z_um[name])
+                glass, source = float(profile.glass_z_um[name]), "rig profile"
             else:
                 raise BadInputError(f"the glass's height in {name}'s frame is unknown: calibrate the rotary axis "
                                     "(two cameras) or set [sample] glass_z_um in the rig profile")
             frames[name] = ManipulatorFrame(name, tuple(np.asarray(P, dtype=np.float64) for P in cal.matrices),
-                                            np.asarray(tip, dtype=np.float64), glass, axis)
+                                            np.asarray(tip, dtype=np.float64), glass, axis, source)
         return cls(frames, names or [])
+
+    @property
+    def guessed(self) -> list[str]:
+        """The frames whose glass height is a guess (no touch-down): what to touch down."""
+        return [n for n, f in self.frames.items() if not f.glass_source.startswith("touch-down")]
 
     def __getitem__(self, name: str) -> ManipulatorFrame:
         try:

@@ -48,6 +48,8 @@ class ImagingProfile:
     saved_at: str = ""  # UTC, ISO 8601
     notes: str = ""
     flat_field: FlatFieldRecord | None = None  # the dark and backlight frames captured for it, if any
+    focus_steps: int | None = None  # the sample plane in focus, found by autofocus (None: not measured)
+    focus_measured_at: str = ""  # UTC, ISO 8601
 
     def check(self) -> None:
         """Raise ParameterError naming the first field out of its range."""
@@ -67,6 +69,8 @@ class ImagingProfile:
         need(isinstance(self.um_per_px, (int, float)) and math.isfinite(self.um_per_px) and self.um_per_px > 0,
              f"um_per_px must be a positive number, got {self.um_per_px!r}")
         need(isinstance(self.vision, VisionParams), "vision must be a VisionParams")
+        need(self.focus_steps is None or (isinstance(self.focus_steps, int) and self.focus_steps >= 0),
+             f"focus_steps must be a whole number of steps >= 0, got {self.focus_steps!r}")
 
     def to_document(self) -> dict:
         doc = {"zoom": float(self.zoom), "exposure_us": float(self.exposure_us), "gain_db": float(self.gain_db),
@@ -74,6 +78,9 @@ class ImagingProfile:
                "saved_at": self.saved_at, "notes": self.notes, "vision": params_to_mapping(self.vision)}
         if self.flat_field is not None:
             doc["flat_field"] = self.flat_field.to_document()
+        if self.focus_steps is not None:
+            doc["focus_steps"] = int(self.focus_steps)
+            doc["focus_measured_at"] = self.focus_measured_at
         return doc
 
     @classmethod
@@ -81,7 +88,7 @@ class ImagingProfile:
         if not isinstance(doc, dict):
             raise ParameterError(f"{where}: not a table")
         known = {"zoom", "exposure_us", "gain_db", "backlight_percent", "um_per_px", "saved_at", "notes", "vision",
-                 "flat_field"}
+                 "flat_field", "focus_steps", "focus_measured_at"}
         unknown = sorted(set(doc) - known)
         if unknown:
             raise ParameterError(f"{where}: unknown key {unknown[0]!r}; known: {', '.join(sorted(known))}")
@@ -95,7 +102,8 @@ class ImagingProfile:
         flat = None if "flat_field" not in doc else FlatFieldRecord.from_document(doc["flat_field"], where)
         profile = cls(zoom=doc["zoom"], exposure_us=doc["exposure_us"], gain_db=doc["gain_db"],
                       backlight_percent=doc["backlight_percent"], um_per_px=doc["um_per_px"], vision=vision,
-                      saved_at=str(doc.get("saved_at", "")), notes=str(doc.get("notes", "")), flat_field=flat)
+                      saved_at=str(doc.get("saved_at", "")), notes=str(doc.get("notes", "")), flat_field=flat,
+                      focus_steps=doc.get("focus_steps"), focus_measured_at=str(doc.get("focus_measured_at", "")))
         try:
             profile.check()
         except ParameterError as exc:

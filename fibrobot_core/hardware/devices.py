@@ -87,6 +87,10 @@ class ZoomFocus:
     def focus_steps(self) -> int:
         return self.navitar.position(self.navitar.focus_motor)
 
+    def focus_range_steps(self) -> int:
+        """The focus motor's travel: 0 .. this many steps (the controller's own maximum)."""
+        return self.navitar.max_steps(self.navitar.focus_motor)
+
     def move_focus(self, steps: int) -> None:
         self.navitar.move(self.navitar.focus_motor, int(steps))
 

@@ -128,8 +128,11 @@ class NavitarController:
     def position(self, motor: int) -> int:
         return self.read_register(self._reg(motor, REG_POSITION))
 
+    def max_steps(self, motor: int) -> int:
+        return self.read_register(self._reg(motor, REG_MAX_STEPS))
+
     def move(self, motor: int, steps: int) -> None:
-        limit = self.read_register(self._reg(motor, REG_MAX_STEPS))
+        limit = self.max_steps(motor)
         if not 0 <= steps <= limit:
             raise LimitError(f"Navitar motor {motor}: target {steps} steps is outside 0 .. {limit}")
         self.write_register(self._reg(motor, REG_TARGET), steps)

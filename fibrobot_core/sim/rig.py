@@ -21,6 +21,7 @@ from fibrobot_core.hardware.profile import RigProfile, load_profile
 from fibrobot_core.sim.camera import SimCamera
 from fibrobot_core.sim.devices import SimulatedDevices
 from fibrobot_core.sim.dry_scene import random_dry_scene
+from fibrobot_core.sim.glass import Glass
 from fibrobot_core.sim.handling import HandlingModel
 from fibrobot_core.sim.markers import JawMarker
 from fibrobot_core.sim.mounts import JAW_MIDDLE_FROM_DOT_UM, MARKER_TO_TIP_UM, MOUNTS
@@ -30,6 +31,9 @@ from fibrobot_core.sim.scene import FiberScene, random_fiber_scene
 
 IMAGE_SHAPE = (2056, 2452)  # Manta G-504B rows, columns
 SAMPLE_HEIGHT_UM = 50.0  # where the blur model takes the sample to be: fibers lie 10-200 µm up (assumed)
+#: the jaw's tip this far above the glass in the middle of a calibration grid (the deepest grid, 300 µm,
+#: keeps it 50 µm off the slide, which stops a tip lowered onto it)
+CALIBRATION_TIP_HEIGHT_UM = 200.0
 
 class SimulatedRig:
     """The whole simulated bench for a rig profile (default: Fibrobot II).
@@ -53,6 +57,8 @@ class SimulatedRig:
         self._axis_specs = {spec.name: spec for spec in profile.axes}
         self.clock = self.rig.clock
         self.focus = focus
+        self.glass = Glass()  # the slide under the tips: a jaw lowered onto it stops there
+        self.glass.install(self.devices, self._axis_specs)
         try:
             self._optics_ready(zoom)
         except BaseException:
@@ -183,11 +189,14 @@ class SimulatedRig:
         m = self.rig.manipulators[manipulator]
         return MOUNTS[manipulator].to_stage(np.array(m.position_um()))
 
-    def calibration_start(self, manipulator: str, z_um: float = SAMPLE_HEIGHT_UM) -> tuple[float, float, float]:
+    def calibration_start(self, manipulator: str, z_um: float | None = None) -> tuple[float, float, float]:
         """What an operator does before calibrating: the manipulator position
         that puts its jaw in the middle of the view with the marker at stage
-        height ``z_um``, and the optics focused there.  Returns that position
-        (the manipulator's frame, µm)."""
+        height ``z_um`` (default: the tip ``CALIBRATION_TIP_HEIGHT_UM`` above the glass,
+        so that the deepest calibration grid keeps it off the slide), and the optics
+        focused there.  Returns that position (the manipulator's frame, µm)."""
+        if z_um is None:
+            z_um = CALIBRATION_TIP_HEIGHT_UM - MARKER_TO_TIP_UM[2]
         target = np.array([self.field_centre_um[0], self.field_centre_um[1], z_um])
         local = MOUNTS[manipulator].from_stage(target) - np.array([*JAW_MIDDLE_FROM_DOT_UM, 0.0])
         optics = self.rig.optics

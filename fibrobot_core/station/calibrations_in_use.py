@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from fibrobot_core.automation.frames import RigFrames
+from fibrobot_core.automation.heights import HeightsStore
 from fibrobot_core.calibration.run import CalibrationRun, CalibrationSettings
 from fibrobot_core.calibration.store import (
     CalibrationStore,
@@ -97,7 +98,18 @@ class CalibrationsInUse:
     def _use(self, calibrations: dict) -> None:
         self.calibrations = calibrations
         self.missing = [n for n in NEEDED[self.mode] if n not in calibrations]
-        self.frames = None if self.missing else RigFrames.from_calibrations(calibrations, self.profile)
+        touch_downs = HeightsStore(self.store.folder).load()  # the glass measured (fibrobot touch-down)
+        self.frames = None if self.missing else RigFrames.from_calibrations(calibrations, self.profile, touch_downs)
+        guessed = [] if self.frames is None else self.frames.guessed
+        if guessed:
+            how = sorted({self.frames[n].glass_source for n in guessed})
+            warning = (f"glass height of {', '.join(guessed)} not measured (guessed from the "
+                       f"{' and the '.join(how)}): the jaws may land too low or too high; touch down first "
+                       "(fibrobot touch-down)")
+            if self.bench.simulated:
+                self.say(f"{warning}; the simulated rig touches down now")
+            else:
+                self.events.error.emit(warning)
 
     def use_calibration(self, path) -> None:
         """A new calibration of one manipulator (e.g. just made in the wizard) used from the next cycle

@@ -92,9 +92,26 @@ class StationImaging:
             return
         self.on_vision(profile.vision)
         self.events.vision_applied.emit(profile.vision)
+        self._apply_focus(zoom, profile)
         self.say(f"zoom {zoom:.2f}: imaging profile of {profile.saved_at or 'unknown date'} applied "
                  f"(exposure {profile.exposure_us:g} µs, gain {profile.gain_db:g} dB, backlight "
                  f"{profile.backlight_percent:g} %)")
+
+    def _apply_focus(self, zoom: float, profile) -> None:
+        """The sample plane in focus as the zoom's autofocus found it, or said that it was not measured."""
+        if profile.focus_steps is None:
+            self.say(f"zoom {zoom:.2f}: focus not measured (fibrobot autofocus, Rig > Autofocus); focus kept "
+                     f"at {self.optics.focus_steps()} steps")
+            return
+        try:
+            self.optics.move_focus(profile.focus_steps)
+            self.optics.wait_idle(self.bench.clock)
+        except FibrobotError as exc:
+            self.events.error.emit(f"zoom {zoom:.2f}: focus not set to the autofocus's {profile.focus_steps} "
+                                   f"steps: {exc}")
+            return
+        self.say(f"zoom {zoom:.2f}: focus at {profile.focus_steps} steps (autofocus of "
+                 f"{profile.focus_measured_at or 'unknown date'})")
 
     # -- the flat field --------------------------------------------------------------
     def capture_flat_field(self, *, sample_removed: bool = False,

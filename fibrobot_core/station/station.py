@@ -44,6 +44,7 @@ from fibrobot_core.station.bench import open_bench
 from fibrobot_core.station.calibrations_in_use import NEEDED, CalibrationsInUse
 from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.station.events import StationEvents, StationState
+from fibrobot_core.station import heights
 from fibrobot_core.station.imaging import StationImaging
 from fibrobot_core.station.stop import StopLatch, Stopped
 from fibrobot_core.zoom import DEFAULT_ZOOM, same_zoom
@@ -224,6 +225,8 @@ class Station(CalibrationsInUse):
             except FibrobotError as exc:
                 self._ended_badly("the grippers' ready approach", exc)
                 raise
+            if self.frames.guessed:  # (measured on first use, as its calibrations are)
+                heights.touch_down_all(self, begin=False)
 
     def _to_ready(self) -> None:
         """Every calibrated gripper up and to its ready position outside the view (also those this mode
@@ -480,6 +483,15 @@ class Station(CalibrationsInUse):
         self.events.run_started.emit(str(new.folder))
         self.say(f"new run folder {new.folder}" + (f" (the last one, {old.folder}, is closed)" if old else ""))
         return new.folder
+
+    # -- heights measured (fibrobot_core.station.heights) --------------------------------
+    def autofocus(self, zooms=None, params=None) -> dict:
+        """The sample plane's focus found at each zoom (default: now) and kept in its imaging profile."""
+        return heights.autofocus(self, zooms, params)
+
+    def touch_down(self, names=None, params=None) -> dict:
+        """Each jaw lowered onto the glass to find its height; the cycles' heights from then on."""
+        return heights.touch_down_all(self, names, params)
 
     # -- manual motion ----------------------------------------------------------------
     def jog(self, axis: str, step: float) -> None:
