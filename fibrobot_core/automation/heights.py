@@ -56,6 +56,7 @@ class HeightsStore:
         kept = {**self.load(), **touch_downs}
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            return write_text_atomically(self.path, tomli_w.dumps({n: t.to_document() for n, t in sorted(kept.items())}))
+            text = tomli_w.dumps({n: t.to_document() for n, t in sorted(kept.items())})
+            return write_text_atomically(self.path, text)
         except OSError as exc:
             raise ParameterError(f"cannot save the glass heights in {self.path}: {exc.strerror or exc}") from exc

@@ -26,6 +26,7 @@ COMMANDS = {
     "rig-check": "rig", "profile": "profile", "calibrate": "calibrate",
     "sim-scene": "sim", "sim-serve": "sim",
     "autograsp": "automation", "record": "record", "replay": "record",
+    "autofocus": "heights", "touch-down": "heights",
 }
 
 
@@ -189,6 +190,20 @@ def add_commands(sub) -> None:
                          "docs/automation.md)")
     ag.add_argument("--supervised", action="store_true",
                     help="stop before each first motion: accept, reject or override the grasp points on the terminal")
+    af = sub.add_parser("autofocus", help="focus sweep on the sample plane at each zoom; kept in its imaging profile")
+    th = sub.add_parser("touch-down", help="lower each jaw slowly onto the glass to measure its height (the "
+                                           "cycles' heights)")
+    for command in (af, th):
+        add_rig_arguments(command)
+        command.add_argument("--zoom", type=_positive_float, default=DEFAULT_ZOOM,
+                             help="the zoom of the calibrations used (default 2)")
+        command.add_argument("--calibration", metavar="CAL", help="calibration store folder or file (default: the "
+                                                                  "data folder's store of the rig)")
+        command.add_argument("--json", metavar="OUT", help="write the results here (default: standard output)")
+    af.add_argument("--zooms", type=_positive_float, nargs="+", metavar="Z",
+                    help="the zooms to focus at (default: the optics' zoom now); the optics end where they began")
+    th.add_argument("--manipulators", metavar="N,S", help="which jaws, comma-separated (default: every calibrated "
+                                                         "one)")
     rec = sub.add_parser("record", help="the measurement record: summary statistics or CSV export")
     rec.add_argument("action", choices=("summary", "export"))
     rec.add_argument("database", metavar="RECORD.sqlite")
@@ -196,7 +211,7 @@ def add_commands(sub) -> None:
     rec.add_argument("--run", type=_count, help="only this run (its id)")
     rp = sub.add_parser("replay", help="re-make a run's decisions offline from its folder")
     rp.add_argument("folder", metavar="RUN_FOLDER")
-    for command in (an, ev, pa, rc, pr, cal, sc, ss, ag, rec, rp):
+    for command in (an, ev, pa, rc, pr, cal, sc, ss, ag, af, th, rec, rp):
         add_data_dir_argument(command)
 
 

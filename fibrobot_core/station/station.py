@@ -40,11 +40,11 @@ from fibrobot_core.errors import BadInputError, Disconnected, FibrobotError
 from fibrobot_core.hardware.profile import builtin_profile, load_profile
 from fibrobot_core.sim.fault_spec import faults_for_unit, parse_faults
 from fibrobot_core.sim.sample_mix import make_scene
+from fibrobot_core.station import heights
 from fibrobot_core.station.bench import open_bench
 from fibrobot_core.station.calibrations_in_use import NEEDED, CalibrationsInUse
 from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.station.events import StationEvents, StationState
-from fibrobot_core.station import heights
 from fibrobot_core.station.imaging import StationImaging
 from fibrobot_core.station.stop import StopLatch, Stopped
 from fibrobot_core.zoom import DEFAULT_ZOOM, same_zoom
