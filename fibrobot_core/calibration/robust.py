@@ -22,6 +22,7 @@ from fibrobot_core.calibration.camera_matrix import (
     project,
     reprojection_error,
 )
+from fibrobot_core.calibration.distortion import APPLY_ABOVE_PX, RadialModel
 from fibrobot_core.errors import BadInputError
 
 
@@ -77,9 +78,13 @@ def robust_dlt(image_points, world_points, *, threshold_px: float = 1.0, k_sigma
 @dataclass(frozen=True)
 class RadialDistortion:
     """u_d = c + (u - c)(1 + k1 r^2 + k2 r^4), r = |u - c| in pixels, c the
-    image centre.  ``max_shift_px`` is the largest correction within the
-    image; ``significant`` when it is above the given tolerance and the fit
-    lowers the RMS reprojection error noticeably."""
+    image centre (:mod:`.distortion`).  ``max_shift_px`` is the largest
+    move of a point anywhere in the image, ``max_shift_sigma_px`` its
+    standard error from the fit; ``applied`` when it is above
+    :data:`~.distortion.APPLY_ABOVE_PX` and three standard errors (a
+    distortion the points cannot tell from their own noise is not applied);
+    ``significant``: above the given tolerance with the fit lowering the RMS
+    reprojection error noticeably (the report's older verdict)."""
 
     k1: float
     k2: float
@@ -88,13 +93,35 @@ class RadialDistortion:
     rms_before_px: float
     rms_after_px: float
     significant: bool
+    max_shift_sigma_px: float = 0.0
+    applied: bool = False
+    reach: float = 0.0  # the farthest point's radius, as a share of the corner's
+
+    @property
+    def model(self) -> RadialModel:
+        return RadialModel(self.k1, self.k2, self.centre_px)
+
+    def verdict(self) -> str:
+        """One sentence for the report."""
+        shift = f"moves points by up to {self.max_shift_px:.2f} ± {self.max_shift_sigma_px:.2f} px in the view"
+        if self.applied:
+            return f"radial distortion {shift}: applied"
+        why = (f"at most {APPLY_ABOVE_PX:g} px" if self.max_shift_px <= APPLY_ABOVE_PX
+               else "not distinguishable from the tracking noise")
+        return f"radial distortion {shift}: not applied ({why})"
+
+
+K2_REACH = 0.8  # k2 is fitted only when the points reach this share of the corner's radius
 
 
 def estimate_radial_distortion(image_points, world_points, image_shape: tuple[int, int], *,
                                tolerance_px: float = 0.1) -> RadialDistortion:
     """P, k1 and k2 together by Levenberg-Marquardt on the reprojection
     error, from the DLT's P and k = 0 (SPEC 5 reports k1 ~ 1e-10,
-    k2 ~ 1e-15 on the real rig: negligible; this says whether that holds)."""
+    k2 ~ 1e-15 on the real rig: negligible; this says whether that holds).
+    k2 only when the points reach out to ``K2_REACH`` of the corner's
+    radius: nearer in, the r^4 term is an extrapolation the points cannot
+    pin down."""
     from scipy.optimize import least_squares
 
     uv, xyz = check_correspondences(image_points, world_points)
@@ -103,18 +130,32 @@ def estimate_radial_distortion(image_points, world_points, image_shape: tuple[in
     r_max2 = float(np.sum(c ** 2))
     P0 = dlt(uv, xyz)
     rms_before = reprojection_error(P0, uv, xyz).rms_px
+    reach = float(np.sqrt(np.max(np.sum((uv - c) ** 2, axis=1)) / r_max2))
+    with_k2 = reach >= K2_REACH
 
     def model(params):
         P = params[:12].reshape(3, 4)
         rel = project(P, xyz) - c
         q = np.sum(rel ** 2, axis=1) / r_max2  # (r / r_max)^2: conditioned
-        return c + rel * (1 + params[12] * q + params[13] * q ** 2)[:, None]
+        k2 = params[13] if with_k2 else 0.0
+        return c + rel * (1 + params[12] * q + k2 * q ** 2)[:, None]
 
-    fit = least_squares(lambda p: (model(p) - uv).ravel(), np.concatenate([P0.ravel(), [0.0, 0.0]]), method="lm")
-    k1 = float(fit.x[12] / r_max2)
-    k2 = float(fit.x[13] / r_max2 ** 2)
+    start = np.concatenate([P0.ravel(), [0.0, 0.0] if with_k2 else [0.0]])
+    fit = least_squares(lambda p: (model(p) - uv).ravel(), start, method="lm")
+    k1n = float(fit.x[12])
+    k2n = float(fit.x[13]) if with_k2 else 0.0
+    k1, k2 = k1n / r_max2, k2n / r_max2 ** 2
     rms_after = float(np.sqrt(np.mean(np.sum((model(fit.x) - uv) ** 2, axis=1))))
-    max_shift = float(np.sqrt(r_max2) * abs(k1 * r_max2 + k2 * r_max2 ** 2))
+    radial = RadialModel(k1, k2, (float(c[0]), float(c[1])))
+    max_shift = radial.max_shift_px(image_shape)
+    # the corner's shift, sqrt(r_max2) (k1n + k2n), and its standard error from the fit's covariance
+    dof = max(len(fit.fun) - len(fit.x), 1)
+    cov = np.linalg.pinv(fit.jac.T @ fit.jac) * float(np.sum(fit.fun ** 2)) / dof
+    grad = np.zeros(len(fit.x))
+    grad[12:] = 1.0
+    sigma = float(np.sqrt(max(grad @ cov @ grad, 0.0)) * np.sqrt(r_max2))
     significant = max_shift > tolerance_px and rms_after < 0.9 * rms_before
+    applied = max_shift > APPLY_ABOVE_PX and max_shift > 3.0 * sigma
     return RadialDistortion(k1=k1, k2=k2, centre_px=(float(c[0]), float(c[1])), max_shift_px=max_shift,
-                            rms_before_px=rms_before, rms_after_px=rms_after, significant=bool(significant))
+                            rms_before_px=rms_before, rms_after_px=rms_after, significant=bool(significant),
+                            max_shift_sigma_px=sigma, applied=bool(applied), reach=reach)
