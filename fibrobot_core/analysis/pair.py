@@ -14,6 +14,11 @@ test alone cannot tell apart objects side by side; their positions can
 height, tens of pixels).  Anything
 left over carries its reason ("seen in one view only", "cut by the image
 border", ...) instead of a 3D curve.
+
+With each view's radial distortion (``distortions``, the calibration's when
+it applied one), the objects' pixels are undistorted before they meet the
+matrices (pairing, reconstruction, the obstacles on the glass); the
+correspondences reported are the frames' own pixels again.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from fibrobot_core.analysis.image import analyze_image
+from fibrobot_core.calibration.distortion import RadialModel, distort_points, undistort_points
 from fibrobot_core.calibration.rotary_axis import RotaryAxis
 from fibrobot_core.calibration.triangulation import backproject_to_plane
 from fibrobot_core.errors import BadInputError, FibrobotError
@@ -35,7 +41,7 @@ from fibrobot_core.grasp.alignment import (
 from fibrobot_core.grasp.bond import inspect_bond
 from fibrobot_core.grasp.dry import inspect_dry_fiber
 from fibrobot_core.grasp.rules import RuleResult
-from fibrobot_core.stereo.bond import reconstruct_bond, split_bond
+from fibrobot_core.stereo.bond import BondSplit, reconstruct_bond, split_bond
 from fibrobot_core.stereo.curves import resample
 from fibrobot_core.stereo.epipolar import fundamental_matrix
 from fibrobot_core.stereo.reconstruct import reconstruct_curve
@@ -52,11 +58,12 @@ def pixel_size_at_centre(P: np.ndarray, image_shape: tuple[int, int]) -> float:
     return float(np.linalg.norm(pts[1] - pts[0]) / 100.0)
 
 
-def _object_points(obj) -> np.ndarray:
+def _object_points(obj, distortion: RadialModel | None = None) -> np.ndarray:
+    """The object's path (fiber) or skeleton pixels (bond), undistorted by ``distortion``."""
     if obj.object_class == "fiber":
-        return obj.path_px.astype(float)
+        return undistort_points(distortion, obj.path_px.astype(float))
     rows, cols = np.nonzero(obj.skeleton)
-    return np.column_stack([cols + obj.bbox_px[0], rows + obj.bbox_px[1]]).astype(float)
+    return undistort_points(distortion, np.column_stack([cols + obj.bbox_px[0], rows + obj.bbox_px[1]]).astype(float))
 
 
 def _epipolar_score(F: np.ndarray, a: np.ndarray, b: np.ndarray, *, ordered: bool = True) -> float:
@@ -71,16 +78,17 @@ def _epipolar_score(F: np.ndarray, a: np.ndarray, b: np.ndarray, *, ordered: boo
     return float(np.median(d.min(axis=1)))
 
 
-def pair_objects(P1, P2, objects1, objects2, *, max_pair_px: float = MAX_PAIR_PX) -> list[tuple[int, int]]:
+def pair_objects(P1, P2, objects1, objects2, *, max_pair_px: float = MAX_PAIR_PX,
+                 distortions=(None, None)) -> list[tuple[int, int]]:
     """Index pairs (i, j) of objects1 / objects2 that are the same object."""
     F = fundamental_matrix(P1, P2)
     candidates = ("fiber", "bond")
     cost = np.full((len(objects1), len(objects2)), np.inf)
-    points2 = [_object_points(b) for b in objects2]
+    points2 = [_object_points(b, distortions[1]) for b in objects2]
     for i, a in enumerate(objects1):
         if a.object_class not in candidates:
             continue
-        pa = _object_points(a)
+        pa = _object_points(a, distortions[0])
         for j, b in enumerate(objects2):
             if b.object_class != a.object_class:
                 continue
@@ -99,7 +107,7 @@ def pair_objects(P1, P2, objects1, objects2, *, max_pair_px: float = MAX_PAIR_PX
     return pairs
 
 
-def _obstacle_points(result, P, glass_z_um: float) -> list[tuple[int, np.ndarray]]:
+def _obstacle_points(result, P, glass_z_um: float, distortion=None) -> list[tuple[int, np.ndarray]]:
     """Each view-1 object's and debris particle's pixels (its mask, thinned out)
     on the glass plane: (object id, (N, 2) XY µm); debris ids are negative."""
     out = []
@@ -108,7 +116,7 @@ def _obstacle_points(result, P, glass_z_um: float) -> list[tuple[int, np.ndarray
         keep = slice(None, None, max(1, len(rows) // 400))
         uv = np.column_stack([cols[keep] + o.bbox_px[0], rows[keep] + o.bbox_px[1]]).astype(float)
         if len(uv):
-            out.append((o.id, backproject_to_plane(P, uv, glass_z_um)[:, :2]))
+            out.append((o.id, backproject_to_plane(P, undistort_points(distortion, uv), glass_z_um)[:, :2]))
     return out
 
 
@@ -125,7 +133,8 @@ def _clearance_from(obstacles, own_id: int):
 
 
 def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict | None = None,
-                 frame: str = "N", glass_z_um: float = 0.0, flat_fields=None, significant_bits=None) -> dict:
+                 frame: str = "N", glass_z_um: float = 0.0, flat_fields=None, significant_bits=None,
+                 distortions=None) -> dict:
     """One stereo pair's JSON entry: ``{"objects": [...]}`` (see the README).
 
     ``matrices``: [P1, P2] in the chosen frame; ``calibrations``: stored
@@ -133,8 +142,10 @@ def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict
     the glass's height in the matrices' frame (where the jaws' clearance from
     other objects and debris is measured); ``flat_fields``: each view's
     FlatField (used when the illumination method is "flat-field"); ``significant_bits``: each
-    view's, from its camera's pixel format."""
+    view's, from its camera's pixel format; ``distortions``: each view's
+    radial distortion the matrices go with (None: none)."""
     P1, P2 = (np.asarray(P, dtype=np.float64) for P in matrices)
+    d = tuple(distortions) if distortions is not None else (None, None)
     results = []
     for k, (image, P) in enumerate(zip(images, (P1, P2))):
         um_per_px = pixel_size_at_centre(P, image.shape)
@@ -142,9 +153,9 @@ def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict
                                      flat_field=None if flat_fields is None else flat_fields[k],
                                      significant_bits=None if significant_bits is None else significant_bits[k]))
     objs1, objs2 = results[0].objects, results[1].objects
-    pairs = pair_objects(P1, P2, objs1, objs2)
+    pairs = pair_objects(P1, P2, objs1, objs2, distortions=d)
     paired1 = {i for i, _ in pairs}
-    obstacles = _obstacle_points(results[0], P1, glass_z_um)
+    obstacles = _obstacle_points(results[0], P1, glass_z_um, d[0])
     out = []
     for i, j in pairs:
         a, b = objs1[i], objs2[j]
@@ -152,9 +163,9 @@ def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict
         if a.touches_border or b.touches_border:
             entry["reason"] = f"cut by the image border in view {1 if a.touches_border else 2}: its ends are unknown"
         elif a.object_class == "fiber":
-            entry.update(_fiber_entry(P1, P2, a, b, mode, calibrations, frame, _clearance_from(obstacles, a.id)))
+            entry.update(_fiber_entry(P1, P2, a, b, mode, calibrations, frame, _clearance_from(obstacles, a.id), d))
         else:
-            entry.update(_bond_entry(P1, P2, a, b, calibrations, frame))
+            entry.update(_bond_entry(P1, P2, a, b, calibrations, frame, d))
         out.append(entry)
     for i, a in enumerate(objs1):
         if i not in paired1 and a.object_class in ("fiber", "bond"):
@@ -164,18 +175,31 @@ def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict
             "um_per_px": [results[0].um_per_px, results[1].um_per_px]}
 
 
-def _curve_keys(rec) -> dict:
+def _curve_keys(rec, distortions=(None, None)) -> dict:
+    """The reconstruction's keys; its correspondences in the frames' own (seen) pixels."""
+    corr = np.asarray(rec.correspondences, dtype=float)
+    if len(corr) and any(m is not None for m in distortions):
+        corr = np.stack([distort_points(distortions[0], corr[:, 0]), distort_points(distortions[1], corr[:, 1])],
+                        axis=1)
     return {"centerline_um": np.round(rec.centerline_um, 3).tolist(),
             "uncertainty_um": np.round(rec.uncertainty_um, 3).tolist(), "method": rec.method,
-            "correspondences": np.round(rec.correspondences, 2).tolist()}
+            "correspondences": np.round(corr, 2).tolist()}
 
 
-def _fiber_entry(P1, P2, a, b, mode, calibrations, frame, clearance_at=None) -> dict:
+def _ideal_split(split: BondSplit, distortion) -> BondSplit:
+    if distortion is None:
+        return split
+    return BondSplit(centre_px=undistort_points(distortion, split.centre_px),
+                     fibers_px=tuple(undistort_points(distortion, f) for f in split.fibers_px),
+                     arm_angles_deg=split.arm_angles_deg)
+
+
+def _fiber_entry(P1, P2, a, b, mode, calibrations, frame, clearance_at=None, distortions=(None, None)) -> dict:
     try:
-        rec = reconstruct_curve(P1, P2, a.path_px.astype(float), b.path_px.astype(float))
+        rec = reconstruct_curve(P1, P2, _object_points(a, distortions[0]), _object_points(b, distortions[1]))
     except BadInputError as exc:
         return {"reason": str(exc)}
-    entry = {**_curve_keys(rec), "reason": rec.reason}
+    entry = {**_curve_keys(rec, distortions), "reason": rec.reason}
     if rec.reason is not None or mode != "dry-fiber":
         return entry
     decision = inspect_dry_fiber(rec, clearance_at=clearance_at)
@@ -193,12 +217,13 @@ def _fiber_entry(P1, P2, a, b, mode, calibrations, frame, clearance_at=None) -> 
     return entry
 
 
-def _bond_entry(P1, P2, a, b, calibrations=None, frame="N") -> dict:
+def _bond_entry(P1, P2, a, b, calibrations=None, frame="N", distortions=(None, None)) -> dict:
     try:
-        rec = reconstruct_bond(P1, P2, split_bond(a), split_bond(b))
+        rec = reconstruct_bond(P1, P2, _ideal_split(split_bond(a), distortions[0]),
+                               _ideal_split(split_bond(b), distortions[1]))
     except BadInputError as exc:
         return {"reason": str(exc)}
-    entry = {"fibers": [_curve_keys(f) for f in rec.fibers], "bond_point_um": np.round(rec.bond_point_um, 3).tolist(),
+    entry = {"fibers": [_curve_keys(f, distortions) for f in rec.fibers], "bond_point_um": np.round(rec.bond_point_um, 3).tolist(),
              "upper_fiber": rec.upper, "reason": rec.reason}
     if rec.reason is not None and any(f.matched_share < 0.8 or f.residual_px > 1.0 for f in rec.fibers):
         return entry  # the views do not agree: nothing here is to be trusted

@@ -14,6 +14,11 @@ own positions (the marker dot's) to pixels.  From them:
   thickness), else the rig
   profile's touched-down value;
 - ``field_on_glass``: where the image's corners meet the glass.
+
+A calibration whose radial distortion was applied gives each camera's
+model with its matrix (``distortions``): a pixel seen in a frame is
+undistorted before it meets a matrix (``ideal``), and a point projected to
+be found or drawn in a frame is distorted after it (``seen``).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fibrobot_core.calibration.camera_matrix import project
+from fibrobot_core.calibration.distortion import RadialModel, distort_points, undistort_points
 from fibrobot_core.calibration.rotary_axis import RotaryAxis
 from fibrobot_core.calibration.triangulation import backproject_to_plane, transfer_point
 from fibrobot_core.errors import BadInputError
@@ -35,9 +41,25 @@ class ManipulatorFrame:
     marker_to_tip_um: np.ndarray
     glass_z_um: float
     rotary_axis: RotaryAxis | None
+    distortions: tuple[RadialModel | None, ...] = ()  # per camera; empty or None: none applied
 
     def tip_um(self, position_um) -> np.ndarray:
         return np.asarray(position_um, dtype=np.float64) + self.marker_to_tip_um
+
+    def distortion(self, camera: int) -> RadialModel | None:
+        return self.distortions[camera] if camera < len(self.distortions) else None
+
+    def ideal(self, camera: int, uv_px) -> np.ndarray:
+        """Pixels seen in camera ``camera``'s frames -> the pixels its matrix is exact for."""
+        return undistort_points(self.distortion(camera), uv_px)
+
+    def seen(self, camera: int, uv_px) -> np.ndarray:
+        """The matrix's pixels -> where camera ``camera``'s frames show them."""
+        return distort_points(self.distortion(camera), uv_px)
+
+    def project(self, camera: int, points_um) -> np.ndarray:
+        """(N, 3) points of this frame -> where camera ``camera``'s frames show them."""
+        return self.seen(camera, project(self.matrices[camera], np.atleast_2d(np.asarray(points_um, dtype=float))))
 
 
 class RigFrames:
@@ -74,7 +96,8 @@ class RigFrames:
                 raise BadInputError(f"the glass's height in {name}'s frame is unknown: calibrate the rotary axis "
                                     "(two cameras) or set [sample] glass_z_um in the rig profile")
             frames[name] = ManipulatorFrame(name, tuple(np.asarray(P, dtype=np.float64) for P in cal.matrices),
-                                            np.asarray(tip, dtype=np.float64), glass, axis)
+                                            np.asarray(tip, dtype=np.float64), glass, axis,
+                                            tuple(cal.distortions))
         return cls(frames, names or [])
 
     def __getitem__(self, name: str) -> ManipulatorFrame:
@@ -97,8 +120,9 @@ class RigFrames:
             return pts.copy()
         a, b = self[src], self[dst]
         if self.stereo:
-            return transfer_point(pts, list(a.matrices), list(b.matrices))
-        uv = project(a.matrices[0], pts)
+            return transfer_point(pts, list(a.matrices), list(b.matrices), list(a.distortions) or None,
+                                  list(b.distortions) or None)
+        uv = b.ideal(0, a.project(0, pts))
         return backproject_to_plane(b.matrices[0], uv, pts[:, 2] - a.glass_z_um + b.glass_z_um)
 
     def command_for_tip(self, gripper: str, tip_um) -> np.ndarray:
@@ -110,10 +134,11 @@ class RigFrames:
         top-left, top-right, bottom-right, bottom-left (north is the top row)."""
         h, w = image_shape
         uv = np.array([[0.0, 0.0], [w - 1.0, 0.0], [w - 1.0, h - 1.0], [0.0, h - 1.0]])
-        return backproject_to_plane(self[frame].matrices[camera], uv, self[frame].glass_z_um)
+        f = self[frame]
+        return backproject_to_plane(f.matrices[camera], f.ideal(camera, uv), f.glass_z_um)
 
     def backproject(self, frame: str, uv_px, height_above_glass_um, camera: int = 0) -> np.ndarray:
         """Image points of one camera to ``frame`` at a height above the glass."""
         f = self[frame]
-        uv = np.atleast_2d(np.asarray(uv_px, dtype=np.float64))
+        uv = f.ideal(camera, np.atleast_2d(np.asarray(uv_px, dtype=np.float64)))
         return backproject_to_plane(f.matrices[camera], uv, f.glass_z_um + np.asarray(height_above_glass_um))

@@ -22,7 +22,7 @@ import numpy as np
 
 from fibrobot_core.analysis import analyze_image
 from fibrobot_core.analysis.pair import analyze_pair
-from fibrobot_core.calibration.camera_matrix import project
+from fibrobot_core.calibration.distortion import shifted, undistort_points
 from fibrobot_core.calibration.triangulation import backproject_to_plane
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.stereo.curves import resample
@@ -79,7 +79,7 @@ def crop_around(images, frames, frame: str, points_um, margin_px: int = 120):
     (crops, corners (u0, v0) per view)."""
     crops, corners = [], []
     for k, image in enumerate(images):
-        uv = project(frames[frame].matrices[k], np.atleast_2d(points_um))
+        uv = frames[frame].project(k, points_um)
         h, w = image.shape
         u0, v0 = np.maximum(np.floor(uv.min(axis=0)).astype(int) - margin_px, 0)
         u1, v1 = np.minimum(np.ceil(uv.max(axis=0)).astype(int) + margin_px + 1, [w, h])
@@ -114,16 +114,19 @@ def detect(images, frames, mode: str, *, frame: str = "N", params=None, corners=
         raise BadInputError(f"mode must be one of {', '.join(MODES)}; got {mode!r}")
     f = frames[frame]
     matrices = list(f.matrices) if corners is None else [_shift(P, c) for P, c in zip(f.matrices, corners)]
+    distortions = [f.distortion(k) if corners is None else shifted(f.distortion(k), corners[k])
+                   for k in range(len(f.matrices))]
     flat_fields = crop_flat_fields(flat_fields, images, corners)
     if mode == "wet":
         return _detect_wet(images[0], frames, frame, params, matrices[0],
                            None if flat_fields is None else flat_fields[0],
-                           None if significant_bits is None else significant_bits[0])
+                           None if significant_bits is None else significant_bits[0], distortions[0])
     if len(images) < 2 or len(f.matrices) < 2:
         raise BadInputError(f"{mode} needs two calibrated camera views")
     res = analyze_pair(images[:2], matrices[:2], mode=mode, params=params, glass_z_um=f.glass_z_um,
                        flat_fields=None if flat_fields is None else flat_fields[:2],
-                       significant_bits=None if significant_bits is None else significant_bits[:2])
+                       significant_bits=None if significant_bits is None else significant_bits[:2],
+                       distortions=distortions[:2])
     kind = "fiber" if mode == "dry-fiber" else "bond"
     out, rejected, seen, flagged, seen_at = [], [], 0, [], []
     for e in res["objects"]:
@@ -182,7 +185,8 @@ def _better_view_turn(entry: dict) -> float | None:
     return float(((90.0 - direction) + 90.0) % 180.0 - 90.0)
 
 
-def _detect_wet(image, frames, frame, params, P, flat_field=None, significant_bits=None) -> Detection:
+def _detect_wet(image, frames, frame, params, P, flat_field=None, significant_bits=None,
+                distortion=None) -> Detection:
     f = frames[frame]
     um_per_px = pixel_size_on_glass(P, image.shape, f.glass_z_um)
     result = analyze_image(image, um_per_px=um_per_px, params=params, mode="wet", flat_field=flat_field,
@@ -197,8 +201,9 @@ def _detect_wet(image, frames, frame, params, P, flat_field=None, significant_bi
             rejected.append({"id": o.id, "reason": o.reason if g is None else f"not graspable: {g.failed_rule}"})
             continue
         height = o.width_um / 2  # a wet fiber lies on the glass
-        pts = backproject_to_plane(P, np.asarray(g.grasp_points_px, dtype=float), f.glass_z_um + height)
-        c = backproject_to_plane(P, o.path_px.astype(float), f.glass_z_um + height)
+        pts = backproject_to_plane(P, undistort_points(distortion, np.asarray(g.grasp_points_px, dtype=float)),
+                                   f.glass_z_um + height)
+        c = backproject_to_plane(P, undistort_points(distortion, o.path_px.astype(float)), f.glass_z_um + height)
         out.append(Candidate("fiber", o.to_dict(), [pts[0], pts[1]], c, [o.path_px.astype(float)],
                              width_um=o.width_um, length_um=o.length_um))
     return Detection(out, seen, rejected, um_per_px)
@@ -306,4 +311,5 @@ def share_still_lying(before: np.ndarray, after: np.ndarray, path_px: np.ndarray
 
 
 def project_to_view(frames, frame: str, points_um, camera: int = 0) -> np.ndarray:
-    return project(frames[frame].matrices[camera], np.atleast_2d(np.asarray(points_um, dtype=float)))
+    """Where camera ``camera``'s frames show points of ``frame`` (its radial distortion included)."""
+    return frames[frame].project(camera, points_um)

@@ -1,6 +1,6 @@
 """The dot-grid marker on a gripper jaw, found in an image taken under the
 calibration light (SPEC 5): a bright jaw face with dark dots, one corner dot
-missing as the orientation mark.
+missing as the orientation mark, or the thesis's full grid.
 
 Found regardless of the jaw's rotation and of its scale, with no pixel size
 given: the jaw faces are the bright regions; the dots are the holes in them;
@@ -8,7 +8,11 @@ a lattice is fitted to the hole centres (two basis vectors from the nearest
 neighbours, so the tilted views' affine distortion does not matter); the
 lattice must be the pattern's grid less exactly one corner, and the missing
 corner fixes the orientation (rows against columns by their counts, and by
-handedness, which a camera looking at the jaw's top face preserves).  Each
+handedness, which a camera looking at the jaw's top face preserves).  A full
+grid has the same shape turned 180 degrees (90 when square): of its
+orientations the one whose row axis, the way the jaw points, lies nearest the
+jaw's known direction in the image (``jaw_heading_deg``, the rig profile's
+``[marker] jaw_heading_deg``) is taken, when within ``MAX_HEADING_OFF_DEG`` of it.  Each
 dot's centre is its darkness-weighted centroid; a homography from the
 pattern's own coordinates to those centres gives the designated dot (the one
 next to the missing corner along the first row) with sub-pixel precision,
@@ -27,6 +31,7 @@ from fibrobot_core.errors import BadInputError
 
 COARSE = 4  # the jaw faces are looked for at 1/4 resolution
 MIN_CONTRAST = 40.0  # grey levels (of 255) between the jaw face and the background
+MAX_HEADING_OFF_DEG = 60.0  # a full grid's row axis this far at most from the jaw's known direction
 
 
 @dataclass(frozen=True)
@@ -131,28 +136,19 @@ def _dot_centre(image: np.ndarray, centre: np.ndarray, radius: float, face_level
     return np.array([(weight * uu).sum() / total, (weight * vv).sum() / total])
 
 
-def _fit_grid(ij: np.ndarray, centres: np.ndarray, pattern: MarkerPattern):
-    """Match lattice coordinates to the pattern: returns (row, col) per point
-    or None.  The lattice must be the full grid less exactly one corner."""
+def _orientations(ij: np.ndarray, centres: np.ndarray, pattern: MarkerPattern, origin: np.ndarray):
+    """Each assignment of (row, col) to the lattice points with the pattern's
+    origin (row 0, col 0) at lattice corner ``origin`` that has the pattern's
+    counts and handedness: [(assignment, the row axis's direction in degrees)]."""
     extent = ij.max(axis=0) + 1
-    if sorted(extent.tolist()) != sorted([pattern.rows, pattern.cols]) or len(ij) != pattern.rows * pattern.cols - 1:
-        return None
-    occupied = {tuple(p) for p in ij.tolist()}
-    if len(occupied) != len(ij):
-        return None
-    corners = [(0, 0), (extent[0] - 1, 0), (0, extent[1] - 1), (extent[0] - 1, extent[1] - 1)]
-    missing = [c for c in corners if c not in occupied]
-    if len(missing) != 1:
-        return None
-    m = np.array(missing[0])
-    # from the missing corner, the unit steps along lattice axes a and b
-    step_a = np.array([1 if m[0] == 0 else -1, 0])
-    step_b = np.array([0, 1 if m[1] == 0 else -1])
+    step_a = np.array([1 if origin[0] == 0 else -1, 0])
+    step_b = np.array([0, 1 if origin[1] == 0 else -1])
+    out = []
     for col_step, row_step, n_cols, n_rows in ((step_a, step_b, extent[0], extent[1]),
                                                (step_b, step_a, extent[1], extent[0])):
         if (n_rows, n_cols) != (pattern.rows, pattern.cols):
             continue
-        rel = ij - m
+        rel = ij - origin
         col = rel @ col_step
         row = rel @ row_step
         at = {(r, c): centres[k] for k, (r, c) in enumerate(zip(row.tolist(), col.tolist()))}
@@ -163,20 +159,56 @@ def _fit_grid(ij: np.ndarray, centres: np.ndarray, pattern: MarkerPattern):
         col_vec, row_vec = p11 - p10, p11 - p01
         if col_vec[0] * row_vec[1] - col_vec[1] * row_vec[0] <= 0:
             continue
-        return list(zip(row.tolist(), col.tolist()))
-    return None
+        out.append((list(zip(row.tolist(), col.tolist())), float(np.degrees(np.arctan2(row_vec[1], row_vec[0])))))
+    return out
 
 
-def find_markers(image: np.ndarray, pattern: MarkerPattern = DEFAULT_PATTERN) -> list[MarkerDetection]:
-    """Every marker found in ``image`` (2D uint8 or uint16), best first."""
+def _angle_off(a_deg: float, b_deg: float) -> float:
+    return abs((a_deg - b_deg + 180.0) % 360.0 - 180.0)
+
+
+def _fit_grid(ij: np.ndarray, centres: np.ndarray, pattern: MarkerPattern, jaw_heading_deg: float | None = None):
+    """Match lattice coordinates to the pattern: returns (row, col) per point
+    or None.  The lattice must be the grid less exactly one corner, or for a
+    full-grid pattern the whole grid, oriented by ``jaw_heading_deg``."""
+    extent = ij.max(axis=0) + 1
+    if sorted(extent.tolist()) != sorted([pattern.rows, pattern.cols]) or len(ij) != pattern.dot_count:
+        return None
+    occupied = {tuple(p) for p in ij.tolist()}
+    if len(occupied) != len(ij):
+        return None
+    corners = [(0, 0), (extent[0] - 1, 0), (0, extent[1] - 1), (extent[0] - 1, extent[1] - 1)]
+    if pattern.missing_corner:
+        missing = [c for c in corners if c not in occupied]
+        if len(missing) != 1:
+            return None
+        found = _orientations(ij, centres, pattern, np.array(missing[0]))
+        return found[0][0] if found else None
+    if jaw_heading_deg is None:
+        return None
+    found = [o for c in corners for o in _orientations(ij, centres, pattern, np.array(c))]
+    if not found:
+        return None
+    best, direction = min(found, key=lambda o: _angle_off(o[1], jaw_heading_deg))
+    return best if _angle_off(direction, jaw_heading_deg) <= MAX_HEADING_OFF_DEG else None
+
+
+def find_markers(image: np.ndarray, pattern: MarkerPattern = DEFAULT_PATTERN, *,
+                 jaw_heading_deg: float | None = None) -> list[MarkerDetection]:
+    """Every marker found in ``image`` (2D uint8 or uint16), best first.
+    ``jaw_heading_deg``: the way the jaw points in the image (degrees from +u
+    towards +v), which a full grid needs to be oriented."""
     if not isinstance(image, np.ndarray) or image.ndim != 2 or image.size == 0:
         raise BadInputError(f"marker tracking needs a 2D grey image, got {getattr(image, 'shape', type(image))}")
+    if not pattern.missing_corner and jaw_heading_deg is None:
+        raise BadInputError("a full dot grid (no missing corner) is oriented by the jaw's direction in the image: "
+                            "give it ([marker] jaw_heading_deg in the rig profile)")
     boxes, threshold = _jaw_regions(image)
     found = []
     for u0, v0, u1, v1 in boxes:
         crop = image[v0:v1, u0:u1]
         centres, areas, face_level = _holes(crop, threshold)
-        if not pattern.rows * pattern.cols - 1 <= len(centres) <= 4 * pattern.rows * pattern.cols:
+        if not pattern.dot_count <= len(centres) <= 4 * pattern.rows * pattern.cols:
             continue
         typical = np.median(areas)
         similar = (areas > 0.4 * typical) & (areas < 2.5 * typical)
@@ -185,7 +217,7 @@ def find_markers(image: np.ndarray, pattern: MarkerPattern = DEFAULT_PATTERN) ->
         if lattice is None:
             continue
         ij, basis = lattice
-        assignment = _fit_grid(ij, centres, pattern)
+        assignment = _fit_grid(ij, centres, pattern, jaw_heading_deg)
         if assignment is None:
             continue
         radius = 0.5 * np.sqrt(typical / np.pi) * 1.6  # a little beyond the dot's edge
@@ -212,11 +244,14 @@ def find_markers(image: np.ndarray, pattern: MarkerPattern = DEFAULT_PATTERN) ->
 
 
 def track_marker(image: np.ndarray, pattern: MarkerPattern = DEFAULT_PATTERN, *,
-                 near_px: tuple[float, float] | None = None, min_confidence: float = 0.5) -> MarkerDetection | None:
+                 near_px: tuple[float, float] | None = None, min_confidence: float = 0.5,
+                 jaw_heading_deg: float | None = None) -> MarkerDetection | None:
     """The one marker to follow, or None ("not found"): the only one found,
     or the one nearest ``near_px`` when several are in view.  Several markers
-    and no hint is "not found" too: guessing could calibrate the wrong jaw."""
-    found = [m for m in find_markers(image, pattern) if m.confidence >= min_confidence]
+    and no hint is "not found" too: guessing could calibrate the wrong jaw.
+    ``jaw_heading_deg``: as for :func:`find_markers`."""
+    found = [m for m in find_markers(image, pattern, jaw_heading_deg=jaw_heading_deg)
+             if m.confidence >= min_confidence]
     if not found:
         return None
     if near_px is None:

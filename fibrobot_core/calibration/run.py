@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from fibrobot_core.calibration.camera_matrix import MIN_POINTS, dlt, project
+from fibrobot_core.calibration.distortion import RadialModel, distort_points, undistort_points
 from fibrobot_core.calibration.jaw_tip import find_jaw_tip
 from fibrobot_core.calibration.marker_tracker import track_marker
 from fibrobot_core.calibration.robust import RadialDistortion, RobustSolve, estimate_radial_distortion, robust_dlt
@@ -55,6 +56,10 @@ class CalibrationSettings:
     max_frames: int = 5  # validation: frames per point at most
     park_um: tuple[float, float, float] = (0.0, -9000.0, 1000.0)  # other manipulators, in their own frames
     rotary_angles_deg: tuple[float, ...] = tuple(float(a) for a in range(-30, 31, 5))
+    # the sweep across the view at the volume's middle depth, for the radial distortion (the volume
+    # alone stays near the image centre, where a lens's distortion is too small to measure); (0, 0): none
+    distortion_grid: tuple[int, int] = (5, 5)
+    distortion_span_fraction: float = 0.9  # of the free field of view along each image axis
 
 
 @dataclass
@@ -74,6 +79,11 @@ class CameraCalibration:
     residuals_px: list[float | None]  # per calibration observation (None: not seen or rejected)
     model: str = ""  # the camera's identity, as it reports it (stored with the matrix)
     serial: str = ""
+
+    @property
+    def applied_distortion(self) -> RadialModel | None:
+        """The distortion P goes with (its image points are undistorted by it), or None."""
+        return self.distortion.model if self.distortion is not None and self.distortion.applied else None
 
 
 @dataclass
@@ -140,7 +150,9 @@ class CalibrationRun:
         self.centre_um = tuple(centre_um) if centre_um is not None else tuple(self.manipulator.position_um())
         self.observations: list[Observation] = []
         self.validation_observations: list[Observation] = []
+        self.distortion_observations: list[Observation] = []
         self._plan = grid_points(self.centre_um, self.span_um(), settings.grid)
+        self._distortion_plan = self._sweep()
         self._validation_plan = grid_points(self.centre_um, self.span_um(), settings.validation, inset=0.5)
 
     # -- the volume -------------------------------------------------------
@@ -154,14 +166,33 @@ class CalibrationRun:
         """(M, 3) the validation cuboid's positions, in order (the manipulator's frame)."""
         return self._validation_plan.copy()
 
+    @property
+    def distortion_plan_um(self) -> np.ndarray:
+        """(K, 3) the sweep across the view for the radial distortion, in order."""
+        return self._distortion_plan.copy()
+
+    def _sweep(self) -> np.ndarray:
+        nu, nv = self.settings.distortion_grid
+        if nu < 2 or nv < 2:
+            return np.empty((0, 3))
+        shape = self._image_shape()
+        um_per_px = self.rig.optics.um_per_px() if self.rig.optics is not None else 4.49
+        free = [max(n * um_per_px - self.settings.jaw_extent_um - 200.0, 100.0) for n in (shape[1], shape[0])]
+        span = (self.settings.distortion_span_fraction * free[0], self.settings.distortion_span_fraction * free[1],
+                0.0)
+        return grid_points(self.centre_um, span, (nu, nv, 1))
+
+    def _image_shape(self) -> tuple[int, int]:
+        cam = self.bench.cameras[0]
+        return getattr(cam, "image_shape", None) or cam.grab().image.shape
+
     def zoom(self) -> float | None:
         optics = self.rig.optics
         return optics.zoom() if optics is not None else None
 
     def span_um(self) -> tuple[float, float, float]:
         optics = self.rig.optics
-        cam = self.bench.cameras[0]
-        shape = getattr(cam, "image_shape", None) or cam.grab().image.shape
+        shape = self._image_shape()
         um_per_px = optics.um_per_px() if optics is not None else 4.49
         fov = min(shape) * um_per_px
         free = max(fov - self.settings.jaw_extent_um - 200.0, 100.0)
@@ -236,6 +267,13 @@ class CalibrationRun:
             self._check_cancel()
             self.observations.append(self._observe(self._plan[i], self._hints(self.observations, self._plan[i])))
             self.progress("calibration", i + 1, len(self._plan))
+        seen = self.observations + self.distortion_observations
+        for i in range(len(self.distortion_observations), len(self._distortion_plan)):
+            self._check_cancel()
+            target = self._distortion_plan[i]
+            self.distortion_observations.append(self._observe(target, self._hints(seen, target)))
+            seen = self.observations + self.distortion_observations
+            self.progress("distortion sweep", i + 1, len(self._distortion_plan))
 
     resume = collect  # after an interruption; ``run()`` again resumes the whole run the same way
 
@@ -247,11 +285,10 @@ class CalibrationRun:
         A misfound marker could otherwise pass unseen along an epipolar line
         and count as a calibration error."""
         self.prepare()
-        Ps = [c.P for c in cameras]
         for i in range(len(self.validation_observations), len(self._validation_plan)):
             self._check_cancel()
             target = self._validation_plan[i]
-            hints = [project(P, np.asarray([target]))[0] for P in Ps]
+            hints = [distort_points(_applied(c), project(c.P, np.asarray([target])))[0] for c in cameras]
             frames = [self._observe(target, hints)]
             agreed = None
             while agreed is None and len(frames) < self.settings.max_frames:
@@ -274,7 +311,11 @@ class CalibrationRun:
             xyz = np.array([o.measured_um for _i, o in seen])
             solved = robust_dlt(uv, xyz, threshold_px=self.settings.threshold_px)
             shape = getattr(cam, "image_shape", None)
-            distortion = estimate_radial_distortion(uv[solved.inliers], xyz[solved.inliers], shape) if shape else None
+            distortion = self._distortion(k, uv[solved.inliers], xyz[solved.inliers], solved.P, shape) \
+                if shape else None
+            if distortion is not None and distortion.applied:  # P for the undistorted points
+                uv = undistort_points(distortion.model, uv)
+                solved = robust_dlt(uv, xyz, threshold_px=self.settings.threshold_px)
             residuals: list[float | None] = [None] * len(self.observations)
             d = np.linalg.norm(project(solved.P, xyz) - uv, axis=1)
             for (i, _o), di, ok in zip(seen, d, solved.inliers):
@@ -285,6 +326,17 @@ class CalibrationRun:
                                          model=cam.model, serial=cam.serial))
         return out
 
+    def _distortion(self, k: int, uv, xyz, P, shape) -> RadialDistortion:
+        """The radial distortion from the volume's inliers and the sweep's points (those the volume's
+        matrix does not reject as misfound markers: within 10 px of it, where a lens moves them a few)."""
+        sweep = [o for o in self.distortion_observations if o.image_px[k] is not None]
+        if sweep:
+            su = np.array([o.image_px[k] for o in sweep])
+            sx = np.array([o.measured_um for o in sweep])
+            near = np.linalg.norm(project(P, sx) - su, axis=1) < 10.0 + 10 * self.settings.threshold_px
+            uv, xyz = np.vstack([uv, su[near]]), np.vstack([xyz, sx[near]])
+        return estimate_radial_distortion(uv, xyz, shape)
+
     def validate(self, cameras: list[CameraCalibration]) -> Validation | None:
         obs = self.validation_observations
         if not obs:
@@ -293,12 +345,13 @@ class CalibrationRun:
         if not complete:
             raise BadInputError("no validation point was seen by every camera")
         truth = np.array([o.measured_um for o in complete])
+        views = [undistort_points(_applied(c), np.array([o.image_px[k] for o in complete]))
+                 for k, c in enumerate(cameras)]
         if len(cameras) >= 2:
-            views = [np.array([o.image_px[k] for o in complete]) for k in range(len(cameras))]
             found = triangulate([c.P for c in cameras], views, refine=True)
             method = "triangulation"
         else:
-            found = backproject_to_plane(cameras[0].P, np.array([o.image_px[0] for o in complete]), truth[:, 2])
+            found = backproject_to_plane(cameras[0].P, views[0], truth[:, 2])
             method = "plane"
         errors = np.linalg.norm(found - truth, axis=1)
         return Validation(errors_um=[float(e) for e in errors], mean_um=float(errors.mean()),
@@ -316,12 +369,12 @@ class CalibrationRun:
         tips = []
         for k, cam in enumerate(self.bench.cameras):
             image = cam.grab().image
-            hint = project(cameras[k].P, measured[None])[0]
+            hint = distort_points(_applied(cameras[k]), project(cameras[k].P, measured[None]))[0]
             marker = track_marker(image, self.bench.profile.marker, near_px=tuple(hint))
             tip = None if marker is None else find_jaw_tip(image, marker)
             if tip is None:
                 return None
-            tips.append(np.array([tip]))
+            tips.append(undistort_points(_applied(cameras[k]), np.array([tip])))
         tip_um = triangulate([c.P for c in cameras], tips, refine=True)[0]
         return tuple(float(v) for v in tip_um - measured)
 
@@ -355,11 +408,15 @@ class CalibrationRun:
             pick = int(np.argmin(np.abs(r - 0.25 * min(h, w))))
             first = blobs[0][pick]
             # the same feature in the other views: the one consistent with the first view's ray
+            def ideal(k, uv):  # the seen pixels undistorted for the matrices
+                return undistort_points(_applied(cameras[k]), np.asarray(uv, dtype=float).reshape(-1, 2))
+
             track = [first]
             for k in range(1, len(cameras)):
-                pts = triangulate([cameras[0].P, cameras[k].P], [np.repeat(first[None], len(blobs[k]), 0), blobs[k]])
-                err = np.linalg.norm(project(cameras[k].P, pts) - blobs[k], axis=1) + \
-                    np.linalg.norm(project(cameras[0].P, pts) - first, axis=1)
+                pts = triangulate([cameras[0].P, cameras[k].P],
+                                  [np.repeat(ideal(0, first), len(blobs[k]), 0), ideal(k, blobs[k])])
+                err = np.linalg.norm(project(cameras[k].P, pts) - ideal(k, blobs[k]), axis=1) + \
+                    np.linalg.norm(project(cameras[0].P, pts) - ideal(0, first), axis=1)
                 track.append(blobs[k][int(np.argmin(err))])
             step_rad = np.radians(np.max(np.abs(np.diff(angles)))) if len(angles) > 1 else 0.1
             positions = [track]
@@ -375,7 +432,7 @@ class CalibrationRun:
                     nxt.append(found)
                 positions.append(nxt)
                 self.progress("rotary axis", len(positions), len(angles))
-            views = [np.array([p[k] for p in positions]) for k in range(len(cameras))]
+            views = [ideal(k, np.array([p[k] for p in positions])) for k in range(len(cameras))]
             points = triangulate([c.P for c in cameras], views, refine=True)
             size_um = blob_minor_axis_px(images[0], first) * um_per_px
             return replace(fit_circle_3d(points, angles), feature_height_um=size_um), None
@@ -414,6 +471,11 @@ class CalibrationRun:
             validation=validation, marker_to_tip_um=None, rotary_axis=None, partial=True,
             notes=[f"partial: {len(self.observations)} of {len(self._plan)} calibration points, "
                    f"{len(self.validation_observations)} of {len(self._validation_plan)} validation points"])
+
+
+def _applied(camera) -> RadialModel | None:
+    """The radial distortion a camera's matrix goes with (a bare P: none)."""
+    return getattr(camera, "applied_distortion", None)
 
 
 def _frames_agree(a: Observation, b: Observation, threshold_px: float) -> bool:

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from fibrobot_core.calibration.camera_sides import side_problems
+from fibrobot_core.calibration.distortion import RadialModel
 from fibrobot_core.calibration.identity import (
     CameraIdentity,
     RigIdentity,
@@ -75,6 +76,16 @@ class StoredCalibration:
         return stored_identities(self.document)
 
     @property
+    def distortions(self) -> list[RadialModel | None]:
+        """Each camera's radial distortion its matrix goes with, in its order (None: not applied, or an
+        older file's: those matrices were solved without one)."""
+        out = []
+        for cam in self.document["cameras"]:
+            d = cam.get("distortion")
+            out.append(RadialModel.from_dict(d) if isinstance(d, dict) and d.get("applied") else None)
+        return out
+
+    @property
     def marker_to_tip_um(self) -> np.ndarray | None:
         v = self.document.get("marker_to_tip_um")
         return None if v is None else np.asarray(v, dtype=np.float64)
@@ -102,7 +113,9 @@ def calibration_document(cal, *, profile, created: dt.datetime | None = None, se
              "residuals_px": [None if r is None else round(r, 4) for r in c.residuals_px],
              "distortion": None if c.distortion is None else {
                  "k1": c.distortion.k1, "k2": c.distortion.k2, "max_shift_px": round(c.distortion.max_shift_px, 4),
-                 "significant": c.distortion.significant}}
+                 "significant": c.distortion.significant, "centre_px": list(c.distortion.centre_px),
+                 "max_shift_sigma_px": round(c.distortion.max_shift_sigma_px, 4),
+                 "applied": c.distortion.applied}}
             for c in cal.cameras
         ],
         "validation": None if v is None else {
@@ -214,6 +227,9 @@ def calibration_from_document(data, path: Path | None = None) -> StoredCalibrati
             P = np.asarray(cam["P"], dtype=np.float64)
             if P.shape != (3, 4) or not np.isfinite(P).all():
                 raise ValueError(f"camera {cam.get('name')!r}: P must be a finite 3 x 4 matrix")
+            d = cam.get("distortion")
+            if isinstance(d, dict) and d.get("applied"):
+                RadialModel.from_dict(d, f"camera {cam.get('name')!r}'s distortion")
     except (KeyError, TypeError, ValueError) as exc:
         raise BadInputError(f"{where} is damaged: {exc}") from exc
     return StoredCalibration(path=path, document=data)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from fibrobot_core.calibration.camera_matrix import project
+from fibrobot_core.calibration.distortion import distort_points, undistort_points
 from fibrobot_core.errors import BadInputError
 
 
@@ -101,16 +102,20 @@ def _refine(Ps: np.ndarray, uv: np.ndarray, seen: np.ndarray, X: np.ndarray, ite
     return X
 
 
-def transfer_point(points_a, matrices_a, matrices_b) -> np.ndarray:
+def transfer_point(points_a, matrices_a, matrices_b, distortions_a=None, distortions_b=None) -> np.ndarray:
     """Points (N, 3) in manipulator A's frame -> the same physical points in
     B's frame: project them into every view with A's matrices, triangulate
-    with B's (SPEC 2).  One matrix per camera in each list, same camera order."""
+    with B's (SPEC 2).  One matrix per camera in each list, same camera order.
+    ``distortions_a`` / ``_b``: each camera's radial distortion the frame's
+    matrices go with (None: none), so the pixels are the frames' own between the two."""
     pts = np.asarray(points_a, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise BadInputError(f"points must be (N, 3), got {pts.shape}")
     if len(matrices_a) != len(matrices_b) or len(matrices_a) < 2:
         raise BadInputError("transfer needs the same two or more cameras calibrated in both frames")
-    views = [project(P, pts) for P in matrices_a]
+    da = distortions_a or [None] * len(matrices_a)
+    db = distortions_b or [None] * len(matrices_b)
+    views = [undistort_points(b, distort_points(a, project(P, pts))) for P, a, b in zip(matrices_a, da, db)]
     return triangulate(matrices_b, views, refine=True)
 
 

@@ -5,7 +5,9 @@ Report (schema_version 1)::
 
     {"schema_version": 1, "zoom": 3.0, "um_per_px": 1.496, "simulated": true,
      "manipulators": [{"name": "N",
-                       "cameras": [{"name": "camera 1", "rms_px": 0.25, "max_px": 0.8}, ...],
+                       "cameras": [{"name": "camera 1", "rms_px": 0.25, "max_px": 0.8,
+                                    "distortion": {"applied": false, "max_shift_px": 0.4, "max_shift_sigma_px": 0.5,
+                                                   "k1", "k2", "centre_px", "verdict": "..."}}, ...],
                        "validation": {"mean_um": 0.55, "max_um": 1.4, "points": 144},
                        "rejected": [{"camera": "camera 1", "points": [17, 80]}, ...],
                        "marker_to_tip_um": [x, y, z] or null,
@@ -42,7 +44,8 @@ def manipulator_report(cal, saved_to: Path | None) -> dict:
     v = cal.validation
     return {
         "name": cal.manipulator,
-        "cameras": [{"name": c.name, "rms_px": round(c.solve.error.rms_px, 4), "max_px": round(c.solve.error.max_px, 4)}
+        "cameras": [{"name": c.name, "rms_px": round(c.solve.error.rms_px, 4), "max_px": round(c.solve.error.max_px, 4),
+                     "distortion": _distortion_report(c.distortion)}
                     for c in cal.cameras],
         "validation": None if v is None else {"mean_um": round(v.mean_um, 4), "max_um": round(v.max_um, 4),
                                               "points": v.points},
@@ -57,11 +60,22 @@ def manipulator_report(cal, saved_to: Path | None) -> dict:
     }
 
 
+def _distortion_report(d) -> dict | None:
+    if d is None:
+        return None
+    return {"applied": d.applied, "max_shift_px": round(d.max_shift_px, 3),
+            "max_shift_sigma_px": round(d.max_shift_sigma_px, 3), "k1": d.k1, "k2": d.k2,
+            "centre_px": [round(x, 2) for x in d.centre_px], "verdict": d.verdict()}
+
+
 def _print_summary(cal, saved_to, out=None) -> None:
     out = out or sys.stdout  # looked up now: the stream may have been replaced since import
     cams = ", ".join(f"{c.name} {c.solve.error.rms_px:.3f} px RMS (max {c.solve.error.max_px:.2f}, "
                      f"{len(c.solve.rejected)} rejected)" for c in cal.cameras)
     print(f"manipulator {cal.manipulator}: {len(cal.observations)} points; {cams}", file=out)
+    for c in cal.cameras:
+        if c.distortion is not None:
+            print(f"  {c.name}: {c.distortion.verdict()}", file=out)
     v = cal.validation
     if v is not None:
         print(f"  validation ({v.method}, {v.points} points): mean {v.mean_um:.2f} µm, max {v.max_um:.2f} µm", file=out)

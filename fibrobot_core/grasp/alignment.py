@@ -97,6 +97,9 @@ def hand_off(points_by_gripper: dict[str, np.ndarray], frame: str, calibrations:
         if offset is None:
             raise BadInputError(f"the calibration of {name} has no marker-to-tip offset: measure it first")
         p = np.asarray(point, dtype=np.float64)[None]
-        in_own = p if name == frame else transfer_point(p, calibrations[frame].matrices, cal.matrices)
+        src = calibrations[frame]  # with the radial distortions their matrices go with, if any
+        in_own = p if name == frame else transfer_point(p, src.matrices, cal.matrices,
+                                                        getattr(src, "distortions", None),
+                                                        getattr(cal, "distortions", None))
         out[name] = in_own[0] - offset
     return out

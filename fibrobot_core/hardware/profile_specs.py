@@ -79,6 +79,7 @@ class SimulatedCameraSpec:
     dust_shadows: int = 8  # soft shadows of dust on the sensor window, 10-35 % deep, 15-60 px radius
     polarizer_floor: float = 0.25  # a fiber along a polarizer axis keeps this share of its 45-degree brightness
     polarizer_deg: float = 0.0  # the polarizer's axis in the image, from the u axis
+    radial_distortion_px: float = 0.0  # the lens moves the image's corners this far along the radius (+ outwards)
 
     @property
     def significant_bits(self) -> int:

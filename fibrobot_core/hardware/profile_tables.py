@@ -184,6 +184,7 @@ SIMULATED_CAMERA_RANGES = {
     "black_level_grey": ((0.0, 50.0), "grey"), "hot_pixel_fraction": ((0.0, 0.01), ""),
     "dead_pixel_fraction": ((0.0, 0.01), ""), "dust_shadows": ((0, 100), ""),
     "polarizer_floor": ((0.0, 1.0), ""), "polarizer_deg": ((-180.0, 180.0), "deg"),
+    "radial_distortion_px": ((-50.0, 50.0), "px"),
 }
 
 

@@ -28,16 +28,30 @@ def rotation(rx_deg: float = 0.0, ry_deg: float = 0.0, rz_deg: float = 0.0) -> n
 @dataclass(frozen=True)
 class PinholeCamera:
     """``P = K [R | t]`` maps stage-frame µm (x east, y south, z up) to pixels
-    (u right, v down)."""
+    (u right, v down), then the lens's radial distortion moves each point
+    along the radius from the principal point, by ``distortion_px`` at the
+    image's farthest corner (a cubic in the radius; positive outwards,
+    pincushion; negative inwards, barrel; 0: none)."""
 
     K: np.ndarray
     R: np.ndarray
     t: np.ndarray
     image_shape: tuple[int, int]
+    distortion_px: float = 0.0
 
     @property
     def P(self) -> np.ndarray:
+        """The linear part only (what a calibration without distortion can find)."""
         return self.K @ np.hstack([self.R, self.t.reshape(3, 1)])
+
+    def _distort(self, uv: np.ndarray) -> np.ndarray:
+        if self.distortion_px == 0.0:
+            return uv
+        h, w = self.image_shape
+        c = np.array([self.K[0, 2], self.K[1, 2]])
+        corner = max(np.hypot(u - c[0], v - c[1]) for u in (0.0, w - 1.0) for v in (0.0, h - 1.0))
+        rel = uv - c
+        return c + rel * (1.0 + self.distortion_px / corner ** 3 * np.sum(rel ** 2, axis=1))[:, None]
 
     def project(self, points_um: np.ndarray) -> np.ndarray:
         pts = np.asarray(points_um, dtype=np.float64)
@@ -45,7 +59,7 @@ class PinholeCamera:
             pts = np.column_stack([pts, np.zeros(len(pts))])
         cam = pts @ self.R.T + self.t
         uvw = cam @ self.K.T
-        return uvw[:, :2] / uvw[:, 2:3]
+        return self._distort(uvw[:, :2] / uvw[:, 2:3])
 
     @property
     def centre_um(self) -> np.ndarray:
@@ -58,7 +72,7 @@ class PinholeCamera:
         K[0, 0] *= factor
         K[1, 1] *= factor
         K[0, 1] *= factor
-        return PinholeCamera(K=K, R=self.R, t=self.t, image_shape=self.image_shape)
+        return PinholeCamera(K=K, R=self.R, t=self.t, image_shape=self.image_shape, distortion_px=self.distortion_px)
 
 
 @dataclass(frozen=True)

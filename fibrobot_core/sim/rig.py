@@ -12,6 +12,7 @@ jaw's tip is ``MARKER_TO_TIP_UM`` from it (SPEC 2).
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -74,6 +75,9 @@ class SimulatedRig:
         else:
             self._base_geometry = fibrobot2_cameras(um_per_px=self._reference_um_per_px, image_shape=IMAGE_SHAPE,
                                                     look_at_um=self.field_centre_um, seed=seed)
+        # each camera's lens distortion, its profile's (the ideal camera's included: a property of the optics)
+        self._base_geometry = tuple(replace(g, distortion_px=spec.simulated.radial_distortion_px)
+                                    for g, spec in zip(self._base_geometry, profile.cameras))
         self._zoom_cache: tuple[float, tuple[PinholeCamera, ...]] | None = None
         self.set_marker_noise(0.0)
         self.pattern = profile.marker

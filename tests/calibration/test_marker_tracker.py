@@ -90,3 +90,45 @@ def test_bad_images_are_named():
         find_markers(np.zeros((10, 10, 3), np.uint8))
     with pytest.raises(BadInputError, match="2D grey image"):
         find_markers(np.zeros((0, 0), np.uint8))
+
+
+FULL = MarkerPattern(missing_corner=False)
+
+
+@pytest.mark.parametrize("heading_deg", [0.0, 37.0, 90.0, 163.0, 201.0, 270.0, 333.0])
+def test_a_full_grid_is_oriented_by_the_jaw_direction(heading_deg):
+    """The thesis's full dot grid: its 180-degree twin is told apart by the way the jaw points (the pattern's
+    +y, its column axis turned 90 degrees towards +v), known within tens of degrees."""
+    marker = _marker_centred_at((1800.0, 1500.0), heading_deg, FULL)
+    image = _frame([marker], 1.5, seed=int(heading_deg))
+    truth = marker.designated_um()[:2] / 1.5
+    for off in (-40.0, 0.0, 40.0):
+        found = track_marker(image, FULL, jaw_heading_deg=heading_deg + 90.0 + off)
+        assert found is not None and np.hypot(*(np.array(found.designated_px) - truth)) < 0.2
+        assert len(found.dots_px) == 12
+    # the jaw said to point the other way: the grid's twin, whose (0, 1) is another dot
+    twin = track_marker(image, FULL, jaw_heading_deg=heading_deg - 90.0)
+    assert twin is not None and np.hypot(*(np.array(twin.designated_px) - truth)) > 100.0
+    # across the grid: which way is not known, so not found rather than a guess
+    assert track_marker(image, FULL, jaw_heading_deg=heading_deg) is None
+
+
+def test_a_full_grid_needs_the_jaw_direction_and_is_not_the_missing_corner_grid():
+    marker = _marker_centred_at((1800.0, 1500.0), 20.0, FULL)
+    image = _frame([marker], 1.5)
+    with pytest.raises(BadInputError, match="jaw_heading_deg"):
+        track_marker(image, FULL)
+    assert track_marker(image) is None  # the missing-corner pattern: twelve dots are not it
+    cornered = _frame([_marker_centred_at((1800.0, 1500.0), 20.0)], 1.5)
+    assert track_marker(cornered, FULL, jaw_heading_deg=110.0) is None  # nor eleven the full grid
+
+
+def test_a_square_full_grid_takes_the_quarter_turn_nearest_the_jaw():
+    pattern = MarkerPattern(rows=4, cols=4, missing_corner=False)
+    marker = _marker_centred_at((1800.0, 1500.0), 125.0, pattern)
+    image = _frame([marker], 1.5)
+    truth = marker.designated_um()[:2] / 1.5
+    found = track_marker(image, pattern, jaw_heading_deg=215.0 + 30.0)
+    assert np.hypot(*(np.array(found.designated_px) - truth)) < 0.2
+    other = track_marker(image, pattern, jaw_heading_deg=215.0 + 90.0)
+    assert np.hypot(*(np.array(other.designated_px) - truth)) > 100.0
