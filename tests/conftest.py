@@ -81,7 +81,7 @@ def shared_data() -> Path:
 
 # -- calibrated simulated rigs (sequence and GUI tests): calibrated once per session, with a
 # smaller grid than the default for speed, into store folders each test's bench loads
-FAST_CALIBRATION = CalibrationSettings(grid=(3, 3, 3), validation=(3, 3, 2))
+FAST_CALIBRATION = CalibrationSettings(grid=(3, 3, 3), validation=(3, 3, 2), distortion_grid=(0, 0))  # no sweep
 
 
 def _calibrated(tmp_path_factory, mode: str):

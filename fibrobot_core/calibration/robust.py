@@ -150,7 +150,10 @@ def estimate_radial_distortion(image_points, world_points, image_shape: tuple[in
     max_shift = radial.max_shift_px(image_shape)
     # the corner's shift, sqrt(r_max2) (k1n + k2n), and its standard error from the fit's covariance
     dof = max(len(fit.fun) - len(fit.x), 1)
-    cov = np.linalg.pinv(fit.jac.T @ fit.jac) * float(np.sum(fit.fun ** 2)) / dof
+    scale = np.linalg.norm(fit.jac, axis=0)  # columns of very different sizes (P's entries, k): balanced first
+    scale[scale == 0] = 1.0
+    js = fit.jac / scale  # P's overall scale is free (a null direction): the pseudo-inverse leaves it out
+    cov = np.linalg.pinv(js.T @ js) / np.outer(scale, scale) * float(np.sum(fit.fun ** 2)) / dof
     grad = np.zeros(len(fit.x))
     grad[12:] = 1.0
     sigma = float(np.sqrt(max(grad @ cov @ grad, 0.0)) * np.sqrt(r_max2))

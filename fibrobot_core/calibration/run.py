@@ -182,6 +182,11 @@ class CalibrationRun:
                 0.0)
         return grid_points(self.centre_um, span, (nu, nv, 1))
 
+    def _jaw_heading(self) -> float | None:
+        """The way this manipulator's jaw points in the images (the rig profile's; orients a full grid)."""
+        heading = getattr(self.bench.profile, "jaw_heading", None)
+        return None if heading is None else heading(self.name)
+
     def _image_shape(self) -> tuple[int, int]:
         cam = self.bench.cameras[0]
         return getattr(cam, "image_shape", None) or cam.grab().image.shape
@@ -236,7 +241,7 @@ class CalibrationRun:
             hint = hints[k] if hints else None
             found = track_marker(frame.image, self.bench.profile.marker,
                                  near_px=None if hint is None else tuple(hint),
-                                 min_confidence=self.settings.min_confidence)
+                                 min_confidence=self.settings.min_confidence, jaw_heading_deg=self._jaw_heading())
             image_px.append(None if found is None else found.designated_px)
             confidence.append(0.0 if found is None else found.confidence)
         return Observation(tuple(float(v) for v in target_um), measured, image_px, confidence)
@@ -370,7 +375,8 @@ class CalibrationRun:
         for k, cam in enumerate(self.bench.cameras):
             image = cam.grab().image
             hint = distort_points(_applied(cameras[k]), project(cameras[k].P, measured[None]))[0]
-            marker = track_marker(image, self.bench.profile.marker, near_px=tuple(hint))
+            marker = track_marker(image, self.bench.profile.marker, near_px=tuple(hint),
+                                  jaw_heading_deg=self._jaw_heading())
             tip = None if marker is None else find_jaw_tip(image, marker)
             if tip is None:
                 return None

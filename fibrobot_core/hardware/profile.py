@@ -85,7 +85,8 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
         keep_out=tuple(KeepOut(**_fields(k)) for k in keep_out),
         cameras=tuple(CameraSpec(**_fields(c)) for c in cameras),
         optics=OpticsSpec(**_fields(optics, "enabled")) if optics["enabled"] else None,
-        gripper=GripperSpec(**gripper), marker=MarkerPattern(**marker), glass_z_um=dict(glass),
+        gripper=GripperSpec(**gripper), marker=MarkerPattern(**_fields(marker, "jaw_heading_deg")),
+        jaw_heading_deg=dict(marker["jaw_heading_deg"]), glass_z_um=dict(glass),
     )
 
 

@@ -139,6 +139,14 @@ class RigProfile:
     glass_z_um: dict = field(default_factory=dict)
     marker: MarkerPattern = MarkerPattern()
     source: str = "built-in"  # where the profile was read from
+    # where each manipulator's jaw points in the images, degrees from +u towards +v ([marker]
+    # jaw_heading_deg): what orients a full dot grid (SPEC 1's layout by default)
+    jaw_heading_deg: dict = field(default_factory=lambda: {"N": 90.0, "S": -90.0, "W": 0.0})
+
+    def jaw_heading(self, manipulator: str) -> float | None:
+        """The way ``manipulator``'s jaw points in the images (None: not known)."""
+        value = self.jaw_heading_deg.get(manipulator)
+        return None if value is None else float(value)
 
     @property
     def simulated(self) -> bool:

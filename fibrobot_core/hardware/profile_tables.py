@@ -50,7 +50,10 @@ CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "simulated")
 CAMERA_SOURCES = ("sim", "genicam", "replay")
 OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors")
 GRIPPER_KEYS = ("model", "jaw_thickness_um", "tip_width_um", "max_opening_um", "marker_to_tip_um")
-MARKER_KEYS = ("rows", "cols", "pitch_um", "dot_diameter_um")
+MARKER_KEYS = ("rows", "cols", "pitch_um", "dot_diameter_um", "missing_corner", "jaw_heading_deg")
+#: where each manipulator's jaw points in the images (degrees from +u towards +v): N reaches in from the north
+#: (the image's top) and points south (+v), S points north, W (from the west, the left) points east (SPEC 1)
+DEFAULT_JAW_HEADING_DEG = {"N": 90.0, "S": -90.0, "W": 0.0}
 SAMPLE_KEYS = ("glass_z_um",)
 
 #: every axis the rig drives, by name: what it is and so its kind
@@ -266,12 +269,36 @@ def read_marker(value: object, problems: Problems) -> dict | None:
     entry = {"rows": t.number("rows", 3, between=MARKER_GRID, whole=True),
              "cols": t.number("cols", 4, between=MARKER_GRID, whole=True),
              "pitch_um": t.number("pitch_um", 250.0, **size), "dot_diameter_um": t.number("dot_diameter_um", 75.0,
-                                                                                          **size)}
+                                                                                          **size),
+             "missing_corner": t.flag("missing_corner", True),
+             "jaw_heading_deg": _jaw_headings(t)}
     pitch, dot = entry["pitch_um"], entry["dot_diameter_um"]
     if pitch is not None and dot is not None and dot >= pitch:
         problems.add("marker", f"dot_diameter_um ({fmt(dot)}) must be below pitch_um ({fmt(pitch)}), or the dots touch")
         entry["pitch_um"] = None
     return entry
+
+
+def _jaw_headings(t: Table) -> dict | None:
+    """``[marker] jaw_heading_deg``: manipulator -> the way its jaw points in the images (the defaults for
+    those not given)."""
+    if not t.has("jaw_heading_deg"):
+        return dict(DEFAULT_JAW_HEADING_DEG)
+    raw, where = t.data["jaw_heading_deg"], t.path("jaw_heading_deg")
+    if not isinstance(raw, dict):
+        t.problems.value(where, raw, "expected a table of manipulator = degrees in the image, e.g. "
+                                     "{ N = 90, S = -90, W = 0 }")
+        return None
+    out = dict(DEFAULT_JAW_HEADING_DEG)
+    bad = False
+    for k, v in raw.items():
+        if k not in MANIPULATORS:
+            t.problems.add(key_path(where, k), f"unknown manipulator {k!r}: one of {', '.join(MANIPULATORS)}")
+            bad = True
+            continue
+        out[k] = check_number(t.problems, key_path(where, k), v, between=(-360.0, 360.0), unit="deg")
+        bad = bad or out[k] is None
+    return None if bad else out
 
 
 def read_glass(value: object, problems: Problems) -> dict | None:

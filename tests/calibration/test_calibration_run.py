@@ -21,7 +21,8 @@ from fibrobot_core.sim.mounts import MARKER_TO_TIP_UM
 from fibrobot_core.station.bench import open_bench
 
 RIGS = Path(__file__).resolve().parents[2] / "fibrobot_core" / "hardware" / "rigs"
-SMALL = CalibrationSettings(grid=(4, 4, 3), validation=(3, 3, 2), rotary_angles_deg=(-10.0, -5.0, 0.0, 5.0, 10.0))
+SMALL = CalibrationSettings(grid=(4, 4, 3), validation=(3, 3, 2), rotary_angles_deg=(-10.0, -5.0, 0.0, 5.0, 10.0),
+                            distortion_grid=(0, 0))  # no sweep: these tests are of other things
 
 
 @pytest.mark.slow  # a full calibration, ~15 s
