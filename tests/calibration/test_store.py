@@ -77,3 +77,29 @@ def test_history_skips_and_reports_unreadable_files(tmp_path):
     assert len(store.history()) == 1
     assert len(store.problems) == 1 and "corrupt" in store.problems[0]
     json.loads(next(tmp_path.glob("2026*.json")).read_text(encoding="utf-8"))  # human-readable JSON
+
+
+def test_older_files_without_an_applied_distortion_load_with_none(tmp_path):
+    """Files from before the distortion was applied: no "distortion" at all, or one reported without
+    "applied" (the matrices were solved without it): no distortion for either."""
+    bare = _document()
+    reported = _document()
+    for cam in reported["cameras"]:
+        cam["distortion"] = {"k1": 2e-9, "k2": 0.0, "max_shift_px": 8.0, "significant": True}
+    for doc in (bare, reported):
+        path = tmp_path / f"{len(list(tmp_path.iterdir()))}.json"
+        path.write_text(json.dumps(doc), encoding="utf-8")
+        assert load_calibration(path).distortions == [None, None]
+
+
+def test_an_applied_distortion_round_trips_and_a_damaged_one_is_named(tmp_path):
+    doc = _document()
+    doc["cameras"][0]["distortion"] = {"k1": 1.5e-9, "k2": -2e-16, "max_shift_px": 6.0, "significant": True,
+                                       "centre_px": [1225.5, 1027.5], "applied": True}
+    path = CalibrationStore(tmp_path).save(doc)
+    first, second = load_calibration(path).distortions
+    assert second is None
+    assert (first.k1, first.k2, first.centre_px) == (1.5e-9, -2e-16, (1225.5, 1027.5))
+    del doc["cameras"][0]["distortion"]["centre_px"]
+    with pytest.raises(BadInputError, match="damaged: camera 'camera 1''s distortion needs k1, k2 and centre_px"):
+        calibration_from_document(doc)
