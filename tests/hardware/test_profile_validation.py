@@ -148,6 +148,15 @@ BAD_PROFILES = [
                                          _set(("cameras", 1, "serial"), "S1")),
      ["cameras[1].serial = 'S1'", "cameras[0]"]),
     ("a fractional marker row count", _set(("marker", "rows"), 2.5), ["marker.rows = 2.5", "a whole number"]),
+    ("missing corner not a flag", _set(("marker", "missing_corner"), "no"),
+     ["marker.missing_corner = 'no'", "true or false"]),
+    ("jaw direction of no manipulator", _set(("marker", "jaw_heading_deg"), {"E": 0}),
+     ["marker.jaw_heading_deg.E", "'E'", "N, S, W"]),
+    ("jaw direction not a number", _set(("marker", "jaw_heading_deg"), {"N": "south"}),
+     ["marker.jaw_heading_deg.N = 'south'"]),
+    ("jaw directions not a table", _set(("marker", "jaw_heading_deg"), 90), ["marker.jaw_heading_deg = 90", "a table"]),
+    ("a lens distorting by a hundred pixels", _set(("cameras", 0, "simulated", "radial_distortion_px"), 100),
+     ["cameras[0].simulated.radial_distortion_px = 100 px", "-50 .. 50"]),
     ("glass height of no manipulator", _set(("sample",), {"glass_z_um": {"X": -300}}),
      ["sample.glass_z_um", "'X'", "N, S, W"]),
     ("gripper opening of a kilometre", _set(("gripper", "max_opening_um"), 1e9),
@@ -254,3 +263,16 @@ def test_the_mapping_is_not_changed():
     before = copy.deepcopy(data)
     profile_from_mapping(data, SOURCE)
     assert data == before
+
+
+def test_the_full_grid_and_the_jaw_directions_are_read():
+    data = fibrobot2()
+    assert profile_from_mapping(copy.deepcopy(data), SOURCE).marker.missing_corner  # today's grid by default
+    data["marker"]["missing_corner"] = False
+    data["marker"]["jaw_heading_deg"] = {"W": 10}  # N and S keep SPEC 1's directions
+    data["cameras"][1]["simulated"]["radial_distortion_px"] = -3.5
+    profile = profile_from_mapping(data, SOURCE)
+    assert not profile.marker.missing_corner and len(profile.marker.local_dots()) == 12
+    assert (profile.jaw_heading("N"), profile.jaw_heading("S"), profile.jaw_heading("W")) == (90.0, -90.0, 10.0)
+    assert profile.cameras[1].simulated.radial_distortion_px == -3.5
+    assert profile.cameras[0].simulated.radial_distortion_px == 0.0
