@@ -6,6 +6,7 @@ validation cuboid that covers most of the view, with the matrices alone and
 with the estimated distortion applied.
 
     python benchmarks/bench_distortion.py [--noise-px 0.2] [--trials 5]
+    python benchmarks/bench_distortion.py --rig   # the simulated rig: 6 px lens, full-grid jaws, N at 3X
 """
 
 from __future__ import annotations
@@ -51,11 +52,63 @@ def trial(corner_px: float, noise_px: float, seed: int) -> dict:
             "mean0": e0.mean(), "max0": e0.max(), "mean1": e1.mean(), "max1": e1.max()}
 
 
+def on_the_rig(lens_px: float = 6.0) -> None:
+    """N calibrated on the simulated rig whose lenses distort and whose jaws carry the full grid; points
+    across 80 % of the view (as the simulator's true lens shows them) triangulated and put on their height."""
+    from dataclasses import replace
+
+    from fibrobot_core.automation.frames import RigFrames
+    from fibrobot_core.calibration.run import CalibrationRun, CalibrationSettings
+    from fibrobot_core.calibration.store import calibration_document, calibration_from_document
+    from fibrobot_core.hardware.profile import load_profile, with_ideal_cameras
+    from fibrobot_core.station.bench import open_bench
+
+    profile = with_ideal_cameras(load_profile(ROOT / "fibrobot_core" / "hardware" / "rigs" / "fibrobot2_sim.toml"))
+    profile = replace(profile, marker=replace(profile.marker, missing_corner=False),
+                      cameras=tuple(replace(c, simulated=replace(c.simulated, radial_distortion_px=lens_px))
+                                    for c in profile.cameras))
+    settings = CalibrationSettings(grid=(4, 4, 3), validation=(3, 3, 2), rotary_angles_deg=(-10.0, -5.0, 0.0, 5.0, 10.0))
+    bench = open_bench(profile, zoom=3.0, seed=3)
+    try:
+        bench.simulation.set_marker_noise(0.1, seed=3)
+        cal = CalibrationRun(bench, "N", settings, centre_um=bench.simulation.calibration_start("N")).run()
+        for c in cal.cameras:
+            print(f"{c.name}: {c.distortion.verdict()}; {c.solve.error.rms_px:.3f} px RMS")
+        print(f"validation {cal.validation.mean_um:.2f} µm mean, {cal.validation.max_um:.2f} µm max")
+        sim = bench.simulation
+        h, w = sim.geometry[0].image_shape
+        um = sim.um_per_px
+        xs = sim.field_centre_um[0] + np.linspace(-0.4, 0.4, 5) * w * um
+        ys = sim.field_centre_um[1] + np.linspace(-0.4, 0.4, 5) * h * um
+        stage = np.array([(x, y, 50.0) for x in xs for y in ys])
+        truth = sim.truth_in_manipulator_frame("N", stage)
+        seen = [g.project(stage) for g in sim.geometry]
+        for applied in (True, False):
+            doc = calibration_document(cal, profile=bench.profile)
+            for cam in doc["cameras"]:
+                cam["distortion"]["applied"] = cam["distortion"]["applied"] and applied
+            frames = RigFrames.from_calibrations({"N": calibration_from_document(doc)},
+                                                 replace(bench.profile, glass_z_um={"N": 0.0}))
+            f = frames["N"]
+            xyz = triangulate(list(f.matrices), [f.ideal(k, seen[k]) for k in range(2)], refine=True)
+            plane = frames.backproject("N", seen[0], truth[:, 2] - f.glass_z_um)
+            e3 = np.linalg.norm(xyz - truth, axis=1)
+            e2 = np.linalg.norm(plane[:, :2] - truth[:, :2], axis=1)
+            print(f"distortion {'applied' if applied else 'left out'}: triangulated {e3.mean():.2f} / {e3.max():.2f} µm, "
+                  f"on the known height {e2.mean():.2f} / {e2.max():.2f} µm (mean / max)")
+    finally:
+        bench.close()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--noise-px", type=float, default=0.2)
     ap.add_argument("--trials", type=int, default=5)
+    ap.add_argument("--rig", action="store_true", help="the simulated rig's figures instead")
     args = ap.parse_args()
+    if args.rig:
+        on_the_rig()
+        return
     print(f"zoom 3X ({UM_PER_PX} µm/px), marker noise {args.noise_px} px, {args.trials} trials, "
           "validation 8 x 8 x 3 over the view less 1 mm")
     print("corner shift | estimated | applied | mean / max error, matrices alone | distortion applied (µm)")
