@@ -67,7 +67,8 @@ def on_the_rig(lens_px: float = 6.0) -> None:
     profile = replace(profile, marker=replace(profile.marker, missing_corner=False),
                       cameras=tuple(replace(c, simulated=replace(c.simulated, radial_distortion_px=lens_px))
                                     for c in profile.cameras))
-    settings = CalibrationSettings(grid=(4, 4, 3), validation=(3, 3, 2), rotary_angles_deg=(-10.0, -5.0, 0.0, 5.0, 10.0))
+    settings = CalibrationSettings(grid=(4, 4, 3), validation=(3, 3, 2),
+                                   rotary_angles_deg=(-10.0, -5.0, 0.0, 5.0, 10.0))
     bench = open_bench(profile, zoom=3.0, seed=3)
     try:
         bench.simulation.set_marker_noise(0.1, seed=3)
@@ -94,7 +95,8 @@ def on_the_rig(lens_px: float = 6.0) -> None:
             plane = frames.backproject("N", seen[0], truth[:, 2] - f.glass_z_um)
             e3 = np.linalg.norm(xyz - truth, axis=1)
             e2 = np.linalg.norm(plane[:, :2] - truth[:, :2], axis=1)
-            print(f"distortion {'applied' if applied else 'left out'}: triangulated {e3.mean():.2f} / {e3.max():.2f} µm, "
+            print(f"distortion {'applied' if applied else 'left out'}: "
+                  f"triangulated {e3.mean():.2f} / {e3.max():.2f} µm, "
                   f"on the known height {e2.mean():.2f} / {e2.max():.2f} µm (mean / max)")
     finally:
         bench.close()

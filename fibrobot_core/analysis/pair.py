@@ -223,7 +223,8 @@ def _bond_entry(P1, P2, a, b, calibrations=None, frame="N", distortions=(None, N
                                _ideal_split(split_bond(b), distortions[1]))
     except BadInputError as exc:
         return {"reason": str(exc)}
-    entry = {"fibers": [_curve_keys(f, distortions) for f in rec.fibers], "bond_point_um": np.round(rec.bond_point_um, 3).tolist(),
+    entry = {"fibers": [_curve_keys(f, distortions) for f in rec.fibers],
+             "bond_point_um": np.round(rec.bond_point_um, 3).tolist(),
              "upper_fiber": rec.upper, "reason": rec.reason}
     if rec.reason is not None and any(f.matched_share < 0.8 or f.residual_px > 1.0 for f in rec.fibers):
         return entry  # the views do not agree: nothing here is to be trusted

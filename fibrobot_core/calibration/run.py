@@ -60,6 +60,7 @@ class CalibrationSettings:
     # alone stays near the image centre, where a lens's distortion is too small to measure); (0, 0): none
     distortion_grid: tuple[int, int] = (5, 5)
     distortion_span_fraction: float = 0.9  # of the free field of view along each image axis
+    distortion_max_span_um: float = 6000.0  # at low zoom, no farther than 3 mm from the centre (assumed safe travel)
 
 
 @dataclass
@@ -178,8 +179,8 @@ class CalibrationRun:
         shape = self._image_shape()
         um_per_px = self.rig.optics.um_per_px() if self.rig.optics is not None else 4.49
         free = [max(n * um_per_px - self.settings.jaw_extent_um - 200.0, 100.0) for n in (shape[1], shape[0])]
-        span = (self.settings.distortion_span_fraction * free[0], self.settings.distortion_span_fraction * free[1],
-                0.0)
+        fraction, most = self.settings.distortion_span_fraction, self.settings.distortion_max_span_um
+        span = (min(fraction * free[0], most), min(fraction * free[1], most), 0.0)
         return grid_points(self.centre_um, span, (nu, nv, 1))
 
     def _jaw_heading(self) -> float | None:
