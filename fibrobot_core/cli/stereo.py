@@ -121,7 +121,7 @@ def run_stereo_analyze(args) -> int:
         try:
             frames = [as_grey_frame(read_image(n), name=n)[0] for n in names]
             entry.update(analyze_pair(frames, matrices, mode=args.mode, calibrations=cals, frame=frame,
-                                      distortions=cals[frame].distortions))
+                                      distortions=cals[frame].distortions if frame in cals else None))
         except FibrobotError as exc:
             entry["error"] = str(exc)
             status = fail(f"{names[0]} + {names[1]}: {exc}")
