@@ -37,6 +37,8 @@ def test_calibrate_command_meets_the_figures_on_the_simulated_rig(tmp_path, caps
     (n,) = report["manipulators"]
     assert n["name"] == "N" and len(n["cameras"]) == 2
     assert all(c["rms_px"] <= 0.35 for c in n["cameras"])
+    for c in n["cameras"]:  # the simulated lenses do not distort: measured, said, not applied
+        assert c["distortion"]["applied"] is False and "not applied" in c["distortion"]["verdict"]
     assert n["validation"]["points"] == 144
     assert n["validation"]["mean_um"] <= 1.0 and n["validation"]["max_um"] <= 3.0
     assert np.allclose(n["marker_to_tip_um"], MARKER_TO_TIP_UM, atol=6.0)
@@ -50,7 +52,9 @@ def test_calibrate_command_meets_the_figures_on_the_simulated_rig(tmp_path, caps
     stored = load_calibration(n["saved_to"])
     assert stored.manipulator == "N" and len(stored.matrices) == 2 and stored.zoom == pytest.approx(3.0)
     assert len(stored.document["points"]) == 100 and len(stored.document["validation"]["errors_um"]) == 144
-    assert "validation (triangulation, 144 points)" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "validation (triangulation, 144 points)" in out
+    assert "camera 1: radial distortion moves points by up to" in out and "not applied" in out
 
 
 @pytest.fixture
