@@ -94,10 +94,16 @@ def _fields(entry: dict, *leave_out: str) -> dict:
     return {k: v for k, v in entry.items() if k != "where" and k not in leave_out}
 
 
+def _ideal(spec):
+    """The ideal camera behind the same lens (its distortion is the optics', not the sensor's)."""
+    return replace(IDEAL_CAMERA, radial_distortion_px=spec.radial_distortion_px)
+
+
 def with_ideal_cameras(profile: RigProfile) -> RigProfile:
     """The profile with its simulated cameras rendering the ideal camera (a uniform dark
-    background, constant noise, no defects: what tests of other things than imaging ask for)."""
-    return replace(profile, cameras=tuple(replace(c, simulated=IDEAL_CAMERA) if c.source == "sim" else c
+    background, constant noise, no defects: what tests of other things than imaging ask for), behind
+    the same lenses (their radial distortion kept)."""
+    return replace(profile, cameras=tuple(replace(c, simulated=_ideal(c.simulated)) if c.source == "sim" else c
                                           for c in profile.cameras))
 
 
