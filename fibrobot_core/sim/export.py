@@ -32,7 +32,8 @@ def export_views(sim, out_dir: str | Path, *, about: dict | None = None) -> dict
             raise BadInputError(f"cannot write {out / name}: {exc.strerror or exc}") from exc
         geometry = cam.geometry
         views.append({"camera": cam.name, "image": name, "timestamp_s": frame.timestamp_s,
-                      "P_stage": None if geometry is None else geometry.P.tolist()})
+                      "P_stage": None if geometry is None else geometry.P.tolist(),
+                      "radial_distortion_px": 0.0 if geometry is None else geometry.distortion_px})
     document = scene_to_dict(sim.scene, **(about or {}))
     document["capture"] = {
         "rig": sim.profile.name, "layout": sim.profile.layout, "zoom": sim.rig.optics.zoom(),
