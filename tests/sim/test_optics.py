@@ -36,3 +36,21 @@ def test_misaligned_cameras_differ_from_nominal_but_stay_near_affine():
     assert 0.5 < shift < 400.0
     P = real.P / real.P[2, 3]
     assert np.abs(P[2, :3]).max() < 2e-5  # last row ~ [0 0 0 1], as the thesis's matrix
+
+
+def test_a_distorting_lens_moves_the_corners_along_the_radius_and_not_the_centre():
+    from dataclasses import replace
+
+    cam = looking_down(um_per_px=2.0, image_shape=(2056, 2452), look_at_um=(2000.0, 1700.0, 0.0))
+    lens = replace(cam, distortion_px=5.0)
+    centre = np.array([cam.K[0, 2], cam.K[1, 2]])
+    ideal_corner = np.array([0.0, 0.0])  # the top-left pixel (the farthest corner from the centre: all alike)
+    on_glass = np.linalg.solve(cam.P[:, [0, 1, 3]], np.append(ideal_corner, 1.0))
+    point = np.array([[on_glass[0] / on_glass[2], on_glass[1] / on_glass[2], 0.0]])
+    assert np.allclose(cam.project(point)[0], ideal_corner, atol=1e-6)
+    moved = lens.project(point)[0] - ideal_corner
+    radial = (ideal_corner - centre) / np.linalg.norm(ideal_corner - centre)
+    assert np.linalg.norm(moved) == pytest.approx(5.0, rel=1e-6) and moved @ radial == pytest.approx(5.0, rel=1e-6)
+    look = np.array([[2000.0, 1700.0, 0.0]])
+    assert np.allclose(lens.project(look), cam.project(look))
+    assert lens.zoomed(2.0).distortion_px == 5.0
