@@ -69,6 +69,7 @@ class Observation:
     measured_um: tuple[float, float, float]  # the position sensors
     image_px: list[tuple[float, float] | None]  # per camera; None where the marker was not found
     confidence: list[float]
+    jaw_heading_deg: list[float | None] = field(default_factory=list)  # per camera: where the found jaw points
 
 
 @dataclass
@@ -80,6 +81,7 @@ class CameraCalibration:
     residuals_px: list[float | None]  # per calibration observation (None: not seen or rejected)
     model: str = ""  # the camera's identity, as it reports it (stored with the matrix)
     serial: str = ""
+    jaw_heading_deg: float | None = None  # where the jaw pointed in this camera's frames (the markers' mean)
 
     @property
     def applied_distortion(self) -> RadialModel | None:
@@ -230,7 +232,7 @@ class CalibrationRun:
                 status.wait(check=self._check_cancel)
             self.bench.clock.sleep(self.settings.settle_s)
         measured = tuple(self.manipulator.position_um())
-        image_px, confidence = [], []
+        image_px, confidence, heading = [], [], []
         for k, cam in enumerate(self.bench.cameras):
             try:
                 frame = cam.grab()
@@ -245,7 +247,9 @@ class CalibrationRun:
                                  min_confidence=self.settings.min_confidence, jaw_heading_deg=self._jaw_heading())
             image_px.append(None if found is None else found.designated_px)
             confidence.append(0.0 if found is None else found.confidence)
-        return Observation(tuple(float(v) for v in target_um), measured, image_px, confidence)
+            # the jaw points along the pattern's rows: its column axis turned 90 degrees towards +v
+            heading.append(None if found is None else (found.heading_deg + 90.0 + 180.0) % 360.0 - 180.0)
+        return Observation(tuple(float(v) for v in target_um), measured, image_px, confidence, heading)
 
     def _capture(self, target_um, hints) -> Observation:
         """Another frame at the same position (no move)."""
@@ -329,7 +333,8 @@ class CalibrationRun:
             rejected = [seen[j][0] for j in solved.rejected]  # indices into the observations
             solved = RobustSolve(P=solved.P, inliers=solved.inliers, rejected=rejected, error=solved.error)
             out.append(CameraCalibration(cam.name, solved.P, solved, distortion, residuals,
-                                         model=cam.model, serial=cam.serial))
+                                         model=cam.model, serial=cam.serial,
+                                         jaw_heading_deg=_mean_heading(self.observations, k)))
         return out
 
     def _distortion(self, k: int, uv, xyz, P, shape) -> RadialDistortion:
@@ -342,6 +347,21 @@ class CalibrationRun:
             near = np.linalg.norm(project(P, sx) - su, axis=1) < 10.0 + 10 * self.settings.threshold_px
             uv, xyz = np.vstack([uv, su[near]]), np.vstack([xyz, sx[near]])
         return estimate_radial_distortion(uv, xyz, shape)
+
+    def heading_problems(self, cameras: list[CameraCalibration], *, tolerance_deg: float = 30.0) -> list[str]:
+        """Where the jaw was seen pointing against the rig profile's ``[marker] jaw_heading_deg``, one note
+        per camera that disagrees by more than ``tolerance_deg`` (a full grid would be misoriented)."""
+        expected = self._jaw_heading()
+        out = []
+        for c in cameras:
+            if expected is None or c.jaw_heading_deg is None:
+                continue
+            off = abs((c.jaw_heading_deg - expected + 180.0) % 360.0 - 180.0)
+            if off > tolerance_deg:
+                out.append(f"{c.name} saw {self.name}'s jaw pointing {c.jaw_heading_deg:.0f} degrees in the image; "
+                           f"the rig profile's [marker] jaw_heading_deg says {expected:.0f}: set it to what the "
+                           "views show (a full dot grid is oriented by it)")
+        return out
 
     def validate(self, cameras: list[CameraCalibration]) -> Validation | None:
         obs = self.validation_observations
@@ -453,7 +473,7 @@ class CalibrationRun:
         cameras = self.solve()
         self.collect_validation(cameras)
         validation = self.validate(cameras)
-        notes = []
+        notes = self.heading_problems(cameras)
         tip = self.measure_tip(cameras)
         if tip is None:
             notes.append("marker-to-tip offset not measured: the jaw's tip was not found in every view")
@@ -478,6 +498,15 @@ class CalibrationRun:
             validation=validation, marker_to_tip_um=None, rotary_axis=None, partial=True,
             notes=[f"partial: {len(self.observations)} of {len(self._plan)} calibration points, "
                    f"{len(self.validation_observations)} of {len(self._validation_plan)} validation points"])
+
+
+def _mean_heading(observations: list[Observation], k: int) -> float | None:
+    """The mean direction (degrees) the jaw was seen pointing in camera ``k``."""
+    a = np.radians([o.jaw_heading_deg[k] for o in observations
+                    if len(o.jaw_heading_deg) > k and o.jaw_heading_deg[k] is not None])
+    if not len(a):
+        return None
+    return float(np.degrees(np.arctan2(np.sin(a).mean(), np.cos(a).mean())))
 
 
 def _applied(camera) -> RadialModel | None:

@@ -110,6 +110,7 @@ def calibration_document(cal, *, profile, created: dt.datetime | None = None, se
             {"name": c.name, "model": c.model, "serial": c.serial, "P": c.P.tolist(),
              "rms_px": round(c.solve.error.rms_px, 4), "max_px": round(c.solve.error.max_px, 4),
              "rejected": c.solve.rejected,
+             "jaw_heading_deg": None if c.jaw_heading_deg is None else round(c.jaw_heading_deg, 2),
              "residuals_px": [None if r is None else round(r, 4) for r in c.residuals_px],
              "distortion": None if c.distortion is None else {
                  "k1": c.distortion.k1, "k2": c.distortion.k2, "max_shift_px": round(c.distortion.max_shift_px, 4),

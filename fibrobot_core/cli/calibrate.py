@@ -45,7 +45,8 @@ def manipulator_report(cal, saved_to: Path | None) -> dict:
     return {
         "name": cal.manipulator,
         "cameras": [{"name": c.name, "rms_px": round(c.solve.error.rms_px, 4), "max_px": round(c.solve.error.max_px, 4),
-                     "distortion": _distortion_report(c.distortion)}
+                     "distortion": _distortion_report(c.distortion),
+                     "jaw_heading_deg": None if c.jaw_heading_deg is None else round(c.jaw_heading_deg, 2)}
                     for c in cal.cameras],
         "validation": None if v is None else {"mean_um": round(v.mean_um, 4), "max_um": round(v.max_um, 4),
                                               "points": v.points},

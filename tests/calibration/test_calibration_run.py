@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -140,3 +141,27 @@ def test_fibrobot1_single_camera_validates_on_the_known_height(tmp_path):
 def test_calibrate_needs_the_sim_flag_with_a_simulated_profile(capsys):
     assert main(["calibrate", "--manipulator", "N"]) == 2
     assert "is simulated: add --sim" in capsys.readouterr().err
+
+
+def test_a_jaw_seen_pointing_against_the_profile_is_noted(tmp_path):
+    """The missing-corner grid needs no direction, and tells where the jaw points: a profile that says
+    otherwise (which would misorient a full grid) is named with what the views show."""
+    from dataclasses import replace
+
+    from fibrobot_core.hardware.profile import load_profile
+
+    profile = load_profile(None)
+    wrong = replace(profile, jaw_heading_deg={**profile.jaw_heading_deg, "S": 90.0})  # S points north, -90
+    b = open_bench(wrong, zoom=3.0, seed=4)
+    try:
+        small = replace(SMALL, grid=(3, 3, 3))
+        run = CalibrationRun(b, "S", small, centre_um=b.simulation.calibration_start("S"))
+        run.collect()
+        cams = run.solve()
+        assert all(c.jaw_heading_deg == pytest.approx(-90.0, abs=5.0) for c in cams)
+        (first, second) = run.heading_problems(cams)
+        assert re.search(r"camera 1 saw S's jaw pointing -(8[5-9]|9[0-5]) degrees", first)
+        assert "says 90: set it to what the views show" in first
+        assert run.heading_problems(cams, tolerance_deg=181.0) == []
+    finally:
+        b.close()

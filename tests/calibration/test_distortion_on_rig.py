@@ -48,6 +48,9 @@ def test_the_calibration_applies_the_lens_distortion_it_measures(calibrated):
         assert cam.distortion.max_shift_px == pytest.approx(LENS_PX, abs=1.5)
         assert cam.solve.error.rms_px < 0.3  # the matrices fit the undistorted points
     assert cal.validation.mean_um < 1.0
+    for cam in cal.cameras:  # N points south, down the image (SPEC 1): what oriented the full grid, and seen so
+        assert cam.jaw_heading_deg == pytest.approx(90.0, abs=5.0)
+    assert not any("jaw_heading_deg" in note for note in cal.notes)
     doc = calibration_document(cal, profile=_bench.profile)
     stored = calibration_from_document(doc)
     for model, cam in zip(stored.distortions, cal.cameras):
