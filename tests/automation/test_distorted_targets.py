@@ -8,6 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pytest
 from scipy.spatial import cKDTree
 
 from fibrobot_core.automation.frames import RigFrames
@@ -63,3 +64,29 @@ def test_wet_grasp_targets_land_on_the_fibers_through_the_lens():
         assert gap < (1.0 if applied else 10.0)
     assert errors[True].max() < 2.0  # about the rendering's own 1.3 µm off the drawn centerline
     assert errors[True].max() < errors[False].max() and errors[True].mean() < errors[False].mean()
+
+
+@pytest.mark.slow  # three calibrations with their distortion sweeps and a cycle, ~30 s
+def test_a_dry_fiber_cycle_succeeds_on_a_rig_whose_lenses_distort_and_jaws_carry_full_grids():
+    """Calibrated on the simulated rig as an operator would (its lenses 6 px at the corners, the thesis's
+    full dot grids on the jaws), the distortion is measured and applied, and a cycle grasps its fiber:
+    the simulator's grasp judge says so from the true geometry."""
+    from fibrobot_core.calibration.run import CalibrationSettings
+    from fibrobot_core.station.station import Station
+
+    profile = load_profile(RIGS / "fibrobot2_sim.toml")
+    profile = replace(profile, marker=replace(profile.marker, missing_corner=False),
+                      cameras=tuple(replace(c, simulated=replace(c.simulated, radial_distortion_px=6.0))
+                                    for c in profile.cameras))
+    station = Station("dry-fiber", profile=profile,
+                      calibration_settings=CalibrationSettings(grid=(3, 3, 3), validation=(3, 3, 2)))
+    try:
+        for cal in station.calibrations.values():
+            for cam in cal.document["cameras"]:
+                assert cam["distortion"]["applied"] and cam["distortion"]["max_shift_px"] == pytest.approx(6.0,
+                                                                                                          abs=1.5)
+            assert cal.document["validation"]["mean_um"] < 1.0
+        result = station.cycle()
+        assert result.outcome == "success", (result.cause, result.judge)
+    finally:
+        station.close()
