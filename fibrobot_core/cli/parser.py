@@ -23,7 +23,7 @@ DESCRIPTION = "Fibrobot operator software"
 #: command -> the module of fibrobot_core.cli that runs it (imported when the command runs)
 COMMANDS = {
     "analyze": "images", "evaluate": "images", "params": "images",
-    "rig-check": "rig", "profile": "profile", "calibrate": "calibrate",
+    "rig-check": "rig", "reference": "reference", "profile": "profile", "calibrate": "calibrate",
     "sim-scene": "sim", "sim-serve": "sim",
     "autograsp": "automation", "record": "record", "replay": "record",
 }
@@ -140,6 +140,13 @@ def add_commands(sub) -> None:
     rc.add_argument("--calibrations", metavar="DIR", help="calibration store to report on (default: the rig's)")
     rc.add_argument("--zoom", type=_positive_float, default=DEFAULT_ZOOM,
                     help=f"simulated rig: the optics' zoom (default {DEFAULT_ZOOM:g})")
+    rf = sub.add_parser("reference", help="find the reference marks of the rig's axes (after power-up: positions "
+                                          "are unknown and absolute moves refused until then)")
+    add_rig_arguments(rf)
+    rf.add_argument("--axes", default="all", metavar="all|N|N.x,N.y",
+                    help="which axes: all (default, in the profile's order: Z axes first), a manipulator's three, "
+                         "or axis names separated by commas")
+    rf.add_argument("--json", metavar="OUT", help="also write each axis's state (referenced, position) as JSON here")
     pr = sub.add_parser("profile", help="check rig profiles offline (no hardware): every problem, one line each")
     pr.add_argument("action", choices=("check",))
     pr.add_argument("profiles", nargs="+", metavar="P.toml", help="rig profiles to check")
@@ -167,8 +174,9 @@ def add_commands(sub) -> None:
                                                     "Fibrobot I's gives one top view of wet fibers)")
     ss = sub.add_parser("sim-serve", help="serve a simulated SmarAct MCS unit over TCP on 127.0.0.1")
     ss.add_argument("--port", type=_port, required=True, help="TCP port (the real controller uses 5000)")
-    ss.add_argument("--unit", type=int, default=0, choices=(0, 1),
-                    help="controller unit of the default rig (0: manipulators N, S, W; 1: grippers and stages)")
+    ss.add_argument("--unit", type=int, default=0, choices=(0, 1, 2),
+                    help="simulated controller unit (0: manipulators N, S, W; 1: grippers and stages; 2: Fibrobot I's "
+                         "voltage grippers and stages)")
     ag = sub.add_parser("autograsp", help="unattended grasp cycles on generated scenes of the simulated rig")
     add_rig_arguments(ag, sim_flag_required=True)
     ag.add_argument("--mode", choices=("wet", "dry-fiber", "bond"), required=True,

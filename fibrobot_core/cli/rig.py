@@ -11,6 +11,7 @@ from pathlib import Path
 from fibrobot_core.calibration.store import CalibrationStore, check_calibration
 from fibrobot_core.cli.common import fail
 from fibrobot_core.errors import FibrobotError, ParameterError
+from fibrobot_core.hardware.frame_sync import DEFAULT_SYNC, spread_s
 from fibrobot_core.hardware.profile import load_profile
 from fibrobot_core.station.bench import Bench, open_bench
 from fibrobot_core.station.data_dir import DataDir
@@ -47,19 +48,36 @@ def run_rig_check(args: argparse.Namespace) -> int:
             ctl = rig.controllers[spec.name]
             unreferenced = [ch for ch, ok in ctl.referenced.items() if not ok]
             print(f"  controller {spec.name} ({spec.url}): connected, {ctl.n_channels} channels"
-                  + (f", NOT REFERENCED: channels {unreferenced}" if unreferenced else ", all referenced"))
+                  + (f", NOT REFERENCED: channels {unreferenced}" if unreferenced else ", all referenced")
+                  + (f", keep-alive {spec.keep_alive_ms} ms" if spec.keep_alive_ms else ", keep-alive off"))
+        unreferenced_axes = rig.unreferenced()
+        if unreferenced_axes:
+            print(f"  to do: {len(unreferenced_axes)} axes are not referenced ({', '.join(unreferenced_axes)}): "
+                  "their positions are unknown and every absolute move is refused; run "
+                  f"`fibrobot reference{' --rig ' + args.rig if args.rig else ''}` (or Rig > Reference all axes "
+                  "in the application) with the grippers' way clear")
         positions = rig.positions()
         for spec in profile.axes:
             unit = "deg" if spec.kind == "rotary" else "µm"
             lo, hi = spec.limits
             print(f"  {spec.name:<10} {positions[spec.name]:12.3f} {unit:<3}  limits {lo:g} .. {hi:g}")
         if rig.optics is not None:
+            homed = rig.optics.homed_motors
             print(f"  optics ({profile.optics.url}): zoom {rig.optics.zoom():.2f}X, "
-                  f"{rig.optics.um_per_px():.3f} µm/px, focus at {rig.optics.focus_steps()} steps")
-        for cam in bench.cameras:
-            frame = cam.grab()
+                  f"{rig.optics.um_per_px():.3f} µm/px, focus at {rig.optics.focus_steps()} steps"
+                  + (f", homed at opening: motor{'s' if len(homed) > 1 else ''} {', '.join(map(str, homed))}"
+                     if homed else ""))
+        for light in (rig.backlight, rig.calibration_light):
+            print(f"  light {light.describe()}")
+        frames = bench.views()  # exposed after the last move, the stereo pair within its tolerance
+        for cam, frame in zip(bench.cameras, frames):
             h, w = frame.image.shape
-            print(f"  camera {cam.name!r}: {w} x {h} px, {frame.image.dtype}, grabbed one frame")
+            print(f"  camera {cam.name!r}: {w} x {h} px, {cam.pixel_format} ({frame.image.dtype}), "
+                  f"{'software-triggered' if cam.triggered else 'free-running'}, grabbed one frame; "
+                  f"frames so far: {cam.stale} stale, {cam.dropped} dropped")
+        if len(frames) > 1:
+            print(f"  stereo pair: exposed {spread_s(frames) * 1000:.0f} ms apart "
+                  f"(at most {DEFAULT_SYNC.pair_tolerance_ms:g} ms)")
         _print_calibration_status(bench, args.calibrations, args.data_dir)
     except FibrobotError as exc:
         return fail(exc)

@@ -131,6 +131,8 @@ class MoveStatus:
                 return
             self.done = True
             callbacks, self._callbacks = self._callbacks, []
+        if self.axis.motion is not None:
+            self.axis.motion.ended()
         for fn in callbacks:
             fn(self)
 
@@ -140,11 +142,12 @@ class _McsAxis:
     scale = 1.0  # controller units per public unit
 
     def __init__(self, name: str, controller: McsController, channel: int, limits: SoftLimits, *,
-                 clock, direction: int = 1, speed: float = 1000.0, timeout_margin_s: float = 2.0):
+                 clock, direction: int = 1, speed: float = 1000.0, timeout_margin_s: float = 2.0, motion=None):
         if direction not in (1, -1):
             raise ValueError(f"{name}: direction must be +1 or -1, got {direction!r}")
         self.name, self.controller, self.channel, self.limits = name, controller, channel, limits
         self.clock, self.direction, self.speed, self.margin = clock, direction, speed, timeout_margin_s
+        self.motion = motion  # the rig's MotionRecord: each move noted when sent and when seen to end
 
     def position(self) -> float:
         return self.direction * self.controller.position(self.channel) / self.scale
@@ -167,13 +170,16 @@ class _McsAxis:
             raise LimitError(f"{self.name}: {exc}") from None
         self.speed = float(speed)  # once the controller has it
 
-    def move_to(self, target: float, *, current: float | None = None) -> MoveStatus:
-        """``current``: the position just read, if the caller has it (saves a query)."""
+    def move_to(self, target: float, *, current: float | None = None, hold_ms: int = 60000) -> MoveStatus:
+        """``current``: the position just read, if the caller has it (saves a query); ``hold_ms``: how
+        long the controller holds the target once there (60000: until the next command)."""
         self.limits.check(self.name, target, self.unit)
         if not self.controller.is_referenced(self.channel):
             raise NotReferenced(f"{self.name}: position unknown (power cycled?): find the reference mark first")
         distance = abs(target - (self.position() if current is None else current))
-        self.controller.move_absolute(self.channel, round(self.direction * target * self.scale))
+        self.controller.move_absolute(self.channel, round(self.direction * target * self.scale), hold_ms)
+        if self.motion is not None:
+            self.motion.commanded()
         return MoveStatus(self, target, distance / self.speed + self.margin)
 
     def move_by(self, delta: float) -> MoveStatus:

@@ -1,32 +1,12 @@
-"""Device interfaces composed of axes and lines: gripper, XY stage, lights,
-zoom and focus.  Units: µm, degrees, percent; every target is checked before
-anything is sent."""
+"""Device interfaces composed of axes and lines: XY stage, zoom and focus
+(the grippers are in :mod:`.grippers`, the lights in :mod:`.lights`).  Units:
+µm, degrees, percent; every target is checked before anything is sent."""
 
 from __future__ import annotations
 
-import math
-
-from fibrobot_core.errors import CommTimeout, LimitError
+from fibrobot_core.errors import CommTimeout
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus
-
-
-class Gripper:
-    """An SG-1730-M microgripper on its linear stage: the opening in µm
-    (0 = closed, up to 1000 µm)."""
-
-    def __init__(self, name: str, axis: LinearAxis):
-        self.name, self.axis = name, axis
-
-    def opening_um(self) -> float:
-        return self.axis.position_um()
-
-    def open_to_um(self, opening_um: float) -> MoveStatus:
-        if not (isinstance(opening_um, (int, float)) and math.isfinite(opening_um)):
-            raise LimitError(f"gripper {self.name}: opening must be a number of µm, got {opening_um!r}")
-        return self.axis.move_to_um(opening_um)
-
-    def close(self) -> MoveStatus:
-        return self.open_to_um(self.axis.limits.low)
+from fibrobot_core.hardware.lights import Light  # noqa: F401 (the lights' interface, long imported from here)
 
 
 class XYStage:
@@ -43,40 +23,21 @@ class XYStage:
         return [self.x.move_to_um(tx), self.y.move_to_um(ty)]
 
 
-class Light:
-    """An illumination source with an intensity in percent (the polarized
-    backlight, or the calibration light that shows the gripper markers)."""
-
-    def __init__(self, name: str):
-        self.name = name
-        self._percent = 0.0
-
-    @property
-    def intensity_percent(self) -> float:
-        return self._percent
-
-    @property
-    def on(self) -> bool:
-        return self._percent > 0
-
-    def set_intensity_percent(self, percent: float) -> None:
-        if not (isinstance(percent, (int, float)) and 0.0 <= percent <= 100.0):
-            raise LimitError(f"{self.name}: intensity must be 0 .. 100 %, got {percent!r}")
-        self._do_set(float(percent))
-        self._percent = float(percent)
-
-    def _do_set(self, percent: float) -> None:
-        """A simulated light only remembers its setting; real drivers override this."""
-
-
 class ZoomFocus:
     """The Navitar optics: zoom factor, µm per pixel, focus position (steps)."""
 
     def __init__(self, navitar):
         self.navitar = navitar
+        self.homed_motors: tuple[int, ...] = ()  # the motors homed when the rig opened
+        self.motion = None  # the rig's MotionRecord: zoom and focus moves noted as the axes' are
+
+    def _commanded(self) -> None:
+        if self.motion is not None:
+            self.motion.commanded()
 
     def set_zoom(self, zoom: float) -> None:
         self.navitar.set_zoom(zoom)
+        self._commanded()
 
     def zoom(self) -> float:
         return self.navitar.zoom()
@@ -89,6 +50,7 @@ class ZoomFocus:
 
     def move_focus(self, steps: int) -> None:
         self.navitar.move(self.navitar.focus_motor, int(steps))
+        self._commanded()
 
     def zoom_range(self) -> tuple[float, float]:
         table = self.navitar.table
@@ -103,3 +65,5 @@ class ZoomFocus:
                 raise CommTimeout(f"the Navitar optics did not stop moving within {timeout_s:g} s: check the "
                                     "controller's power and cable, then try again")
             clock.sleep(0.02)
+        if self.motion is not None:
+            self.motion.ended()

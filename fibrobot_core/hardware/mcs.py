@@ -56,11 +56,13 @@ class ChannelState:
 
 
 class McsController:
-    def __init__(self, transport: LineTransport):
+    def __init__(self, transport: LineTransport, *, keep_alive_ms: int = 0):
         self.transport = transport
+        self.keep_alive_ms = int(keep_alive_ms)  # K sent at connection (0: the watchdog off)
         self.n_channels = 0
         self.sensor_types: dict[int, int | None] = {}
         self.referenced: dict[int, bool] = {}
+        self.end_effectors: set[int] = set()  # channels that GCT reports as end effectors (no sensor)
         self.incidents: collections.deque = collections.deque(maxlen=INCIDENTS_KEPT)  # (wall time, what)
         self.counts: collections.Counter = collections.Counter()  # incidents by kind, never cut
         self._stop_count = 0  # stop_all() calls
@@ -74,20 +76,33 @@ class McsController:
 
     # -- startup -------------------------------------------------------------
     def connect(self) -> None:
-        """Drain junk, select synchronous mode, read channels, sensors, referencing."""
+        """Drain junk, select synchronous mode, set the keep-alive watchdog, read channels, sensors,
+        referencing."""
         self.transport.drain()
         self._command("SCM", None, 0)
+        if self.keep_alive_ms:
+            self._command("K", None, self.keep_alive_ms)
         (self.n_channels,) = self._query("GNC", None)
         for ch in range(self.n_channels):
             try:
                 (self.sensor_types[ch],) = self._query("GST", ch, ch)
             except ControllerError as exc:
-                if exc.code != NO_SENSOR:
+                if self._end_effector(ch):  # a gripper driven by voltage: no sensor, no reference
+                    self.end_effectors.add(ch)
+                elif exc.code != NO_SENSOR:
                     raise
                 self.sensor_types[ch] = None
                 continue
             (ppk,) = self._query("GPPK", ch, ch)
             self.referenced[ch] = bool(ppk)
+
+    def _end_effector(self, channel: int) -> bool:
+        """Whether GCT says the channel is an end effector (a controller that does not know GCT: no)."""
+        try:
+            (kind,) = self._query("GCT", channel, channel)
+        except ControllerError:
+            return False
+        return kind == proto.END_EFFECTOR_CHANNEL
 
     def reconnect(self) -> list[int]:
         """Reopen the line and redo the startup; returns the channels that were
@@ -113,6 +128,20 @@ class McsController:
     def _incident(self, kind: str, what: str) -> None:
         self.counts[kind] += 1
         self.incidents.append((time.time(), what))
+
+    def beat(self) -> bool:
+        """The keep-alive heartbeat: a harmless query when the line is idle; False when it was busy
+        (then it is not silent either)."""
+        line = self.transport.query_if_idle(format_command("GNC"))
+        if line is None:
+            return False
+        proto.parse_query(line, "GNC", None)
+        return True
+
+    def release_keep_alive(self) -> None:
+        """``K0``: the watchdog off, for a host that closes the line on purpose."""
+        if self.keep_alive_ms:
+            self._command("K", None, 0)
 
     def is_rotary(self, channel: int) -> bool:
         return proto.sensor_kind(self.sensor_types.get(channel)) == "rotary"
@@ -220,6 +249,22 @@ class McsController:
             channels = again
             self._incident("retried", f"stop of channels {again}: no clear acknowledgement; sent again")
         return errors + [DeviceError(f"channel {ch}: the stop was not acknowledged") for ch in channels]
+
+    # -- end effectors (grippers driven by voltage: hardware/grippers.py) ------------------------
+    def gripper_opening(self, channel: int) -> int:
+        """GGO: the opening value the end effector applies (1/100 V)."""
+        (value,) = self._query("GGO", channel, channel)
+        return value
+
+    def move_gripper_opening(self, channel: int, value: int, speed: int) -> None:
+        """MGOA: ramp to the opening ``value`` (1/100 V) at ``speed`` (1/100 V/s); absolute, so retried."""
+        self._may_move()
+        self._command("MGOA", channel, channel, int(value), int(speed))
+
+    def move_gripper_opening_relative(self, channel: int, diff: int, speed: int) -> None:
+        """MGOR: never retried (a lost acknowledgement must not move the jaws twice)."""
+        self._may_move()
+        self._command("MGOR", channel, channel, int(diff), int(speed), retry=False)
 
     def find_reference(self, channel: int, direction: int = 0, hold_ms: int = 60000, auto_zero: bool = True) -> None:
         self._may_move()

@@ -29,6 +29,7 @@ from fibrobot_core.calibration.marker_pattern import MarkerPattern
 from fibrobot_core.errors import ParameterError, ProfileError
 from fibrobot_core.hardware import profile_checks as checks
 from fibrobot_core.hardware import profile_tables as tables
+from fibrobot_core.hardware.profile_lights import check_light_ports, read_lights
 from fibrobot_core.hardware.profile_schema import Problems, Table
 from fibrobot_core.hardware.profile_specs import (  # noqa: F401 (the profile's types, imported from here)
     AXIS_KINDS,
@@ -73,20 +74,26 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
     gripper = tables.read_gripper(d.get("gripper"), problems)
     marker = tables.read_marker(d.get("marker"), problems)
     glass = tables.read_glass(d.get("sample"), problems)
+    order = tables.read_referencing(d.get("referencing"), [a["name"] for a in axes or ()], problems)
+    lights = read_lights(d.get("lights"), problems)
     names = checks.check_controllers(controllers, optics, problems)
     checks.check_axes(axes, names, problems)
     checks.check_manipulator_names(axes, keep_out, glass, problems)
     checks.check_cameras(cameras, problems)
+    check_light_ports(lights, controllers, optics, problems)
+    checks.check_voltage_grippers(axes, gripper, problems)
     problems.raise_if_any()
     return RigProfile(
         name=name, layout=layout, source=source,
         controllers=tuple(ControllerSpec(**_fields(c)) for c in controllers),
-        axes=tuple(AxisSpec(**_fields(a, "known")) for a in axes),
+        axes=tuple(AxisSpec(**_fields(a, "known")) for a in axes if a["kind"] != "end-effector"),
+        end_effectors=tuple(AxisSpec(**_fields(a, "known")) for a in axes if a["kind"] == "end-effector"),
         keep_out=tuple(KeepOut(**_fields(k)) for k in keep_out),
         cameras=tuple(CameraSpec(**_fields(c)) for c in cameras),
         optics=OpticsSpec(**_fields(optics, "enabled")) if optics["enabled"] else None,
         gripper=GripperSpec(**gripper), marker=MarkerPattern(**_fields(marker, "jaw_heading_deg")),
         jaw_heading_deg=dict(marker["jaw_heading_deg"]), glass_z_um=dict(glass),
+        reference_groups=order, lights=lights,
     )
 
 
@@ -101,10 +108,11 @@ def _ideal(spec):
 
 def with_ideal_cameras(profile: RigProfile) -> RigProfile:
     """The profile with its simulated cameras rendering the ideal camera (a uniform dark
-    background, constant noise, no defects: what tests of other things than imaging ask for), behind
+    background, constant noise, no defects, Mono8: what tests of other things than imaging ask for), behind
     the same lenses (their radial distortion kept)."""
-    return replace(profile, cameras=tuple(replace(c, simulated=_ideal(c.simulated)) if c.source == "sim" else c
-                                          for c in profile.cameras))
+    return replace(profile, cameras=tuple(
+        replace(c, simulated=_ideal(c.simulated), pixel_format=IDEAL_CAMERA.pixel_format) if c.source == "sim" else c
+        for c in profile.cameras))
 
 
 def load_profile(path: str | Path | None = None) -> RigProfile:

@@ -9,7 +9,12 @@ from dataclasses import dataclass, field
 
 from fibrobot_core.calibration.marker_pattern import MarkerPattern
 
-AXIS_KINDS = ("linear", "rotary")
+AXIS_KINDS = ("linear", "rotary", "end-effector")  # end-effector: a gripper driven by voltage (no sensor)
+#: FRM's direction codes (SmarAct MCS ASCII; HARDWARE.md): where the controller searches for the
+#: reference mark first; without "abort" it turns at an end stop and searches the other way
+REFERENCE_DIRECTIONS = {"forward": 0, "backward": 1, "forward-backward": 2, "backward-forward": 3,
+                        "forward-abort": 4, "backward-abort": 5, "forward-backward-abort": 6,
+                        "backward-forward-abort": 7}
 LAYOUTS = ("stereo", "top")
 MANIPULATORS = ("N", "S", "W")  # a manipulator is three linear axes M.x, M.y, M.z
 
@@ -27,6 +32,7 @@ class ControllerSpec:
     baudrate: int = 115200
     timeout_s: float = 1.0
     sim_unit: int | None = None
+    keep_alive_ms: int = 2000  # K: the controller stops every positioner after this long without a command (0: off)
 
 
 @dataclass(frozen=True)
@@ -38,6 +44,18 @@ class AxisSpec:
     direction: int = 1
     limits: tuple[float, float] = (-10_000.0, 10_000.0)  # µm, or degrees for rotary
     speed: float = 1000.0  # µm/s or deg/s
+    # FRM's search direction, in the controller's terms (see REFERENCE_DIRECTIONS); "" = the default:
+    # the one that moves a Z axis up first, forward then backward for the others
+    reference: str = ""
+
+    @property
+    def reference_code(self) -> int:
+        """FRM's direction code for this axis."""
+        if self.reference:
+            return REFERENCE_DIRECTIONS[self.reference]
+        if self.name.endswith(".z") and self.direction == -1:
+            return REFERENCE_DIRECTIONS["backward-forward"]  # the controller's backward is the axis's up
+        return REFERENCE_DIRECTIONS["forward-backward"]
 
 
 @dataclass(frozen=True)
@@ -52,7 +70,9 @@ class KeepOut:
         return all(lo <= v <= hi for lo, v, hi in zip(self.low, p, self.high))
 
 
-PIXEL_FORMATS = {"Mono8": 8, "Mono12": 12, "Mono16": 16}  # GenICam PFNC name -> significant bits
+#: a camera's pixel formats (GenICam PFNC name -> significant bits): Mono12 12-bit data in 16-bit pixels,
+#: aligned low; Mono12p packed on the wire, unpacked to 16-bit pixels by the driver
+PIXEL_FORMATS = {"Mono8": 8, "Mono12": 12, "Mono12p": 12, "Mono16": 16}
 
 
 @dataclass(frozen=True)
@@ -61,7 +81,8 @@ class SimulatedCameraSpec:
     real camera behind crossed polarizers.  Grey levels are on the 8-bit scale
     at the nominal exposure (20 ms), 0 dB gain and full backlight; the
     defaults are SPEC 8's assumed camera flaws, about midway in its ranges
-    (docs/hardware.md gives the reasoning per key).  ``ideal``: the ideal
+    (docs/hardware.md gives the reasoning per key).  ``pixel_format``: the
+    camera's (``[[cameras]] pixel_format``, copied here).  ``ideal``: the ideal
     camera instead (a uniform dark background, constant Gaussian noise, no
     defects, brightness independent of the fiber's angle), for tests."""
 
@@ -101,6 +122,7 @@ class CameraSpec:
     path: str = ""
     cti: str = ""  # GenTL producer (.cti) for genicam; default: $GENICAM_GENTL64_PATH's first .cti
     simulated: SimulatedCameraSpec = SimulatedCameraSpec()
+    pixel_format: str = "Mono8"  # set on the camera at opening (PIXEL_FORMATS)
 
 
 @dataclass(frozen=True)
@@ -111,6 +133,8 @@ class OpticsSpec:
     zoom_motor: int = 1
     zoom_steps: tuple[int, ...] = (0, 2000, 5000, 9000, 14000, 20000, 26000)  # assumed nominal table
     zoom_factors: tuple[float, ...] = (0.58, 0.8, 1.2, 2.0, 3.3, 5.0, 7.0)
+    home: str = "auto"  # homing at opening: auto (the motors whose count reads 0), always, never
+    home_timeout_s: float = 60.0
 
 
 @dataclass(frozen=True)
@@ -122,6 +146,10 @@ class GripperSpec:
     # from the tracked marker dot to the jaw's tip, in the manipulator's frame: the
     # nominal value for when a calibration has not measured it (Fibrobot I's one camera cannot)
     marker_to_tip_um: tuple[float, float, float] | None = None
+    max_hold_ms: int = 60000  # how long the controller holds a closed jaw where it met the fiber (MCS hold, ms)
+    # a voltage gripper's calibration ([gripper.voltage]): openings (µm, increasing) and the MGOA values for them
+    voltage_opening_um: tuple[float, ...] = ()
+    voltage_value: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -138,7 +166,33 @@ class RigProfile:
     # once by touching down; used when the calibration has no rotary axis (which lies on the glass)
     glass_z_um: dict = field(default_factory=dict)
     marker: MarkerPattern = MarkerPattern()
+    # grippers driven by voltage on end-effector channels (axes of kind "end-effector": not positioners)
+    end_effectors: tuple[AxisSpec, ...] = ()
     source: str = "built-in"  # where the profile was read from
+    # "backlight", "calibration" -> the light's driver spec (profile_lights); a light left out has no driver
+    lights: dict = field(default_factory=dict)
+    # the order axes are referenced in: groups referenced one after the other, the axes of a group
+    # together; () = the default order (see :func:`reference_order`)
+    reference_groups: tuple[tuple[str, ...], ...] = ()
+
+    def reference_order(self) -> tuple[tuple[str, ...], ...]:
+        """The groups of axes referenced one after the other: the profile's ``[referencing] order``,
+        then every axis it leaves out; by default the manipulators' Z axes first (the tips up, away
+        from the glass), then their x and y, the grippers, the XY stage, the rotary stage."""
+        names = [a.name for a in self.axes]
+        groups = [tuple(g) for g in self.reference_groups]
+        if not groups:
+            rank = {"z": 0, "x": 1, "y": 1}
+            def group_of(name: str) -> int:
+                head, _, tail = name.partition(".")
+                if head in MANIPULATORS:
+                    return rank[tail]
+                return {"gripper": 2, "stage": 3}.get(head, 4)
+            groups = [tuple(n for n in names if group_of(n) == k) for k in range(5)]
+        listed = {n for g in groups for n in g}
+        rest = tuple(n for n in names if n not in listed)
+        return tuple(g for g in (*groups, rest) if g)
+
     # where each manipulator's jaw points in the images, degrees from +u towards +v ([marker]
     # jaw_heading_deg): what orients a full dot grid (SPEC 1's layout by default)
     jaw_heading_deg: dict = field(default_factory=lambda: {"N": 90.0, "S": -90.0, "W": 0.0})
@@ -152,12 +206,14 @@ class RigProfile:
     def simulated(self) -> bool:
         """Every device of the profile is the built-in simulator's."""
         return (all(c.url == "sim" for c in self.controllers) and all(c.source == "sim" for c in self.cameras)
-                and (self.optics is None or self.optics.url == "sim"))
+                and (self.optics is None or self.optics.url == "sim")
+                and all(light.simulated for light in self.lights.values()))
 
     @property
     def partly_simulated(self) -> bool:
         return (any(c.url == "sim" for c in self.controllers) or any(c.source == "sim" for c in self.cameras)
-                or (self.optics is not None and self.optics.url == "sim"))
+                or (self.optics is not None and self.optics.url == "sim")
+                or any(light.simulated for light in self.lights.values()))
 
     @property
     def manipulators(self) -> tuple[str, ...]:

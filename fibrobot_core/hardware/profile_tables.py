@@ -7,10 +7,13 @@ specs when nothing was wrong."""
 
 from __future__ import annotations
 
+from fibrobot_core.hardware import mcs_protocol as proto
+from fibrobot_core.hardware.navitar import HOMING_MODES
 from fibrobot_core.hardware.profile_schema import (
     BAUD_RATES,
     DEFAULT_SPEED,
     GRIPPER_RANGE_UM,
+    HOLD_MS,
     LINEAR_RANGE_UM,
     MARKER_GRID,
     MARKER_SIZE_UM,
@@ -37,19 +40,27 @@ from fibrobot_core.hardware.profile_specs import (
     LAYOUTS,
     MANIPULATORS,
     PIXEL_FORMATS,
+    REFERENCE_DIRECTIONS,
+    CameraSpec,
     GripperSpec,
     OpticsSpec,
     SimulatedCameraSpec,
 )
 
-TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "optics", "gripper", "marker", "sample")
-CONTROLLER_KEYS = ("name", "url", "baudrate", "timeout_s", "sim_unit")
-AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed")
+TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "optics", "gripper", "marker", "sample",
+            "referencing", "lights")
+CONTROLLER_KEYS = ("name", "url", "baudrate", "timeout_s", "sim_unit", "keep_alive_ms")
+AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed", "reference")
+REFERENCING_KEYS = ("order",)
+KEEP_ALIVE_RANGE_MS = (0, 60_000)
 KEEP_OUT_KEYS = ("manipulator", "low", "high")
-CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "simulated")
+CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "pixel_format", "simulated")
 CAMERA_SOURCES = ("sim", "genicam", "replay")
-OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors")
-GRIPPER_KEYS = ("model", "jaw_thickness_um", "tip_width_um", "max_opening_um", "marker_to_tip_um")
+OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors", "home", "home_timeout_s")
+HOME_TIMEOUT_S = (1.0, 600.0)
+GRIPPER_KEYS = ("model", "jaw_thickness_um", "tip_width_um", "max_opening_um", "marker_to_tip_um", "max_hold_ms",
+                "voltage")
+VOLTAGE_KEYS = ("opening_um", "value")
 MARKER_KEYS = ("rows", "cols", "pitch_um", "dot_diameter_um", "missing_corner", "jaw_heading_deg")
 #: where each manipulator's jaw points in the images (degrees from +u towards +v): N reaches in from the north
 #: (the image's top) and points south (+v), S points north, W (from the west, the left) points east (SPEC 1)
@@ -63,7 +74,7 @@ AXIS_ROLES: dict[str, tuple[str, str]] = {
     "stage.x": ("the XY stage's x axis", "linear"), "stage.y": ("the XY stage's y axis", "linear"),
     "rotary": ("the rotary stage", "rotary"),
 }
-LIMIT_RANGE = {"linear": LINEAR_RANGE_UM, "rotary": ROTARY_RANGE_DEG}
+LIMIT_RANGE = {"linear": LINEAR_RANGE_UM, "rotary": ROTARY_RANGE_DEG, "end-effector": GRIPPER_RANGE_UM}
 
 
 def read_controllers(value: object, problems: Problems) -> list[dict] | None:
@@ -85,10 +96,11 @@ def read_controllers(value: object, problems: Problems) -> list[dict] | None:
                                       unit="baud", choices=BAUD_RATES),
                  "timeout_s": t.number("timeout_s", 1.0, between=TIMEOUT_RANGE_S, unit="s"),
                  "sim_unit": t.number("sim_unit", None, between=(min(SIM_UNITS), max(SIM_UNITS)), whole=True,
-                                      choices=SIM_UNITS)}
+                                      choices=SIM_UNITS),
+                 "keep_alive_ms": t.number("keep_alive_ms", 2000, between=KEEP_ALIVE_RANGE_MS, whole=True, unit="ms")}
         if url == "sim" and t.ok and not t.has("sim_unit"):
-            problems.add(t.where, "url 'sim' needs sim_unit (0 or 1: the simulator's unit of manipulators, or of "
-                                  "grippers and stages)")
+            problems.add(t.where, "url 'sim' needs sim_unit (0, 1 or 2: the simulator's unit of manipulators, of "
+                                  "grippers and stages, or of Fibrobot I's voltage grippers and stages)")
             entry["sim_unit"] = None
         out.append(entry)
     return out
@@ -105,14 +117,16 @@ def read_axes(value: object, problems: Problems) -> list[dict] | None:
         a = Table(raw, key_path("axes", name), problems, AXIS_KEYS)
         kind = a.text("kind", "linear", allowed=AXIS_KINDS)
         role = AXIS_ROLES.get(name)
-        if kind is not None and role is not None and kind != role[1]:
+        voltage_gripper = kind == "end-effector" and name.startswith("gripper.")
+        if kind is not None and role is not None and kind != role[1] and not voltage_gripper:
             problems.value(a.path("kind"), kind, f"{name} is {role[0]}, a {role[1]} axis")
             kind = None
         entry = {"where": a.where, "name": name, "known": role is not None and a.ok,
                  "controller": a.text("controller", nonempty=True),
                  "channel": a.number("channel", between=(0, MAX_CHANNEL), whole=True),
                  "kind": kind, "direction": a.number("direction", 1, between=(-1, 1), whole=True, choices=(1, -1)),
-                 "limits": None, "speed": None}
+                 "limits": None, "speed": None,
+                 "reference": a.text("reference", "", allowed=("", *REFERENCE_DIRECTIONS))}
         if kind is not None:
             entry["limits"] = _limits(a, kind)
             entry["speed"] = a.number("speed", DEFAULT_SPEED[kind], between=SPEED_RANGE[kind], unit=UNIT[kind] + "/s",
@@ -165,7 +179,8 @@ def read_cameras(value: object, layout: str | None, problems: Problems) -> list[
         entry = {"where": t.where, "name": t.text("name", nonempty=True),
                  "source": t.text("source", "sim", allowed=CAMERA_SOURCES),
                  "serial": t.text("serial", ""), "path": t.text("path", ""), "cti": t.text("cti", ""),
-                 "simulated": read_simulated_camera(t, problems)}
+                 "pixel_format": t.text("pixel_format", CameraSpec.pixel_format, allowed=tuple(PIXEL_FORMATS))}
+        entry["simulated"] = read_simulated_camera(t, problems, entry["pixel_format"] or CameraSpec.pixel_format)
         if entry["source"] == "genicam" and t.ok and not entry["serial"]:
             problems.add(t.where, 'a genicam camera needs its serial number (serial = "...")')
         if entry["source"] == "replay" and t.ok and not entry["path"]:
@@ -191,19 +206,23 @@ SIMULATED_CAMERA_RANGES = {
 }
 
 
-def read_simulated_camera(camera: Table, problems: Problems) -> SimulatedCameraSpec | None:
+def read_simulated_camera(camera: Table, problems: Problems, pixel_format: str) -> SimulatedCameraSpec | None:
     """A camera's ``[cameras.simulated]`` table (what a simulated camera renders; a real one's is
-    checked, and unused); absent: the defaults."""
+    checked, and unused), rendering the camera's ``pixel_format``; absent: the defaults."""
     if not camera.has("simulated"):
-        return SimulatedCameraSpec()
+        return SimulatedCameraSpec(pixel_format=pixel_format)
     where = camera.path("simulated")
+    data = camera.data["simulated"]
+    if isinstance(data, dict) and "pixel_format" in data:  # one key for a camera's format, real or simulated
+        problems.add(where, f"pixel_format belongs to the camera itself now: move it to its [[cameras]] entry "
+                            f"(pixel_format = {data['pixel_format']!r} under name = ...)")
+        data = {k: v for k, v in data.items() if k != "pixel_format"}
     # checked whatever the source (a copy of a simulated profile made real keeps it), used only by "sim"
-    t = Table(camera.data["simulated"], where, problems, ("ideal", "pixel_format", *SIMULATED_CAMERA_RANGES))
+    t = Table(data, where, problems, ("ideal", *SIMULATED_CAMERA_RANGES))
     if not t.ok:
         return None
     default = SimulatedCameraSpec()
-    values = {"ideal": t.flag("ideal", default.ideal),
-              "pixel_format": t.text("pixel_format", default.pixel_format, allowed=tuple(PIXEL_FORMATS))}
+    values = {"ideal": t.flag("ideal", default.ideal), "pixel_format": pixel_format}
     for key, (between, unit) in SIMULATED_CAMERA_RANGES.items():
         values[key] = t.number(key, getattr(default, key), between=between, unit=unit,
                                whole=isinstance(between[0], int))
@@ -214,7 +233,8 @@ def read_optics(value: object, problems: Problems) -> dict | None:
     """The optics' fields (``enabled`` among them), or None when the table is malformed."""
     if value is None:
         return {"where": "optics", "enabled": True, "url": "sim", "zoom_motor": 1,
-                "zoom_steps": OpticsSpec.zoom_steps, "zoom_factors": OpticsSpec.zoom_factors}
+                "zoom_steps": OpticsSpec.zoom_steps, "zoom_factors": OpticsSpec.zoom_factors,
+                "home": OpticsSpec.home, "home_timeout_s": OpticsSpec.home_timeout_s}
     t = Table(value, "optics", problems, OPTICS_KEYS)
     if not t.ok:
         return None
@@ -223,7 +243,10 @@ def read_optics(value: object, problems: Problems) -> dict | None:
              "zoom_steps": _increasing(t, "zoom_steps", OpticsSpec.zoom_steps, between=NAVITAR_STEPS, whole=True,
                                        unit="steps"),
              "zoom_factors": _increasing(t, "zoom_factors", OpticsSpec.zoom_factors, between=ZOOM_FACTORS,
-                                         above=True, unit="X")}
+                                         above=True, unit="X"),
+             "home": t.text("home", OpticsSpec.home, allowed=HOMING_MODES),
+             "home_timeout_s": t.number("home_timeout_s", OpticsSpec.home_timeout_s, between=HOME_TIMEOUT_S,
+                                        unit="s")}
     steps, factors = entry["zoom_steps"], entry["zoom_factors"]
     if steps is not None and factors is not None and len(steps) != len(factors):
         problems.add("optics", f"zoom_steps has {len(steps)} values, zoom_factors {len(factors)}: the table needs "
@@ -233,7 +256,7 @@ def read_optics(value: object, problems: Problems) -> dict | None:
 
 def _increasing(t: Table, key: str, default: tuple, **check) -> tuple | None:
     if not t.has(key):
-        return default
+        return t.absent(key, default)
     values = check_list(t.problems, t.path(key), t.data[key], "numbers")
     if values is None:
         return None
@@ -258,7 +281,45 @@ def read_gripper(value: object, problems: Problems) -> dict | None:
             "jaw_thickness_um": t.number("jaw_thickness_um", GripperSpec.jaw_thickness_um, **size),
             "tip_width_um": t.number("tip_width_um", GripperSpec.tip_width_um, **size),
             "max_opening_um": t.number("max_opening_um", GripperSpec.max_opening_um, **size),
-            "marker_to_tip_um": t.vector("marker_to_tip_um", 3, None, between=TIP_OFFSET_RANGE_UM, unit="µm")}
+            "marker_to_tip_um": t.vector("marker_to_tip_um", 3, None, between=TIP_OFFSET_RANGE_UM, unit="µm"),
+            "max_hold_ms": t.number("max_hold_ms", GripperSpec.max_hold_ms, between=HOLD_MS, whole=True, unit="ms"),
+            **read_voltage_table(t, problems)}
+
+
+def read_voltage_table(gripper: Table, problems: Problems) -> dict:
+    """``[gripper.voltage]``: a voltage gripper's calibration, the MGOA opening values (1/100 V) measured
+    for openings in µm; the openings increasing, the values monotonic and within what MGOA takes."""
+    empty = {"voltage_opening_um": (), "voltage_value": ()}
+    if not gripper.has("voltage"):
+        return empty
+    t = Table(gripper.data["voltage"], gripper.path("voltage"), problems, VOLTAGE_KEYS)
+    if not t.ok:
+        return {"voltage_opening_um": None, "voltage_value": None}
+    openings = _increasing(t, "opening_um", MISSING, between=(0.0, GRIPPER_RANGE_UM[1]), unit="µm")
+    values = _number_list(t, "value", between=proto.GRIPPER_VALUE_RANGE, whole=True, unit="1/100 V")
+    if openings is None or values is None:
+        return {"voltage_opening_um": None, "voltage_value": None}
+    if len(values) != len(openings):
+        problems.add(t.where, f"{len(openings)} openings but {len(values)} values: one value per opening")
+        return {"voltage_opening_um": None, "voltage_value": None}
+    if any(b == a for a, b in zip(values, values[1:])) or not (
+            all(b > a for a, b in zip(values, values[1:])) or all(b < a for a, b in zip(values, values[1:]))):
+        problems.value(t.path("value"), list(values), "must be monotonic (all increasing or all decreasing): one "
+                                                      "value cannot mean two openings")
+        return {"voltage_opening_um": None, "voltage_value": None}
+    return {"voltage_opening_um": openings, "voltage_value": values}
+
+
+def _number_list(t: Table, key: str, **check):
+    if not t.has(key):
+        t.absent(key, MISSING)
+        return None
+    raw = t.data[key]
+    if not isinstance(raw, list) or len(raw) < 2:
+        t.problems.value(t.path(key), raw, "expected a list of at least 2 numbers")
+        return None
+    out = [check_number(t.problems, key_path(t.path(key), i), v, **check) for i, v in enumerate(raw)]
+    return None if any(v is None for v in out) else tuple(out)
 
 
 def read_marker(value: object, problems: Problems) -> dict | None:
@@ -314,3 +375,28 @@ def read_glass(value: object, problems: Problems) -> dict | None:
     heights = {k: check_number(problems, key_path(where, k), v, between=LINEAR_RANGE_UM, unit="µm")
                for k, v in raw.items()}
     return None if any(v is None for v in heights.values()) else heights
+
+
+def read_referencing(value: object, axis_names: list[str], problems: Problems) -> tuple[tuple[str, ...], ...] | None:
+    """``[referencing] order``: groups of axis names, referenced one group after the other (the axes of
+    a group together); each name an axis of the profile, none twice."""
+    t = Table({} if value is None else value, "referencing", problems, REFERENCING_KEYS)
+    if not t.has("order"):
+        return () if t.ok else None
+    raw, where = t.data["order"], t.path("order")
+    hint = 'expected a list of groups of axis names, e.g. [["N.z", "S.z", "W.z"], ["N.x", "N.y"]]'
+    if not isinstance(raw, list) or not all(isinstance(g, list) and g and all(isinstance(n, str) for n in g)
+                                            for g in raw):
+        problems.value(where, raw, hint)
+        return None
+    seen: set[str] = set()
+    for group in raw:
+        for name in group:
+            if name not in axis_names:
+                problems.value(where, name, f"not an axis of this profile ({', '.join(axis_names)})")
+                return None
+            if name in seen:
+                problems.value(where, name, "listed twice: each axis is referenced once")
+                return None
+            seen.add(name)
+    return tuple(tuple(g) for g in raw)

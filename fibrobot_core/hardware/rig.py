@@ -23,11 +23,17 @@ from psygnal import Signal
 from fibrobot_core.clock import RealClock
 from fibrobot_core.errors import DeviceError, Disconnected, LimitError, ParameterError, ProfileError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus, RotaryAxis, SoftLimits
-from fibrobot_core.hardware.devices import Gripper, Light, XYStage, ZoomFocus
+from fibrobot_core.hardware.devices import XYStage, ZoomFocus
+from fibrobot_core.hardware.grippers import rig_grippers, voltage_openings
+from fibrobot_core.hardware.keep_alive import Heartbeat
+from fibrobot_core.hardware.light_open import open_lights
+from fibrobot_core.hardware.lights import Light
 from fibrobot_core.hardware.mcs import McsController
+from fibrobot_core.hardware.motion_record import MotionRecord
 from fibrobot_core.hardware.navitar import MagnificationTable, NavitarController
 from fibrobot_core.hardware.profile import KeepOut, OpticsSpec, RigProfile
 from fibrobot_core.hardware.profile_checks import check_connected
+from fibrobot_core.hardware.referencing import AxisReference, reference_axes, unreferenced_axes
 from fibrobot_core.hardware.transport import LineTransport
 
 SIMULATED = "sim"  # a profile's url for the built-in simulator's device
@@ -76,41 +82,48 @@ class Manipulator:
 
 class Rig:
     def __init__(self, profile: RigProfile, controllers: dict[str, McsController], clock,
-                 optics: ZoomFocus | None = None):
+                 optics: ZoomFocus | None = None, lights: Mapping[str, Light] | None = None):
         self.profile = profile
         self.optics = optics  # zoom and focus, or None when the profile has no motorized optics
         self.controllers = controllers
         self.clock = clock
         self.events = RigEvents()
+        self.motion = MotionRecord(clock)  # when what the cameras see last changed (frames are exposed after)
+        if optics is not None:
+            optics.motion = self.motion
         self.axes: dict[str, LinearAxis | RotaryAxis] = {}
         for spec in profile.axes:
             cls = RotaryAxis if spec.kind == "rotary" else LinearAxis
             self.axes[spec.name] = cls(spec.name, controllers[spec.controller], spec.channel,
                                        SoftLimits(*spec.limits), clock=clock, direction=spec.direction,
-                                       speed=spec.speed)
+                                       speed=spec.speed, motion=self.motion)
         self.manipulators: dict[str, Manipulator] = {}
         for m in profile.manipulators:
             zones = tuple(k for k in profile.keep_out if k.manipulator == m)
             self.manipulators[m] = Manipulator(m, self.axes[f"{m}.x"], self.axes[f"{m}.y"], self.axes[f"{m}.z"],
                                                zones)
-        self.grippers = {m: Gripper(m, self.axes[f"gripper.{m}"]) for m in ("N", "S", "W")
-                         if f"gripper.{m}" in self.axes}
+        self.grippers = rig_grippers(profile, self.axes, controllers, clock)  # closed-loop or voltage
         self.xy_stage = XYStage(self.axes["stage.x"], self.axes["stage.y"]) if {
             "stage.x", "stage.y"} <= set(self.axes) else None
         self.rotary = self.axes.get("rotary")
-        self.backlight = Light("backlight")
-        self.calibration_light = Light("calibration light")
+        lights = dict(lights or {})  # the profile's [lights] keys -> their drivers; a light left out has none
+        self.backlight = lights.get("backlight") or Light("backlight")
+        self.calibration_light = lights.get("calibration") or Light("calibration light")
+        for light in (self.backlight, self.calibration_light):
+            light.changed = self.motion.ended  # a frame decided on is exposed after the light changed, too
+        self.heartbeats: dict[str, Heartbeat] = {}  # controller name -> its keep-alive heartbeat (open())
         self._stop_lock = threading.Lock()
         self._safe = threading.local()  # this thread is bringing the rig to its safe state
         self._guard = None
 
     @classmethod
     def open(cls, profile: RigProfile, *, clock=None, urls: Mapping[str, str] | None = None,
-             optics_url: str | None = None) -> Rig:
+             optics_url: str | None = None, light_urls: Mapping[str, str] | None = None, daq=None) -> Rig:
         """Connect every controller of the profile, and its optics, on ``clock``
         (default: the real clock).  ``urls`` (controller name -> URL) and
         ``optics_url`` replace the profile's URLs: the simulator's lines for
-        the devices whose url is "sim".  Each axis is checked against what its
+        the devices whose url is "sim"; ``light_urls`` (``[lights]`` key -> URL) and ``daq`` (a
+        ``nidaqmx``-shaped module) likewise for the lights.  Each axis is checked against what its
         controller reports (its channel exists, its sensor is of the axis's
         kind) before anything is sent to it: :class:`ProfileError` names the
         axes that do not match."""
@@ -118,29 +131,45 @@ class Rig:
         urls = dict(urls or {})
         controllers = {}
         optics = None
+        lights = {}
         try:
             for spec in profile.controllers:
                 url = _url_of(f"controller {spec.name}", urls.get(spec.name, spec.url))
-                ctl = McsController(LineTransport(url, baudrate=spec.baudrate, timeout_s=spec.timeout_s))
+                ctl = McsController(LineTransport(url, baudrate=spec.baudrate, timeout_s=spec.timeout_s),
+                                    keep_alive_ms=spec.keep_alive_ms)
                 controllers[spec.name] = ctl
                 ctl.connect()
             check_connected(profile, controllers)
             if profile.optics is not None:
-                optics = _open_optics(profile.optics, optics_url or profile.optics.url)
+                optics = _open_optics(profile.optics, optics_url or profile.optics.url, clock)
+            lights = open_lights(profile.lights, urls=light_urls, daq=daq)
         except (DeviceError, ParameterError, ProfileError):
             for ctl in controllers.values():
                 ctl.transport.close()
+            if optics is not None:
+                optics.navitar.close()
             raise
-        rig = cls(profile, controllers, clock, optics)
+        rig = cls(profile, controllers, clock, optics, lights)
         try:
             for axis in rig.axes.values():
                 axis.apply_speed()
         except DeviceError:
             rig.close()
             raise
+        rig.heartbeats = {spec.name: Heartbeat(controllers[spec.name], clock, spec.keep_alive_ms)
+                          for spec in profile.controllers}
         for name in controllers:
             rig.events.connection_changed.emit(name, True)
         return rig
+
+    def unreferenced(self) -> list[str]:
+        """The axes whose position is unknown until referenced (asked now)."""
+        return unreferenced_axes(self)
+
+    def reference(self, axes: list[str] | None = None, *, check=None, on_group=None) -> list[AxisReference]:
+        """Find the reference marks (:func:`.referencing.reference_axes`): ``axes`` or every axis, in
+        the profile's order; ``check`` raises to stop (the axes searching are stopped)."""
+        return reference_axes(self, axes, check=check, on_group=on_group)
 
     def set_motion_guard(self, check) -> None:
         """``check()`` is asked before every motion command of every controller and raises to refuse
@@ -218,14 +247,23 @@ class Rig:
             for spec, state in zip(specs, states):
                 axis = self.axes[spec.name]
                 out[spec.name] = axis.direction * state.position / axis.scale
+        out.update(voltage_openings(self.grippers))  # (end effectors: read back, not polled as positioners)
         self.events.positions.emit(out)
         return out
 
     def close(self) -> None:
+        for beat in self.heartbeats.values():
+            beat.stop()
         for ctl in self.controllers.values():
+            try:
+                ctl.release_keep_alive()  # closed on purpose: not a dead host
+            except DeviceError:
+                pass
             ctl.transport.close()
         if self.optics is not None:
             self.optics.navitar.close()
+        for light in (self.backlight, self.calibration_light):
+            light.close()
 
 
 def _url_of(what: str, url: str) -> str:
@@ -235,13 +273,17 @@ def _url_of(what: str, url: str) -> str:
     return url
 
 
-def _open_optics(spec: OpticsSpec, url: str) -> ZoomFocus:
-    """The Navitar controller of the profile on ``url``, checked by reading its product id."""
+def _open_optics(spec: OpticsSpec, url: str, clock) -> ZoomFocus:
+    """The Navitar controller of the profile on ``url``, checked by reading its product id, its motors
+    homed if they need it (``[optics] home``)."""
     table = MagnificationTable(steps=spec.zoom_steps, zoom=spec.zoom_factors)
     navitar = NavitarController(_url_of("optics", url), zoom_motor=spec.zoom_motor, table=table)
     try:
         navitar.product_id()
+        homed = navitar.home_at_start(spec.home, clock=clock, timeout_s=spec.home_timeout_s)
     except DeviceError:
         navitar.close()
         raise
-    return ZoomFocus(navitar)
+    optics = ZoomFocus(navitar)
+    optics.homed_motors = tuple(homed)
+    return optics

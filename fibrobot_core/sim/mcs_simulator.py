@@ -20,11 +20,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from fibrobot_core.sim import end_effector
 from fibrobot_core.sim.command_log import DEFAULT_ENTRIES, CommandLog
+from fibrobot_core.sim.end_effector import SimEndEffector
 
 NO_SENSOR = 0  # GST sensor type codes: 1 = S (linear), 2 = SR (rotary); a channel without one answers error 129
 LINEAR = 1
 ROTARY = 2
+END_EFFECTOR = -1  # in MOUNTED: an end-effector channel (a gripper driven by voltage), no GST code
 FULL_SPEED = {1: 2_000_000.0, 2: 30_000_000.0}  # "speed control off" (SCLS 0): 2 mm/s, 30 deg/s
 TRAVEL_NM = 10_500_000  # an SLC-1730 travels 21 mm: +-10.5 mm about its centre
 CALIBRATION_S = 2.0
@@ -52,9 +55,14 @@ class SimChannel:
     # as a real stick-slip drive against a fiber or the glass does.  Set by the simulated rig's models.
     obstacle: Callable[[float, float], float | None] | None = field(default=None, repr=False)
     blocked: bool = False  # the last motion was stopped by the obstacle (the truth, off the wire)
+    search: list[float] = field(default_factory=list, repr=False)  # FRM: the waypoints still ahead (phys)
+    mark_at: float | None = None  # FRM: where the search meets the mark (phys; a rotary's next crossing)
+    # an end effector instead of a positioner (a gripper driven by voltage; sim/end_effector.py):
+    # ``phys`` is then its jaws' opening in nm, which no power cycle re-zeroes
+    effector: SimEndEffector | None = field(default=None, repr=False)
 
     def read(self) -> float:
-        return self.phys - self.zero
+        return self.phys - self.zero if self.effector is None else self.phys
 
 
 @dataclass
@@ -83,6 +91,7 @@ _SIGNATURES: dict[str, tuple[int, bool]] = {
     "GCLS": (0, True), "GPL": (0, True), "MPA": (2, True), "MPR": (2, True), "MAA": (3, True),
     "MAR": (3, True), "S": (0, True), "FRM": (3, True), "CS": (0, True), "SCLS": (1, True),
     "SPL": (2, True), "SP": (1, True), "GSD": (0, True), "SSD": (1, True), "GCT": (0, True),
+    "MGOA": (2, True), "MGOR": (2, True), "GGO": (0, True),  # end effectors (sim/end_effector.py)
 }
 
 
@@ -175,7 +184,7 @@ class McsSimulator:
         for ch in self.channels:
             self._advance(ch, fired)
             if ch.status in (3, 4, 7):
-                ch.status, ch.target = 0, ch.phys
+                ch.status, ch.target, ch.search = 0, ch.phys, []
                 stopped = True
         self.keep_alive_trips += stopped
         self._last_command_s = fired  # (once per silence)
@@ -184,26 +193,37 @@ class McsSimulator:
         now = self.clock.now() if now is None else now
         dt = 0.0 if ch.t_last is None else max(0.0, now - ch.t_last)
         ch.t_last = now
-        if ch.status in (4, 7):
+        if ch.effector is not None:  # its jaws follow the voltage ramp
+            if end_effector.advance(ch, dt, self._step_to):
+                self._notify_settled(ch)
+            return
+        while ch.status in (4, 7):
             speed = ch.speed or FULL_SPEED[ch.sensor]
-            step = speed * dt
             gap = ch.target - ch.phys
-            if abs(gap) > step:
-                self._step_to(ch, ch.phys + (step if gap > 0 else -step))
-            elif not self._step_to(ch, ch.target):
-                if ch.status == 7:
-                    ch.referenced = True
-                    if ch.pending_zero:
-                        ch.zero = ch.mark
-                    ch.status = 0
-                else:
-                    ch.status = 3 if ch.hold_ms else 0
-                    if self.on_settled:
-                        index = next(i for i, c in enumerate(self.channels) if c is ch)
-                        for fn in self.on_settled:
-                            fn(index, ch.read())
-        elif ch.status == 6 and now >= ch.busy_until:
+            if abs(gap) > speed * dt:
+                self._step_to(ch, ch.phys + (speed * dt if gap > 0 else -speed * dt))
+                return
+            dt -= abs(gap) / speed  # the time left after arriving (a search turns and goes on)
+            if ch.target != ch.phys and self._step_to(ch, ch.target):
+                return  # in contact: stays there, driving
+            if ch.status == 7 and ch.search:
+                ch.target = ch.search.pop(0)  # turned: the search goes on the other way
+            elif ch.status == 7:
+                found = ch.target == ch.mark_at  # else: an end stop, with abort on end stop
+                ch.referenced = ch.referenced or found
+                if found and ch.pending_zero:
+                    ch.zero = ch.mark_at
+                ch.status = 0
+            else:
+                ch.status = 3 if ch.hold_ms else 0
+                self._notify_settled(ch)
+        if ch.status == 6 and now >= ch.busy_until:
             ch.status = 0
+
+    def _notify_settled(self, ch: SimChannel) -> None:
+        index = next(i for i, c in enumerate(self.channels) if c is ch)
+        for fn in self.on_settled:
+            fn(index, ch.read())
 
     @staticmethod
     def _step_to(ch: SimChannel, phys: float) -> bool:
@@ -289,10 +309,13 @@ class McsSimulator:
     def power_cycle_unlocked(self) -> None:
         for ch in self.channels:
             ch.zero, ch.referenced, ch.status, ch.target, ch.limits = ch.phys, False, 0, ch.phys, None
+            ch.search = []
 
     def _channel_command(self, name: str, i: int, ch: SimChannel, a: list[int]) -> str:
         ack = f":E{i},0"
         rotary = ch.sensor == ROTARY
+        if ch.effector is not None or name in end_effector.COMMANDS:
+            return end_effector.command(name, i, ch, a)
         if ch.sensor == NO_SENSOR and name in ("GST", "GP", "GA", "GPPK", "MPA", "MPR", "MAA", "MAR", "FRM", "CS"):
             return f":E{i},129"  # no sensor present
         if name == "GST":
@@ -324,7 +347,7 @@ class McsSimulator:
             lo, hi = ch.limits or (0, 0)
             return f":PL{i},{lo},{hi}"
         if name == "S":
-            ch.status, ch.target = 0, ch.phys
+            ch.status, ch.target, ch.search = 0, ch.phys, []
             return ack
         if name == "SCLS":
             if not 0 <= a[0] <= 100_000_000:
@@ -346,7 +369,8 @@ class McsSimulator:
             direction, hold, auto_zero = a
             if not 0 <= direction <= 7 or not 0 <= hold <= 60000 or auto_zero not in (0, 1):
                 return f":E{i},7"
-            ch.status, ch.target, ch.hold_ms, ch.pending_zero = 7, ch.mark, hold, bool(auto_zero)
+            ch.search, ch.mark_at = _reference_search(ch, direction)
+            ch.status, ch.target, ch.hold_ms, ch.pending_zero = 7, ch.search.pop(0), hold, bool(auto_zero)
             return ack
         if name in ("MPA", "MPR"):
             if rotary:
@@ -374,7 +398,45 @@ class McsSimulator:
         if ch.sensor == LINEAR and abs(target_phys) > TRAVEL_NM:
             return f":E{i},142"  # end stop
         ch.status, ch.target, ch.hold_ms = 4, target_phys, hold
+        ch.blocked = False  # a new target: reached at once if it is where the positioner stands in contact
         return f":E{i},0"
+
+
+SEARCH_START_NM = 100_000.0  # FRM forward-backward: the first sweep's amplitude, doubled at each turn
+
+
+def _reference_search(ch: SimChannel, direction: int) -> tuple[list[float], float | None]:
+    """The waypoints (physical positions) of an FRM search from where the channel is: the model of how
+    the controller looks for its reference mark (HARDWARE.md: 0 forward, 1 backward, 2 forward then
+    backward, 3 backward then forward; 4-7 the same, aborting at an end stop).  One-way searches turn at
+    an end stop; two-way searches sweep about the start with a doubling amplitude.  The search ends on
+    the mark, or (abort) on the end stop where it gave up.  A rotary stage has no end stop: it turns
+    to the mark's next crossing in the first direction.  Returns the waypoints and where the mark is
+    met (None: the search gives up at an end stop)."""
+    first = -1.0 if direction in (1, 3, 5, 7) else 1.0
+    abort = direction >= 4
+    if ch.sensor == ROTARY:
+        turn = 360_000_000.0
+        ahead = (first * (ch.mark - ch.phys)) % turn
+        return [ch.phys + first * ahead], ch.phys + first * ahead
+    ends = (-float(TRAVEL_NM), float(TRAVEL_NM))
+    if direction in (0, 1, 4, 5):
+        legs = [ends[1] if first > 0 else ends[0], ends[0] if first > 0 else ends[1]]
+    else:
+        legs, amplitude = [], SEARCH_START_NM
+        while amplitude < 4 * TRAVEL_NM:
+            legs += [ch.phys + first * amplitude, ch.phys - first * amplitude]
+            amplitude *= 2
+    out, at = [], ch.phys
+    for leg in legs:
+        leg = min(max(leg, ends[0]), ends[1])
+        if min(at, leg) <= ch.mark <= max(at, leg):
+            return [*out, ch.mark], ch.mark
+        if leg in ends and abort:
+            return [*out, leg], None
+        out.append(leg)
+        at = leg
+    return [*out, ch.mark], ch.mark
 
 
 #: What is mounted on the default rig's controller units: each channel's positioner, by its
@@ -383,20 +445,44 @@ class McsSimulator:
 MOUNTED: dict[int, tuple[int, ...]] = {
     0: (LINEAR,) * 9,  # manipulators N (channels 0-2: x, y, z), S (3-5), W (6-8): SLC-1730 linear stages
     1: (LINEAR,) * 5 + (ROTARY,),  # grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5)
+    # Fibrobot I's: SG-06-EX grippers N, S, W driven by voltage (end effectors 0-2), XY stage, rotary stage
+    2: (END_EFFECTOR,) * 3 + (LINEAR, LINEAR, ROTARY),
 }
 
 
-def default_unit(unit: int, clock) -> McsSimulator:
-    """A controller unit of the default simulated rig (Fibrobot II), its channels as :data:`MOUNTED` says.
+#: Where each channel of the default rig stands at power-up (nm or micro-degrees from its reference
+#: mark, which lies at the middle of the travel): where the last session left it.  The Z axes stand
+#: above their marks (the tips raised), so that referencing them "up first" is what the rig needs.
+POWER_UP: dict[int, tuple[float, ...]] = {
+    0: (240_000.0, -180_000.0, 320_000.0, -150_000.0, 210_000.0, 280_000.0, 130_000.0, -260_000.0, 350_000.0),
+    1: (200_000.0, 250_000.0, 180_000.0, -400_000.0, 300_000.0, 12_000_000.0),
+    2: (0.0, 0.0, 0.0, -400_000.0, 300_000.0, 12_000_000.0),  # (the end effectors: no position to know)
+}
+
+
+def default_unit(unit: int, clock, *, referenced: bool = False) -> McsSimulator:
+    """A controller unit of the default simulated rig (Fibrobot II), its channels as :data:`MOUNTED` says,
+    powered up as a real MCS is: unreferenced, each position read as 0 where the channel stands
+    (:data:`POWER_UP`), until ``FRM`` finds the reference mark (the middle of the travel: read 0 there
+    after referencing).  ``referenced``: already referenced, standing on the marks (protocol tests).
 
     Unit 0: manipulators N (channels 0-2: x, y, z), S (3-5), W (6-8).
     Unit 1: grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5).
+    Unit 2 (Fibrobot I's): SG-06-EX grippers N, S, W on end-effector channels (0-2), the stages as unit 1.
     """
     if unit not in MOUNTED:
         raise ValueError(f"the default rig has controller units {', '.join(map(str, MOUNTED))}, not {unit}")
-    if unit == 0:
-        marks = [1_000_000.0 + 250_000 * k for k in range(len(MOUNTED[0]))]
-    else:
-        marks = [0.0] * len(MOUNTED[unit])
-    channels = [SimChannel(sensor=sensor, mark=mark) for sensor, mark in zip(MOUNTED[unit], marks)]
+    channels = []
+    for sensor, start in zip(MOUNTED[unit], POWER_UP[unit]):
+        if sensor == END_EFFECTOR:
+            channels.append(_end_effector_channel())
+            continue
+        phys = 0.0 if referenced else start
+        channels.append(SimChannel(sensor=sensor, mark=0.0, phys=phys, zero=phys, referenced=referenced))
     return McsSimulator(channels=channels, clock=clock)
+
+
+def _end_effector_channel() -> SimChannel:
+    """An SG-06-EX at rest on its end-effector channel: no voltage, the jaws open."""
+    effector = SimEndEffector()
+    return SimChannel(sensor=NO_SENSOR, phys=effector.opening_nm(), referenced=False, effector=effector)

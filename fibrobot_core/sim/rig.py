@@ -44,12 +44,14 @@ class SimulatedRig:
     """
 
     def __init__(self, *, profile: RigProfile | str | Path | None = None, scene: FiberScene | None = None,
-                 clock=None, zoom: float = 2.0, seed: int = 0, focus: FocusModel = DEFAULT_FOCUS):
+                 clock=None, zoom: float = 2.0, seed: int = 0, focus: FocusModel = DEFAULT_FOCUS,
+                 reference: bool = True):
         profile = profile if isinstance(profile, RigProfile) else load_profile(profile)
         if profile.optics is None:
             raise ParameterError(f"rig profile {profile.source}: the simulated rig needs [optics] (motorized zoom)")
         self.profile = profile
-        self.devices = SimulatedDevices.open(profile, clock=clock)  # the simulated units behind the real drivers
+        # the simulated units behind the real drivers, powered up unreferenced (``reference``: referenced now)
+        self.devices = SimulatedDevices.open(profile, clock=clock, reference=reference)
         self.rig = self.devices.rig
         self._axis_specs = {spec.name: spec for spec in profile.axes}
         self.clock = self.rig.clock
@@ -85,9 +87,9 @@ class SimulatedRig:
             SimCamera(spec.name, self._visible_scene, clock=self.clock, um_per_px=lambda: self.um_per_px,
                       geometry=(lambda k=k: self.geometry[k]), stage=self._stage_pose,
                       axis_um=self.field_centre_um[:2], markers=self.markers,
-                      calibration_light=lambda: self.rig.calibration_light.on,
-                      backlight=lambda: self.rig.backlight.on,
-                      backlight_level=lambda: self.rig.backlight.intensity_percent / 100.0,
+                      calibration_light=lambda: self.light_level("calibration") > 0,
+                      backlight=lambda: self.light_level("backlight") > 0,
+                      backlight_level=lambda: self.light_level("backlight"),
                       blur_sigma_px=self.blur_sigma_px,
                       marker_offset_px=self._marker_offset, seed=seed + k, serial=self.camera_serial(k),
                       sensor=spec.simulated)
@@ -96,6 +98,15 @@ class SimulatedRig:
         self.rig.backlight.set_intensity_percent(100.0)
 
     sample_present = True  # False while the operator has taken the sample off the stage
+
+    def light_level(self, key: str) -> float:
+        """The share of full light light ``key`` ("backlight", "calibration") gives: its simulated
+        device's physical output, or, for a light without a driver, what the rig was asked."""
+        level = self.devices.light_level(key)
+        if level is None:
+            light = self.rig.backlight if key == "backlight" else self.rig.calibration_light
+            level = light.intensity_percent / 100.0
+        return level
 
     def _visible_scene(self) -> FiberScene:
         """What lies in view: the sample, or nothing but the glass while it is taken away."""
@@ -135,10 +146,19 @@ class SimulatedRig:
             self.clock.sleep(0.01)
         raise DeviceError("simulated optics did not settle")
 
+    def _true_steps(self, motor: int) -> float:
+        """Where an optics motor truly is (the simulated controller's physical position: an unhomed
+        motor's count says otherwise); the driver's reading for optics that are not simulated."""
+        sim = self.devices.optics
+        if sim is None:
+            return float(self.rig.optics.navitar.position(motor))
+        return sim.physical_steps(motor)
+
     @property
     def um_per_px(self) -> float:
-        """The pixel footprint on the sample at the optics' current zoom."""
-        return self.rig.optics.um_per_px()
+        """The pixel footprint on the sample at the optics' true zoom."""
+        navitar = self.rig.optics.navitar
+        return navitar.table.um_per_px(self._true_steps(navitar.zoom_motor))
 
     @property
     def geometry(self) -> tuple[PinholeCamera, ...]:
@@ -153,9 +173,10 @@ class SimulatedRig:
         """The optics' blur now for an object at height ``z_um`` (stage frame;
         None: the sample, taken at ``SAMPLE_HEIGHT_UM``): the PSF and, out of
         focus, defocus."""
-        optics = self.rig.optics
-        um_per_px = optics.um_per_px()
-        defocus_um = self.focus.blur_sigma_um(zoom=optics.zoom(), focus_steps=optics.focus_steps(),
+        navitar = self.rig.optics.navitar
+        um_per_px = self.um_per_px
+        zoom = navitar.table.zoom_at(self._true_steps(navitar.zoom_motor))
+        defocus_um = self.focus.blur_sigma_um(zoom=zoom, focus_steps=self._true_steps(navitar.focus_motor),
                                               object_z_um=SAMPLE_HEIGHT_UM if z_um is None else z_um)
         return float(np.hypot(DEFAULT_RENDER.psf_sigma_px, defocus_um / um_per_px))
 

@@ -22,6 +22,7 @@ from fibrobot_core.calibration.store import (
     load_calibration,
 )
 from fibrobot_core.errors import BadInputError
+from fibrobot_core.hardware.referencing import manipulator_referenced
 from fibrobot_core.zoom import same_zoom
 
 NEEDED = {"wet": ("N", "S"), "dry-fiber": ("N", "S"), "bond": ("N", "S", "W")}
@@ -56,7 +57,7 @@ class CalibrationsInUse:
                                 f"{zoom:g}" + (f" (it holds zooms {', '.join(f'{z:g}' for z in zooms)}: choose one "
                                                "with --zoom)" if zooms else "")
                                 + "; calibrate them (fibrobot calibrate) or give another --calibration")
-        if not self.bench.simulated:
+        if not self.bench.simulated or getattr(self, "bring_up", False):
             if self.allow_uncalibrated:
                 return found
             raise BadInputError(f"no calibration of {', '.join(missing)} at zoom {zoom:g} in {self.store.folder}: "
@@ -85,7 +86,8 @@ class CalibrationsInUse:
                 cal = CalibrationRun(self.bench, name, self.calibration_settings or CalibrationSettings(),
                                      centre_um=self.bench.simulation.calibration_start(name),
                                      cancel=self.latch).run()
-                doc = calibration_document(cal, profile=self.profile)
+                doc = calibration_document(cal, profile=self.profile,
+                                           referenced=manipulator_referenced(self.rig, name))
                 path = self.store.save(doc)
                 out[name] = calibration_from_document(doc, path)
                 self.say(f"calibration of {name} kept in {path}")
