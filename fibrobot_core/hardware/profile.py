@@ -91,7 +91,8 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
         keep_out=tuple(KeepOut(**_fields(k)) for k in keep_out),
         cameras=tuple(CameraSpec(**_fields(c)) for c in cameras),
         optics=OpticsSpec(**_fields(optics, "enabled")) if optics["enabled"] else None,
-        gripper=GripperSpec(**gripper), marker=MarkerPattern(**marker), glass_z_um=dict(glass),
+        gripper=GripperSpec(**gripper), marker=MarkerPattern(**_fields(marker, "jaw_heading_deg")),
+        jaw_heading_deg=dict(marker["jaw_heading_deg"]), glass_z_um=dict(glass),
         reference_groups=order, lights=lights,
     )
 
@@ -100,12 +101,18 @@ def _fields(entry: dict, *leave_out: str) -> dict:
     return {k: v for k, v in entry.items() if k != "where" and k not in leave_out}
 
 
+def _ideal(spec):
+    """The ideal camera behind the same lens (its distortion is the optics', not the sensor's)."""
+    return replace(IDEAL_CAMERA, radial_distortion_px=spec.radial_distortion_px)
+
+
 def with_ideal_cameras(profile: RigProfile) -> RigProfile:
     """The profile with its simulated cameras rendering the ideal camera (a uniform dark
-    background, constant noise, no defects, Mono8: what tests of other things than imaging ask for)."""
-    return replace(profile, cameras=tuple(replace(c, simulated=IDEAL_CAMERA, pixel_format=IDEAL_CAMERA.pixel_format)
-                                          if c.source == "sim" else c
-                                          for c in profile.cameras))
+    background, constant noise, no defects, Mono8: what tests of other things than imaging ask for), behind
+    the same lenses (their radial distortion kept)."""
+    return replace(profile, cameras=tuple(
+        replace(c, simulated=_ideal(c.simulated), pixel_format=IDEAL_CAMERA.pixel_format) if c.source == "sim" else c
+        for c in profile.cameras))
 
 
 def load_profile(path: str | Path | None = None) -> RigProfile:

@@ -100,6 +100,7 @@ class SimulatedCameraSpec:
     dust_shadows: int = 8  # soft shadows of dust on the sensor window, 10-35 % deep, 15-60 px radius
     polarizer_floor: float = 0.25  # a fiber along a polarizer axis keeps this share of its 45-degree brightness
     polarizer_deg: float = 0.0  # the polarizer's axis in the image, from the u axis
+    radial_distortion_px: float = 0.0  # the lens moves the image's corners this far along the radius (+ outwards)
 
     @property
     def significant_bits(self) -> int:
@@ -191,6 +192,15 @@ class RigProfile:
         listed = {n for g in groups for n in g}
         rest = tuple(n for n in names if n not in listed)
         return tuple(g for g in (*groups, rest) if g)
+
+    # where each manipulator's jaw points in the images, degrees from +u towards +v ([marker]
+    # jaw_heading_deg): what orients a full dot grid (SPEC 1's layout by default)
+    jaw_heading_deg: dict = field(default_factory=lambda: {"N": 90.0, "S": -90.0, "W": 0.0})
+
+    def jaw_heading(self, manipulator: str) -> float | None:
+        """The way ``manipulator``'s jaw points in the images (None: not known)."""
+        value = self.jaw_heading_deg.get(manipulator)
+        return None if value is None else float(value)
 
     @property
     def simulated(self) -> bool:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,8 @@ from fibrobot_core.sim.mounts import MARKER_TO_TIP_UM
 from fibrobot_core.station.bench import open_bench
 
 RIGS = Path(__file__).resolve().parents[2] / "fibrobot_core" / "hardware" / "rigs"
-SMALL = CalibrationSettings(grid=(4, 4, 3), validation=(3, 3, 2), rotary_angles_deg=(-10.0, -5.0, 0.0, 5.0, 10.0))
+SMALL = CalibrationSettings(grid=(4, 4, 3), validation=(3, 3, 2), rotary_angles_deg=(-10.0, -5.0, 0.0, 5.0, 10.0),
+                            distortion_grid=(0, 0))  # no sweep: these tests are of other things
 
 
 @pytest.mark.slow  # a full calibration, ~15 s
@@ -36,6 +38,8 @@ def test_calibrate_command_meets_the_figures_on_the_simulated_rig(tmp_path, caps
     (n,) = report["manipulators"]
     assert n["name"] == "N" and len(n["cameras"]) == 2
     assert all(c["rms_px"] <= 0.35 for c in n["cameras"])
+    for c in n["cameras"]:  # the simulated lenses do not distort: measured, said, not applied
+        assert c["distortion"]["applied"] is False and "not applied" in c["distortion"]["verdict"]
     assert n["validation"]["points"] == 144
     assert n["validation"]["mean_um"] <= 1.0 and n["validation"]["max_um"] <= 3.0
     assert np.allclose(n["marker_to_tip_um"], MARKER_TO_TIP_UM, atol=6.0)
@@ -49,7 +53,9 @@ def test_calibrate_command_meets_the_figures_on_the_simulated_rig(tmp_path, caps
     stored = load_calibration(n["saved_to"])
     assert stored.manipulator == "N" and len(stored.matrices) == 2 and stored.zoom == pytest.approx(3.0)
     assert len(stored.document["points"]) == 100 and len(stored.document["validation"]["errors_um"]) == 144
-    assert "validation (triangulation, 144 points)" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "validation (triangulation, 144 points)" in out
+    assert "camera 1: radial distortion moves points by up to" in out and "not applied" in out
 
 
 @pytest.fixture
@@ -135,3 +141,27 @@ def test_fibrobot1_single_camera_validates_on_the_known_height(tmp_path):
 def test_calibrate_needs_the_sim_flag_with_a_simulated_profile(capsys):
     assert main(["calibrate", "--manipulator", "N"]) == 2
     assert "is simulated: add --sim" in capsys.readouterr().err
+
+
+def test_a_jaw_seen_pointing_against_the_profile_is_noted(tmp_path):
+    """The missing-corner grid needs no direction, and tells where the jaw points: a profile that says
+    otherwise (which would misorient a full grid) is named with what the views show."""
+    from dataclasses import replace
+
+    from fibrobot_core.hardware.profile import load_profile
+
+    profile = load_profile(None)
+    wrong = replace(profile, jaw_heading_deg={**profile.jaw_heading_deg, "S": 90.0})  # S points north, -90
+    b = open_bench(wrong, zoom=3.0, seed=4)
+    try:
+        small = replace(SMALL, grid=(3, 3, 3))
+        run = CalibrationRun(b, "S", small, centre_um=b.simulation.calibration_start("S"))
+        run.collect()
+        cams = run.solve()
+        assert all(c.jaw_heading_deg == pytest.approx(-90.0, abs=5.0) for c in cams)
+        (first, second) = run.heading_problems(cams)
+        assert re.search(r"camera 1 saw S's jaw pointing -(8[5-9]|9[0-5]) degrees", first)
+        assert "says 90: set it to what the views show" in first
+        assert run.heading_problems(cams, tolerance_deg=181.0) == []
+    finally:
+        b.close()
