@@ -1,12 +1,12 @@
-"""The glass slide under the jaws: an obstacle on each manipulator's Z positioner.
-
-A jaw's tip lowered onto the glass stops there (the closed-loop positioner
-stays in contact and keeps driving, :class:`~fibrobot_core.sim.mcs_simulator.SimChannel`'s
-obstacle hook), as a real tip on the slide does.  Where the glass is comes
-from the simulator's own geometry only: each manipulator's mount
-(:mod:`fibrobot_core.sim.mounts`), the marker-to-tip offset, the Z channel's
-read-out and the glass's height in the stage frame (``z_um``; None: the
-glass taken away, nothing under the tips).
+"""The glass slide under the jaws: an obstacle on each manipulator's Z
+positioner. A jaw's tip lowered onto the glass stops there (the closed-loop
+positioner stays in contact and keeps driving,
+:class:`~fibrobot_core.sim.mcs_simulator.SimChannel`'s obstacle hook), as a
+real tip on the slide does. Where the glass is comes from the simulator's own
+geometry only: each manipulator's mount (:mod:`fibrobot_core.sim.mounts`), the
+marker-to-tip offset, the Z channel's true position (from its reference mark,
+whether or not it is referenced yet) and the glass's height in the stage frame
+(``z_um``; None: the glass taken away, nothing under the tips).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ class Glass:
 
     def _obstacle(self, name: str, channel, direction: int):
         def tip_z(phys_nm: float) -> float:
-            z_um = direction * (phys_nm - channel.zero) / 1000.0
+            z_um = direction * (phys_nm - channel.mark) / 1000.0  # from the mark: the physical frame
             return MOUNTS[name].origin_um[2] + z_um + MARKER_TO_TIP_UM[2]
 
         def obstacle(from_phys: float, to_phys: float) -> float | None:
@@ -48,7 +48,7 @@ class Glass:
                 return None
             if tip_z(from_phys) >= self.z_um - 1e-6 and tip_z(to_phys) < self.z_um:
                 contact = self.contact_z_um(name)
-                return channel.zero + direction * contact * 1000.0
+                return channel.mark + direction * contact * 1000.0
             return None
 
         return obstacle

@@ -113,7 +113,7 @@ class HandlingModel:
 
     def _opening_now(self, gripper: str) -> float:
         unit, ch = self._grippers[gripper]
-        return unit.channels[ch].read() / 1000.0
+        return unit.channels[ch].truth() / 1000.0
 
     def _read_tips(self) -> dict[str, np.ndarray]:
         self._angle_deg = self.sim.true_stage_pose()[2]
@@ -167,7 +167,7 @@ class HandlingModel:
             return None
         unit, ch = self._grippers[gripper]
         channel = unit.channels[ch]
-        offset = channel.phys - channel.read()  # physical position of read-out 0
+        offset = channel.phys - channel.truth()  # physical position of the jaws' 0 opening (the mark's)
         tips = self._read_tips()
         with self._lock:
             self._tips = tips
@@ -176,7 +176,7 @@ class HandlingModel:
         contact = contact_opening_um(extent, self.give)
         if contact is None:
             return None
-        contact_phys = offset + math.ceil(contact * 1000.0)  # a whole nm of read-out: where the driver re-targets
+        contact_phys = offset + math.ceil(contact * 1000.0)  # a whole nm (referenced: of read-out, where the driver re-targets)
         return contact_phys if to < contact_phys <= frm else None
 
     def _release(self, gripper: str) -> None:

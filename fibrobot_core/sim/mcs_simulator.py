@@ -62,7 +62,14 @@ class SimChannel:
     effector: SimEndEffector | None = field(default=None, repr=False)
 
     def read(self) -> float:
+        """What the controller reports (GP/GA): from where it was zeroed -- wherever it stood at power-up
+        until the reference mark is found."""
         return self.phys - self.zero if self.effector is None else self.phys
+
+    def truth(self) -> float:
+        """Where it physically is, from its reference mark (the frame positions are read in once
+        referenced): what the simulated rig's own models place the jaws, stages and glass by."""
+        return self.phys - self.mark if self.effector is None else self.phys
 
 
 @dataclass
@@ -157,13 +164,14 @@ class McsSimulator:
             return reply
 
     def read_channel(self, channel: int) -> float:
-        """The channel's read-out position now (nm or micro-degrees), off the wire:
-        the simulator's truth, for the simulated rig's own models."""
+        """The channel's true position now (nm or micro-degrees from its reference mark), off the wire:
+        the simulator's truth, for the simulated rig's own models (the same as the read-out once
+        referenced; before, the read-out counts from where the channel stood at power-up)."""
         with self._lock:
             self._keep_alive_check()
             ch = self.channels[channel]
             self._advance(ch)
-            return ch.read()
+            return ch.truth()
 
     def power_cycle(self) -> None:
         """Positions read 0 and are unknown until referenced again."""
@@ -223,7 +231,7 @@ class McsSimulator:
     def _notify_settled(self, ch: SimChannel) -> None:
         index = next(i for i, c in enumerate(self.channels) if c is ch)
         for fn in self.on_settled:
-            fn(index, ch.read())
+            fn(index, ch.truth())
 
     @staticmethod
     def _step_to(ch: SimChannel, phys: float) -> bool:

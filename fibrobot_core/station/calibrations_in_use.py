@@ -108,7 +108,7 @@ class CalibrationsInUse:
             warning = (f"glass height of {', '.join(guessed)} not measured (guessed from the "
                        f"{' and the '.join(how)}): the jaws may land too low or too high; touch down first "
                        "(fibrobot touch-down)")
-            if self.bench.simulated:
+            if self.bench.simulated and not getattr(self, "bring_up", False):
                 self.say(f"{warning}; the simulated rig touches down now")
             else:
                 self.events.error.emit(warning)

@@ -274,7 +274,7 @@ class Station(CalibrationsInUse):
             self.checker = None
             return
         self.checker = GraspCycle(self.bench, self.frames, self.mode, params=self.params).checker
-        if self.bench.simulated:
+        if self.bench.simulated and not self.bring_up:  # (brought up, it is prepared as a real rig is)
             self.bench.simulation.focus_sample()
             try:
                 self._to_ready()

@@ -8,6 +8,7 @@ import pytest
 
 from fibrobot_core.calibration.run import CalibrationSettings
 from fibrobot_core.errors import NotReferenced
+from fibrobot_core.sim.rig import SAMPLE_HEIGHT_UM
 from fibrobot_core.station import calibrating
 from fibrobot_core.station.station import Station
 
@@ -43,6 +44,19 @@ def test_from_an_unreferenced_power_up_to_a_successful_cycle(powered_up):
         calibrating.after_calibration(station)
         station.use_calibration(path)
     assert station.refuse_cycle() is None
-    # 4. Auto-grasp
+    # 4. Rig > Autofocus at the zoom in use: the sample plane within a quarter of the depth of field
+    sim = station.bench.simulation
+    focus = station.autofocus()
+    found = next(iter(focus.values()))
+    truth = sim.focus.steps_for_plane(SAMPLE_HEIGHT_UM)
+    dof_steps = sim.focus.depth_of_field_um(station.zoom) / sim.focus.um_per_step
+    assert abs(found.in_focus_steps - truth) <= dof_steps / 4, (found.in_focus_steps, truth, dof_steps)
+    # 5. Rig > Touch down: the glass under each jaw within 5 µm of the simulator's truth
+    touched = station.touch_down()
+    assert set(touched) >= {"N", "S"}
+    assert not station.frames.guessed
+    for name, td in touched.items():
+        assert abs(td.contact_z_um - sim.glass.contact_z_um(name)) <= 5.0, name
+    # 6. Auto-grasp
     results = [station.cycle() for _ in range(3)]
     assert any(r.outcome == "success" for r in results), [r.outcome for r in results]
