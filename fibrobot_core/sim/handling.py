@@ -176,7 +176,7 @@ class HandlingModel:
         contact = contact_opening_um(extent, self.give)
         if contact is None:
             return None
-        contact_phys = offset + math.ceil(contact * 1000.0)  # a whole nm (referenced: of read-out, where the driver re-targets)
+        contact_phys = offset + math.ceil(contact * 1000.0)  # a whole nm: where the driver re-targets
         return contact_phys if to < contact_phys <= frm else None
 
     def _release(self, gripper: str) -> None:
