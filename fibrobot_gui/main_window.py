@@ -30,7 +30,7 @@ from fibrobot_gui.widgets.devices_panel import DevicesPanel
 from fibrobot_gui.widgets.log_panel import LogPanel
 from fibrobot_gui.widgets.override_panel import OverridePanel
 from fibrobot_gui.widgets.parameters_panel import ParametersPanel
-from fibrobot_gui.widgets.reference_dialog import confirm_referencing
+from fibrobot_gui.widgets.reference_dialog import confirm_referencing, confirm_touch_down
 from fibrobot_gui.widgets.results_panel import MAX_ROWS, ResultsPanel
 from fibrobot_gui.widgets.scene3d_geometry import jaw_poses
 from fibrobot_gui.widgets.view3d import View3D
@@ -132,6 +132,24 @@ class MainWindow(FileActions, QMainWindow):
             self._log("referencing not started")
             return False
         self.session.reference(axes)
+        return True
+
+    def autofocus(self) -> None:
+        """Rig > Autofocus: a focus sweep at the zoom in use; the in-focus position kept in its imaging profile."""
+        if self.session.state is None:
+            self._error("the rig is not open yet")
+            return
+        self.session.on_station("autofocus", failed="autofocus")
+
+    def touch_down(self, *, confirm: bool = True) -> bool:
+        """Rig > Touch down: each calibrated jaw lowered slowly onto the glass, after the operator agreed."""
+        if self.session.state is None:
+            self._error("the rig is not open yet")
+            return False
+        if confirm and not confirm_touch_down(self):
+            self._log("touch-down not started")
+            return False
+        self.session.on_station("touch_down", failed="touch-down")
         return True
 
     def _fill_reference_menu(self, state) -> None:

@@ -38,3 +38,5 @@ def build(window) -> None:
     r.addSeparator()
     r.addAction("Calibrate a manipulator…", window.calibrate)
     r.addAction("Imaging setup for this zoom…", window.imaging_setup)
+    r.addAction("Autofocus at this zoom", window.autofocus)
+    r.addAction("Touch down (measure the glass)…", window.touch_down)
