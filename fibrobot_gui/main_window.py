@@ -300,6 +300,7 @@ class MainWindow(FileActions, QMainWindow):
         self.view3d.warm_up()
         missing = state.missing
         self._fill_reference_menu(state)
+        self.devices.set_unreferenced(state.unreferenced)
         why = ""
         if state.unreferenced:
             why = f"{len(state.unreferenced)} axes not referenced: Rig > Reference all axes first"

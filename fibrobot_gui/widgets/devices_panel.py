@@ -137,9 +137,15 @@ class DevicesPanel(QWidget):
             if current in names:
                 self.axis.setCurrentText(current)
         self.table.setRowCount(len(names))
+        unknown = getattr(self, "unreferenced", set())
         for i, k in enumerate(names):
             self.table.setItem(i, 0, QTableWidgetItem(k))
-            self.table.setItem(i, 1, QTableWidgetItem(f"{positions[k]:.2f}"))
+            # an unreferenced axis reads 0 wherever it stands: its number is not a position
+            self.table.setItem(i, 1, QTableWidgetItem("not referenced" if k in unknown else f"{positions[k]:.2f}"))
+
+    def set_unreferenced(self, names) -> None:
+        """The axes whose positions are unknown (Rig > Reference): shown as such, not as a number."""
+        self.unreferenced = set(names)
 
     def set_connections(self, states: dict[str, bool]) -> None:
         self.connection.setText("controllers: " + ", ".join(

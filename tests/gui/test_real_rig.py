@@ -129,6 +129,9 @@ def test_powered_up_the_window_says_to_reference_and_rig_reference_makes_the_pos
     w, (state,) = _open(qtbot, catch, tmp_path, powered_up_profile)
     try:
         assert len(state.unreferenced) == 15  # every axis of both controllers
+        qtbot.waitUntil(lambda: w.positions.rowCount() > 10, timeout=10000)
+        shown = {w.positions.item(i, 0).text(): w.positions.item(i, 1).text() for i in range(w.positions.rowCount())}
+        assert shown["N.x"] == "not referenced"  # it reads 0 wherever it stands: not a position
         assert not w.controls.auto_button.isEnabled() and "Reference" in w.controls.auto_button.toolTip()
         with catch(w.session.error, 10000) as errors:  # a jog cannot be made on an unknown position
             w.session.jog("N.x", 100.0)
@@ -143,5 +146,7 @@ def test_powered_up_the_window_says_to_reference_and_rig_reference_makes_the_pos
         with catch(w.session.positions, 10000):
             w.session.jog("N.x", 100.0)
         qtbot.waitUntil(lambda: abs(w.session.station.positions()["N.x"] - 100.0) < 1.0, timeout=10000)
+        qtbot.waitUntil(lambda: any(w.positions.item(i, 0).text() == "N.x" and w.positions.item(i, 1).text() == "100.00"
+                                    for i in range(w.positions.rowCount())), timeout=10000)
     finally:
         w.close()
