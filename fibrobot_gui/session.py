@@ -189,7 +189,9 @@ class RigSession(LiveFrames, QObject):
         self.status.emit("preparing the analysis (its kernels compile once per machine, then load from the cache)…")
         warm = warm_up_kernels()  # the first Detect is then as fast as the next
         self.status.emit(f"analysis ready in {warm.seconds:.1f} s ({warm.compiled} kernels compiled)")
-        self.status.emit(f"opening the rig ({self.mode}); the simulated rig is calibrated if no calibration is stored…")
+        self.status.emit(f"opening the rig ({self.mode})" + (
+            "; the simulated rig is left as it powered up (--bring-up)" if self.options.get("bring_up")
+            else "; the simulated rig is calibrated if no calibration is stored…"))
         self.station = Station(control=self.control, events=self.events, latch=self.latch, **self.options)
         self.station.vision_params = self._vision_params
         self.want_counts = self._want_counts
