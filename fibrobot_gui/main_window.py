@@ -108,6 +108,7 @@ class MainWindow(FileActions, QMainWindow):
         session.positions.connect(self.devices.set_positions)
         session.positions.connect(self._tips)
         session.connections.connect(self.devices.set_connections)
+        session.frame_counts.connect(self.devices.set_frame_counts)
         self.devices.jog.connect(session.jog)
         self.keyboard_jog = KeyboardJog(self, self.devices)
         self.devices.move_to.connect(session.move_to)

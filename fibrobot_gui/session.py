@@ -71,6 +71,7 @@ class RigSession(LiveFrames, QObject):
     refused = Signal(str)  # an auto-grasp that could not start (why)
     positions = Signal(dict)
     connections = Signal(dict)  # controller -> connected
+    frame_counts = Signal(dict)  # camera -> its grabbed, stale and dropped frames
     event = Signal(dict)
     step = Signal(str, int, int)
     proposal = Signal(object)  # supervised mode: a Proposal waiting for accept / reject / override
@@ -87,8 +88,9 @@ class RigSession(LiveFrames, QObject):
     _call = Signal(object)
     _close = Signal()
 
-    FORWARDED = ("opened", "detection", "refused", "positions", "connections", "imaging", "mode_changed",
-                 "vision_applied", "run_started", "status", "error", "step", "proposal", "target", "stopped", "resumed")
+    FORWARDED = ("opened", "detection", "refused", "positions", "connections", "frame_counts", "imaging",
+                 "mode_changed", "vision_applied", "run_started", "status", "error", "step", "proposal", "target",
+                 "stopped", "resumed")
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, seed: int = 0, live_hz: float = 10.0,
                  calibration_settings=None, fast_sim: bool = False, profile=None, data=None, keep_runs: bool = True,

@@ -75,8 +75,8 @@ def check_marker(station, name: str, settings: CalibrationSettings | None = None
             for st in rig.manipulators[name].move_to_um(run.centre_um):
                 st.wait(check=station.control.checkpoint)
         found = []
-        for cam in bench.cameras:
-            r = track_marker(cam.grab().image, bench.profile.marker, jaw_heading_deg=bench.profile.jaw_heading(name))
+        for frame in bench.views():  # exposed after the move and the calibration light's switch
+            r = track_marker(frame.image, bench.profile.marker, jaw_heading_deg=bench.profile.jaw_heading(name))
             found.append(None if r is None else [float(r.designated_px[0]), float(r.designated_px[1])])
     finally:
         rig.calibration_light.set_intensity_percent(0.0)

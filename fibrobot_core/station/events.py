@@ -44,6 +44,7 @@ class StationEvents(SequenceEvents):
     referenced = Signal(list)  # AxisReference of each axis referenced (reference())
     positions = Signal(dict)  # axis name -> position (µm or degrees)
     connections = Signal(dict)  # controller name -> connected
+    frame_counts = Signal(dict)  # camera name -> {"grabbed", "stale", "dropped"} frames so far
     imaging = Signal(dict)  # zoom, um_per_px, focus_steps, zoom_range, exposure_us, gain_db, backlight_percent, ...
     mode_changed = Signal(str)  # the mode in use (after a switch, or the one kept when it was refused)
     vision_applied = Signal(object)  # VisionParams an imaging profile brought

@@ -24,11 +24,12 @@ from fibrobot_core.vision.illumination import FlatField
 FRAMES_PER_CAPTURE = 8  # the mean of 8 frames: the noise down to 35 %, a second at the camera's 9 fps
 
 
-def mean_frames(cameras, n: int) -> list[np.ndarray]:
-    """Each camera's mean of ``n`` frames, in its frames' dtype (rounded)."""
+def mean_frames(cameras, n: int, since_s: float = float("-inf")) -> list[np.ndarray]:
+    """Each camera's mean of ``n`` frames, in its frames' dtype (rounded); the first exposed at or after
+    ``since_s`` (the last light change: none exposed before it is averaged in)."""
     out = []
     for cam in cameras:
-        first = cam.grab().image
+        first = cam.grab_after(since_s).image
         total = first.astype(np.float64)
         for _ in range(n - 1):
             total += cam.grab().image
@@ -43,7 +44,7 @@ def capture_dark(bench, n: int = FRAMES_PER_CAPTURE) -> list[np.ndarray]:
     try:
         rig.backlight.set_intensity_percent(0.0)
         rig.calibration_light.set_intensity_percent(0.0)
-        return mean_frames(bench.cameras, n)
+        return mean_frames(bench.cameras, n, bench.rig.motion.settled_s)
     finally:
         rig.backlight.set_intensity_percent(lights[0])
         rig.calibration_light.set_intensity_percent(lights[1])
@@ -63,7 +64,7 @@ def capture_backlight(bench, n: int = FRAMES_PER_CAPTURE, *, sample_removed: boo
         rig.calibration_light.set_intensity_percent(0.0)
         if sim is not None:
             sim.take_sample_away()
-        return mean_frames(bench.cameras, n)
+        return mean_frames(bench.cameras, n, bench.rig.motion.settled_s)
     finally:
         if sim is not None:
             sim.take_sample_away(False)

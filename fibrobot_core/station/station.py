@@ -596,6 +596,7 @@ class Station(CalibrationsInUse):
     def report_devices(self) -> None:
         """The connections and positions as events (the front ends' devices panel)."""
         self.events.connections.emit(self.connections())
+        self.events.frame_counts.emit(self.bench.frame_counts())
         try:
             self.events.positions.emit(self.positions())
         except FibrobotError as exc:

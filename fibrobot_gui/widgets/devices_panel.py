@@ -148,8 +148,19 @@ class DevicesPanel(QWidget):
         self.unreferenced = set(names)
 
     def set_connections(self, states: dict[str, bool]) -> None:
-        self.connection.setText("controllers: " + ", ".join(
-            f"{k} {'connected' if ok else 'LOST'}" for k, ok in sorted(states.items())))
+        self._controllers = "controllers: " + ", ".join(
+            f"{k} {'connected' if ok else 'LOST'}" for k, ok in sorted(states.items()))
+        self._show_state()
+
+    def set_frame_counts(self, counts: dict[str, dict[str, int]]) -> None:
+        """Each camera's stale frames (exposed before the last move settled: discarded) and dropped ones."""
+        self._cameras = "frames: " + "; ".join(f"{name} {c['stale']} stale, {c['dropped']} dropped"
+                                               for name, c in counts.items())
+        self._show_state()
+
+    def _show_state(self) -> None:
+        lines = [getattr(self, "_controllers", "controllers: -"), getattr(self, "_cameras", "")]
+        self.connection.setText("\n".join(line for line in lines if line))
 
     def jog_key(self, key) -> bool:
         """Arrows: x / y of the manipulator of the chosen axis; Page Up / Down: its z.  True: jogged."""
