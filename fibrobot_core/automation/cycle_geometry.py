@@ -150,6 +150,34 @@ def assign_grippers(kind: str, points: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
+def turn_points(frames, angle_deg: float, points) -> np.ndarray:
+    """``points`` (µm, the analysis frame) after a stage turn of ``angle_deg``:
+    about the calibrated rotary axis, or about the vertical through the
+    points' mean without one."""
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    axis = frames["N"].rotary_axis
+    centre, direction = (axis.centre_um, axis.direction) if axis is not None else (pts.mean(axis=0), (0.0, 0.0, 1.0))
+    return rotate_about_axis(pts, centre, direction, angle_deg)
+
+
+def grippers_for_turn(frames, params: MotionParams, kind: str, c: Candidate, points) -> dict[str, np.ndarray]:
+    """The grippers of points seen before the stage turn, named by where the
+    turn will put them (N the northern after it): a bond's supplementary turn
+    swaps its primary points' north and south.  The values are the unturned
+    points.  Named as they lie when the points give no turn (they coincide)."""
+    pts = np.vstack(points)
+    try:
+        angle = stage_turn_deg(frames, params, kind, c, list(pts))
+    except BadInputError:
+        return assign_grippers(kind, pts)
+    after = turn_points(frames, angle, pts)
+    north_first = after[0, 1] <= after[1, 1]
+    out = {"N": pts[0], "S": pts[1]} if north_first else {"N": pts[1], "S": pts[0]}
+    if kind == "bond":
+        out["W"] = pts[2]
+    return out
+
+
 def tips_in_own_frames(frames, params: MotionParams, points: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Each point in its gripper's own frame, at the jaw-bottom height: a
     little below the fiber's centerline and within a band above the glass."""

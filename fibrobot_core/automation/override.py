@@ -34,11 +34,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fibrobot_core.automation.cycle_geometry import stage_turn_deg
+from fibrobot_core.automation.cycle_geometry import stage_turn_deg, turn_points
 from fibrobot_core.automation.motion import MotionParams
 from fibrobot_core.automation.sequence import Decision, Proposal
 from fibrobot_core.automation.targets import project_to_view
-from fibrobot_core.calibration.rotary_axis import rotate_about_axis
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.stereo.curves import arc_length
 
@@ -182,11 +181,7 @@ class OverrideSession:
             return None
         if kind == "bond":
             names, pts = [*names, "bond"], [*pts, np.asarray(c.bond_point_um, dtype=float)]
-        allp = np.vstack(pts)
-        axis = self.frames["N"].rotary_axis
-        centre, direction = (axis.centre_um, axis.direction) if axis is not None else (allp.mean(axis=0),
-                                                                                        (0.0, 0.0, 1.0))
-        return dict(zip(names, rotate_about_axis(allp, centre, direction, angle)))
+        return dict(zip(names, turn_points(self.frames, angle, np.vstack(pts))))
 
     def _order_warnings(self) -> list[str]:
         """N north of S after the turn (north: smaller y), a bond's bond point between them, W's point

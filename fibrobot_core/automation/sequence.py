@@ -35,6 +35,7 @@ from fibrobot_core.automation.control import Aborted, SequenceControl, compile_s
 from fibrobot_core.automation.cycle_geometry import (
     assign_grippers,
     far_end_of_secondary,
+    grippers_for_turn,
     make_plan,
     plan_problem_before_turn,
     points_after_turn,
@@ -349,7 +350,7 @@ class GraspCycle:
         if self.supervisor is None:
             return None
         c = self.state.target
-        named = assign_grippers(self.kind, np.vstack(self.state.points))
+        named = grippers_for_turn(self.frames, self.params, self.kind, c, self.state.points)
         proposal = Proposal(self.mode, c, named, {g: [project_to_view(self.frames, "N", p, k)[0].tolist()
                                                       for k in range(len(self.bench.cameras))]
                                                   for g, p in named.items()})

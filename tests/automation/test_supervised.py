@@ -145,14 +145,14 @@ def test_a_bond_runs_supervised_with_w_moved_along_its_fiber(bond_rig):
 
 def _proposal_of(station, seed: int):
     """The proposal a supervised cycle would make on sample ``seed`` (detected, nothing moved)."""
-    from fibrobot_core.automation.cycle_geometry import assign_grippers
+    from fibrobot_core.automation.cycle_geometry import grippers_for_turn
     from fibrobot_core.automation.sequence import Proposal
 
     station.new_sample(seed)
     detection = station.detect()
     c = detection.candidates[0]
     kind = "bond" if c.kind == "bond" else "fiber"
-    return Proposal(station.mode, c, assign_grippers(kind, np.vstack(c.points_um)), {})
+    return Proposal(station.mode, c, grippers_for_turn(station.frames, station.params, kind, c, c.points_um), {})
 
 
 def test_s_dragged_north_of_n_breaks_the_grippers_order_and_cannot_be_forced(dry_rig):
