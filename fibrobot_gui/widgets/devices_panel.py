@@ -38,6 +38,7 @@ class DevicesPanel(QWidget):
         super().__init__(parent)
         g = QGridLayout(self)
         self.connection = QLabel("controllers: -")
+        self.connection.setWordWrap(True)  # the controllers' and cameras' states must not widen the dock
         g.addWidget(self.connection, 0, 0, 1, 4)
         self.table = QTableWidget(0, 2)
         self.table.setHorizontalHeaderLabels(["axis", "position (µm / deg)"])
@@ -154,8 +155,8 @@ class DevicesPanel(QWidget):
 
     def set_frame_counts(self, counts: dict[str, dict[str, int]]) -> None:
         """Each camera's stale frames (exposed before the last move settled: discarded) and dropped ones."""
-        self._cameras = "frames: " + "; ".join(f"{name} {c['stale']} stale, {c['dropped']} dropped"
-                                               for name, c in counts.items())
+        self._cameras = "\n".join(f"{name}: {c['stale']} stale, {c['dropped']} dropped frames"
+                                   for name, c in counts.items())
         self._show_state()
 
     def _show_state(self) -> None:

@@ -155,9 +155,9 @@ def test_powered_up_the_window_says_to_reference_and_rig_reference_makes_the_pos
 def test_the_devices_panel_shows_each_camera_s_stale_and_dropped_frames(qtbot, catch, tmp_path, real_profile):
     w, _state = _open(qtbot, catch, tmp_path, real_profile)
     try:
-        qtbot.waitUntil(lambda: "frames:" in w.devices.connection.text(), timeout=10000)
+        qtbot.waitUntil(lambda: "dropped frames" in w.devices.connection.text(), timeout=10000)
         text = w.devices.connection.text()
         assert "controllers: mcs0 connected" in text
-        assert "camera 1 0 stale, 0 dropped" in text and "camera 2 0 stale" in text
+        assert "camera 1: 0 stale, 0 dropped frames" in text and "camera 2: 0 stale" in text
     finally:
         w.close()
