@@ -11,6 +11,15 @@ from tests.conftest import FAST_CALIBRATION
 pytestmark = pytest.mark.slow  # calibration runs in the wizard, ~30 s
 
 
+def _x(item) -> np.ndarray:
+    """A plot item's x data (pyqtgraph keeps None for an empty item)."""
+    return np.asarray([] if item.xData is None else item.xData, dtype=float)
+
+
+def _y(item) -> np.ndarray:
+    return np.asarray([] if item.yData is None else item.yData, dtype=float)
+
+
 @pytest.fixture
 def window(open_window, tmp_path):
     w = open_window(321)
@@ -85,17 +94,17 @@ def test_the_wizard_previews_runs_shows_residuals_redoes_accepts_and_saves(windo
     for k, cam in enumerate(first.cameras):
         kept, rejected = page.residual_items[k]["inliers"], page.residual_items[k]["rejected"]
         seen = [i for i, o in enumerate(first.observations) if o.image_px[k] is not None]
-        assert len(kept.xData) + len(rejected.xData) == len(seen)
-        assert sorted(rejected.xData.astype(int).tolist()) == sorted(cam.solve.rejected)
-        assert sorted(np.concatenate([kept.xData, rejected.xData]).astype(int).tolist()) == seen
+        assert len(_x(kept)) + len(_x(rejected)) == len(seen)
+        assert sorted(_x(rejected).astype(int).tolist()) == sorted(cam.solve.rejected)
+        assert sorted(np.concatenate([_x(kept), _x(rejected)]).astype(int).tolist()) == seen
         # the kept points' residuals are the ones the solve reports
-        kept_px = np.array([cam.residuals_px[int(i)] for i in kept.xData])
-        assert np.allclose(np.maximum(kept_px, 1e-3), kept.yData, atol=1e-6)
-        if len(rejected.xData):
-            assert rejected.yData.min() > FAST_CALIBRATION.threshold_px
-        rejected_any += len(rejected.xData)
+        kept_px = np.array([cam.residuals_px[int(i)] for i in _x(kept)])
+        assert np.allclose(np.maximum(kept_px, 1e-3), _y(kept), atol=1e-6)
+        if len(_x(rejected)):
+            assert _y(rejected).min() > FAST_CALIBRATION.threshold_px
+        rejected_any += len(_x(rejected))
     assert rejected_any > 0  # the noise did make outliers: the accept / redo decision is asked for
-    assert len(page.validation_item.xData) == first.validation.points
+    assert len(_x(page.validation_item)) == first.validation.points
     assert not page.isComplete() and not wizard.validateCurrentPage()  # a decision is needed
     assert "Rejected" in page.rejected_text.text()
 
@@ -106,7 +115,7 @@ def test_the_wizard_previews_runs_shows_residuals_redoes_accepts_and_saves(windo
     assert wizard.runs_started == 2 and second is not first
     assert wizard.currentPage() is wizard.result_page
     for k, cam in enumerate(second.cameras):
-        assert sorted(page.residual_items[k]["rejected"].xData.astype(int).tolist()) == sorted(cam.solve.rejected)
+        assert sorted(_x(page.residual_items[k]["rejected"]).astype(int).tolist()) == sorted(cam.solve.rejected)
 
     # Esc (or the window's X) on a finished calibration asks first; Cancel keeps it
     from PySide6.QtWidgets import QMessageBox
