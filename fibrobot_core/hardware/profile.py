@@ -74,7 +74,7 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
     gripper = tables.read_gripper(d.get("gripper"), problems)
     marker = tables.read_marker(d.get("marker"), problems)
     glass = tables.read_glass(d.get("sample"), problems)
-    order = tables.read_referencing(d.get("referencing"), [a["name"] for a in axes or ()], problems)
+    referencing = tables.read_referencing(d.get("referencing"), [a["name"] for a in axes or ()], problems)
     lights = read_lights(d.get("lights"), problems)
     names = checks.check_controllers(controllers, optics, problems)
     checks.check_axes(axes, names, problems)
@@ -93,7 +93,7 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
         optics=OpticsSpec(**_fields(optics, "enabled")) if optics["enabled"] else None,
         gripper=GripperSpec(**gripper), marker=MarkerPattern(**_fields(marker, "jaw_heading_deg")),
         jaw_heading_deg=dict(marker["jaw_heading_deg"]), glass_z_um=dict(glass),
-        reference_groups=order, lights=lights,
+        reference_groups=referencing["order"], reference_raise_z_um=float(referencing["raise_z_um"]), lights=lights,
     )
 
 

@@ -174,6 +174,10 @@ class RigProfile:
     # the order axes are referenced in: groups referenced one after the other, the axes of a group
     # together; () = the default order (see :func:`reference_order`)
     reference_groups: tuple[tuple[str, ...], ...] = ()
+    # the manipulators' Z axes raised this much (µm, up) once their marks are found, before any other
+    # axis is referenced: a mark may lie low enough for the jaws to reach what lies on the glass, and
+    # a gripper's search closes its jaws ([referencing] raise_z_um; 0: left at the mark)
+    reference_raise_z_um: float = 1000.0
 
     def reference_order(self) -> tuple[tuple[str, ...], ...]:
         """The groups of axes referenced one after the other: the profile's ``[referencing] order``,

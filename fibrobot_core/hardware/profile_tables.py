@@ -51,7 +51,10 @@ TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "opt
             "referencing", "lights")
 CONTROLLER_KEYS = ("name", "url", "baudrate", "timeout_s", "sim_unit", "keep_alive_ms")
 AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed", "reference")
-REFERENCING_KEYS = ("order",)
+REFERENCING_KEYS = ("order", "raise_z_um")
+#: the manipulators' Z axes are raised this much after their marks are found (µm; 0: not raised)
+REFERENCE_RAISE_Z_UM = 1000.0
+REFERENCE_RAISE_RANGE_UM = (0.0, 20000.0)
 KEEP_ALIVE_RANGE_MS = (0, 60_000)
 KEEP_OUT_KEYS = ("manipulator", "low", "high")
 CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "pixel_format", "simulated")
@@ -377,12 +380,23 @@ def read_glass(value: object, problems: Problems) -> dict | None:
     return None if any(v is None for v in heights.values()) else heights
 
 
-def read_referencing(value: object, axis_names: list[str], problems: Problems) -> tuple[tuple[str, ...], ...] | None:
-    """``[referencing] order``: groups of axis names, referenced one group after the other (the axes of
-    a group together); each name an axis of the profile, none twice."""
+def read_referencing(value: object, axis_names: list[str], problems: Problems) -> dict | None:
+    """``[referencing]``: ``order``, groups of axis names referenced one group after the other (the axes
+    of a group together; each name an axis of the profile, none twice), and ``raise_z_um``, how far the
+    manipulators' Z axes are raised once their marks are found.  ``{"order", "raise_z_um"}``."""
     t = Table({} if value is None else value, "referencing", problems, REFERENCING_KEYS)
+    if not t.ok:
+        return None
+    raise_z = t.number("raise_z_um", REFERENCE_RAISE_Z_UM, between=REFERENCE_RAISE_RANGE_UM, unit="µm")
+    order = _reference_order(t, axis_names, problems)
+    if order is None or raise_z is None:
+        return None
+    return {"order": order, "raise_z_um": raise_z}
+
+
+def _reference_order(t: Table, axis_names: list[str], problems: Problems) -> tuple[tuple[str, ...], ...] | None:
     if not t.has("order"):
-        return () if t.ok else None
+        return ()
     raw, where = t.data["order"], t.path("order")
     hint = 'expected a list of groups of axis names, e.g. [["N.z", "S.z", "W.z"], ["N.x", "N.y"]]'
     if not isinstance(raw, list) or not all(isinstance(g, list) and g and all(isinstance(n, str) for n in g)

@@ -7,7 +7,11 @@ in the rig profile's order -- groups one after the other, the axes of a group
 together; by default the manipulators' Z axes first, each searching upward
 first, so that the tips leave the glass before anything moves sideways -- in
 each axis's own search direction (``reference`` in the profile), and checks
-that each channel knows its position afterwards (``GPPK``).  With auto-zero
+that each channel knows its position afterwards (``GPPK``).  The Z axes are
+then raised by the profile's ``[referencing] raise_z_um`` (1000 µm) before
+the next group: a mark can lie within reach of what stands on the glass (the
+simulated rig's lies 150 µm above it, below an arched fiber's top), and a
+gripper's search closes its jaws.  With auto-zero
 the mark reads 0: positions after referencing are absolute, the same after
 every referencing, so calibrations stay valid across power cycles.
 
@@ -24,6 +28,7 @@ from dataclasses import dataclass
 
 from fibrobot_core.errors import DeviceError, NotReferenced, ParameterError
 from fibrobot_core.hardware.axes import POLL_S
+from fibrobot_core.hardware.profile_specs import MANIPULATORS
 
 SEARCHING = 7  # GS status: finding the reference mark
 SEARCH_SPANS = 8  # a two-way search sweeps up to about this many times the soft-limit span (doubling)
@@ -78,8 +83,42 @@ def reference_axes(rig, axes: list[str] | None = None, *, check: Callable[[], No
     for k, group in enumerate(plan):
         if on_group is not None:
             on_group(group, k, len(plan))
-        out.extend(_reference_group(rig, group, check))
+        found = _reference_group(rig, group, check)
+        raised = _raise_tips(rig, [r.axis for r in found if _is_manipulator_z(r.axis)], check)
+        out.extend(AxisReference(r.axis, r.referenced, raised.get(r.axis, r.position)) for r in found)
     return out
+
+
+def _is_manipulator_z(name: str) -> bool:
+    head, _, tail = name.partition(".")
+    return head in MANIPULATORS and tail == "z"
+
+
+def _raise_tips(rig, z_axes: list[str], check) -> dict[str, float]:
+    """Raise the Z axes just referenced by the profile's ``raise_z_um`` (up to their soft limits), all
+    together: a mark may lie low enough for the jaws to reach the fibers on the glass, and the grippers'
+    own searches close the jaws.  Their positions after (µm)."""
+    lift = rig.profile.reference_raise_z_um
+    if lift <= 0 or not z_axes:
+        return {}
+    moves = []
+    try:
+        for name in z_axes:
+            axis = rig.axes[name]
+            here = axis.position()
+            target = min(here + lift, axis.limits.high)
+            if target > here:
+                moves.append(axis.move_to(target, current=here))
+        for move in moves:
+            move.wait(check=check)
+    except BaseException:
+        for name in z_axes:
+            try:
+                rig.axes[name].stop()
+            except DeviceError:
+                pass
+        raise
+    return {name: rig.axes[name].position() for name in z_axes}
 
 
 def _reference_group(rig, group: tuple[str, ...], check) -> list[AxisReference]:

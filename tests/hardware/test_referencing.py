@@ -47,8 +47,10 @@ def test_referencing_finds_every_mark_z_axes_first_and_upward(powered_up):
     assert z_heights[1] > z_heights[0]  # upward first (the axis's +z; the profile's direction is +1)
     assert all(a.referenced for a in done) and {a.axis for a in done} == set(rig.axes)
     assert rig.unreferenced() == []
-    for a in done:  # auto-zero: the mark (the middle of the travel) reads 0
-        assert a.position == pytest.approx(0.0, abs=1e-3)
+    lift = rig.profile.reference_raise_z_um
+    for a in done:  # auto-zero: the mark (the middle of the travel) reads 0; the Z axes raised from it
+        assert a.position == pytest.approx(lift if a.axis.endswith(".z") else 0.0, abs=1e-3)
+        assert rig.axes[a.axis].position() == pytest.approx(a.position, abs=1e-3)
     assert rig.axes["N.x"].move_to_um(100.0).wait() == pytest.approx(100.0)
 
 
@@ -105,6 +107,51 @@ def test_the_profile_sets_the_order_and_each_axis_s_direction():
     data["axes"]["N.x"]["reference"] = "sideways"
     with pytest.raises(ProfileError, match=r"N\.x.*reference"):
         profile_from_mapping(data, "P.toml")
+
+
+def test_the_z_axes_are_raised_from_their_marks_before_the_next_group_and_the_profile_sets_how_far(powered_up):
+    rig, unit = powered_up.rig, powered_up.units["mcs0"]
+    assert rig.profile.reference_raise_z_um == 1000.0
+    nz = rig.profile.axis("N.z").channel
+    at_first_xy = []
+
+    def watch() -> None:  # N.z's physical position when the x / y searches have begun
+        if any(ch != nz and ch in (0, 1) for ch in _frm_channels(unit)) and not at_first_xy:
+            at_first_xy.append(unit.channels[nz].truth())
+
+    rig.reference(check=watch)
+    assert at_first_xy and at_first_xy[0] == pytest.approx(1000.0 * 1000, abs=5.0)  # nm: up before x, y move
+    data = _profile_data()
+    data["referencing"] = {"raise_z_um": 0}
+    assert profile_from_mapping(data, "P.toml").reference_raise_z_um == 0.0
+    for bad in (-5, "high", 50000):
+        data["referencing"] = {"raise_z_um": bad}
+        with pytest.raises(ProfileError, match=r"referencing\.raise_z_um"):
+            profile_from_mapping(data, "P.toml")
+
+
+def test_a_gripper_s_search_is_not_blocked_by_a_fiber_arched_under_the_jaws_at_the_mark():
+    """Sample 182 has a fiber arched up to 158 µm high beside S's tip, whose Z mark lies 150 µm above the
+    glass: left at the mark, S's jaws close on it while searching their mark (the simulated jaws meet what
+    lies between them); raised first, every axis is referenced."""
+    import dataclasses
+
+    from fibrobot_core.station.station import Station
+
+    profile = load_profile()
+    low = Station("dry-fiber", profile=dataclasses.replace(profile, reference_raise_z_um=0.0), seed=182,
+                  bring_up=True)
+    try:
+        with pytest.raises(DeviceError, match=r"gripper\.S: the reference mark was not found"):
+            low.reference()
+    finally:
+        low.close()
+    raised = Station("dry-fiber", profile=profile, seed=182, bring_up=True)
+    try:
+        done = raised.reference()
+        assert raised.rig.unreferenced() == [] and len(done) == len(raised.rig.axes)
+    finally:
+        raised.close()
 
 
 def _profile_data() -> dict:

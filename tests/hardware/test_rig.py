@@ -29,7 +29,9 @@ def test_default_profile_builds_the_fibrobot2_rig(rig):
     assert set(rig.manipulators) == {"N", "S", "W"}
     assert rig.axes["rotary"].unit == "deg"
     pos = rig.positions()
-    assert set(pos) == set(rig.axes) and all(v == 0 for v in pos.values())
+    assert set(pos) == set(rig.axes)
+    lift = rig.profile.reference_raise_z_um  # referenced at opening: every mark reads 0, the Z axes raised from it
+    assert all(v == pytest.approx(lift if name.endswith(".z") else 0.0) for name, v in pos.items())
 
 
 def test_manipulator_refuses_keep_out_and_limits_before_moving(rig, devices):
