@@ -165,7 +165,7 @@ def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict
         elif a.object_class == "fiber":
             entry.update(_fiber_entry(P1, P2, a, b, mode, calibrations, frame, _clearance_from(obstacles, a.id), d))
         else:
-            entry.update(_bond_entry(P1, P2, a, b, calibrations, frame, d))
+            entry.update(_bond_entry(P1, P2, a, b, calibrations, frame, d, _clearance_from(obstacles, a.id)))
         out.append(entry)
     for i, a in enumerate(objs1):
         if i not in paired1 and a.object_class in ("fiber", "bond"):
@@ -217,7 +217,7 @@ def _fiber_entry(P1, P2, a, b, mode, calibrations, frame, clearance_at=None, dis
     return entry
 
 
-def _bond_entry(P1, P2, a, b, calibrations=None, frame="N", distortions=(None, None)) -> dict:
+def _bond_entry(P1, P2, a, b, calibrations=None, frame="N", distortions=(None, None), clearance_at=None) -> dict:
     try:
         rec = reconstruct_bond(P1, P2, _ideal_split(split_bond(a), distortions[0]),
                                _ideal_split(split_bond(b), distortions[1]))
@@ -228,7 +228,8 @@ def _bond_entry(P1, P2, a, b, calibrations=None, frame="N", distortions=(None, N
              "upper_fiber": rec.upper, "reason": rec.reason}
     if rec.reason is not None and any(f.matched_share < 0.8 or f.residual_px > 1.0 for f in rec.fibers):
         return entry  # the views do not agree: nothing here is to be trusted
-    decision = inspect_bond((rec.fibers[0].centerline_um, rec.fibers[1].centerline_um), rec.bond_point_um)
+    decision = inspect_bond((rec.fibers[0].centerline_um, rec.fibers[1].centerline_um), rec.bond_point_um,
+                            clearance_at=clearance_at)
     if decision.graspable:
         # a fiber of a bond is rarely certain all along (curly fibers have stretches along the
         # epipolar lines); what the grippers need is certainty where they close and at the bond
@@ -267,7 +268,8 @@ def _bond_certainty(rec, decision):
         for p in points:
             k = int(np.argmin(np.linalg.norm(fiber.centerline_um - np.asarray(p), axis=1)))
             worst = max(worst, float(fiber.uncertainty_um[k]))
-    return RuleResult("certainty", worst <= MAX_GRASP_UNCERTAINTY_UM, worst, "µm")
+    return RuleResult("certainty", worst <= MAX_GRASP_UNCERTAINTY_UM, worst, "µm", MAX_GRASP_UNCERTAINTY_UM,
+                      at_least=False)
 
 
 def _rotary_axis(calibrations, frame):

@@ -12,7 +12,11 @@ and S), and one secondary point on the secondary fiber (for W):
    branch;
 5. ``straightness``: the primary points satisfy SPEC 4's rule 1 with respect
    to the line joining them, and the fiber at the secondary point runs
-   within theta_max of the perpendicular to that line.
+   within theta_max of the perpendicular to that line;
+6. ``clearance``: no other object or debris particle within
+   ``jaw_clearance_um`` of any grasp point (the same check as a fiber's
+   grasp points: the jaws would close on it), measured by the caller's
+   ``clearance_at`` (the stereo analysis measures it on the glass).
 
 Either fiber may be the primary: both are tried, and the one whose grasp
 points lie nearer the bond (rule 1) is kept.  Distances are in the glass
@@ -42,6 +46,10 @@ class BondGraspParams:
     d_e_um: float = param(100.0, unit="µm", min=0.0, max=10000.0, doc="fiber beyond each grasp point to its end")
     d_a_um: float = param(500.0, unit="µm", min=0.0, max=10000.0, doc="each grasp point this far from the other fiber")
     step_um: float = param(5.0, unit="µm", min=0.5, max=100.0, doc="spacing of the candidate points")
+    jaw_clearance_um: float = param(
+        150.0, unit="µm", min=0.0, max=5000.0,
+        doc="no other object or debris particle this close to a grasp point (as a fiber's jaw clearance)",
+    )
 
 
 @dataclass
@@ -68,10 +76,11 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(n, 1e-12)
 
 
-def _candidates(curve: np.ndarray, other: np.ndarray, centre_xy: np.ndarray, p: BondGraspParams):
+def _candidates(curve: np.ndarray, other: np.ndarray, centre_xy: np.ndarray, p: BondGraspParams, clearance_at):
     """Per candidate point along ``curve``: its arc length, XY, 3D point, side of the
     bond (-1 before, +1 after), distance to the bond centre, to the other fiber, to the
-    end of its branch, and the fiber's direction over the grasping section."""
+    end of its branch, to other objects and debris, and the fiber's direction over the
+    grasping section."""
     c = resample(curve, p.step_um)
     s = arc_length(c[:, :2])
     xy = c[:, :2]
@@ -83,7 +92,8 @@ def _candidates(curve: np.ndarray, other: np.ndarray, centre_xy: np.ndarray, p: 
     behind = np.column_stack([np.interp(np.maximum(s - half, 0.0), s, xy[:, d]) for d in (0, 1)])
     return {"s": s, "xy": xy, "xyz": c, "side": side, "bond": np.linalg.norm(xy - centre_xy, axis=1),
             "other": cKDTree(resample(other, 2.0)[:, :2]).query(xy)[0], "to_end": to_end,
-            "behind": behind, "ahead": ahead, "k": k}
+            "behind": behind, "ahead": ahead, "k": k,
+            "clear": np.array([clearance_at(q) for q in xy], dtype=float).reshape(len(xy))}
 
 
 MAX_SIDE = 400  # candidates per side of the bond, nearest first
@@ -93,11 +103,15 @@ def _primary_pair(cand, p: BondGraspParams):
     """The two primary points (indices) nearest the bond that pass rules 2-5, or the rules of the best try."""
     cos_min = np.cos(np.radians(180.0 - p.theta_max_deg))
     ok = (cand["bond"] >= p.d_p_um) & (cand["other"] >= p.d_a_um) & (cand["to_end"] >= p.d_e_um)
+    if not ((ok & (cand["side"] < 0)).any() and (ok & (cand["side"] > 0)).any()):
+        return None, ("primary_points", "no point on one side of the bond is far enough from the bond and the "
+                                        "other fiber, and from its branch end")
+    ok &= cand["clear"] >= p.jaw_clearance_um
     before = np.flatnonzero(ok & (cand["side"] < 0))[::-1]  # nearest the bond first
     after = np.flatnonzero(ok & (cand["side"] > 0))
     if len(before) == 0 or len(after) == 0:
-        return None, ("primary_points", "no point on one side of the bond is far enough from the bond and the "
-                                        "other fiber, and from its branch end")
+        return None, ("clearance", f"every primary point on one side of the bond has another object or debris "
+                                   f"within {p.jaw_clearance_um:g} µm")
     bi, aj = before[:MAX_SIDE], after[:MAX_SIDE]
     line = _unit(cand["xy"][aj][None, :, :] - cand["xy"][bi][:, None, :])  # (I, J, 2): B -> E
     a = _unit(cand["behind"][bi] - cand["xy"][bi])[:, None, :]  # B's outer section end, toward its branch end
@@ -118,15 +132,17 @@ def _primary_pair(cand, p: BondGraspParams):
     return best[1:], None
 
 
-def inspect_bond(fibers_um: tuple[np.ndarray, np.ndarray], bond_point_um, params: BondGraspParams | None = None
-                 ) -> BondGraspDecision:
-    """Grasp points for the bond of the two 3D centerlines ``fibers_um``."""
+def inspect_bond(fibers_um: tuple[np.ndarray, np.ndarray], bond_point_um, params: BondGraspParams | None = None,
+                 *, clearance_at=None) -> BondGraspDecision:
+    """Grasp points for the bond of the two 3D centerlines ``fibers_um``; ``clearance_at(xy_um)``
+    gives the free distance around a point to other objects and debris (default: nothing nearby)."""
     p = params or BondGraspParams()
+    clear = clearance_at or (lambda point: float("inf"))
     centre = np.asarray(bond_point_um, dtype=np.float64)[:2]
     tried, results, failures = [], [], []
     for primary in (0, 1):
         prim, sec = fibers_um[primary], fibers_um[1 - primary]
-        cp = _candidates(prim, sec, centre, p)
+        cp = _candidates(prim, sec, centre, p, clear)
         pair, why = _primary_pair(cp, p)
         if pair is None:
             failures.append(why)
@@ -134,30 +150,43 @@ def inspect_bond(fibers_um: tuple[np.ndarray, np.ndarray], bond_point_um, params
             continue
         i, j, straight_deg = pair
         line = _unit(cp["xy"][j] - cp["xy"][i])
-        cs = _candidates(sec, prim, centre, p)
+        cs = _candidates(sec, prim, centre, p, clear)
         direction = _unit(cs["ahead"] - cs["behind"])
         off_perpendicular = np.degrees(np.arcsin(np.clip(np.abs(direction @ line), 0.0, 1.0)))
         ok = ((cs["bond"] >= p.d_s_um) & (cs["other"] >= p.d_a_um) & (cs["to_end"] >= p.d_e_um)
               & (off_perpendicular <= p.theta_max_deg))
+        why = None
         if not ok.any():
             why = ("secondary_point", "no secondary point far enough from the bond and the primary fiber, with its "
                    "branch end far enough and running across the primary line")
+        elif not (ok & (cs["clear"] >= p.jaw_clearance_um)).any():
+            why = ("secondary_clearance", "every secondary point has another object or debris within "
+                                          f"{p.jaw_clearance_um:g} µm")
+        if why is not None:
             failures.append(why)
             tried.append(f"fiber {primary} as primary: {why[1]}")
             continue
+        ok &= cs["clear"] >= p.jaw_clearance_um
         m = int(np.flatnonzero(ok)[np.argmin(cs["bond"][ok])])
         rules = [
-            RuleResult("bond_distance", True, float(min(cp["bond"][i], cp["bond"][j], cs["bond"][m])), "µm"),
-            RuleResult("other_fiber", True, float(min(cp["other"][i], cp["other"][j], cs["other"][m])), "µm"),
-            RuleResult("ending", True, float(min(cp["to_end"][i], cp["to_end"][j], cs["to_end"][m])), "µm"),
-            RuleResult("straightness", True, straight_deg, "deg"),
-            RuleResult("secondary_across", True, float(off_perpendicular[m]), "deg"),
+            RuleResult("bond_distance", True, float(min(cp["bond"][i], cp["bond"][j])), "µm", p.d_p_um),
+            RuleResult("secondary_distance", True, float(cs["bond"][m]), "µm", p.d_s_um),
+            RuleResult("other_fiber", True, float(min(cp["other"][i], cp["other"][j], cs["other"][m])), "µm",
+                       p.d_a_um),
+            RuleResult("ending", True, float(min(cp["to_end"][i], cp["to_end"][j], cs["to_end"][m])), "µm",
+                       p.d_e_um),
+            RuleResult("straightness", True, straight_deg, "deg", 180.0 - p.theta_max_deg),
+            RuleResult("secondary_across", True, float(off_perpendicular[m]), "deg", p.theta_max_deg,
+                       at_least=False),
+            RuleResult("clearance", True, float(min(cp["clear"][i], cp["clear"][j], cs["clear"][m])), "µm",
+                       p.jaw_clearance_um),
         ]
         total = cp["bond"][i] + cp["bond"][j] + cs["bond"][m]
         results.append((total, primary, cp["xyz"][[i, j]], cs["xyz"][m], rules))
     if not results:  # name the rule of the attempt that got furthest
-        order = ("primary_points", "straightness", "secondary_point")
+        order = ("primary_points", "clearance", "straightness", "secondary_point", "secondary_clearance")
         name = max((f[0] for f in failures), key=order.index)
+        name = "clearance" if name == "secondary_clearance" else name
         rules = [RuleResult(name, False, "; ".join(tried), "")]
         return BondGraspDecision(False, rules, first_failed(rules), tried=tried)
     _total, primary, prim_pts, sec_pt, rules = min(results, key=lambda r: r[0])

@@ -49,7 +49,7 @@ def inspect_dry_fiber(reconstruction, params: DryGraspParams | None = None, *,
     xyz = reconstruction.centerline_um
     s = arc_length(xyz[:, :2])  # along the fiber as the jaws see it from above
     length = float(s[-1]) if len(s) else 0.0
-    rules.append(RuleResult("length", length >= 2 * p.e_min_um + p.l_min_um, length, "µm"))
+    rules.append(RuleResult("length", length >= 2 * p.e_min_um + p.l_min_um, length, "µm", 2 * p.e_min_um + p.l_min_um))
     if not rules[-1].passed:
         return _rejected(rules)
     keep = np.concatenate([[True], np.diff(s) > 0])
@@ -73,7 +73,8 @@ def inspect_dry_fiber(reconstruction, params: DryGraspParams | None = None, *,
     s_b, s_e = e1, length - e2
     points = np.array([[np.interp(a, s, xyz[:, k]) for k in range(3)] for a in (s_b, s_e)])
     worst = float(max(np.interp(s_b, s, sigma), np.interp(s_e, s, sigma)))
-    rules.append(RuleResult("certainty", worst <= p.max_uncertainty_um, worst, "µm"))
+    rules.append(RuleResult("certainty", worst <= p.max_uncertainty_um, worst, "µm", p.max_uncertainty_um,
+                            at_least=False))
     if not rules[-1].passed:
         return _rejected(rules)
     return DryGraspDecision(graspable=True, rules=rules, failed_rule=None, grasp_points_um=points,

@@ -32,7 +32,7 @@ through the rules.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import cv2
@@ -253,7 +253,7 @@ def decide_on_path(pts: np.ndarray, s: np.ndarray, p: WetGraspParams, clearance_
     rules = list(rules or [])
     length = float(s[-1])
     needed = 2 * p.e_min_um + p.l_min_um
-    rules.append(RuleResult("length", length >= needed, length, "µm"))
+    rules.append(RuleResult("length", length >= needed, length, "µm", needed, noise=p.noise_length_um))
     if not rules[-1].passed:
         return _rejected(rules)
 
@@ -320,19 +320,27 @@ def choose_pair(pts: np.ndarray, s: np.ndarray, p, clearance_at, *, section_rang
         ok_flat = np.ones_like(ok_fold)
     ok_pair = ok_fold & ok_flat
 
+    nz = noises(p) if by_margin else {}  # only the wet rules' noises are known
+
     def pair_rules(i: int, j: int, clear_um: float | None) -> list[RuleResult]:
         out = [
-            RuleResult("ending_e1", bool(p.e_min_um <= s_b[i] <= p.e_max_um + 1e-9), float(s_b[i]), "µm"),
+            RuleResult("ending_e1", bool(p.e_min_um <= s_b[i] <= p.e_max_um + 1e-9), float(s_b[i]), "µm",
+                       p.e_min_um),
             RuleResult("ending_e2", bool(p.e_min_um <= length - s_e[j] <= p.e_max_um + 1e-9),
-                       float(length - s_e[j]), "µm"),
-            RuleResult("middle_length", bool(ok_middle[i, j]), float(l_prime[i, j]), "µm"),
-            RuleResult("straightness", bool(straight_cos[i, j] <= cos_theta), degrees(straight_cos[i, j]), "deg"),
-            RuleResult("fold", bool(fold_cos[i, j] < 0.0), degrees(fold_cos[i, j]), "deg"),
+                       float(length - s_e[j]), "µm", p.e_min_um),
+            RuleResult("middle_length", bool(ok_middle[i, j]), float(l_prime[i, j]), "µm", p.l_min_um,
+                       noise=nz.get("middle_length")),
+            RuleResult("straightness", bool(straight_cos[i, j] <= cos_theta), degrees(straight_cos[i, j]), "deg",
+                       p.theta_min_deg, noise=nz.get("straightness")),
+            RuleResult("fold", bool(fold_cos[i, j] < 0.0), degrees(fold_cos[i, j]), "deg", 90.0,
+                       noise=nz.get("fold")),
         ]
         if flat_range is not None:
-            out.append(RuleResult("flatness", bool(ok_flat[i, j]), float(flat_range[i, j]), "µm"))
+            out.append(RuleResult("flatness", bool(ok_flat[i, j]), float(flat_range[i, j]), "µm",
+                                  max_section_range_um, at_least=False))
         if clear_um is not None:
-            out.append(RuleResult("clearance", clear_um >= p.jaw_clearance_um, clear_um, "µm"))
+            out.append(RuleResult("clearance", clear_um >= p.jaw_clearance_um, clear_um, "µm", p.jaw_clearance_um,
+                                  noise=nz.get("clearance")))
         return out
 
     clear_b: dict[int, float] = {}
@@ -487,9 +495,8 @@ def _chosen(rules, b, e, e1, e2, l_prime) -> WetGraspDecision:
         # the endings' rules follow the points: ending_e1 is at the first point
         by_name = {r.name: r for r in rules}
         one, two = by_name["ending_e1"], by_name["ending_e2"]
-        rules = [RuleResult("ending_e1", two.passed, two.value, two.unit) if r.name == "ending_e1" else
-                 RuleResult("ending_e2", one.passed, one.value, one.unit) if r.name == "ending_e2" else r
-                 for r in rules]
+        rules = [replace(two, name="ending_e1") if r.name == "ending_e1" else
+                 replace(one, name="ending_e2") if r.name == "ending_e2" else r for r in rules]
     return WetGraspDecision(
         graspable=True, rules=rules, grasp_points_px=points,
         e1_um=float(e1), e2_um=float(e2), l_prime_um=float(l_prime), failed_rule=None,
