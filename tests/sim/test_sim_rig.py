@@ -42,7 +42,8 @@ def test_markers_appear_under_the_calibration_light_and_follow_the_manipulator(s
     img = grey8(cam.grab().image)
     assert img[int(round(v0)), int(round(u0))] < 80  # a dark dot on the bright jaw
 
-    for status in rig.manipulators["N"].move_to_um((300.0, 200.0, 0.0)):
+    z = rig.manipulators["N"].position_um()[2]  # (raised from its mark by the referencing)
+    for status in rig.manipulators["N"].move_to_um((300.0, 200.0, z)):
         status.wait()
     after = sim.designated_dot_um("N")
     assert np.linalg.norm(after - before) == pytest.approx(np.hypot(300, 200), abs=1e-6)
