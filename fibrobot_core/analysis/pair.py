@@ -27,6 +27,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from fibrobot_core.analysis.image import analyze_image
+from fibrobot_core.analysis.params import VisionParams
 from fibrobot_core.calibration.distortion import RadialModel, distort_points, undistort_points
 from fibrobot_core.calibration.rotary_axis import RotaryAxis
 from fibrobot_core.calibration.triangulation import backproject_to_plane
@@ -48,6 +49,11 @@ from fibrobot_core.stereo.reconstruct import reconstruct_curve
 
 MAX_PAIR_PX = 4.0
 EPIPOLAR_WEIGHT = 20.0  # px of centroid distance per px of epipolar distance
+
+
+def _params(params) -> VisionParams:
+    """The rules in use: ``params`` (a :class:`VisionParams` or the tree around it), or the defaults."""
+    return params if params is not None else VisionParams()
 
 
 def pixel_size_at_centre(P: np.ndarray, image_shape: tuple[int, int]) -> float:
@@ -163,9 +169,10 @@ def analyze_pair(images, matrices, *, mode: str, params=None, calibrations: dict
         if a.touches_border or b.touches_border:
             entry["reason"] = f"cut by the image border in view {1 if a.touches_border else 2}: its ends are unknown"
         elif a.object_class == "fiber":
-            entry.update(_fiber_entry(P1, P2, a, b, mode, calibrations, frame, _clearance_from(obstacles, a.id), d))
+            entry.update(_fiber_entry(P1, P2, a, b, mode, calibrations, frame, _clearance_from(obstacles, a.id), d,
+                                      params))
         else:
-            entry.update(_bond_entry(P1, P2, a, b, calibrations, frame, d))
+            entry.update(_bond_entry(P1, P2, a, b, calibrations, frame, d, params))
         out.append(entry)
     for i, a in enumerate(objs1):
         if i not in paired1 and a.object_class in ("fiber", "bond"):
@@ -194,15 +201,18 @@ def _ideal_split(split: BondSplit, distortion) -> BondSplit:
                      arm_angles_deg=split.arm_angles_deg)
 
 
-def _fiber_entry(P1, P2, a, b, mode, calibrations, frame, clearance_at=None, distortions=(None, None)) -> dict:
+def _fiber_entry(P1, P2, a, b, mode, calibrations, frame, clearance_at=None, distortions=(None, None),
+                 params=None) -> dict:
+    p = _params(params)
     try:
-        rec = reconstruct_curve(P1, P2, _object_points(a, distortions[0]), _object_points(b, distortions[1]))
+        rec = reconstruct_curve(P1, P2, _object_points(a, distortions[0]), _object_points(b, distortions[1]),
+                                **p.stereo.keywords())
     except BadInputError as exc:
         return {"reason": str(exc)}
     entry = {**_curve_keys(rec, distortions), "reason": rec.reason}
     if rec.reason is not None or mode != "dry-fiber":
         return entry
-    decision = inspect_dry_fiber(rec, clearance_at=clearance_at)
+    decision = inspect_dry_fiber(rec, p.grasp_dry, clearance_at=clearance_at)
     entry["grasp"] = decision.to_dict()
     if not decision.graspable:
         entry["reason"] = f"not graspable: {decision.failed_rule}"
@@ -217,7 +227,7 @@ def _fiber_entry(P1, P2, a, b, mode, calibrations, frame, clearance_at=None, dis
     return entry
 
 
-def _bond_entry(P1, P2, a, b, calibrations=None, frame="N", distortions=(None, None)) -> dict:
+def _bond_entry(P1, P2, a, b, calibrations=None, frame="N", distortions=(None, None), params=None) -> dict:
     try:
         rec = reconstruct_bond(P1, P2, _ideal_split(split_bond(a), distortions[0]),
                                _ideal_split(split_bond(b), distortions[1]))
@@ -228,11 +238,12 @@ def _bond_entry(P1, P2, a, b, calibrations=None, frame="N", distortions=(None, N
              "upper_fiber": rec.upper, "reason": rec.reason}
     if rec.reason is not None and any(f.matched_share < 0.8 or f.residual_px > 1.0 for f in rec.fibers):
         return entry  # the views do not agree: nothing here is to be trusted
-    decision = inspect_bond((rec.fibers[0].centerline_um, rec.fibers[1].centerline_um), rec.bond_point_um)
+    rules = _params(params).grasp_bond
+    decision = inspect_bond((rec.fibers[0].centerline_um, rec.fibers[1].centerline_um), rec.bond_point_um, rules)
     if decision.graspable:
         # a fiber of a bond is rarely certain all along (curly fibers have stretches along the
         # epipolar lines); what the grippers need is certainty where they close and at the bond
-        certainty = _bond_certainty(rec, decision)
+        certainty = _bond_certainty(rec, decision, rules.max_uncertainty_um)
         decision.rules.append(certainty)
         if not certainty.passed:
             decision.graspable, decision.failed_rule = False, "certainty"
@@ -254,10 +265,7 @@ def _bond_entry(P1, P2, a, b, calibrations=None, frame="N", distortions=(None, N
     return entry
 
 
-MAX_GRASP_UNCERTAINTY_UM = 15.0  # as DryGraspParams.max_uncertainty_um
-
-
-def _bond_certainty(rec, decision):
+def _bond_certainty(rec, decision, max_uncertainty_um: float):
     """The reconstruction's largest uncertainty at the bond's grasp points and
     its bond point (each the nearest centerline point of the fiber it is on)."""
     primary, secondary = rec.fibers[decision.primary], rec.fibers[1 - decision.primary]
@@ -267,7 +275,7 @@ def _bond_certainty(rec, decision):
         for p in points:
             k = int(np.argmin(np.linalg.norm(fiber.centerline_um - np.asarray(p), axis=1)))
             worst = max(worst, float(fiber.uncertainty_um[k]))
-    return RuleResult("certainty", worst <= MAX_GRASP_UNCERTAINTY_UM, worst, "µm")
+    return RuleResult("certainty", worst <= max_uncertainty_um, worst, "µm")
 
 
 def _rotary_axis(calibrations, frame):

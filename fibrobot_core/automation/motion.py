@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fibrobot_core.errors import FibrobotError, LimitError
+from fibrobot_core.errors import FibrobotError, LimitError, ParameterError
+from fibrobot_core.params import param
 
 
 class PlanRefused(LimitError):
@@ -34,23 +35,51 @@ class PlanRefused(LimitError):
 
 @dataclass(frozen=True)
 class MotionParams:
-    approach_speed_um_s: float = 1000.0  # SPEC 8: approach at 1 mm/s
-    final_speed_um_s: float = 100.0  # SPEC 8: the last 100 µm at 0.1 mm/s
-    final_approach_um: float = 100.0
-    safe_height_um: float = 1000.0  # tip above the glass while travelling to a target (SPEC 8)
-    clear_height_um: float = 300.0  # leaving a target: straight up this far (above any lifted fiber), then on
-    lift_um: float = 300.0  # how far a grasped fiber is raised
-    pull_um: float = 300.0  # how far W pulls the secondary fiber of a bond
-    pull_speed_um_s: float = 200.0
-    ready_outside_field_um: float = 100.0  # the waiting position: this far outside the view, on its own side
-    opening_um: float = 250.0  # the jaws' opening for the approach
-    section_half_um: float = 100.0  # half the grasping section (SPEC 8: 200 µm along the fiber)
-    jaw_bottom_below_fiber_um: float = 8.0  # the jaw bottom this much below the fiber's centerline
-    jaw_bottom_range_um: tuple[float, float] = (5.0, 20.0)  # ... within this band above the glass (judge: 0-40)
-    min_tip_above_glass_um: float = 0.0
-    body_radius_um: float = 150.0
-    body_length_um: float = 4000.0
-    sample_um: float = 50.0
+    """How a cycle moves the grippers (SPEC 6.5, 8): speeds, heights, the lift and the pull, and the
+    geometry the motion check uses.  The ``[motion]`` table of a parameter file."""
+
+    approach_speed_um_s: float = param(1000.0, unit="µm/s", min=1.0, max=5000.0,
+                                       doc="approach speed (SPEC 8: 1 mm/s)")
+    final_speed_um_s: float = param(100.0, unit="µm/s", min=1.0, max=5000.0,
+                                    doc="speed of the final descent onto the fiber (SPEC 8: 0.1 mm/s)")
+    final_approach_um: float = param(100.0, unit="µm", min=0.0, max=2000.0,
+                                     doc="length of the final descent at final_speed (SPEC 8: the last 100 µm)")
+    safe_height_um: float = param(1000.0, unit="µm", min=50.0, max=10000.0,
+                                  doc="tip above the glass while travelling to a target (SPEC 8)")
+    clear_height_um: float = param(300.0, unit="µm", min=0.0, max=5000.0,
+                                   doc="leaving a target: straight up this far (above any lifted fiber), then on")
+    lift_um: float = param(300.0, unit="µm", min=0.0, max=5000.0, doc="how far a grasped fiber is raised")
+    pull_um: float = param(300.0, unit="µm", min=0.0, max=5000.0,
+                           doc="how far W pulls the secondary fiber of a bond")
+    pull_speed_um_s: float = param(200.0, unit="µm/s", min=1.0, max=5000.0, doc="W's pulling speed")
+    ready_outside_field_um: float = param(100.0, unit="µm", min=0.0, max=5000.0,
+                                          doc="the waiting position: this far outside the view, on its own side")
+    opening_um: float = param(250.0, unit="µm", min=10.0, max=1000.0,
+                              doc="the jaws' opening for the approach (SG-1730-M: 0-1000 µm)")
+    section_half_um: float = param(100.0, unit="µm", min=1.0, max=2500.0,
+                                   doc="half the grasping section the stage turn aligns (SPEC 8: 200 µm along the fiber)")
+    jaw_bottom_below_fiber_um: float = param(8.0, unit="µm", min=0.0, max=200.0,
+                                             doc="the jaw bottom this much below the fiber's centerline")
+    jaw_bottom_min_um: float = param(5.0, unit="µm", min=0.0, max=500.0,
+                                     doc="... but at least this high above the glass")
+    jaw_bottom_max_um: float = param(20.0, unit="µm", min=0.0, max=500.0, doc="... and at most this high")
+    min_tip_above_glass_um: float = param(0.0, unit="µm", min=-50.0, max=1000.0,
+                                          doc="the motion check refuses a path with the tip lower than this")
+    body_radius_um: float = param(150.0, unit="µm", min=0.0, max=5000.0,
+                                  doc="half-width of a gripper's body in the glass plane (the collision check)")
+    body_length_um: float = param(4000.0, unit="µm", min=0.0, max=50000.0,
+                                  doc="length of a gripper's body back from its tip (the collision check)")
+    sample_um: float = param(50.0, unit="µm", min=1.0, max=1000.0,
+                             doc="the motion check samples each path this often")
+
+    def check(self) -> None:
+        if self.jaw_bottom_min_um > self.jaw_bottom_max_um:
+            raise ParameterError(f"motion.jaw_bottom_min_um ({self.jaw_bottom_min_um:g}) must not exceed "
+                                 f"motion.jaw_bottom_max_um ({self.jaw_bottom_max_um:g})")
+
+    @property
+    def jaw_bottom_range_um(self) -> tuple[float, float]:
+        return self.jaw_bottom_min_um, self.jaw_bottom_max_um
 
 
 @dataclass

@@ -33,15 +33,27 @@ from fibrobot_core.stereo.curves import arc_length, resample
 
 @dataclass(frozen=True)
 class BondGraspParams:
-    """Table V of the thesis."""
+    """Table V of the thesis (its bond grasping test on Fibrobot II with SG-1730-M grippers), and how
+    certain the reconstruction must be where the grippers close."""
 
-    theta_max_deg: float = param(30.0, unit="deg", min=0.0, max=90.0, doc="straightness tolerance")
-    section_um: float = param(200.0, unit="µm", min=1.0, max=5000.0, doc="grasping section along the fiber")
-    d_p_um: float = param(100.0, unit="µm", min=0.0, max=10000.0, doc="primary points at least this from the bond")
-    d_s_um: float = param(350.0, unit="µm", min=0.0, max=10000.0, doc="secondary point at least this from the bond")
-    d_e_um: float = param(100.0, unit="µm", min=0.0, max=10000.0, doc="fiber beyond each grasp point to its end")
-    d_a_um: float = param(500.0, unit="µm", min=0.0, max=10000.0, doc="each grasp point this far from the other fiber")
+    theta_max_deg: float = param(30.0, unit="deg", min=0.0, max=90.0,
+                                 doc="straightness tolerance at the grasp points (Table V: theta_max)")
+    section_um: float = param(200.0, unit="µm", min=1.0, max=5000.0,
+                              doc="grasping section along the fiber (Table V)")
+    d_p_um: float = param(100.0, unit="µm", min=0.0, max=10000.0,
+                          doc="primary points at least this from the bond (Table V: d_p)")
+    d_s_um: float = param(350.0, unit="µm", min=0.0, max=10000.0,
+                          doc="secondary point at least this from the bond (Table V: d_s)")
+    d_e_um: float = param(100.0, unit="µm", min=0.0, max=10000.0,
+                          doc="fiber beyond each grasp point to its end (Table V: d_e)")
+    d_a_um: float = param(500.0, unit="µm", min=0.0, max=10000.0,
+                          doc="each grasp point this far from the other fiber (Table V: d_a)")
     step_um: float = param(5.0, unit="µm", min=0.5, max=100.0, doc="spacing of the candidate points")
+    max_uncertainty_um: float = param(
+        15.0, unit="µm", min=0.1, max=1000.0,
+        doc="the reconstruction's uncertainty at the three grasp points and the bond point may not exceed this "
+            "(as grasp_dry's)",
+    )
 
 
 @dataclass

@@ -34,11 +34,13 @@ class PairRuleParams:
         doc="the skeleton path is smoothed over this length before measuring arc length and angles",
     )
 
+    #: the TOML table these rules are read from (named in the cross-field check's message)
+    TABLE = "grasp_wet"
+
     def check(self) -> None:
         if self.e_min_um > self.e_max_um:
-            raise ParameterError(
-                f"grasp_wet.e_min_um ({self.e_min_um:g}) must not exceed grasp_wet.e_max_um ({self.e_max_um:g})"
-            )
+            t = self.TABLE
+            raise ParameterError(f"{t}.e_min_um ({self.e_min_um:g}) must not exceed {t}.e_max_um ({self.e_max_um:g})")
 
 
 #: Where the noise defaults come from: ``python benchmarks/bench_rule_noise.py``
@@ -87,17 +89,59 @@ class WetGraspParams(PairRuleParams):
     )
 
 
+#: Where the dry-fiber defaults come from (docs/stereo.md#dry-fiber-defaults lists each with its reason)
+TABLE_V = "the thesis's Table V (its grasping test on Fibrobot II with the SG-1730-M grippers; SPEC 6.4)"
+
+
 @dataclass(frozen=True)
 class DryGraspParams(PairRuleParams):
-    """Dry fibers on Fibrobot II (SG-1730-M, 250 µm jaws; SPEC 6.3): the 2D
-    pair rules on the 3D centerline's XY, plus flatness of each grasping
-    section, and a limit on how uncertain the reconstruction may be there."""
+    """Dry fibers on Fibrobot II (SG-1730-M, jaws 250 µm thick, opening 0-1 mm; SPEC 1, 6.3): the 2D
+    pair rules on the 3D centerline's XY, plus flatness of each grasping section, and a limit on how
+    uncertain the reconstruction may be there.  Defaults of their own, not Fibrobot I's SG-06-EX ones;
+    each says where it comes from, and the ones marked "assumed" are to be tuned on a rig
+    (``fibrobot record rules``)."""
 
+    TABLE = "grasp_dry"
+
+    theta_min_deg: float = param(
+        150.0, unit="deg", min=90.0, max=180.0,
+        doc=f"straightness: the fiber runs within 180 - theta_min of the grasp line (180 - theta_max 30 of {TABLE_V})",
+    )
+    e_min_um: float = param(
+        200.0, unit="µm", min=1.0, max=10000.0,
+        doc=f"shortest ending and the grasping section's length (the grasping section of {TABLE_V}; SPEC 8)",
+    )
+    e_max_um: float = param(
+        1000.0, unit="µm", min=1.0, max=20000.0,
+        doc="longest ending (assumed: a dry fiber's ends curl and twist, SPEC 6.1, so its straight, flat "
+            "grasping sections lie farther in than a wet fiber's 600 µm)",
+    )
+    l_min_um: float = param(
+        550.0, unit="µm", min=0.0, max=50000.0,
+        doc="shortest middle section L' (Fibrobot I's 400 µm left 300 µm of free fiber between its 100 µm "
+            "tips; the same 300 µm between two 250 µm SG-1730-M jaws is 300 + 2 x 125)",
+    )
+    jaw_clearance_um: float = param(
+        250.0, unit="µm", min=0.0, max=5000.0,
+        doc="no other object this close to a grasp point (the open jaws' footprint: 125 µm each side along "
+            "the fiber for a 250 µm jaw, 125 µm across at the 250 µm approach opening, corner 177 µm, plus "
+            "the jaw plate: assumed)",
+    )
+    candidate_step_um: float = param(
+        5.0, unit="µm", min=0.5, max=100.0,
+        doc="spacing of the candidate grasp points along the fiber (as Table V's bonds: step_um)",
+    )
+    smoothing_um: float = param(
+        10.0, unit="µm", min=0.0, max=200.0,
+        doc="the centerline is smoothed over this length before measuring arc length and angles "
+            "(its points are 10 µm apart at most: stereo reconstruction)",
+    )
     max_section_height_range_um: float = param(
         40.0, unit="µm", min=0.0, max=1000.0,
-        doc="flatness: the centerline's height varies at most this much over each grasping section",
+        doc="flatness: the centerline's height varies at most this much over each grasping section (SPEC 6.3)",
     )
     max_uncertainty_um: float = param(
         15.0, unit="µm", min=0.1, max=1000.0,
-        doc="the reconstruction's uncertainty at a grasp point may not exceed this",
+        doc="the reconstruction's uncertainty at a grasp point may not exceed this (the jaw bottom goes "
+            "8 µm below the centerline, within 5-20 µm above the glass: motion.jaw_bottom_*)",
     )

@@ -56,7 +56,7 @@ def test_a_grasp_that_misses_is_seen_to_fail_with_the_judges_reason(wet_rig):
     from dataclasses import replace
 
     auto = wet_rig
-    auto.params = replace(auto.params, jaw_bottom_range_um=(60.0, 60.0))
+    auto.params = replace(auto.params, jaw_bottom_min_um=60.0, jaw_bottom_max_um=60.0)
     auto.new_sample(302)
     sim = auto.bench.simulation
     before = len(sim.handling.visible_scene().fibers)
