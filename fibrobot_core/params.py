@@ -127,8 +127,8 @@ def params_to_mapping(params: Any) -> dict[str, Any]:
     return dataclasses.asdict(params)
 
 
-def load_params(params_type: type[T], path: str | Path) -> T:
-    """Read a parameter set from a TOML file, with errors naming file and field."""
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The tables of a parameter file as they are written (nothing filled in), with errors naming the file."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8-sig")
@@ -137,9 +137,24 @@ def load_params(params_type: type[T], path: str | Path) -> T:
     except UnicodeDecodeError as exc:
         raise ParameterError(f"parameter file {path} is not UTF-8 text (byte {exc.start}); save it as UTF-8") from exc
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"parameter file {path} is not valid TOML: {exc}") from exc
+
+
+def merged(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``over``'s tables and fields in place of ``base``'s, the rest of ``base`` kept (tables merged field by
+    field): a parameter file over a preset."""
+    out = dict(base)
+    for key, value in over.items():
+        out[key] = merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def load_params(params_type: type[T], path: str | Path) -> T:
+    """Read a parameter set from a TOML file, with errors naming file and field."""
+    path = Path(path)
+    data = read_toml(path)
     try:
         return params_from_mapping(params_type, data)
     except ParameterError as exc:
@@ -159,13 +174,18 @@ def commented_toml(params: Any) -> str:
         section = getattr(params, f.name)
         if not dataclasses.is_dataclass(section):
             continue
+        summary = " ".join((type(section).__doc__ or "").strip().split("\n\n")[0].split())
+        if summary:
+            lines.append(f"# {summary}")
         lines.append(f"[{f.name}]")
         for row in describe(type(section)):
             value = getattr(section, row["name"])
             if row.get("choices"):
                 allowed = "one of " + ", ".join(repr(c) for c in row["choices"])
             elif row.get("min") is not None or row.get("max") is not None:
-                allowed = f"{row['min']:g} .. {row['max']:g}"
+                lo = "-inf" if row.get("min") is None else f"{row['min']:g}"
+                hi = "inf" if row.get("max") is None else f"{row['max']:g}"
+                allowed = f"{lo} .. {hi}"
             else:
                 allowed = ""
             unit = f" [{row['unit']}]" if row["unit"] else ""

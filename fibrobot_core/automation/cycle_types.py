@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from psygnal import Signal
@@ -22,6 +23,7 @@ class Proposal:
     points_um: dict[str, np.ndarray]
     points_px: dict[str, list[list[float]]]  # gripper -> (u, v) in each view
     warnings: list[str] = field(default_factory=list)
+    params: Any = None  # the cycle's parameter tree (RunParams): what an override is checked against
 
 
 @dataclass
@@ -49,6 +51,8 @@ class CycleResult:
     safe_state: list[str] | None = None  # problems reaching the safe state (None: not needed)
     judge: list | None = None  # the simulated rig's verdicts, per gripper
     grips: list | None = None  # each gripper's close: the opening reached, whether it holds (GripResult.to_dict)
+    params_hash: str | None = None  # the parameter tree it ran with (run_params.params_hash; the run folder's
+    #                                 params/<hash>.toml holds the tree)
 
     def to_dict(self) -> dict:
         return {"mode": self.mode, "outcome": self.outcome, "cause": self.cause, "cycle_s": round(self.cycle_s, 3),
@@ -56,7 +60,7 @@ class CycleResult:
                 "grasp_points_um": self.grasp_points_um, "overrides": self.overrides,
                 "break_force_mN": self.break_force_mN, "steps": [[n, round(s, 4)] for n, s in self.steps],
                 "graspable": self.graspable, "objects": self.objects, "safe_state": self.safe_state,
-                "judge": self.judge, "grips": self.grips}
+                "judge": self.judge, "grips": self.grips, "params_hash": self.params_hash}
 
 
 class SequenceEvents:

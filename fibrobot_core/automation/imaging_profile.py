@@ -23,7 +23,7 @@ from pathlib import Path
 
 import tomli_w
 
-from fibrobot_core.analysis.params import VisionParams
+from fibrobot_core.analysis.params import PER_ZOOM, VisionParams
 from fibrobot_core.automation.flat_field_store import (
     FlatFieldRecord,
     flat_field_file_name,
@@ -75,7 +75,8 @@ class ImagingProfile:
     def to_document(self) -> dict:
         doc = {"zoom": float(self.zoom), "exposure_us": float(self.exposure_us), "gain_db": float(self.gain_db),
                "backlight_percent": float(self.backlight_percent), "um_per_px": float(self.um_per_px),
-               "saved_at": self.saved_at, "notes": self.notes, "vision": params_to_mapping(self.vision)}
+               "saved_at": self.saved_at, "notes": self.notes,
+               "vision": {k: v for k, v in params_to_mapping(self.vision).items() if k in PER_ZOOM}}
         if self.flat_field is not None:
             doc["flat_field"] = self.flat_field.to_document()
         if self.focus_steps is not None:

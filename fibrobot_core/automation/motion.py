@@ -57,7 +57,8 @@ class MotionParams:
     opening_um: float = param(250.0, unit="µm", min=10.0, max=1000.0,
                               doc="the jaws' opening for the approach (SG-1730-M: 0-1000 µm)")
     section_half_um: float = param(100.0, unit="µm", min=1.0, max=2500.0,
-                                   doc="half the grasping section the stage turn aligns (SPEC 8: 200 µm along the fiber)")
+                                   doc="half the grasping section the stage turn aligns "
+                                       "(SPEC 8: 200 µm along the fiber)")
     jaw_bottom_below_fiber_um: float = param(8.0, unit="µm", min=0.0, max=200.0,
                                              doc="the jaw bottom this much below the fiber's centerline")
     jaw_bottom_min_um: float = param(5.0, unit="µm", min=0.0, max=500.0,

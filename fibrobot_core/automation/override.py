@@ -36,9 +36,12 @@ import numpy as np
 
 from fibrobot_core.automation.cycle_geometry import stage_turn_deg, turn_points
 from fibrobot_core.automation.motion import MotionParams
+from fibrobot_core.automation.run_params import as_run_params
 from fibrobot_core.automation.sequence import Decision, Proposal
 from fibrobot_core.automation.targets import project_to_view
 from fibrobot_core.errors import BadInputError
+from fibrobot_core.grasp.bond import BondGraspParams
+from fibrobot_core.grasp.params import DryGraspParams, PairRuleParams
 from fibrobot_core.stereo.curves import arc_length
 
 
@@ -50,16 +53,50 @@ class OverrideRefused(BadInputError):
 ORDER_RULE = "order:"
 
 
-@dataclass
+@dataclass(frozen=True)
 class OverrideRules:
-    e_min_um: float = 200.0  # fiber from each grasp point to its end (SPEC 4)
-    l_min_um: float = 400.0  # fiber between the two points
-    min_separation_um: float = 300.0  # the two grippers' bodies (2 x MotionParams.body_radius_um)
-    straightness_deg: float = 30.0  # the fiber at each point within this of the grasp line
-    d_p_um: float = 100.0  # bonds (Table V): primary points from the bond
-    d_s_um: float = 350.0  # ... the secondary point from the bond
+    """What overridden points are checked against: the rules the cycle runs with (its parameter tree's
+    fiber rules, ``grasp_bond`` and ``motion``: one source of truth), and the override's own tolerances."""
+
+    fiber: PairRuleParams = field(default_factory=DryGraspParams)  # grasp_dry (grasp_wet in the wet mode)
+    bond: BondGraspParams = field(default_factory=BondGraspParams)
+    motion: MotionParams = field(default_factory=MotionParams)
     off_curve_um: float = 30.0  # a 3D point this far from the centerline is off the fiber
     tolerance_um: float = 5.0  # lengths re-measured here on the 3D centerline: what they may fall short by
+
+    @classmethod
+    def from_params(cls, params, mode: str = "dry-fiber") -> OverrideRules:
+        """The rules of ``params`` (a RunParams; a VisionParams or None: default motion, None: default rules)."""
+        tree = as_run_params(params)
+        return cls(tree.grasp_wet if mode == "wet" else tree.grasp_dry, tree.grasp_bond, tree.motion)
+
+    @property
+    def e_min_um(self) -> float:  # fiber from each grasp point to its end (SPEC 4)
+        return self.fiber.e_min_um
+
+    @property
+    def l_min_um(self) -> float:  # fiber between the two points
+        return self.fiber.l_min_um
+
+    @property
+    def straightness_deg(self) -> float:  # the fiber at each point within this of the grasp line
+        return 180.0 - self.fiber.theta_min_deg
+
+    @property
+    def section_half_um(self) -> float:  # half the grasping section the straightness is measured over
+        return self.fiber.e_min_um / 2
+
+    @property
+    def min_separation_um(self) -> float:  # the two grippers' bodies
+        return 2 * self.motion.body_radius_um
+
+    @property
+    def d_p_um(self) -> float:  # bonds (Table V): primary points from the bond
+        return self.bond.d_p_um
+
+    @property
+    def d_s_um(self) -> float:  # ... the secondary point from the bond
+        return self.bond.d_s_um
 
 
 @dataclass
@@ -83,9 +120,10 @@ class OverrideSession:
 
     def __init__(self, proposal: Proposal, frames, rules: OverrideRules | None = None,
                  params: MotionParams | None = None):
+        """``rules``: default, the rules of the parameter tree the proposal's cycle runs with."""
         self.proposal, self.frames = proposal, frames
-        self.rules = rules or OverrideRules()
-        self.params = params or MotionParams()  # the cycle's: its stage turn is predicted with them
+        self.rules = rules or OverrideRules.from_params(proposal.params, proposal.mode)  # the cycle's own rules
+        self.params = params or self.rules.motion  # the cycle's: its stage turn is predicted with them
         self.original = {g: np.asarray(p, dtype=float).copy() for g, p in proposal.points_um.items()}
         self.points = {g: p.copy() for g, p in self.original.items()}
         self.sources: dict[str, str] = {}
@@ -142,7 +180,7 @@ class OverrideSession:
                 out.append(f"fiber between the points {abs(s[ka] - s[kb]):.0f} µm (at least {r.l_min_um:g})")
             line = b[:2] - a[:2]
             for g, k in (("N", ka), ("S", kb)):
-                t = _section(c.centerline_um, k)
+                t = _section(c.centerline_um, k, r.section_half_um)
                 ang = _axial_angle(t, line)
                 if ang > r.straightness_deg:
                     out.append(f"{g}: the fiber runs {ang:.0f} degrees off the grasp line "

@@ -4,7 +4,9 @@
 
     run.json            what ran: mode, rig, command, software version, start time
     rig_profile.toml    the rig profile in force (a copy)
-    params.json         the motion and vision parameters
+    params.json         the parameter tree the run began with (motion, and the rest as "vision"), and its hash
+    params/<hash>.toml  every parameter tree a cycle ran with, by its hash (each cycle's result names its
+                        params_hash; the panel's or a preset's change mid-run adds a file)
     calibrations/       the calibrations in force (one JSON document each)
     events.jsonl        every event, one JSON object a line, flushed as it happens
     cycles.jsonl        each cycle's result
@@ -32,12 +34,15 @@ import numpy as np
 
 from fibrobot_core import __version__
 from fibrobot_core.automation.frames import RigFrames
+from fibrobot_core.automation.motion import MotionParams
 from fibrobot_core.automation.record import MeasurementRecord
+from fibrobot_core.automation.run_params import RunParams, as_run_params, params_hash, params_toml, with_motion
 from fibrobot_core.automation.targets import detect
 from fibrobot_core.calibration.store import MAX_CALIBRATION_BYTES, calibration_from_document
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.files import json_text, read_json, safe_file_part, write_bytes_atomically, write_text_atomically
 from fibrobot_core.hardware.profile import load_profile
+from fibrobot_core.params import load_params
 from fibrobot_core.vision.frames import read_image
 
 SCHEMA_VERSION = 1
@@ -90,13 +95,25 @@ class RunFolder:
         source = Path(str(profile.source))
         if source.is_file():
             write_text_atomically(self.folder / "rig_profile.toml", source.read_text(encoding="utf-8"))
+        tree = as_run_params(vision_params)  # the whole tree, ``params`` (the MotionParams) its motion
+        if isinstance(params, MotionParams):
+            tree = with_motion(tree, params)
         write_text_atomically(self.folder / "params.json", json.dumps(
-            {"motion": _jsonable(params), "vision": None if vision_params is None else _jsonable(vision_params)},
+            {"motion": _jsonable(tree.motion), "vision": _jsonable(tree), "hash": self.record_params(tree)},
             indent=1))
         (self.folder / "calibrations").mkdir(exist_ok=True)
         for name, cal in calibrations.items():  # named by the manipulator the station holds it for, checked
             file_name = safe_file_part(name, "manipulator") + ".json"
             write_text_atomically(self.folder / "calibrations" / file_name, json_text(cal.document, indent=1))
+
+    def record_params(self, params) -> str:
+        """``params/<hash>.toml`` written for the tree ``params`` unless it is there already; its hash."""
+        digest = params_hash(params)
+        path = self.folder / "params" / f"{digest}.toml"
+        if not path.is_file():
+            path.parent.mkdir(exist_ok=True)
+            write_text_atomically(path, params_toml(params))
+        return digest
 
     # -- during the run -------------------------------------------------------
     def event(self, doc: dict) -> None:
@@ -156,11 +173,21 @@ def recorded_zoom(path: str | Path) -> float | None:
     return float(zoom) if isinstance(zoom, (int, float)) and zoom > 0 else None
 
 
+def _run_params_of(folder: Path, digest: str | None) -> RunParams | None:
+    """The tree a cycle ran with (``params/<hash>.toml``); None (the defaults) for a run folder
+    older than the parameter files."""
+    if digest is None or not re.fullmatch(r"[0-9a-f]{12}", digest):
+        return None
+    path = folder / "params" / f"{digest}.toml"
+    return load_params(RunParams, path) if path.is_file() else None
+
+
 def replay_run(folder: str | Path) -> list[dict]:
     """Re-make each cycle's detection offline from the run's frames, with the
     run's calibrations and parameters; per cycle: the logged and the replayed
     counts of objects and graspable targets, and whether the chosen target
-    is graspable again (none: the run has no detection frames, nothing to
+    is graspable again (each cycle with the parameter tree it ran with: the hash its
+    detection logged, ``params/<hash>.toml``) (none: the run has no detection frames, nothing to
     replay)."""
     folder = Path(folder)
     run = read_json(folder / "run.json", "run description")
@@ -182,6 +209,8 @@ def replay_run(folder: str | Path) -> list[dict]:
         if not isinstance(e, dict) or not isinstance(e.get("cycle", 0), int):
             continue
         c = logged.setdefault(e.get("cycle", 0), {})
+        if e.get("event") == "detected" and isinstance(e.get("params_hash"), str):
+            c.setdefault("params_hash", e["params_hash"])
         if e.get("event") == "detected" and "detected" not in c:
             c["detected"] = (e.get("objects"), e.get("graspable"))
         if e.get("event") == "chosen" and "chosen" not in c:
@@ -195,7 +224,7 @@ def replay_run(folder: str | Path) -> list[dict]:
         if not paths:
             continue
         images = [read_image(p) for p in paths]
-        d = detect(images, frames, run["mode"])
+        d = detect(images, frames, run["mode"], params=_run_params_of(folder, logged[cycle].get("params_hash")))
         ids = [c.entry["id"] for c in d.candidates]
         rec = logged[cycle]
         out.append({"cycle": cycle, "logged": rec.get("detected"), "replayed": (d.objects, len(d.candidates)),

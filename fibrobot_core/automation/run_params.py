@@ -8,10 +8,15 @@ cycle; the override checks read their thresholds from the same tree
 
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import dataclass, field, replace
+
+import tomli_w
 
 from fibrobot_core.analysis.params import VisionParams
 from fibrobot_core.automation.motion import MotionParams
+from fibrobot_core.params import params_to_mapping
 
 
 @dataclass(frozen=True)
@@ -34,3 +39,16 @@ def as_run_params(params) -> RunParams:
 
 def with_motion(params, motion: MotionParams) -> RunParams:
     return replace(as_run_params(params), motion=motion)
+
+
+def params_hash(params) -> str:
+    """A short fingerprint of the whole tree (12 hex digits of the SHA-256 of its values, keys sorted):
+    each cycle's result carries it, and the run folder holds the tree under it
+    (``params/<hash>.toml``); two trees of the same values have the same hash."""
+    text = json.dumps(params_to_mapping(as_run_params(params)), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:12]
+
+
+def params_toml(params) -> str:
+    """The whole tree as TOML (every table and field: the file documents the run by itself)."""
+    return tomli_w.dumps(params_to_mapping(as_run_params(params)))

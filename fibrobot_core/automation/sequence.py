@@ -55,6 +55,7 @@ from fibrobot_core.automation.motion import (
     retract_to_safe_state,
     run_phase,
 )
+from fibrobot_core.automation.run_params import as_run_params, params_hash, with_motion
 from fibrobot_core.automation.targets import (
     Candidate,
     Detection,
@@ -118,7 +119,7 @@ class Step:
 class GraspCycle:
     """One cycle on ``bench`` (rig and cameras) with the manipulators' ``frames``."""
 
-    def __init__(self, bench, frames, mode: str, *, params: MotionParams = MotionParams(), vision_params=None,
+    def __init__(self, bench, frames, mode: str, *, params: MotionParams | None = None, vision_params=None,
                  control: SequenceControl | None = None, events: SequenceEvents | None = None,
                  supervisor: Supervisor | None = None, recorder=None,
                  exclude: Callable[[Candidate], bool] | None = None, prepare: Callable[[], None] | None = None,
@@ -126,11 +127,15 @@ class GraspCycle:
         """``prepare``: what must happen before the steps (the station's recovery after a fault, the
         grippers' ready approach), run inside the cycle's handler: a stop or fault there ends the
         cycle as one in a step would, in the safe state.  ``flat_fields``: each camera's FlatField
-        (the imaging profile's), for the analysis when its illumination method is "flat-field"."""
+        (the imaging profile's), for the analysis when its illumination method is "flat-field".
+        ``vision_params``: the parameter tree the cycle runs with (a :class:`RunParams`; a VisionParams or
+        None take the default motion), kept whole as ``self.vision_params``; ``params``, if given, its motion
+        (``self.params`` is always ``self.vision_params.motion``)."""
         if mode not in ("wet", "dry-fiber", "bond"):
             raise BadInputError(f"mode must be wet, dry-fiber or bond, got {mode!r}")
         self.bench, self.rig, self.frames, self.mode = bench, bench.rig, frames, mode
-        self.params, self.vision_params, self.flat_fields = params, vision_params, flat_fields
+        self.vision_params = as_run_params(vision_params) if params is None else with_motion(vision_params, params)
+        self.params, self.flat_fields = self.vision_params.motion, flat_fields
         self.bits = [cam.significant_bits for cam in bench.cameras]  # from each camera's pixel format
         self.control = control or SequenceControl()
         self.events = events or SequenceEvents()
@@ -145,7 +150,7 @@ class GraspCycle:
                 raise BadInputError(f"{mode} needs a calibration of manipulator {g}")
             if g not in self.rig.manipulators or g not in self.rig.grippers:
                 raise BadInputError(f"{mode} needs manipulator and gripper {g} on this rig")
-        self.checker = MotionChecker(self.rig, frames, params)
+        self.checker = MotionChecker(self.rig, frames, self.params)
         self.table = BOND_TABLE if self.kind == "bond" else FIBER_TABLE
         self.steps = tuple(s.name for s in self.table)
         self.image_shape = None
@@ -157,7 +162,7 @@ class GraspCycle:
         t0, w0 = clock.now(), time.perf_counter()
         self._compute_s = 0.0
         c0 = compile_s()
-        self.result = CycleResult(self.mode, "failure", None)
+        self.result = CycleResult(self.mode, "failure", None, params_hash=params_hash(self.vision_params))
         self.state = CycleState()
         sim = getattr(self.bench, "simulation", None)
         self._judge_from = 0 if sim is None else len(sim.handling.log.grasps)
@@ -270,7 +275,7 @@ class GraspCycle:
         if not self.state.looked_again:
             self.result.objects = d.objects
         self.result.graspable = max(self.result.graspable, min(len(d.candidates), self.result.objects))
-        self._log("detected", objects=d.objects, graspable=len(d.candidates))
+        self._log("detected", objects=d.objects, graspable=len(d.candidates), params_hash=self.result.params_hash)
         self.events.detected.emit(d)
 
     def _choose(self):
@@ -353,7 +358,7 @@ class GraspCycle:
         named = grippers_for_turn(self.frames, self.params, self.kind, c, self.state.points)
         proposal = Proposal(self.mode, c, named, {g: [project_to_view(self.frames, "N", p, k)[0].tolist()
                                                       for k in range(len(self.bench.cameras))]
-                                                  for g, p in named.items()})
+                                                  for g, p in named.items()}, params=self.vision_params)
         self.events.proposal.emit(proposal)
         decision = self.supervisor(proposal)
         self._log("decision", action=decision.action, target=c.entry["id"], overrides=decision.overrides)

@@ -7,6 +7,7 @@ e.g. ``~/.local/share/fibrobot`` on Linux; ``--data-dir`` or the
     calibrations/<rig>/         the calibration store of each rig (every zoom; the store filters by zoom)
     calibrations/<rig>/imaging/ the imaging profiles of each zoom (zoom-<z>x.toml)
     runs/                       run folders (<YYYYmmddTHHMMSS>_<mode>/) and the record (record.sqlite)
+    presets/                    the lab's parameter presets (NAME.toml; fibrobot params --presets lists them)
 
 ``<rig>`` is the rig profile's name as a file-name slug.
 """
@@ -53,3 +54,7 @@ class DataDir:
     @property
     def runs(self) -> Path:
         return self.root / "runs"
+
+    @property
+    def presets(self) -> Path:
+        return self.root / "presets"

@@ -90,8 +90,8 @@ class StationImaging:
         except FibrobotError as exc:
             self.events.error.emit(f"imaging profile of zoom {zoom:.2f} not applied: {exc}")
             return
-        self.on_vision(profile.vision)
-        self.events.vision_applied.emit(profile.vision)
+        applied = self.on_vision(profile.vision)  # the station's whole tree with the profile's per-zoom tables
+        self.events.vision_applied.emit(profile.vision if applied is None else applied)
         self._apply_focus(zoom, profile)
         self.say(f"zoom {zoom:.2f}: imaging profile of {profile.saved_at or 'unknown date'} applied "
                  f"(exposure {profile.exposure_us:g} µs, gain {profile.gain_db:g} dB, backlight "

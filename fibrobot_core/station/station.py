@@ -30,6 +30,7 @@ from fibrobot_core.automation.imaging_profile import ImagingProfileStore
 from fibrobot_core.automation.motion import MotionParams, Phase, retract_to_safe_state, run_phase
 from fibrobot_core.automation.override import QueueSupervisor
 from fibrobot_core.automation.run_folder import RunFolder
+from fibrobot_core.automation.run_params import RunParams, as_run_params, params_hash, with_motion
 from fibrobot_core.automation.sequence import CycleResult, GraspCycle, ready_positions
 from fibrobot_core.automation.targets import detect
 from fibrobot_core.calibration.run import CalibrationSettings
@@ -70,7 +71,7 @@ class Station(CalibrationsInUse):
                  control: SequenceControl | None = None, events: StationEvents | None = None,
                  realtime: bool = False, calibration_settings: CalibrationSettings | None = None,
                  allow_uncalibrated: bool = False, seed: int = 0, latch: StopLatch | None = None,
-                 bring_up: bool = False):
+                 bring_up: bool = False, run_params: RunParams | None = None):
         """``profile``: a RigProfile, a path, or None for the mode's built-in simulated rig.
         ``calibration``: a store folder or one calibration file to use (refused, never replaced,
         when it lacks what the mode needs); None: the rig's store in ``data``.  ``run``: the run
@@ -81,10 +82,12 @@ class Station(CalibrationsInUse):
         before the opening, so that STOP ALL during the opening stops it too).  ``bring_up``: the
         simulated rig is left as it powered up -- unreferenced, nothing calibrated on first use -- so
         that it is brought up with the operator's own actions, as a real rig is (reference,
-        calibrate, autofocus, touch-down)."""
+        calibrate, autofocus, touch-down).  ``run_params``: the parameter tree the cycles run with
+        (:class:`RunParams`: rules and motion; default: the defaults); ``params``, if given, its motion."""
         if mode not in NEEDED:
             raise BadInputError(f"mode must be one of {', '.join(NEEDED)}; got {mode!r}")
-        self.mode, self.params, self.seed = mode, params or MotionParams(), seed
+        self.mode, self.seed = mode, seed
+        self._run_params = as_run_params(run_params) if params is None else with_motion(run_params, params)
         self.zoom = float(zoom)  # the zoom the calibrations in use hold for
         self._progress = progress or (lambda message: None)
         self.control = control or (latch.control if latch is not None else SequenceControl())
@@ -98,7 +101,6 @@ class Station(CalibrationsInUse):
         self.allow_uncalibrated = allow_uncalibrated or bring_up
         self.bring_up = bring_up
         self.data = data or DataDir.default()
-        self.vision_params = None  # the core's defaults until others are applied
         self._needs_recovery = False  # the last procedure ended in a fault or a stop: recover before a cycle
         self._at_ready = False  # the grippers waiting at their ready positions
         self.profile = profile if profile is not None and not isinstance(profile, (str, Path)) else \
@@ -130,7 +132,7 @@ class Station(CalibrationsInUse):
                 self.run = RunFolder(self.data.runs, mode)
             if self.run is not None:
                 self.run.write_setup(profile=self.profile, calibrations=self.calibrations, params=self.params,
-                                     mode=mode)
+                                     vision_params=self.vision_params, mode=mode)
                 self.say(f"run folder {self.run.folder}")
             self.imaging.apply_zoom_profile()
         except BaseException:
@@ -188,8 +190,33 @@ class Station(CalibrationsInUse):
         self.report_devices()
         return done
 
-    def _vision_from_profile(self, params) -> None:
-        self.vision_params = params
+    # -- the parameters ----------------------------------------------------------------
+    @property
+    def vision_params(self) -> RunParams:
+        """The one parameter tree every cycle, detection and live analysis runs with (rules and motion);
+        each cycle is handed this very object (``GraspCycle.vision_params``, its motion as ``params``)."""
+        return self._run_params
+
+    @vision_params.setter
+    def vision_params(self, params) -> None:
+        """A RunParams replaces the tree; a VisionParams its analysis part (the motion kept); None: the defaults."""
+        if params is not None and not isinstance(params, RunParams):
+            params = with_motion(params, self._run_params.motion)
+        self._run_params = as_run_params(params)
+
+    @property
+    def params(self) -> MotionParams:
+        """The motion of :attr:`vision_params`."""
+        return self._run_params.motion
+
+    @params.setter
+    def params(self, motion: MotionParams) -> None:
+        self._run_params = with_motion(self._run_params, motion)
+
+    def _vision_from_profile(self, params) -> RunParams:
+        """An imaging profile's per-zoom tables in place of the tree's own (the rules stay)."""
+        self._run_params = self._run_params.with_imaging(params)
+        return self._run_params
 
     def pace(self) -> None:
         """The simulated rig's clock follows the wall clock from here on (motion takes as long as on a
@@ -410,6 +437,8 @@ class Station(CalibrationsInUse):
                            control=self.control, events=self.events, supervisor=chosen,
                            recorder=_Recorder(self.events, self.run), prepare=self._before_cycle,
                            flat_fields=self.imaging.flat_fields())
+        if self.run is not None:
+            self.run.record_params(cycle.vision_params)  # params/<hash>.toml: the result names the hash
         result = cycle.run()
         self._needs_recovery = result.outcome in ("fault", "aborted")
         if self._needs_recovery:
@@ -432,7 +461,7 @@ class Station(CalibrationsInUse):
         """An attempt that ended before its cycle could (e.g. the stage's reset for the next sample):
         recorded like a cycle, as a fault with its cause whole."""
         result = CycleResult(self.mode, "aborted" if isinstance(exc, Stopped) else "fault", f"{what}: {exc}",
-                             safe_state=[])
+                             safe_state=[], params_hash=params_hash(self.vision_params))
         if self.run is not None:
             self.run.cycle_recorder(seed)
             self.run.record_cycle(result, seed=seed)
@@ -528,7 +557,8 @@ class Station(CalibrationsInUse):
 
     def use_run(self, run: RunFolder) -> None:
         """The cycles from now on go to ``run`` (a fresh run folder), its setup written first."""
-        run.write_setup(profile=self.profile, calibrations=self.calibrations, params=self.params, mode=self.mode)
+        run.write_setup(profile=self.profile, calibrations=self.calibrations, params=self.params,
+                        vision_params=self.vision_params, mode=self.mode)
         self.run = run
         self.say(f"run folder {run.folder}")
 
@@ -536,7 +566,8 @@ class Station(CalibrationsInUse):
         """The current run folder closed (all of it on disk), a new one begun in the data folder."""
         old = self.run
         new = RunFolder(self.data.runs, self.mode)
-        new.write_setup(profile=self.profile, calibrations=self.calibrations, params=self.params, mode=self.mode)
+        new.write_setup(profile=self.profile, calibrations=self.calibrations, params=self.params,
+                        vision_params=self.vision_params, mode=self.mode)
         self.run = new
         if old is not None:
             old.close()

@@ -26,7 +26,8 @@ def test_the_jaws_hold_the_fiber_where_it_blocks_them(dry_rig):
 
 def test_an_empty_close_is_nothing_in_the_jaws_not_a_fault(dry_rig):
     auto = dry_rig
-    auto.params = replace(auto.params, jaw_bottom_min_um=450.0, jaw_bottom_max_um=450.0)  # the jaws close above the fiber
+    # the jaws close above the fiber
+    auto.params = replace(auto.params, jaw_bottom_min_um=450.0, jaw_bottom_max_um=450.0)
     auto.new_sample(301)
     result = auto.cycle(301)
     assert result.outcome == "failure" and result.cause.startswith("nothing in the jaws: N: nothing met down to"), \
