@@ -67,12 +67,13 @@ def test_every_parameter_documents_unit_and_meaning():
 
 
 def test_printed_template_loads_back_to_the_defaults(tmp_path, capsys):
+    from fibrobot_core.automation.run_params import RunParams
     from fibrobot_core.cli import main
 
     assert main(["params"]) == 0
     path = tmp_path / "template.toml"
     path.write_text(capsys.readouterr().out)
-    assert load_params(VisionParams, path) == VisionParams()
+    assert load_params(RunParams, path) == RunParams()  # the whole tree: vision, rules, 3D, motion
     assert "# side of the mean filter" in path.read_text()
 
 

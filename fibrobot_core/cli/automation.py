@@ -24,6 +24,7 @@ from fibrobot_core.automation.record import MeasurementRecord
 from fibrobot_core.automation.run_folder import RunFolder
 from fibrobot_core.cli.common import EXIT_CANCELLED, Exit, check_output_file, fail, print_error
 from fibrobot_core.cli.interrupt import ctrl_c_stops
+from fibrobot_core.cli.params import params_from_args
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import json_text, write_text_atomically
 from fibrobot_core.hardware.profile import builtin_profile, load_profile
@@ -45,6 +46,10 @@ def run_autograsp(args) -> int:
                     "on the simulated rig only (on real hardware use the application: fibrobot --rig P.toml)")
     if problem := check_output_file(args.json, "--json"):  # before the session: the report is never lost
         return fail(problem)
+    try:
+        run_params = params_from_args(args)  # (a bad file or preset: refused before anything opens)
+    except FibrobotError as exc:
+        return fail(exc)
     t0 = time.perf_counter()
     data = DataDir.chosen(args.data_dir)
     station = run = None
@@ -57,7 +62,7 @@ def run_autograsp(args) -> int:
     try:
         station = Station(args.mode, profile=profile, zoom=args.zoom, calibration=args.calibration,
                           data=data, progress=lambda m: print(m, file=sys.stderr, flush=True),
-                          realtime=args.realtime)
+                          realtime=args.realtime, run_params=run_params)
         run = RunFolder(base, args.mode, record=record)  # (a refused calibration leaves no empty run behind)
         station.use_run(run)
         if args.faults:

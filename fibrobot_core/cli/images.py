@@ -1,5 +1,5 @@
-"""``fibrobot analyze`` (2D; stereo pairs go to :mod:`.stereo`), ``fibrobot
-evaluate`` and ``fibrobot params``.
+"""``fibrobot analyze`` (2D; stereo pairs go to :mod:`.stereo`) and ``fibrobot
+evaluate`` (``fibrobot params`` is :mod:`.params`'s).
 
 analyze exits 0 when every image was analysed, 2 when any input was bad
 (the good ones are still analysed and written).
@@ -8,7 +8,6 @@ analyze exits 0 when every image was analysed, 2 when any input was bad
 from __future__ import annotations
 
 import argparse
-import sys
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
@@ -28,25 +27,22 @@ from fibrobot_core.cli.stereo import run_stereo_analyze
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import json_text, write_text_atomically
 from fibrobot_core.grasp.evaluation import Agreement, compare_with_operator, read_operator_csv
-from fibrobot_core.params import commented_toml, load_params
 from fibrobot_core.vision.bit_depth import file_significant_bits
 from fibrobot_core.vision.frames import as_grey_frame, read_image
 
 
-def run_params(args: argparse.Namespace) -> int:
-    sys.stdout.write(commented_toml(VisionParams()))
-    return 0
+def load_vision_params(args: argparse.Namespace) -> VisionParams:
+    """The tree of ``--preset`` / ``--params`` (a RunParams: the analysis reads its VisionParams part)."""
+    from fibrobot_core.cli.params import params_from_args
 
-
-def load_vision_params(path: str | None) -> VisionParams:
-    return load_params(VisionParams, path) if path else VisionParams()
+    return params_from_args(args)
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
     if problem := check_output_file(args.json, "--json"):
         return fail(problem)
     try:
-        params = load_vision_params(args.params)
+        params = load_vision_params(args)
         truth = read_operator_csv(args.truth)
     except FibrobotError as exc:
         return fail(exc)
@@ -112,7 +108,7 @@ def run_analyze(args: argparse.Namespace) -> int:
     if problem:
         return fail(problem)
     try:
-        params = load_vision_params(args.params)
+        params = load_vision_params(args)
     except FibrobotError as exc:
         return fail(exc)
     overlay_dir = Path(args.overlay_dir) if args.overlay_dir else None

@@ -22,7 +22,7 @@ DESCRIPTION = "Fibrobot operator software"
 
 #: command -> the module of fibrobot_core.cli that runs it (imported when the command runs)
 COMMANDS = {
-    "analyze": "images", "evaluate": "images", "params": "images",
+    "analyze": "images", "evaluate": "images", "params": "params",
     "rig-check": "rig", "reference": "reference", "profile": "profile", "calibrate": "calibrate",
     "sim-scene": "sim", "sim-serve": "sim",
     "autograsp": "automation", "record": "record", "replay": "record",
@@ -119,7 +119,7 @@ def add_commands(sub) -> None:
     an.add_argument("--frame", choices=("N", "W", "S"), help="stereo: the manipulator frame of the output (default N)")
     an.add_argument("--zoom", type=_positive_float, help="stereo: the images' zoom; a calibration at another zoom "
                                                          "is refused")
-    an.add_argument("--params", metavar="P.toml", help="parameter file (`fibrobot params` prints a template)")
+    add_params_arguments(an)
     an.add_argument("--json", metavar="OUT", help="write the results here (default: standard output)")
     an.add_argument("--overlay-dir", metavar="DIR", help="write one overlay PNG per image here")
     an.add_argument("--mode", choices=MODES, default="wet",
@@ -133,9 +133,15 @@ def add_commands(sub) -> None:
     ev.add_argument("--um-per-px", type=_pixel_size, required=True, help="pixel size in µm")
     ev.add_argument("--tolerance-um", type=_positive_float, default=150.0,
                     help="an operator's grasp point this close to an object's pixels is on it (default 150)")
-    ev.add_argument("--params", metavar="P.toml", help="parameter file")
+    add_params_arguments(ev)
     ev.add_argument("--json", metavar="OUT", help="also write the figures as JSON here")
-    pa = sub.add_parser("params", help="print all parameters with defaults, units and ranges as TOML")
+    pa = sub.add_parser("params", help="print every parameter set (vision, grasp rules, 3D, motion) with defaults, "
+                                       "units and ranges as TOML; the presets")
+    add_params_arguments(pa, what="print this preset's values (and the file's over it)")
+    pa.add_argument("--out", metavar="P.toml", help="write the commented TOML here (default: standard output): "
+                                                    "a template to edit and pass with --params")
+    pa.add_argument("--presets", action="store_true", help="list the presets (shipped and the data folder's "
+                                                           "presets/), one a line, and what each is for")
     rc = sub.add_parser("rig-check", help="connect every device of a rig profile and print its state")
     add_rig_arguments(rc)
     rc.add_argument("--calibrations", metavar="DIR", help="calibration store to report on (default: the rig's)")
@@ -196,6 +202,7 @@ def add_commands(sub) -> None:
                     help="fault soak: the simulated controllers drop, garble or refuse replies and lose the line, "
                          "e.g. drop=0.05,garble=0.05,error=0.02,disconnect_every=500 (rates per reply; "
                          "docs/automation.md)")
+    add_params_arguments(ag)
     ag.add_argument("--supervised", action="store_true",
                     help="stop before each first motion: accept, reject or override the grasp points on the terminal")
     af = sub.add_parser("autofocus", help="focus sweep on the sample plane at each zoom; kept in its imaging profile")
@@ -221,6 +228,15 @@ def add_commands(sub) -> None:
     rp.add_argument("folder", metavar="RUN_FOLDER")
     for command in (an, ev, pa, rc, pr, cal, sc, ss, ag, af, th, rec, rp):
         add_data_dir_argument(command)
+
+
+def add_params_arguments(parser: argparse.ArgumentParser, what: str = "") -> None:
+    """``--preset NAME`` and ``--params FILE``: the parameter tree a command runs with."""
+    parser.add_argument("--preset", metavar="NAME",
+                        help=what or "start from this preset (per fiber type: `fibrobot params --presets` lists them)")
+    parser.add_argument("--params", metavar="P.toml",
+                        help="parameter file, laid over the preset or the defaults: its fields win, what it leaves "
+                             "out is kept (`fibrobot params` prints a template with units and ranges)")
 
 
 def add_data_dir_argument(parser: argparse.ArgumentParser) -> None:

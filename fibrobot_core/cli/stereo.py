@@ -26,6 +26,7 @@ from fibrobot_core.automation.run_folder import recorded_zoom
 from fibrobot_core.calibration.identity import MANIPULATORS, cameras_disagree
 from fibrobot_core.calibration.store import CalibrationStore, check_calibration, load_calibration
 from fibrobot_core.cli.common import fail, write_results
+from fibrobot_core.cli.params import params_from_args
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.files import json_text, read_json
 from fibrobot_core.vision.frames import as_grey_frame, read_image
@@ -109,6 +110,7 @@ def run_stereo_analyze(args) -> int:
                     f"got {len(args.images)}")
     try:
         args.zoom = chosen_zoom(args)
+        params = params_from_args(args)
         matrices, cals, frame = load_matrices(args)
         zooms = {c.zoom for c in cals.values() if c.zoom is not None}
         check_images_zoom(args.images, args.zoom if args.zoom is not None else next(iter(zooms), None))
@@ -120,7 +122,7 @@ def run_stereo_analyze(args) -> int:
         entry = {"images": names, "error": None, "objects": []}
         try:
             frames = [as_grey_frame(read_image(n), name=n)[0] for n in names]
-            entry.update(analyze_pair(frames, matrices, mode=args.mode, calibrations=cals, frame=frame,
+            entry.update(analyze_pair(frames, matrices, mode=args.mode, params=params, calibrations=cals, frame=frame,
                                       distortions=cals[frame].distortions if frame in cals else None))
         except FibrobotError as exc:
             entry["error"] = str(exc)
