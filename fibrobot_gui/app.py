@@ -99,7 +99,7 @@ def _x_server_answers(display: str) -> bool:
 def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibration=None, seed: int = 0,
             screenshot: str | None = None, quit_after_s: float | None = None, after_s: float | None = None,
             demo: str | None = None, rig: str | None = None, fast_sim: bool = False, data_dir=None,
-            window_size: tuple[int, int] | None = None, bring_up: bool = False) -> int:
+            window_size: tuple[int, int] | None = None, bring_up: bool = False, run_params=None) -> int:
     try:
         from PySide6.QtCore import QTimer
         from PySide6.QtWidgets import QApplication
@@ -127,7 +127,7 @@ def run_app(argv: list[str] | None = None, *, mode: str = "dry-fiber", calibrati
     session = RigSession(mode=mode, calibration=calibration, seed=seed, data=DataDir.chosen(data_dir),
                          # the simulated rig's first start: a smaller grid; a real rig: the full one
                          calibration_settings=quick_calibration() if profile.simulated else None,
-                         profile=profile, fast_sim=fast_sim, bring_up=bring_up)
+                         profile=profile, fast_sim=fast_sim, bring_up=bring_up, run_params=run_params)
     window = MainWindow(session, remember_layout=not screenshot)  # screenshots: the default 1600 x 1000 layout
     if window_size is not None:
         window.resize(*window_size)

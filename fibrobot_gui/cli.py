@@ -13,7 +13,14 @@ import argparse
 import sys
 
 from fibrobot_core.cli import main as core_main
-from fibrobot_core.cli.parser import COMMANDS, add_commands, add_data_dir_argument, command_first, new_parser
+from fibrobot_core.cli.parser import (
+    COMMANDS,
+    add_commands,
+    add_data_dir_argument,
+    add_params_arguments,
+    command_first,
+    new_parser,
+)
 
 DESCRIPTION = ("Fibrobot operator software: the operator application (fibrobot [OPTIONS], or fibrobot gui "
                "[OPTIONS]) and the headless commands (fibrobot COMMAND [OPTIONS]).")
@@ -43,6 +50,8 @@ def add_gui_arguments(p) -> None:
                    help="the simulated rig left as it powered up: unreferenced, nothing calibrated on first use, so "
                         "that it is brought up as a real rig is (Rig > Reference, Calibrate, ...)")
     p.add_argument("--quit-after", type=float, metavar="S", help="close the window after S seconds")
+    add_params_arguments(p, "the parameter tree the station starts with: this preset (the parameters panel "
+                            "changes it later)")
     add_data_dir_argument(p)
 
 
@@ -75,11 +84,21 @@ def main(argv: list[str] | None = None) -> int:
         if len(size) != 2 or min(size) < 200:
             parser.error(f"--window-size is WIDTHxHEIGHT in pixels (each at least 200), e.g. 1280x800; "
                          f"got {args.window_size}")
+    run_params = None
+    if args.preset or args.params:
+        from fibrobot_core.cli.params import params_from_args
+        from fibrobot_core.errors import FibrobotError
+
+        try:
+            run_params = params_from_args(args)
+        except FibrobotError as exc:
+            parser.error(str(exc))
     from fibrobot_gui.app import run_app  # Qt, pyqtgraph and VTK load only for the application
 
     return run_app(mode=args.mode, calibration=args.calibration, screenshot=args.screenshot,
                    quit_after_s=args.quit_after, after_s=args.after_s, demo=args.demo, rig=args.rig,
-                   fast_sim=args.fast_sim, data_dir=args.data_dir, window_size=size, bring_up=args.bring_up)
+                   fast_sim=args.fast_sim, data_dir=args.data_dir, window_size=size, bring_up=args.bring_up,
+                   run_params=run_params)
 
 
 if __name__ == "__main__":

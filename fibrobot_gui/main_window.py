@@ -12,9 +12,10 @@ import numpy as np
 from PySide6.QtCore import QSettings
 from PySide6.QtWidgets import QMainWindow
 
-from fibrobot_core.analysis.params import VisionParams
+from fibrobot_core.automation.run_params import RunParams, params_hash
 from fibrobot_core.automation.targets import pixel_size_on_glass, project_to_view
 from fibrobot_core.errors import FibrobotError
+from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.stereo.epipolar import fundamental_matrix
 from fibrobot_core.vision.frames import read_image
 from fibrobot_gui import window_layout, window_menus
@@ -58,7 +59,8 @@ class MainWindow(FileActions, QMainWindow):
         self.results_panel = ResultsPanel()
         self.table = self.results_panel  # (the results table)
         self.shown_run = None  # an opened run folder shown in the table (None: this session's run)
-        self.parameters = ParametersPanel(VisionParams)
+        data = session.options.get("data") or DataDir.default()  # (the station's: the lab's presets are there)
+        self.parameters = ParametersPanel(RunParams, presets_dir=data.presets)
         self.parameters.applied.connect(self._vision_applied_here)
         self.log_panel = LogPanel()
         self.log, self.log_level, self.log_filter = self.log_panel.text, self.log_panel.level, self.log_panel.filter
@@ -278,7 +280,7 @@ class MainWindow(FileActions, QMainWindow):
 
     def _vision_applied_here(self, params) -> None:
         self.session.vision_params = params
-        self._log("Vision parameters applied.")
+        self._log(f"Parameters applied (hash {params_hash(params)}): the next cycle runs with them.")
 
     # -- session -> window ----------------------------------------------------
     def _open_failed(self, why: str) -> None:
@@ -288,6 +290,7 @@ class MainWindow(FileActions, QMainWindow):
     def _opened(self, state) -> None:
         if self.opening:
             self.opening = False
+            self.parameters.show_params(self.session.vision_params)  # the station's tree (--preset, --params)
             self.controls.step_label.setText("idle")
             self.controls.step_label.setToolTip("")
         frames, image_shape = state.frames, state.image_shape

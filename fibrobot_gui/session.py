@@ -94,11 +94,13 @@ class RigSession(LiveFrames, QObject):
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, seed: int = 0, live_hz: float = 10.0,
                  calibration_settings=None, fast_sim: bool = False, profile=None, data=None, keep_runs: bool = True,
-                 bring_up: bool = False):
+                 bring_up: bool = False, run_params=None):
+        """``run_params``: the parameter tree the station starts with (``--preset`` / ``--params``;
+        None: the defaults)."""
         super().__init__()
         self.options = dict(mode=mode, calibration=calibration, seed=seed, calibration_settings=calibration_settings,
                             profile=profile, data=data, keep_runs=keep_runs, allow_uncalibrated=True,
-                            bring_up=bring_up)
+                            bring_up=bring_up, run_params=run_params)
         self.mode, self.fast_sim, self.live_hz = mode, fast_sim, live_hz
         self.calibration_settings = calibration_settings  # (the calibration wizard's runs too)
         self.control = SequenceControl()
@@ -195,7 +197,8 @@ class RigSession(LiveFrames, QObject):
             "; the simulated rig is left as it powered up (--bring-up)" if self.options.get("bring_up")
             else "; the simulated rig is calibrated if no calibration is stored…"))
         self.station = Station(control=self.control, events=self.events, latch=self.latch, **self.options)
-        self.station.vision_params = self._vision_params
+        if self._vision_params is not None:  # set before the opening (else the station's own: --params, a profile)
+            self.station.vision_params = self._vision_params
         self.want_counts = self._want_counts
         if not self.fast_sim:
             self.station.pace()  # prepared: from here on motion takes its time

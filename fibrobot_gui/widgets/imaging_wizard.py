@@ -214,7 +214,7 @@ class ThresholdsPage(QWizardPage):
 
     def try_params(self, *_):
         try:
-            params = params_from_mapping(VisionParams, self.values())
+            params = params_from_mapping(type(self.wiz.trial), self.values())  # (the station's whole tree)
         except ParameterError as exc:
             self.message.setText(f"<span style='color:#b00020'>not tried: {exc}</span>")
             return
@@ -296,7 +296,7 @@ class ImagingWizard(QWizard):
         self.state: dict = {}
         self.stats: list = []
         self.cameras = list(session.state.cameras)
-        self._session_vision = session.vision_params  # None: the core's defaults
+        self._session_vision = session.vision_params  # the station's tree (RunParams; None before it opens)
         self.start_vision = session.vision_params or VisionParams()
         self.trial = self.start_vision
         self._start_live = session.live_analysis

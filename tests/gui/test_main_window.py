@@ -211,16 +211,18 @@ def test_results_export_and_screenshot(window, qtbot, tmp_path, catch):
 
 def test_parameters_apply_validate_and_round_trip_as_toml(window, tmp_path):
     from fibrobot_core.analysis.params import VisionParams
+    from fibrobot_core.automation.run_params import RunParams
 
     p = window.parameters
     spur = p.editors[("skeleton", "max_spur_um")]
     spur.setValue(spur.value() + 5.0)
     applied = p.apply()
     assert applied is not None and window.session.vision_params == applied
+    assert window.session.station.vision_params is applied  # the whole tree, the next cycle's
     assert applied.skeleton.max_spur_um == VisionParams().skeleton.max_spur_um + 5.0
     p.save(str(tmp_path / "v.toml"))
     p.reset()
-    assert p.current() == VisionParams()
+    assert p.current() == RunParams()
     p.load(str(tmp_path / "v.toml"))
     assert p.current() == applied
     (tmp_path / "bad.toml").write_text("[skeleton]\nmax_spur_um = -3\n", encoding="utf-8")
@@ -373,7 +375,9 @@ def test_cancelling_the_imaging_setup_puts_the_settings_back(window, qtbot, catc
     wizard.thresholds_page.editors[("segmentation", "t_low")].setValue(31)
     with catch(session.imaging, 10000):
         wizard.reject()
-    assert bench.cameras[0].exposure_us == start and session.vision_params is None
+    from fibrobot_core.automation.run_params import RunParams
+
+    assert bench.cameras[0].exposure_us == start and session.vision_params == RunParams()  # the defaults again
     assert list(session.imaging_store.folder.glob("*.toml")) == [] if session.imaging_store.folder.exists() else True
 
 
