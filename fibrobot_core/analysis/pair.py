@@ -230,17 +230,19 @@ def _fiber_entry(P1, P2, a, b, mode, calibrations, frame, clearance_at=None, dis
 
 def _bond_entry(P1, P2, a, b, calibrations=None, frame="N", distortions=(None, None), clearance_at=None,
                 params=None) -> dict:
+    p = _params(params)
     try:
         rec = reconstruct_bond(P1, P2, _ideal_split(split_bond(a), distortions[0]),
-                               _ideal_split(split_bond(b), distortions[1]))
+                               _ideal_split(split_bond(b), distortions[1]), **p.stereo.trust())
     except BadInputError as exc:
         return {"reason": str(exc)}
     entry = {"fibers": [_curve_keys(f, distortions) for f in rec.fibers],
              "bond_point_um": np.round(rec.bond_point_um, 3).tolist(),
              "upper_fiber": rec.upper, "reason": rec.reason}
-    if rec.reason is not None and any(f.matched_share < 0.8 or f.residual_px > 1.0 for f in rec.fibers):
+    if rec.reason is not None and any(f.matched_share < 0.8 or f.residual_px > p.stereo.max_residual_px
+                                      for f in rec.fibers):
         return entry  # the views do not agree: nothing here is to be trusted
-    rules = _params(params).grasp_bond
+    rules = p.grasp_bond
     decision = inspect_bond((rec.fibers[0].centerline_um, rec.fibers[1].centerline_um), rec.bond_point_um, rules,
                             clearance_at=clearance_at)
     if decision.graspable:

@@ -203,9 +203,10 @@ def make_plan(frames, checker: MotionChecker, params: MotionParams, kind: str, t
              p.approach_speed_um_s)
     plan.add("final descent", cmd, p.final_speed_um_s)
     if kind == "bond":
-        plan.add("pull", {"W": cmd["W"] - np.array([0.0, p.pull_um, 0.0])}, p.pull_speed_um_s)
+        a = np.radians(p.pull_direction_deg)
+        plan.add("pull", {"W": cmd["W"] + p.pull_um * np.array([np.sin(a), -np.cos(a), 0.0])}, p.pull_speed_um_s)
     else:
-        plan.add("lift", {g: c + np.array([0, 0, p.lift_um]) for g, c in cmd.items()}, p.approach_speed_um_s)
+        plan.add("lift", {g: c + np.array([0, 0, p.lift_um]) for g, c in cmd.items()}, p.lift_speed_um_s)
     return plan
 
 

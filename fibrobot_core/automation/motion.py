@@ -49,9 +49,16 @@ class MotionParams:
     clear_height_um: float = param(300.0, unit="µm", min=0.0, max=5000.0,
                                    doc="leaving a target: straight up this far (above any lifted fiber), then on")
     lift_um: float = param(300.0, unit="µm", min=0.0, max=5000.0, doc="how far a grasped fiber is raised")
+    lift_speed_um_s: float = param(1000.0, unit="µm/s", min=1.0, max=5000.0,
+                                   doc="the lift's speed (as the approach: SPEC 8's 1 mm/s; our choice)")
     pull_um: float = param(300.0, unit="µm", min=0.0, max=5000.0,
                            doc="how far W pulls the secondary fiber of a bond")
     pull_speed_um_s: float = param(200.0, unit="µm/s", min=1.0, max=5000.0, doc="W's pulling speed")
+    pull_direction_deg: float = param(
+        0.0, unit="deg", min=-90.0, max=90.0,
+        doc="W's pull in the glass plane: 0 straight back along W's own -y (away from the bond, toward W's side); "
+            "positive turns it toward W's +x",
+    )
     ready_outside_field_um: float = param(100.0, unit="µm", min=0.0, max=5000.0,
                                           doc="the waiting position: this far outside the view, on its own side")
     opening_um: float = param(250.0, unit="µm", min=10.0, max=1000.0,

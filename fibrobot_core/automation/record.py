@@ -6,7 +6,7 @@ and each handled object is written in one transaction, so a crash (even a
 ``kill -9`` in the middle of a sequence) loses nothing that was committed
 and never leaves a half-written row or a corrupt file.
 
-Schema (version 2; ``PRAGMA user_version`` holds it, ``PRAGMA
+Schema (version 3; ``PRAGMA user_version`` holds it, ``PRAGMA
 application_id`` says the file is a Fibrobot record; :data:`MIGRATIONS`
 brings older files up to date when a run writes into them, in order, each in
 its own transaction; the reading commands read them as they are):
@@ -19,7 +19,9 @@ its own transaction; the reading commands read them as they are):
     aborted), cause, length_um, width_um, curl, centerline_um (JSON
     [[x, y, z], ...]), grasp_points_um (JSON {gripper: [x, y, z]}, each in
     its gripper's frame), break_force_mN, cycle_s, compute_s, steps (JSON
-    [[step, s], ...]), created (ISO time)
+    [[step, s], ...]), created (ISO time), params_hash (the parameter tree
+    the cycle ran with: the run folder's ``params/<hash>.toml``; NULL in rows
+    written before version 3)
 ``overrides``
     id, handled_id, gripper, displacement_um, forced (0/1), warnings (JSON)
 """
@@ -40,7 +42,7 @@ import numpy as np
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.files import new_file_mode, write_text_atomically
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 #: ``PRAGMA application_id`` of a Fibrobot record (from version 2): "FbRc"
 APPLICATION_ID = 0x46625263
@@ -61,12 +63,14 @@ MIGRATIONS = {
     ],
     # the file says what it is: SQLite's header field for applications (`file` shows it too)
     2: [f"PRAGMA application_id = {APPLICATION_ID}"],
+    # the parameter tree each handled object was decided and moved with (run_params.params_hash)
+    3: ["ALTER TABLE handled ADD COLUMN params_hash TEXT"],
 }
 
 TABLES = ("runs", "handled", "overrides")
 
 CSV_COLUMNS = ("run_id", "cycle", "seed", "kind", "outcome", "cause", "length_um", "width_um", "curl",
-               "break_force_mN", "cycle_s", "compute_s", "overrides", "created")
+               "break_force_mN", "cycle_s", "compute_s", "overrides", "created", "params_hash")
 
 RECOVERY = ('keep it, and recover what it holds into a new file: sqlite3 {path} ".recover" | sqlite3 '
             "{path}.recovered.sqlite (then give that one)")
@@ -208,12 +212,14 @@ class MeasurementRecord:
         try:
             cur = self.db.execute(
                 """INSERT INTO handled (run_id, cycle, seed, kind, outcome, cause, length_um, width_um, curl,
-                   centerline_um, grasp_points_um, break_force_mN, cycle_s, compute_s, steps, created)
-                   VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
+                   centerline_um, grasp_points_um, break_force_mN, cycle_s, compute_s, steps, created,
+                   params_hash)
+                   VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
                 (run_id, cycle, seed, t.get("kind"), result.outcome, _text(result.cause), t.get("length_um"),
                  t.get("width_um"), t.get("curl"), json.dumps(t.get("centerline_um")) if t else None,
                  json.dumps(result.grasp_points_um), result.break_force_mN, result.cycle_s, result.compute_s,
-                 json.dumps([[n, round(s, 4)] for n, s in result.steps]), _now()))
+                 json.dumps([[n, round(s, 4)] for n, s in result.steps]), _now(),
+                 getattr(result, "params_hash", None)))
             handled = int(cur.lastrowid)
             for o in result.overrides:
                 self.db.execute("INSERT INTO overrides (handled_id, gripper, displacement_um, forced, warnings) "
@@ -247,7 +253,7 @@ class MeasurementRecord:
         w = csv.writer(buf)
         w.writerow(CSV_COLUMNS)
         for r in rows:
-            w.writerow([r[c] for c in CSV_COLUMNS])
+            w.writerow([r.get(c) for c in CSV_COLUMNS])  # (an older record read as it is: no params_hash)
         write_text_atomically(Path(path), buf.getvalue())
         return len(rows)
 

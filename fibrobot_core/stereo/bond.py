@@ -121,9 +121,12 @@ class BondReconstruction:
     reason: str | None
 
 
-def reconstruct_bond(P1, P2, bond1, bond2) -> BondReconstruction:
+def reconstruct_bond(P1, P2, bond1, bond2, **trust) -> BondReconstruction:
     """Both fibers of a bond seen as ``bond1`` in view 1 and ``bond2`` in view 2
-    (:class:`BondSplit` each, or bond objects)."""
+    (:class:`BondSplit` each, or bond objects).  Each fiber is matched with the
+    epipolar method (an arm cut at the bond has too few curvature change points);
+    ``trust``: :func:`reconstruct_curve`'s limits (``max_residual_px``,
+    ``max_uncertainty_um``, ``max_uncertain_share``), default its own."""
     s1 = bond1 if isinstance(bond1, BondSplit) else split_bond(bond1)
     s2 = bond2 if isinstance(bond2, BondSplit) else split_bond(bond2)
     options = []
@@ -131,7 +134,8 @@ def reconstruct_bond(P1, P2, bond1, bond2) -> BondReconstruction:
         recs = []
         for i, j in enumerate(perm):
             try:
-                recs.append(reconstruct_curve(P1, P2, s1.fibers_px[i], s2.fibers_px[j], method="epipolar"))
+                recs.append(reconstruct_curve(P1, P2, s1.fibers_px[i], s2.fibers_px[j], method="epipolar",
+                                              **trust))
             except BadInputError:
                 recs = None
                 break

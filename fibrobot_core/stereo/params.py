@@ -36,6 +36,11 @@ class StereoParams:
         0.1, unit="", min=0.0, max=1.0, doc="the share of a curve that may be less certain than max_uncertainty_um",
     )
 
+    def trust(self) -> dict:
+        """When a reconstruction is trusted: the keyword arguments of a bond's (its method is fixed)."""
+        return {"max_residual_px": self.max_residual_px, "max_uncertainty_um": self.max_uncertainty_um,
+                "max_uncertain_share": self.max_uncertain_share}
+
     def keywords(self) -> dict:
         """The keyword arguments of :func:`~fibrobot_core.stereo.reconstruct.reconstruct_curve`."""
         return {"method": self.method, "k_um": self.k_um, "w_um": self.w_um, "max_residual_px": self.max_residual_px,

@@ -105,3 +105,10 @@ def test_the_tree_is_a_dataclass_whole():  # (a RunParams is a VisionParams: the
 
     assert isinstance(RunParams(), VisionParams)
     assert dataclasses.fields(RunParams)[-1].name == "motion"
+
+
+def test_a_bonds_reconstruction_takes_the_trees_trust_limits(bond_views):
+    fussy = VisionParams(stereo=StereoParams(max_residual_px=0.05))
+    after = _objects(bond_views, "bond", fussy, kind="bond")
+    assert after and not _graspable(after)
+    assert all(o["reason"] is not None for o in after)

@@ -47,3 +47,67 @@ def test_a_changed_bond_rule_changes_the_cycle_and_the_record_holds_the_set(ster
 def test_the_hash_is_of_the_values():
     assert params_hash(RunParams()) == params_hash(RunParams()) and len(params_hash(RunParams())) == 12
     assert params_hash(RunParams(grasp_bond=BondGraspParams(d_a_um=499.0))) != params_hash(RunParams())
+
+
+def test_the_motion_table_shapes_the_plan():
+    import dataclasses
+
+    import numpy as np
+    import pytest
+
+    from fibrobot_core.automation.cycle_geometry import make_plan
+    from fibrobot_core.automation.motion import MotionParams
+
+    class Frames:
+        @staticmethod
+        def command_for_tip(g, tip):
+            return np.asarray(tip, dtype=float)
+
+    class Checker:
+        @staticmethod
+        def glass_safe_position(g, c):
+            return c + np.array([0.0, 0.0, 1000.0])
+
+    tips = {"N": np.zeros(3), "S": np.array([0.0, 600.0, 0.0]), "W": np.array([-400.0, 300.0, 0.0])}
+    p = dataclasses.replace(MotionParams(), pull_um=400.0, pull_speed_um_s=150.0, pull_direction_deg=30.0,
+                            final_approach_um=80.0, final_speed_um_s=50.0)
+    phases = {ph.name: ph for ph in make_plan(Frames(), Checker(), p, "bond", tips).phases}
+    pulled = phases["pull"].targets["W"] - tips["W"]
+    assert pulled == pytest.approx([400.0 * np.sin(np.radians(30)), -400.0 * np.cos(np.radians(30)), 0.0])
+    assert phases["pull"].speed_um_s == 150.0 and phases["final descent"].speed_um_s == 50.0
+    assert phases["descend"].targets["N"][2] == pytest.approx(80.0)
+    lift = dataclasses.replace(MotionParams(), lift_um=450.0, lift_speed_um_s=600.0)
+    phases = {ph.name: ph for ph in make_plan(Frames(), Checker(), lift, "fiber", tips).phases}
+    assert phases["lift"].targets["S"][2] == pytest.approx(450.0) and phases["lift"].speed_um_s == 600.0
+    straight = {ph.name: ph for ph in make_plan(Frames(), Checker(), MotionParams(), "bond", tips).phases}
+    assert straight["pull"].targets["W"] - tips["W"] == pytest.approx([0.0, -300.0, 0.0])  # the default: as before
+
+
+def test_the_record_keeps_each_objects_params_hash_and_reads_an_older_record(tmp_path):
+    import sqlite3
+
+    from fibrobot_core.automation.cycle_types import CycleResult
+    from fibrobot_core.automation.record import CSV_COLUMNS, MeasurementRecord
+
+    r = MeasurementRecord(tmp_path / "record.sqlite")
+    run = r.start_run(mode="bond", folder="f")
+    r.add(run, 1, CycleResult("bond", "failure", "x", params_hash="0123456789ab"))
+    assert r.rows()[0]["params_hash"] == "0123456789ab"
+    r.export_csv(tmp_path / "out.csv")
+    lines = (tmp_path / "out.csv").read_text().splitlines()
+    assert lines[0].endswith(",params_hash") and lines[1].endswith(",0123456789ab")
+    assert "params_hash" in CSV_COLUMNS
+    r.close()
+    # a version-2 record (no such column) still exports, read as it is
+    old = tmp_path / "old.sqlite"
+    r = MeasurementRecord(old)
+    r.add(r.start_run(mode="bond", folder="f"), 1, CycleResult("bond", "failure", "x"))
+    r.close()
+    db = sqlite3.connect(old)
+    db.execute("ALTER TABLE handled DROP COLUMN params_hash")
+    db.execute("PRAGMA user_version = 2")
+    db.commit()
+    db.close()
+    ro = MeasurementRecord(old, read_only=True)
+    assert ro.export_csv(tmp_path / "old.csv") == 1 and ro.schema_version == 2
+    ro.close()
