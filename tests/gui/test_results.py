@@ -29,7 +29,7 @@ def idle_window(qtbot, tmp_path):
 def _result(outcome, cause=None, *, length=1200.0, width=21.5, curl=0.12, overrides=0):
     return CycleResult("dry-fiber", outcome, cause, cycle_s=31.2, compute_s=0.81,
                        target={"id": 3, "kind": "fiber", "length_um": length, "width_um": width, "curl": curl},
-                       overrides=[{"gripper": "N", "displacement_um": 40.0}] * overrides)
+                       overrides=[{"gripper": "N", "displacement_um": 40.0}] * overrides, params_hash="0123456789ab")
 
 
 def _run_folder(tmp_path, results) -> str:
@@ -73,6 +73,8 @@ def test_the_table_has_the_csvs_columns_and_values(idle_window, tmp_path):
     assert shown[1][headers.index("width µm")] == "30.0" and shown[0][headers.index("curl")] == "0.250"
     assert shown[1][headers.index("overrides")] == "1" and rows[2][rows[0].index("overrides")] == "1"
     assert shown[1][headers.index("cause")] == "S did not close"
+    # the parameter tree each cycle ran with: its hash (the run folder's params/<hash>.toml)
+    assert shown[0][headers.index("params")] == "0123456789ab" == rows[1][rows[0].index("params_hash")]
 
 
 def test_this_runs_cycles_come_back_after_an_opened_run_and_are_exported(idle_window, tmp_path):
