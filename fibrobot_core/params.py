@@ -166,6 +166,14 @@ def save_params(params: Any, path: str | Path) -> None:
     write_text_atomically(path, tomli_w.dumps(params_to_mapping(params)))
 
 
+def table_summary(params_type: type) -> str:
+    """The first paragraph of a parameter set's docstring on one line ("" without one of its own)."""
+    doc = (params_type.__doc__ or "").strip()
+    if doc.startswith(f"{params_type.__name__}("):  # (the dataclass's generated signature)
+        return ""
+    return " ".join(doc.split("\n\n")[0].split())
+
+
 def commented_toml(params: Any) -> str:
     """TOML of a nested parameter set with each field's meaning, unit and range
     as a comment: a template an operator can edit."""
@@ -174,7 +182,7 @@ def commented_toml(params: Any) -> str:
         section = getattr(params, f.name)
         if not dataclasses.is_dataclass(section):
             continue
-        summary = " ".join((type(section).__doc__ or "").strip().split("\n\n")[0].split())
+        summary = table_summary(type(section))
         if summary:
             lines.append(f"# {summary}")
         lines.append(f"[{f.name}]")

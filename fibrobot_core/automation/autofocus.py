@@ -30,6 +30,9 @@ LEVELS = (0.4, 0.5, 0.6, 0.7)
 
 @dataclass(frozen=True)
 class AutofocusParams:
+    """The focus sweep on the sample plane: its first sweep's points, the finer passes, and when a curve
+    has a peak."""
+
     coarse_points: int = param(21, unit="", min=5, max=200, doc="focus positions of the first sweep over the range")
     points_across: int = param(12, unit="", min=6, max=100,
                                doc="a finer pass's steps across the curve's width at half its height")

@@ -182,12 +182,13 @@ def _run_params_of(folder: Path, digest: str | None) -> RunParams | None:
     return load_params(RunParams, path) if path.is_file() else None
 
 
-def replay_run(folder: str | Path) -> list[dict]:
+def replay_run(folder: str | Path, params: RunParams | None = None) -> list[dict]:
     """Re-make each cycle's detection offline from the run's frames, with the
     run's calibrations and parameters; per cycle: the logged and the replayed
     counts of objects and graspable targets, and whether the chosen target
     is graspable again (each cycle with the parameter tree it ran with: the hash its
-    detection logged, ``params/<hash>.toml``) (none: the run has no detection frames, nothing to
+    detection logged, ``params/<hash>.toml``; ``params``: this tree for every cycle instead, to see
+    what other rules would have decided) (none: the run has no detection frames, nothing to
     replay)."""
     folder = Path(folder)
     run = read_json(folder / "run.json", "run description")
@@ -224,7 +225,8 @@ def replay_run(folder: str | Path) -> list[dict]:
         if not paths:
             continue
         images = [read_image(p) for p in paths]
-        d = detect(images, frames, run["mode"], params=_run_params_of(folder, logged[cycle].get("params_hash")))
+        tree = params if params is not None else _run_params_of(folder, logged[cycle].get("params_hash"))
+        d = detect(images, frames, run["mode"], params=tree)
         ids = [c.entry["id"] for c in d.candidates]
         rec = logged[cycle]
         out.append({"cycle": cycle, "logged": rec.get("detected"), "replayed": (d.objects, len(d.candidates)),

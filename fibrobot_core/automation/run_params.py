@@ -15,15 +15,20 @@ from dataclasses import dataclass, field, replace
 import tomli_w
 
 from fibrobot_core.analysis.params import VisionParams
+from fibrobot_core.automation.autofocus import AutofocusParams
 from fibrobot_core.automation.motion import MotionParams
+from fibrobot_core.automation.touch_down import TouchDownParams
 from fibrobot_core.params import params_to_mapping
 
 
 @dataclass(frozen=True)
 class RunParams(VisionParams):
-    """Every rule and motion parameter: :class:`VisionParams` plus ``[motion]``."""
+    """Every rule and motion parameter: :class:`VisionParams` plus ``[motion]`` (the cycles'),
+    ``[touch_down]`` and ``[autofocus]`` (the heights measured on the rig)."""
 
     motion: MotionParams = field(default_factory=MotionParams)
+    touch_down: TouchDownParams = field(default_factory=TouchDownParams)
+    autofocus: AutofocusParams = field(default_factory=AutofocusParams)
 
 
 def as_run_params(params) -> RunParams:

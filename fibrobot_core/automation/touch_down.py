@@ -36,6 +36,9 @@ class TouchDownFailed(FibrobotError):
 
 @dataclass(frozen=True)
 class TouchDownParams:
+    """The touch-down (a jaw lowered slowly onto the glass to measure its height): speed, where it starts
+    and how far it may go, how a contact is told, and the back-off."""
+
     speed_um_s: float = param(10.0, unit="µm/s", min=0.5, max=100.0, doc="the tip's speed while it is lowered")
     start_above_um: float = param(60.0, unit="µm", min=10.0, max=1000.0,
                                   doc="the lowering starts this far above the expected glass")

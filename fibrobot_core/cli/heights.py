@@ -21,6 +21,7 @@ import sys
 from fibrobot_core.automation.touch_down import TouchDownFailed
 from fibrobot_core.cli.common import EXIT_CANCELLED, Exit, check_output_file, fail, write_results
 from fibrobot_core.cli.interrupt import ctrl_c_stops
+from fibrobot_core.cli.params import params_from_args
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import json_text
 from fibrobot_core.hardware.profile import builtin_profile, load_profile
@@ -42,8 +43,12 @@ def _open(args):
         return None, fail(problem)
     mode = "wet" if profile.layout == "top" else "dry-fiber"
     try:
+        run_params = params_from_args(args)  # ([touch_down], [autofocus], [motion]: refused before the rig opens)
+    except FibrobotError as exc:
+        return None, fail(exc)
+    try:
         station = Station(mode, profile=profile, zoom=args.zoom, calibration=args.calibration,
-                          data=DataDir.chosen(args.data_dir), realtime=args.realtime,
+                          data=DataDir.chosen(args.data_dir), realtime=args.realtime, run_params=run_params,
                           progress=lambda m: print(m, file=sys.stderr, flush=True))
     except FibrobotError as exc:
         return None, fail(exc)

@@ -215,6 +215,7 @@ def add_commands(sub) -> None:
         command.add_argument("--calibration", metavar="CAL", help="calibration store folder or file (default: the "
                                                                   "data folder's store of the rig)")
         command.add_argument("--json", metavar="OUT", help="write the results here (default: standard output)")
+        add_params_arguments(command)
     af.add_argument("--zooms", type=_positive_float, nargs="+", metavar="Z",
                     help="the zooms to focus at (default: the optics' zoom now); the optics end where they began")
     th.add_argument("--manipulators", metavar="N,S", help="which jaws, comma-separated (default: every calibrated "
@@ -226,6 +227,8 @@ def add_commands(sub) -> None:
     rec.add_argument("--run", type=_count, help="only this run (its id)")
     rp = sub.add_parser("replay", help="re-make a run's decisions offline from its folder")
     rp.add_argument("folder", metavar="RUN_FOLDER")
+    add_params_arguments(rp, "replay every cycle with this preset's tree instead of the one it ran with "
+                             "(default: each cycle's own, the run folder's params/<hash>.toml)")
     for command in (an, ev, pa, rc, pr, cal, sc, ss, ag, af, th, rec, rp):
         add_data_dir_argument(command)
 

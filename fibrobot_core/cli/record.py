@@ -17,6 +17,7 @@ import sys
 from fibrobot_core.automation.record import MeasurementRecord
 from fibrobot_core.automation.run_folder import replay_run
 from fibrobot_core.cli.common import Exit, check_output_file, fail
+from fibrobot_core.cli.params import params_from_args
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import json_text
 
@@ -52,7 +53,8 @@ def run_record(args) -> int:
 
 def run_replay(args) -> int:
     try:
-        rows = replay_run(args.folder)
+        tree = params_from_args(args) if (args.preset or args.params) else None  # (None: each cycle's own)
+        rows = replay_run(args.folder, tree)
     except FibrobotError as exc:
         return fail(exc)
     if not rows:

@@ -98,8 +98,8 @@ class DryGraspParams(PairRuleParams):
     """Dry fibers on Fibrobot II (SG-1730-M, jaws 250 µm thick, opening 0-1 mm; SPEC 1, 6.3): the 2D
     pair rules on the 3D centerline's XY, plus flatness of each grasping section, and a limit on how
     uncertain the reconstruction may be there.  Defaults of their own, not Fibrobot I's SG-06-EX ones;
-    each says where it comes from, and the ones marked "assumed" are to be tuned on a rig
-    (``fibrobot record rules``)."""
+    each says where it comes from, and the ones marked "assumed" are our own choice, to be tuned on a
+    rig (each decision's rules record their values, thresholds and slack: docs/stereo.md#dry-fiber-defaults)."""
 
     TABLE = "grasp_dry"
 

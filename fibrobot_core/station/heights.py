@@ -37,7 +37,9 @@ def touch_down_all(station, names=None, params: TouchDownParams | None = None, *
     """Each of ``names`` (default: every calibrated manipulator) touched down in turn, the others at their
     ready positions; the results kept and the frames rebuilt on them.  Returns name -> TouchDown.
     ``begin`` False: part of the station's own preparation (the simulated rig's first use), not an
-    operator's procedure (no new ``opened`` state: the opening sends it)."""
+    operator's procedure (no new ``opened`` state: the opening sends it).  ``params``: default the
+    station's tree's ``[touch_down]``."""
+    params = params or station.vision_params.touch_down
     rig, frames = station.rig, station.frames
     names = list(names) if names else ([n for n in rig.manipulators if frames is not None and n in frames]
                                        or list(rig.manipulators))
@@ -83,7 +85,9 @@ def _keep(station, done: dict[str, TouchDown], announce: bool = True) -> None:
 def autofocus(station, zooms=None, params: AutofocusParams | None = None) -> dict[float, FocusSweep]:
     """The focus sweep at each of ``zooms`` (default: the optics' zoom now); each one's in-focus position
     kept in its imaging profile (one made from the settings now where none is saved).  The optics end at
-    the zoom they started at, in focus.  Returns zoom -> FocusSweep."""
+    the zoom they started at, in focus.  Returns zoom -> FocusSweep.  ``params``: default the station's
+    tree's ``[autofocus]``."""
+    params = params or station.vision_params.autofocus
     optics = station.rig.optics
     if optics is None:
         raise BadInputError("autofocus: this rig has no motorized focus (no [optics] in its profile)")

@@ -11,6 +11,9 @@ from fibrobot_core.params import param
 
 @dataclass(frozen=True)
 class StereoParams:
+    """The 3D reconstruction of a fiber (SPEC 6.1): how the two views' paths are matched, the curvature
+    method's step k and window w, and when a reconstruction is trusted."""
+
     method: str = param(
         "auto", unit="", choices=("auto", "epipolar", "curvature"),
         doc="how the two views' paths are matched: the dense epipolar match, the thesis's curvature change "

@@ -105,6 +105,9 @@ class IlluminationParams:
 
 @dataclass(frozen=True)
 class SkeletonParams:
+    """The skeleton (SPEC 3.3, 3.4): the spurs pruned, the maximum fiber width (Table V) and how far apart
+    a bond's branch points may lie."""
+
     max_spur_um: float = param(
         40.0, unit="µm", min=0.0, max=10000.0,
         doc="spurs up to this length are pruned (Np of SPEC 3.3, converted to px)",

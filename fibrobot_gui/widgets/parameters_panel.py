@@ -25,11 +25,14 @@ from PySide6.QtWidgets import (
 )
 
 from fibrobot_core.errors import ParameterError
-from fibrobot_core.params import load_params, merged, params_from_mapping, params_to_mapping, save_params
-
-
-def _summary(params_type: type) -> str:
-    return " ".join((params_type.__doc__ or "").strip().split("\n\n")[0].split())
+from fibrobot_core.params import (
+    load_params,
+    merged,
+    params_from_mapping,
+    params_to_mapping,
+    save_params,
+    table_summary,
+)
 
 
 class ParametersPanel(QWidget):
@@ -83,7 +86,7 @@ class ParametersPanel(QWidget):
             if not dataclasses.is_dataclass(value):
                 continue
             node = QTreeWidgetItem([section.name])
-            node.setToolTip(0, _summary(type(value)))
+            node.setToolTip(0, table_summary(type(value)))
             self.tree.addTopLevelItem(node)
             for f in dataclasses.fields(value):
                 item = QTreeWidgetItem([f.name, "", f.metadata.get("unit", ""), _range(f)])

@@ -9,7 +9,7 @@ import json
 from fibrobot_core.automation.run_folder import RunFolder, replay_run
 from fibrobot_core.automation.run_params import RunParams, params_hash
 from fibrobot_core.grasp.bond import BondGraspParams
-from fibrobot_core.params import load_params
+from fibrobot_core.params import load_params, save_params
 from fibrobot_core.station.station import Station
 
 
@@ -42,6 +42,14 @@ def test_a_changed_bond_rule_changes_the_cycle_and_the_record_holds_the_set(ster
     rows = {r["cycle"]: r for r in replay_run(folder)}
     assert rows[1]["replayed"][1] == 0 and tuple(rows[1]["logged"]) == tuple(rows[1]["replayed"])
     assert rows[2]["replayed"][1] >= 1 and rows[2]["chosen_graspable_again"]
+    # what the defaults would have decided on the first cycle's frames (fibrobot replay --params)
+    what_if = {r["cycle"]: r for r in replay_run(folder, RunParams())}
+    assert what_if[1]["replayed"][1] >= 1
+    from fibrobot_core.cli import main
+
+    assert main(["replay", str(folder)]) == 0
+    save_params(strict, folder.parent / "strict.toml")
+    assert main(["replay", str(folder), "--params", str(folder.parent / "strict.toml")]) == 1  # cycle 2 differs
 
 
 def test_the_hash_is_of_the_values():
@@ -111,3 +119,37 @@ def test_the_record_keeps_each_objects_params_hash_and_reads_an_older_record(tmp
     ro = MeasurementRecord(old, read_only=True)
     assert ro.export_csv(tmp_path / "old.csv") == 1 and ro.schema_version == 2
     ro.close()
+
+
+def test_touch_down_and_autofocus_take_the_stations_tree(dry_rig, monkeypatch):
+    import dataclasses
+
+    import pytest
+
+    from fibrobot_core.automation.autofocus import AutofocusParams
+    from fibrobot_core.automation.touch_down import TouchDownParams
+    from fibrobot_core.errors import FibrobotError
+    from fibrobot_core.station import heights
+
+    seen = {}
+
+    def touch_down(*args, params=None, **kwargs):
+        seen["touch_down"] = params
+        raise FibrobotError("seen")
+
+    class Autofocus:
+        def __init__(self, optics, cameras, clock, params=None, **kwargs):
+            seen["autofocus"] = params
+            raise FibrobotError("seen")
+
+    monkeypatch.setattr(heights, "touch_down", touch_down)
+    monkeypatch.setattr(heights, "Autofocus", Autofocus)
+    tree = dataclasses.replace(dry_rig.vision_params, touch_down=TouchDownParams(speed_um_s=5.0),
+                               autofocus=AutofocusParams(coarse_points=31))
+    dry_rig.vision_params = tree
+    with pytest.raises(FibrobotError, match="seen"):
+        dry_rig.touch_down(["N"])
+    assert seen["touch_down"] == tree.touch_down
+    with pytest.raises(FibrobotError, match="seen"):
+        dry_rig.autofocus()
+    assert seen["autofocus"] == tree.autofocus
