@@ -40,7 +40,7 @@ def row_of(number: int, r: CycleResult) -> list[str]:
     t = r.target or {}
     return [str(number), t.get("kind") or "", r.outcome, r.cause or "", _fmt(t.get("length_um"), 0),
             _fmt(t.get("width_um"), 1), _fmt(t.get("curl"), 3), str(len(r.overrides or [])),
-            _fmt(r.cycle_s, 1), _fmt(r.compute_s, 3), r.params_hash or ""]
+            _fmt(r.cycle_s, 1), _fmt(r.compute_s, 3), getattr(r, "params_hash", None) or ""]
 
 
 def read_run(folder) -> tuple[list[tuple[int, CycleResult]], int]:
@@ -115,7 +115,8 @@ class ResultsPanel(QTableWidget):
             t = r.target or {}
             w.writerow([number, t.get("kind") or "", r.outcome, r.cause or "", t.get("length_um", ""),
                         t.get("width_um", ""), "" if t.get("curl") is None else t["curl"],
-                        len(r.overrides or []), round(r.cycle_s, 3), round(r.compute_s, 4), r.params_hash or ""])
+                        len(r.overrides or []), round(r.cycle_s, 3), round(r.compute_s, 4),
+                        getattr(r, "params_hash", None) or ""])
         write_text_atomically(path, text.getvalue())  # (through the one atomic writer: never half a file)
         return len(self.shown)
 
