@@ -45,27 +45,27 @@ class ParametersPanel(QWidget):
         self.params_type = params_type
         self.presets_dir = None if presets_dir is None else Path(presets_dir)
         g = QGridLayout(self)
-        g.addWidget(QLabel("preset"), 0, 0)
-        self.preset = QComboBox()
+        self.preset = QComboBox()  # (its own row, as narrow as the buttons: the dock stays narrow)
+        self.preset.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
+        self.preset.setMinimumContentsLength(12)
         self.preset.setToolTip("the presets: one per fiber type and gripper (shipped, and the lab's in the data "
                                "folder's presets/); Use preset shows its values, Apply puts them in force")
-        g.addWidget(self.preset, 0, 1, 1, 2)
-        use = QPushButton("Use preset")
-        use.clicked.connect(lambda _c=False: self.load_preset())
-        g.addWidget(use, 0, 3)
+        g.addWidget(self.preset, 0, 0, 1, 4)
         self.tree = QTreeWidget()
         self.tree.setHeaderLabels(["parameter", "value", "unit", "range"])
         self.tree.setColumnWidth(0, 200)
-        g.addWidget(self.tree, 1, 0, 1, 4)
         self.message = QLabel("")
         self.message.setWordWrap(True)
-        g.addWidget(self.message, 2, 0, 1, 4)
-        buttons = [("Apply", self.apply), ("Reset to defaults", self.reset), ("Save as preset…", self.save_preset),
-                   ("Load file…", self.load), ("Save file…", self.save)]
-        for k, (text, fn) in enumerate(buttons):  # two by two: the dock stays narrow
-            b = QPushButton(text)
-            b.clicked.connect(lambda _c=False, fn=fn: fn())
-            g.addWidget(b, 3 + k // 2, 2 * (k % 2), 1, 2)
+        g.addWidget(self.tree, 2, 0, 1, 4)
+        g.addWidget(self.message, 3, 0, 1, 4)
+        rows = {1: [("Use preset", self.load_preset), ("Save as preset…", self.save_preset)],
+                4: [("Apply", self.apply), ("Reset to defaults", self.reset)],
+                5: [("Load file…", self.load), ("Save file…", self.save)]}
+        for row, pair in rows.items():  # two by two: the dock stays narrow
+            for col, (text, fn) in enumerate(pair):
+                b = QPushButton(text)
+                b.clicked.connect(lambda _c=False, fn=fn: fn())
+                g.addWidget(b, row, 2 * col, 1, 2)
         self.editors: dict[tuple[str, str], QWidget] = {}
         self.refresh_presets()
         self.show_params(params_type())
