@@ -60,7 +60,8 @@ class BondGraspParams:
     )
     jaw_clearance_um: float = param(
         150.0, unit="µm", min=0.0, max=5000.0,
-        doc="no other object or debris particle this close to a grasp point (as a fiber's jaw clearance)",
+        doc="no other object or debris particle this close to a grasp point (the check of a fiber's jaw "
+            "clearance; 150 µm, SPEC 4's wet value: our choice, the dry fibers' grasp_dry is 250 µm)",
     )
 
 
