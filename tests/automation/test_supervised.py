@@ -195,3 +195,26 @@ def test_a_bonds_primary_points_must_lie_either_side_of_the_bond(bond_rig):
     assert any(w.startswith("order:") and "bond" in w for w in warnings), warnings
     with pytest.raises(OverrideRefused, match="cannot be forced"):
         session.decision(force=True)
+
+
+def test_the_override_checks_read_the_cycles_parameter_tree(dry_rig):
+    """One source of truth: the thresholds an override is checked against are the tree's the cycle runs
+    with (its proposal carries it), not copies of their own."""
+    import dataclasses
+
+    from fibrobot_core.automation.motion import MotionParams
+    from fibrobot_core.automation.override import OverrideRules
+    from fibrobot_core.automation.run_params import RunParams
+    from fibrobot_core.grasp.bond import BondGraspParams
+    from fibrobot_core.grasp.params import DryGraspParams, WetGraspParams
+
+    tree = RunParams(grasp_dry=DryGraspParams(l_min_um=700.0), grasp_wet=WetGraspParams(l_min_um=450.0),
+                     grasp_bond=BondGraspParams(d_s_um=420.0), motion=MotionParams(body_radius_um=200.0))
+    dry, wet = OverrideRules.from_params(tree, "dry-fiber"), OverrideRules.from_params(tree, "wet")
+    assert (dry.l_min_um, wet.l_min_um, dry.d_s_um, dry.min_separation_um) == (700.0, 450.0, 420.0, 400.0)
+    proposal = _proposal_of(dry_rig, 301)
+    assert OverrideSession(proposal, dry_rig.frames).warnings() == []  # as proposed, the defaults
+    strict = dataclasses.replace(proposal, params=RunParams(grasp_dry=DryGraspParams(l_min_um=20000.0,
+                                                                                      e_max_um=20000.0)))
+    warnings = OverrideSession(strict, dry_rig.frames).warnings()
+    assert any("at least 20000" in w for w in warnings), warnings
