@@ -104,7 +104,9 @@ def test_the_tree_is_a_dataclass_whole():  # (a RunParams is a VisionParams: the
     from fibrobot_core.automation.run_params import RunParams
 
     assert isinstance(RunParams(), VisionParams)
-    assert dataclasses.fields(RunParams)[-1].name == "motion"
+    names = [f.name for f in dataclasses.fields(RunParams)]
+    assert names[:len(dataclasses.fields(VisionParams))] == [f.name for f in dataclasses.fields(VisionParams)]
+    assert {"motion", "touch_down", "autofocus"} <= set(names)
 
 
 def test_a_bonds_reconstruction_takes_the_trees_trust_limits(bond_views):
