@@ -121,11 +121,12 @@ class GraspCycle:
     def __init__(self, bench, frames, mode: str, *, params: MotionParams = MotionParams(), vision_params=None,
                  control: SequenceControl | None = None, events: SequenceEvents | None = None,
                  supervisor: Supervisor | None = None, recorder=None,
-                 exclude: Callable[[Candidate], bool] | None = None, prepare: Callable[[], None] | None = None,
-                 flat_fields=None):
-        """``prepare``: what must happen before the steps (the station's recovery after a fault, the
-        grippers' ready approach), run inside the cycle's handler: a stop or fault there ends the
-        cycle as one in a step would, in the safe state.  ``flat_fields``: each camera's FlatField
+                 exclude: Callable[[Candidate], bool | str | None] | None = None,
+                 prepare: Callable[[], None] | None = None, flat_fields=None):
+        """``exclude(candidate)``: truthy (a reason, or True) for a candidate not to choose (a session's
+        skip list), logged as "skipped".  ``prepare``: what must happen before the steps (the station's
+        recovery after a fault, the grippers' ready approach), run inside the cycle's handler: a stop or
+        fault there ends the cycle as one in a step would, in the safe state.  ``flat_fields``: each camera's FlatField
         (the imaging profile's), for the analysis when its illumination method is "flat-field"."""
         if mode not in ("wet", "dry-fiber", "bond"):
             raise BadInputError(f"mode must be wet, dry-fiber or bond, got {mode!r}")
@@ -283,7 +284,12 @@ class GraspCycle:
             order = sorted(range(len(d.candidates)), key=lambda i: self._estimated_s(d.candidates[i], ready))
         for i in order:
             c = d.candidates[i]
-            if i in self.state.rejected or self.exclude(c):
+            if i in self.state.rejected:
+                continue
+            if excluded := self.exclude(c):  # (e.g. failed earlier in the session: its reason, or True)
+                self.state.rejected.add(i)
+                self._log("skipped", target=c.entry["id"],
+                          reason=excluded if isinstance(excluded, str) else "excluded")
                 continue
             with self._computing():
                 why = plan_problem_before_turn(self.frames, self.checker, self.params, self.kind, self.image_shape, c)

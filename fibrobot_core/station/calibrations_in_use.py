@@ -98,6 +98,10 @@ class CalibrationsInUse:
         return out
 
     def _use(self, calibrations: dict) -> None:
+        skips = getattr(self, "skips", None)
+        if skips is not None and getattr(self, "calibrations", None) is not calibrations:
+            # (the skipped targets' places are in the frame of the calibrations they were seen with)
+            self.clear_skips("cleared: other calibrations in use")
         self.calibrations = calibrations
         self.missing = [n for n in NEEDED[self.mode] if n not in calibrations]
         touch_downs = HeightsStore(self.store.folder).load()  # the glass measured (fibrobot touch-down)

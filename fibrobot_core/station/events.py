@@ -53,3 +53,6 @@ class StationEvents(SequenceEvents):
     error = Signal(str)  # a sentence for the operator: what went wrong and what to do
     stopped = Signal(str, list)  # why, problems met while stopping (empty: every axis stopped)
     resumed = Signal()
+    skips = Signal(list)  # the skip list's SkippedTargets, after every change (a failure, Clear, a new sample)
+    session_state = Signal(str, str)  # a session's "running" (its goal), "paused" or "ended" (why)
+    session_progress = Signal(dict)  # successes, attempts, until_success, max_attempts: after each attempt

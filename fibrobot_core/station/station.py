@@ -47,6 +47,7 @@ from fibrobot_core.station.calibrations_in_use import NEEDED, CalibrationsInUse
 from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.station.events import StationEvents, StationState
 from fibrobot_core.station.imaging import StationImaging
+from fibrobot_core.station.skip_list import SkipList
 from fibrobot_core.station.stop import StopLatch, Stopped
 from fibrobot_core.zoom import DEFAULT_ZOOM, same_zoom
 
@@ -92,6 +93,7 @@ class Station(CalibrationsInUse):
             raise ValueError("the stop latch must abort the station's own control")
         self.latch = latch or StopLatch(self.control)
         self.events = events or StationEvents()
+        self.skips = SkipList(on_change=self.events.skips.emit)  # failed targets of the sample on the stage
         self.supervisor = supervisor
         self.queue_supervisor = QueueSupervisor(self.control)  # answered by another thread (the GUI)
         self.calibration_settings = calibration_settings
@@ -313,9 +315,12 @@ class Station(CalibrationsInUse):
                 st.wait(check=self.control.checkpoint)
 
     def new_sample(self, seed: int | None = None) -> None:
-        """A fresh generated sample on the stage, the stage turned back to 0 (the simulated rig)."""
+        """A fresh generated sample on the stage, the stage turned back to 0 (the simulated rig); the
+        skip list cleared (its targets were the last sample's)."""
         if not self.bench.simulated:
-            raise BadInputError("a real rig's sample is the one on the holder: place the next one, then auto-grasp")
+            raise BadInputError("a real rig's sample is the one on the holder: place the next one, then "
+                                "Sample changed (it clears the skip list) and auto-grasp")
+        self.clear_skips("a new sample")
         self.seed = self.seed + 1 if seed is None else seed
         self.bench.simulation.load_scene(make_scene(self.mode, self.seed), seed=self.seed)
         rotary = self.rig.rotary
@@ -326,6 +331,30 @@ class Station(CalibrationsInUse):
         except FibrobotError as exc:
             self._ended_badly("the stage's turn back to 0°", exc)
             raise
+
+    def clear_skips(self, why: str = "cleared by the operator") -> int:
+        """Every target may be chosen again (the operator's Clear; a new sample); how many were skipped."""
+        n = self.skips.clear()
+        if n:
+            self.say(f"skip list {why}: {n} target{'s' if n != 1 else ''} may be chosen again")
+        return n
+
+    def sample_changed(self) -> None:
+        """The operator placed another sample (a real rig; the simulated rig's :meth:`new_sample` also
+        generates it): the skip list is cleared."""
+        if self.bench.simulated:
+            self.new_sample()
+        else:
+            self.clear_skips("cleared: another sample on the holder")
+
+    def stage_angle_deg(self) -> float:
+        """The rotary stage's angle now (0 on a rig without one)."""
+        rotary = self.rig.rotary
+        return 0.0 if rotary is None else float(rotary.angle_deg())
+
+    def grippers_in_use(self) -> tuple[str, ...]:
+        """The grippers the mode's cycles close."""
+        return tuple(NEEDED[self.mode])
 
     def _ended_badly(self, what: str, exc: BaseException) -> list[str]:
         """A procedure outside a cycle's own handler was stopped or faulted: the safe state (every axis
@@ -392,10 +421,11 @@ class Station(CalibrationsInUse):
                         f"set the zoom to {self.zoom:g} (Devices) or calibrate at {now:.2f}")
         return None
 
-    def cycle(self, seed: int | None = None, *, supervised: bool | None = None, supervisor=_OWN):
+    def cycle(self, seed: int | None = None, *, supervised: bool | None = None, supervisor=_OWN, exclude=None):
         """One cycle on what lies on the stage now; refused (nothing moved) when it cannot start.
         After a fault or an abort in the previous cycle the rig is recovered first, and the grippers
-        go to their ready positions if they are not there; all of it under the cycle's control."""
+        go to their ready positions if they are not there; all of it under the cycle's control.
+        ``exclude(candidate)``: a reason (truthy) not to choose it (a session's skip list)."""
         why = self.refuse_cycle()
         if why is not None:
             self.events.refused.emit(why)
@@ -409,7 +439,7 @@ class Station(CalibrationsInUse):
         cycle = GraspCycle(self.bench, self.frames, self.mode, params=self.params, vision_params=self.vision_params,
                            control=self.control, events=self.events, supervisor=chosen,
                            recorder=_Recorder(self.events, self.run), prepare=self._before_cycle,
-                           flat_fields=self.imaging.flat_fields())
+                           flat_fields=self.imaging.flat_fields(), exclude=exclude)
         result = cycle.run()
         self._needs_recovery = result.outcome in ("fault", "aborted")
         if self._needs_recovery:
