@@ -50,6 +50,8 @@ def test_the_table_is_documented_with_every_command():
     ["autograsp", "--sim", "--mode", "wet", "--trials", "-3"],
     ["autograsp", "--sim", "--mode", "wet", "--trials", "two"],
     ["autograsp", "--sim", "--mode", "wet", "--trials", "1", "--seed", "-1"],
+    ["autograsp", "--sim", "--until-success", "0"],
+    ["autograsp", "--sim", "--max-attempts", "two"],
     ["sim-scene", "--out", "OUT", "--seed", "-5"],
     ["calibrate", "--sim", "--seed", "-1"],
     ["sim-serve", "--port", "70000"],

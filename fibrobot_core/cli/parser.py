@@ -178,12 +178,27 @@ def add_commands(sub) -> None:
     ss.add_argument("--unit", type=int, default=0, choices=(0, 1, 2),
                     help="simulated controller unit (0: manipulators N, S, W; 1: grippers and stages; 2: Fibrobot I's "
                          "voltage grippers and stages)")
-    ag = sub.add_parser("autograsp", help="unattended grasp cycles on generated scenes of the simulated rig")
+    ag = sub.add_parser("autograsp", help="a grasp session on the sample on the stage (a real rig or the simulated "
+                                          "one), or unattended trials on generated scenes of the simulated rig",
+                        description="Two forms.  A session: --until-success N and/or --max-attempts M, on the "
+                                    "sample on the stage of --rig P.toml (a real rig) or --sim; failed targets "
+                                    "are skipped for the rest of the session, and it ends at N successes, M "
+                                    "attempts or when nothing graspable is left, or stops on a fault that needs "
+                                    "a person.  Trials: --sim --mode M --trials N, each cycle on a freshly "
+                                    "generated scene.")
     add_rig_arguments(ag, sim_flag_required=True)
-    ag.add_argument("--mode", choices=("wet", "dry-fiber", "bond"), required=True,
-                    help="wet: Fibrobot I's top camera; dry-fiber, bond: Fibrobot II's two views")
-    ag.add_argument("--trials", type=_count, required=True, help="graspable targets to attempt")
-    ag.add_argument("--seed", type=_seed, default=0, help="first scene's seed; each cycle takes the next (default 0)")
+    ag.add_argument("--mode", choices=("wet", "dry-fiber", "bond"),
+                    help="wet: Fibrobot I's top camera; dry-fiber, bond: Fibrobot II's two views (required with "
+                         "--trials; a session's default: the rig's, wet on a top camera, else dry-fiber)")
+    ag.add_argument("--until-success", type=_count, metavar="N",
+                    help="a session: end once N cycles have succeeded")
+    ag.add_argument("--max-attempts", type=_count, metavar="M",
+                    help="a session: end once M cycles have been attempted (a cycle that finds nothing to grasp "
+                         "is no attempt)")
+    ag.add_argument("--trials", type=_count, help="simulated trials: graspable targets to attempt, each on a fresh "
+                                                  "generated scene")
+    ag.add_argument("--seed", type=_seed, default=0, help="first scene's seed; each cycle takes the next (default 0; "
+                                                          "a session on the simulated rig: its sample's)")
     ag.add_argument("--run-dir", metavar="DIR",
                     help="where the run folder goes, and the measurement record DIR/record.sqlite (default: the "
                          "data folder's runs/)")
