@@ -18,11 +18,12 @@ choosing among the graspable targets that are not on the station's skip list
 
 It ends when ``until_success`` cycles have succeeded, ``max_attempts``
 cycles have been attempted (a cycle that found nothing to grasp is no
-attempt), or nothing graspable is left (every remaining candidate skipped,
-or none found).  A paused session resumes with :meth:`GraspSession.run`
-(after Resume, if it was a stop); its counts carry on.  :meth:`request_pause`
-(any thread: the GUI's Abort between two cycles) pauses it before its next
-cycle.  Progress goes out as the station's ``session_*`` events.
+attempt, nor one stopped or faulted before its verdict), or nothing
+graspable is left (every remaining candidate skipped, or none found). A
+paused session resumes with :meth:`GraspSession.run` (after Resume, if it
+was a stop); its counts carry on. :meth:`request_pause` (any thread: the
+GUI's Abort between two cycles) pauses it before its next cycle. Progress
+goes out as the station's ``session_*`` events.
 
 The skip list is the station's (``station.skips``): it outlives a session and
 holds until the sample changes (:meth:`Station.new_sample`,
@@ -130,13 +131,19 @@ class GraspSession:
         station's ``abort()`` ends it)."""
         self._pause_asked = why
 
+    @property
+    def attempted(self) -> int:
+        """The attempts that count towards ``max_attempts``: the cycles that came to a verdict (success or
+        failure); one stopped or faulted before it is listed in :attr:`attempts` but not counted."""
+        return sum(a.outcome in ("success", "failure") for a in self.attempts)
+
     def _goal_met(self) -> str | None:
         g = self.goal
         if g.until_success is not None and self.successes >= g.until_success:
             self.goal_met = True
-            return f"goal met: {self.successes} of {len(self.attempts)} attempts succeeded"
-        if g.max_attempts is not None and len(self.attempts) >= g.max_attempts:
-            return f"{len(self.attempts)} attempts made (at most {g.max_attempts}), {self.successes} succeeded"
+            return f"goal met: {self.successes} of {self.attempted} attempts succeeded"
+        if g.max_attempts is not None and self.attempted >= g.max_attempts:
+            return f"{self.attempted} attempts made (at most {g.max_attempts}), {self.successes} succeeded"
         return None
 
     def _one_cycle(self) -> None:
@@ -154,7 +161,13 @@ class GraspSession:
             self._pause(f"the cycle could not start: {exc}", "stopped" if station.stopped else "refused")
             return
         self.cycles += 1
-        self.on_cycle(result)
+        try:
+            self._after(result)
+        finally:  # (after the session's state: a front end that hears of the cycle knows if more follow)
+            self.on_cycle(result)
+
+    def _after(self, result) -> None:
+        station = self.station
         if result.outcome == "nothing":
             left = len(station.skips)
             self._end("nothing graspable left: " + (
@@ -174,6 +187,8 @@ class GraspSession:
         elif result.outcome != "success" and attempt.where_um is None:
             self._pause(f"the cycle failed before it chose a target ({result.cause}): it would fail the same way "
                         "again; check the rig and resume", "fault")
+        elif (why := self._goal_met()) is not None:
+            self._end(why)
 
     def _attempt(self, result) -> Attempt:
         station = self.station
@@ -242,7 +257,7 @@ class GraspSession:
         self.station.events.session_state.emit("ended", why)
 
     def _progress(self) -> None:
-        self.station.events.session_progress.emit({"successes": self.successes, "attempts": len(self.attempts),
+        self.station.events.session_progress.emit({"successes": self.successes, "attempts": self.attempted,
                                                    "until_success": self.goal.until_success,
                                                    "max_attempts": self.goal.max_attempts})
 
@@ -251,7 +266,7 @@ class GraspSession:
                 "reason": self.reason, "paused_for": self.paused_for, "goal_met": self.goal_met,
                 "until_success": self.goal.until_success,
                 "max_attempts": self.goal.max_attempts, "successes": self.successes,
-                "attempted": len(self.attempts), "cycles": self.cycles,
+                "attempted": self.attempted, "cycles": self.cycles,
                 "attempts": [a.to_dict() for a in self.attempts],
                 "skipped": [e.to_dict() for e in self.station.skips.entries]}
 

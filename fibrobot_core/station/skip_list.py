@@ -13,6 +13,7 @@ matches only while the stage is at the angle it was seen at.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,11 +79,13 @@ class SkippedTarget:
 
 
 class SkipList:
-    """Failed targets of the sample on the stage, each with its cause; ``on_change(entries)`` after a change."""
+    """Failed targets of the sample on the stage, each with its cause; ``on_change(entries)`` after a change.
+    Safe from any thread (the GUI's Clear goes at once, also while a session runs)."""
 
     def __init__(self, tolerance_um: float = SAME_TARGET_UM, on_change=None):
         self.tolerance_um = tolerance_um
         self._entries: list[SkippedTarget] = []
+        self._lock = threading.Lock()
         self.on_change = on_change or (lambda entries: None)
 
     @property
@@ -94,8 +97,10 @@ class SkipList:
 
     def add(self, place: Place, cause: str, target_id=None, attempt: int = 0) -> SkippedTarget:
         entry = SkippedTarget(place, cause, target_id, attempt)
-        self._entries = [e for e in self._entries if not e.place.same_as(place, self.tolerance_um)] + [entry]
-        self.on_change(self.entries)
+        with self._lock:
+            self._entries = [e for e in self._entries if not e.place.same_as(place, self.tolerance_um)] + [entry]
+            now = list(self._entries)
+        self.on_change(now)
         return entry
 
     def find(self, place: Place) -> SkippedTarget | None:
@@ -104,8 +109,8 @@ class SkipList:
 
     def clear(self) -> int:
         """The operator's Clear (and a new sample): every target may be chosen again; how many were skipped."""
-        n = len(self._entries)
-        self._entries = []
+        with self._lock:
+            n, self._entries = len(self._entries), []
         if n:
             self.on_change([])
         return n

@@ -159,13 +159,14 @@ def test_a_stop_during_a_cycle_pauses_the_session_and_it_resumes_with_its_counts
     report = session.run()
     assert report["state"] == "paused" and report["paused_for"] == "stopped"
     assert report["attempts"][0]["outcome"] == "aborted" and not report["attempts"][0]["skipped"]
+    assert report["attempted"] == 0  # (listed, but no attempt on its target: it came to no verdict)
     assert len(station.skips) == 0  # a stopped target is no failed one
     again = session.run()  # still stopped: paused again, nothing attempted
-    assert again["state"] == "paused" and "press Resume" in again["reason"] and again["attempted"] == 1
+    assert again["state"] == "paused" and "press Resume" in again["reason"] and again["cycles"] == 1
     station.resume()
     done = session.run()
     assert done["state"] == "ended" and done["goal_met"] and done["successes"] == 1
-    assert done["attempted"] >= 2 and done["attempts"][0]["outcome"] == "aborted"  # the counts carried on
+    assert done["cycles"] >= 2 and done["attempts"][0]["outcome"] == "aborted"  # the counts carried on
 
 
 def test_a_lost_controller_pauses_the_session_and_it_resumes_after_recovery(dry_rig):
@@ -180,7 +181,7 @@ def test_a_lost_controller_pauses_the_session_and_it_resumes_after_recovery(dry_
     assert len(station.skips) == 0
     unit.faults.disconnect_after = None  # the cable plugged back in
     done = session.run()  # the next cycle recovers first (reconnects), then goes on
-    assert done["state"] == "ended" and done["goal_met"] and done["attempted"] >= 2
+    assert done["state"] == "ended" and done["goal_met"] and done["cycles"] >= 2
 
 
 def test_a_pause_asked_between_cycles_holds_the_next_one(dry_rig):
