@@ -15,6 +15,7 @@ from PySide6.QtWidgets import QMainWindow
 from fibrobot_core.analysis.params import VisionParams
 from fibrobot_core.automation.targets import pixel_size_on_glass, project_to_view
 from fibrobot_core.errors import FibrobotError
+from fibrobot_core.station.grasp_session import SessionGoal
 from fibrobot_core.stereo.epipolar import fundamental_matrix
 from fibrobot_core.vision.frames import read_image
 from fibrobot_gui import window_layout, window_menus
@@ -33,6 +34,7 @@ from fibrobot_gui.widgets.parameters_panel import ParametersPanel
 from fibrobot_gui.widgets.reference_dialog import confirm_referencing, confirm_touch_down
 from fibrobot_gui.widgets.results_panel import MAX_ROWS, ResultsPanel
 from fibrobot_gui.widgets.scene3d_geometry import jaw_poses
+from fibrobot_gui.widgets.skip_list_panel import SkipListPanel
 from fibrobot_gui.widgets.view3d import View3D
 from fibrobot_gui.window_files import FileActions
 
@@ -57,6 +59,7 @@ class MainWindow(FileActions, QMainWindow):
         self.positions = self.devices.table
         self.results_panel = ResultsPanel()
         self.table = self.results_panel  # (the results table)
+        self.skipped = SkipListPanel()  # the skip list: a tab beside the results table
         self.shown_run = None  # an opened run folder shown in the table (None: this session's run)
         self.parameters = ParametersPanel(VisionParams)
         self.parameters.applied.connect(self._vision_applied_here)
@@ -100,6 +103,11 @@ class MainWindow(FileActions, QMainWindow):
         session.detection.connect(self._detection)
         session.live_objects.connect(self._live_objects)
         session.step.connect(c.on_step)
+        session.session_state.connect(c.session_state)
+        session.session_progress.connect(c.session_progress)
+        session.skips.connect(self.skipped.show_entries)
+        self.skipped.clear.connect(session.clear_skips)
+        self.skipped.count_changed.connect(self._skipped_count)
         session.finished.connect(self._finished)
         session.refused.connect(c.cycle_refused)
         session.target.connect(self._target)
@@ -421,7 +429,11 @@ class MainWindow(FileActions, QMainWindow):
 
     def _autograsp(self) -> None:
         self.controls.cycle_started()
-        self.session.autograsp(True)
+        self.session.autograsp(True, goal=SessionGoal.of(*self.controls.goal()))
+
+    def _skipped_count(self, n: int) -> None:
+        tabs = self.results_tabs
+        tabs.setTabText(tabs.indexOf(self.skipped), f"Skipped ({n})" if n else "Skipped")
 
     def _finished(self, result) -> None:
         self.controls.cycle_finished(result)

@@ -20,6 +20,7 @@ from fibrobot_core.automation.imaging_profile import ImagingProfileStore
 from fibrobot_core.automation.warmup import warm_up_kernels
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.station.events import StationEvents
+from fibrobot_core.station.grasp_session import GraspSession, SessionGoal
 from fibrobot_core.station.station import CycleRefused, Station
 from fibrobot_core.station.stop import StopLatch
 from fibrobot_gui.live_frames import LiveFrames, yield_to_the_ui_thread
@@ -83,6 +84,9 @@ class RigSession(LiveFrames, QObject):
     vision_applied = Signal(object)
     stopped = Signal(str, list)  # why, problems met
     resumed = Signal()
+    skips = Signal(list)  # the skip list's SkippedTargets, after each change
+    session_state = Signal(str, str)  # an auto-grasp session's "running" (its goal), "paused" or "ended" (why)
+    session_progress = Signal(dict)  # successes, attempts, until_success, max_attempts
     working = Signal(str)  # what the worker thread has begun ("": done)
     open_failed = Signal(str)  # the rig could not open (why)
     _call = Signal(object)
@@ -90,7 +94,7 @@ class RigSession(LiveFrames, QObject):
 
     FORWARDED = ("opened", "detection", "refused", "positions", "connections", "frame_counts", "imaging",
                  "mode_changed", "vision_applied", "run_started", "status", "error", "step", "proposal", "target",
-                 "stopped", "resumed")
+                 "stopped", "resumed", "skips", "session_state", "session_progress")
 
     def __init__(self, *, mode: str = "dry-fiber", calibration=None, seed: int = 0, live_hz: float = 10.0,
                  calibration_settings=None, fast_sim: bool = False, profile=None, data=None, keep_runs: bool = True,
@@ -119,6 +123,7 @@ class RigSession(LiveFrames, QObject):
         self._vision_params = None
         self.supervised = False
         self.busy = False
+        self.grasp_session: GraspSession | None = None  # the last auto-grasp session (a paused one resumes)
         self.start_live_frames()
         self.thread = QThread()
         self.thread.setObjectName("fibrobot-rig")
@@ -223,15 +228,27 @@ class RigSession(LiveFrames, QObject):
             self.station.detect(images)  # (its detection event is forwarded)
         self.call(run, "detecting")
 
-    def autograsp(self, new_sample: bool = True) -> None:
+    def autograsp(self, new_sample: bool = True, goal: SessionGoal | None = None) -> None:
+        """Auto-grasp: a session towards ``goal`` (default: one cycle) on the sample on the stage, each
+        cycle's result as ``finished``; a paused session (a stop, a fault, Abort) resumes with its counts,
+        towards ``goal`` as set now.  A new session on the simulated rig starts on a new sample."""
+        goal = goal or SessionGoal(1, 1)
+
         def run():
             self.busy = True
+            station = self.station
             try:
-                # a cycle that will be refused moves nothing, not even the stage's reset for a new sample
-                # (a real rig's sample is the one on the holder)
-                if new_sample and self.station.simulated and self.station.refuse_cycle() is None:
-                    self.station.new_sample()
-                result = self.station.cycle(supervised=self.supervised)
+                gs = self.grasp_session
+                if gs is not None and gs.station is station and gs.state == "paused" and gs.cycles:
+                    gs.goal, gs.supervised = goal, self.supervised
+                else:
+                    # a cycle that will be refused moves nothing, not even the stage's reset for a new sample
+                    # (a real rig's sample is the one on the holder)
+                    if new_sample and station.simulated and station.refuse_cycle() is None:
+                        station.new_sample()
+                    gs = self.grasp_session = GraspSession(station, goal, supervised=self.supervised,
+                                                           on_cycle=self.finished.emit)  # (after the run folder)
+                gs.run()
             except CycleRefused:
                 raise  # (the station said why: refused)
             except FibrobotError as exc:
@@ -242,9 +259,13 @@ class RigSession(LiveFrames, QObject):
                 raise
             finally:
                 self.busy = False
-                self.station.report_devices()
-            self.finished.emit(result)  # (after the run folder and the record have it)
-        self.call(run, "auto-grasp cycle")
+                station.report_devices()
+        self.call(run, "auto-grasp session")
+
+    def clear_skips(self) -> None:
+        """The operator's Clear: every skipped target may be chosen again (at once, also mid-session)."""
+        if self.station is not None:
+            self.station.clear_skips()
 
     def jog(self, axis: str, step: float) -> None:
         self.on_station("jog", axis, step, failed=f"jog {axis}")
@@ -326,6 +347,10 @@ class RigSession(LiveFrames, QObject):
         (self.control.pause if on else self.control.resume)()
 
     def abort(self) -> None:
+        """The running cycle ends in the safe state and the session pauses (also between two cycles)."""
+        gs = self.grasp_session
+        if gs is not None and gs.state == "running":
+            gs.request_pause("Abort pressed")
         self.control.abort("Abort pressed")
 
     def shutdown(self, timeout_ms: int = 10000) -> None:

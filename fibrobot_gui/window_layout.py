@@ -88,6 +88,7 @@ def build(window) -> None:
     results.setDocumentMode(True)
     results.addTab(window.results_panel, "Table")
     results.addTab(window.results_panel.histograms, "Histograms")
+    results.addTab(window.skipped, "Skipped")  # the targets a session skips on this sample, and Clear
     window.results_tabs = results
     side_by_side = Qt.Orientation.Horizontal
     d["results"] = dock(window, "Results", results, Area.BottomDockWidgetArea, side_by_side)

@@ -1,13 +1,17 @@
-"""Mode, Detect once, Live analysis, Auto-grasp, Supervised, Pause, Abort and
+"""Mode, Detect once, Live analysis, Auto-grasp with its session's goal (until N
+succeed, at most M attempts; 0: no such limit), Supervised, Pause, Abort and
 Stop all (Esc, anywhere in the application: the window's shortcut stops every
 axis at once, whatever else is running); the current step, its progress and
 the elapsed time.  The texts end with what they describe: the progress of a
 cycle that did not succeed stays at the step it reached, a refusal goes when
-its cause does, Pause says PAUSED.  STOPPED, PAUSED and RIG BUSY are also in
+its cause does, Pause says PAUSED.  The session's line says its progress
+(successes of attempts) and why it paused or ended; Auto-grasp resumes a
+paused session, its counts carried on.  STOPPED, PAUSED and RIG BUSY are also in
 the window's banner, which holds the Resume button."""
 
 from __future__ import annotations
 
+import html
 import time
 
 from PySide6.QtCore import QTimer, Signal
@@ -18,6 +22,8 @@ from PySide6.QtWidgets import (
     QLabel,
     QProgressBar,
     QPushButton,
+    QSizePolicy,
+    QSpinBox,
     QWidget,
 )
 
@@ -25,6 +31,7 @@ from fibrobot_core.zoom import same_zoom
 from fibrobot_gui.widgets.scrolling_text import ScrollingText
 
 REFUSED_STYLE = "<span style='color:#b00020; font-weight:bold'>REFUSED: "
+DEFAULT_GOAL = (1, 1)  # until 1 succeeds, at most 1 attempt: one click, one cycle, unless the operator asks more
 
 
 class ControlPanel(QWidget):
@@ -73,6 +80,13 @@ class ControlPanel(QWidget):
         g.addWidget(self.pause_button, 3, 0)
         g.addWidget(self.abort_button, 3, 1)
         g.addWidget(self.stop_button, 4, 0, 1, 2)
+        self.until_box = self._goal_box("until ", " succeed", "no success goal", DEFAULT_GOAL[0],
+                                        "the session ends once this many cycles have succeeded (0: no such goal)")
+        self.attempts_box = self._goal_box("at most ", " attempts", "no attempt limit", DEFAULT_GOAL[1],
+                                           "the session ends once this many cycles have been attempted (0: no "
+                                           "limit); it also ends when nothing graspable is left")
+        g.addWidget(self.until_box, 5, 0)
+        g.addWidget(self.attempts_box, 5, 1)
         self.step_label = QLabel("idle")
         self.progress = QProgressBar()
         self.elapsed = QLabel("")
@@ -93,9 +107,67 @@ class ControlPanel(QWidget):
         self._t0 = None
         self._step_text = "idle"  # what the step label says when not paused
         self._refused = ""  # the refusal shown, until its cause goes
+        self._counts = ""  # the session's progress (the outcome's first line)
+        self._session_end = ""  # why it paused or ended
+        self._session_goal = ""  # what the running session's goal says
+        self._cycle_html = ""  # the last cycle's outcome, under the session's line
+        self.in_session = False  # a session runs: the button waits for its end, not for each cycle's
+        self.session_paused = False  # Auto-grasp resumes it
         self._tick = QTimer(self)
         self._tick.timeout.connect(self._show_elapsed)
         self.set_ready(False)
+
+    @staticmethod
+    def _goal_box(prefix: str, suffix: str, none: str, value: int, tip: str) -> QSpinBox:
+        box = QSpinBox()
+        box.setRange(0, 999)
+        box.setPrefix(prefix)
+        box.setSuffix(suffix)
+        box.setSpecialValueText(none)  # shown at 0
+        box.setValue(value)
+        box.setToolTip(tip)
+        # as wide as its column, never widening it (the right column fits 1024 x 700)
+        box.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Fixed)
+        box.setMinimumWidth(90)
+        return box
+
+    def goal(self) -> tuple[int, int]:
+        """(until N succeed, at most M attempts), 0 meaning no such limit."""
+        return self.until_box.value(), self.attempts_box.value()
+
+    def session_state(self, state: str, why: str) -> None:
+        """A session's "running" (its goal), "paused" or "ended" (why)."""
+        self.in_session = state == "running"
+        self.session_paused = state == "paused"
+        if state == "running":
+            self.auto_button.setEnabled(False)
+            self._session_goal = why
+            return
+        self.auto_button.setEnabled(True)
+        self.mode.setEnabled(self._switchable)
+        self._session_end = f"session {state}: {why}" + ("; Auto-grasp resumes it" if state == "paused" else "")
+        self._show_outcome()
+
+    def session_progress(self, counts: dict) -> None:
+        """After each attempt: successes, attempts and the goal's numbers (None: no such limit)."""
+        goal = counts.get("until_success")
+        most = counts.get("max_attempts")
+        self._counts = (f"session: {counts['successes']}" + (f" of {goal}" if goal else "") + " succeeded, "
+                        f"{counts['attempts']}" + (f" of at most {most}" if most else "") + " attempts")
+        self._show_outcome()
+
+    @property
+    def session_text(self) -> str:
+        """The session's line (plain): its progress, and why it paused or ended."""
+        return " — ".join(t for t in (self._counts, self._session_end) if t)
+
+    def _show_outcome(self) -> None:
+        """The outcome area: the session's line (when a session has said something), the last cycle's
+        outcome under it."""
+        line = self.session_text
+        colour = "#b00020" if self.session_paused else "#555"
+        session = f"<span style='color:{colour}'>{html.escape(line)}</span>" if line else ""
+        self.outcome.setText("<br>".join(t for t in (session, self._cycle_html) if t))  # (whole in its tooltip)
 
     def set_ready(self, ready: bool, why: str = "") -> None:
         """``why``: what keeps Detect and Auto-grasp off (e.g. no calibration yet): shown in their place."""
@@ -111,6 +183,9 @@ class ControlPanel(QWidget):
 
     def cycle_started(self) -> None:
         self._t0 = time.monotonic()
+        if not self.session_paused:  # (a resumed session keeps its counts)
+            self._counts = self._session_goal = ""
+        self._session_end = self._cycle_html = ""
         self._tick.start(200)
         self.auto_button.setEnabled(False)
         self.mode.setEnabled(False)  # not while a cycle runs
@@ -139,10 +214,11 @@ class ControlPanel(QWidget):
         self._set_step(self._step_text)
 
     def cycle_finished(self, result) -> None:
-        self._tick.stop()
+        if not self.in_session:  # (a session's next cycle follows: the button waits for its end)
+            self._tick.stop()
+            self.auto_button.setEnabled(True)
+            self.mode.setEnabled(self._switchable)
         self._show_elapsed()
-        self.auto_button.setEnabled(True)
-        self.mode.setEnabled(self._switchable)
         if result.outcome == "success":
             self.progress.setValue(self.progress.maximum())
             self.progress.setFormat("%v of %m steps")
@@ -151,7 +227,8 @@ class ControlPanel(QWidget):
         colour = {"success": "#2e7d32", "nothing": "#555"}.get(result.outcome, "#b00020")
         text = f"{result.outcome.upper()}" + (f": {result.cause}" if result.cause else "")
         text += f" — {result.cycle_s:.1f} s (compute {result.compute_s:.2f} s)"
-        self.outcome.setText(f"<span style='color:{colour}; font-weight:bold'>{text}</span>")
+        self._cycle_html = f"<span style='color:{colour}; font-weight:bold'>{text}</span>"
+        self._show_outcome()
         self._set_step("idle")
 
     def cycle_refused(self, why: str) -> None:
