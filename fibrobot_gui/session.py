@@ -249,6 +249,8 @@ class RigSession(LiveFrames, QObject):
                     gs = self.grasp_session = GraspSession(station, goal, supervised=self.supervised,
                                                            on_cycle=self.finished.emit)  # (after the run folder)
                 gs.run()
+                if gs.refusal is not None and not gs.cycles:  # refused before anything moved: said as before
+                    raise gs.refusal
             except CycleRefused:
                 raise  # (the station said why: refused)
             except FibrobotError as exc:

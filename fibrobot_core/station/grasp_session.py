@@ -103,6 +103,7 @@ class GraspSession:
         self._seen = None  # (Candidate, stage angle) the running cycle last chose
         self._angle = None  # the stage's angle at the running cycle's last detection (read once)
         self._pause_asked: str | None = None  # request_pause's reason, seen before the next cycle
+        self.refusal: FibrobotError | None = None  # why the last cycle could not start (paused "refused")
 
     # -- running --------------------------------------------------------------
     def run(self) -> dict:
@@ -158,8 +159,10 @@ class GraspSession:
         try:
             result = station.cycle(supervised=self.supervised or None, exclude=self._skipped)
         except FibrobotError as exc:  # refused before anything moved, or could not be made
+            self.refusal = exc
             self._pause(f"the cycle could not start: {exc}", "stopped" if station.stopped else "refused")
             return
+        self.refusal = None
         self.cycles += 1
         try:
             self._after(result)

@@ -164,6 +164,8 @@ class ControlPanel(QWidget):
     def _show_outcome(self) -> None:
         """The outcome area: the session's line (when a session has said something), the last cycle's
         outcome under it."""
+        if self._refused:  # (a session that could not start: the refusal says why, until its cause goes)
+            return
         line = self.session_text
         colour = "#b00020" if self.session_paused else "#555"
         session = f"<span style='color:{colour}'>{html.escape(line)}</span>" if line else ""
