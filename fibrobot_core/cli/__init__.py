@@ -10,7 +10,7 @@ Commands (``fibrobot COMMAND --help`` lists each one's options):
   calibrate  calibrate the cameras against each manipulator (DLT, validation, store)
   sim-scene  render a generated scene on the simulated rig: views + ground truth
   sim-serve  serve a simulated SmarAct MCS controller unit over TCP (127.0.0.1)
-  autograsp  unattended grasp cycles on generated scenes of the simulated rig
+  autograsp  a grasp session on the sample on the stage (a real rig or --sim), or simulated trials
   record     the measurement record: summary statistics or CSV export
   replay     re-make a run's decisions offline from its folder
 
