@@ -239,7 +239,8 @@ class RigSession(LiveFrames, QObject):
             station = self.station
             try:
                 gs = self.grasp_session
-                if gs is not None and gs.station is station and gs.state == "paused" and gs.cycles:
+                if (gs is not None and gs.station is station and gs.mode == station.mode and gs.state == "paused"
+                        and gs.cycles):
                     gs.goal, gs.supervised = goal, self.supervised
                 else:
                     # a cycle that will be refused moves nothing, not even the stage's reset for a new sample

@@ -91,6 +91,7 @@ class GraspSession:
     def __init__(self, station, goal: SessionGoal | None = None, *, supervised: bool = False, on_cycle=None):
         """``on_cycle(result)``: after each cycle, once the run folder and the record have it."""
         self.station, self.goal = station, goal or SessionGoal()
+        self.mode = station.mode  # (its targets are this mode's: after a mode switch, a new session)
         self.supervised = supervised
         self.on_cycle = on_cycle or (lambda result: None)
         self.attempts: list[Attempt] = []

@@ -318,8 +318,8 @@ class Station(CalibrationsInUse):
         """A fresh generated sample on the stage, the stage turned back to 0 (the simulated rig); the
         skip list cleared (its targets were the last sample's)."""
         if not self.bench.simulated:
-            raise BadInputError("a real rig's sample is the one on the holder: place the next one, then "
-                                "Sample changed (it clears the skip list) and auto-grasp")
+            raise BadInputError("a real rig's sample is the one on the holder: place the next one, clear the "
+                                "skip list (the application's Skipped tab: Clear), then auto-grasp")
         self.clear_skips("a new sample")
         self.seed = self.seed + 1 if seed is None else seed
         self.bench.simulation.load_scene(make_scene(self.mode, self.seed), seed=self.seed)

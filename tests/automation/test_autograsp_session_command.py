@@ -92,3 +92,19 @@ def test_a_session_opens_a_real_rig_and_refuses_before_moving_without_its_calibr
         for s in servers:
             s.shutdown()
             s.server_close()
+
+
+def test_a_sessions_exit_status_says_how_it_ended(capsys):
+    from fibrobot_core.cli.automation import session_status
+
+    ended = {"state": "ended", "goal_met": True, "until_success": 2, "paused_for": None, "reason": "goal met",
+             "attempted": 3, "stopped": None}
+    assert session_status(ended) == 0
+    assert session_status({**ended, "goal_met": False}) == 1  # its successes not reached
+    assert session_status({**ended, "goal_met": False, "until_success": None}) == 0  # only --max-attempts
+    paused = {**ended, "state": "paused", "goal_met": False, "reason": "a fault needs a person: N: no reply"}
+    assert session_status({**paused, "paused_for": "fault"}) == 3
+    assert "a fault needs a person" in capsys.readouterr().err
+    assert session_status({**paused, "paused_for": "refused"}) == 1
+    assert session_status({**paused, "paused_for": "stopped", "stopped": "Ctrl-C pressed"}) == 130
+    assert "stopped (Ctrl-C pressed) after 3 attempts" in capsys.readouterr().err
