@@ -27,7 +27,8 @@ from fibrobot_core.cli.common import (
 from fibrobot_core.cli.stereo import run_stereo_analyze
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import json_text, write_text_atomically
-from fibrobot_core.grasp.evaluation import Agreement, compare_with_operator, read_operator_csv
+from fibrobot_core.grasp.evaluation import Agreement, BondAgreement, compare_bonds_with_operator, compare_with_operator
+from fibrobot_core.grasp.operator_csv import read_operator_file
 from fibrobot_core.params import commented_toml, load_params
 from fibrobot_core.vision.bit_depth import file_significant_bits
 from fibrobot_core.vision.frames import as_grey_frame, read_image
@@ -47,13 +48,15 @@ def run_evaluate(args: argparse.Namespace) -> int:
         return fail(problem)
     try:
         params = load_vision_params(args.params)
-        truth = read_operator_csv(args.truth)
+        choices = read_operator_file(args.truth)
     except FibrobotError as exc:
         return fail(exc)
+    truth, bonds = choices.fibers, choices.bonds
     names = {Path(n).name for n in args.images}
-    for unknown in sorted(set(truth) - names):
+    for unknown in sorted(choices.images() - names):
         print_warning(f"{args.truth} lists {unknown!r}, which is not among the images")
     total = Agreement()
+    bonds_total = BondAgreement()
     per_image = []
     status = 0
     n_choices = 0
@@ -71,8 +74,16 @@ def run_evaluate(args: argparse.Namespace) -> int:
         agreement = compare_with_operator(result.objects, truth.get(Path(name).name, []),
                                           um_per_px=args.um_per_px, tolerance_um=args.tolerance_um)
         total.add(agreement)
-        per_image.append({"path": name, "error": None, **agreement.to_dict()})
+        entry = {"path": name, "error": None, **agreement.to_dict()}
+        if bonds:
+            bond_agreement = compare_bonds_with_operator(result.objects, bonds.get(Path(name).name, []),
+                                                         um_per_px=args.um_per_px, tolerance_um=args.tolerance_um)
+            bonds_total.add(bond_agreement)
+            entry["bonds"] = bond_agreement.to_dict()
+        per_image.append(entry)
     summary = total.to_dict()
+    if bonds:
+        summary["bonds"] = bonds_total.to_dict()
 
     def fmt(x, spec=".3f"):
         return "n/a" if x is None else format(x, spec)
@@ -84,8 +95,14 @@ def run_evaluate(args: argparse.Namespace) -> int:
           "(per object, tangles included)")
     print(f"grasp points on the {len(total.distances_um)} fibers both chose: mean distance "
           f"{fmt(total.mean_distance_um, '.1f')} µm, median {fmt(total.median_distance_um, '.1f')} µm")
-    if total.repeated_rows:
-        print_warning(f"{args.truth}: {total.repeated_rows} rows list an object already listed (counted once)")
+    if bonds:
+        others = ", ".join(f"{n} as {c}" for c, n in sorted(bonds_total.other_class.items())) or "none as another class"
+        print(f"bonds the operator marked {bonds_total.marked}: found as bonds {bonds_total.found} "
+              f"({fmt(bonds_total.found_fraction)}), {others}, on no object {bonds_total.missed}; "
+              f"bonds found but not marked {bonds_total.not_marked}")
+    repeated = total.repeated_rows + bonds_total.repeated_rows
+    if repeated:
+        print_warning(f"{args.truth}: {repeated} rows list an object already listed (counted once)")
     if args.json:
         document = {"schema_version": 1, "tolerance_um": args.tolerance_um, "total": summary, "images": per_image}
         try:

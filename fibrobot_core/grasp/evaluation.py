@@ -28,63 +28,16 @@ both points, paired the closer way round.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from fibrobot_core.errors import BadInputError
-from fibrobot_core.files import read_limited
-
-CSV_COLUMNS = ("image", "u1", "v1", "u2", "v2")
-
-#: an operator's CSV larger than this is refused unread (a million rows are about 40 MB)
-MAX_OPERATOR_CSV_BYTES = 64 * 1024 * 1024
-
-
-def read_operator_csv(path: str | Path, *, max_bytes: int = MAX_OPERATOR_CSV_BYTES) -> dict[str, list[np.ndarray]]:
-    """Operator choices per image name (the file name, without folders)."""
-    path = Path(path)
-    data = read_limited(path, "operator file", max_bytes)
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise BadInputError(f"operator file {path} is not UTF-8 text (byte {exc.start}); save it as UTF-8 "
-                            "CSV") from exc
-    rows = list(csv.reader(text.splitlines()))
-    if not rows or [c.strip().lower() for c in rows[0]] != list(CSV_COLUMNS):
-        raise BadInputError(f"{path}: the first line must be the header {','.join(CSV_COLUMNS)}")
-    values: list[list[float]] = []
-    lines: list[int] = []  # the line of each value row
-    images: list[str] = []
-    names: dict[str, str] = {}  # the CSV's image column -> the file name (a few distinct values, many rows)
-    for number, row in enumerate(rows[1:], start=2):
-        try:
-            if len(row) != len(CSV_COLUMNS):
-                raise IndexError
-            values.append([float(row[1]), float(row[2]), float(row[3]), float(row[4])])
-        except (IndexError, ValueError):
-            if all(not c.strip() for c in row):
-                continue  # a blank line
-            if len(row) != len(CSV_COLUMNS):
-                raise BadInputError(f"{path}, line {number}: expected 5 columns {','.join(CSV_COLUMNS)}, "
-                                    f"got {len(row)}") from None
-            raise BadInputError(f"{path}, line {number}: u1,v1,u2,v2 must be numbers (pixels), got {row[1:]}") from None
-        lines.append(number)
-        name = names.get(row[0])
-        if name is None:
-            name = names[row[0]] = Path(row[0].strip()).name
-        images.append(name)
-    coords = np.array(values, dtype=np.float64).reshape(-1, 2, 2)
-    finite = np.isfinite(coords).all(axis=(1, 2))
-    if not finite.all():
-        raise BadInputError(f"{path}, line {lines[int(np.argmin(finite))]}: coordinates must be finite numbers")
-    choices: dict[str, list[np.ndarray]] = {}
-    for name, pts in zip(images, coords):
-        choices.setdefault(name, []).append(pts)
-    return choices
+from fibrobot_core.grasp.operator_csv import (  # noqa: F401 - the reader's names, here since before the bond form
+    CSV_COLUMNS,
+    MAX_OPERATOR_CSV_BYTES,
+    read_operator_csv,
+)
 
 
 @dataclass
@@ -132,7 +85,7 @@ class Agreement:
 
 
 def _distances_to_object_px(obj, choices: np.ndarray, tol_px: float) -> np.ndarray:
-    """For each choice (n, 2, 2), the larger of its two grasp points' distances to the
+    """For each choice (n, k, 2), the largest of its k grasp points' distances to the
     nearest pixel of ``obj``; inf where that is over ``tol_px``.  The object's pixels
     are read once, and only the choices within its box (grown by the tolerance) are
     measured, through a k-d tree of its pixels."""
@@ -149,7 +102,7 @@ def _distances_to_object_px(obj, choices: np.ndarray, tol_px: float) -> np.ndarr
     points = choices[inside].reshape(-1, 2)
     bound = tol_px * (1 + 1e-9) + 1e-9  # the tree's bound is strict; the tolerance includes its edge
     d, _ = cKDTree(pixels).query(points, distance_upper_bound=bound)
-    d = d.reshape(-1, 2).max(axis=1)
+    d = d.reshape(-1, choices.shape[1]).max(axis=1)
     d[d > tol_px] = np.inf
     out[inside] = d
     return out
@@ -162,23 +115,28 @@ def pair_distance_px(a: np.ndarray, b: np.ndarray) -> float:
     return float(min(straight, crossed))
 
 
-def compare_with_operator(objects, operator_choices: list[np.ndarray], *, um_per_px: float,
-                          tolerance_um: float = 150.0) -> Agreement:
-    """Score one image's wet-mode objects against the operator's choices;
-    ``tolerance_um``: how far from an object's pixels an operator's grasp
-    point may lie and still be on it."""
-    tol_px = tolerance_um / um_per_px
-    chosen_by_operator: dict[int, np.ndarray] = {}
-    out = Agreement()
-    choices = np.asarray(operator_choices, dtype=np.float64).reshape(-1, 2, 2)
-    # the fiber meant is the one both grasp points lie on (a curved fiber's midpoint can
-    # be off the fiber): the nearest such object, the lower id on a tie
+def _assign(objects, choices: np.ndarray, tol_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """The object each choice (n, k, 2) is on, and the distance: the object all its points lie on
+    (a curved fiber's midpoint can be off the fiber), the nearest such, the lower id on a tie; -1 and
+    inf for a choice on none."""
     best = np.full(len(choices), np.inf)
     best_id = np.full(len(choices), -1, dtype=np.int64)
     for obj in objects:
         d = _distances_to_object_px(obj, choices, tol_px)
         better = (d < best) | ((d == best) & np.isfinite(d) & (obj.id < best_id))
         best[better], best_id[better] = d[better], obj.id
+    return best_id, best
+
+
+def compare_with_operator(objects, operator_choices: list[np.ndarray], *, um_per_px: float,
+                          tolerance_um: float = 150.0) -> Agreement:
+    """Score one image's wet-mode objects against the operator's choices;
+    ``tolerance_um``: how far from an object's pixels an operator's grasp
+    point may lie and still be on it."""
+    chosen_by_operator: dict[int, np.ndarray] = {}
+    out = Agreement()
+    choices = np.asarray(operator_choices, dtype=np.float64).reshape(-1, 2, 2)
+    best_id, best = _assign(objects, choices, tolerance_um / um_per_px)
     for pts, obj_id, d in zip(choices, best_id.tolist(), best):
         if not np.isfinite(d):
             out.fn += 1  # the operator's fiber was not detected at all
@@ -200,4 +158,64 @@ def compare_with_operator(objects, operator_choices: list[np.ndarray], *, um_per
             out.fp += 1
         else:
             out.tn += 1  # every object the operator did not list, tangles included
+    return out
+
+
+@dataclass
+class BondAgreement:
+    """The operator's bonds (rows with three points) against the objects of one view: the 2D
+    analysis classes objects but chooses bond grasp points only in 3D (SPEC 6.4), so what is scored
+    is whether the operator's bond was found as a bond."""
+
+    marked: int = 0  # bonds the operator marked (a second row on the same object is not counted)
+    found: int = 0  # ... on an object the analysis classed "bond"
+    other_class: dict[str, int] = field(default_factory=dict)  # ... on an object of another class
+    missed: int = 0  # ... on no detected object
+    not_marked: int = 0  # objects classed "bond" no row was on
+    repeated_rows: int = 0
+
+    def add(self, other: BondAgreement) -> None:
+        self.marked += other.marked
+        self.found += other.found
+        for k, n in other.other_class.items():
+            self.other_class[k] = self.other_class.get(k, 0) + n
+        self.missed += other.missed
+        self.not_marked += other.not_marked
+        self.repeated_rows += other.repeated_rows
+
+    @property
+    def found_fraction(self) -> float | None:
+        return self.found / self.marked if self.marked else None
+
+    def to_dict(self) -> dict:
+        f = self.found_fraction
+        return {"marked": self.marked, "found_as_bond": self.found, "found_as_other": dict(self.other_class),
+                "missed": self.missed, "bonds_not_marked": self.not_marked,
+                "found_fraction": None if f is None else round(f, 4), "repeated_rows": self.repeated_rows}
+
+
+def compare_bonds_with_operator(objects, operator_bonds: list[np.ndarray], *, um_per_px: float,
+                                tolerance_um: float = 150.0) -> BondAgreement:
+    """Score one image's objects against the operator's bonds (3, 2) each: primary, primary,
+    secondary, all three on the bond's object within ``tolerance_um``."""
+    out = BondAgreement()
+    choices = np.asarray(operator_bonds, dtype=np.float64).reshape(-1, 3, 2)
+    best_id, _ = _assign(objects, choices, tolerance_um / um_per_px)
+    classes = {obj.id: obj.object_class for obj in objects}
+    marked: set[int] = set()
+    for obj_id in best_id.tolist():
+        if obj_id < 0:
+            out.marked += 1
+            out.missed += 1
+            continue
+        if obj_id in marked:
+            out.repeated_rows += 1
+            continue
+        marked.add(obj_id)
+        out.marked += 1
+        if classes[obj_id] == "bond":
+            out.found += 1
+        else:
+            out.other_class[classes[obj_id]] = out.other_class.get(classes[obj_id], 0) + 1
+    out.not_marked = sum(c == "bond" and i not in marked for i, c in classes.items())
     return out
