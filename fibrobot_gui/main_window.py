@@ -8,6 +8,8 @@ to what the window shows."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from PySide6.QtCore import QSettings
 from PySide6.QtWidgets import QMainWindow
@@ -94,6 +96,9 @@ class MainWindow(FileActions, QMainWindow):
         for v in self.views:
             v.dragged.connect(self.override.drop)
             v.cursor.connect(self._cursor)
+            v.clicked.connect(self._annotation_click)
+        self.annotation = None  # the annotation tool, once opened (File > Annotate grasp points)
+        self.offline_paths: list = []  # the offline images the views show (empty: the live view)
         session.opened.connect(self._opened)
         session.open_failed.connect(self._open_failed)
         session.frames.connect(self._frames)
@@ -213,6 +218,11 @@ class MainWindow(FileActions, QMainWindow):
 
     def _live_view(self, on: bool) -> None:
         self.session.live_view = on
+        if on:
+            self.offline_paths = []
+            if self.annotation is not None:
+                self.annotation.set_images([])
+            self._draw_annotations()
         self._log("live view on" if on else "live view paused")
 
     def open_images(self, paths=None, um_per_px: float | None = None) -> None:
@@ -240,8 +250,48 @@ class MainWindow(FileActions, QMainWindow):
         self.live_action.blockSignals(False)
         self.session.analyze_files(list(paths), um_per_px)
 
+    def annotate(self):
+        """The annotation tool on the offline images shown: the operator's own grasp points, saved as the
+        ``fibrobot evaluate`` CSV.  Refused (said) while the views show the live cameras."""
+        if self.session.live_view or not self.offline_paths:
+            self._error("annotation marks offline images: open them first (File > Open images for offline "
+                        "analysis), then File > Annotate grasp points")
+            return None
+        if self.annotation is None:
+            from fibrobot_gui.widgets.annotation_dialog import AnnotationDialog
+
+            self.annotation = AnnotationDialog(self)
+            self.annotation.changed.connect(self._draw_annotations)
+            self.annotation.finished.connect(lambda _code: self._annotating(False))
+        self.annotation.set_images(self.offline_paths)
+        self._annotating(True)
+        self.annotation.show()
+        return self.annotation
+
+    def _annotating(self, on: bool) -> None:
+        for v in self.views:
+            v.annotating = on
+        self._draw_annotations()
+
+    def _annotation_click(self, view: int, u: float, v: float) -> None:
+        if self.annotation is not None and self.annotation.isVisible():
+            self.annotation.click(view, u, v)
+
+    def _draw_annotations(self) -> None:
+        a = self.annotation
+        for k, v in enumerate(self.views):
+            shown = a is not None and a.isVisible() and not self.session.live_view and k < len(self.offline_paths)
+            if shown:
+                v.set_annotations(*a.points_on(Path(self.offline_paths[k]).name))
+            else:
+                v.set_annotations([], [])
+
     def _offline(self, paths: list, images: list, results: list, overlays: list, seconds: float) -> None:
         import cv2
+
+        self.offline_paths = list(paths)
+        if self.annotation is not None:
+            self.annotation.set_images(self.offline_paths)
 
         for v in self.views:
             v.clear_overlays()  # nothing left of the live analysis, Detect or a cycle

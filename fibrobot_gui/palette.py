@@ -24,6 +24,7 @@ BRANCH_POINTS = (255, 255, 255)  # small open squares
 RULE_NOTE = (240, 120, 120)  # the text of why an object was set aside (the set-aside colour, lighter)
 EPIPOLAR = (200, 200, 200)  # dashed
 SCALE_BAR = (255, 255, 255)
+ANNOTATION = (255, 150, 40)  # the operator's own grasp points (annotation): crosses, open rings while marking
 
 
 def rgb(meaning: str) -> tuple[int, int, int]:

@@ -12,6 +12,7 @@ def build(window) -> None:
     m.addAction("New run folder", window.session.new_run)
     m.addAction("Open run folder…", window.open_run)
     m.addAction("Open images for offline analysis…", window.open_images)
+    m.addAction("Annotate grasp points on the offline images…", window.annotate)
     m.addSeparator()
     m.addAction("Export results as CSV…", window.export_csv)
     m.addAction("Save screenshot…", window.save_screenshot)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import Signal
+from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import QLabel, QSizePolicy, QToolButton, QVBoxLayout, QWidget
 
 from fibrobot_gui import palette
@@ -32,6 +32,7 @@ SCALE_BAR_LENGTHS_UM = (50, 100, 200, 250, 500, 1000, 2000)  # the bar: the long
 class CameraView(QWidget):
     cursor = Signal(int, float, float)  # camera index, u, v
     dragged = Signal(int, str, float, float)  # camera index, gripper, u, v: a grasp point dropped here
+    clicked = Signal(int, float, float)  # camera index, u, v: a left click on the image while annotating
 
     def __init__(self, index: int, name: str, parent=None):
         super().__init__(parent)
@@ -98,6 +99,14 @@ class CameraView(QWidget):
                                         "border: 1px solid #777; border-radius: 3px; padding: 1px 6px; }")
         self.reset_button.clicked.connect(self.reset_view)
         self.plot.scene().sigMouseMoved.connect(self._moved)
+        self.annotating = False  # clicks on the image are the operator's annotations (``clicked``)
+        self.annotation_marks = pg.ScatterPlotItem(size=13, symbol="x", pen=pg.mkPen(palette.ANNOTATION, width=2),
+                                                   brush=pg.mkBrush(palette.ANNOTATION))
+        self.annotation_pending = pg.ScatterPlotItem(size=13, symbol="o", pen=pg.mkPen(palette.ANNOTATION, width=2),
+                                                     brush=None)
+        self.plot.addItem(self.annotation_marks)
+        self.plot.addItem(self.annotation_pending)
+        self.plot.scene().sigMouseClicked.connect(self._clicked)
 
     def resizeEvent(self, event) -> None:  # noqa: N802 (Qt's name)
         super().resizeEvent(event)
@@ -360,6 +369,21 @@ class CameraView(QWidget):
     def overlay_counts(self) -> tuple[int, int]:
         """(skeleton points drawn, grasp points drawn)."""
         return getattr(self, "_skeleton_points", 0), len(self.points.data)
+
+    def _clicked(self, event) -> None:
+        if not self.annotating or event.button() != Qt.MouseButton.LeftButton or self._last is None:
+            return
+        p = self.plot.getViewBox().mapSceneToView(event.scenePos())
+        h, w = self.frame_shape
+        if 0 <= p.x() < w and 0 <= p.y() < h:
+            event.accept()
+            self.clicked.emit(self.index, float(p.x()), float(p.y()))
+
+    def set_annotations(self, done_uv, pending_uv) -> None:
+        """The operator's marked points on this view's image (n, 2), and those of the object being marked."""
+        for item, pts in ((self.annotation_marks, done_uv), (self.annotation_pending, pending_uv)):
+            a = np.asarray(pts, dtype=float).reshape(-1, 2)
+            item.setData(a[:, 0], a[:, 1])
 
     def _moved(self, pos) -> None:
         if self._last is None:
