@@ -53,6 +53,8 @@ class CycleResult:
     grips: list | None = None  # each gripper's close: the opening reached, whether it holds (GripResult.to_dict)
     params_hash: str | None = None  # the parameter tree it ran with (run_params.params_hash; the run folder's
     #                                 params/<hash>.toml holds the tree)
+    # the chosen target's rules at its grasp points as detected (value, threshold, slack: RuleResult.to_dict)
+    rules: list | None = None
 
     def to_dict(self) -> dict:
         return {"mode": self.mode, "outcome": self.outcome, "cause": self.cause, "cycle_s": round(self.cycle_s, 3),
@@ -60,7 +62,7 @@ class CycleResult:
                 "grasp_points_um": self.grasp_points_um, "overrides": self.overrides,
                 "break_force_mN": self.break_force_mN, "steps": [[n, round(s, 4)] for n, s in self.steps],
                 "graspable": self.graspable, "objects": self.objects, "safe_state": self.safe_state,
-                "judge": self.judge, "grips": self.grips, "params_hash": self.params_hash}
+                "judge": self.judge, "grips": self.grips, "params_hash": self.params_hash, "rules": self.rules}
 
 
 class SequenceEvents:

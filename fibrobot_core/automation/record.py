@@ -21,7 +21,11 @@ its own transaction; the reading commands read them as they are):
     its gripper's frame), break_force_mN, cycle_s, compute_s, steps (JSON
     [[step, s], ...]), created (ISO time), params_hash (the parameter tree
     the cycle ran with: the run folder's ``params/<hash>.toml``; NULL in rows
-    written before version 3)
+    written before version 3), rules (JSON: the chosen target's rules at its
+    grasp points as the detection decided them, ``[{"name", "passed",
+    "value", "unit", "threshold", "at_least", "slack"}, ...]``, ``slack`` the
+    value's distance to the threshold, positive on the passing side; NULL
+    before version 3 or without a target), for ``fibrobot record rules``
 ``overrides``
     id, handled_id, gripper, displacement_um, forced (0/1), warnings (JSON)
 """
@@ -64,7 +68,8 @@ MIGRATIONS = {
     # the file says what it is: SQLite's header field for applications (`file` shows it too)
     2: [f"PRAGMA application_id = {APPLICATION_ID}"],
     # the parameter tree each handled object was decided and moved with (run_params.params_hash)
-    3: ["ALTER TABLE handled ADD COLUMN params_hash TEXT"],
+    # ... and the chosen target's rules with their thresholds and margins (fibrobot record rules)
+    3: ["ALTER TABLE handled ADD COLUMN params_hash TEXT", "ALTER TABLE handled ADD COLUMN rules TEXT"],
 }
 
 TABLES = ("runs", "handled", "overrides")
@@ -213,13 +218,14 @@ class MeasurementRecord:
             cur = self.db.execute(
                 """INSERT INTO handled (run_id, cycle, seed, kind, outcome, cause, length_um, width_um, curl,
                    centerline_um, grasp_points_um, break_force_mN, cycle_s, compute_s, steps, created,
-                   params_hash)
-                   VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
+                   params_hash, rules)
+                   VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
                 (run_id, cycle, seed, t.get("kind"), result.outcome, _text(result.cause), t.get("length_um"),
                  t.get("width_um"), t.get("curl"), json.dumps(t.get("centerline_um")) if t else None,
                  json.dumps(result.grasp_points_um), result.break_force_mN, result.cycle_s, result.compute_s,
                  json.dumps([[n, round(s, 4)] for n, s in result.steps]), _now(),
-                 getattr(result, "params_hash", None)))
+                 getattr(result, "params_hash", None),
+                 None if getattr(result, "rules", None) is None else json.dumps(result.rules)))
             handled = int(cur.lastrowid)
             for o in result.overrides:
                 self.db.execute("INSERT INTO overrides (handled_id, gripper, displacement_um, forced, warnings) "

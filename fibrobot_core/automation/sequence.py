@@ -352,6 +352,8 @@ class GraspCycle:
             if sigma and max(sigma) > UNCERTAIN_RECONSTRUCTION_UM:
                 self._log("warning", message=f"target's reconstruction is uncertain up to {max(sigma):.0f} µm")
         self.result.target = target_geometry(c)
+        grasp = c.entry.get("grasp") or {}
+        self.result.rules = grasp.get("rules") or c.entry.get("rules")  # (wet: the entry's own)
 
     def _grasp_points(self):
         c = self.state.target

@@ -235,11 +235,14 @@ def add_commands(sub) -> None:
                     help="the zooms to focus at (default: the optics' zoom now); the optics end where they began")
     th.add_argument("--manipulators", metavar="N,S", help="which jaws, comma-separated (default: every calibrated "
                                                          "one)")
-    rec = sub.add_parser("record", help="the measurement record: summary statistics or CSV export")
-    rec.add_argument("action", choices=("summary", "export"))
+    rec = sub.add_parser("record", help="the measurement record: summary statistics, CSV export, outcomes "
+                                        "against the grasp rules' margins")
+    rec.add_argument("action", choices=("summary", "export", "rules"))
     rec.add_argument("database", metavar="RECORD.sqlite")
-    rec.add_argument("--csv", metavar="OUT", help="export: the CSV file to write")
+    rec.add_argument("--csv", metavar="OUT", help="export: the CSV file to write; rules: also as CSV")
     rec.add_argument("--run", type=_count, help="only this run (its id)")
+    rec.add_argument("--bins", type=_count, default=5, help="rules: slack bins per rule (default 5)")
+    rec.add_argument("--json", metavar="OUT", help="rules: also as JSON")
     rp = sub.add_parser("replay", help="re-make a run's decisions offline from its folder")
     rp.add_argument("folder", metavar="RUN_FOLDER")
     add_params_arguments(rp, "replay every cycle with this preset's tree instead of the one it ran with "

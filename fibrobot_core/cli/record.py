@@ -1,4 +1,5 @@
-"""``fibrobot record`` (the measurement record: summary, CSV export) and
+"""``fibrobot record`` (the measurement record: summary, CSV export, outcomes against the rules'
+margins) and
 ``fibrobot replay`` (a run's decisions made again from its folder).
 
 Both only read: the record is opened read-only (a file that is not a
@@ -23,14 +24,16 @@ from fibrobot_core.files import json_text
 
 
 def run_record(args) -> int:
-    if args.action == "export":
-        if not args.csv:
-            return fail("record export needs --csv OUT (the CSV file to write)")
-        problem = check_output_file(args.csv, "--csv")
+    if args.action == "export" and not args.csv:
+        return fail("record export needs --csv OUT (the CSV file to write)")
+    if args.action == "summary" and args.csv:
+        return fail("--csv goes with record export or record rules")
+    if getattr(args, "json", None) and args.action != "rules":
+        return fail("--json goes with record rules (record summary prints JSON)")
+    for option, path in (("--csv", args.csv), ("--json", getattr(args, "json", None))):
+        problem = check_output_file(path, option)
         if problem:
             return fail(problem)
-    elif args.csv:
-        return fail("--csv goes with record export")
     try:
         record = MeasurementRecord(args.database, read_only=True)
     except FibrobotError as exc:
@@ -44,6 +47,8 @@ def run_record(args) -> int:
             except OSError as exc:
                 return fail(f"cannot write --csv {args.csv}: {exc.strerror or exc}")
             print(f"{n} rows written to {args.csv}", file=sys.stderr)
+        elif args.action == "rules":
+            return _rules(record, args)
         else:
             print(json_text(record.summary(run_id=args.run), indent=1))
     finally:
@@ -68,3 +73,44 @@ def run_replay(args) -> int:
               f"{r['chosen']} graspable again: {r['chosen_graspable_again']}{'' if agree else '  DIFFERS'}")
     print(f"{same} of {len(rows)} decisions replayed the same", file=sys.stderr)
     return Exit.DONE if same == len(rows) else Exit.NOT_MET
+
+
+RULES_CSV_COLUMNS = ("rule", "unit", "at_least", "threshold", "slack_low", "slack_high", "cycles", "successes",
+                     "success_rate", "suggested_threshold", "failures_excluded", "successes_excluded")
+
+
+def _rules(record, args) -> int:
+    """``record rules``: success per rule-margin bin, and each rule's threshold the outcomes point to."""
+    import csv
+    import io
+
+    from fibrobot_core.analysis.rule_outcomes import report_lines, rule_outcomes
+    from fibrobot_core.files import write_text_atomically
+
+    if record.schema_version < 3:
+        return fail(f"the record {args.database} has schema version {record.schema_version}: its cycles carry no "
+                    "rule margins (recorded from Fibrobot's record schema 3 on); record new cycles", Exit.NOT_MET)
+    advice = rule_outcomes(record.rows(args.run), bins=args.bins)
+    if not advice:
+        return fail(f"no cycle in {args.database}" + (f" run {args.run}" if args.run is not None else "")
+                    + " succeeded or failed with its rules recorded: nothing to analyse", Exit.NOT_MET)
+    print("\n".join(report_lines(advice)))
+    try:
+        if args.csv:
+            buf = io.StringIO()
+            w = csv.writer(buf, lineterminator="\n")
+            w.writerow(RULES_CSV_COLUMNS)
+            for a in advice:
+                d = a.to_dict()
+                for b in d["bins"]:
+                    w.writerow([d["rule"], d["unit"], d["at_least"], d["threshold"], b["slack_low"], b["slack_high"],
+                                b["cycles"], b["successes"], b["success_rate"], d["suggested_threshold"],
+                                d["failures_excluded"], d["successes_excluded"]])
+            write_text_atomically(args.csv, buf.getvalue())
+        if args.json:
+            write_text_atomically(args.json, json_text({"schema_version": 1, "database": str(args.database),
+                                                        "run": args.run, "rules": [a.to_dict() for a in advice]},
+                                                       indent=1) + "\n")
+    except OSError as exc:
+        return fail(f"cannot write the analysis: {exc.strerror or exc}")
+    return Exit.DONE
