@@ -109,20 +109,8 @@ def run_autograsp(args) -> int:
     except FibrobotError as exc:
         return fail(exc)
     finally:
-        if station is not None:
-            station.close()
-        if run is not None:
-            run.close()
-        else:
-            record.close()
-    report["run_folder"] = str(run.folder)
-    report["record"] = str(run.record.path)
-    report["wall_s"] = round(time.perf_counter() - t0, 2)
-    text = json_text(report, indent=1)
-    if args.json:
-        write_text_atomically(Path(args.json), text)
-    else:
-        print(text)
+        _close(station, run, record)
+    _write_report(report, run, args, t0)
     print(f"{report['successes']} of {len(report['cycles'])} attempted ({100 * report['success_rate']:.0f}%), "
           f"{report['scenes']} scenes, graspable fraction {report['graspable_fraction']:.2f}, "
           f"mean cycle {report['mean_cycle_s']:.1f} s (compute {report['mean_compute_s']:.2f} s); "
@@ -200,20 +188,8 @@ def run_session(args) -> int:
     except FibrobotError as exc:
         return fail(exc)
     finally:
-        if station is not None:
-            station.close()
-        if run is not None:
-            run.close()
-        else:
-            record.close()
-    report["run_folder"] = str(run.folder)
-    report["record"] = str(run.record.path)
-    report["wall_s"] = round(time.perf_counter() - t0, 2)
-    text = json_text(report, indent=1)
-    if args.json:
-        write_text_atomically(Path(args.json), text)
-    else:
-        print(text)
+        _close(station, run, record)
+    _write_report(report, run, args, t0)
     say(f"{report['successes']} of {report['attempted']} attempts succeeded, {len(report['skipped'])} targets "
         f"skipped; session {report['state']}: {report['reason']}; run folder {run.folder}")
     return session_status(report)
@@ -230,3 +206,25 @@ def session_status(report: dict) -> int:
         return EXIT_CANCELLED
     print_error(f"the session stopped: {report['reason']}")
     return Exit.DEVICE_FAULT if kind == "fault" else Exit.NOT_MET
+
+
+def _close(station, run, record) -> None:
+    """The station, then the run folder (its record with it), or the record alone when no run was made."""
+    if station is not None:
+        station.close()
+    if run is not None:
+        run.close()
+    else:
+        record.close()
+
+
+def _write_report(report: dict, run, args, t0: float) -> None:
+    """Where the run went and how long it took, added to ``report``; then the JSON to --json or stdout."""
+    report["run_folder"] = str(run.folder)
+    report["record"] = str(run.record.path)
+    report["wall_s"] = round(time.perf_counter() - t0, 2)
+    text = json_text(report, indent=1)
+    if args.json:
+        write_text_atomically(Path(args.json), text)
+    else:
+        print(text)
