@@ -7,8 +7,10 @@ and its outcome.  Per rule, over the cycles that succeeded or failed:
 - the success rate per bin of slack (quantile bins: each holds about as many
   cycles), so that a rule whose thin margins go with failures shows it;
 - the threshold that would have excluded the most failures at the least cost
-  in successes: among the measured values, the one maximising
-  (failures excluded - successes excluded); ties go to the smallest change.
+  in successes: among the measured values, the one maximising Youden's J,
+  the share of the failures it excludes less the share of the successes it
+  excludes (each outcome weighed by its own total: failures are rare when a
+  rig mostly succeeds); ties go to the smallest change.
   Only a tighter threshold can be judged so: cycles a looser one would have
   let through were never run.
 
@@ -49,7 +51,7 @@ class RuleAdvice:
     cycles: int
     successes: int
     bins: list[SlackBin] = field(default_factory=list)
-    suggested: float | None = None  # None: no tighter threshold excludes more failures than successes
+    suggested: float | None = None  # None: no tighter threshold excludes a larger share of the failures
     failures_excluded: int = 0
     successes_excluded: int = 0
 
@@ -57,13 +59,22 @@ class RuleAdvice:
     def failures(self) -> int:
         return self.cycles - self.successes
 
+    @property
+    def j(self) -> float:
+        """Youden's J of the suggested threshold (0 without one): the share of the failures it excludes
+        less the share of the successes."""
+        if self.suggested is None or not self.failures:
+            return 0.0
+        return self.failures_excluded / self.failures - (self.successes_excluded / self.successes
+                                                          if self.successes else 0.0)
+
     def to_dict(self) -> dict:
         def r(x):
             return None if x is None else round(float(x), 3)
 
         return {"rule": self.rule, "unit": self.unit, "at_least": self.at_least, "threshold": r(self.threshold),
                 "cycles": self.cycles, "successes": self.successes, "failures": self.failures,
-                "suggested_threshold": r(self.suggested), "failures_excluded": self.failures_excluded,
+                "suggested_threshold": r(self.suggested), "j": r(self.j), "failures_excluded": self.failures_excluded,
                 "successes_excluded": self.successes_excluded,
                 "bins": [{"slack_low": r(b.low), "slack_high": r(b.high), "cycles": b.cycles, "successes": b.successes,
                           "success_rate": r(b.success_rate)} for b in self.bins]}
@@ -103,11 +114,12 @@ def advise(name: str, seen: list[tuple[float, float, bool, bool, str]], bins: in
         inside = (slack >= lo) & ((slack <= hi) if k == len(edges) - 2 else (slack < hi))
         advice.bins.append(SlackBin(float(lo), float(hi), int(inside.sum()), int((inside & ok).sum())))
     # a tighter threshold t: at_least excludes value < t, else value > t
-    best = (0, 0.0, None, 0, 0)  # (score, -change, t, failures excluded, successes excluded)
-    for t in np.unique(values):
+    n_fail, n_succ = int((~ok).sum()), int(ok.sum())
+    best = (0.0, 0.0, None, 0, 0)  # (J, -change, t, failures excluded, successes excluded)
+    for t in np.unique(values) if n_fail else ():
         excluded = values < t if at_least else values > t
         fails, succs = int((excluded & ~ok).sum()), int((excluded & ok).sum())
-        score = fails - succs
+        score = fails / n_fail - (succs / n_succ if n_succ else 0.0)
         key = (score, -abs(float(t) - now))
         if score > 0 and key > best[:2]:
             best = (score, -abs(float(t) - now), float(t), fails, succs)
@@ -131,8 +143,16 @@ def report_lines(advice: list[RuleAdvice]) -> list[str]:
             rate = "n/a" if b.success_rate is None else f"{100 * b.success_rate:.0f} %"
             lines.append(f"  slack {b.low:9.2f} .. {b.high:9.2f} {a.unit}: {b.cycles:4d} cycles, {rate} succeeded")
         if a.suggested is None:
-            lines.append("  no tighter threshold would have excluded more failures than successes")
+            lines.append("  no tighter threshold would have excluded a larger share of the failures than of the "
+                         "successes")
         else:
+            kept = max(1, a.cycles - a.failures_excluded - a.successes_excluded)
             lines.append(f"  threshold {a.suggested:g} {a.unit} would have excluded {a.failures_excluded} of "
-                         f"{a.failures} failures and {a.successes_excluded} of {a.successes} successes")
+                         f"{a.failures} failures and {a.successes_excluded} of {a.successes} successes (J {a.j:.2f}; "
+                         f"success rate {100 * a.successes / a.cycles:.0f} % -> "
+                         f"{100 * (a.successes - a.successes_excluded) / kept:.0f} %)")
+    strongest = max((a for a in advice if a.suggested is not None), key=lambda a: a.j, default=None)
+    if strongest is not None:
+        lines.append(f"the failures point most to {strongest.rule} (J {strongest.j:.2f}): {strongest.suggested:g} "
+                     f"{strongest.unit} instead of {strongest.threshold:g}")
     return lines

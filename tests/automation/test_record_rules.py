@@ -57,8 +57,7 @@ def test_the_bad_threshold_is_recovered_and_the_innocent_rule_left(tmp_path):
     assert d_p.failures_excluded >= 0.9 * too_near and d_p.successes_excluded <= 3
     # the thinnest margins fail, the widest succeed (mostly)
     assert d_p.bins[0].success_rate < 0.3 and d_p.bins[-1].success_rate > 0.7
-    assert advice["clearance"].suggested is None or advice["clearance"].failures_excluded - \
-        advice["clearance"].successes_excluded <= 3  # nothing to gain there
+    assert d_p.j > 0.6 and advice["clearance"].j < 0.3  # the failures point to d_p, not to the clearance
 
 
 def test_the_command_prints_writes_csv_and_json_and_refuses_an_old_record(tmp_path, capsys):
@@ -68,6 +67,7 @@ def test_the_command_prints_writes_csv_and_json_and_refuses_an_old_record(tmp_pa
     assert main(["record", "rules", str(path), "--csv", str(out_csv), "--json", str(out_json)]) == 0
     printed = capsys.readouterr().out
     assert "bond_distance (value >= 20 µm): 200 cycles" in printed and "would have excluded" in printed
+    assert "the failures point most to bond_distance" in printed
     rows = list(csv.DictReader(out_csv.open()))
     assert {r["rule"] for r in rows} == {"bond_distance", "clearance"} and len(rows) == 10
     doc = json.loads(out_json.read_text())
