@@ -22,6 +22,7 @@ cycle close together) and returns each one's :class:`GripResult`.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -121,16 +122,19 @@ def _opening_target(low: float, expected_width_um: float | None, squeeze_um: flo
     return max(low, float(expected_width_um) - squeeze_um)
 
 
-class Closing:
-    """A close in progress: :meth:`poll` looks once (None while it goes on), :meth:`wait` until done."""
+class Closing(ABC):
+    """A close in progress: :meth:`poll` looks once (None while it goes on), :meth:`wait` until done.
+    Each gripper kind has its own (:class:`ClosedLoopClosing`, :class:`VoltageClosing`)."""
 
     clock = None
 
+    @abstractmethod
     def poll(self) -> GripResult | None:
-        raise NotImplementedError
+        """Look once: the result when the close has ended, None while it goes on."""
 
+    @abstractmethod
     def stop(self) -> None:
-        raise NotImplementedError
+        """Stop the jaw where it is."""
 
     def wait(self, *, check: Callable[[], None] | None = None) -> GripResult:
         return wait_grips([self], check=check)[0]
