@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from fibrobot_core.errors import BadInputError, DeviceError
+from fibrobot_core.errors import BadInputError
 from fibrobot_core.params import param
 
 #: the crossings' levels, as fractions of the way from the curve's floor to its peak
@@ -167,14 +167,8 @@ class Autofocus:
             settled_at = self._go(steps)
             values = []
             for cam in self.cameras:
-                frame = cam.grab()
-                tries = 0
-                while frame.timestamp_s < settled_at:  # buffered during the move: not this focus's frame
-                    tries += 1
-                    if tries > 5:
-                        raise DeviceError(f"{cam.name}: no frame exposed after the focus move settled "
-                                          "(5 frames older than the move): check the camera's trigger")
-                    frame = cam.grab()
+                # exposed after the focus stood still (the ones exposed during the move are discarded)
+                frame = cam.grab_after(settled_at, max_stale=5)
                 values.append(sharpness(frame.image, self.params.downsample))
             self._per_camera[steps] = values
             sweep.frames += len(values)

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import glob
 import os
+import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,6 +36,10 @@ class Bench:
     clock: object
     simulated: bool
     simulation: object | None = field(default=None, repr=False)  # the SimulatedRig, for its ground truth
+    # one taker of the cameras' frames at a time: a stereo pair is taken whole (both triggered, both
+    # fetched) before the live view takes its next frames, which would else take a triggered frame or
+    # push a free-running camera's frame counter past the pair's instant
+    acquisition: threading.RLock = field(default_factory=threading.RLock, repr=False, compare=False)
 
     @property
     def profile(self) -> RigProfile:
@@ -47,7 +53,18 @@ class Bench:
     def views(self, params: SyncParams = DEFAULT_SYNC) -> list[Frame]:
         """One frame of each camera, exposed after the rig's last move settled, the views within
         ``params.pair_tolerance_ms`` of each other (a pair out of sync retaken, then refused)."""
-        return settled_views(self.cameras, self.rig.motion.settled_s, params=params)
+        with self.acquisition:
+            return settled_views(self.cameras, self.rig.motion.settled_s, params=params)
+
+    def live_frames(self) -> tuple[list[Frame], float]:
+        """The next frame of each camera, whenever exposed (the live view), and the monotonic time the
+        first was delivered (a camera paces its grabs); a procedure's pair is never split by them."""
+        frames, first = [], None
+        with self.acquisition:
+            for cam in self.cameras:
+                frames.append(cam.grab())
+                first = first or time.monotonic()
+        return frames, first
 
     def frame_counts(self) -> dict[str, dict[str, int]]:
         """Each camera's frames so far: grabbed, stale (exposed before a settle, discarded), dropped."""

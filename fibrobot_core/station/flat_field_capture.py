@@ -44,7 +44,8 @@ def capture_dark(bench, n: int = FRAMES_PER_CAPTURE) -> list[np.ndarray]:
     try:
         rig.backlight.set_intensity_percent(0.0)
         rig.calibration_light.set_intensity_percent(0.0)
-        return mean_frames(bench.cameras, n, bench.rig.motion.settled_s)
+        with bench.acquisition:  # the live view's grabs not among them
+            return mean_frames(bench.cameras, n, bench.rig.motion.settled_s)
     finally:
         rig.backlight.set_intensity_percent(lights[0])
         rig.calibration_light.set_intensity_percent(lights[1])
@@ -64,7 +65,8 @@ def capture_backlight(bench, n: int = FRAMES_PER_CAPTURE, *, sample_removed: boo
         rig.calibration_light.set_intensity_percent(0.0)
         if sim is not None:
             sim.take_sample_away()
-        return mean_frames(bench.cameras, n, bench.rig.motion.settled_s)
+        with bench.acquisition:  # the live view's grabs not among them
+            return mean_frames(bench.cameras, n, bench.rig.motion.settled_s)
     finally:
         if sim is not None:
             sim.take_sample_away(False)

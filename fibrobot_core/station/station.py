@@ -517,11 +517,8 @@ class Station(CalibrationsInUse):
 
     def grab_timed(self) -> tuple[list, float]:
         """(frames, monotonic time the first was delivered): a camera paces its grabs."""
-        images, first = [], None
-        for cam in self.bench.cameras:
-            images.append(cam.grab().image)
-            first = first or time.monotonic()
-        return images, first
+        frames, first = self.bench.live_frames()
+        return [f.image for f in frames], first
 
     def recover(self) -> list[str]:
         """After a fault: reconnect lost controllers, reach the safe state, grippers back to ready.

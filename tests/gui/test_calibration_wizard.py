@@ -261,7 +261,8 @@ def test_esc_in_the_wizard_is_stop_all_and_cancel_stops_first_asks_then_puts_the
     positions = Positions()
     session.positions.connect(positions.seen)
     wizard.next()  # -> the run
-    qtbot.waitUntil(lambda: wizard.run_page.bar.value() >= 3, timeout=60000)
+    qtbot.waitUntil(lambda: wizard.run_page.bar.value() >= 3 or wizard.result[1] is not None, timeout=60000)
+    assert wizard.result[1] is None, wizard.result[1]  # under way, not ended
     assert rig.backlight.intensity_percent == 0.0 and rig.calibration_light.on  # the calibration light
     assert len(set(positions.xs)) >= 3  # the devices table follows N through the run, not frozen
     wizard.activateWindow()
@@ -274,7 +275,8 @@ def test_esc_in_the_wizard_is_stop_all_and_cancel_stops_first_asks_then_puts_the
     window.banner.resume_button.click()
     qtbot.waitUntil(lambda: not session.station.stopped, timeout=5000)
     wizard.run_page.again.click()
-    qtbot.waitUntil(lambda: wizard.run_page.bar.value() >= 2, timeout=60000)
+    qtbot.waitUntil(lambda: wizard.run_page.bar.value() >= 2 or wizard.result[1] is not None, timeout=60000)
+    assert wizard.result[1] is None, wizard.result[1]
     wizard.button(wizard.WizardButton.CancelButton).click()
     assert session.station.stopped and wizard.isVisible()
     box = wizard.discard_question

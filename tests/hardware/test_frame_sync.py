@@ -92,3 +92,37 @@ def test_a_frame_decided_on_is_exposed_after_the_last_light_change():
         assert sim.rig.motion.settled_s >= switched
     finally:
         sim.close()
+
+
+def test_the_live_views_grabs_beside_a_procedure_never_split_its_stereo_pairs():
+    """The GUI's live view grabs the cameras on its own thread while a procedure (a calibration run)
+    takes its pairs: on the unpaced virtual clock every grab of the live view moves a free-running
+    camera's frame counter on, so a pair split by them is a frame period (111 ms) apart.  The bench
+    takes a pair whole."""
+    import threading
+
+    from fibrobot_core.hardware.profile import load_profile, with_ideal_cameras
+    from fibrobot_core.station.bench import open_bench
+
+    bench = open_bench(with_ideal_cameras(load_profile()), zoom=2.0)
+    stop = threading.Event()
+    live_frames = []
+
+    def live_view():
+        while not stop.is_set():
+            frames, _ = bench.live_frames()
+            live_frames.append(frames)
+
+    viewer = threading.Thread(target=live_view, daemon=True)
+    try:
+        viewer.start()
+        spreads = []
+        for _ in range(40):
+            frames = bench.views()
+            spreads.append(frames[1].exposure_start_s - frames[0].exposure_start_s)
+        assert live_frames  # the live view ran beside the pairs
+        assert max(abs(s) for s in spreads) <= 0.050
+    finally:
+        stop.set()
+        viewer.join(5)
+        bench.close()

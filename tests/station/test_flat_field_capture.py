@@ -54,7 +54,7 @@ def test_the_dark_and_backlight_frames_are_captured_and_the_lights_put_back(benc
 
 
 def test_a_real_rig_needs_the_operator_to_remove_the_sample(bench):
-    real = SimpleNamespace(rig=bench.rig, cameras=bench.cameras, simulation=None)
+    real = SimpleNamespace(rig=bench.rig, cameras=bench.cameras, simulation=None, acquisition=bench.acquisition)
     from fibrobot_core.station.flat_field_capture import capture_backlight
 
     with pytest.raises(BadInputError, match="take the sample off the stage"):
