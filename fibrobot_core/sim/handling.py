@@ -16,10 +16,12 @@ positions:
 - a fiber held by two or more grippers whose tips have all risen
   ``LIFT_UM`` above where they closed has come up: it leaves the glass and
   is no longer seen (out of focus, off the sample);
-- a bond whose primary fiber is held (N and S) and whose secondary is held
-  by another gripper that has moved ``BREAK_PULL_UM`` away breaks: its
-  simulated break force is reported, and the secondary fiber follows that
-  gripper until released;
+- the forces on the jaws, and what breaks or slips, come from the sample's
+  mechanics (:mod:`~fibrobot_core.sim.mechanics`: each fiber's modulus and
+  strength, each bond's shear strength, each jaw's friction limit from how
+  it sits on the fiber): a bond whose primary is held (N and S) and whose
+  secondary is pulled by a third jaw breaks when the pull reaches its shear
+  strength, and the secondary fiber follows that gripper until released;
 - a gripper that opens lets go: a fiber that was lifted is gone for good
   (it went to the tester), anything else stays where it now lies.
 
@@ -38,13 +40,13 @@ import numpy as np
 
 from fibrobot_core.sim.grasp_judge import GraspCommand, JudgeParams, Verdict, judge_grasp
 from fibrobot_core.sim.jaw_contact import DRY_GIVE, WET_GIVE, Jaws, contact_opening_um, extent_between
+from fibrobot_core.sim.mechanics import Mechanics, Seating, draw_mechanics
 from fibrobot_core.sim.mounts import MOUNTS
 from fibrobot_core.sim.scene import FiberScene
-from fibrobot_core.sim.stage import scene_on_stage
+from fibrobot_core.sim.stage import scene_on_stage, stage_transform
 
 CLOSED_UM = 60.0  # a gripper below this opening has closed (on a fiber, or on nothing)
 LIFT_UM = 100.0  # tips this far above where they closed: the fiber is off the glass
-BREAK_PULL_UM = 150.0  # the secondary's gripper this far (XY) from where it closed: the bond has broken
 BOND_STRENGTH_MEDIAN_MN = 4.0
 BOND_STRENGTH_SIGMA = 0.5  # of the log
 
@@ -81,6 +83,7 @@ class HandlingModel:
         self._lock = threading.RLock()
         self._grippers = self._gripper_channels()
         self.give = WET_GIVE if sim.profile.layout == "top" else DRY_GIVE  # Fibrobot I's fibers are wet
+        self.sensor_stiffness_N_per_m: dict[str, float] = {}  # gripper -> its force sensor's spring (the rig sets it)
         for unit in {id(u): u for u, _ch in self._grippers.values()}.values():
             unit.on_settled.append(lambda ch, pos, unit=unit: self._settled_on(unit, ch, pos))
         for g, (unit, ch) in self._grippers.items():
@@ -100,6 +103,9 @@ class HandlingModel:
             rng = np.random.default_rng(10_000 + seed)
             self.bond_strength_mN = [float(BOND_STRENGTH_MEDIAN_MN * np.exp(rng.normal(0.0, BOND_STRENGTH_SIGMA)))
                                      for _ in scene.bonds]
+            self.mechanics: Mechanics = draw_mechanics(scene, [f * 1000.0 for f in self.bond_strength_mN], seed=seed,
+                                                       jaw_length_um=self.judge.jaw_length_um,
+                                                       sensor_stiffness_N_per_m=self.sensor_stiffness_N_per_m)
             self._opening = {g: self._opening_now(g) for g in self._grippers}
 
     # -- the simulator's side ------------------------------------------------
@@ -144,10 +150,29 @@ class HandlingModel:
                            opening_um=float(opening_um), jaw_bottom_um=float(tip[2]),
                            squeeze_um=round(extent - closed_um, 3) if extent > 0 else None)
         verdict = judge_grasp(present, cmd, self.judge)
+        seen_as = verdict.fiber
         if verdict.fiber is not None:  # back to the sample's own fiber numbering
             verdict = replace(verdict, fiber=self._present_index[verdict.fiber])
         self.grips[gripper] = Grip(gripper, verdict, tip)
+        if verdict.holds:
+            self._hold(gripper, verdict, present.fibers[seen_as].centerline_um, tip, cmd)
         self.log.grasps.append((gripper, verdict))
+
+    def _hold(self, gripper: str, verdict: Verdict, line_um: np.ndarray, tip: np.ndarray, cmd: GraspCommand) -> None:
+        """The mechanics told of a jaw that holds: where along the fiber, and how it sits on it."""
+        k = verdict.fiber
+        arcs = self.mechanics.arcs[k]
+        i = int(np.argmin(np.hypot(*(line_um[:, :2] - tip[:2]).T)))
+        half = self.judge.jaw_length_um / 2
+        inside = np.flatnonzero(np.abs(arcs - arcs[i]) <= half)
+        j0, j1 = int(inside[0]), int(inside[-1])
+        arc = float(arcs[j1] - arcs[j0])
+        straightness = float(np.linalg.norm(line_um[j1] - line_um[j0]) / arc) if arc > 0 else 1.0
+        m = verdict.measured
+        self.mechanics.hold(gripper, k, float(arcs[i]), Seating(
+            lateral_um=float(m.get("lateral_um", 0.0)), opening_um=float(cmd.opening_um),
+            angle_deg=float(m.get("angle_from_perpendicular_deg", 0.0)), straightness=straightness,
+            squeeze_um=float(m.get("squeeze_um", 1.0) if cmd.squeeze_um is not None else 1.0)))
 
     def _present_on_stage(self) -> FiberScene:
         """The fibers on the glass now, where the stages put them (the jaws and the judge see them there)."""
@@ -180,6 +205,7 @@ class HandlingModel:
         return contact_phys if to < contact_phys <= frm else None
 
     def _release(self, gripper: str) -> None:
+        self.mechanics.let_go(gripper)
         grip = self.grips.pop(gripper, None)
         if grip is None or grip.fiber is None:
             return
@@ -212,19 +238,41 @@ class HandlingModel:
         return fiber in self.pulled.values()
 
     def _update_bonds(self) -> None:
-        for b, bond in enumerate(self.scene.bonds):
-            if b in self.broken:
-                continue
-            for held, pulled in ((bond.primary, bond.secondary), (bond.secondary, bond.primary)):
-                # either fiber may be the one held on both sides of the bond (the analysis picks)
-                holders, pullers = self._holders(held), self._holders(pulled)
-                if len(holders) < 2 or not pullers:
-                    continue
-                if np.hypot(*self._pull_offset(pullers[0])) >= BREAK_PULL_UM:
-                    self.broken.add(b)
-                    self.pulled[b] = pulled
-                    self.log.breaks.append(BondBreak(b, self.bond_strength_mN[b], self.sim.clock.now()))
-                    break
+        """The mechanics evaluated with the jaws where they are now: the bonds it broke are broken."""
+        self._evaluate()
+        for b in sorted(self.mechanics.broken_bonds - self.broken):
+            _held, pulled = self.mechanics.bond_fibers[b]
+            failure = next(f for f in self.mechanics.failures if f.bond == b)
+            self.broken.add(b)
+            self.pulled[b] = pulled
+            self.log.breaks.append(BondBreak(b, failure.force_uN / 1000.0, failure.time_s))
+
+    def _evaluate(self) -> dict[str, np.ndarray]:
+        """The forces on the jaws now (µN, stage frame), from the sample's mechanics (under the lock)."""
+        x, y, angle = self.sim.true_stage_pose()
+        axis = self.sim.field_centre_um[:2]
+
+        def crossing_now(b: int) -> np.ndarray:
+            bond = self.scene.bonds[b]
+            held = self.mechanics.bond_fibers[b][0]
+            at = stage_transform(np.array([bond.crossing_um]), angle_deg=angle, xy_um=(x, y), axis_um=axis)[0]
+            moved = [self._tips[g.gripper] - g.closed_tip_um for g in self._holders(held)]
+            return at + (np.mean(moved, axis=0) if moved else 0.0)
+
+        probes = {}  # closed jaws holding nothing push what they meet
+        for g, opening in self._opening.items():
+            if opening < CLOSED_UM and g in self._tips and (g not in self.grips or self.grips[g].fiber is None):
+                a = np.radians(MOUNTS[g].heading_deg)  # the manipulator's +y in the stage frame
+                probes[g] = (self._tips[g], np.array([-np.sin(a), np.cos(a)]), self.judge.jaw_height_um)
+        return self.mechanics.evaluate(self._tips, crossing_now, self.sim.clock.now(), probes)
+
+    def force_on(self, gripper: str) -> np.ndarray:
+        """The force (µN, stage frame) the sample exerts on the gripper's jaws now."""
+        tips = self._read_tips()
+        with self._lock:
+            self._tips = tips
+            self._update_bonds()
+            return self.mechanics.forces.get(gripper, np.zeros(3)).copy()
 
     def _scene_for_judging(self) -> FiberScene:
         keep = [k for k in range(len(self.scene.fibers)) if k not in self.gone and not self._lifted(k)]
