@@ -55,6 +55,8 @@ class CycleResult:
     #                                 params/<hash>.toml holds the tree)
     # the chosen target's rules at its grasp points as detected (value, threshold, slack: RuleResult.to_dict)
     rules: list | None = None
+    test: dict | None = None  # the force test run after the grasp (ForceTestResult.to_dict), if one was asked for
+    test_curve: dict | None = field(default=None, repr=False)  # its sampled columns (the run folder's HDF5 file)
 
     def to_dict(self) -> dict:
         return {"mode": self.mode, "outcome": self.outcome, "cause": self.cause, "cycle_s": round(self.cycle_s, 3),
@@ -62,7 +64,8 @@ class CycleResult:
                 "grasp_points_um": self.grasp_points_um, "overrides": self.overrides,
                 "break_force_mN": self.break_force_mN, "steps": [[n, round(s, 4)] for n, s in self.steps],
                 "graspable": self.graspable, "objects": self.objects, "safe_state": self.safe_state,
-                "judge": self.judge, "grips": self.grips, "params_hash": self.params_hash, "rules": self.rules}
+                "judge": self.judge, "grips": self.grips, "params_hash": self.params_hash, "rules": self.rules,
+                "test": self.test}
 
 
 class SequenceEvents:

@@ -28,6 +28,19 @@ its own transaction; the reading commands read them as they are):
     before version 3 or without a target), for ``fibrobot record rules``
 ``overrides``
     id, handled_id, gripper, displacement_um, forced (0/1), warnings (JSON)
+``tests`` (version 4)
+    id, handled_id, run_id, kind (bond-shear / tensile), sensor, failure_mode,
+    strength_role (value / censored / excluded), peak_force_uN,
+    stiffness_N_per_m, displacement_at_break_um, work_to_break_nJ, span_um,
+    width_um, ended (why the test ended), params (JSON), curve_file (the
+    test's HDF5 file, relative to its run folder), metadata (JSON: the
+    sample's, as entered for the run), truth (JSON: the simulator's account,
+    simulated rig only), excluded (the operator's reason, or NULL), created
+
+Version 4 also stops ``handled.break_force_mN`` from holding what the
+simulator drew: it holds a measured bond break force (the test's peak, mN)
+or NULL; what older files held there (only the simulated rig ever filled it)
+is moved to ``simulated_break_force_mN``.
 """
 
 from __future__ import annotations
@@ -46,7 +59,7 @@ import numpy as np
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.files import new_file_mode, write_text_atomically
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 
 #: ``PRAGMA application_id`` of a Fibrobot record (from version 2): "FbRc"
 APPLICATION_ID = 0x46625263
@@ -70,9 +83,24 @@ MIGRATIONS = {
     # the parameter tree each handled object was decided and moved with (run_params.params_hash)
     # ... and the chosen target's rules with their thresholds and margins (fibrobot record rules)
     3: ["ALTER TABLE handled ADD COLUMN params_hash TEXT", "ALTER TABLE handled ADD COLUMN rules TEXT"],
+    # the force tests, and the simulator's drawn break forces moved out of the measured column
+    4: [
+        """CREATE TABLE tests (id INTEGER PRIMARY KEY, handled_id INTEGER NOT NULL REFERENCES handled(id),
+                               run_id INTEGER NOT NULL REFERENCES runs(id), kind TEXT NOT NULL, sensor TEXT,
+                               failure_mode TEXT NOT NULL, strength_role TEXT, peak_force_uN REAL,
+                               stiffness_N_per_m REAL, displacement_at_break_um REAL, work_to_break_nJ REAL,
+                               span_um REAL, width_um REAL, ended TEXT, params TEXT, curve_file TEXT,
+                               metadata TEXT, truth TEXT, excluded TEXT, created TEXT NOT NULL)""",
+        "CREATE INDEX tests_run ON tests(run_id)",
+        "ALTER TABLE handled ADD COLUMN simulated_break_force_mN REAL",
+        "UPDATE handled SET simulated_break_force_mN = break_force_mN, break_force_mN = NULL "
+        "WHERE break_force_mN IS NOT NULL",
+    ],
 }
 
 TABLES = ("runs", "handled", "overrides")
+TEST_COLUMNS = ("kind", "sensor", "failure_mode", "strength_role", "peak_force_uN", "stiffness_N_per_m",
+                "displacement_at_break_um", "work_to_break_nJ", "span_um", "width_um", "ended")
 
 CSV_COLUMNS = ("run_id", "cycle", "seed", "kind", "outcome", "cause", "length_um", "width_um", "curl",
                "break_force_mN", "cycle_s", "compute_s", "overrides", "created", "params_hash")
@@ -231,11 +259,46 @@ class MeasurementRecord:
                 self.db.execute("INSERT INTO overrides (handled_id, gripper, displacement_um, forced, warnings) "
                                 "VALUES (?, ?, ?, ?, ?)", (handled, o["gripper"], float(o["displacement_um"]),
                                                            int(bool(o["forced"])), json.dumps(o["warnings"])))
+            test = getattr(result, "test", None)
+            if test is not None:
+                self._add_test(run_id, handled, test)
             self.db.execute("COMMIT")
         except BaseException:
             self.db.execute("ROLLBACK")
             raise
         return handled
+
+    def _add_test(self, run_id: int, handled: int, test: dict) -> None:
+        self.db.execute(
+            f"""INSERT INTO tests (handled_id, run_id, {", ".join(TEST_COLUMNS)}, params, curve_file, metadata, truth,
+                excluded, created) VALUES ({", ".join("?" * (len(TEST_COLUMNS) + 8))})""",
+            (handled, run_id, *(test.get(c) for c in TEST_COLUMNS), json.dumps(test.get("params")),
+             _text(test.get("curve_file")), json.dumps(test.get("metadata")),
+             None if test.get("truth") is None else json.dumps(test["truth"]), _text(test.get("excluded")), _now()))
+
+    def tests(self, run_id: int | None = None) -> list[dict]:
+        """The force tests (JSON columns decoded), oldest first."""
+        if "tests" not in self._tables():
+            return []  # a record from before version 4, read as it is
+        cur = self.db.execute("SELECT * FROM tests" + (" WHERE run_id = ?" if run_id is not None else "")
+                              + " ORDER BY id", () if run_id is None else (run_id,))
+        names = [d[0] for d in cur.description]
+        rows = [dict(zip(names, r)) for r in cur.fetchall()]
+        for r in rows:
+            for key in ("params", "metadata", "truth"):
+                r[key] = None if r[key] is None else json.loads(r[key])
+        return rows
+
+    def exclude_test(self, test_id: int, reason: str) -> None:
+        """The operator's exclusion of a test from the statistics, with the reason (kept in the record)."""
+        if not reason or not reason.strip():
+            raise BadInputError("an excluded test needs a reason (e.g. \"the fiber was damaged before the test\")")
+        cur = self.db.execute("UPDATE tests SET excluded = ? WHERE id = ?", (_text(reason.strip()), test_id))
+        if cur.rowcount == 0:
+            raise BadInputError(f"the record has no test {test_id}")
+
+    def _tables(self) -> set[str]:
+        return {t for (t,) in self.db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
 
     def has_run(self, run_id: int) -> bool:
         return self.db.execute("SELECT 1 FROM runs WHERE id = ?", (run_id,)).fetchone() is not None

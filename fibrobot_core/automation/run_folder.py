@@ -86,6 +86,7 @@ class RunFolder:
         self.cycle_number = 0
         self.run_id = self.record.start_run(mode=mode, folder=str(folder))
         self._frame_count = 0
+        self.sample_metadata: dict = {}  # the sample's, as entered for the run: stored with every test
 
     def write_setup(self, *, profile, calibrations: dict, params, mode: str, vision_params=None) -> None:
         write_text_atomically(self.folder / "run.json", json.dumps({
@@ -139,12 +140,34 @@ class RunFolder:
         self.event({"event": "frames", "decision": why, "files": len(images)})
 
     def record_cycle(self, result, *, seed=None) -> None:
+        if result.test is not None:
+            self._write_test(result)
         self._cycles.write(json_text(_jsonable({"cycle": self.cycle_number, "seed": seed, **result.to_dict()}))
                            + "\n")
         self._cycles.flush()
         os.fsync(self._cycles.fileno())
         if result.outcome != "nothing":
             self.record.add(self.run_id, self.cycle_number, result, seed=seed)
+
+    def _write_test(self, result) -> None:
+        """The test's curve as ``tests/c<cycle>_<kind>.h5`` (linked from the record and cycles.jsonl)."""
+        from fibrobot_core.automation.test_curves import write_curve
+
+        test = result.test
+        test["metadata"] = dict(self.sample_metadata)
+        if result.test_curve is not None:
+            relative = Path("tests") / f"c{self.cycle_number:04d}_{test['kind']}.h5"
+            write_curve(self.folder / relative, result.test_curve,
+                        attrs={"kind": test["kind"], "cycle": self.cycle_number, "run_id": self.run_id,
+                               "params": test.get("params"), "result": {k: v for k, v in test.items()
+                                                                        if k not in ("params", "metadata")},
+                               "metadata": test["metadata"]})
+            test["curve_file"] = str(relative)
+
+    def write_sample_metadata(self, metadata: dict) -> None:
+        """The sample's metadata for this run (``sample.json``; each test stores it too)."""
+        self.sample_metadata = dict(metadata)
+        write_text_atomically(self.folder / "sample.json", json.dumps(self.sample_metadata, indent=1))
 
     def close(self) -> None:
         for f in (self._events, self._cycles):

@@ -123,7 +123,7 @@ class GraspCycle:
                  control: SequenceControl | None = None, events: SequenceEvents | None = None,
                  supervisor: Supervisor | None = None, recorder=None,
                  exclude: Callable[[Candidate], bool | str | None] | None = None,
-                 prepare: Callable[[], None] | None = None, flat_fields=None):
+                 prepare: Callable[[], None] | None = None, flat_fields=None, test=None):
         """``exclude(candidate)``: truthy (a reason, or True) for a candidate not to choose (a session's
         skip list), logged as "skipped".  ``prepare``: what must happen before the steps (the station's
         recovery after a fault, the grippers' ready approach), run inside the cycle's handler: a stop or
@@ -144,6 +144,9 @@ class GraspCycle:
         self.recorder = recorder
         self.exclude = exclude or (lambda c: False)
         self.prepare = prepare
+        self.test = test
+        if test is not None and test.mode != mode:
+            raise BadInputError(f"a {test.kind} test runs in the {test.mode} mode, not {mode}")
         self.kind = "bond" if mode == "bond" else "fiber"
         self.grippers = GRIPPERS[self.kind]
         for g in self.grippers:
@@ -479,6 +482,8 @@ class GraspCycle:
         """The jaws close together and hold where they meet the fiber (hardware/grippers.py): a fiber's
         jaws no further than its measured width less the squeeze margin; an empty close ends the cycle."""
         width = self.state.target.width_um if self.kind == "fiber" and self.state.target.width_um > 0 else None
+        if self.test is not None:
+            self.test.before_close(self)  # the sensor zeroed with nothing in the jaws
         grips = wait_grips([self.rig.grippers[g].close(expected_width_um=width) for g in self.grippers],
                            check=self.control.checkpoint)
         self.result.grips = [r.to_dict() for r in grips]
@@ -493,10 +498,20 @@ class GraspCycle:
     def _lift(self):
         self.state.before = self.state.images
         self._run("lift")
+        if self.test is not None:
+            self._force_test()
 
     def _pull(self):
         self.state.before = self.state.images
-        self._run("pull")
+        if self.test is not None:
+            self._force_test()  # the bond's shear test is its pull
+        else:
+            self._run("pull")
+
+    def _force_test(self):
+        self._log("test", kind=self.test.kind, params=self.test.params.__dict__)
+        result = self.test.run(self)
+        self._log("tested", ended=result.ended, samples=len(result.curve["t_s"]), rate_hz=round(result.rate_hz, 1))
 
     def _verify(self):
         images = self._grab("verify")
@@ -515,18 +530,17 @@ class GraspCycle:
                                        f"({100 * share:.0f}% still there)")
         self.result.outcome = "success" if ok else "failure"
         self.result.cause = why
-        if ok and self.kind == "bond":
-            self.result.break_force_mN = self._simulated_break_force()
+        if self.test is not None and self.test.result is not None:
+            with self._computing():
+                self.test.judge(self, bond_separated=ok if self.kind == "bond" else None)
+            tested = self.test.result
+            self.result.test, self.result.test_curve = tested.to_dict(), tested.curve
+            if tested.failure_mode == "bond broke" and tested.analysis is not None:  # measured, not the simulator's
+                self.result.break_force_mN = round(tested.analysis.peak_force_uN / 1000.0, 4)
         self._log("verified", outcome=self.result.outcome, cause=why)
 
     def _path_in_view(self, c: Candidate) -> np.ndarray:
         return project_to_view(self.frames, "N", c.centerline_um, 0)
-
-    def _simulated_break_force(self) -> float | None:
-        sim = getattr(self.bench, "simulation", None)
-        if sim is None or not sim.handling.log.breaks:
-            return None
-        return round(sim.handling.log.breaks[-1].force_mN, 3)
 
     def _release(self):
         p = self.params

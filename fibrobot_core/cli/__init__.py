@@ -11,6 +11,7 @@ Commands (``fibrobot COMMAND --help`` lists each one's options):
   sim-scene  render a generated scene on the simulated rig: views + ground truth
   sim-serve  serve a simulated SmarAct MCS controller unit over TCP (127.0.0.1)
   autograsp  a grasp session on the sample on the stage (a real rig or --sim), or simulated trials
+  measure    force tests after each grasp (bond shear, fiber tensile): curves and results in the record
   record     the measurement record: summary statistics or CSV export
   replay     re-make a run's decisions offline from its folder
 

@@ -26,7 +26,7 @@ COMMANDS = {
     "rig-check": "rig", "reference": "reference", "profile": "profile", "calibrate": "calibrate",
     "sim-scene": "sim", "sim-serve": "sim",
     "autograsp": "automation", "record": "record", "replay": "record",
-    "autofocus": "heights", "touch-down": "heights",
+    "autofocus": "heights", "touch-down": "heights", "measure": "measure",
 }
 
 
@@ -220,6 +220,23 @@ def add_commands(sub) -> None:
     add_params_arguments(ag)
     ag.add_argument("--supervised", action="store_true",
                     help="stop before each first motion: accept, reject or override the grasp points on the terminal")
+    me = sub.add_parser("measure", help="force tests after each grasp: bond shear or fiber tensile, curves and "
+                                         "results into the run folder and the record",
+                        description="Each trial is a cycle with its grasp, followed by the test when the grasp "
+                                    "held: --sim on freshly generated samples of the simulated rig, --rig P.toml "
+                                    "on the sample on a real rig's stage.  --kind implies the mode.")
+    add_rig_arguments(me, sim_flag_required=True)
+    me.add_argument("--kind", required=True, choices=("bond-shear", "tensile"),
+                    help="bond-shear: N and S hold the primary, W pulls the secondary (bond mode); tensile: N and S "
+                         "hold the fiber, S pulls (dry-fiber mode)")
+    me.add_argument("--trials", type=_count, required=True, help="tests to attempt, each with its grasp")
+    me.add_argument("--seed", type=_seed, default=0, help="first sample's seed on the simulated rig (default 0)")
+    me.add_argument("--run-dir", metavar="DIR", help="where the run folder goes, and the record DIR/record.sqlite "
+                                                     "(default: the data folder's runs/)")
+    me.add_argument("--json", metavar="OUT", help="write the report here (default: standard output)")
+    me.add_argument("--calibration", metavar="CAL", help="calibration store folder or file (default: the data "
+                                                         "folder's store of the rig)")
+    me.add_argument("--zoom", type=_positive_float, default=DEFAULT_ZOOM, help="optics zoom factor (default 2)")
     af = sub.add_parser("autofocus", help="focus sweep on the sample plane at each zoom; kept in its imaging profile")
     th = sub.add_parser("touch-down", help="lower each jaw slowly onto the glass to measure its height (the "
                                            "cycles' heights)")
@@ -247,7 +264,7 @@ def add_commands(sub) -> None:
     rp.add_argument("folder", metavar="RUN_FOLDER")
     add_params_arguments(rp, "replay every cycle with this preset's tree instead of the one it ran with "
                              "(default: each cycle's own, the run folder's params/<hash>.toml)")
-    for command in (an, ev, pa, rc, pr, cal, sc, ss, ag, af, th, rec, rp):
+    for command in (an, ev, pa, rc, pr, cal, sc, ss, ag, me, af, th, rec, rp):
         add_data_dir_argument(command)
 
 

@@ -136,6 +136,7 @@ class ChainState:
     kind: str
     peak_uN: float = 0.0
     stiffness_N_per_m: float = 0.0  # the specimen's own (without gripper and sensor)
+    rig_N_per_m: float = 0.0  # the rig's springs in series with it (the grippers' and the sensor's)
     length_um: float = 0.0  # the section or span loaded
     bending_EI_Nm2: float | None = None
     slips: int = 0
@@ -164,6 +165,7 @@ class Mechanics:
         self.broken_fibers: dict[int, Failure] = {}
         self.forces: dict[str, np.ndarray] = {}  # gripper -> force on its jaw (µN, stage frame), last evaluated
         self.chains: dict[tuple, ChainState] = {}
+        self.loaded_by: dict[str, tuple] = {}  # gripper -> the chain that last loaded it
 
     # -- the handling model's news -----------------------------------------------------------
     def hold(self, gripper: str, fiber: int, arc_um: float, seat: Seating) -> None:
@@ -175,7 +177,12 @@ class Mechanics:
 
     # -- springs in series ---------------------------------------------------------------------
     def _series(self, grippers, *specimen_N_per_m: float) -> float:
-        compliance = sum(1.0 / k for k in specimen_N_per_m)
+        compliance = sum(1.0 / k for k in specimen_N_per_m) + 1.0 / self._rig(grippers)
+        return 1.0 / compliance
+
+    def _rig(self, grippers) -> float:
+        """The stiffness of the rig's springs in series: each gripper's, and its force sensor's."""
+        compliance = 0.0
         for g in grippers:
             compliance += 1.0 / self.params.gripper_stiffness_N_per_m
             k_sensor = self.sensor_stiffness_N_per_m.get(g)
@@ -206,11 +213,12 @@ class Mechanics:
             tip = tips[puller.gripper]
             length = abs(puller.arc_um - s_secondary)
             material = self.fibers[puller.fiber]
-            k_spec = material.stiffness_N_per_m(length)
-            k = self._series([puller.gripper], k_spec, self.params.bond_stiffness_N_per_m)
+            k_spec = 1.0 / (1.0 / material.stiffness_N_per_m(length) + 1.0 / self.params.bond_stiffness_N_per_m)
+            k = self._series([puller.gripper], k_spec)
+            state = self.chains.setdefault(("bond", b), ChainState("bond", length_um=length, stiffness_N_per_m=k_spec,
+                                                                    rig_N_per_m=self._rig([puller.gripper])))
+            self.loaded_by[puller.gripper] = ("bond", b)
             f, direction = self._pull(("bond", b), tip, x, length, k, [puller], now_s)
-            state = self.chains.setdefault(("bond", b), ChainState("bond", length_um=length,
-                                                                    stiffness_N_per_m=k_spec))
             if f >= self.bond_strength_uN[b]:
                 f = self.bond_strength_uN[b]
                 self._fail(Failure("bond broke", f, now_s, bond=b), state)
@@ -275,8 +283,9 @@ class Mechanics:
         chord_free = np.linalg.norm(tips[b.gripper] - tips[a.gripper]) - jaw_um
         ta = tips[a.gripper]
         tb = ta + (tips[b.gripper] - ta) * (chord_free / max(np.linalg.norm(tips[b.gripper] - ta), 1e-9))
-        state = self.chains.setdefault(("tensile", fiber), ChainState("tensile", length_um=length,
-                                                                       stiffness_N_per_m=k_spec))
+        state = self.chains.setdefault(("tensile", fiber), ChainState(
+            "tensile", length_um=length, stiffness_N_per_m=k_spec, rig_N_per_m=self._rig([a.gripper, b.gripper])))
+        self.loaded_by[a.gripper] = self.loaded_by[b.gripper] = ("tensile", fiber)
         f, direction = self._pull(("tensile", fiber), ta, tb, length, k, [a, b], now_s)
         # where it breaks: its span's weakest place, or at a jaw the squeeze weakened more
         s_lo, s_hi = sorted((a.arc_um, b.arc_um))
@@ -326,7 +335,9 @@ class Mechanics:
             k_beam = 3.0 * material.bending_EI_Nm2 * (length * 1e-6) ** 3 / ((x_a * 1e-6) ** 3 * (x_b * 1e-6) ** 3)
             key = ("probe", fiber)
             state = self.chains.setdefault(key, ChainState("probe", length_um=length, stiffness_N_per_m=k_beam,
+                                                           rig_N_per_m=self._rig([g]),
                                                            bending_EI_Nm2=material.bending_EI_Nm2))
+            self.loaded_by[g] = key
             k = self._series([g], k_beam)
             f = k * max(0.0, deflection - slack)
             state.peak_uN = max(state.peak_uN, f)

@@ -448,11 +448,13 @@ class Station(CalibrationsInUse):
                         f"set the zoom to {self.zoom:g} (Devices) or calibrate at {now:.2f}")
         return None
 
-    def cycle(self, seed: int | None = None, *, supervised: bool | None = None, supervisor=_OWN, exclude=None):
+    def cycle(self, seed: int | None = None, *, supervised: bool | None = None, supervisor=_OWN, exclude=None,
+              test=None):
         """One cycle on what lies on the stage now; refused (nothing moved) when it cannot start.
         After a fault or an abort in the previous cycle the rig is recovered first, and the grippers
         go to their ready positions if they are not there; all of it under the cycle's control.
-        ``exclude(candidate)``: a reason (truthy) not to choose it (a session's skip list)."""
+        ``exclude(candidate)``: a reason (truthy) not to choose it (a session's skip list).  ``test``: a
+        :class:`~fibrobot_core.automation.force_tests.ForceTest` to run after the grasp."""
         why = self.refuse_cycle()
         if why is not None:
             self.events.refused.emit(why)
@@ -466,7 +468,7 @@ class Station(CalibrationsInUse):
         cycle = GraspCycle(self.bench, self.frames, self.mode, params=self.params, vision_params=self.vision_params,
                            control=self.control, events=self.events, supervisor=chosen,
                            recorder=_Recorder(self.events, self.run), prepare=self._before_cycle,
-                           flat_fields=self.imaging.flat_fields(), exclude=exclude)
+                           flat_fields=self.imaging.flat_fields(), exclude=exclude, test=test)
         if self.run is not None:
             self.run.record_params(cycle.vision_params)  # params/<hash>.toml: the result names the hash
         result = cycle.run()

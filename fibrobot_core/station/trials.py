@@ -60,8 +60,10 @@ def _fault_kind(text: str) -> str:
     return text.split(";")[0][:CAUSE_CHARS]
 
 
-def run_trials(station, n: int, *, seed: int = 0, max_scenes: int | None = None, before_cycle=None) -> dict:
-    """``n`` attempted cycles on fresh samples of ``station`` (a simulated one); the report."""
+def run_trials(station, n: int, *, seed: int = 0, max_scenes: int | None = None, before_cycle=None,
+               make_test=None, on_result=None) -> dict:
+    """``n`` attempted cycles on fresh samples of ``station`` (a simulated one); the report.  ``make_test()``:
+    a new force test for each cycle (``fibrobot measure``); ``on_result(seed, result)``: each attempted cycle's."""
     if not station.simulated:
         raise BadInputError(f"rig profile {station.profile.source} names real devices: unattended trials on "
                             "generated scenes run on the simulated rig only")
@@ -88,7 +90,7 @@ def run_trials(station, n: int, *, seed: int = 0, max_scenes: int | None = None,
         if before_cycle is not None:
             before_cycle(s)
         try:
-            result = station.cycle(s)
+            result = station.cycle(s, test=None if make_test is None else make_test())
         except FibrobotError as exc:  # refused (stopped meanwhile, or the rig cannot cycle): nothing moved
             if station.stopped:
                 stopped = station.latch.reason
@@ -103,6 +105,8 @@ def run_trials(station, n: int, *, seed: int = 0, max_scenes: int | None = None,
             continue
         attempted += 1
         rows.append(CycleRow(s, result.outcome, result.cause, result.cycle_s, result.compute_s, result))
+        if on_result is not None:
+            on_result(s, result)
         station.say(f"scene {s}: {result.outcome}{'' if not result.cause else ' - ' + result.cause} "
                     f"({result.cycle_s:.1f} s, compute {result.compute_s:.2f} s) [{attempted}/{n}]")
     report = trials_report(station.mode, rows, scenes, objects, graspable, n)

@@ -45,8 +45,8 @@ def test_a_bond_is_grasped_by_three_and_pulled_apart(bond_rig):
     assert set(result.grasp_points_um) == {"N", "S", "W"}
     assert [j["holds"] for j in result.judge] == [True, True, True]
     sim = auto.bench.simulation
-    assert len(sim.handling.log.breaks) == 1 and result.break_force_mN == pytest.approx(
-        sim.handling.log.breaks[0].force_mN, abs=1e-3)
+    assert len(sim.handling.log.breaks) == 1  # it broke at its own shear strength
+    assert result.break_force_mN is None and result.test is None  # nothing measured it: no force is reported
     assert len(sim.handling.visible_scene().bonds) == len(sim.scene.bonds) - 1
 
 
