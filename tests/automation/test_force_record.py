@@ -39,7 +39,8 @@ def test_a_curve_file_holds_each_column_with_its_unit_and_the_test_as_attributes
     import h5py
 
     with h5py.File(tmp_path / "tests" / "c0001_bond-shear.h5") as f:
-        assert f["force_uN"].attrs["unit"] == "µN" and f["W.y_um"].attrs["unit"] == "µm" and f["t_s"].attrs["unit"] == "s"
+        assert f["force_uN"].attrs["unit"] == "µN" and f["W.y_um"].attrs["unit"] == "µm"
+        assert f["t_s"].attrs["unit"] == "s"
     header = curve_csv(columns).splitlines()[0]
     assert "force_uN [µN]" in header and "displacement_um [µm]" in header
     (tmp_path / "x.h5").write_bytes(b"not hdf5")
@@ -77,7 +78,8 @@ def test_an_older_records_drawn_break_forces_are_moved_out_of_the_measured_colum
             db.execute(statement)
     db.execute("PRAGMA user_version = 3")
     db.execute("INSERT INTO runs (started, mode) VALUES ('2026-12-01', 'bond')")
-    db.execute("INSERT INTO handled (run_id, cycle, outcome, break_force_mN, created) VALUES (1, 1, 'success', 3.7, 'x')")
+    db.execute("INSERT INTO handled (run_id, cycle, outcome, break_force_mN, created) "
+               "VALUES (1, 1, 'success', 3.7, 'x')")
     db.close()
     r = MeasurementRecord(path)
     assert r.schema_version == 4
