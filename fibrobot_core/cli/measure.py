@@ -19,6 +19,7 @@ from pathlib import Path
 from fibrobot_core.automation.force_tests import MODE_OF_KIND
 from fibrobot_core.automation.record import MeasurementRecord
 from fibrobot_core.automation.run_folder import RunFolder
+from fibrobot_core.automation.sample_metadata import parse_pairs
 from fibrobot_core.cli.common import EXIT_CANCELLED, Exit, check_output_file, fail, print_error
 from fibrobot_core.cli.interrupt import ctrl_c_stops
 from fibrobot_core.errors import FibrobotError
@@ -43,6 +44,10 @@ def run_measure(args) -> int:
                     "real hardware")
     if problem := check_output_file(args.json, "--json"):
         return fail(problem)
+    try:
+        metadata = parse_pairs(args.sample)
+    except FibrobotError as exc:
+        return fail(exc)
     t0 = time.perf_counter()
     data = DataDir.chosen(args.data_dir)
     base = Path(args.run_dir) if args.run_dir else data.runs
@@ -56,6 +61,7 @@ def run_measure(args) -> int:
         station = Station(mode, profile=profile, zoom=args.zoom, calibration=args.calibration, data=data,
                           progress=say, realtime=args.realtime, seed=args.seed)
         run = RunFolder(base, mode, record=record)
+        run.write_sample_metadata(metadata.to_dict())
         station.use_run(run)
         with ctrl_c_stops(station):
             if station.simulated:

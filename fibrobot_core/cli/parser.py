@@ -237,6 +237,9 @@ def add_commands(sub) -> None:
     me.add_argument("--calibration", metavar="CAL", help="calibration store folder or file (default: the data "
                                                          "folder's store of the rig)")
     me.add_argument("--zoom", type=_positive_float, default=DEFAULT_ZOOM, help="optics zoom factor (default 2)")
+    me.add_argument("--sample", action="append", default=[], metavar="KEY=VALUE",
+                    help="the sample's metadata, stored with every test (repeat it): pulp, treatment, batch, "
+                         "conditioning, humidity_percent, temperature_C, notes")
     af = sub.add_parser("autofocus", help="focus sweep on the sample plane at each zoom; kept in its imaging profile")
     th = sub.add_parser("touch-down", help="lower each jaw slowly onto the glass to measure its height (the "
                                            "cycles' heights)")
