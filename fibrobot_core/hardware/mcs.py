@@ -266,6 +266,19 @@ class McsController:
         self._may_move()
         self._command("MGOR", channel, channel, int(diff), int(speed), retry=False)
 
+    # -- force sensors on end-effector channels (hardware/force_mcs.py) -----------------------------
+    def force(self, channel: int) -> int:
+        """GF: the force the channel's sensor measures, in the controller's unit (1/10 µN: ALBA's client,
+        unconfirmed); the value after the last comma.  A query: retried."""
+        values = self._query("GF", channel, channel)
+        if not values:
+            raise ProtocolError(f"channel {channel}: 'GF' got a reply without a value")
+        return values[-1]
+
+    def zero_force(self, channel: int) -> None:
+        """SZF: the force measured now reads 0 (tare); idempotent, so retried."""
+        self._command("SZF", channel, channel)
+
     def find_reference(self, channel: int, direction: int = 0, hold_ms: int = 60000, auto_zero: bool = True) -> None:
         self._may_move()
         self._command("FRM", channel, channel, direction, hold_ms, int(auto_zero))

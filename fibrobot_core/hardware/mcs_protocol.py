@@ -71,6 +71,7 @@ QUERY_REPLIES: dict[str, tuple[str, bool]] = {
     "GST": ("ST", True), "GP": ("P", True), "GA": ("A", True), "GS": ("S", True), "GPPK": ("PPK", True),
     "GCLS": ("CLS", True), "GCLA": ("CLA", True), "GPL": ("PL", True), "GSD": ("SD", True),
     "GCT": ("CT", True), "GGO": ("GO", True),  # channel type; an end effector's gripper opening [tags: I]
+    "GF": ("F", True),  # the force an end effector's sensor measures, 1/10 µN [the tag: I]
 }
 
 #: Channel types of GCT [V: ALBA's client, the SDK's SA_*_CHANNEL_TYPE].
