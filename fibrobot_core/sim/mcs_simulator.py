@@ -20,14 +20,16 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from fibrobot_core.sim import end_effector
+from fibrobot_core.sim import end_effector, force_sensor
 from fibrobot_core.sim.command_log import DEFAULT_ENTRIES, CommandLog
 from fibrobot_core.sim.end_effector import SimEndEffector
+from fibrobot_core.sim.force_sensor import SimForceSensor
 
 NO_SENSOR = 0  # GST sensor type codes: 1 = S (linear), 2 = SR (rotary); a channel without one answers error 129
 LINEAR = 1
 ROTARY = 2
 END_EFFECTOR = -1  # in MOUNTED: an end-effector channel (a gripper driven by voltage), no GST code
+FORCE_SENSOR = -2  # in MOUNTED: an end-effector channel with a force sensor (sim/force_sensor.py)
 FULL_SPEED = {1: 2_000_000.0, 2: 30_000_000.0}  # "speed control off" (SCLS 0): 2 mm/s, 30 deg/s
 TRAVEL_NM = 10_500_000  # an SLC-1730 travels 21 mm: +-10.5 mm about its centre
 CALIBRATION_S = 2.0
@@ -60,6 +62,8 @@ class SimChannel:
     # an end effector instead of a positioner (a gripper driven by voltage; sim/end_effector.py):
     # ``phys`` is then its jaws' opening in nm, which no power cycle re-zeroes
     effector: SimEndEffector | None = field(default=None, repr=False)
+    # a force sensor on an end-effector channel instead (sim/force_sensor.py): no position
+    force: SimForceSensor | None = field(default=None, repr=False)
 
     def read(self) -> float:
         """What the controller reports (GP/GA): from where it was zeroed -- wherever it stood at power-up
@@ -99,6 +103,7 @@ _SIGNATURES: dict[str, tuple[int, bool]] = {
     "MAR": (3, True), "S": (0, True), "FRM": (3, True), "CS": (0, True), "SCLS": (1, True),
     "SPL": (2, True), "SP": (1, True), "GSD": (0, True), "SSD": (1, True), "GCT": (0, True),
     "MGOA": (2, True), "MGOR": (2, True), "GGO": (0, True),  # end effectors (sim/end_effector.py)
+    "GF": (0, True), "SZF": (0, True),  # force sensors on end-effector channels (sim/force_sensor.py)
 }
 
 
@@ -318,10 +323,14 @@ class McsSimulator:
         for ch in self.channels:
             ch.zero, ch.referenced, ch.status, ch.target, ch.limits = ch.phys, False, 0, ch.phys, None
             ch.search = []
+            if ch.force is not None:
+                ch.force.power_cycle()
 
     def _channel_command(self, name: str, i: int, ch: SimChannel, a: list[int]) -> str:
         ack = f":E{i},0"
         rotary = ch.sensor == ROTARY
+        if ch.force is not None or name in force_sensor.COMMANDS:
+            return force_sensor.command(name, i, ch, a, self.clock.now())
         if ch.effector is not None or name in end_effector.COMMANDS:
             return end_effector.command(name, i, ch, a)
         if ch.sensor == NO_SENSOR and name in ("GST", "GP", "GA", "GPPK", "MPA", "MPR", "MAA", "MAR", "FRM", "CS"):
@@ -452,9 +461,11 @@ def _reference_search(ch: SimChannel, direction: int) -> tuple[list[float], floa
 #: taken from a rig profile: a profile that calls a channel something else is caught at connection.
 MOUNTED: dict[int, tuple[int, ...]] = {
     0: (LINEAR,) * 9,  # manipulators N (channels 0-2: x, y, z), S (3-5), W (6-8): SLC-1730 linear stages
-    1: (LINEAR,) * 5 + (ROTARY,),  # grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5)
-    # Fibrobot I's: SG-06-EX grippers N, S, W driven by voltage (end effectors 0-2), XY stage, rotary stage
-    2: (END_EFFECTOR,) * 3 + (LINEAR, LINEAR, ROTARY),
+    # grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5), force sensors on W and S (end effectors 6, 7)
+    1: (LINEAR,) * 5 + (ROTARY,) + (FORCE_SENSOR,) * 2,
+    # Fibrobot I's: SG-06-EX grippers N, S, W driven by voltage (end effectors 0-2), XY stage, rotary stage,
+    # force sensors on W and S (end effectors 6, 7)
+    2: (END_EFFECTOR,) * 3 + (LINEAR, LINEAR, ROTARY) + (FORCE_SENSOR,) * 2,
 }
 
 
@@ -463,8 +474,8 @@ MOUNTED: dict[int, tuple[int, ...]] = {
 #: above their marks (the tips raised), so that referencing them "up first" is what the rig needs.
 POWER_UP: dict[int, tuple[float, ...]] = {
     0: (240_000.0, -180_000.0, 320_000.0, -150_000.0, 210_000.0, 280_000.0, 130_000.0, -260_000.0, 350_000.0),
-    1: (200_000.0, 250_000.0, 180_000.0, -400_000.0, 300_000.0, 12_000_000.0),
-    2: (0.0, 0.0, 0.0, -400_000.0, 300_000.0, 12_000_000.0),  # (the end effectors: no position to know)
+    1: (200_000.0, 250_000.0, 180_000.0, -400_000.0, 300_000.0, 12_000_000.0, 0.0, 0.0),
+    2: (0.0, 0.0, 0.0, -400_000.0, 300_000.0, 12_000_000.0, 0.0, 0.0),  # (end effectors: no position to know)
 }
 
 
@@ -475,13 +486,18 @@ def default_unit(unit: int, clock, *, referenced: bool = False) -> McsSimulator:
     after referencing).  ``referenced``: already referenced, standing on the marks (protocol tests).
 
     Unit 0: manipulators N (channels 0-2: x, y, z), S (3-5), W (6-8).
-    Unit 1: grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5).
-    Unit 2 (Fibrobot I's): SG-06-EX grippers N, S, W on end-effector channels (0-2), the stages as unit 1.
+    Unit 1: grippers N, S, W (0-2), XY stage x, y (3, 4), rotary stage (5), force sensors (6, 7: W, S).
+    Unit 2 (Fibrobot I's): SG-06-EX grippers N, S, W on end-effector channels (0-2), the stages and force
+    sensors as unit 1.
     """
     if unit not in MOUNTED:
         raise ValueError(f"the default rig has controller units {', '.join(map(str, MOUNTED))}, not {unit}")
     channels = []
-    for sensor, start in zip(MOUNTED[unit], POWER_UP[unit]):
+    for k, (sensor, start) in enumerate(zip(MOUNTED[unit], POWER_UP[unit])):
+        if sensor == FORCE_SENSOR:
+            channels.append(SimChannel(sensor=NO_SENSOR, referenced=False,
+                                       force=SimForceSensor(seed=100 * unit + k, t0_s=clock.now())))
+            continue
         if sensor == END_EFFECTOR:
             channels.append(_end_effector_channel())
             continue

@@ -120,7 +120,8 @@ def test_a_reconnected_controller_is_checked_again_and_gets_its_speeds_back():
         for ch in sim.channels:
             ch.speed = 0.0  # what a power-cycled MCS has: speed control off, full speed
         assert rig.reconnect("mcs1") == [0, 1, 2, 3, 4, 5]  # every channel lost its reference
-        assert [ch.speed for ch in sim.channels] == [500_000.0] * 3 + [1_000_000.0] * 2 + [30_000_000.0]
+        # (channels 6, 7: the force sensors, end effectors without a speed)
+        assert [ch.speed for ch in sim.channels] == [500_000.0] * 3 + [1_000_000.0] * 2 + [30_000_000.0] + [0.0] * 2
         sim.channels[5].sensor = mcs_simulator.LINEAR  # another unit answers on the line
         with pytest.raises(ProfileError, match="axes.rotary: kind = 'rotary', but controller mcs1 channel 5"):
             rig.reconnect("mcs1")

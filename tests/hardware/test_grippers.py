@@ -91,7 +91,7 @@ TABLE = OpeningTable(opening_um=(0.0, 250.0, 500.0, 750.0, 1000.0), value=(9960,
 
 def test_the_voltage_gripper_opens_closes_and_reads_back_through_its_table():
     with simulated_unit(2) as (clock, sim, ctl):
-        assert ctl.end_effectors == {0, 1, 2} and ctl.sensor_types[3] == 1
+        assert ctl.end_effectors == {0, 1, 2, 6, 7} and ctl.sensor_types[3] == 1  # (6, 7: force sensors)
         g = VoltageGripper("N", ctl, 0, TABLE, clock=clock, speed_um_s=500.0)
         assert g.opening_um() == pytest.approx(1000.0, abs=1.0)  # at rest: no voltage, open
         assert g.open_to_um(500.0).wait() == pytest.approx(500.0, abs=0.01)
