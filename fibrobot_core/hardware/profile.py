@@ -29,6 +29,7 @@ from fibrobot_core.calibration.marker_pattern import MarkerPattern
 from fibrobot_core.errors import ParameterError, ProfileError
 from fibrobot_core.hardware import profile_checks as checks
 from fibrobot_core.hardware import profile_tables as tables
+from fibrobot_core.hardware.profile_force import check_force_sensors, read_force_sensors
 from fibrobot_core.hardware.profile_lights import check_light_ports, read_lights
 from fibrobot_core.hardware.profile_schema import Problems, Table
 from fibrobot_core.hardware.profile_specs import (  # noqa: F401 (the profile's types, imported from here)
@@ -76,12 +77,14 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
     glass = tables.read_glass(d.get("sample"), problems)
     referencing = tables.read_referencing(d.get("referencing"), [a["name"] for a in axes or ()], problems)
     lights = read_lights(d.get("lights"), problems)
+    force_sensors = read_force_sensors(d.get("force_sensors"), problems)
     names = checks.check_controllers(controllers, optics, problems)
     checks.check_axes(axes, names, problems)
     checks.check_manipulator_names(axes, keep_out, glass, problems)
     checks.check_cameras(cameras, problems)
     check_light_ports(lights, controllers, optics, problems)
     checks.check_voltage_grippers(axes, gripper, problems)
+    check_force_sensors(force_sensors, axes, names, problems)
     problems.raise_if_any()
     return RigProfile(
         name=name, layout=layout, source=source,
@@ -94,6 +97,7 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
         gripper=GripperSpec(**gripper), marker=MarkerPattern(**_fields(marker, "jaw_heading_deg")),
         jaw_heading_deg=dict(marker["jaw_heading_deg"]), glass_z_um=dict(glass),
         reference_groups=referencing["order"], reference_raise_z_um=float(referencing["raise_z_um"]), lights=lights,
+        force_sensors=tuple(force_sensors),
     )
 
 

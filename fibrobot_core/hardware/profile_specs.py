@@ -178,6 +178,8 @@ class RigProfile:
     # axis is referenced: a mark may lie low enough for the jaws to reach what lies on the glass, and
     # a gripper's search closes its jaws ([referencing] raise_z_um; 0: left at the mark)
     reference_raise_z_um: float = 1000.0
+    # the force sensors ([[force_sensors]]: profile_force.McsForceSpec, DaqForceSpec), in the profile's order
+    force_sensors: tuple = ()
 
     def reference_order(self) -> tuple[tuple[str, ...], ...]:
         """The groups of axes referenced one after the other: the profile's ``[referencing] order``,
@@ -211,13 +213,15 @@ class RigProfile:
         """Every device of the profile is the built-in simulator's."""
         return (all(c.url == "sim" for c in self.controllers) and all(c.source == "sim" for c in self.cameras)
                 and (self.optics is None or self.optics.url == "sim")
-                and all(light.simulated for light in self.lights.values()))
+                and all(light.simulated for light in self.lights.values())
+                and all(s.is_simulated for s in self.force_sensors if s.kind == "daq"))
 
     @property
     def partly_simulated(self) -> bool:
         return (any(c.url == "sim" for c in self.controllers) or any(c.source == "sim" for c in self.cameras)
                 or (self.optics is not None and self.optics.url == "sim")
-                or any(light.simulated for light in self.lights.values()))
+                or any(light.simulated for light in self.lights.values())
+                or any(s.is_simulated for s in self.force_sensors if s.kind == "daq"))
 
     @property
     def manipulators(self) -> tuple[str, ...]:

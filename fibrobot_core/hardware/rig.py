@@ -21,9 +21,11 @@ from dataclasses import dataclass
 from psygnal import Signal
 
 from fibrobot_core.clock import RealClock
-from fibrobot_core.errors import DeviceError, Disconnected, LimitError, ParameterError, ProfileError
+from fibrobot_core.errors import BadInputError, DeviceError, Disconnected, LimitError, ParameterError
 from fibrobot_core.hardware.axes import LinearAxis, MoveStatus, RotaryAxis, SoftLimits
 from fibrobot_core.hardware.devices import XYStage, ZoomFocus
+from fibrobot_core.hardware.force_open import open_force_sensors
+from fibrobot_core.hardware.force_sensors import ForceSensor
 from fibrobot_core.hardware.grippers import rig_grippers, voltage_openings
 from fibrobot_core.hardware.keep_alive import Heartbeat
 from fibrobot_core.hardware.light_open import open_lights
@@ -33,6 +35,7 @@ from fibrobot_core.hardware.motion_record import MotionRecord
 from fibrobot_core.hardware.navitar import MagnificationTable, NavitarController
 from fibrobot_core.hardware.profile import KeepOut, OpticsSpec, RigProfile
 from fibrobot_core.hardware.profile_checks import check_connected
+from fibrobot_core.hardware.profile_force import check_force_connected
 from fibrobot_core.hardware.referencing import AxisReference, reference_axes, unreferenced_axes
 from fibrobot_core.hardware.transport import LineTransport
 
@@ -82,7 +85,8 @@ class Manipulator:
 
 class Rig:
     def __init__(self, profile: RigProfile, controllers: dict[str, McsController], clock,
-                 optics: ZoomFocus | None = None, lights: Mapping[str, Light] | None = None):
+                 optics: ZoomFocus | None = None, lights: Mapping[str, Light] | None = None,
+                 force_sensors: Mapping[str, ForceSensor] | None = None):
         self.profile = profile
         self.optics = optics  # zoom and focus, or None when the profile has no motorized optics
         self.controllers = controllers
@@ -111,6 +115,8 @@ class Rig:
         self.calibration_light = lights.get("calibration") or Light("calibration light")
         for light in (self.backlight, self.calibration_light):
             light.changed = self.motion.ended  # a frame decided on is exposed after the light changed, too
+        # the profile's [[force_sensors]] by name (each on a gripper or a probe: force_sensor_on)
+        self.force_sensors: dict[str, ForceSensor] = dict(force_sensors or {})
         self.heartbeats: dict[str, Heartbeat] = {}  # controller name -> its keep-alive heartbeat (open())
         self._stop_lock = threading.Lock()
         self._safe = threading.local()  # this thread is bringing the rig to its safe state
@@ -118,12 +124,15 @@ class Rig:
 
     @classmethod
     def open(cls, profile: RigProfile, *, clock=None, urls: Mapping[str, str] | None = None,
-             optics_url: str | None = None, light_urls: Mapping[str, str] | None = None, daq=None) -> Rig:
+             optics_url: str | None = None, light_urls: Mapping[str, str] | None = None, daq=None,
+             force_calibrations=None) -> Rig:
         """Connect every controller of the profile, and its optics, on ``clock``
         (default: the real clock).  ``urls`` (controller name -> URL) and
         ``optics_url`` replace the profile's URLs: the simulator's lines for
         the devices whose url is "sim"; ``light_urls`` (``[lights]`` key -> URL) and ``daq`` (a
-        ``nidaqmx``-shaped module) likewise for the lights.  Each axis is checked against what its
+        ``nidaqmx``-shaped module) likewise for the lights (and the force sensors on a DAQ);
+        ``force_calibrations``: the folder (or ``ForceCalibrationStore``) whose newest calibration of
+        each force sensor is applied to it (None: the sensors as they read).  Each axis is checked against what its
         controller reports (its channel exists, its sensor is of the axis's
         kind) before anything is sent to it: :class:`ProfileError` names the
         axes that do not match."""
@@ -132,6 +141,7 @@ class Rig:
         controllers = {}
         optics = None
         lights = {}
+        forces = {}
         try:
             for spec in profile.controllers:
                 url = _url_of(f"controller {spec.name}", urls.get(spec.name, spec.url))
@@ -140,16 +150,21 @@ class Rig:
                 controllers[spec.name] = ctl
                 ctl.connect()
             check_connected(profile, controllers)
+            check_force_connected(profile, controllers)
             if profile.optics is not None:
                 optics = _open_optics(profile.optics, optics_url or profile.optics.url, clock)
             lights = open_lights(profile.lights, urls=light_urls, daq=daq)
-        except (DeviceError, ParameterError, ProfileError):
+            forces = open_force_sensors(profile.force_sensors, controllers, clock, daq=daq,
+                                        calibrations=force_calibrations)
+        except (DeviceError, ParameterError, BadInputError):
+            for light in lights.values():
+                light.close()
             for ctl in controllers.values():
                 ctl.transport.close()
             if optics is not None:
                 optics.navitar.close()
             raise
-        rig = cls(profile, controllers, clock, optics, lights)
+        rig = cls(profile, controllers, clock, optics, lights, forces)
         try:
             for axis in rig.axes.values():
                 axis.apply_speed()
@@ -161,6 +176,15 @@ class Rig:
         for name in controllers:
             rig.events.connection_changed.emit(name, True)
         return rig
+
+    def force_sensor_on(self, attached_to: str) -> ForceSensor:
+        """The force sensor on gripper (or probe) ``attached_to``."""
+        for sensor in self.force_sensors.values():
+            if sensor.attached_to == attached_to:
+                return sensor
+        on = ", ".join(f"{s.attached_to} ({s.name})" for s in self.force_sensors.values()) or "none"
+        raise ParameterError(f"no force sensor on {attached_to!r} in rig profile {self.profile.source}; the force "
+                             f"sensors are on: {on} ([[force_sensors]] attached_to)")
 
     def unreferenced(self) -> list[str]:
         """The axes whose position is unknown until referenced (asked now)."""
@@ -264,6 +288,8 @@ class Rig:
             self.optics.navitar.close()
         for light in (self.backlight, self.calibration_light):
             light.close()
+        for sensor in self.force_sensors.values():
+            sensor.close()
 
 
 def _url_of(what: str, url: str) -> str:

@@ -49,13 +49,14 @@ class SimulatedRig:
 
     def __init__(self, *, profile: RigProfile | str | Path | None = None, scene: FiberScene | None = None,
                  clock=None, zoom: float = 2.0, seed: int = 0, focus: FocusModel = DEFAULT_FOCUS,
-                 reference: bool = True):
+                 reference: bool = True, force_calibrations=None):
         profile = profile if isinstance(profile, RigProfile) else load_profile(profile)
         if profile.optics is None:
             raise ParameterError(f"rig profile {profile.source}: the simulated rig needs [optics] (motorized zoom)")
         self.profile = profile
         # the simulated units behind the real drivers, powered up unreferenced (``reference``: referenced now)
-        self.devices = SimulatedDevices.open(profile, clock=clock, reference=reference)
+        self.devices = SimulatedDevices.open(profile, clock=clock, reference=reference,
+                                             force_calibrations=force_calibrations)
         self.rig = self.devices.rig
         self._axis_specs = {spec.name: spec for spec in profile.axes}
         self.clock = self.rig.clock

@@ -92,24 +92,26 @@ def _default_cti() -> str | None:
 
 
 def open_bench(profile: RigProfile | str | Path | None = None, *, realtime: bool = False, zoom: float = 3.0,
-               seed: int = 0, scene=None, reference: bool = True) -> Bench:
+               seed: int = 0, scene=None, reference: bool = True, force_calibrations=None) -> Bench:
     """Connect the bench of ``profile`` (default: the simulated Fibrobot II).
 
     ``zoom`` and ``seed`` (and ``scene``) set up the simulated rig; real
     optics stay where they are.  The simulated rig powers up unreferenced;
     ``reference``: it is referenced at once (through the driver, as
-    ``Rig.reference``); a real rig is never referenced here.
+    ``Rig.reference``); a real rig is never referenced here.  ``force_calibrations``: the folder of
+    the force sensors' calibrations, the newest of each applied (None: the sensors as they read).
     """
     profile = profile if isinstance(profile, RigProfile) else load_profile(profile)
     if profile.simulated:
         clock = RealClock() if realtime else VirtualClock()
-        sim = SimulatedRig(profile=profile, clock=clock, zoom=zoom, seed=seed, scene=scene, reference=reference)
+        sim = SimulatedRig(profile=profile, clock=clock, zoom=zoom, seed=seed, scene=scene, reference=reference,
+                           force_calibrations=force_calibrations)
         return Bench(rig=sim.rig, cameras=list(sim.cameras), clock=clock, simulated=True, simulation=sim)
     if profile.partly_simulated:
         raise ParameterError(f"rig profile {profile.source} mixes simulated (\"sim\") and real devices: "
                              "make every controller, camera and the optics real, or every one \"sim\"")
     clock = RealClock()
-    rig = Rig.open(profile, clock=clock)
+    rig = Rig.open(profile, clock=clock, force_calibrations=force_calibrations)
     cameras: list[Camera] = []
     try:
         for spec in profile.cameras:

@@ -51,6 +51,10 @@ class DataDir:
     def imaging(self, profile_name: str) -> Path:
         return self.calibrations(profile_name) / "imaging"
 
+    def force_calibrations(self, profile_name: str) -> Path:
+        """The rig's force sensors' calibrations (fibrobot_core.calibration.force), with their history."""
+        return self.calibrations(profile_name) / "force"
+
     @property
     def runs(self) -> Path:
         return self.root / "runs"

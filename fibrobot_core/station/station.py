@@ -115,7 +115,8 @@ class Station(CalibrationsInUse):
         self.source = None if calibration is None else Path(calibration)
         self.say(f"opening {self.profile.name} ({mode})")
         self.bench = open_bench(self.profile, zoom=zoom, seed=RIG_SEED, scene=make_scene(mode, seed),
-                                realtime=realtime, reference=False)
+                                realtime=realtime, reference=False,
+                                force_calibrations=self.data.force_calibrations(self.profile.name))
         self.rig = self.bench.rig
         self.latch.attach(self.rig)  # (a stop that came during the opening stops the rig now)
         self.unreferenced: tuple[str, ...] = ()
