@@ -97,7 +97,7 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
         gripper=GripperSpec(**gripper), marker=MarkerPattern(**_fields(marker, "jaw_heading_deg")),
         jaw_heading_deg=dict(marker["jaw_heading_deg"]), glass_z_um=dict(glass),
         reference_groups=referencing["order"], reference_raise_z_um=float(referencing["raise_z_um"]), lights=lights,
-        force_sensors=tuple(force_sensors),
+        force_sensors=tuple(spec for _where, spec in force_sensors),
     )
 
 

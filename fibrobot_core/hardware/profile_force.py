@@ -35,7 +35,7 @@ COMMON_KEYS = ("name", "kind", "attached_to", "range_uN", "max_rate_hz", "simula
 MCS_KEYS = (*COMMON_KEYS, "controller", "channel")
 DAQ_KEYS = (*COMMON_KEYS, "device", "channel", "sensitivity_uN_per_V", "offset_V")
 SIMULATED_KEYS = ("noise_uN", "drift_uN_per_s", "offset_uN")
-RANGE_UN = (0.0, 1e8)  # GF: a signed 32-bit count of 1/10 µN reaches 2e8 µN
+RANGE_UN = (0.0, 10_000_000.0)  # up to 10 N (GF's signed 32-bit count of 1/10 µN would reach 214 N)
 RATE_HZ = (0.0, 100_000.0)
 SENSITIVITY_UN_PER_V = (-1e9, 1e9)
 VOLTS = (-10.0, 10.0)  # an NI DAQ's analog inputs (the widest range of the common boards)
@@ -86,8 +86,9 @@ class DaqForceSpec:
         return self.device == SIMULATED
 
 
-def read_force_sensors(value: object, problems: Problems) -> list:
-    """The ``[[force_sensors]]`` entries as specs (an entry with a problem is left out, its problem recorded)."""
+def read_force_sensors(value: object, problems: Problems) -> list[tuple[str, McsForceSpec | DaqForceSpec]]:
+    """The ``[[force_sensors]]`` entries as (where, spec) (an entry with a problem is left out, its problem
+    recorded)."""
     if value is None:
         return []
     entries = check_list(problems, "force_sensors", value, "[[force_sensors]] tables")
@@ -125,7 +126,7 @@ def read_force_sensors(value: object, problems: Problems) -> list:
         values = {**common, **own}
         if any(v is None for v in values.values()):
             continue
-        out.append((McsForceSpec if kind == "mcs" else DaqForceSpec)(**values))
+        out.append((where, (McsForceSpec if kind == "mcs" else DaqForceSpec)(**values)))
     return out
 
 
@@ -142,24 +143,22 @@ def _simulated(t: Table, problems: Problems) -> SimulatedForceSpec | None:
     return None if any(v is None for v in values.values()) else SimulatedForceSpec(**values)
 
 
-def check_force_sensors(sensors: list, axes: list[dict] | None, controllers: set[str] | None,
-                        problems: Problems) -> None:
+def check_force_sensors(sensors: list[tuple[str, McsForceSpec | DaqForceSpec]], axes: list[dict] | None,
+                        controllers: set[str] | None, problems: Problems) -> None:
     """Names unique; each on a gripper of the profile (or a probe), one sensor per gripper; an MCS
     sensor on a controller of the profile, on a channel no axis and no other sensor has; a DAQ
     sensor on an input no other has."""
     grippers = sorted({a["name"].partition(".")[2] for a in axes or () if a["name"].startswith("gripper.")})
     listing = ", ".join(grippers) or "none"
-    names: dict[str, int] = {}
+    names: dict[str, str] = {}
     on: dict[str, str] = {}
     channels = {(a["controller"], a["channel"]): f"axis {a['name']}" for a in axes or ()
                 if a["controller"] is not None and a["channel"] is not None}
     inputs: dict[str, str] = {}
-    for i, spec in enumerate(sensors):
-        where = key_path("force_sensors", i)
+    for where, spec in sensors:
         if spec.name in names:
-            problems.value(key_path(where, "name"), spec.name, f"force_sensors[{names[spec.name]}] has that name "
-                                                               "already")
-        names.setdefault(spec.name, i)
+            problems.value(key_path(where, "name"), spec.name, f"{names[spec.name]} has that name already")
+        names.setdefault(spec.name, where)
         target = spec.attached_to
         if axes is not None and target not in grippers and not _is_probe(target):
             problems.value(key_path(where, "attached_to"), target,
