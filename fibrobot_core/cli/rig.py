@@ -11,6 +11,7 @@ from pathlib import Path
 from fibrobot_core.calibration.store import CalibrationStore, check_calibration
 from fibrobot_core.cli.common import fail
 from fibrobot_core.errors import FibrobotError, ParameterError
+from fibrobot_core.hardware.force_sensors import ForceOverload
 from fibrobot_core.hardware.frame_sync import DEFAULT_SYNC, spread_s
 from fibrobot_core.hardware.profile import load_profile
 from fibrobot_core.station.bench import Bench, open_bench
@@ -28,7 +29,17 @@ def open_bench_from_args(args: argparse.Namespace, **setup) -> Bench:
                              "profile with --rig")
     if args.realtime and not profile.simulated:
         raise ParameterError("--realtime applies to the simulated rig only (real hardware always runs in real time)")
+    # the force sensors' calibrations of the data folder, as the station applies them
+    setup.setdefault("force_calibrations", DataDir.chosen(getattr(args, "data_dir", None))
+                     .force_calibrations(profile.name))
     return open_bench(profile, realtime=args.realtime, **setup)
+
+
+def _force_reading(sensor) -> str:
+    try:
+        return f"reads {sensor.read().force_uN:+.1f} µN (not tared)"
+    except ForceOverload as exc:
+        return f"saturated ({exc})"
 
 
 def run_rig_check(args: argparse.Namespace) -> int:
@@ -69,6 +80,8 @@ def run_rig_check(args: argparse.Namespace) -> int:
                      if homed else ""))
         for light in (rig.backlight, rig.calibration_light):
             print(f"  light {light.describe()}")
+        for sensor in rig.force_sensors.values():
+            print(f"  force sensor {sensor.describe()}: {_force_reading(sensor)}")
         frames = bench.views()  # exposed after the last move, the stereo pair within its tolerance
         for cam, frame in zip(bench.cameras, frames):
             h, w = frame.image.shape

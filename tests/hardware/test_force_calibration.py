@@ -107,3 +107,17 @@ def test_a_calibration_made_on_another_gripper_is_refused_at_opening(tmp_path):
     with pytest.raises(BadInputError, match=r"was made with W force on N; the profile puts it on W: calibrate it "
                                             r"again where it is"):
         SimulatedDevices.open(load_profile(builtin_profile("dry-fiber")), reference=False, force_calibrations=tmp_path)
+
+
+def test_rig_check_reads_each_force_sensor_with_its_calibration(capsys, tmp_path):
+    from fibrobot_core.cli import main
+    from fibrobot_core.station.data_dir import DataDir
+
+    folder = DataDir(tmp_path).force_calibrations(load_profile(builtin_profile("dry-fiber")).name)
+    ForceCalibrationStore(folder).save(new_calibration("S force", attached_to="S", scale=1.25, created=T0))
+    assert main(["rig-check", "--sim", "--data-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "  force sensor W force on W: mcs, range ±20000 µN, not calibrated (the sensor's own reading) (MCS mcs1 " \
+           "channel 6, GF): reads +" in out
+    assert "  force sensor S force on S: mcs, range ±200000 µN, calibrated 2025-03-01T09:30:00+00:00 (scale 1.25, " \
+           "offset 0 µN)" in out
