@@ -37,7 +37,7 @@ def open_bench_from_args(args: argparse.Namespace, **setup) -> Bench:
 
 def _force_reading(sensor) -> str:
     try:
-        return f"reads {sensor.read().force_uN:+.1f} µN (not tared)"
+        return f"reads {sensor.read().force_uN:+.1f} µN"
     except ForceOverload as exc:
         return f"saturated ({exc})"
 
