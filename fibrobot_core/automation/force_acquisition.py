@@ -112,11 +112,15 @@ class CurveRecorder:
 
 
 def drop_or_limit(drop_share: float, min_peak_uN: float, displacement_um: Callable[[CurveRecorder], float],
-                  limit_um: float) -> Callable[[CurveRecorder], str | None]:
+                  limit_um: float, max_uN: float = float("inf")) -> Callable[[CurveRecorder], str | None]:
     """The usual end of a pull: the force fell below ``drop_share`` of a peak of at least ``min_peak_uN``
-    (something broke or let go), or the displacement reached ``limit_um``."""
+    (something broke or let go), the displacement reached ``limit_um``, or the sensor's reading reached
+    ``max_uN`` (short of its range: it is never overloaded)."""
     def stop_when(rec: CurveRecorder) -> str | None:
         peak = rec.peak_uN()
+        if rec.force_uN[-1] >= max_uN:
+            return (f"the sensor read {rec.force_uN[-1]:.0f} µN, near its range: the pull stopped there "
+                    "(nothing broke within the sensor's range)")
         if peak >= min_peak_uN and rec.force_uN[-1] < drop_share * peak:
             return f"the force fell to {rec.force_uN[-1]:.0f} µN from its peak of {peak:.0f} µN"
         if displacement_um(rec) >= limit_um:

@@ -24,13 +24,15 @@ import numpy as np
 
 from fibrobot_core.analysis.force_curve import CurveResult, Reimaging, analyze_curve, failure_mode, strength_role
 from fibrobot_core.automation.force_acquisition import CurveRecorder, TestEnded, drop_or_limit
-from fibrobot_core.automation.motion import Phase
+from fibrobot_core.automation.motion import Phase, run_phase
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.params import param
 
 KINDS = ("bond-shear", "tensile")
 MODE_OF_KIND = {"bond-shear": "bond", "tensile": "dry-fiber"}
 SENSING = {"bond-shear": "W", "tensile": "S"}  # whose force sensor the test reads
+MIN_AXIS_SHARE = 0.5  # a pull more than 60° off the sensor's axis is refused
+RANGE_SHARE = 0.9  # a test ends when its sensor reads this share of its range (the sensor is never overloaded)
 
 
 @dataclass(frozen=True)
@@ -151,29 +153,49 @@ class ForceTest:
         p: BondShearParams = self.params
         current = cycle.checker.current_positions()
         if p.lift_um > 0:  # the bond lifted off the glass by all three together
-            from fibrobot_core.automation.motion import run_phase
-
             lift = Phase("test lift", {g: current[g] + np.array([0.0, 0.0, p.lift_um]) for g in cycle.grippers},
                          cycle.params.lift_speed_um_s)
             run_phase(cycle.rig, cycle.checker, lift, control=cycle.control)
             current = cycle.checker.current_positions()
-        a = np.radians(cycle.params.pull_direction_deg)
-        direction = np.array([np.sin(a), -np.cos(a), 0.0])  # in W's own frame
+        direction = secondary_direction(cycle)
+        # the sensor reads along W's own +y; the secondary pulls W's jaws back along it (-direction)
+        share = float(-direction[1])
+        if share < MIN_AXIS_SHARE:
+            raise BadInputError(f"the secondary runs {np.degrees(np.arccos(np.clip(share, -1, 1))):.0f}° off W's "
+                                f"force sensor axis (more than {np.degrees(np.arccos(MIN_AXIS_SHARE)):.0f}°): its pull "
+                                "would not be read; turn the stage so the secondary runs along W")
         pull = Phase("test pull", {"W": current["W"] + p.limit_um * direction}, p.speed_um_s)
-        return self._instrumented(cycle, pull, "W", direction, p)
+        result = self._instrumented(cycle, pull, "W", direction, p, axis_share=share)
+        # the secondary pulled clear of the bond (the re-imaging must see it moved), as the cycle's pull would
+        done = float(result.curve["displacement_um"][-1]) if len(result.curve["displacement_um"]) else 0.0
+        rest = cycle.params.pull_um - done
+        if rest > 1.0:
+            now = cycle.checker.current_positions()
+            clear = Phase("pull clear", {"W": now["W"] + rest * direction}, cycle.params.pull_speed_um_s)
+            run_phase(cycle.rig, cycle.checker, clear, control=cycle.control)
+        result.extra["pull_off_axis_deg"] = round(float(np.degrees(np.arccos(np.clip(share, -1.0, 1.0)))), 2)
+        return result
 
     def _tensile(self, cycle) -> ForceTestResult:
         p: TensileParams = self.params
         span = free_span_um(cycle)
         current = cycle.checker.current_positions()
-        direction = np.array([0.0, -1.0, 0.0])  # S straight back along its own -y
+        direction = chord_direction(cycle)  # S away from N along the span
+        share = float(-direction[1])  # the span pulls S's jaws back towards N; the sensor reads along S's +y
+        if share < MIN_AXIS_SHARE:
+            raise BadInputError(f"the span runs {np.degrees(np.arccos(np.clip(share, -1, 1))):.0f}° off S's force "
+                                "sensor axis: its pull would not be read; turn the stage so the fiber runs along S")
         speed = p.strain_rate_per_s * span
         pull = Phase("test pull", {"S": current["S"] + p.limit_strain * span * direction}, speed)
-        result = self._instrumented(cycle, pull, "S", direction, p, span_um=span)
+        result = self._instrumented(cycle, pull, "S", direction, p, span_um=span, axis_share=share)
         result.span_um = span
+        result.extra["pull_off_axis_deg"] = round(float(np.degrees(np.arccos(np.clip(share, -1.0, 1.0)))), 2)
         return result
 
-    def _instrumented(self, cycle, phase: Phase, mover: str, direction: np.ndarray, p, *, span_um=None):
+    def _instrumented(self, cycle, phase: Phase, mover: str, direction: np.ndarray, p, *, span_um=None,
+                      axis_share: float = 1.0):
+        """``phase`` moved while force and positions are sampled; ``axis_share``: the share of the pull's force
+        along the sensor's axis (the force reported is the sensor's reading over it)."""
         rig = cycle.rig
         sensor = self.sensor(rig)
         m = rig.manipulators[mover]
@@ -184,8 +206,10 @@ class ForceTest:
         def displacement(rec: CurveRecorder) -> float:
             return _along(rec, moving, start, direction)
 
-        rec = CurveRecorder(sensor, moving, rig.clock, rate_hz=p.rate_hz,
-                            stop_when=drop_or_limit(p.drop_share, p.min_peak_uN, displacement, limit_um * 0.999))
+        rate = min(p.rate_hz, float(getattr(sensor, "max_rate_hz", 0.0) or p.rate_hz))  # what the sensor allows
+        rec = CurveRecorder(sensor, moving, rig.clock, rate_hz=rate,
+                            stop_when=drop_or_limit(p.drop_share, p.min_peak_uN, displacement, limit_um * 0.999,
+                                                    max_uN=RANGE_SHARE * sensor.range_uN))
         t0 = rig.clock.now()
         rec.sample_for(p.baseline_s, cycle.control.checkpoint)
         rec.ended = None
@@ -197,7 +221,7 @@ class ForceTest:
         try:
             check = rec.during(cycle.control.checkpoint)
             for st in statuses:
-                st.wait(st.timeout_s + 5.0, check=check)
+                st.wait(st.timeout_s + 5.0, check=check, poll_s=0.0)  # the sampling paces the polls
         except TestEnded:
             pass
         finally:
@@ -209,6 +233,9 @@ class ForceTest:
         rec.sample_for(p.after_s, cycle.control.checkpoint)
         arrays = rec.arrays()
         arrays["displacement_um"] = _along_arrays(arrays, moving, start, direction)
+        if axis_share != 1.0:  # the sensor's own reading kept beside the pull's force
+            arrays["sensor_uN"] = arrays["force_uN"]
+            arrays["force_uN"] = arrays["sensor_uN"] / axis_share
         result = ForceTestResult(self.kind, asdict(p), sensor.name, arrays, ended=ended,
                                  rate_hz=rec.achieved_rate_hz, max_skew_ms=rec.max_skew_ms,
                                  duration_s=rig.clock.now() - t0, span_um=span_um)
@@ -227,7 +254,10 @@ class ForceTest:
         except BadInputError as exc:
             r.failure_mode, r.why = "unclear", f"the curve could not be read: {exc}"
             return
-        reimaged = Reimaging(bond_separated=bond_separated) if self.kind == "bond-shear" else None
+        # the secondary's far end moved with W: the bond let go and the secondary is whole from W's jaw through
+        # the bond's place (had it broken on the way, its far end would lie where it was)
+        reimaged = (Reimaging(bond_separated=bond_separated, fiber_continuous_between_jaws=True if bond_separated
+                              else None) if self.kind == "bond-shear" else None)
         r.failure_mode, r.why = failure_mode(r.analysis, r.kind, reimaged)
         r.strength_role = strength_role(r.failure_mode, r.kind)
 
@@ -246,6 +276,33 @@ def _along_arrays(arrays: dict, moving: dict, start: np.ndarray, direction: np.n
         k = "xyz".index(name.rsplit(".", 1)[1])
         d += (arrays[f"{name}_um"] - start[k]) * direction[k]
     return d
+
+
+def secondary_direction(cycle) -> np.ndarray:
+    """W's pull in its own frame: along the secondary, from the bond point towards W's grasp point (away
+    from the bond), in the glass plane; the cycle's pull direction when the bond point is not known."""
+    c = cycle.state.target
+    points = cycle.state.points
+    if c is not None and c.bond_point_um is not None and len(points) >= 3:
+        frames = cycle.frames
+        w = frames.transfer(np.asarray(points[2], dtype=float), "N", "W")[0]
+        b = frames.transfer(np.asarray(c.bond_point_um, dtype=float), "N", "W")[0]
+        d = np.array([w[0] - b[0], w[1] - b[1], 0.0])
+        if np.linalg.norm(d) > 1.0:
+            return d / np.linalg.norm(d)
+    a = np.radians(cycle.params.pull_direction_deg)
+    return np.array([np.sin(a), -np.cos(a), 0.0])
+
+
+def chord_direction(cycle) -> np.ndarray:
+    """S's pull in its own frame: from N's grasp point towards S's, in the glass plane."""
+    points = cycle.state.points
+    n = cycle.frames.transfer(np.asarray(points[0], dtype=float), "N", "S")[0]
+    s = cycle.frames.transfer(np.asarray(points[1], dtype=float), "N", "S")[0]
+    d = np.array([s[0] - n[0], s[1] - n[1], 0.0])
+    if np.linalg.norm(d) <= 1.0:
+        return np.array([0.0, -1.0, 0.0])
+    return d / np.linalg.norm(d)
 
 
 def free_span_um(cycle) -> float:

@@ -82,12 +82,14 @@ class MoveStatus:
         self.axis.stop()
         self._finish()
 
-    def wait(self, timeout_s: float | None = None, *, check: Callable[[], None] | None = None) -> float:
+    def wait(self, timeout_s: float | None = None, *, check: Callable[[], None] | None = None,
+             poll_s: float = POLL_S) -> float:
         """Block until the move ends; returns the final position (µm or degrees).
         ``check`` is called at every poll and may raise to end the wait (cancel):
         the axis is then stopped.  A move that ended because the axis was stopped
         meanwhile (by anyone) raises :class:`MoveStopped`.  A failed status poll is
-        asked again at the next poll, up to ``MISSED_POLLS`` in a row."""
+        asked again at the next poll, up to ``MISSED_POLLS`` in a row.  ``poll_s``: the sleep between polls
+        (0: none, when ``check`` itself takes the time, as a test's sampling does)."""
         clock = self.axis.clock
         limit = self.timeout_s if timeout_s is None else timeout_s
         deadline = clock.now() + limit
@@ -122,7 +124,8 @@ class MoveStatus:
                 self._finish()
                 raise MoveTimeout(f"{self.axis.name}: move to {self.target:g} did not finish in {limit:.1f} s; "
                                   "the axis was stopped")
-            clock.sleep(POLL_S)
+            if poll_s > 0:
+                clock.sleep(poll_s)
         return self.axis.position()
 
     def _finish(self) -> None:

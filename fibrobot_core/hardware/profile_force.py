@@ -34,7 +34,7 @@ KINDS = ("mcs", "daq")
 COMMON_KEYS = ("name", "kind", "attached_to", "range_uN", "max_rate_hz", "simulated")
 MCS_KEYS = (*COMMON_KEYS, "controller", "channel")
 DAQ_KEYS = (*COMMON_KEYS, "device", "channel", "sensitivity_uN_per_V", "offset_V")
-SIMULATED_KEYS = ("noise_uN", "drift_uN_per_s", "offset_uN")
+SIMULATED_KEYS = ("noise_uN", "drift_uN_per_s", "offset_uN", "stiffness_N_per_m")
 RANGE_UN = (0.0, 10_000_000.0)  # up to 10 N (GF's signed 32-bit count of 1/10 µN would reach 214 N)
 RATE_HZ = (0.0, 100_000.0)
 SENSITIVITY_UN_PER_V = (-1e9, 1e9)
@@ -45,11 +45,13 @@ PROBE = "probe"  # attached_to: a probe not on a gripper is named "probe" or "pr
 @dataclass(frozen=True)
 class SimulatedForceSpec:
     """A simulated sensor's own physics (``[force_sensors.simulated]``): Gaussian noise (σ), a linear
-    drift on the simulated clock, and the offset it reads unloaded until tared."""
+    drift on the simulated clock, the offset it reads unloaded until tared, and its own spring (a
+    force sensor deflects under load: in series with what it measures)."""
 
     noise_uN: float = 0.5
     drift_uN_per_s: float = 0.02
     offset_uN: float = 20.0
+    stiffness_N_per_m: float = 2000.0
 
 
 @dataclass(frozen=True)
@@ -139,7 +141,9 @@ def _simulated(t: Table, problems: Problems) -> SimulatedForceSpec | None:
     default = SimulatedForceSpec()
     values = {"noise_uN": s.number("noise_uN", default.noise_uN, between=(0.0, 1e6), unit="µN"),
               "drift_uN_per_s": s.number("drift_uN_per_s", default.drift_uN_per_s, between=(-1e4, 1e4), unit="µN/s"),
-              "offset_uN": s.number("offset_uN", default.offset_uN, between=(-1e7, 1e7), unit="µN")}
+              "offset_uN": s.number("offset_uN", default.offset_uN, between=(-1e7, 1e7), unit="µN"),
+              "stiffness_N_per_m": s.number("stiffness_N_per_m", default.stiffness_N_per_m, between=(1.0, 1e9),
+                                            unit="N/m")}
     return None if any(v is None for v in values.values()) else SimulatedForceSpec(**values)
 
 

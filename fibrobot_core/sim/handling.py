@@ -83,7 +83,10 @@ class HandlingModel:
         self._lock = threading.RLock()
         self._grippers = self._gripper_channels()
         self.give = WET_GIVE if sim.profile.layout == "top" else DRY_GIVE  # Fibrobot I's fibers are wet
-        self.sensor_stiffness_N_per_m: dict[str, float] = {}  # gripper -> its force sensor's spring (the rig sets it)
+        # gripper -> its force sensor's own spring (the simulated sensor's, in series with what it measures)
+        self.sensor_stiffness_N_per_m: dict[str, float] = {
+            s.attached_to: s.simulated.stiffness_N_per_m for s in sim.profile.force_sensors
+            if s.attached_to in self._grippers and s.simulated is not None}
         for unit in {id(u): u for u, _ch in self._grippers.values()}.values():
             unit.on_settled.append(lambda ch, pos, unit=unit: self._settled_on(unit, ch, pos))
         for g, (unit, ch) in self._grippers.items():
@@ -265,6 +268,12 @@ class HandlingModel:
                 a = np.radians(MOUNTS[g].heading_deg)  # the manipulator's +y in the stage frame
                 probes[g] = (self._tips[g], np.array([-np.sin(a), np.cos(a)]), self.judge.jaw_height_um)
         return self.mechanics.evaluate(self._tips, crossing_now, self.sim.clock.now(), probes)
+
+    def sensed_uN(self, gripper: str) -> float:
+        """What a force sensor on ``gripper`` feels: the force on its jaws along the manipulator's +y
+        (positive: the jaws pulled forward, in tension; negative: pushed back)."""
+        a = np.radians(MOUNTS[gripper].heading_deg)
+        return float(self.force_on(gripper) @ np.array([-np.sin(a), np.cos(a), 0.0]))
 
     def force_on(self, gripper: str) -> np.ndarray:
         """The force (µN, stage frame) the sample exerts on the gripper's jaws now."""

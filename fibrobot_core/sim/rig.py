@@ -74,6 +74,9 @@ class SimulatedRig:
                                         min_gap_um=150.0) if top else random_dry_scene(seed))
         self.scene = scene
         self.handling = HandlingModel(self, scene, seed=seed)
+        for spec in profile.force_sensors:  # each sensor on a gripper feels what the sample does to its jaws
+            if spec.attached_to in MOUNTS and spec.name in self.devices.force_devices:
+                self.devices.set_force_load(spec.name, lambda g=spec.attached_to: self.handling.sensed_uN(g))
         self.field_centre_um = (scene.field_um[0] / 2, scene.field_um[1] / 2, 0.0)
         self._reference_um_per_px = self.um_per_px
         if top:

@@ -1,0 +1,82 @@
+"""The force tests run after a grasp on the simulated rig: the bond-shear test measures the bond's shear
+strength the simulator drew (its own physics, never read by the measurement), names the failure from the
+curve and the re-imaging, keeps its curve in the run folder and its row in the record; the tensile test
+stops short of its sensor's range; a stop during a test ends it in the safe state."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from fibrobot_core.automation.force_tests import BondShearParams, ForceTest, TensileParams
+from fibrobot_core.automation.run_folder import RunFolder
+from fibrobot_core.automation.test_curves import read_curve
+from fibrobot_core.errors import BadInputError
+
+
+def test_a_bond_shear_test_reads_the_bonds_strength_within_two_percent_and_names_what_broke(bond_rig, tmp_path):
+    run = RunFolder(tmp_path, "bond")
+    run.write_sample_metadata({"pulp": "softwood kraft"})
+    bond_rig.use_run(run)
+    bond_rig.new_sample(101)
+    result = bond_rig.cycle(101, test=ForceTest("bond-shear"))
+    assert result.outcome == "success", result.cause
+    test = result.test
+    truth = test["truth"]
+    assert truth["failure_mode"] == "bond broke"  # the simulator's account: its drawn shear strength was reached
+    assert test["failure_mode"] == "bond broke" and test["strength_role"] == "value"
+    assert test["peak_force_uN"] == pytest.approx(truth["peak_force_uN"], rel=0.02)
+    assert result.break_force_mN == pytest.approx(test["peak_force_uN"] / 1000, abs=1e-4)  # measured, not drawn
+    assert test["rate_hz"] >= 99.0 and test["max_skew_ms"] <= 5.0
+    # the curve: a baseline at rest, the load rising, the drop
+    columns, attrs = read_curve(run.folder / test["curve_file"])
+    f, d = columns["force_uN"], columns["displacement_um"]
+    assert abs(np.median(f[:20])) < 20.0  # tared with nothing in the jaws
+    assert f.max() == pytest.approx(test["peak_force_uN"], rel=0.01) and f[-1] < 0.1 * f.max()
+    assert np.all(np.diff(d) >= -0.05) and "sensor_uN" in columns  # the sensor's own reading kept beside
+    assert attrs["metadata"] == {"pulp": "softwood kraft"}
+    (row,) = run.record.tests()
+    assert row["failure_mode"] == "bond broke" and row["curve_file"] == test["curve_file"]
+    run.close()
+
+
+def test_a_tensile_test_stops_short_of_its_sensors_range_and_says_nothing_broke(dry_rig, monkeypatch):
+    sensor = dry_rig.rig.force_sensor_on("S")
+    monkeypatch.setattr(sensor, "range_uN", 20_000.0)  # a sensor too small for this fiber
+    dry_rig.new_sample(200)
+    result = dry_rig.cycle(200, test=ForceTest("tensile", TensileParams(strain_rate_per_s=0.02)))
+    assert result.outcome == "success", result.cause
+    t = result.test
+    assert "near its range" in t["ended"] and t["failure_mode"] == "nothing broke within the limit"
+    assert t["peak_force_uN"] < 20_000.0 and t["strength_role"] == "censored"
+    assert t["truth"]["failure_mode"] == "nothing broke within the limit"
+    assert t["span_um"] == pytest.approx(t["truth"]["length_um"], rel=0.05)  # the free span from the 3D fiber
+
+
+def test_stop_all_during_a_test_ends_the_cycle_aborted_in_the_safe_state(bond_rig):
+    bond_rig.new_sample(101)
+    test = ForceTest("bond-shear", BondShearParams(speed_um_s=1.0))
+    sensor = bond_rig.rig.force_sensor_on("W")
+    reads = [0]
+    real_read = sensor.read
+
+    def read():
+        reads[0] += 1
+        if reads[0] == 120:  # well into the pull
+            threading.Thread(target=bond_rig.stop_all, args=("operator's STOP ALL",)).start()
+        return real_read()
+
+    sensor.read = read
+    result = bond_rig.cycle(101, test=test)
+    assert result.outcome == "aborted" and "STOP ALL" in result.cause
+    assert result.safe_state == []  # every axis stopped, the tips raised
+    assert test.result is None or len(test.result.curve["t_s"]) >= 100
+
+
+def test_a_test_of_the_wrong_mode_is_refused_before_anything_moves(bond_rig):
+    with pytest.raises(BadInputError, match="tensile test runs in the dry-fiber mode"):
+        bond_rig.cycle(1, test=ForceTest("tensile"))
+    with pytest.raises(BadInputError, match="test kind must be one of"):
+        ForceTest("peel")
