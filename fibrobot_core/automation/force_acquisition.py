@@ -2,8 +2,10 @@
 
 Each sample reads the force sensor, then each moving axis, every query stamped on the rig's clock
 at both ends (the host's timestamps: the sensor and the axes may sit on different controller
-units, whose replies come over different lines); a sample's *skew* is how far apart the force's
-and the positions' midpoints lie.  The samples are taken at ``rate_hz`` in the procedure's own
+units, whose replies come over different lines).  Every force reading is so bracketed by position
+readings before and after it, and the positions are interpolated at the force's midpoint: a
+sample's *skew* (its alignment error in time) is then half its force query's duration, the window
+within which the sensor took the value.  The samples are taken at ``rate_hz`` in the procedure's own
 thread while its move runs (:meth:`CurveRecorder.during`, the move's poll check), so the UI and the
 other workers are not held up and STOP ALL reaches the controllers between two queries.
 """
@@ -19,7 +21,7 @@ from fibrobot_core.errors import FibrobotError
 from fibrobot_core.hardware.axes import POLL_S
 
 
-class TestEnded(FibrobotError):
+class EndOfTest(FibrobotError):
     """The test's own end (the force dropped past its share of the peak, the limit was reached):
     raised from the sampling check to end the move there."""
 
@@ -36,26 +38,35 @@ class CurveRecorder:
     stop_when: Callable[[CurveRecorder], str | None] | None = None
     t_s: list[float] = field(default_factory=list)
     force_uN: list[float] = field(default_factory=list)
-    positions_um: dict[str, list[float]] = field(default_factory=dict)
+    positions_um: dict[str, list[float]] = field(default_factory=dict)  # as read (after each force reading)
+    position_t_s: dict[str, list[float]] = field(default_factory=dict)  # each reading's midpoint
     skew_s: list[float] = field(default_factory=list)
     ended: str | None = None  # why the test ended (stop_when's reason)
 
     def __post_init__(self):
         for name in self.axes:
             self.positions_um.setdefault(name, [])
+            self.position_t_s.setdefault(name, [])
         self._next_s: float | None = None
 
-    def sample(self) -> None:
-        """One sample: the force, then each axis, each query's midpoint stamped."""
-        f = self.sensor.read()
-        mids = []
+    def _read_positions(self) -> None:
         for name, axis in self.axes.items():
             t0 = self.clock.now()
             self.positions_um[name].append(float(axis.position()))
-            mids.append((t0 + self.clock.now()) / 2)
+            self.position_t_s[name].append((t0 + self.clock.now()) / 2)
+
+    def sample(self) -> None:
+        """One sample: the force, then each axis (the first sample reads the axes before the force too)."""
+        if not self.t_s and not any(self.positions_um.values()):
+            self._read_positions()
+        f = self.sensor.read()
+        self._read_positions()
         self.t_s.append(f.t_s)
         self.force_uN.append(float(f.force_uN))
-        self.skew_s.append(max((abs(m - f.t_s) for m in mids), default=0.0))
+        self.skew_s.append((f.t_received_s - f.t_sent_s) / 2)
+
+    def position_now_um(self, name: str) -> float:
+        return self.positions_um[name][-1]
 
     def sample_for(self, duration_s: float, check: Callable[[], None] | None = None) -> None:
         """Sample at the rate for ``duration_s`` of the rig's clock (a baseline before the move)."""
@@ -65,7 +76,7 @@ class CurveRecorder:
 
     def during(self, check: Callable[[], None] | None = None) -> Callable[[], None]:
         """The check a move's wait calls at each of its polls: samples at the rate until the next poll
-        is due, calling ``check`` (the cycle's checkpoint) at each sample; raises :class:`TestEnded`
+        is due, calling ``check`` (the cycle's checkpoint) at each sample; raises :class:`EndOfTest`
         when ``stop_when`` says the test is over (the wait then stops the axis)."""
 
         def poll_check() -> None:
@@ -73,7 +84,7 @@ class CurveRecorder:
             while True:
                 self._one(check)
                 if self.ended is not None:
-                    raise TestEnded(self.ended)
+                    raise EndOfTest(self.ended)
                 if self.clock.now() + 1.0 / self.rate_hz > until:
                     return
         return poll_check
@@ -81,11 +92,16 @@ class CurveRecorder:
     def _one(self, check) -> None:
         if check is not None:
             check()
+        period = 1.0 / self.rate_hz
         now = self.clock.now()
-        if self._next_s is not None and now < self._next_s:
+        if self._next_s is None:
+            self._next_s = now
+        elif now < self._next_s:
             self.clock.sleep(self._next_s - now)
-        self._next_s = max(self.clock.now(), self._next_s or 0.0) + 1.0 / self.rate_hz
         self.sample()
+        self._next_s += period  # a fixed schedule: a late sample does not delay the next ones
+        if self._next_s < self.clock.now() - period:
+            self._next_s = self.clock.now()  # a whole period behind: no burst to catch up
         if self.stop_when is not None and self.ended is None:
             self.ended = self.stop_when(self)
 
@@ -93,8 +109,10 @@ class CurveRecorder:
     def arrays(self) -> dict[str, np.ndarray]:
         out = {"t_s": np.asarray(self.t_s), "force_uN": np.asarray(self.force_uN),
                "skew_s": np.asarray(self.skew_s)}
-        for name, values in self.positions_um.items():
-            out[f"{name}_um"] = np.asarray(values)
+        t = out["t_s"]
+        for name, values in self.positions_um.items():  # each axis at the force readings' instants
+            out[f"{name}_um"] = np.interp(t, np.asarray(self.position_t_s[name]), np.asarray(values)) if len(t) \
+                else np.asarray([])
         return out
 
     @property

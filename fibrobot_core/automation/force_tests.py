@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from fibrobot_core.analysis.force_curve import CurveResult, Reimaging, analyze_curve, failure_mode, strength_role
-from fibrobot_core.automation.force_acquisition import CurveRecorder, TestEnded, drop_or_limit
+from fibrobot_core.automation.force_acquisition import CurveRecorder, EndOfTest, drop_or_limit
 from fibrobot_core.automation.motion import Phase, run_phase
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.params import param
@@ -222,7 +222,7 @@ class ForceTest:
             check = rec.during(cycle.control.checkpoint)
             for st in statuses:
                 st.wait(st.timeout_s + 5.0, check=check, poll_s=0.0)  # the sampling paces the polls
-        except TestEnded:
+        except EndOfTest:
             pass
         finally:
             for st in statuses:
