@@ -248,9 +248,13 @@ class ForceTest:
         r = self.result
         if r is None:
             return
+        k_sensor = getattr(getattr(self.sensor(cycle.rig), "calibration", None), "stiffness_N_per_m", None)
+        compliance = None if not k_sensor else 1.0 / k_sensor  # the sensor's own deflection, µm per µN
+        r.extra["sensor_compliance_subtracted"] = compliance is not None
         try:
             r.analysis = analyze_curve(r.curve["displacement_um"], r.curve["force_uN"], r.curve["t_s"],
-                                       "bond-shear" if self.kind == "bond-shear" else "tensile")
+                                       "bond-shear" if self.kind == "bond-shear" else "tensile",
+                                       system_compliance_um_per_uN=compliance)
         except BadInputError as exc:
             r.failure_mode, r.why = "unclear", f"the curve could not be read: {exc}"
             return
