@@ -300,6 +300,22 @@ class MeasurementRecord:
     def _tables(self) -> set[str]:
         return {t for (t,) in self.db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
 
+    def run_id_of(self, run: str | int) -> int:
+        """A run's id from its id (``7``, ``"7"``) or its run folder's name (``20261224T215623_bond``, or a
+        path ending in it); a clear error naming the runs held when there is none."""
+        text = str(run).strip().rstrip("/")
+        if text.isdigit():
+            if self.has_run(int(text)):
+                return int(text)
+            raise BadInputError(f"the record {self.path} holds no run {text} ({self.runs_held()})")
+        name = Path(text).name
+        rows = self.db.execute("SELECT id, folder FROM runs WHERE folder IS NOT NULL").fetchall()
+        found = [i for i, folder in rows if Path(folder).name == name]
+        if len(found) == 1:
+            return int(found[0])
+        raise BadInputError(f"the record {self.path} holds no run folder named {name!r} ({self.runs_held()}; "
+                            "give the run's id, or the name of its folder, e.g. 20261224T215623_bond)")
+
     def has_run(self, run_id: int) -> bool:
         return self.db.execute("SELECT 1 FROM runs WHERE id = ?", (run_id,)).fetchone() is not None
 
@@ -353,13 +369,57 @@ class MeasurementRecord:
                 "curl": dist("curl"),
                 "break_force_mN": None if not forces else {"n": len(forces),
                                                           "mean": round(float(np.mean(forces)), 3)},
-                "mean_cycle_s": round(float(np.mean([r["cycle_s"] for r in attempted])), 3) if attempted else None}
+                "mean_cycle_s": round(float(np.mean([r["cycle_s"] for r in attempted])), 3) if attempted else None,
+                "tests": tests_summary(self.tests(run_id))}
 
     def integrity_ok(self) -> bool:
         return self.db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
 
     def close(self) -> None:
         self.db.close()
+
+
+def tests_summary(tests: list[dict]) -> dict:
+    """Per test kind: the count, the failure modes, and the distributions of what the tests measured (those the
+    operator excluded left out): mean, median and their 95 % bootstrap intervals; the peak force's
+    maximum-likelihood Weibull fit with the tests that did not break right-censored."""
+    from fibrobot_core.analysis.strength_stats import summary, weibull_fit
+    from fibrobot_core.errors import FibrobotError
+
+    out = {}
+    for kind in sorted({t["kind"] for t in tests}):
+        rows = [t for t in tests if t["kind"] == kind]
+        kept = [t for t in rows if not t["excluded"]]
+        modes: dict[str, int] = {}
+        for t in kept:
+            modes[t["failure_mode"]] = modes.get(t["failure_mode"], 0) + 1
+        doc = {"tests": len(rows), "excluded": len(rows) - len(kept), "failure_modes": modes}
+        strengths = [t for t in kept if t["strength_role"] in ("value", "censored") and t["peak_force_uN"]]
+        for key, chosen in (("peak_force_uN", strengths), ("stiffness_N_per_m", kept), ("work_to_break_nJ", kept)):
+            values = np.array([t[key] for t in chosen if t[key] is not None], dtype=float)
+            if len(values):
+                st = summary(values)
+                doc[key] = {"n": st.count, "mean": _round(st.mean), "median": _round(st.median),
+                            "std": _round(st.std), "mean_ci": _round_all(st.mean_ci),
+                            "median_ci": _round_all(st.median_ci)}
+        if strengths:
+            censored = np.array([t["strength_role"] == "censored" for t in strengths])
+            try:
+                w = weibull_fit(np.array([t["peak_force_uN"] for t in strengths], dtype=float), censored)
+                doc["weibull"] = {"shape": _round(w.shape), "scale_uN": _round(w.scale), "n": w.n,
+                                  "n_censored": w.n_censored}
+            except FibrobotError as exc:
+                doc["weibull"] = {"not_fitted": str(exc)}
+        out[kind] = doc
+    return out
+
+
+def _round(v, nd: int = 3):
+    return None if v is None else round(float(v), nd)
+
+
+def _round_all(vs):
+    return None if vs is None else [_round(v) for v in vs]
 
 
 def _text(value: str | None) -> str | None:

@@ -30,7 +30,10 @@ UNITS = {"t_s": "s", "force_uN": "µN", "displacement_um": "µm", "skew_s": "s"}
 def unit_of(name: str) -> str:
     if name in UNITS:
         return UNITS[name]
-    return "µm" if name.endswith("_um") else ""
+    for suffix, unit in (("_um", "µm"), ("_uN", "µN"), ("_s", "s")):
+        if name.endswith(suffix):
+            return unit
+    return ""
 
 
 def write_curve(path: str | Path, curve: dict[str, np.ndarray], *, attrs: dict) -> Path:

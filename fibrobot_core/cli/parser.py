@@ -67,6 +67,16 @@ def _integer(text: str, low: int, high: int | None, what: str) -> int:
     return value
 
 
+def _run_ref(text: str) -> str:
+    """A run: its id (a whole number from 1) or its run folder's name."""
+    text = text.strip()
+    if not text:
+        raise argparse.ArgumentTypeError("give the run's id or its run folder's name")
+    if text.lstrip("-").isdigit() and int(text) < 1:
+        raise argparse.ArgumentTypeError(f"a run id is a whole number from 1, got {text!r}")
+    return text
+
+
 def _count(text: str) -> int:
     return _integer(text, 1, None, "at least 1")
 
@@ -260,9 +270,11 @@ def add_commands(sub) -> None:
     rec.add_argument("action", choices=("summary", "export", "rules"))
     rec.add_argument("database", metavar="RECORD.sqlite")
     rec.add_argument("--csv", metavar="OUT", help="export: the CSV file to write; rules: also as CSV")
-    rec.add_argument("--run", type=_count, help="only this run (its id)")
+    rec.add_argument("--tests", metavar="DIR", help="export: the force tests too, DIR/tests.csv and each test's "
+                                                    "curve as DIR/curves/<run>_<cycle>_<kind>.csv")
+    rec.add_argument("--run", type=_run_ref, metavar="RUN", help="only this run: its id, or its run folder's name")
     rec.add_argument("--bins", type=_count, default=5, help="rules: slack bins per rule (default 5)")
-    rec.add_argument("--json", metavar="OUT", help="rules: also as JSON")
+    rec.add_argument("--json", metavar="OUT", help="summary, rules: also as JSON")
     rp = sub.add_parser("replay", help="re-make a run's decisions offline from its folder")
     rp.add_argument("folder", metavar="RUN_FOLDER")
     add_params_arguments(rp, "replay every cycle with this preset's tree instead of the one it ran with "

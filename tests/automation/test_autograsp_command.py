@@ -40,8 +40,10 @@ def test_autograsp_writes_its_report_run_folder_and_record(top_calibration, tmp_
     assert {"exposure_us", "zoom", "positions", "time_s", "wall_time", "decision"} <= set(meta)
     assert "rotary" in meta["positions"] and "N.x" in meta["positions"]
     capsys.readouterr()
-    assert main(["record", "summary", str(tmp_path / "runs" / "record.sqlite")]) == 0
-    assert json.loads(capsys.readouterr().out)["attempted"] == 2
+    summary = ["record", "summary", str(tmp_path / "runs" / "record.sqlite"), "--json", str(tmp_path / "s.json")]
+    assert main(summary) == 0
+    assert json.loads((tmp_path / "s.json").read_text())["attempted"] == 2
+    assert "2 attempted" in capsys.readouterr().out  # for a person on the terminal
     assert main(["record", "export", str(tmp_path / "runs" / "record.sqlite"), "--csv", str(tmp_path / "r.csv")]) == 0
     assert len((tmp_path / "r.csv").read_text(encoding="utf-8").splitlines()) == 3
     assert main(["replay", str(folder)]) == 0  # the decisions come out the same offline

@@ -90,3 +90,30 @@ def test_an_older_records_drawn_break_forces_are_moved_out_of_the_measured_colum
     ro = MeasurementRecord(path, read_only=True)
     assert ro.tests() == []
     ro.close()
+
+
+def test_record_summary_reads_for_a_person_takes_the_run_folders_name_and_export_writes_the_curves(tmp_path, capsys):
+    from fibrobot_core.cli import main
+
+    run = RunFolder(tmp_path / "runs", "bond")
+    for cycle, (peak, mode, role) in enumerate([(4000.0, "bond broke", "value"), (5000.0, "bond broke", "value"),
+                                                (3000.0, "bond broke", "value"), (6000.0, "jaw slipped", "censored")]):
+        run.cycle_recorder(cycle)
+        curve = {"t_s": np.arange(4.0), "force_uN": np.array([0.0, peak / 2, peak, 10.0]),
+                 "displacement_um": np.arange(4.0)}
+        run.record_cycle(_result({**TEST, "peak_force_uN": peak, "failure_mode": mode, "strength_role": role},
+                                 curve), seed=cycle)
+    folder, record = run.folder, run.record.path
+    run.close()
+    assert main(["record", "summary", str(record), "--run", folder.name, "--json", str(tmp_path / "s.json")]) == 0
+    out = capsys.readouterr().out
+    assert "bond-shear tests: 4; bond broke 3, jaw slipped 1" in out and "95 % CI" in out and "1 censored" in out
+    doc = json.loads((tmp_path / "s.json").read_text())["tests"]["bond-shear"]
+    assert doc["peak_force_uN"]["n"] == 4 and doc["weibull"]["n_censored"] == 1
+    assert main(["record", "summary", str(record), "--run", "20200101T000000_bond"]) == 2
+    assert "no run folder named '20200101T000000_bond'" in capsys.readouterr().err
+    assert main(["record", "export", str(record), "--csv", str(tmp_path / "h.csv"), "--tests",
+                 str(tmp_path / "exp")]) == 0
+    assert len((tmp_path / "exp" / "tests.csv").read_text().splitlines()) == 5
+    curves = sorted((tmp_path / "exp" / "curves").iterdir())
+    assert len(curves) == 4 and curves[0].read_text().splitlines()[0].startswith("displacement_um [µm]")

@@ -142,8 +142,8 @@ def test_a_damaged_record_is_refused_with_the_recovery_advice(tmp_path, capsys):
 def test_a_good_record_passes_the_check_and_reads(tmp_path, capsys):
     path = a_record(tmp_path / "r.sqlite")
     before = _digest(path)
-    assert main(["record", "summary", str(path)]) == 0
-    assert json.loads(capsys.readouterr().out)["handled"] == 60
+    assert main(["record", "summary", str(path), "--json", str(tmp_path / "s.json")]) == 0
+    assert json.loads((tmp_path / "s.json").read_text())["handled"] == 60
     assert _digest(path) == before  # reading leaves the file as it was
 
 
@@ -164,8 +164,8 @@ def test_a_new_record_is_made_only_where_none_exists_and_says_what_it_is(tmp_pat
 def test_the_previous_schema_is_read_as_it_is_and_migrated_when_written(tmp_path, capsys):
     path = version_1_record(tmp_path / "record.sqlite")
     before = _digest(path)
-    assert main(["record", "summary", str(path)]) == 0
-    assert json.loads(capsys.readouterr().out)["handled"] == 5
+    assert main(["record", "summary", str(path), "--json", str(tmp_path / "s.json")]) == 0
+    assert json.loads((tmp_path / "s.json").read_text())["handled"] == 5
     assert _digest(path) == before  # still version 1: reading migrates nothing
     r = MeasurementRecord(path, read_only=True)
     assert r.schema_version == 1
