@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from fibrobot_core.clock import is_virtual
 from fibrobot_core.errors import FibrobotError
@@ -146,6 +146,12 @@ class SequenceControl:
 
     def end_step(self) -> None:
         self._deadline = None
+
+    def extend_step(self, seconds: float) -> None:
+        """The running step may take ``seconds`` longer (a force test inside it: its own limits end it)."""
+        step = self._deadline
+        if step is not None:
+            self._deadline = replace(step, limit_s=step.limit_s + float(seconds))
 
     def step_elapsed_s(self) -> float:
         """The running step's time so far (0 between steps), compilation not counted."""

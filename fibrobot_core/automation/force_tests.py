@@ -133,6 +133,15 @@ class ForceTest:
         """The force sensor the test reads (the rig says clearly when its profile has none there)."""
         return rig.force_sensor_on(SENSING[self.kind])
 
+    def budget_s(self, cycle) -> float:
+        """The most the test can take at its speeds and limits (its step's time is extended by it)."""
+        p = self.params
+        rest = p.baseline_s + p.after_s + 10.0
+        if self.kind == "bond-shear":
+            m = cycle.params
+            return rest + p.lift_um / m.lift_speed_um_s + p.limit_um / p.speed_um_s + m.pull_um / m.pull_speed_um_s
+        return rest + p.limit_strain / p.strain_rate_per_s
+
     def before_close(self, cycle) -> None:
         """The sensor zeroed while the jaws hold nothing (the tare)."""
         self.sensor(cycle.rig).tare()

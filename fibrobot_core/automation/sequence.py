@@ -510,6 +510,7 @@ class GraspCycle:
 
     def _force_test(self):
         self._log("test", kind=self.test.kind, params=self.test.params.__dict__)
+        self.control.extend_step(self.test.budget_s(self))  # the step's limit, and the test's own at its speeds
         result = self.test.run(self)
         self._log("tested", ended=result.ended, samples=len(result.curve["t_s"]), rate_hz=round(result.rate_hz, 1))
 
