@@ -61,6 +61,8 @@ class TensileParams:
     rate_hz: float = param(200.0, unit="Hz", min=10.0, max=2000.0, doc="force and positions sampled this often")
     baseline_s: float = param(0.3, unit="s", min=0.0, max=10.0, doc="sampled at rest before the pull (the baseline)")
     after_s: float = param(0.2, unit="s", min=0.0, max=10.0, doc="sampled after the test's end")
+    clear_um: float = param(200.0, unit="µm", min=0.0, max=2000.0,
+                            doc="after a break S carries its piece this much further, for the re-imaging")
 
 
 PARAMS_OF_KIND = {"bond-shear": BondShearParams, "tensile": TensileParams}
@@ -84,6 +86,7 @@ class ForceTestResult:
     duration_s: float = 0.0
     truth: dict | None = None  # the simulator's, on the simulated rig
     excluded: str | None = None  # the operator's reason
+    reimaged: Reimaging | None = None  # what the images after the test showed
     extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
@@ -140,7 +143,9 @@ class ForceTest:
         if self.kind == "bond-shear":
             m = cycle.params
             return rest + p.lift_um / m.lift_speed_um_s + p.limit_um / p.speed_um_s + m.pull_um / m.pull_speed_um_s
-        return rest + p.limit_strain / p.strain_rate_per_s
+        m = cycle.params
+        return rest + p.limit_strain / p.strain_rate_per_s + p.clear_um / m.pull_speed_um_s + 2 * m.lift_um / \
+            m.lift_speed_um_s + 5.0
 
     def before_close(self, cycle) -> None:
         """The sensor zeroed while the jaws hold nothing (the tare)."""
@@ -196,10 +201,50 @@ class ForceTest:
                                 "sensor axis: its pull would not be read; turn the stage so the fiber runs along S")
         speed = p.strain_rate_per_s * span
         pull = Phase("test pull", {"S": current["S"] + p.limit_strain * span * direction}, speed)
+        before_pull = np.array(cycle.rig.manipulators["S"].position_um())
         result = self._instrumented(cycle, pull, "S", direction, p, span_um=span, axis_share=share)
         result.span_um = span
         result.extra["pull_off_axis_deg"] = round(float(np.degrees(np.arccos(np.clip(share, -1.0, 1.0)))), 2)
+        if result.ended and "fell" in result.ended:  # something let go: where the fiber broke, from the images
+            self._look_at_the_break(cycle, result, direction, before_pull)
         return result
+
+    def _look_at_the_break(self, cycle, result: ForceTestResult, direction: np.ndarray, before_pull) -> None:
+        """S carries its piece clear, both jaws lower the pieces onto the glass, the views are taken and
+        the break located along the fiber; then the jaws lift again (the cycle's verify sees the fiber up)."""
+        from fibrobot_core.automation.break_location import locate_break, path_between
+
+        p: TensileParams = self.params
+        lift = cycle.params.lift_um
+        now = cycle.checker.current_positions()
+        if p.clear_um > 0:
+            run_phase(cycle.rig, cycle.checker, Phase("pull clear", {"S": now["S"] + p.clear_um * direction},
+                                                      cycle.params.pull_speed_um_s), control=cycle.control)
+            now = cycle.checker.current_positions()
+        down = Phase("lower to look", {g: now[g] - np.array([0.0, 0.0, lift]) for g in ("N", "S")},
+                     cycle.params.lift_speed_um_s)
+        run_phase(cycle.rig, cycle.checker, down, control=cycle.control)
+        images = cycle._grab("after the break")
+        up = Phase("lift again", {g: now[g] for g in ("N", "S")}, cycle.params.lift_speed_um_s)
+        try:
+            moved_own = np.array(cycle.rig.manipulators["S"].position_um()) - before_pull
+            frames = cycle.frames
+            ref = np.asarray(cycle.state.points[1], dtype=float)[:3]
+            ref_s = frames.transfer(ref, "N", "S")[0]
+            moved_n = frames.transfer(ref_s + moved_own * np.array([1.0, 1.0, 0.0]), "S", "N")[0] - ref
+            pts, arc = path_between(cycle.state.target.centerline_um, cycle.state.points[0], cycle.state.points[1])
+            from fibrobot_core.automation.targets import project_to_view
+
+            loc = locate_break(cycle.state.before[0], images[0], project_to_view(frames, "N", pts, 0),
+                               project_to_view(frames, "N", pts + moved_n, 0), arc,
+                               float(cycle.rig.profile.gripper.tip_width_um))
+            result.extra["break"] = loc.to_dict()
+            result.reimaged = Reimaging(fiber_continuous_between_jaws=False,
+                                        break_distance_from_jaw_um=loc.distance_from_jaw_um)
+        except BadInputError as exc:
+            result.extra["break"] = {"not_located": str(exc)}
+        finally:
+            run_phase(cycle.rig, cycle.checker, up, control=cycle.control)
 
     def _instrumented(self, cycle, phase: Phase, mover: str, direction: np.ndarray, p, *, span_um=None,
                       axis_share: float = 1.0):
@@ -270,7 +315,7 @@ class ForceTest:
         # the secondary's far end moved with W: the bond let go and the secondary is whole from W's jaw through
         # the bond's place (had it broken on the way, its far end would lie where it was)
         reimaged = (Reimaging(bond_separated=bond_separated, fiber_continuous_between_jaws=True if bond_separated
-                              else None) if self.kind == "bond-shear" else None)
+                              else None) if self.kind == "bond-shear" else r.reimaged)
         r.failure_mode, r.why = failure_mode(r.analysis, r.kind, reimaged)
         r.strength_role = strength_role(r.failure_mode, r.kind)
 
@@ -355,4 +400,10 @@ def simulated_truth(sim, gripper: str, failures_before: int) -> dict:
            "length_um": round(chain.length_um, 2), "slips": chain.slips}
     if chain.bending_EI_Nm2 is not None:
         out["bending_EI_Nm2"] = chain.bending_EI_Nm2
+    broke = failures[-1] if failures else None
+    if broke is not None and broke.arc_um is not None and broke.fiber is not None:
+        jaws = [h.arc_um for h in mech.holds.values() if h.fiber == broke.fiber]
+        if jaws:
+            out["break_distance_from_jaw_um"] = round(max(0.0, min(abs(broke.arc_um - a) for a in jaws)
+                                                          - mech.jaw_length_um / 2), 2)
     return out

@@ -284,10 +284,47 @@ class HandlingModel:
             return self.mechanics.forces.get(gripper, np.zeros(3)).copy()
 
     def _scene_for_judging(self) -> FiberScene:
-        keep = [k for k in range(len(self.scene.fibers)) if k not in self.gone and not self._lifted(k)]
-        self._present_index = keep
-        fibers = tuple(self._moved(k) for k in keep)
-        return FiberScene(fibers=fibers, field_um=self.scene.field_um, debris=self.scene.debris)
+        present = self._lying()
+        self._present_index = [k for k, _f in present]
+        return FiberScene(fibers=tuple(f for _k, f in present), field_um=self.scene.field_um, debris=self.scene.debris)
+
+    def _lying(self) -> list[tuple[int, object]]:
+        """What lies on the glass now, as (the sample's fiber number, its model): each fiber not lifted or
+        taken away where it lies now, a broken fiber's pieces each where its jaw holds it (unless that jaw
+        has lifted it)."""
+        out = []
+        for k in range(len(self.scene.fibers)):
+            if k in self.gone:
+                continue
+            if k in self.mechanics.broken_fibers:
+                out += [(k, piece) for piece in self._pieces(k)]
+            elif not self._lifted(k):
+                out.append((k, self._moved(k)))
+        return out
+
+    def _pieces(self, k: int) -> list:
+        """A broken fiber's two pieces as they lie: each moved with the jaw that holds it (or left where its
+        jaw let it go); a piece its jaw has lifted is off the glass."""
+        fiber, arcs = self.scene.fibers[k], self.mechanics.arcs[k]
+        at = self.mechanics.broken_fibers[k].arc_um
+        i = int(np.clip(np.searchsorted(arcs, at), 2, len(arcs) - 2))
+        out = []
+        for part, sl in enumerate((slice(0, i + 1), slice(i, None))):
+            lo, hi = (arcs[0], arcs[i]) if part == 0 else (arcs[i], arcs[-1])
+            holder = next((g for g in self._holders(k) if g.gripper in self.mechanics.holds
+                           and lo <= self.mechanics.holds[g.gripper].arc_um <= hi), None)
+            if holder is not None:
+                if self._tips[holder.gripper][2] - holder.closed_tip_um[2] >= LIFT_UM:
+                    continue  # hanging from its jaw, off the glass
+                offset = self._pull_offset(holder)
+                self.offsets[(k, part)] = offset
+            else:
+                offset = self.offsets.get((k, part))
+            line = fiber.centerline_um[sl]
+            if offset is not None:
+                line = line + np.array([offset[0], offset[1], 0.0])
+            out.append(replace(fiber, centerline_um=line, brightness=fiber.brightness[sl]))
+        return out
 
     def _moved(self, k: int):
         fiber = self.scene.fibers[k]
@@ -308,12 +345,12 @@ class HandlingModel:
             for k in range(len(self.scene.fibers)):
                 if k not in self.log.lifted and self._lifted(k):
                     self.log.lifted.append(k)
-            keep = [k for k in range(len(self.scene.fibers)) if k not in self.gone and not self._lifted(k)]
-            index = {k: i for i, k in enumerate(keep)}
+            present = self._lying()
+            index = {k: i for i, (k, _f) in enumerate(present) if k not in self.mechanics.broken_fibers}
             bonds = tuple(replace(b, primary=index[b.primary], secondary=index[b.secondary])
                           for i, b in enumerate(self.scene.bonds)
                           if i not in self.broken and b.primary in index and b.secondary in index)
-            return FiberScene(fibers=tuple(self._moved(k) for k in keep), field_um=self.scene.field_um,
+            return FiberScene(fibers=tuple(f for _k, f in present), field_um=self.scene.field_um,
                               bonds=bonds, debris=self.scene.debris)
 
     def holds(self, gripper: str) -> Verdict | None:

@@ -63,6 +63,7 @@ class FiberMaterial:
     weakest_at: float  # where along the fiber (0..1 of its length) its weakest place lies
     weakest_share: float  # its strength there, as a share of the fiber's
     rest_share: float = 1.0  # the strength of its weakest place elsewhere (a span without the weakest place)
+    rest_at: float = 0.5  # where that place lies in a span (0..1 of the free span, from the jaw nearer the start)
 
     @property
     def area_um2(self) -> float:
@@ -127,6 +128,7 @@ class Failure:
     bond: int | None = None
     fiber: int | None = None
     gripper: str | None = None  # the jaw it broke at (fiber broke at the jaw)
+    arc_um: float | None = None  # a fiber's break: where along it (from its first point)
 
 
 @dataclass
@@ -290,14 +292,19 @@ class Mechanics:
         # where it breaks: its span's weakest place, or at a jaw the squeeze weakened more
         s_lo, s_hi = sorted((a.arc_um, b.arc_um))
         total = float(self.arcs[fiber][-1])
-        weakest_in_span = s_lo <= material.weakest_at * total <= s_hi
-        limits = [(material.break_force_uN(material.weakest_share if weakest_in_span else material.rest_share), None)]
-        limits += [(material.break_force_uN(strength_at_jaw(h.seat, self.params)), h.gripper) for h in (a, b)]
-        force_limit, at_jaw = min(limits, key=lambda t: t[0])
+        half = jaw_um / 2
+        weakest = material.weakest_at * total
+        weakest_in_span = s_lo + half <= weakest <= s_hi - half
+        in_span = weakest if weakest_in_span else s_lo + half + material.rest_at * (s_hi - s_lo - jaw_um)
+        limits = [(material.break_force_uN(material.weakest_share if weakest_in_span else material.rest_share),
+                   None, in_span)]
+        limits += [(material.break_force_uN(strength_at_jaw(h.seat, self.params)), h.gripper,
+                    h.arc_um + (half if h.arc_um == s_lo else -half)) for h in (a, b)]  # at the jaw's inner edge
+        force_limit, at_jaw, where = min(limits, key=lambda t: t[0])
         if f >= force_limit:
             f = force_limit
             kind = "fiber broke" if at_jaw is None else "fiber broke at the jaw"
-            failure = Failure(kind, f, now_s, fiber=fiber, gripper=at_jaw)
+            failure = Failure(kind, f, now_s, fiber=fiber, gripper=at_jaw, arc_um=float(where))
             self._fail(failure, state)
             self.broken_fibers[fiber] = failure
         state.peak_uN = max(state.peak_uN, f)
@@ -364,7 +371,7 @@ def draw_mechanics(scene, bond_strength_uN: list[float], *, seed: int, params: M
             strength_MPa=float(p.strength_median_MPa * np.exp(rng.normal(0.0, p.strength_sigma))),
             thickness_um=float(fiber.width_um * p.thickness_fraction), width_um=float(fiber.width_um),
             weakest_at=float(rng.uniform(0.0, 1.0)), weakest_share=float(rng.uniform(0.7, 0.85)),
-            rest_share=float(rng.uniform(0.8, 0.97))))
+            rest_share=float(rng.uniform(0.8, 0.97)), rest_at=float(rng.uniform(0.05, 0.95))))
     bond_arcs = []
     for bond in scene.bonds:
         x = np.asarray(bond.crossing_um[:2], dtype=float)

@@ -80,3 +80,17 @@ def test_a_test_of_the_wrong_mode_is_refused_before_anything_moves(bond_rig):
         bond_rig.cycle(1, test=ForceTest("tensile"))
     with pytest.raises(BadInputError, match="test kind must be one of"):
         ForceTest("peel")
+
+
+def test_a_tensile_break_is_located_from_the_pieces_in_the_views_after_it(dry_rig):
+    """The simulator breaks the fiber at a place of its own drawing; S carries its piece clear, the jaws lay
+    the pieces down, and the views after show where the break was (not the simulator's account)."""
+    dry_rig.new_sample(201)
+    result = dry_rig.cycle(201, test=ForceTest("tensile"))
+    assert result.outcome == "success", result.cause  # the pieces lifted again: the cycle's verify sees it up
+    t = result.test
+    assert t["truth"]["failure_mode"] == "fiber broke" and t["failure_mode"] == "fiber broke"
+    assert t["strength_role"] == "value"
+    assert t["break"]["explained"] > 0.9
+    assert t["break"]["distance_from_jaw_um"] == pytest.approx(t["truth"]["break_distance_from_jaw_um"], abs=25.0)
+    assert t["peak_force_uN"] == pytest.approx(t["truth"]["peak_force_uN"], rel=0.02)
