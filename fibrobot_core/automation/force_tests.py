@@ -97,6 +97,7 @@ class ForceTestResult:
                "stiffness_N_per_m": None if a is None else _r(a.stiffness_N_per_m),
                "displacement_at_break_um": None if a is None else _r(a.displacement_at_break_um),
                "work_to_break_nJ": None if a is None else _r(a.work_to_break_nJ),
+               "baseline_uN": None if a is None else _r(a.baseline_uN),  # a load at rest before the pull
                "span_um": _r(self.span_um), "width_um": _r(self.width_um), "rate_hz": _r(self.rate_hz),
                "max_skew_ms": _r(self.max_skew_ms), "samples": int(len(self.curve.get("t_s", ()))),
                "duration_s": _r(self.duration_s), "excluded": self.excluded, **self.extra}

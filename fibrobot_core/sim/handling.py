@@ -175,7 +175,7 @@ class HandlingModel:
         self.mechanics.hold(gripper, k, float(arcs[i]), Seating(
             lateral_um=float(m.get("lateral_um", 0.0)), opening_um=float(cmd.opening_um),
             angle_deg=float(m.get("angle_from_perpendicular_deg", 0.0)), straightness=straightness,
-            squeeze_um=float(m.get("squeeze_um", 1.0) if cmd.squeeze_um is not None else 1.0)))
+            squeeze_um=float(m.get("squeeze_um", 1.0) if cmd.squeeze_um is not None else 1.0)), tip_um=tip)
 
     def _present_on_stage(self) -> FiberScene:
         """The fibers on the glass now, where the stages put them (the jaws and the judge see them there)."""

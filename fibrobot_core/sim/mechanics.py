@@ -117,6 +117,7 @@ class Hold:
     arc_um: float  # where along the fiber the jaw closed (from its first point)
     seat: Seating
     limit_uN: float  # static friction limit
+    tip_um: np.ndarray | None = None  # where the jaw's tip was when it closed (stage frame)
     slip_um: float = 0.0  # how far the fiber has slid through the jaw
 
 
@@ -140,6 +141,8 @@ class ChainState:
     stiffness_N_per_m: float = 0.0  # the specimen's own (without gripper and sensor)
     rig_N_per_m: float = 0.0  # the rig's springs in series with it (the grippers' and the sensor's)
     length_um: float = 0.0  # the section or span loaded
+    rest_um: float | None = None  # its length unloaded: its arc, or the jaws' distance when the chain formed if
+    # longer (a jaw that closed beside the fiber's line drew it over, as the jaws centre it: no tension from that)
     bending_EI_Nm2: float | None = None
     slips: int = 0
     failure: Failure | None = None
@@ -170,8 +173,10 @@ class Mechanics:
         self.loaded_by: dict[str, tuple] = {}  # gripper -> the chain that last loaded it
 
     # -- the handling model's news -----------------------------------------------------------
-    def hold(self, gripper: str, fiber: int, arc_um: float, seat: Seating) -> None:
-        self.holds[gripper] = Hold(gripper, fiber, arc_um, seat, jaw_hold_uN(seat, self.params))
+    def hold(self, gripper: str, fiber: int, arc_um: float, seat: Seating, tip_um=None) -> None:
+        """Gripper's jaws closed on ``fiber`` at ``arc_um`` along it, seated as ``seat``, its tip at ``tip_um``."""
+        self.holds[gripper] = Hold(gripper, fiber, arc_um, seat, jaw_hold_uN(seat, self.params),
+                                   None if tip_um is None else np.asarray(tip_um, dtype=float).copy())
 
     def let_go(self, gripper: str) -> None:
         self.holds.pop(gripper, None)
@@ -208,7 +213,7 @@ class Mechanics:
             chain = self._bond_chain(b)
             if chain is None:
                 continue
-            _holders, puller = chain
+            holders, puller = chain
             s_secondary = self.bond_arc_um[b][1]  # (the pulled fiber's: as the chain found them)
             pulled_fibers.add(self.bond_fibers[b][0])
             x = np.asarray(crossing_now(b), dtype=float)
@@ -220,7 +225,12 @@ class Mechanics:
             state = self.chains.setdefault(("bond", b), ChainState("bond", length_um=length, stiffness_N_per_m=k_spec,
                                                                     rig_N_per_m=self._rig([puller.gripper])))
             self.loaded_by[puller.gripper] = ("bond", b)
-            f, direction = self._pull(("bond", b), tip, x, length, k, [puller], now_s)
+            if state.rest_um is None:  # the jaws' distance as they closed (the crossing where its holders closed)
+                moved = [tips[h.gripper] - h.tip_um for h in holders if h.tip_um is not None and h.gripper in tips]
+                x0 = x - (np.mean(moved, axis=0) if moved else 0.0)
+                tip0 = puller.tip_um if puller.tip_um is not None else tip
+                state.rest_um = max(length, float(np.linalg.norm(np.asarray(tip0) - x0)))
+            f, direction = self._pull(("bond", b), tip, x, state.rest_um, k, [puller], now_s)
             if f >= self.bond_strength_uN[b]:
                 f = self.bond_strength_uN[b]
                 self._fail(Failure("bond broke", f, now_s, bond=b), state)
@@ -288,7 +298,11 @@ class Mechanics:
         state = self.chains.setdefault(("tensile", fiber), ChainState(
             "tensile", length_um=length, stiffness_N_per_m=k_spec, rig_N_per_m=self._rig([a.gripper, b.gripper])))
         self.loaded_by[a.gripper] = self.loaded_by[b.gripper] = ("tensile", fiber)
-        f, direction = self._pull(("tensile", fiber), ta, tb, length, k, [a, b], now_s)
+        if state.rest_um is None:  # the jaws' distance as they closed
+            t0a = a.tip_um if a.tip_um is not None else tips[a.gripper]
+            t0b = b.tip_um if b.tip_um is not None else tips[b.gripper]
+            state.rest_um = max(length, float(np.linalg.norm(t0b - t0a) - jaw_um))
+        f, direction = self._pull(("tensile", fiber), ta, tb, state.rest_um, k, [a, b], now_s)
         # where it breaks: its span's weakest place, or at a jaw the squeeze weakened more
         s_lo, s_hi = sorted((a.arc_um, b.arc_um))
         total = float(self.arcs[fiber][-1])

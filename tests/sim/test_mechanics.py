@@ -106,6 +106,7 @@ def test_a_bond_pulled_by_a_third_jaw_breaks_at_its_shear_strength_and_then_noth
     k_section = mat.modulus_GPa * mat.area_um2 / 600.0 * 1e3
     k = 1 / (1 / k_section + 1 / 20_000.0 + 1 / 4000.0)
     tips = {"N": np.array([500.0, 0, 10.0]), "S": np.array([1500.0, 0, 10.0])}
+    m.evaluate({**tips, "W": np.array([1000.0, -600.0, 20.0])}, crossing, 0.0)  # as the jaws closed: no load
     f = m.evaluate({**tips, "W": np.array([1000.0, -601.0, 20.0])}, crossing, 0.0)
     assert f["W"][1] == pytest.approx(k * 1.0, rel=1e-6)  # pulled back towards the bond (+y)
     assert np.allclose(f["S"], 0.0)  # the primary is not pulled apart by N and S
@@ -113,6 +114,18 @@ def test_a_bond_pulled_by_a_third_jaw_breaks_at_its_shear_strength_and_then_noth
     assert [(f.kind, f.bond, f.force_uN) for f in m.failures] == [("bond broke", 0, 4000.0)]
     f = m.evaluate({**tips, "W": np.array([1000.0, -700.0, 20.0])}, crossing, 2.0)
     assert np.allclose(f["W"], 0.0)
+
+
+def test_a_jaw_that_closed_beside_the_fibers_line_does_not_load_it():
+    """The jaws centre the fiber as they close: a section drawn a little over is not stretched by it."""
+    mat = material()
+    m = mechanics([mat], [straight()])
+    m.hold("N", 0, 500.0, WELL_SEATED)
+    m.hold("S", 0, 1500.0, WELL_SEATED)
+    tips = {"N": np.array([500.0, 0, 10.0]), "S": np.array([1500.0, 20.0, 10.0])}  # S closed 20 µm off the line
+    assert np.allclose(m.evaluate(tips, no_crossing, 0.0)["S"], 0.0)
+    tips["S"] = tips["S"] + np.array([1.0, 0.0, 0.0])
+    assert np.linalg.norm(m.evaluate(tips, no_crossing, 1.0)["S"]) > 0  # pulled from there, it is
 
 
 def test_a_probe_pushing_a_clamped_span_at_its_middle_meets_192_EI_over_L_cubed():
