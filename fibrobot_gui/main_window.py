@@ -31,6 +31,7 @@ from fibrobot_gui.session import RigSession
 from fibrobot_gui.widgets.busy_indicator import BusyIndicator
 from fibrobot_gui.widgets.control_panel import ControlPanel
 from fibrobot_gui.widgets.devices_panel import DevicesPanel
+from fibrobot_gui.widgets.force_test_panel import ForceTestPanel
 from fibrobot_gui.widgets.log_panel import LogPanel
 from fibrobot_gui.widgets.override_panel import OverridePanel
 from fibrobot_gui.widgets.parameters_panel import ParametersPanel
@@ -63,6 +64,8 @@ class MainWindow(FileActions, QMainWindow):
         self.results_panel = ResultsPanel()
         self.table = self.results_panel  # (the results table)
         self.skipped = SkipListPanel()  # the skip list: a tab beside the results table
+        self.force_tests = ForceTestPanel()  # force tests: a tab beside the results table
+        self.force_tests.suit_mode(session.mode)
         self.shown_run = None  # an opened run folder shown in the table (None: this session's run)
         data = session.options.get("data") or DataDir.default()  # (the station's: the lab's presets are there)
         self.parameters = ParametersPanel(RunParams, presets_dir=data.presets)
@@ -116,6 +119,11 @@ class MainWindow(FileActions, QMainWindow):
         self.skipped.clear.connect(session.clear_skips)
         self.skipped.count_changed.connect(self._skipped_count)
         session.finished.connect(self._finished)
+        self.force_tests.start.connect(session.force_test)
+        self.force_tests.abort.connect(session.abort)
+        session.test_samples.connect(self.force_tests.add_samples)
+        session.test_done.connect(self.force_tests.add_result)
+        session.mode_changed.connect(self.force_tests.suit_mode)
         session.refused.connect(c.cycle_refused)
         session.target.connect(self._target)
         session.offline.connect(self._offline)

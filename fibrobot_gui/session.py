@@ -85,6 +85,8 @@ class RigSession(LiveFrames, QObject):
     stopped = Signal(str, list)  # why, problems met
     resumed = Signal()
     skips = Signal(list)  # the skip list's SkippedTargets, after each change
+    test_samples = Signal(object, object)  # a running force test's new samples: displacement µm, force µN
+    test_done = Signal(object, str, object)  # the test's result dict (None: no test ran), the outcome, the cause
     session_state = Signal(str, str)  # an auto-grasp session's "running" (its goal), "paused" or "ended" (why)
     session_progress = Signal(dict)  # successes, attempts, until_success, max_attempts
     working = Signal(str)  # what the worker thread has begun ("": done)
@@ -267,6 +269,35 @@ class RigSession(LiveFrames, QObject):
                 self.busy = False
                 station.report_devices()
         self.call(run, "auto-grasp session")
+
+    def force_test(self, kind: str, params=None, metadata: dict | None = None) -> None:
+        """One cycle on the sample on the stage, then a ``kind`` force test on
+        what it grasped; its samples as ``test_samples``, its end as ``test_done`` (and the cycle's ``finished``)."""
+        from fibrobot_core.automation.force_tests import MODE_OF_KIND, ForceTest
+
+        def run():
+            self.busy = True
+            station = self.station
+            try:
+                if station.mode != MODE_OF_KIND[kind]:
+                    raise FibrobotError(f"a {kind} test runs in the {MODE_OF_KIND[kind]} mode; the rig is in "
+                                        f"{station.mode}: switch the mode (Mode menu) first")
+                if metadata is not None and station.run is not None:
+                    station.run.write_sample_metadata(metadata)
+                test = ForceTest(kind, params, on_samples=self.test_samples.emit)  # on the sample on the stage
+                result = station.cycle(test=test)
+                self.finished.emit(result)
+                self.test_done.emit(result.test, result.outcome, result.cause)
+            except FibrobotError as exc:
+                self.test_done.emit(None, "refused", str(exc))
+                raise
+            except Exception as exc:
+                self.test_done.emit(None, "failed", f"{type(exc).__name__}: {exc}")
+                raise
+            finally:
+                self.busy = False
+                station.report_devices()
+        self.call(run, f"the {kind} test")
 
     def clear_skips(self) -> None:
         """The operator's Clear: every skipped target may be chosen again (at once, also mid-session)."""

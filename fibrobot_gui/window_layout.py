@@ -89,6 +89,7 @@ def build(window) -> None:
     results.addTab(window.results_panel, "Table")
     results.addTab(window.results_panel.histograms, "Histograms")
     results.addTab(window.skipped, "Skipped")  # the targets a session skips on this sample, and Clear
+    results.addTab(window.force_tests, "Tests")  # force tests: the protocol, the live curve, the tests done
     window.results_tabs = results
     side_by_side = Qt.Orientation.Horizontal
     d["results"] = dock(window, "Results", results, Area.BottomDockWidgetArea, side_by_side)

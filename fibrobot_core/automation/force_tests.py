@@ -124,10 +124,13 @@ def params_for(kind: str, params=None):
 class ForceTest:
     """One test of ``kind`` with ``params``, run by the grasp cycle after its grasp (:meth:`run`)."""
 
-    def __init__(self, kind: str, params=None):
+    def __init__(self, kind: str, params=None, *, on_samples=None):
+        """``on_samples(displacement_um, force_uN)``: the samples taken since the last call, at each poll
+        of the move (a live plot), on the test's thread."""
         self.kind = kind
         self.params = params_for(kind, params)
         self.result: ForceTestResult | None = None
+        self.on_samples = on_samples
 
     @property
     def mode(self) -> str:
@@ -273,8 +276,21 @@ class ForceTest:
             if ax.speed != phase.speed_um_s:
                 ax.set_speed(phase.speed_um_s)
         statuses = m.move_to_um(tuple(phase.targets[mover]))
+        shown = [0]
+
+        def show(at_least: int = 5) -> None:  # the new samples to whoever plots them
+            if self.on_samples is not None and len(rec.t_s) - shown[0] >= at_least:
+                k = shown[0]
+                shown[0] = len(rec.t_s)
+                d = [_along_at(rec, moving, start, direction, j) for j in range(k, shown[0])]
+                self.on_samples(np.asarray(d), np.asarray(rec.force_uN[k:shown[0]]) / axis_share)
+
+        def checkpoint() -> None:  # the cycle's checkpoint, and the samples so far shown
+            cycle.control.checkpoint()
+            show()
+
         try:
-            check = rec.during(cycle.control.checkpoint)
+            check = rec.during(checkpoint)
             for st in statuses:
                 st.wait(st.timeout_s + 5.0, check=check, poll_s=0.0)  # the sampling paces the polls
         except EndOfTest:
@@ -286,6 +302,7 @@ class ForceTest:
         ended = rec.ended or "the displacement limit was reached"
         rec.stop_when = None
         rec.sample_for(p.after_s, cycle.control.checkpoint)
+        show(at_least=1)
         arrays = rec.arrays()
         arrays["displacement_um"] = _along_arrays(arrays, moving, start, direction)
         if axis_share != 1.0:  # the sensor's own reading kept beside the pull's force
@@ -326,6 +343,15 @@ def _along(rec: CurveRecorder, moving: dict, start: np.ndarray, direction: np.nd
     for name in moving:
         k = "xyz".index(name.rsplit(".", 1)[1])
         d += (rec.positions_um[name][-1] - start[k]) * direction[k]
+    return d
+
+
+def _along_at(rec: CurveRecorder, moving: dict, start: np.ndarray, direction: np.ndarray, j: int) -> float:
+    """The displacement along the pull at sample ``j`` (the position read just after its force)."""
+    d = 0.0
+    for name in moving:
+        k = "xyz".index(name.rsplit(".", 1)[1])
+        d += (rec.positions_um[name][j + 1] - start[k]) * direction[k]
     return d
 
 

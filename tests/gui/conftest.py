@@ -97,7 +97,8 @@ def open_window(qtbot, stereo_calibration, catch):
         from fibrobot_gui.session import RigSession
 
         options.setdefault("fast_sim", True)  # cycles as fast as they compute (the pacing has its own test)
-        session = RigSession(mode="dry-fiber", calibration=stereo_calibration, seed=seed, live_hz=5.0, **options)
+        options.setdefault("mode", "dry-fiber")
+        session = RigSession(calibration=stereo_calibration, seed=seed, live_hz=5.0, **options)
         w = MainWindow(session, remember_layout=False)
         qtbot.addWidget(w)
         w.show()

@@ -1,0 +1,233 @@
+"""The force tests tab: the protocol and its parameters, the sample's metadata, Start and Abort, the live
+force–displacement plot of the test running, and the tests of this session in a table.
+
+Start asks the session for one cycle followed by the chosen test (``start`` signal); the live plot is fed
+with the samples the test sends at each poll of its move (``add_samples``), redrawn at most 10 times a
+second so the window stays responsive; a finished test adds its row (``add_result``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Signal
+from PySide6.QtWidgets import (
+    QComboBox,
+    QDoubleSpinBox,
+    QFormLayout,
+    QHBoxLayout,
+    QLabel,
+    QLineEdit,
+    QPushButton,
+    QScrollArea,
+    QSizePolicy,
+    QSplitter,
+    QTableWidget,
+    QTableWidgetItem,
+    QTabWidget,
+    QVBoxLayout,
+    QWidget,
+)
+
+from fibrobot_core.automation.force_tests import KINDS, MODE_OF_KIND, PARAMS_OF_KIND
+from fibrobot_core.automation.sample_metadata import sample_metadata
+from fibrobot_core.errors import FibrobotError
+from fibrobot_gui.widgets.parameters_panel import ParametersPanel
+
+REDRAW_S = 0.1  # the live plot redrawn at most this often
+COLUMNS = (("kind", "kind"), ("failure mode", "failure_mode"), ("peak µN", "peak_force_uN"),
+           ("stiffness N/m", "stiffness_N_per_m"), ("break at µm", "displacement_at_break_um"),
+           ("work nJ", "work_to_break_nJ"), ("samples", "samples"))
+TEXT_KEYS = ("pulp", "treatment", "batch", "conditioning", "notes")
+
+
+class ForceTestPanel(QWidget):
+    start = Signal(str, object, dict)  # kind, its params, the sample's metadata
+    abort = Signal()
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.kind = QComboBox()
+        self.kind.addItems(list(KINDS))
+        self.start_button = QPushButton("Grasp and test")
+        self.start_button.setToolTip("one cycle on the sample on the stage, then the test on what it grasped")
+        self.abort_button = QPushButton("Abort test")
+        self.abort_button.setEnabled(False)
+        self.message = QLabel("")  # one line under the buttons, the whole of it in its tooltip
+        self.message.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
+        top = QHBoxLayout()
+        top.addWidget(QLabel("test"))
+        top.addWidget(self.kind)
+        top.addWidget(self.start_button)
+        top.addWidget(self.abort_button)
+        top.addStretch(1)
+
+        self.params_form = QFormLayout()
+        self.editors: dict[str, QWidget] = {}
+        params_box = QWidget()
+        params_box.setLayout(self.params_form)
+        self.sample: dict[str, QWidget] = {k: QLineEdit() for k in TEXT_KEYS}
+        self.sample["humidity_percent"] = _spin(0.0, 100.0, 50.0, " %RH")
+        self.sample["temperature_C"] = _spin(-20.0, 60.0, 23.0, " °C")
+        sample_form = QFormLayout()
+        for key, editor in self.sample.items():
+            sample_form.addRow(key.replace("_", " "), editor)
+        sample_box = QWidget()
+        sample_box.setLayout(sample_form)
+
+        self.plot = pg.PlotWidget()
+        self.plot.setLabel("bottom", "displacement", units="µm")
+        self.plot.setLabel("left", "force", units="µN")
+        self.plot.showGrid(x=True, y=True, alpha=0.3)
+        self.curve = self.plot.plot([], [], pen=pg.mkPen("#4fc3f7", width=2))
+        self.table = QTableWidget(0, len(COLUMNS))
+        self.table.setHorizontalHeaderLabels([c for c, _k in COLUMNS])
+        self.table.verticalHeader().setVisible(False)
+
+        forms = QTabWidget()  # the protocol's parameters and the sample's metadata, one column
+        forms.setDocumentMode(True)
+        forms.addTab(_scrolled(params_box), "Protocol")
+        forms.addTab(_scrolled(sample_box), "Sample")
+        split = QSplitter()
+        for w in (forms, self.plot, self.table):
+            split.addWidget(w)
+        forms.setMinimumWidth(200)
+        forms.setMaximumWidth(260)
+        self.plot.setMinimumWidth(220)
+        self.table.setMinimumWidth(150)
+        split.setStretchFactor(0, 0)
+        split.setStretchFactor(1, 3)
+        split.setStretchFactor(2, 1)
+        split.setSizes([230, 520, 250])
+        lay = QVBoxLayout(self)
+        lay.setContentsMargins(4, 4, 4, 4)
+        lay.addLayout(top)
+        lay.addWidget(self.message)
+        lay.addWidget(split, 1)
+
+        self._d: list[np.ndarray] = []
+        self._f: list[np.ndarray] = []
+        self._drawn_at = 0.0
+        self.results: list[dict] = []
+        self.kind.currentTextChanged.connect(self._show_params)
+        self.start_button.clicked.connect(self._start)
+        self.abort_button.clicked.connect(self.abort.emit)
+        self._show_params(self.kind.currentText())
+
+    # -- the protocol's parameters -----------------------------------------------------------------
+    def _show_params(self, kind: str) -> None:
+        while self.params_form.rowCount():
+            self.params_form.removeRow(0)
+        self.editors = {}
+        cls = PARAMS_OF_KIND[kind]
+        defaults = cls()
+        for f in dataclasses.fields(cls):
+            editor = ParametersPanel._editor(f, getattr(defaults, f.name))
+            unit = f.metadata.get("unit", "")
+            self.params_form.addRow(_label(f.name) + (f" [{unit}]" if unit else ""), editor)
+            self.editors[f.name] = editor
+
+    def params(self):
+        cls = PARAMS_OF_KIND[self.kind.currentText()]
+        return cls(**{name: type(getattr(cls(), name))(e.value()) for name, e in self.editors.items()})
+
+    def metadata(self) -> dict:
+        values = {k: e.text() for k, e in self.sample.items() if isinstance(e, QLineEdit) and e.text().strip()}
+        values.update({k: e.value() for k, e in self.sample.items() if isinstance(e, QDoubleSpinBox)})
+        return sample_metadata(values).to_dict()
+
+    def suit_mode(self, mode: str) -> None:
+        """The test kinds the rig's mode can run are offered first (the others say which mode they need)."""
+        for i, kind in enumerate(KINDS):
+            if MODE_OF_KIND[kind] == mode:
+                self.kind.setCurrentIndex(i)
+                return
+
+    # -- running ---------------------------------------------------------------------------------
+    def _start(self) -> None:
+        try:
+            params, metadata = self.params(), self.metadata()
+        except (FibrobotError, TypeError, ValueError) as exc:
+            self._say(f"not started: {exc}")
+            return
+        self.clear_plot()
+        self.running(True)
+        self._say(f"{self.kind.currentText()}: grasping, then testing…")
+        self.start.emit(self.kind.currentText(), params, metadata)
+
+    def running(self, on: bool) -> None:
+        self.start_button.setEnabled(not on)
+        self.abort_button.setEnabled(on)
+
+    def clear_plot(self) -> None:
+        self._d, self._f = [], []
+        self.curve.setData([], [])
+
+    def add_samples(self, displacement_um, force_uN) -> None:
+        self._d.append(np.asarray(displacement_um, dtype=float))
+        self._f.append(np.asarray(force_uN, dtype=float))
+        now = time.monotonic()
+        if now - self._drawn_at >= REDRAW_S:
+            self._drawn_at = now
+            self.redraw()
+
+    def redraw(self) -> None:
+        if self._d:
+            self.curve.setData(np.concatenate(self._d), np.concatenate(self._f))
+
+    def add_result(self, test: dict | None, outcome: str = "", cause: str | None = None) -> None:
+        self.running(False)
+        self.redraw()
+        if test is None:
+            self._say(f"no test: the cycle ended {outcome}" + (f" ({cause})" if cause else ""))
+            return
+        self.results.append(test)
+        row = self.table.rowCount()
+        self.table.insertRow(row)
+        for col, (_h, key) in enumerate(COLUMNS):
+            v = test.get(key)
+            text = "" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
+            self.table.setItem(row, col, QTableWidgetItem(text))
+        self.table.resizeColumnsToContents()
+        self.table.scrollToBottom()
+        peak = test.get("peak_force_uN")
+        self._say(f"{test['kind']}: {test['failure_mode']}" + (f", peak {peak:.0f} µN" if peak else "")
+                             + f" — {test.get('why') or ''}")
+
+    def _say(self, text: str) -> None:
+        self.message.setText(text)
+        self.message.setToolTip(text)
+
+    def failed(self, why: str) -> None:
+        self.running(False)
+        self._say(f"not done: {why}")
+
+
+UNIT_SUFFIXES = ("_um_s", "_per_s", "_um", "_uN", "_hz", "_s")
+
+
+def _label(name: str) -> str:
+    """A field's name as a label, its unit suffix left to the unit shown beside it."""
+    for suffix in UNIT_SUFFIXES:
+        if name.endswith(suffix):
+            name = name[: -len(suffix)]
+            break
+    return name.replace("_", " ")
+
+
+def _scrolled(widget: QWidget) -> QScrollArea:
+    area = QScrollArea()
+    area.setWidget(widget)
+    area.setWidgetResizable(True)
+    return area
+
+
+def _spin(lo: float, hi: float, value: float, suffix: str) -> QDoubleSpinBox:
+    e = QDoubleSpinBox()
+    e.setRange(lo, hi)
+    e.setDecimals(1)
+    e.setValue(value)
+    e.setSuffix(suffix)
+    return e

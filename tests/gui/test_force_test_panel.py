@@ -1,0 +1,39 @@
+"""The Tests tab: a bond-shear test from the window on the simulated rig, its curve drawn live as the test
+samples it, its row in the table; a test of another mode's kind is refused in words."""
+
+from __future__ import annotations
+
+HANG_MS = 120_000
+
+
+def test_a_bond_shear_test_runs_from_the_tests_tab_and_draws_its_curve_live(open_window, qtbot):
+    window = open_window(101, mode="bond")
+    panel = window.force_tests
+    assert panel.kind.currentText() == "bond-shear"  # the kind the rig's mode runs, offered first
+    assert "speed" in " ".join(panel.editors)  # the protocol's own parameters, editable
+    panel.sample["pulp"].setText("softwood kraft")
+    batches = []
+    window.session.test_samples.connect(lambda d, f: batches.append(len(f)))
+    window.results_tabs.setCurrentWidget(panel)
+    panel.start_button.click()
+    assert not panel.start_button.isEnabled() and panel.abort_button.isEnabled()
+    qtbot.waitUntil(lambda: panel.start_button.isEnabled(), timeout=HANG_MS)
+    assert panel.table.rowCount() == 1, panel.message.text()
+    test = panel.results[0]
+    assert test["failure_mode"] == "bond broke" and test["metadata"] == {"pulp": "softwood kraft",
+                                                                          "humidity_percent": 50.0,
+                                                                          "temperature_C": 23.0}
+    assert len(batches) >= 3  # the samples came while the test ran, not only at its end
+    x, y = panel.curve.getData()
+    assert len(y) == sum(batches) and max(y) >= 0.95 * test["peak_force_uN"]
+    assert "bond broke" in panel.message.text()
+
+
+def test_a_test_the_mode_cannot_run_is_refused_in_words(open_window, qtbot):
+    window = open_window(3)  # dry-fiber
+    panel = window.force_tests
+    assert panel.kind.currentText() == "tensile"
+    panel.kind.setCurrentText("bond-shear")
+    panel.start_button.click()
+    qtbot.waitUntil(lambda: panel.start_button.isEnabled(), timeout=HANG_MS)
+    assert "runs in the bond mode" in panel.message.text() and panel.table.rowCount() == 0
