@@ -35,18 +35,38 @@ MIN_AXIS_SHARE = 0.5  # a pull more than 60° off the sensor's axis is refused
 RANGE_SHARE = 0.9  # a test ends when its sensor reads this share of its range (the sensor is never overloaded)
 
 
+# the fields every pull has (each protocol's dataclass declares them in its own order)
+def _drop_share():
+    return param(0.3, unit="", min=0.01, max=0.95,
+                 doc="the test ends when the force falls below this share of its peak")
+
+
+def _min_peak(default_uN: float):
+    return param(default_uN, unit="µN", min=1.0, max=1e7, doc="a peak counts (for the drop) once at least this high")
+
+
+def _rate():
+    return param(200.0, unit="Hz", min=10.0, max=2000.0, doc="force and positions sampled this often")
+
+
+def _baseline():
+    return param(0.3, unit="s", min=0.0, max=10.0, doc="sampled at rest before the pull (the baseline)")
+
+
+def _after():
+    return param(0.2, unit="s", min=0.0, max=10.0, doc="sampled after the test's end")
+
+
 @dataclass(frozen=True)
 class BondShearParams:
     lift_um: float = param(100.0, unit="µm", min=0.0, max=1000.0, doc="N, S and W lift the bond this far first")
     speed_um_s: float = param(5.0, unit="µm/s", min=0.1, max=500.0, doc="W's pulling speed")
     limit_um: float = param(300.0, unit="µm", min=1.0, max=3000.0, doc="the most W pulls")
-    drop_share: float = param(0.3, unit="", min=0.01, max=0.95,
-                              doc="the test ends when the force falls below this share of its peak")
-    min_peak_uN: float = param(100.0, unit="µN", min=1.0, max=1e6,
-                               doc="a peak counts (for the drop) once at least this high")
-    rate_hz: float = param(200.0, unit="Hz", min=10.0, max=2000.0, doc="force and positions sampled this often")
-    baseline_s: float = param(0.3, unit="s", min=0.0, max=10.0, doc="sampled at rest before the pull (the baseline)")
-    after_s: float = param(0.2, unit="s", min=0.0, max=10.0, doc="sampled after the test's end")
+    drop_share: float = _drop_share()
+    min_peak_uN: float = _min_peak(100.0)
+    rate_hz: float = _rate()
+    baseline_s: float = _baseline()
+    after_s: float = _after()
 
 
 @dataclass(frozen=True)
@@ -54,13 +74,11 @@ class TensileParams:
     strain_rate_per_s: float = param(0.01, unit="1/s", min=1e-4, max=1.0,
                                      doc="S pulls at this strain rate of the free span")
     limit_strain: float = param(0.2, unit="", min=0.001, max=2.0, doc="the most S pulls, as a strain of the span")
-    drop_share: float = param(0.3, unit="", min=0.01, max=0.95,
-                              doc="the test ends when the force falls below this share of its peak")
-    min_peak_uN: float = param(500.0, unit="µN", min=1.0, max=1e7,
-                               doc="a peak counts (for the drop) once at least this high")
-    rate_hz: float = param(200.0, unit="Hz", min=10.0, max=2000.0, doc="force and positions sampled this often")
-    baseline_s: float = param(0.3, unit="s", min=0.0, max=10.0, doc="sampled at rest before the pull (the baseline)")
-    after_s: float = param(0.2, unit="s", min=0.0, max=10.0, doc="sampled after the test's end")
+    drop_share: float = _drop_share()
+    min_peak_uN: float = _min_peak(500.0)
+    rate_hz: float = _rate()
+    baseline_s: float = _baseline()
+    after_s: float = _after()
     clear_um: float = param(200.0, unit="µm", min=0.0, max=2000.0,
                             doc="after a break S carries its piece this much further, for the re-imaging")
 

@@ -125,18 +125,27 @@ def run_autograsp(args) -> int:
     return 0
 
 
+def profile_on_the_stage(args, mode: str, what: str = "the session"):
+    """The rig profile of a command that works on the sample on the stage (``--rig P.toml`` naming real
+    hardware, or ``--sim`` and the mode's simulated rig), or (None, exit status) when the options do not fit."""
+    try:
+        profile = load_profile(args.rig or builtin_profile(mode))
+    except FibrobotError as exc:
+        return None, fail(exc)
+    if args.sim and not profile.simulated:
+        return None, fail(f"--sim needs a simulated rig profile; {profile.source} has real devices (leave out "
+                          f"--sim to run {what} on them)")
+    if profile.simulated and not args.sim:
+        return None, fail(f"rig profile {profile.source} is the simulated rig: add --sim, or give --rig P.toml "
+                          "naming real hardware")
+    return profile, None
+
+
 def _session_profile(args):
     """The session's rig profile and mode, or (None, exit status) when the options do not fit."""
-    try:
-        profile = load_profile(args.rig or builtin_profile(args.mode or "dry-fiber"))
-    except FibrobotError as exc:
-        return None, None, fail(exc)
-    if args.sim and not profile.simulated:
-        return None, None, fail(f"--sim needs a simulated rig profile; {profile.source} has real devices (leave out "
-                                "--sim to run the session on them)")
-    if profile.simulated and not args.sim:
-        return None, None, fail(f"rig profile {profile.source} is the simulated rig: add --sim, or give --rig P.toml "
-                                "naming real hardware")
+    profile, status = profile_on_the_stage(args, args.mode or "dry-fiber")
+    if profile is None:
+        return None, None, status
     if not profile.simulated and (args.realtime or args.faults):
         return None, None, fail(f"{'--realtime' if args.realtime else '--faults'} applies to the simulated rig only")
     mode = args.mode or ("wet" if profile.layout == "top" else "dry-fiber")

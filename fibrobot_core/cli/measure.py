@@ -20,11 +20,11 @@ from fibrobot_core.automation.force_tests import MODE_OF_KIND
 from fibrobot_core.automation.record import MeasurementRecord
 from fibrobot_core.automation.run_folder import RunFolder
 from fibrobot_core.automation.sample_metadata import parse_pairs
+from fibrobot_core.cli.automation import profile_on_the_stage
 from fibrobot_core.cli.common import EXIT_CANCELLED, Exit, check_output_file, fail, print_error
 from fibrobot_core.cli.interrupt import ctrl_c_stops
 from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import json_text, write_text_atomically
-from fibrobot_core.hardware.profile import builtin_profile, load_profile
 from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.station.measurements import run_measurements, run_on_stage
 from fibrobot_core.station.station import Station
@@ -32,16 +32,9 @@ from fibrobot_core.station.station import Station
 
 def run_measure(args) -> int:
     mode = MODE_OF_KIND[args.kind]
-    try:
-        profile = load_profile(args.rig or builtin_profile(mode))
-    except FibrobotError as exc:
-        return fail(exc)
-    if args.sim and not profile.simulated:
-        return fail(f"--sim needs a simulated rig profile; {profile.source} has real devices (leave out --sim to "
-                    "measure on them)")
-    if profile.simulated and not args.sim:
-        return fail(f"rig profile {profile.source} is the simulated rig: add --sim, or give --rig P.toml naming "
-                    "real hardware")
+    profile, status = profile_on_the_stage(args, mode, "the tests")
+    if profile is None:
+        return status
     if problem := check_output_file(args.json, "--json"):
         return fail(problem)
     try:
