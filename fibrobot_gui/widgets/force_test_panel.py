@@ -17,7 +17,6 @@ from PySide6.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
     QFormLayout,
-    QHBoxLayout,
     QLabel,
     QLineEdit,
     QPushButton,
@@ -57,13 +56,6 @@ class ForceTestPanel(QWidget):
         self.abort_button.setEnabled(False)
         self.message = QLabel("")  # one line under the buttons, the whole of it in its tooltip
         self.message.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
-        top = QHBoxLayout()
-        top.addWidget(QLabel("test"))
-        top.addWidget(self.kind)
-        top.addWidget(self.start_button)
-        top.addWidget(self.abort_button)
-        top.addStretch(1)
-
         self.params_form = QFormLayout()
         self.editors: dict[str, QWidget] = {}
         params_box = QWidget()
@@ -86,26 +78,37 @@ class ForceTestPanel(QWidget):
         self.table.setHorizontalHeaderLabels([c for c, _k in COLUMNS])
         self.table.verticalHeader().setVisible(False)
 
-        forms = QTabWidget()  # the protocol's parameters and the sample's metadata, one column
-        forms.setDocumentMode(True)
-        forms.addTab(_scrolled(params_box), "Protocol")
-        forms.addTab(_scrolled(sample_box), "Sample")
+        tabs = QTabWidget()  # the protocol's parameters and the sample's metadata
+        tabs.setDocumentMode(True)
+        tabs.addTab(_scrolled(params_box), "Protocol")
+        tabs.addTab(_scrolled(sample_box), "Sample")
+        self.kind.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
+        self.kind.setMinimumContentsLength(8)
+        forms = QWidget()  # one column: the test, Start and Abort over its parameters
+        column = QVBoxLayout(forms)
+        column.setContentsMargins(0, 0, 0, 0)
+        column.addWidget(self.kind)
+        column.addWidget(self.start_button)
+        column.addWidget(self.abort_button)
+        column.addWidget(tabs, 1)
         split = QSplitter()
         for w in (forms, self.plot, self.table):
             split.addWidget(w)
-        forms.setMinimumWidth(200)
-        forms.setMaximumWidth(260)
-        self.plot.setMinimumWidth(220)
-        self.table.setMinimumWidth(150)
+        forms.setMaximumWidth(220)  # (no minimum widths: the window keeps its own at 1280 x 800)
+        for w in (forms, self.plot, self.table):
+            w.setMinimumWidth(60)
         split.setStretchFactor(0, 0)
         split.setStretchFactor(1, 3)
         split.setStretchFactor(2, 1)
         split.setSizes([230, 520, 250])
-        lay = QVBoxLayout(self)
+        inner = QWidget()  # scrolled in a dock narrower than its content (the window fits 1024 x 700)
+        lay = QVBoxLayout(inner)
         lay.setContentsMargins(4, 4, 4, 4)
-        lay.addLayout(top)
         lay.addWidget(self.message)
         lay.addWidget(split, 1)
+        outer = QVBoxLayout(self)
+        outer.setContentsMargins(0, 0, 0, 0)
+        outer.addWidget(_scrolled(inner))
 
         self._d: list[np.ndarray] = []
         self._f: list[np.ndarray] = []
