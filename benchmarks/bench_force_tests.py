@@ -1,7 +1,7 @@
 """Force tests on the simulated rig scored against the simulator's own truth (issue 17's figures), and
 the sampling of force and position over the simulated 115200-baud line in real time.
 
-1. ``fibrobot measure --sim --kind K --trials N`` for bond-shear and tensile: the median absolute
+1. ``fibrobot measure --sim --kind K --trials N`` for bond-shear, tensile and bending: the median absolute
    relative error of the peak force and of the stiffness against the simulator's (its drawn bond
    strengths, fiber moduli and strengths), the share of failure modes named right, the simulated
    cycle time (real stage speeds: the virtual clock counts the motion at its speed).
@@ -45,6 +45,10 @@ def measure(kind: str, trials: int, seed: int, tmp: Path) -> None:
         print(f"  stiffness:  median |error| {100 * st.get('median_abs_rel_error', float('nan')):.1f} % "
               "(the measured slope is the specimen in series with the rig's gripper and sensor springs; no "
               "compliance calibration subtracts them yet; target 5 %)")
+        ei = s.get("bending_EI") or {}
+        if ei:
+            print(f"  bending EI: median |error| {100 * ei['median_abs_rel_error']:.1f} %, max {100 * ei['max']:.1f} % "
+                  "(target 10 %)")
         print(f"  failure mode right: {100 * s['failure_mode_right']:.0f} % of {s['n']}  (target >= 95 %); "
               f"confusions {s['failure_mode_confusion'] or 'none'}")
     if tested:
@@ -113,7 +117,7 @@ def run(trials: int, kinds: list[str], seed: int, sample_s: float) -> None:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--trials", type=int, default=40)
-    ap.add_argument("--kinds", default="bond-shear,tensile")
+    ap.add_argument("--kinds", default="bond-shear,tensile,bending")
     ap.add_argument("--seed", type=int, default=100)
     ap.add_argument("--sample-s", type=float, default=3.0, help="seconds of real-time sampling (0: skip)")
     a = ap.parse_args()

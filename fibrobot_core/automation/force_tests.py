@@ -22,15 +22,22 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from fibrobot_core.analysis.force_curve import CurveResult, Reimaging, analyze_curve, failure_mode, strength_role
+from fibrobot_core.analysis.force_curve import (
+    CurveResult,
+    Reimaging,
+    analyze_curve,
+    bending_stiffness,
+    failure_mode,
+    strength_role,
+)
 from fibrobot_core.automation.force_acquisition import CurveRecorder, EndOfTest, drop_or_limit
 from fibrobot_core.automation.motion import Phase, run_phase
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.params import param
 
-KINDS = ("bond-shear", "tensile")
-MODE_OF_KIND = {"bond-shear": "bond", "tensile": "dry-fiber"}
-SENSING = {"bond-shear": "W", "tensile": "S"}  # whose force sensor the test reads
+KINDS = ("bond-shear", "tensile", "bending")
+MODE_OF_KIND = {"bond-shear": "bond", "tensile": "dry-fiber", "bending": "dry-fiber"}
+SENSING = {"bond-shear": "W", "tensile": "S", "bending": "W"}  # whose force sensor the test reads
 MIN_AXIS_SHARE = 0.5  # a pull more than 60° off the sensor's axis is refused
 RANGE_SHARE = 0.9  # a test ends when its sensor reads this share of its range (the sensor is never overloaded)
 
@@ -83,7 +90,26 @@ class TensileParams:
                             doc="after a break S carries its piece this much further, for the re-imaging")
 
 
-PARAMS_OF_KIND = {"bond-shear": BondShearParams, "tensile": TensileParams}
+@dataclass(frozen=True)
+class BendingParams:
+    pretension_uN: float = param(200.0, unit="µN", min=0.0, max=1e5,
+                                 doc="S first pulls the lifted fiber straight until its sensor reads this")
+    straighten_limit_um: float = param(300.0, unit="µm", min=0.0, max=3000.0, doc="the most S pulls to straighten")
+    clearance_um: float = param(60.0, unit="µm", min=5.0, max=1000.0,
+                                doc="W's closed jaw starts this far beside the span's middle")
+    deflection_um: float = param(40.0, unit="µm", min=1.0, max=500.0,
+                                 doc="W pushes the span's middle this far past where it meets it")
+    speed_um_s: float = param(5.0, unit="µm/s", min=0.1, max=500.0, doc="W's pushing speed")
+    max_force_uN: float = param(10_000.0, unit="µN", min=1.0, max=1e6, doc="the push ends at this force")
+    contact_uN: float = param(10.0, unit="µN", min=0.1, max=1e4,
+                              doc="the jaw has met the fiber once the force reaches this")
+    rate_hz: float = _rate()
+    # a bending test's forces are small (tens of µN): a longer rest measures the sensor's drift well enough
+    baseline_s: float = param(2.0, unit="s", min=0.0, max=30.0, doc="sampled at rest before the push (the baseline)")
+    after_s: float = _after()
+
+
+PARAMS_OF_KIND = {"bond-shear": BondShearParams, "tensile": TensileParams, "bending": BendingParams}
 
 
 @dataclass
@@ -166,6 +192,9 @@ class ForceTest:
             m = cycle.params
             return rest + p.lift_um / m.lift_speed_um_s + p.limit_um / p.speed_um_s + m.pull_um / m.pull_speed_um_s
         m = cycle.params
+        if self.kind == "bending":
+            return (rest + p.straighten_limit_um / 5.0 + 2 * (p.clearance_um + p.deflection_um) / p.speed_um_s
+                    + 4 * m.safe_height_um / m.approach_speed_um_s + 30.0)
         return rest + p.limit_strain / p.strain_rate_per_s + p.clear_um / m.pull_speed_um_s + 2 * m.lift_um / \
             m.lift_speed_um_s + 5.0
 
@@ -177,7 +206,7 @@ class ForceTest:
         sim = getattr(cycle.bench, "simulation", None)
         failures_before = 0 if sim is None else len(sim.handling.mechanics.failures)
         w0 = time.perf_counter()
-        result = (self._bond_shear if self.kind == "bond-shear" else self._tensile)(cycle)
+        result = {"bond-shear": self._bond_shear, "tensile": self._tensile, "bending": self._bending}[self.kind](cycle)
         result.duration_s = result.duration_s or (time.perf_counter() - w0)
         if sim is not None:
             result.truth = simulated_truth(sim, SENSING[self.kind], failures_before)
@@ -268,8 +297,85 @@ class ForceTest:
         finally:
             run_phase(cycle.rig, cycle.checker, up, control=cycle.control)
 
+    def _bending(self, cycle) -> ForceTestResult:
+        """S draws the lifted fiber straight; W's closed jaw comes beside the span's middle at the fiber's height
+        and pushes it across by the deflection; W goes back where it was."""
+        from fibrobot_core.hardware.grippers import wait_grips
+
+        p: BendingParams = self.params
+        rig = cycle.rig
+        if "W" not in cycle.frames or "W" not in rig.manipulators:
+            raise BadInputError("a bending test pushes with W's closed jaw: calibrate manipulator W first")
+        if p.pretension_uN > 0:
+            self._straighten(cycle, p)
+        span = free_span_um(cycle)
+        w_start = np.array(rig.manipulators["W"].position_um())
+        wait_grips([rig.grippers["W"].close()], check=cycle.control.checkpoint)  # the probe: W's jaws, closed
+        # the span's middle as it hangs now: the grasp points, lifted with the jaws
+        lifted = np.array([0.0, 0.0, cycle.params.lift_um])
+        mid = (np.asarray(cycle.state.points[0], dtype=float)[:3] + np.asarray(cycle.state.points[1])[:3]) / 2 + lifted
+        mid_w = cycle.frames.transfer(mid, "N", "W")[0]
+        # W pushes square to the span (in the glass plane, away from W's side); its sensor reads along its +y
+        ends = cycle.frames.transfer(np.vstack([np.asarray(q, dtype=float)[:3] for q in cycle.state.points[:2]]),
+                                     "N", "W")
+        u = ends[1, :2] - ends[0, :2]
+        u /= max(float(np.linalg.norm(u)), 1e-9)
+        across = np.array([-u[1], u[0], 0.0])
+        if across[1] < 0:
+            across = -across
+        if across[1] < MIN_AXIS_SHARE:
+            raise BadInputError(f"the span runs {np.degrees(np.arccos(np.clip(across[1], -1, 1))):.0f}° off square to "
+                                "W's force sensor axis: its push would not be read; turn the stage first")
+        tip = mid_w - p.clearance_um * across - np.array([0.0, 0.0, cycle.params.jaw_bottom_below_fiber_um])
+        beside = cycle.frames.command_for_tip("W", tip)
+        current = cycle.checker.current_positions()
+        up = cycle.checker.glass_safe_position("W", current["W"])
+        over = cycle.checker.glass_safe_position("W", beside)
+        m = cycle.params
+        for name, target, speed in (("probe up", up, m.approach_speed_um_s), ("probe over", over,
+                                                                              m.approach_speed_um_s),
+                                    ("probe down", beside, m.final_speed_um_s)):
+            run_phase(rig, cycle.checker, Phase(name, {"W": target}, speed), control=cycle.control)
+        reach = 3 * p.clearance_um + p.deflection_um  # the fiber may lie farther than planned; never farther than this
+        push = Phase("test push", {"W": beside + reach * across}, p.speed_um_s)
+        result = self._instrumented(cycle, push, "W", across, p, span_um=span, axis_share=-float(across[1]),
+                                    drop=False, max_uN=p.max_force_uN, deflect_um=(p.contact_uN, p.deflection_um))
+        result.span_um = span
+        result.extra["push_off_axis_deg"] = round(float(np.degrees(np.arccos(np.clip(across[1], -1.0, 1.0)))), 2)
+        back = cycle.checker.current_positions()["W"]
+        for name, target, speed in (("probe back", beside, p.speed_um_s * 4),
+                                    ("probe up", cycle.checker.glass_safe_position("W", back), m.approach_speed_um_s),
+                                    ("probe home", cycle.checker.glass_safe_position("W", w_start),
+                                     m.approach_speed_um_s), ("probe down", w_start, m.approach_speed_um_s)):
+            run_phase(rig, cycle.checker, Phase(name, {"W": target}, speed), control=cycle.control)
+        return result
+
+    def _straighten(self, cycle, p: BendingParams) -> None:
+        """S pulls back along the span until its sensor reads the pretension (or its limit): the span straight."""
+        sensor = cycle.rig.force_sensor_on("S")
+        direction = chord_direction(cycle)
+        now = cycle.checker.current_positions()
+        phase = Phase("straighten", {"S": now["S"] + p.straighten_limit_um * direction}, 20.0)
+        cycle.checker.check(phase, now)
+        rec = CurveRecorder(sensor, {}, cycle.rig.clock, rate_hz=min(p.rate_hz, float(sensor.max_rate_hz)),
+                            stop_when=lambda r: "straight" if r.force_uN[-1] >= p.pretension_uN else None)
+        m = cycle.rig.manipulators["S"]
+        for ax in (m.x, m.y, m.z):
+            ax.set_speed(phase.speed_um_s)
+        statuses = m.move_to_um(tuple(phase.targets["S"]))
+        try:
+            for st in statuses:
+                st.wait(st.timeout_s + 5.0, check=rec.during(cycle.control.checkpoint), poll_s=0.0)
+        except EndOfTest:
+            pass
+        finally:
+            for st in statuses:
+                if not st.done:
+                    st.axis.stop()
+
     def _instrumented(self, cycle, phase: Phase, mover: str, direction: np.ndarray, p, *, span_um=None,
-                      axis_share: float = 1.0):
+                      axis_share: float = 1.0, drop: bool = True, max_uN: float | None = None,
+                      deflect_um: tuple[float, float] | None = None):
         """``phase`` moved while force and positions are sampled; ``axis_share``: the share of the pull's force
         along the sensor's axis (the force reported is the sensor's reading over it)."""
         rig = cycle.rig
@@ -283,9 +389,16 @@ class ForceTest:
             return _along(rec, moving, start, direction)
 
         rate = min(p.rate_hz, float(getattr(sensor, "max_rate_hz", 0.0) or p.rate_hz))  # what the sensor allows
+        most = RANGE_SHARE * sensor.range_uN if max_uN is None else min(max_uN * abs(axis_share),
+                                                                           RANGE_SHARE * sensor.range_uN)
+        if drop:
+            stop_when = drop_or_limit(p.drop_share, p.min_peak_uN, displacement, limit_um * 0.999, max_uN=most)
+        else:  # a push: its displacement and its force end it
+            stop_when = drop_or_limit(0.0, float("inf"), displacement, limit_um * 0.999, max_uN=most)
+        if deflect_um is not None:  # a push ends a set deflection past where it met the fiber
+            stop_when = _past_contact(stop_when, displacement, *deflect_um)
         rec = CurveRecorder(sensor, moving, rig.clock, rate_hz=rate,
-                            stop_when=drop_or_limit(p.drop_share, p.min_peak_uN, displacement, limit_um * 0.999,
-                                                    max_uN=RANGE_SHARE * sensor.range_uN))
+                            stop_when=stop_when if axis_share > 0 else _pushing(stop_when))
         t0 = rig.clock.now()
         rec.sample_for(p.baseline_s, cycle.control.checkpoint)
         rec.ended = None
@@ -342,8 +455,7 @@ class ForceTest:
         compliance = None if not k_sensor else 1.0 / k_sensor  # the sensor's own deflection, µm per µN
         r.extra["sensor_compliance_subtracted"] = compliance is not None
         try:
-            r.analysis = analyze_curve(r.curve["displacement_um"], r.curve["force_uN"], r.curve["t_s"],
-                                       "bond-shear" if self.kind == "bond-shear" else "tensile",
+            r.analysis = analyze_curve(r.curve["displacement_um"], r.curve["force_uN"], r.curve["t_s"], self.kind,
                                        system_compliance_um_per_uN=compliance)
         except BadInputError as exc:
             r.failure_mode, r.why = "unclear", f"the curve could not be read: {exc}"
@@ -354,6 +466,34 @@ class ForceTest:
                               else None) if self.kind == "bond-shear" else r.reimaged)
         r.failure_mode, r.why = failure_mode(r.analysis, r.kind, reimaged)
         r.strength_role = strength_role(r.failure_mode, r.kind)
+        if self.kind == "bending" and r.analysis.stiffness_N_per_m and r.span_um:
+            # a clamped-clamped beam loaded at its middle: EI = k L^3 / 192 (measurements.md)
+            r.extra["bending_EI_Nm2"] = bending_stiffness([r.analysis.stiffness_N_per_m], [1.0], r.span_um, "clamped")
+
+
+def _past_contact(stop_when, displacement, contact_uN: float, deflection_um: float):
+    """``stop_when``, and the end ``deflection_um`` past where the force first reached ``contact_uN``."""
+    met = []
+
+    def past(rec: CurveRecorder) -> str | None:
+        d = displacement(rec)
+        if not met and rec.force_uN[-1] >= contact_uN:
+            met.append(d)
+        if met and d - met[0] >= deflection_um:
+            return f"the fiber was pushed {deflection_um:g} µm past where the jaw met it ({met[0]:.1f} µm)"
+        return stop_when(rec)
+    return past
+
+
+def _pushing(stop_when):
+    """``stop_when`` for a push, whose sensor reads compression negative."""
+    def flipped(rec: CurveRecorder) -> str | None:
+        rec.force_uN[-1] = -rec.force_uN[-1]
+        try:
+            return stop_when(rec)
+        finally:
+            rec.force_uN[-1] = -rec.force_uN[-1]
+    return flipped
 
 
 def _along(rec: CurveRecorder, moving: dict, start: np.ndarray, direction: np.ndarray) -> float:

@@ -236,9 +236,10 @@ def add_commands(sub) -> None:
                                     "held: --sim on freshly generated samples of the simulated rig, --rig P.toml "
                                     "on the sample on a real rig's stage.  --kind implies the mode.")
     add_rig_arguments(me, sim_flag_required=True)
-    me.add_argument("--kind", required=True, choices=("bond-shear", "tensile"),
+    me.add_argument("--kind", required=True, choices=("bond-shear", "tensile", "bending"),
                     help="bond-shear: N and S hold the primary, W pulls the secondary (bond mode); tensile: N and S "
-                         "hold the fiber, S pulls (dry-fiber mode)")
+                         "hold the fiber, S pulls; bending: N and S hold it straight, W's closed jaw pushes its "
+                         "middle (dry-fiber mode)")
     me.add_argument("--trials", type=_count, required=True, help="tests to attempt, each with its grasp")
     me.add_argument("--seed", type=_seed, default=0, help="first sample's seed on the simulated rig (default 0)")
     me.add_argument("--run-dir", metavar="DIR", help="where the run folder goes, and the record DIR/record.sqlite "

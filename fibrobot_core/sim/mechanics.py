@@ -338,7 +338,8 @@ class Mechanics:
             if not jaw_um / 2 < along < chord - jaw_um / 2:
                 continue  # beside the span, not on it
             on_line = ta + along * u
-            if not q[2] <= on_line[2] <= q[2] + height_um:
+            # the line joins the holding jaws' tips (their bottoms): the fiber lies a little above it, inside them
+            if not q[2] - 0.25 * height_um <= on_line[2] <= q[2] + height_um:
                 continue  # above or below the jaw
             h = np.array([heading[0], heading[1], 0.0])
             across = h - (h @ u) * u

@@ -118,6 +118,7 @@ def score(tested: list[dict]) -> dict | None:
             confusion[key] = confusion.get(key, 0) + 1
     return {"n": len(scored), "peak_force": rel("peak_force_uN", "peak_force_uN"),
             "stiffness": rel("stiffness_N_per_m", "stiffness_N_per_m"),
+            "bending_EI": rel("bending_EI_Nm2", "bending_EI_Nm2"),
             "failure_mode_right": _r(right / len(scored), 4), "failure_mode_confusion": confusion}
 
 

@@ -94,3 +94,18 @@ def test_a_tensile_break_is_located_from_the_pieces_in_the_views_after_it(dry_ri
     assert t["break"]["explained"] > 0.9
     assert t["break"]["distance_from_jaw_um"] == pytest.approx(t["truth"]["break_distance_from_jaw_um"], abs=25.0)
     assert t["peak_force_uN"] == pytest.approx(t["truth"]["peak_force_uN"], rel=0.02)
+
+
+def test_a_bending_test_reads_the_fibers_bending_stiffness_within_ten_percent(dry_rig):
+    """S draws the lifted fiber straight, W's closed jaw pushes its middle square to the span by 40 µm past
+    where it met it, and EI = k L^3 / 192 (a clamped beam) comes out near the simulator's own E I."""
+    dry_rig.new_sample(200)
+    w_before = np.array(dry_rig.rig.manipulators["W"].position_um())
+    result = dry_rig.cycle(200, test=ForceTest("bending"))
+    assert result.outcome == "success", result.cause
+    t = result.test
+    assert "40 µm past where the jaw met it" in t["ended"] and t["failure_mode"] == "nothing broke within the limit"
+    assert t["strength_role"] == "excluded"  # a stiffness, not a strength
+    assert t["bending_EI_Nm2"] == pytest.approx(t["truth"]["bending_EI_Nm2"], rel=0.10)
+    assert t["stiffness_N_per_m"] == pytest.approx(t["truth"]["stiffness_N_per_m"], rel=0.05)
+    assert np.allclose(dry_rig.rig.manipulators["W"].position_um(), w_before, atol=0.5)  # W back where it was
