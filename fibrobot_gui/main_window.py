@@ -123,6 +123,8 @@ class MainWindow(FileActions, QMainWindow):
         self.force_tests.abort.connect(session.abort)
         session.test_samples.connect(self.force_tests.add_samples)
         session.test_done.connect(self.force_tests.add_result)
+        self.force_tests.exclude.connect(session.exclude_test)
+        session.test_excluded.connect(self.force_tests.excluded)
         session.mode_changed.connect(self.force_tests.suit_mode)
         session.refused.connect(c.cycle_refused)
         session.target.connect(self._target)

@@ -87,6 +87,7 @@ class RigSession(LiveFrames, QObject):
     skips = Signal(list)  # the skip list's SkippedTargets, after each change
     test_samples = Signal(object, object)  # a running force test's new samples: displacement µm, force µN
     test_done = Signal(object, str, object)  # the test's result dict (None: no test ran), the outcome, the cause
+    test_excluded = Signal(int, str)  # a test's id in the record, the operator's reason
     session_state = Signal(str, str)  # an auto-grasp session's "running" (its goal), "paused" or "ended" (why)
     session_progress = Signal(dict)  # successes, attempts, until_success, max_attempts
     working = Signal(str)  # what the worker thread has begun ("": done)
@@ -298,6 +299,15 @@ class RigSession(LiveFrames, QObject):
                 self.busy = False
                 station.report_devices()
         self.call(run, f"the {kind} test")
+
+    def exclude_test(self, test_id: int, reason: str) -> None:
+        """The operator's exclusion of test ``test_id`` of this run from the statistics, with the reason."""
+        def run():
+            if self.station is None or self.station.run is None:
+                raise FibrobotError("no run is recording: the test cannot be excluded")
+            self.station.run.record.exclude_test(test_id, reason)
+            self.test_excluded.emit(test_id, reason)
+        self.call(run, "excluding a test")
 
     def clear_skips(self) -> None:
         """The operator's Clear: every skipped target may be chosen again (at once, also mid-session)."""

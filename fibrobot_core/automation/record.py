@@ -261,20 +261,21 @@ class MeasurementRecord:
                                                            int(bool(o["forced"])), json.dumps(o["warnings"])))
             test = getattr(result, "test", None)
             if test is not None:
-                self._add_test(run_id, handled, test)
+                test["id"] = self._add_test(run_id, handled, test)  # (the operator may exclude it by this id)
             self.db.execute("COMMIT")
         except BaseException:
             self.db.execute("ROLLBACK")
             raise
         return handled
 
-    def _add_test(self, run_id: int, handled: int, test: dict) -> None:
-        self.db.execute(
+    def _add_test(self, run_id: int, handled: int, test: dict) -> int:
+        cur = self.db.execute(
             f"""INSERT INTO tests (handled_id, run_id, {", ".join(TEST_COLUMNS)}, params, curve_file, metadata, truth,
                 excluded, created) VALUES ({", ".join("?" * (len(TEST_COLUMNS) + 8))})""",
             (handled, run_id, *(test.get(c) for c in TEST_COLUMNS), json.dumps(test.get("params")),
              _text(test.get("curve_file")), json.dumps(test.get("metadata")),
              None if test.get("truth") is None else json.dumps(test["truth"]), _text(test.get("excluded")), _now()))
+        return int(cur.lastrowid)
 
     def tests(self, run_id: int | None = None) -> list[dict]:
         """The force tests (JSON columns decoded), oldest first."""

@@ -38,13 +38,14 @@ from fibrobot_gui.widgets.parameters_panel import ParametersPanel
 REDRAW_S = 0.1  # the live plot redrawn at most this often
 COLUMNS = (("kind", "kind"), ("failure mode", "failure_mode"), ("peak µN", "peak_force_uN"),
            ("stiffness N/m", "stiffness_N_per_m"), ("break at µm", "displacement_at_break_um"),
-           ("work nJ", "work_to_break_nJ"), ("samples", "samples"))
+           ("work nJ", "work_to_break_nJ"), ("samples", "samples"), ("excluded", "excluded"))
 TEXT_KEYS = ("pulp", "treatment", "batch", "conditioning", "notes")
 
 
 class ForceTestPanel(QWidget):
     start = Signal(str, object, dict)  # kind, its params, the sample's metadata
     abort = Signal()
+    exclude = Signal(int, str)  # a test's id in the record, the operator's reason
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -54,6 +55,10 @@ class ForceTestPanel(QWidget):
         self.start_button.setToolTip("one cycle on the sample on the stage, then the test on what it grasped")
         self.abort_button = QPushButton("Abort test")
         self.abort_button.setEnabled(False)
+        self.exclude_button = QPushButton("Exclude…")
+        self.exclude_button.setToolTip("leave the selected test out of the statistics, with a reason (kept in the "
+                                       "record)")
+        self.exclude_button.setEnabled(False)
         self.message = QLabel("")  # one line under the buttons, the whole of it in its tooltip
         self.message.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
         self.params_form = QFormLayout()
@@ -90,6 +95,7 @@ class ForceTestPanel(QWidget):
         column.addWidget(self.kind)
         column.addWidget(self.start_button)
         column.addWidget(self.abort_button)
+        column.addWidget(self.exclude_button)
         column.addWidget(tabs, 1)
         split = QSplitter()
         for w in (forms, self.plot, self.table):
@@ -117,6 +123,9 @@ class ForceTestPanel(QWidget):
         self.kind.currentTextChanged.connect(self._show_params)
         self.start_button.clicked.connect(self._start)
         self.abort_button.clicked.connect(self.abort.emit)
+        self.exclude_button.clicked.connect(self._ask_exclusion)
+        self.table.itemSelectionChanged.connect(self._selection)
+        self.ask_reason = _ask_reason  # (replaced in tests)
         self._show_params(self.kind.currentText())
 
     # -- the protocol's parameters -----------------------------------------------------------------
@@ -203,6 +212,31 @@ class ForceTestPanel(QWidget):
         self.message.setText(text)
         self.message.setToolTip(text)
 
+    # -- the operator's exclusion ---------------------------------------------------------------------
+    def _selected(self) -> dict | None:
+        rows = {i.row() for i in self.table.selectedItems()}
+        return self.results[rows.pop()] if len(rows) == 1 else None
+
+    def _selection(self) -> None:
+        test = self._selected()
+        self.exclude_button.setEnabled(test is not None and test.get("id") is not None and not test.get("excluded"))
+
+    def _ask_exclusion(self) -> None:
+        test = self._selected()
+        if test is None or test.get("id") is None:
+            return
+        reason = self.ask_reason(self, test)
+        if reason and reason.strip():
+            self.exclude.emit(int(test["id"]), reason.strip())
+
+    def excluded(self, test_id: int, reason: str) -> None:
+        for row, test in enumerate(self.results):
+            if test.get("id") == test_id:
+                test["excluded"] = reason
+                self.table.setItem(row, len(COLUMNS) - 1, QTableWidgetItem(reason))
+                self._say(f"test {test_id} excluded from the statistics: {reason}")
+        self._selection()
+
     def failed(self, why: str) -> None:
         self.running(False)
         self._say(f"not done: {why}")
@@ -225,6 +259,14 @@ def _scrolled(widget: QWidget) -> QScrollArea:
     area.setWidget(widget)
     area.setWidgetResizable(True)
     return area
+
+
+def _ask_reason(parent, test: dict) -> str | None:
+    from PySide6.QtWidgets import QInputDialog
+
+    text, ok = QInputDialog.getText(parent, "Exclude the test", f"Why leave this {test['kind']} test "
+                                    f"({test['failure_mode']}) out of the statistics?")
+    return text if ok else None
 
 
 def _spin(lo: float, hi: float, value: float, suffix: str) -> QDoubleSpinBox:

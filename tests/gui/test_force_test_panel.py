@@ -37,3 +37,20 @@ def test_a_test_the_mode_cannot_run_is_refused_in_words(open_window, qtbot):
     panel.start_button.click()
     qtbot.waitUntil(lambda: panel.start_button.isEnabled(), timeout=HANG_MS)
     assert "runs in the bond mode" in panel.message.text() and panel.table.rowCount() == 0
+
+
+def test_the_operator_excludes_a_test_with_a_reason_kept_in_the_record(open_window, qtbot):
+    window = open_window(101, mode="bond")
+    panel = window.force_tests
+    panel.start_button.click()
+    qtbot.waitUntil(lambda: panel.start_button.isEnabled(), timeout=HANG_MS)
+    assert panel.table.rowCount() == 1, panel.message.text()
+    assert not panel.exclude_button.isEnabled()  # nothing selected
+    panel.table.selectRow(0)
+    assert panel.exclude_button.isEnabled()
+    panel.ask_reason = lambda parent, test: "the secondary was cut by W's jaw"
+    panel.exclude_button.click()
+    qtbot.waitUntil(lambda: bool(panel.results[0].get("excluded")), timeout=HANG_MS)
+    assert panel.table.item(0, panel.table.columnCount() - 1).text() == "the secondary was cut by W's jaw"
+    (row,) = window.session.station.run.record.tests()
+    assert row["excluded"] == "the secondary was cut by W's jaw"
