@@ -38,6 +38,7 @@ from fibrobot_core.params import param
 KINDS = ("bond-shear", "tensile", "bending")
 MODE_OF_KIND = {"bond-shear": "bond", "tensile": "dry-fiber", "bending": "dry-fiber"}
 SENSING = {"bond-shear": "W", "tensile": "S", "bending": "W"}  # whose force sensor the test reads
+EXTRA_MANIPULATORS = {"bending": ("W",)}  # calibrated beyond the mode's (the bending test's probe)
 MIN_AXIS_SHARE = 0.5  # a pull more than 60° off the sensor's axis is refused
 RANGE_SHARE = 0.9  # a test ends when its sensor reads this share of its range (the sensor is never overloaded)
 

@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from fibrobot_core.automation.force_tests import MODE_OF_KIND
+from fibrobot_core.automation.force_tests import EXTRA_MANIPULATORS, MODE_OF_KIND
 from fibrobot_core.automation.record import MeasurementRecord
 from fibrobot_core.automation.run_folder import RunFolder
 from fibrobot_core.automation.sample_metadata import parse_pairs
@@ -52,7 +52,8 @@ def run_measure(args) -> int:
     say = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
     try:
         station = Station(mode, profile=profile, zoom=args.zoom, calibration=args.calibration, data=data,
-                          progress=say, realtime=args.realtime, seed=args.seed)
+                          progress=say, realtime=args.realtime, seed=args.seed,
+                          also_needs=EXTRA_MANIPULATORS.get(args.kind, ()))
         run = RunFolder(base, mode, record=record)
         run.write_sample_metadata(metadata.to_dict())
         station.use_run(run)

@@ -31,7 +31,7 @@ NEEDED = {"wet": ("N", "S"), "dry-fiber": ("N", "S"), "bond": ("N", "S", "W")}
 
 class CalibrationsInUse:
     def _calibrations(self, zoom: float) -> dict:
-        needed = NEEDED[self.mode]
+        needed = tuple(dict.fromkeys((*NEEDED[self.mode], *getattr(self, "also_needs", ()))))
         found = {}
         if self.source is not None:
             if self.source.is_file():

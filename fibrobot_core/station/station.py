@@ -72,8 +72,10 @@ class Station(CalibrationsInUse):
                  control: SequenceControl | None = None, events: StationEvents | None = None,
                  realtime: bool = False, calibration_settings: CalibrationSettings | None = None,
                  allow_uncalibrated: bool = False, seed: int = 0, latch: StopLatch | None = None,
-                 bring_up: bool = False, run_params: RunParams | None = None):
+                 bring_up: bool = False, run_params: RunParams | None = None, also_needs: tuple[str, ...] = ()):
         """``profile``: a RigProfile, a path, or None for the mode's built-in simulated rig.
+        ``also_needs``: manipulators calibrated beyond the mode's (a bending test's probe, W, in the
+        dry-fiber mode).
         ``calibration``: a store folder or one calibration file to use (refused, never replaced,
         when it lacks what the mode needs); None: the rig's store in ``data``.  ``run``: the run
         folder the cycles go to; ``keep_runs``: the station makes its own in ``data.runs`` (and a new
@@ -101,6 +103,7 @@ class Station(CalibrationsInUse):
         self.queue_supervisor = QueueSupervisor(self.control)  # answered by another thread (the GUI)
         self.calibration_settings = calibration_settings
         self.allow_uncalibrated = allow_uncalibrated or bring_up
+        self.also_needs = tuple(also_needs)
         self.bring_up = bring_up
         self.data = data or DataDir.default()
         self._needs_recovery = False  # the last procedure ended in a fault or a stop: recover before a cycle
