@@ -4,10 +4,12 @@ frame-to-screen latency (median at most 150 ms) and start-up to a live window
 (at most 5 s, compile caches warm).
 
     QT_QPA_PLATFORM=offscreen python benchmarks/bench_gui_heartbeat.py [--cycles 3] [--live-hz 10]
+        [--test bond-shear|tensile|bending]
 
 The main window on the simulated rig with both camera views live, live
-analysis on (its overlays drawn), and auto-grasp cycles running; a 10 ms timer
-on the UI thread records the gaps between its ticks.
+analysis on (its overlays drawn), and auto-grasp cycles running (with ``--test``: force
+tests started from the Tests tab, its live force curve drawn as they sample); a 10 ms
+timer on the UI thread records the gaps between its ticks.
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ def main() -> None:
                     help="the simulated rig unpaced: cycles back to back as fast as they compute, a harsher "
                          "load than a rig's (default, as the application: motion takes its time once the rig "
                          "is prepared)")
+    ap.add_argument("--test", choices=("bond-shear", "tensile", "bending"),
+                    help="run this force test from the Tests tab instead of plain auto-grasp cycles")
     ap.add_argument("--explain", action="store_true",
                     help="print where the UI thread was (its Python stack, sampled) during each gap over 50 ms")
     args = ap.parse_args()
@@ -62,10 +66,13 @@ def main() -> None:
     from fibrobot_core.station.station import Station
 
     data = DataDir(Path(tmp.name))
-    Station("dry-fiber", calibration_settings=quick, data=data).close()  # the calibrations kept in data's store
+    from fibrobot_core.automation.force_tests import MODE_OF_KIND
+
+    mode = MODE_OF_KIND[args.test] if args.test else "dry-fiber"
+    Station(mode, calibration_settings=quick, data=data, also_needs=("W",)).close()  # kept in data's store
     t_launch = time.perf_counter()
-    session = RigSession(mode="dry-fiber", data=data, seed=400, live_hz=args.live_hz, fast_sim=args.fast_sim,
-                         calibration_settings=quick)
+    session = RigSession(mode=mode, data=data, seed=101 if mode == "bond" else 400, live_hz=args.live_hz,
+                         fast_sim=args.fast_sim, calibration_settings=quick)
     window = MainWindow(session, remember_layout=False)
     window.show()
     gaps: list[float] = []
@@ -93,6 +100,11 @@ def main() -> None:
         _watch_gaps(clock, last, explained)
     t_start = [0.0]
 
+    def start_test():
+        window.results_tabs.setCurrentWidget(window.force_tests)
+        window.force_tests.kind.setCurrentText(args.test)
+        window.force_tests.start_button.click()
+
     class Driver(QObject):
         """Slots on the UI thread: the session's signals come from its worker thread."""
 
@@ -106,14 +118,15 @@ def main() -> None:
             beat.start()
             t_start[0] = time.perf_counter()
             # live view and live analysis alone (their rates are measured here), then the cycles
-            QTimer.singleShot(int(LIVE_ONLY_S * 1000), window.controls.auto_button.click if args.cycles else end)
+            QTimer.singleShot(int(LIVE_ONLY_S * 1000), (start_test if args.test else window.controls.auto_button.click)
+                              if args.cycles else end)
 
         @Slot(object)
         def finished(self, result):
             counts["cycles"] += 1
             print(f"cycle {counts['cycles']}: {result.outcome} {result.cause or ''}", flush=True)
             if counts["cycles"] < args.cycles:
-                QTimer.singleShot(500, window.controls.auto_button.click)
+                QTimer.singleShot(500, start_test if args.test else window.controls.auto_button.click)
             else:
                 QTimer.singleShot(2000, end)
 
@@ -144,8 +157,9 @@ def main() -> None:
     window.close()
     g = np.array(gaps)
     motion = "unpaced (--fast-sim)" if args.fast_sim else "paced to real time"
+    tested = f" each with a {args.test} test and its live curve" if args.test else ""
     print(f"UI heartbeat over {wall:.0f} s (live view {args.live_hz:g} Hz on both cameras, live analysis, "
-          f"{counts['cycles']} auto-grasp cycles, motion {motion}): gap median {np.median(g):.1f} ms, "
+          f"{counts['cycles']} auto-grasp cycles{tested}, motion {motion}): gap median {np.median(g):.1f} ms, "
           f"p99 {np.percentile(g, 99):.1f} ms, max {g.max():.0f} ms; {np.mean(g > 50) * 100:.2f}% of gaps over 50 ms "
           f"(target: none)")
     if args.explain:

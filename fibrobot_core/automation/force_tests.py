@@ -200,8 +200,11 @@ class ForceTest:
             m.lift_speed_um_s + 5.0
 
     def before_close(self, cycle) -> None:
-        """The sensor zeroed while the jaws hold nothing (the tare)."""
+        """The sensors the test reads zeroed while the jaws hold nothing (the tare): its own, and S's too for a
+        bending test (S's reading decides when the span is straight)."""
         self.sensor(cycle.rig).tare()
+        if self.kind == "bending" and self.params.pretension_uN > 0:
+            cycle.rig.force_sensor_on("S").tare()
 
     def run(self, cycle) -> ForceTestResult:
         sim = getattr(cycle.bench, "simulation", None)
@@ -315,6 +318,9 @@ class ForceTest:
         # the span's middle as it hangs now: the grasp points, lifted with the jaws
         lifted = np.array([0.0, 0.0, cycle.params.lift_um])
         mid = (np.asarray(cycle.state.points[0], dtype=float)[:3] + np.asarray(cycle.state.points[1])[:3]) / 2 + lifted
+        # at the height of the holding jaws (the span hangs between their bottoms), not of the fiber's arc
+        jaws = np.vstack([cycle.state.tips["N"], cycle.frames.transfer(cycle.state.tips["S"], "S", "N")[0]])
+        mid[2] = float(jaws[:, 2].mean()) + cycle.params.lift_um + cycle.params.jaw_bottom_below_fiber_um
         mid_w = cycle.frames.transfer(mid, "N", "W")[0]
         # W pushes square to the span (in the glass plane, away from W's side); its sensor reads along its +y
         ends = cycle.frames.transfer(np.vstack([np.asarray(q, dtype=float)[:3] for q in cycle.state.points[:2]]),
@@ -337,7 +343,7 @@ class ForceTest:
                                                                               m.approach_speed_um_s),
                                     ("probe down", beside, m.final_speed_um_s)):
             run_phase(rig, cycle.checker, Phase(name, {"W": target}, speed), control=cycle.control)
-        reach = 3 * p.clearance_um + p.deflection_um  # the fiber may lie farther than planned; never farther than this
+        reach = 2 * p.clearance_um + p.deflection_um  # the fiber may lie farther than planned; never farther than this
         push = Phase("test push", {"W": beside + reach * across}, p.speed_um_s)
         result = self._instrumented(cycle, push, "W", across, p, span_um=span, axis_share=-float(across[1]),
                                     drop=False, max_uN=p.max_force_uN, deflect_um=(p.contact_uN, p.deflection_um))
