@@ -264,7 +264,9 @@ def test_esc_in_the_wizard_is_stop_all_and_cancel_stops_first_asks_then_puts_the
     qtbot.waitUntil(lambda: wizard.run_page.bar.value() >= 3 or wizard.result[1] is not None, timeout=60000)
     assert wizard.result[1] is None, wizard.result[1]  # under way, not ended
     assert rig.backlight.intensity_percent == 0.0 and rig.calibration_light.on  # the calibration light
-    assert len(set(positions.xs)) >= 3  # the devices table follows N through the run, not frozen
+    # the devices table follows N through the run, not frozen (its news queued to the UI thread: waited for)
+    qtbot.waitUntil(lambda: len(set(positions.xs)) >= 3 or wizard.result[1] is not None, timeout=60000)
+    assert len(set(positions.xs)) >= 3 and wizard.result[1] is None, (positions.xs, wizard.result[1])
     wizard.activateWindow()
     qtbot.keyClick(wizard, Qt.Key.Key_Escape)  # the wizard has the focus
     assert session.station.stopped  # at once, from the UI thread
