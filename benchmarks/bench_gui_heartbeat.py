@@ -66,10 +66,11 @@ def main() -> None:
     from fibrobot_core.station.station import Station
 
     data = DataDir(Path(tmp.name))
-    from fibrobot_core.automation.force_tests import MODE_OF_KIND
+    from fibrobot_core.automation.force_tests import EXTRA_MANIPULATORS, MODE_OF_KIND
 
     mode = MODE_OF_KIND[args.test] if args.test else "dry-fiber"
-    Station(mode, calibration_settings=quick, data=data, also_needs=("W",)).close()  # kept in data's store
+    extra = EXTRA_MANIPULATORS.get(args.test, ()) if args.test else ()
+    Station(mode, calibration_settings=quick, data=data, also_needs=extra).close()  # kept in data's store
     t_launch = time.perf_counter()
     session = RigSession(mode=mode, data=data, seed=101 if mode == "bond" else 400, live_hz=args.live_hz,
                          fast_sim=args.fast_sim, calibration_settings=quick)

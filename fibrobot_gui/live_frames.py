@@ -101,7 +101,10 @@ class LiveFrames:
             if not self.live_view:  # offline images shown: the cameras wait
                 return
             key = ImageKey("live", self.view_epoch)  # before the grab: a change during it drops these
-            images, t_frame = st.grab_timed()
+            taken = st.grab_timed()
+            if taken is None:  # a procedure is taking its frames: the views keep their last ones meanwhile
+                return
+            images, t_frame = taken
             self.show_frames(images, t_frame)
             if self.live_analysis:  # beside the acquisition, on the newest frames
                 try:

@@ -204,10 +204,7 @@ class RigSession(LiveFrames, QObject):
         self.status.emit(f"opening the rig ({self.mode})" + (
             "; the simulated rig is left as it powered up (--bring-up)" if self.options.get("bring_up")
             else "; the simulated rig is calibrated if no calibration is stored…"))
-        options = dict(self.options)
-        if options.get("mode") == "dry-fiber" and options.get("calibration") is None:
-            options.setdefault("also_needs", ("W",))  # the Tests tab's bending test pushes with W's closed jaw
-        self.station = Station(control=self.control, events=self.events, latch=self.latch, **options)
+        self.station = Station(control=self.control, events=self.events, latch=self.latch, **self.options)
         if self._vision_params is not None:  # set before the opening (else the station's own: --params, a profile)
             self.station.vision_params = self._vision_params
         self.want_counts = self._want_counts

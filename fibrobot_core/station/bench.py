@@ -56,14 +56,20 @@ class Bench:
         with self.acquisition:
             return settled_views(self.cameras, self.rig.motion.settled_s, params=params)
 
-    def live_frames(self) -> tuple[list[Frame], float]:
+    def live_frames(self) -> tuple[list[Frame], float] | None:
         """The next frame of each camera, whenever exposed (the live view), and the monotonic time the
-        first was delivered (a camera paces its grabs); a procedure's pair is never split by them."""
+        first was delivered (a camera paces its grabs); a procedure's pair is never split by them.  None
+        while a procedure is taking frames (a pair, a flat-field capture): the live view never waits for
+        it, it shows its last frames meanwhile."""
+        if not self.acquisition.acquire(blocking=False):
+            return None
         frames, first = [], None
-        with self.acquisition:
+        try:
             for cam in self.cameras:
                 frames.append(cam.grab())
                 first = first or time.monotonic()
+        finally:
+            self.acquisition.release()
         return frames, first
 
     def frame_counts(self) -> dict[str, dict[str, int]]:

@@ -521,9 +521,13 @@ class Station(CalibrationsInUse):
         settled, the views in sync (what a decision is made on; the live view takes ``grab_timed``)."""
         return [f.image for f in self.bench.views()]
 
-    def grab_timed(self) -> tuple[list, float]:
-        """(frames, monotonic time the first was delivered): a camera paces its grabs."""
-        frames, first = self.bench.live_frames()
+    def grab_timed(self) -> tuple[list, float] | None:
+        """(frames, monotonic time the first was delivered): a camera paces its grabs; None while a procedure
+        takes its frames (the live view skips that tick)."""
+        taken = self.bench.live_frames()
+        if taken is None:
+            return None
+        frames, first = taken
         return [f.image for f in frames], first
 
     def recover(self) -> list[str]:

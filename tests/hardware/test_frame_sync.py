@@ -110,8 +110,9 @@ def test_the_live_views_grabs_beside_a_procedure_never_split_its_stereo_pairs():
 
     def live_view():
         while not stop.is_set():
-            frames, _ = bench.live_frames()
-            live_frames.append(frames)
+            taken = bench.live_frames()  # (None while a pair is being taken: the live view skips that tick)
+            if taken is not None:
+                live_frames.append(taken[0])
 
     viewer = threading.Thread(target=live_view, daemon=True)
     try:
