@@ -125,7 +125,11 @@ class HandlingModel:
         return unit.channels[ch].truth() / 1000.0
 
     def _read_tips(self) -> dict[str, np.ndarray]:
-        self._angle_deg = self.sim.true_stage_pose()[2]
+        """The jaws' tips and the stage's pose, read off the simulated controllers: before this model's lock
+        is taken (a controller's lock is held while its settle callbacks take this one: the other order
+        would deadlock)."""
+        self._pose = self.sim.true_stage_pose()
+        self._angle_deg = self._pose[2]
         return {g: self.sim.true_tip_um(g) for g in self._grippers if g in self.sim.rig.manipulators}
 
     def _settled_on(self, unit, channel: int, position: float) -> None:
@@ -252,7 +256,7 @@ class HandlingModel:
 
     def _evaluate(self) -> dict[str, np.ndarray]:
         """The forces on the jaws now (µN, stage frame), from the sample's mechanics (under the lock)."""
-        x, y, angle = self.sim.true_stage_pose()
+        x, y, angle = self._pose  # (read with the tips, before the lock)
         axis = self.sim.field_centre_um[:2]
 
         def crossing_now(b: int) -> np.ndarray:
