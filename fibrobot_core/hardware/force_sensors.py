@@ -77,8 +77,9 @@ class ForceSensor:
                else "not calibrated (the sensor's own reading)")
         return f"{self.name} on {self.attached_to}: {self.kind}, range ±{self.range_uN:g} µN, {how}"
 
+    # the drivers' (McsForceSensor, DaqForceSensor): the interface's own say it plainly
     def _read_raw_uN(self) -> float:
-        raise NotImplementedError
+        raise DeviceError(f"{self.name}: this force sensor has no driver that reads it")
 
     def _tare(self) -> None:
-        raise NotImplementedError
+        raise DeviceError(f"{self.name}: this force sensor has no driver that tares it")
