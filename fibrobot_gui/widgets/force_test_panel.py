@@ -100,7 +100,7 @@ class ForceTestPanel(QWidget):
         split = QSplitter()
         for w in (forms, self.plot, self.table):
             split.addWidget(w)
-        forms.setMaximumWidth(220)  # (no minimum widths: the window keeps its own at 1280 x 800)
+        forms.setMaximumWidth(190)  # (no minimum widths: the window keeps its own at 1280 x 800)
         for w in (forms, self.plot, self.table):
             w.setMinimumWidth(60)
         split.setStretchFactor(0, 0)
