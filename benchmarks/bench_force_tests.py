@@ -42,9 +42,18 @@ def measure(kind: str, trials: int, seed: int, tmp: Path) -> None:
         pf, st = s.get("peak_force") or {}, s.get("stiffness") or {}
         print(f"  peak force: median |error| {100 * pf.get('median_abs_rel_error', float('nan')):.2f} %, "
               f"max {100 * pf.get('max', float('nan')):.2f} %  (target: median <= 3 %)")
-        print(f"  stiffness:  median |error| {100 * st.get('median_abs_rel_error', float('nan')):.1f} % "
-              "(the measured slope is the specimen in series with the rig's gripper and sensor springs; no "
-              "compliance calibration subtracts them yet; target 5 %)")
+        print(f"  stiffness:  median |error| {100 * st.get('median_abs_rel_error', float('nan')):.1f} %, "
+              f"max {100 * st.get('max', float('nan')):.1f} % (the load path's compliance from the sensor check "
+              "subtracted; target 5 %)")
+        check = report.get("sensor_check") or {}
+        truth = check.get("truth") or {}
+        for g in check.get("grippers", ()):
+            true = truth.get(g["gripper"])
+            print(f"  sensor check {g['gripper']}: compliance {1e3 * g['compliance_um_per_uN']:.4f} nm/µN"
+                  + (f" (truth {1e3 * true:.4f}, {100 * (g['compliance_um_per_uN'] / true - 1):+.2f} %)"
+                     if true else "")
+                  + ("" if g["sensor_ratio"] is None else f"; {g['sensor']} reads {g['sensor_ratio']:.4f} of the "
+                                                            "reference"))
         ei = s.get("bending_EI") or {}
         if ei:
             print(f"  bending EI: median |error| {100 * ei['median_abs_rel_error']:.1f} %, max {100 * ei['max']:.1f} % "

@@ -28,6 +28,8 @@ def write_real_profile(tmp_path: Path, urls: tuple[str, str], camera: str) -> Pa
     text = (ROOT / "fibrobot_core" / "hardware" / "rigs" / "fibrobot2_sim.toml").read_text(encoding="utf-8")
     lights = text.index("# The lights:")
     text = text[:lights] + text[text.index("[[cameras]]", lights):]
+    reference = text.index("# A stiff two-axis reference")  # (its DAQ is the simulator's)
+    text = text[:reference] + text[text.index("[axes]", reference):]
     text = text.replace('url = "sim"            # the Navitar', 'enabled = false  # the Navitar', 1)
     text = text.replace('url = "sim"\nsim_unit = 0', f'url = "{urls[0]}"', 1)
     text = text.replace('url = "sim"\nsim_unit = 1', f'url = "{urls[1]}"', 1)

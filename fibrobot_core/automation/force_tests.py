@@ -38,6 +38,7 @@ from fibrobot_core.params import param
 KINDS = ("bond-shear", "tensile", "bending")
 MODE_OF_KIND = {"bond-shear": "bond", "tensile": "dry-fiber", "bending": "dry-fiber"}
 SENSING = {"bond-shear": "W", "tensile": "S", "bending": "W"}  # whose force sensor the test reads
+LOAD_PATH = {"bond-shear": ("W",), "tensile": ("N", "S"), "bending": ("W",)}  # the grippers that carry the load
 EXTRA_MANIPULATORS = {"bending": ("W",)}  # calibrated beyond the mode's (the bending test's probe)
 MIN_AXIS_SHARE = 0.5  # a pull more than 60° off the sensor's axis is refused
 RANGE_SHARE = 0.9  # a test ends when its sensor reads this share of its range (the sensor is never overloaded)
@@ -176,6 +177,7 @@ class ForceTest:
         self.params = params_for(kind, params)
         self.result: ForceTestResult | None = None
         self.on_samples = on_samples
+        self.rig_compliance = None  # the last sensor check's (calibration.rig_compliance), set by the station
 
     @property
     def mode(self) -> str:
@@ -453,14 +455,25 @@ class ForceTest:
         result.width_um = None if target is None or not target.width_um else float(target.width_um)
         return result
 
+    def _compliance(self, cycle, r: ForceTestResult) -> float | None:
+        """The give of the test's load path (µm per µN), subtracted from its displacement: the grippers' and
+        their sensors' as the last sensor check measured them, else the sensor's own from its calibration."""
+        path = self.rig_compliance.of(LOAD_PATH[self.kind]) if self.rig_compliance is not None else None
+        if path is not None:
+            r.extra["rig_compliance"] = {"check": self.rig_compliance.created, "grippers": list(LOAD_PATH[self.kind]),
+                                         "um_per_uN": path}
+            r.extra["sensor_compliance_subtracted"] = True
+            return path
+        k_sensor = getattr(getattr(self.sensor(cycle.rig), "calibration", None), "stiffness_N_per_m", None)
+        r.extra["sensor_compliance_subtracted"] = bool(k_sensor)
+        return None if not k_sensor else 1.0 / k_sensor  # the sensor's own deflection, µm per µN
+
     def judge(self, cycle, bond_separated: bool | None) -> None:
         """The curve analysed and the failure mode decided, with what the re-imaging showed."""
         r = self.result
         if r is None:
             return
-        k_sensor = getattr(getattr(self.sensor(cycle.rig), "calibration", None), "stiffness_N_per_m", None)
-        compliance = None if not k_sensor else 1.0 / k_sensor  # the sensor's own deflection, µm per µN
-        r.extra["sensor_compliance_subtracted"] = compliance is not None
+        compliance = self._compliance(cycle, r)
         try:
             r.analysis = analyze_curve(r.curve["displacement_um"], r.curve["force_uN"], r.curve["t_s"], self.kind,
                                        system_compliance_um_per_uN=compliance)

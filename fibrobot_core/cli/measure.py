@@ -27,6 +27,7 @@ from fibrobot_core.errors import FibrobotError
 from fibrobot_core.files import json_text, write_text_atomically
 from fibrobot_core.station.data_dir import DataDir
 from fibrobot_core.station.measurements import run_measurements, run_on_stage
+from fibrobot_core.station.sensor_check import simulated_compliance_truth
 from fibrobot_core.station.station import Station
 
 
@@ -58,11 +59,18 @@ def run_measure(args) -> int:
         run.write_sample_metadata(metadata.to_dict())
         station.use_run(run)
         with ctrl_c_stops(station):
+            check = None
+            if args.sensor_check == "first" and station.profile.force_reference is not None:
+                check = station.check_sensors()
             if station.simulated:
                 report = run_measurements(station, args.kind, args.trials, seed=args.seed)
             else:
                 report = run_on_stage(station, args.kind, args.trials)
         report.update(rig=profile.name, simulated=station.simulated)
+        used = check or station.rig_compliance
+        report["sensor_check"] = None if used is None else {**used.to_document(), "this_session": check is not None}
+        if used is not None and station.simulated:
+            report["sensor_check"]["truth"] = simulated_compliance_truth(station)
     except KeyboardInterrupt:
         if station is not None:
             station.stop_all("Ctrl-C pressed")

@@ -251,6 +251,10 @@ def add_commands(sub) -> None:
     me.add_argument("--sample", action="append", default=[], metavar="KEY=VALUE",
                     help="the sample's metadata, stored with every test (repeat it): pulp, treatment, batch, "
                          "conditioning, humidity_percent, temperature_C, notes")
+    me.add_argument("--sensor-check", choices=("first", "skip"), default="first",
+                    help="first (default, on a rig with a reference force sensor): tare the sensors, check them "
+                         "against the reference and measure the rig's compliance before the tests (recorded); "
+                         "skip: use the last check kept")
     af = sub.add_parser("autofocus", help="focus sweep on the sample plane at each zoom; kept in its imaging profile")
     th = sub.add_parser("touch-down", help="lower each jaw slowly onto the glass to measure its height (the "
                                            "cycles' heights)")

@@ -31,6 +31,7 @@ from fibrobot_core.hardware import profile_checks as checks
 from fibrobot_core.hardware import profile_tables as tables
 from fibrobot_core.hardware.profile_force import check_force_sensors, read_force_sensors
 from fibrobot_core.hardware.profile_lights import check_light_ports, read_lights
+from fibrobot_core.hardware.profile_reference import read_force_reference
 from fibrobot_core.hardware.profile_schema import Problems, Table
 from fibrobot_core.hardware.profile_specs import (  # noqa: F401 (the profile's types, imported from here)
     AXIS_KINDS,
@@ -43,6 +44,7 @@ from fibrobot_core.hardware.profile_specs import (  # noqa: F401 (the profile's 
     KeepOut,
     OpticsSpec,
     RigProfile,
+    manipulator_names,
 )
 
 BUILTIN_PROFILES = {"wet": "fibrobot1_sim.toml", "dry-fiber": "fibrobot2_sim.toml", "bond": "fibrobot2_sim.toml"}
@@ -85,6 +87,11 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
     check_light_ports(lights, controllers, optics, problems)
     checks.check_voltage_grippers(axes, gripper, problems)
     check_force_sensors(force_sensors, axes, names, problems)
+    manipulators = set(manipulator_names(a["name"] for a in axes)) if axes else None
+    raw_sensors = d.get("force_sensors")  # (its sensors' names checked only when every entry could be read)
+    complete = raw_sensors is None or (isinstance(raw_sensors, list) and len(force_sensors) == len(raw_sensors))
+    force_reference = read_force_reference(d.get("force_reference"), force_sensors if complete else None,
+                                           manipulators, problems)
     problems.raise_if_any()
     return RigProfile(
         name=name, layout=layout, source=source,
@@ -97,7 +104,7 @@ def profile_from_mapping(data: dict, source: str = "rig profile") -> RigProfile:
         gripper=GripperSpec(**gripper), marker=MarkerPattern(**_fields(marker, "jaw_heading_deg")),
         jaw_heading_deg=dict(marker["jaw_heading_deg"]), glass_z_um=dict(glass),
         reference_groups=referencing["order"], reference_raise_z_um=float(referencing["raise_z_um"]), lights=lights,
-        force_sensors=tuple(spec for _where, spec in force_sensors),
+        force_sensors=tuple(spec for _where, spec in force_sensors), force_reference=force_reference,
     )
 
 

@@ -40,6 +40,7 @@ RATE_HZ = (0.0, 100_000.0)
 SENSITIVITY_UN_PER_V = (-1e9, 1e9)
 VOLTS = (-10.0, 10.0)  # an NI DAQ's analog inputs (the widest range of the common boards)
 PROBE = "probe"  # attached_to: a probe not on a gripper is named "probe" or "probe <name>"
+REFERENCE = "reference"  # attached_to: a reference on the stage ("reference", "reference <axis>")
 
 
 @dataclass(frozen=True)
@@ -168,7 +169,7 @@ def check_force_sensors(sensors: list[tuple[str, McsForceSpec | DaqForceSpec]], 
             problems.value(key_path(where, "attached_to"), target,
                            f"no gripper {target!r} in this profile{did_you_mean(target, grippers)}; its grippers "
                            f"(axes gripper.<name>): {listing}; or a probe not on a gripper: \"probe\" or "
-                           "\"probe <name>\"")
+                           "\"probe <name>\"; or a reference on the stage: \"reference\" or \"reference <axis>\"")
         elif target in on:
             problems.value(key_path(where, "attached_to"), target, f"{on[target]} is on {target} already (one force "
                                                                    "sensor per gripper or probe)")
@@ -193,7 +194,9 @@ def check_force_sensors(sensors: list[tuple[str, McsForceSpec | DaqForceSpec]], 
 
 
 def _is_probe(name: str) -> bool:
-    return name == PROBE or (name.startswith(PROBE + " ") and bool(name[len(PROBE) + 1:].strip()))
+    """A probe not on a gripper, or a reference on the stage (:mod:`.profile_reference`)."""
+    return any(name == word or (name.startswith(word + " ") and bool(name[len(word) + 1:].strip()))
+               for word in (PROBE, REFERENCE))
 
 
 def check_force_connected(profile, controllers) -> None:

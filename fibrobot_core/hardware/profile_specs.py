@@ -180,6 +180,8 @@ class RigProfile:
     reference_raise_z_um: float = 1000.0
     # the force sensors ([[force_sensors]]: profile_force.McsForceSpec, DaqForceSpec), in the profile's order
     force_sensors: tuple = ()
+    # a reference force sensor on the stage carriage ([force_reference]: profile_reference.ForceReferenceSpec)
+    force_reference: object = None
 
     def reference_order(self) -> tuple[tuple[str, ...], ...]:
         """The groups of axes referenced one after the other: the profile's ``[referencing] order``,

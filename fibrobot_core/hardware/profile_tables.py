@@ -48,7 +48,7 @@ from fibrobot_core.hardware.profile_specs import (
 )
 
 TOP_KEYS = ("name", "layout", "controllers", "axes", "keep_out", "cameras", "optics", "gripper", "marker", "sample",
-            "referencing", "lights", "force_sensors")
+            "referencing", "lights", "force_sensors", "force_reference")
 CONTROLLER_KEYS = ("name", "url", "baudrate", "timeout_s", "sim_unit", "keep_alive_ms")
 AXIS_KEYS = ("controller", "channel", "kind", "direction", "limits", "speed", "reference")
 REFERENCING_KEYS = ("order", "raise_z_um")

@@ -40,7 +40,7 @@ import numpy as np
 
 from fibrobot_core.sim.grasp_judge import GraspCommand, JudgeParams, Verdict, judge_grasp
 from fibrobot_core.sim.jaw_contact import DRY_GIVE, WET_GIVE, Jaws, contact_opening_um, extent_between
-from fibrobot_core.sim.mechanics import Mechanics, Seating, draw_mechanics
+from fibrobot_core.sim.mechanics import Mechanics, Post, Seating, draw_mechanics
 from fibrobot_core.sim.mounts import MOUNTS
 from fibrobot_core.sim.scene import FiberScene
 from fibrobot_core.sim.stage import scene_on_stage, stage_transform
@@ -109,7 +109,18 @@ class HandlingModel:
             self.mechanics: Mechanics = draw_mechanics(scene, [f * 1000.0 for f in self.bond_strength_mN], seed=seed,
                                                        jaw_length_um=self.judge.jaw_length_um,
                                                        sensor_stiffness_N_per_m=self.sensor_stiffness_N_per_m)
+            self.mechanics.post = self._post()
             self._opening = {g: self._opening_now(g) for g in self._grippers}
+
+    def _post(self) -> Post | None:
+        """The rig's reference post, if its profile has one: its sensors' own spring (the first's)."""
+        reference = self.sim.profile.force_reference
+        if reference is None:
+            return None
+        specs = {s.name: s for s in self.sim.profile.force_sensors}
+        stiffness = specs[reference.sensors[0]].simulated.stiffness_N_per_m
+        return Post(radius_um=reference.simulated.radius_um, top_um=reference.simulated.top_um,
+                    stiffness_N_per_m=stiffness)
 
     # -- the simulator's side ------------------------------------------------
     def _gripper_channels(self) -> dict[str, tuple[object, int]]:
@@ -271,13 +282,26 @@ class HandlingModel:
             if opening < CLOSED_UM and g in self._tips and (g not in self.grips or self.grips[g].fiber is None):
                 a = np.radians(MOUNTS[g].heading_deg)  # the manipulator's +y in the stage frame
                 probes[g] = (self._tips[g], np.array([-np.sin(a), np.cos(a)]), self.judge.jaw_height_um)
-        return self.mechanics.evaluate(self._tips, crossing_now, self.sim.clock.now(), probes)
+        reference = self.sim.profile.force_reference
+        post = None if reference is None else stage_transform(
+            np.array([[*reference.simulated.at_um, 0.0]]), angle_deg=angle, xy_um=(x, y), axis_um=axis)[0]
+        return self.mechanics.evaluate(self._tips, crossing_now, self.sim.clock.now(), probes, post_at_um=post)
 
     def sensed_uN(self, gripper: str) -> float:
         """What a force sensor on ``gripper`` feels: the force on its jaws along the manipulator's +y
         (positive: the jaws pulled forward, in tension; negative: pushed back)."""
         a = np.radians(MOUNTS[gripper].heading_deg)
         return float(self.force_on(gripper) @ np.array([-np.sin(a), np.cos(a), 0.0]))
+
+    def post_load_uN(self, axis_deg: float) -> float:
+        """What the reference post's sensor of axis ``axis_deg`` (stage frame, in the glass plane) feels: the
+        force the jaws press on the post along that axis."""
+        tips = self._read_tips()
+        with self._lock:
+            self._tips = tips
+            self._update_bonds()
+            a = np.radians(axis_deg)
+            return float(self.mechanics.post_force_uN @ np.array([np.cos(a), np.sin(a), 0.0]))
 
     def force_on(self, gripper: str) -> np.ndarray:
         """The force (µN, stage frame) the sample exerts on the gripper's jaws now."""

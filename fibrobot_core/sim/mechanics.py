@@ -28,6 +28,9 @@ Three load paths (a "chain") are recognised from what the jaws hold:
   the load's distances from the clamps; ``I = t w^3 / 12``, the ribbon bent in its own plane, as
   the probe pushes in the glass plane), once the slack the span had is taken up.
 
+A closed or open jaw that meets the rig's reference force sensor (a vertical post on the stage
+carriage, :class:`Post`) presses it with the gripper, its sensor and the post as springs in series.
+
 Forces are µN, lengths µm, stiffnesses N/m (= µN/µm).
 """
 
@@ -52,6 +55,19 @@ class MechanicsParams:
     jaw_damage_max: float = 0.6
     gripper_stiffness_N_per_m: float = 4000.0  # the gripper arm and jaw, along the pull
     bond_stiffness_N_per_m: float = 20_000.0  # the bond's own shear compliance
+
+
+JAW_HALF_WIDTH_UM = 30.0  # assumed: a jaw pair's half-width where it meets the post (the software finds the contact)
+
+
+@dataclass(frozen=True)
+class Post:
+    """The reference force sensor: a vertical post of ``radius_um`` up to ``top_um`` (stage frame z), its own
+    spring ``stiffness_N_per_m``; :meth:`Mechanics.evaluate` is told where its axis is now."""
+
+    radius_um: float
+    top_um: float
+    stiffness_N_per_m: float
 
 
 @dataclass(frozen=True)
@@ -162,6 +178,7 @@ class Mechanics:
     params: MechanicsParams = field(default_factory=MechanicsParams)
     jaw_length_um: float = 200.0  # the jaws' extent along the fiber: the fiber inside them is clamped
     sensor_stiffness_N_per_m: dict[str, float] = field(default_factory=dict)  # gripper -> its sensor's spring
+    post: Post | None = None  # the rig's reference force sensor
 
     def __post_init__(self):
         self.holds: dict[str, Hold] = {}
@@ -171,6 +188,7 @@ class Mechanics:
         self.forces: dict[str, np.ndarray] = {}  # gripper -> force on its jaw (µN, stage frame), last evaluated
         self.chains: dict[tuple, ChainState] = {}
         self.loaded_by: dict[str, tuple] = {}  # gripper -> the chain that last loaded it
+        self.post_force_uN = np.zeros(3)  # the force the jaws exert on the reference post (stage frame)
 
     # -- the handling model's news -----------------------------------------------------------
     def hold(self, gripper: str, fiber: int, arc_um: float, seat: Seating, tip_um=None) -> None:
@@ -202,12 +220,15 @@ class Mechanics:
 
     # -- evaluation ------------------------------------------------------------------------------
     def evaluate(self, tips: dict[str, np.ndarray], crossing_now, now_s: float,
-                 probes: dict[str, tuple[np.ndarray, float, float]] | None = None) -> dict[str, np.ndarray]:
+                 probes: dict[str, tuple[np.ndarray, float, float]] | None = None,
+                 post_at_um: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """The force on each jaw (µN, stage frame) with the jaws at ``tips`` (stage frame, the jaw's tip);
         ``crossing_now(b)``: bond ``b``'s crossing point now (stage frame); ``probes``: grippers closed on
-        nothing, as (tip, heading unit vector in the glass plane, jaw height µm).  Bonds and fibers that
-        reach their strength break here, jaws past their limit slide."""
+        nothing, as (tip, heading unit vector in the glass plane, jaw height µm); ``post_at_um``: the
+        reference post's axis now (stage frame, x y).  Bonds and fibers that reach their strength break
+        here, jaws past their limit slide."""
         forces: dict[str, np.ndarray] = {g: np.zeros(3) for g in tips}
+        self._on_post(tips, forces, post_at_um)
         pulled_fibers = set()
         for b in range(len(self.bond_arc_um)):
             chain = self._bond_chain(b)
@@ -252,6 +273,31 @@ class Mechanics:
             self._tensile(fiber, a, b, tips, forces, now_s)
         self.forces = forces
         return forces
+
+    def _on_post(self, tips, forces, post_at_um) -> None:
+        """Each jaw pressed into the reference post's side: its overlap times the springs in series (the
+        gripper's, its sensor's, the post's), along the post's normal."""
+        self.post_force_uN = np.zeros(3)
+        if self.post is None or post_at_um is None:
+            return
+        centre = np.asarray(post_at_um, dtype=float)[:2]
+        for g, q in tips.items():
+            if q[2] > self.post.top_um:  # the jaw's bottom (its tip) above the post's top
+                continue
+            r = np.asarray(q[:2], dtype=float) - centre
+            d = float(np.linalg.norm(r))
+            overlap = self.post.radius_um + JAW_HALF_WIDTH_UM - d
+            if overlap <= 0 or d <= 0:
+                continue
+            k = 1.0 / (1.0 / self.post.stiffness_N_per_m + 1.0 / self._rig([g]))
+            push = k * overlap * np.array([r[0] / d, r[1] / d, 0.0])
+            forces[g] = forces[g] + push
+            self.post_force_uN = self.post_force_uN - push
+            self.loaded_by[g] = ("reference",)
+
+    def rig_compliance_um_per_uN(self, gripper: str) -> float:
+        """The truth of a gripper's load path: its own spring and its sensor's in series (µm per µN)."""
+        return 1.0 / self._rig([gripper])
 
     def _bond_chain(self, b: int):
         if b in self.broken_bonds:

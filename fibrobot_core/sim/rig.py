@@ -77,6 +77,11 @@ class SimulatedRig:
         for spec in profile.force_sensors:  # each sensor on a gripper feels what the sample does to its jaws
             if spec.attached_to in MOUNTS and spec.name in self.devices.force_devices:
                 self.devices.set_force_load(spec.name, lambda g=spec.attached_to: self.handling.sensed_uN(g))
+        reference = profile.force_reference  # the reference post's sensors feel what the jaws press on it
+        for name, axis_deg in zip(reference.sensors if reference else (), reference.simulated.axes_deg if reference
+                                  else ()):
+            if name in self.devices.force_devices:
+                self.devices.set_force_load(name, lambda a=axis_deg: self.handling.post_load_uN(a))
         self.field_centre_um = (scene.field_um[0] / 2, scene.field_um[1] / 2, 0.0)
         self._reference_um_per_px = self.um_per_px
         if top:

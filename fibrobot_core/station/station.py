@@ -42,7 +42,7 @@ from fibrobot_core.hardware.profile import builtin_profile, load_profile
 from fibrobot_core.hardware.referencing import reference_plan
 from fibrobot_core.sim.fault_spec import faults_for_unit, parse_faults
 from fibrobot_core.sim.sample_mix import make_scene
-from fibrobot_core.station import heights
+from fibrobot_core.station import heights, sensor_check
 from fibrobot_core.station.bench import open_bench
 from fibrobot_core.station.calibrations_in_use import NEEDED, CalibrationsInUse
 from fibrobot_core.station.data_dir import DataDir
@@ -115,6 +115,7 @@ class Station(CalibrationsInUse):
         if mode != "wet" and self.profile.layout != "stereo":
             raise BadInputError(f"the {mode} mode needs Fibrobot II's two tilted cameras (layout = \"stereo\")")
         self.store = CalibrationStore(self.data.calibrations(self.profile.name))
+        self.rig_compliance = sensor_check.latest_compliance(self)  # the last sensor check's (None: never)
         self.source = None if calibration is None else Path(calibration)
         self.say(f"opening {self.profile.name} ({mode})")
         self.bench = open_bench(self.profile, zoom=zoom, seed=RIG_SEED, scene=make_scene(mode, seed),
@@ -469,6 +470,8 @@ class Station(CalibrationsInUse):
         chosen = self.supervisor if supervisor is _OWN else supervisor
         if supervised:
             chosen = self.queue_supervisor
+        if test is not None:
+            test.rig_compliance = self.rig_compliance  # (its load path's give subtracted from its curve)
         cycle = GraspCycle(self.bench, self.frames, self.mode, params=self.params, vision_params=self.vision_params,
                            control=self.control, events=self.events, supervisor=chosen,
                            recorder=_Recorder(self.events, self.run), prepare=self._before_cycle,
@@ -616,6 +619,11 @@ class Station(CalibrationsInUse):
     def autofocus(self, zooms=None, params=None) -> dict:
         """The sample plane's focus found at each zoom (default: now) and kept in its imaging profile."""
         return heights.autofocus(self, zooms, params)
+
+    def check_sensors(self, grippers=None):
+        """The force sensors tared and checked against the rig's reference, the rig's compliance measured
+        (:mod:`fibrobot_core.station.sensor_check`)."""
+        return sensor_check.check_sensors(self, grippers)
 
     def touch_down(self, names=None, params=None) -> dict:
         """Each jaw lowered onto the glass to find its height; the cycles' heights from then on."""

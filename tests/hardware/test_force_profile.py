@@ -25,12 +25,13 @@ def problems(data: dict) -> list[str]:
 
 def test_the_builtin_profile_reads_its_force_sensors():
     profile = profile_from_mapping(fibrobot2(), "P.toml")
-    w, s = profile.force_sensors
+    w, s, rx, ry = profile.force_sensors
+    assert (rx.attached_to, ry.attached_to) == ("reference x", "reference y")  # the reference on the stage
     assert w == McsForceSpec(name="W force", attached_to="W", controller="mcs1", channel=6, range_uN=20_000.0,
                              max_rate_hz=100.0, simulated=SimulatedForceSpec(0.5, 0.02, 40.0))
     assert (s.attached_to, s.channel, s.range_uN) == ("S", 7, 200_000.0)
     data = fibrobot2()
-    del data["force_sensors"]
+    del data["force_sensors"], data["force_reference"]
     assert profile_from_mapping(data, "P.toml").force_sensors == ()
 
 
@@ -47,7 +48,8 @@ def test_a_daq_sensor_reads_its_keys():
 @pytest.mark.parametrize("change, expected", [
     (lambda f: f[0].update(attached_to="X"),
      "P.toml: force_sensors[0].attached_to = 'X': no gripper 'X' in this profile; its grippers (axes "
-     "gripper.<name>): N, S, W; or a probe not on a gripper: \"probe\" or \"probe <name>\""),
+     "gripper.<name>): N, S, W; or a probe not on a gripper: \"probe\" or \"probe <name>\"; or a reference on "
+     "the stage: \"reference\" or \"reference <axis>\""),
     (lambda f: f[0].update(attached_to="w"), "force_sensors[0].attached_to = 'w': no gripper 'w' in this profile "
                                              "(did you mean 'W'?)"),
     (lambda f: f[0].pop("kind"), "P.toml: force_sensors[0]: kind missing: give \"mcs\" (a sensor on an MCS "
@@ -86,6 +88,7 @@ def test_a_malformed_force_sensor_is_one_line_naming_the_key(change, expected):
 
 def test_daq_keys_are_checked():
     data = fibrobot2()
+    del data["force_reference"]  # (its sensors are replaced here)
     data["force_sensors"] = [{"name": "p", "kind": "daq", "attached_to": "probe 2", "device": "", "channel": "ai0",
                               "sensitivity_uN_per_V": 0, "offset_V": 12, "range_uN": 10, "max_rate_hz": 10},
                              {"name": "q", "kind": "daq", "attached_to": "probe", "device": "sim", "channel": "ai0",
@@ -120,3 +123,31 @@ def test_at_connection_the_channel_must_be_an_end_effector():
     data["force_sensors"][0]["channel"] = 9
     with pytest.raises(ProfileError, match=r"force_sensors\[0\].channel = 9: controller mcs0 has 9 channels"):
         SimulatedDevices.open(profile_from_mapping(data, "P.toml"), reference=False)
+
+
+def test_the_builtin_profile_reads_its_reference_force_sensor():
+    ref = profile_from_mapping(fibrobot2(), "P.toml").force_reference
+    assert ref.sensors == ("reference x", "reference y") and ref.stiffness_N_per_m == 200_000.0
+    assert set(ref.approach_um) == {"N", "S", "W"} and ref.stage_um == (0.0, 6000.0)
+    data = fibrobot2()
+    del data["force_reference"]
+    assert profile_from_mapping(data, "P.toml").force_reference is None
+
+
+@pytest.mark.parametrize("change, expected", [
+    (lambda r: r.update(sensors=["W force"]), "P.toml: force_reference.sensors = 'W force': it is attached to 'W': "
+                                              "a reference's sensors are attached to \"reference\""),
+    (lambda r: r.update(sensors=["ref x"]), "force_reference.sensors = 'ref x': no [[force_sensors]] entry of that "
+                                            "name"),
+    (lambda r: r.pop("stiffness_N_per_m"), "P.toml: force_reference: missing 'stiffness_N_per_m' (N/m)"),
+    (lambda r: r["approach"].update(Q=[0, 0, 0]), "force_reference.approach.Q = [0, 0, 0]: no manipulator 'Q'"),
+    (lambda r: r["approach"].update(N=[0, 0]), "force_reference.approach.N = [0, 0]: expected [x, y, z] in µm"),
+    (lambda r: r["simulated"].update(axes_deg=[0]), "force_reference.simulated.axes_deg = [0]: give one axis per "
+                                                    "sensor (2)"),
+    (lambda r: r.update(push_um=0), "force_reference.push_um = 0 µm: out of range"),
+])
+def test_a_reference_mistake_is_one_line_naming_the_key(change, expected):
+    data = fibrobot2()
+    change(data["force_reference"])
+    found = problems(data)
+    assert any(expected in line for line in found), found

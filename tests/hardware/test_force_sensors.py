@@ -203,7 +203,8 @@ def test_the_simulated_rigs_have_force_sensors_on_w_and_s(mode):
     devices = SimulatedDevices.open(load_profile(builtin_profile(mode)), reference=False)
     try:
         rig = devices.rig
-        assert list(rig.force_sensors) == ["W force", "S force"]
+        assert list(rig.force_sensors)[:2] == ["W force", "S force"]
+        assert list(rig.force_sensors)[2:] == (["reference x", "reference y"] if mode == "dry-fiber" else [])
         w, s = rig.force_sensor_on("W"), rig.force_sensor_on("S")
         assert (w.name, w.range_uN, s.name, s.range_uN) == ("W force", 20_000.0, "S force", 200_000.0)
         assert w.clock is rig.clock and w.max_rate_hz == 100.0
@@ -224,7 +225,7 @@ def test_a_simulated_daq_force_sensor_in_a_profile():
     import tomllib
     data = tomllib.loads(builtin_profile("dry-fiber").read_text(encoding="utf-8"))
     data["force_sensors"][0] = {"name": "W force", "kind": "daq", "attached_to": "W", "device": "sim",
-                                "channel": "ai1", "sensitivity_uN_per_V": 2000.0, "offset_V": 0.05,
+                                "channel": "ai2", "sensitivity_uN_per_V": 2000.0, "offset_V": 0.05,
                                 "range_uN": 15_000.0, "max_rate_hz": 1000.0,
                                 "simulated": {"noise_uN": 0.0, "drift_uN_per_s": 0.0, "offset_uN": 10.0}}
     from fibrobot_core.hardware.profile import profile_from_mapping
@@ -236,6 +237,6 @@ def test_a_simulated_daq_force_sensor_in_a_profile():
         assert isinstance(w, DaqForceSensor) and w.read().force_uN == pytest.approx(10.0)
         devices.set_force_load("W force", 700.0)
         assert w.read().force_uN == pytest.approx(710.0)
-        assert devices.daq.input_volts("sim/ai1") == pytest.approx(0.05 + 710.0 / 2000.0)
+        assert devices.daq.input_volts("sim/ai2") == pytest.approx(0.05 + 710.0 / 2000.0)
     finally:
         devices.close()
