@@ -87,6 +87,20 @@ def catch(qtbot):
 
 
 @pytest.fixture
+def idle_window(qtbot, tmp_path):
+    """The main window on a session that is not started (no rig: the results, the histograms and the log)."""
+    from fibrobot_core.station.data_dir import DataDir
+    from fibrobot_gui.main_window import MainWindow
+    from fibrobot_gui.session import RigSession
+
+    session = RigSession(mode="dry-fiber", data=DataDir(tmp_path / "data"))
+    w = MainWindow(session, remember_layout=False)
+    qtbot.addWidget(w)
+    yield w
+    w.close()
+
+
+@pytest.fixture
 def open_window(qtbot, stereo_calibration, catch):
     """``open_window(seed=..., **session options)``: the main window on the calibrated simulated rig,
     started; closed at the end of the test (its worker thread must have ended)."""

@@ -7,23 +7,7 @@ import csv
 import json
 from types import SimpleNamespace
 
-import pytest
-
 from fibrobot_core.automation.sequence import CycleResult
-
-
-@pytest.fixture
-def idle_window(qtbot, tmp_path):
-    """The main window on a session that is not started (no rig: the results and the log only)."""
-    from fibrobot_core.station.data_dir import DataDir
-    from fibrobot_gui.main_window import MainWindow
-    from fibrobot_gui.session import RigSession
-
-    session = RigSession(mode="dry-fiber", data=DataDir(tmp_path / "data"))
-    w = MainWindow(session, remember_layout=False)
-    qtbot.addWidget(w)
-    yield w
-    w.close()
 
 
 def _result(outcome, cause=None, *, length=1200.0, width=21.5, curl=0.12, overrides=0):
