@@ -31,6 +31,7 @@ from fibrobot_gui.session import RigSession
 from fibrobot_gui.widgets.busy_indicator import BusyIndicator
 from fibrobot_gui.widgets.control_panel import ControlPanel
 from fibrobot_gui.widgets.devices_panel import DevicesPanel
+from fibrobot_gui.widgets.force_histograms import HistogramsTab
 from fibrobot_gui.widgets.force_test_panel import ForceTestPanel
 from fibrobot_gui.widgets.log_panel import LogPanel
 from fibrobot_gui.widgets.override_panel import OverridePanel
@@ -63,6 +64,7 @@ class MainWindow(FileActions, QMainWindow):
         self.positions = self.devices.table
         self.results_panel = ResultsPanel()
         self.table = self.results_panel  # (the results table)
+        self.histograms = HistogramsTab(self.results_panel.histograms)  # the fibers', or a kind of force test's
         self.skipped = SkipListPanel()  # the skip list: a tab beside the results table
         self.force_tests = ForceTestPanel()  # force tests: a tab beside the results table
         self.force_tests.suit_mode(session.mode)
@@ -123,8 +125,10 @@ class MainWindow(FileActions, QMainWindow):
         self.force_tests.abort.connect(session.abort)
         session.test_samples.connect(self.force_tests.add_samples)
         session.test_done.connect(self.force_tests.add_result)
+        session.test_done.connect(self.histograms.add_test)
         self.force_tests.exclude.connect(session.exclude_test)
         session.test_excluded.connect(self.force_tests.excluded)
+        session.test_excluded.connect(self.histograms.excluded)
         session.mode_changed.connect(self.force_tests.suit_mode)
         session.refused.connect(c.cycle_refused)
         session.target.connect(self._target)
@@ -507,6 +511,7 @@ class MainWindow(FileActions, QMainWindow):
             self.shown_run = None
             self.results_dock.setWindowTitle("Results")
             self.results_panel.show_rows(self.run_rows)
+            self.histograms.show_run(None)  # this session's tests
         else:
             self.results_panel.add(self.cycles_done, result)
         level, text = cycle_summary(self.cycles_done, result)
@@ -530,6 +535,7 @@ class MainWindow(FileActions, QMainWindow):
         self.shown_run = None
         self.results_dock.setWindowTitle("Results")
         self.results_panel.show_rows([])
+        self.histograms.show_run(None)  # (this session's tests stay, as the Tests tab lists them)
 
     def _stop_all(self) -> None:
         problems = self.session.stop_all()

@@ -11,14 +11,15 @@ from fibrobot_gui.widgets.results_panel import read_run
 
 
 class FileActions:
-    """Needs the window's ``session``, ``results_panel``, ``docks``, ``_log`` and ``_error``."""
+    """Needs the window's ``session``, ``results_panel``, ``histograms``, ``docks``, ``_log`` and ``_error``."""
 
     def _runs_folder(self) -> str:
         state = self.session.state
         return str(Path(state.run_folder).parent) if state is not None and state.run_folder else "."
 
     def open_run(self, folder=None) -> None:
-        """A run folder's cycles in the results table and histograms (read back from cycles.jsonl)."""
+        """A run folder's cycles in the results table and histograms, its force tests in the tests' histograms
+        (read back from cycles.jsonl)."""
         if folder is None:
             from PySide6.QtWidgets import QFileDialog
 
@@ -32,6 +33,7 @@ class FileActions:
             return
         self.shown_run = Path(folder)
         self.results_panel.show_rows(rows)
+        self.histograms.show_run([r.test for _n, r in rows if r.test])  # its force tests, as cycles.jsonl has them
         skipped = f"; {bad} unreadable line(s) skipped" if bad else ""
         self._log(f"Run folder {folder} opened: {len(rows)} cycles{skipped}.", "warning" if bad else "info")
         self.docks["results"].setWindowTitle(f"Results — {Path(folder).name} (opened; a new cycle brings back "

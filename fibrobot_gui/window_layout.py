@@ -87,7 +87,7 @@ def build(window) -> None:
     results = QTabWidget()
     results.setDocumentMode(True)
     results.addTab(window.results_panel, "Table")
-    results.addTab(window.results_panel.histograms, "Histograms")
+    results.addTab(window.histograms, "Histograms")  # the fibers', or a kind of force test's quantity
     results.addTab(window.skipped, "Skipped")  # the targets a session skips on this sample, and Clear
     results.addTab(window.force_tests, "Tests")  # force tests: the protocol, the live curve, the tests done
     window.results_tabs = results

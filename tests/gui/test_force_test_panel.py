@@ -27,6 +27,9 @@ def test_a_bond_shear_test_runs_from_the_tests_tab_and_draws_its_curve_live(open
     x, y = panel.curve.getData()
     assert len(y) == sum(batches) and max(y) >= 0.95 * test["peak_force_uN"]
     assert "bond broke" in panel.message.text()
+    hist = window.histograms  # the Histograms tab counts it, a strength in mN
+    hist.choose("bond-shear", "peak_force_uN")
+    assert hist.shown.n_counted == 1 and hist.shown.edges[0] < test["peak_force_uN"] / 1000 < hist.shown.edges[-1]
 
 
 def test_a_test_the_mode_cannot_run_is_refused_in_words(open_window, qtbot):
@@ -54,3 +57,6 @@ def test_the_operator_excludes_a_test_with_a_reason_kept_in_the_record(open_wind
     assert panel.table.item(0, panel.table.columnCount() - 1).text() == "the secondary was cut by W's jaw"
     (row,) = window.session.station.run.record.tests()
     assert row["excluded"] == "the secondary was cut by W's jaw"
+    hist = window.histograms  # left out of the histograms too, and said
+    hist.choose("bond-shear", "peak_force_uN")
+    assert hist.shown.n_counted == 0 and hist.shown.left_out == {"by the operator": 1}

@@ -175,3 +175,23 @@ def test_the_3d_view_is_rendered_to_its_whole_size_and_its_axes_are_readable(win
         ratio = view.vtk_widget.devicePixelRatioF()
         w, h = view.window.GetSize()
         assert (w, h) == (round(view.vtk_widget.width() * ratio), round(view.vtk_widget.height() * ratio)), size
+
+
+@pytest.mark.parametrize("size", [(1280, 800), (1600, 1000)])
+def test_the_histograms_of_a_kind_of_force_test_lie_inside_the_window(idle_window, qtbot, size):
+    """The Histograms tab with its two lists (kind, quantity), the line saying what is counted and the plot:
+    no control cut or overlapping, the plot as tall as the dock allows (the rig is not needed: not started)."""
+    w = idle_window
+    w.show()
+    w.resize(*size)
+    tab = w.histograms
+    w.results_tabs.setCurrentWidget(tab)
+    for k, peak in enumerate((5000.0, 6000.0, 7000.0, 9000.0)):
+        w.session.test_done.emit({"id": k, "kind": "tensile", "peak_force_uN": peak, "strength_role": "value",
+                                  "failure_mode": "fiber broke", "excluded": None}, "success", None)
+    tab.choose("tensile", "peak_force_uN")
+    settle(qtbot)
+    assert layout_problems(w) == []
+    assert tab.what.isVisible() and tab.quantity.isVisible() and tab.note.isVisible()
+    assert tab.plot.height() >= 100 and tab.plot.width() >= 200, tab.plot.size()
+    assert tab.note.height() >= tab.note.heightForWidth(tab.note.width()) - 1  # its lines all shown
