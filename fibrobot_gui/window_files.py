@@ -7,7 +7,7 @@ from pathlib import Path
 
 from fibrobot_core.errors import FibrobotError
 from fibrobot_gui.screenshot import grab_window
-from fibrobot_gui.widgets.results_panel import read_run
+from fibrobot_gui.widgets.results_panel import read_run, run_tests
 
 
 class FileActions:
@@ -18,8 +18,8 @@ class FileActions:
         return str(Path(state.run_folder).parent) if state is not None and state.run_folder else "."
 
     def open_run(self, folder=None) -> None:
-        """A run folder's cycles in the results table and histograms, its force tests in the tests' histograms
-        (read back from cycles.jsonl)."""
+        """A run folder's cycles in the results table and histograms (read back from cycles.jsonl), its force
+        tests in the tests' histograms (the operator's exclusions from the record beside it)."""
         if folder is None:
             from PySide6.QtWidgets import QFileDialog
 
@@ -33,7 +33,7 @@ class FileActions:
             return
         self.shown_run = Path(folder)
         self.results_panel.show_rows(rows)
-        self.histograms.show_run([r.test for _n, r in rows if r.test])  # its force tests, as cycles.jsonl has them
+        self.histograms.show_run(run_tests(folder, rows))  # its force tests, with the record's exclusions
         skipped = f"; {bad} unreadable line(s) skipped" if bad else ""
         self._log(f"Run folder {folder} opened: {len(rows)} cycles{skipped}.", "warning" if bad else "info")
         self.docks["results"].setWindowTitle(f"Results — {Path(folder).name} (opened; a new cycle brings back "

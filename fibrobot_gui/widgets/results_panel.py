@@ -16,7 +16,7 @@ import numpy as np
 from PySide6.QtWidgets import QTableWidget, QTableWidgetItem
 
 from fibrobot_core.automation.sequence import CycleResult
-from fibrobot_core.errors import BadInputError
+from fibrobot_core.errors import BadInputError, FibrobotError
 
 MAX_ROWS = 2000
 # (header shown, CSV column)
@@ -61,6 +61,34 @@ def read_run(folder) -> tuple[list[tuple[int, CycleResult]], int]:
         except (ValueError, TypeError, AttributeError):
             bad += 1
     return rows, bad
+
+
+def run_tests(folder, rows: list[tuple[int, CycleResult]]) -> list[dict]:
+    """The force tests of a run folder's cycles (``rows``, from :func:`read_run`), with their id and the operator's
+    exclusion as the measurement record beside the folder (``../record.sqlite``) holds them now: cycles.jsonl is
+    written before the record gives a test its id, and an exclusion comes later still.  Without the record, or
+    the run in it, the tests as cycles.jsonl has them."""
+    tests = [dict(r.test) for _n, r in rows if r.test]
+    path = Path(folder).parent / "record.sqlite"
+    if not tests or not path.is_file():
+        return tests
+    from fibrobot_core.automation.record import MeasurementRecord
+
+    try:
+        record = MeasurementRecord(path, read_only=True)
+    except FibrobotError:
+        return tests
+    try:
+        recorded = {t["curve_file"]: t for t in record.tests(record.run_id_of(Path(folder).name)) if t["curve_file"]}
+    except FibrobotError:
+        recorded = {}
+    finally:
+        record.close()
+    for t in tests:
+        found = recorded.get(t.get("curve_file"))
+        if found is not None:
+            t["id"], t["excluded"] = found["id"], found["excluded"]
+    return tests
 
 
 class ResultsPanel(QTableWidget):

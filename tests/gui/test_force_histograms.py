@@ -117,3 +117,29 @@ def test_the_line_over_the_plot_is_whole_when_it_fits_in_two_lines_else_short(qt
     qtbot.waitUntil(lambda: tab.note.width() < 140)
     assert tab.note.text() == "2 broke, 1 did not (orange); 2 left out" and whole in tab.note.toolTip()
     assert tab.plot.height() >= 100  # the plot keeps the room
+
+
+def test_an_opened_run_folders_tests_excluded_later_in_the_record_are_left_out(idle_window, tmp_path):
+    """cycles.jsonl is written before the record gives each test its id; the operator's exclusion is in the
+    record only: opening the folder reads it from the record beside it."""
+    from fibrobot_core.automation.record import MeasurementRecord
+
+    w, tab = idle_window, idle_window.histograms
+    folder = tmp_path / "runs" / "20261224T215623_dry-fiber"
+    folder.mkdir(parents=True)
+    cycles = [CycleResult("dry-fiber", "success", None, test=_test(None, peak_uN=p, curve_file=f"tests/c{k:04d}"
+                                                                   "_tensile.h5"))
+              for k, p in enumerate((4000.0, 5000.0, 6000.0), start=1)]
+    with (folder / "cycles.jsonl").open("w", encoding="utf-8") as f:  # (as the run folder writes it: first)
+        for k, r in enumerate(cycles, start=1):
+            f.write(json.dumps({"cycle": k, "seed": None, **r.to_dict()}) + "\n")
+    record = MeasurementRecord(tmp_path / "runs" / "record.sqlite")
+    run_id = record.start_run(mode="dry-fiber", folder=str(folder))
+    for k, r in enumerate(cycles, start=1):
+        record.add(run_id, k, r)
+    record.exclude_test(cycles[1].test["id"], "the fiber was kinked before the test")
+    record.close()
+    tab.choose("tensile", "peak_force_uN")
+    w.open_run(str(folder))
+    assert tab.shown.n_counted == 2 and tab.shown.left_out == {"by the operator": 1}
+    assert sorted(t["id"] for t in tab.opened) == [c.test["id"] for c in cycles]
