@@ -54,6 +54,10 @@ def measure(kind: str, trials: int, seed: int, tmp: Path) -> None:
                      if true else "")
                   + ("" if g["sensor_ratio"] is None else f"; {g['sensor']} reads {g['sensor_ratio']:.4f} of the "
                                                             "reference"))
+        for key, what in (("strain_at_break", "strain at break"), ("stress", "stress at break (ribbon section)")):
+            e = s.get(key) or {}
+            if e:
+                print(f"  {what}: median |error| {100 * e['median_abs_rel_error']:.1f} %, max {100 * e['max']:.1f} %")
         ei = s.get("bending_EI") or {}
         if ei:
             print(f"  bending EI: median |error| {100 * ei['median_abs_rel_error']:.1f} %, max {100 * ei['max']:.1f} % "

@@ -23,12 +23,15 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from fibrobot_core.analysis.force_curve import (
+    DEFAULT_CURVE,
     CurveResult,
     Reimaging,
     analyze_curve,
     bending_stiffness,
     failure_mode,
+    strain_at_break,
     strength_role,
+    stress_MPa,
 )
 from fibrobot_core.automation.force_acquisition import CurveRecorder, EndOfTest, drop_or_limit
 from fibrobot_core.automation.motion import Phase, run_phase
@@ -462,11 +465,26 @@ class ForceTest:
         if path is not None:
             r.extra["rig_compliance"] = {"check": self.rig_compliance.created, "grippers": list(LOAD_PATH[self.kind]),
                                          "um_per_uN": path}
+            r.extra["sensor_check"] = self.rig_compliance.created
             r.extra["sensor_compliance_subtracted"] = True
             return path
         k_sensor = getattr(getattr(self.sensor(cycle.rig), "calibration", None), "stiffness_N_per_m", None)
         r.extra["sensor_compliance_subtracted"] = bool(k_sensor)
         return None if not k_sensor else 1.0 / k_sensor  # the sensor's own deflection, µm per µN
+
+    @staticmethod
+    def _at_break(r: ForceTestResult) -> None:
+        """Strain at break over the free span, and the strength as a stress over the cross-section estimated from
+        the fiber's measured width (a collapsed ribbon: thickness = ratio x width, analysis.force_curve)."""
+        if r.span_um and r.analysis.stiffness_N_per_m:
+            try:
+                r.extra["strain_at_break"] = _r(strain_at_break(r.analysis, r.span_um), 6)
+            except BadInputError:
+                pass
+        if r.width_um:
+            r.extra["stress_MPa"] = _r(stress_MPa(r.analysis.peak_force_uN, r.width_um), 3)
+            r.extra["cross_section"] = (f"ribbon: {DEFAULT_CURVE.ribbon_thickness_ratio:g} x width thick "
+                                        "(assumed), width measured")
 
     def judge(self, cycle, bond_separated: bool | None) -> None:
         """The curve analysed and the failure mode decided, with what the re-imaging showed."""
@@ -486,6 +504,8 @@ class ForceTest:
                               else None) if self.kind == "bond-shear" else r.reimaged)
         r.failure_mode, r.why = failure_mode(r.analysis, r.kind, reimaged)
         r.strength_role = strength_role(r.failure_mode, r.kind)
+        if self.kind == "tensile" and r.failure_mode in ("fiber broke", "fiber broke at the jaw"):
+            self._at_break(r)
         if self.kind == "bending" and r.analysis.stiffness_N_per_m and r.span_um:
             # a clamped-clamped beam loaded at its middle: EI = k L^3 / 192 (measurements.md)
             r.extra["bending_EI_Nm2"] = bending_stiffness([r.analysis.stiffness_N_per_m], [1.0], r.span_um, "clamped")
@@ -606,6 +626,10 @@ def simulated_truth(sim, gripper: str, failures_before: int) -> dict:
     if chain.bending_EI_Nm2 is not None:
         out["bending_EI_Nm2"] = chain.bending_EI_Nm2
     broke = failures[-1] if failures else None
+    if broke is not None and broke.fiber is not None and chain.kind == "tensile":
+        material = mech.fibers[broke.fiber]  # the fiber's true cross-section and modulus
+        out["stress_MPa"] = round(broke.force_uN / material.area_um2, 3)
+        out["strain_at_break"] = round(broke.force_uN / material.area_um2 / (material.modulus_GPa * 1e3), 6)
     if broke is not None and broke.arc_um is not None and broke.fiber is not None:
         jaws = [h.arc_um for h in mech.holds.values() if h.fiber == broke.fiber]
         if jaws:

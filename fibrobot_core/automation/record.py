@@ -59,7 +59,7 @@ import numpy as np
 from fibrobot_core.errors import BadInputError
 from fibrobot_core.files import new_file_mode, write_text_atomically
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 
 #: ``PRAGMA application_id`` of a Fibrobot record (from version 2): "FbRc"
 APPLICATION_ID = 0x46625263
@@ -96,11 +96,22 @@ MIGRATIONS = {
         "UPDATE handled SET simulated_break_force_mN = break_force_mN, break_force_mN = NULL "
         "WHERE break_force_mN IS NOT NULL",
     ],
+    # strain and stress at break, bending stiffness; the sensor checks before a session, and the one each
+    # test's curve was corrected with
+    5: [
+        "ALTER TABLE tests ADD COLUMN strain_at_break REAL",
+        "ALTER TABLE tests ADD COLUMN stress_MPa REAL",
+        "ALTER TABLE tests ADD COLUMN bending_EI_Nm2 REAL",
+        "ALTER TABLE tests ADD COLUMN sensor_check TEXT",
+        """CREATE TABLE sensor_checks (id INTEGER PRIMARY KEY, run_id INTEGER REFERENCES runs(id),
+                                       created TEXT NOT NULL, reference TEXT, document TEXT NOT NULL)""",
+    ],
 }
 
 TABLES = ("runs", "handled", "overrides")
 TEST_COLUMNS = ("kind", "sensor", "failure_mode", "strength_role", "peak_force_uN", "stiffness_N_per_m",
-                "displacement_at_break_um", "work_to_break_nJ", "span_um", "width_um", "ended")
+                "displacement_at_break_um", "work_to_break_nJ", "span_um", "width_um", "ended", "strain_at_break",
+                "stress_MPa", "bending_EI_Nm2", "sensor_check")
 
 CSV_COLUMNS = ("run_id", "cycle", "seed", "kind", "outcome", "cause", "length_um", "width_um", "curl",
                "break_force_mN", "cycle_s", "compute_s", "overrides", "created", "params_hash")
@@ -289,6 +300,22 @@ class MeasurementRecord:
             for key in ("params", "metadata", "truth"):
                 r[key] = None if r[key] is None else json.loads(r[key])
         return rows
+
+    def add_sensor_check(self, run_id: int | None, check: dict) -> int:
+        """A sensor check before a session (:class:`~fibrobot_core.calibration.rig_compliance.RigCompliance`'s
+        document), with the run it was made for."""
+        cur = self.db.execute("INSERT INTO sensor_checks (run_id, created, reference, document) VALUES (?, ?, ?, ?)",
+                              (run_id, str(check["created"]), _text(check.get("reference")), json.dumps(check)))
+        return int(cur.lastrowid)
+
+    def sensor_checks(self, run_id: int | None = None) -> list[dict]:
+        """The sensor checks (their documents), oldest first (none in a record from before version 5)."""
+        if "sensor_checks" not in self._tables():
+            return []
+        cur = self.db.execute("SELECT run_id, document FROM sensor_checks" + (" WHERE run_id = ?" if run_id is not None
+                                                                              else "") + " ORDER BY id",
+                              () if run_id is None else (run_id,))
+        return [{"run_id": r, **json.loads(doc)} for r, doc in cur.fetchall()]
 
     def exclude_test(self, test_id: int, reason: str) -> None:
         """The operator's exclusion of a test from the statistics, with the reason (kept in the record)."""

@@ -164,6 +164,14 @@ class RunFolder:
                                "metadata": test["metadata"]})
             test["curve_file"] = str(relative)
 
+    def record_sensor_check(self, check: dict) -> Path:
+        """A sensor check made for this run: ``sensor_checks/<time>.json``, and a row in the record."""
+        stamp = re.sub(r"[^0-9TZ]", "", str(check["created"]).replace("+00:00", "Z"))
+        path = write_text_atomically(self.folder / "sensor_checks" / f"{stamp}.json", json.dumps(check, indent=1))
+        self.record.add_sensor_check(self.run_id, check)
+        self.event({"event": "sensor check", "file": str(path.relative_to(self.folder))})
+        return path
+
     def write_sample_metadata(self, metadata: dict) -> None:
         """The sample's metadata for this run (``sample.json``; each test stores it too)."""
         self.sample_metadata = dict(metadata)

@@ -119,6 +119,7 @@ def score(tested: list[dict]) -> dict | None:
     return {"n": len(scored), "peak_force": rel("peak_force_uN", "peak_force_uN"),
             "stiffness": rel("stiffness_N_per_m", "stiffness_N_per_m"),
             "bending_EI": rel("bending_EI_Nm2", "bending_EI_Nm2"),
+            "strain_at_break": rel("strain_at_break", "strain_at_break"), "stress": rel("stress_MPa", "stress_MPa"),
             "failure_mode_right": _r(right / len(scored), 4), "failure_mode_confusion": confusion}
 
 

@@ -4,14 +4,12 @@ open run folder, and used by the force tests from then on (their load path's com
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from fibrobot_core.automation.motion import MotionChecker
 from fibrobot_core.automation.rig_compliance import measure_rig_compliance
 from fibrobot_core.calibration.rig_compliance import RigCompliance, RigComplianceStore
 from fibrobot_core.errors import BadInputError, FibrobotError
-from fibrobot_core.files import write_text_atomically
 
 
 def compliance_store(station) -> RigComplianceStore:
@@ -51,9 +49,7 @@ def check_sensors(station, grippers=None) -> RigCompliance:
     path = compliance_store(station).save(result)
     station.rig_compliance = result
     if station.run is not None:
-        stamp = result.created.replace(":", "").replace("-", "")
-        write_text_atomically(Path(station.run.folder) / "sensor_checks" / f"{stamp}.json",
-                              json.dumps(result.to_document(), indent=1))
+        station.run.record_sensor_check(result.to_document())
     for g in result.grippers:
         flag = "" if g.sensor_ok is not False else "  <- its sensor reads off the reference: calibrate it"
         station.say(f"  {g.gripper}: load path {g.compliance_um_per_uN * 1e3:.4f} nm/µN "

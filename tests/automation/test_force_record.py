@@ -82,7 +82,7 @@ def test_an_older_records_drawn_break_forces_are_moved_out_of_the_measured_colum
                "VALUES (1, 1, 'success', 3.7, 'x')")
     db.close()
     r = MeasurementRecord(path)
-    assert r.schema_version == 4
+    assert r.schema_version == 5
     row = r.rows()[0]
     assert row["break_force_mN"] is None and row["simulated_break_force_mN"] == 3.7  # kept, not lost
     assert r.tests() == []
@@ -117,3 +117,24 @@ def test_record_summary_reads_for_a_person_takes_the_run_folders_name_and_export
     assert len((tmp_path / "exp" / "tests.csv").read_text().splitlines()) == 5
     curves = sorted((tmp_path / "exp" / "curves").iterdir())
     assert len(curves) == 4 and curves[0].read_text().splitlines()[0].startswith("displacement_um [µm]")
+
+
+def test_a_sensor_check_is_recorded_with_its_run_and_a_version_4_record_gains_its_table(tmp_path):
+    path = tmp_path / "r.sqlite"
+    db = sqlite3.connect(path, isolation_level=None)
+    for v in (1, 2, 3, 4):  # the record as version 4 wrote it: no sensor checks, no strain or stress
+        for statement in MIGRATIONS[v]:
+            db.execute(statement)
+    db.execute("PRAGMA user_version = 4")
+    db.close()
+    record = MeasurementRecord(path)
+    assert record.schema_version == 5 and record.sensor_checks() == []
+    record.close()
+    run = RunFolder(tmp_path / "runs", "bond", record=MeasurementRecord(path))
+    check = {"format": "fibrobot.rig-compliance", "created": "2026-12-25T01:02:03+00:00", "reference": "ref x",
+             "grippers": [{"gripper": "W", "compliance_um_per_uN": 0.00075}]}
+    written = run.record_sensor_check(check)
+    assert json.loads(written.read_text()) == check and written.parent.name == "sensor_checks"
+    (row,) = run.record.sensor_checks(run.run_id)
+    assert row["run_id"] == run.run_id and row["grippers"][0]["compliance_um_per_uN"] == 0.00075
+    run.close()

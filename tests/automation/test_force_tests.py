@@ -85,6 +85,7 @@ def test_a_test_of_the_wrong_mode_is_refused_before_anything_moves(bond_rig):
 def test_a_tensile_break_is_located_from_the_pieces_in_the_views_after_it(dry_rig):
     """The simulator breaks the fiber at a place of its own drawing; S carries its piece clear, the jaws lay
     the pieces down, and the views after show where the break was (not the simulator's account)."""
+    dry_rig.check_sensors()  # (the grippers' give measured: subtracted from the curve, for the strain)
     dry_rig.new_sample(201)
     result = dry_rig.cycle(201, test=ForceTest("tensile"))
     assert result.outcome == "success", result.cause  # the pieces lifted again: the cycle's verify sees it up
@@ -94,6 +95,10 @@ def test_a_tensile_break_is_located_from_the_pieces_in_the_views_after_it(dry_ri
     assert t["break"]["explained"] > 0.9
     assert t["break"]["distance_from_jaw_um"] == pytest.approx(t["truth"]["break_distance_from_jaw_um"], abs=25.0)
     assert t["peak_force_uN"] == pytest.approx(t["truth"]["peak_force_uN"], rel=0.02)
+    # strain over the free span; the strength as a stress over the cross-section assumed from the measured width
+    assert t["strain_at_break"] == pytest.approx(t["truth"]["strain_at_break"], rel=0.15)
+    assert t["stress_MPa"] == pytest.approx(t["peak_force_uN"] / (0.2 * t["width_um"] ** 2), rel=1e-3)
+    assert "ribbon" in t["cross_section"] and t["truth"]["stress_MPa"] > 0  # (its error: benchmarks.md)
 
 
 def test_a_bending_test_reads_the_fibers_bending_stiffness_within_ten_percent(dry_rig):

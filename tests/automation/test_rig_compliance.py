@@ -79,6 +79,8 @@ def test_the_sensor_check_finds_each_grippers_compliance_and_the_next_test_subtr
     assert stored[1] == check
     (written,) = (run.folder / "sensor_checks").glob("*.json")
     assert json.loads(written.read_text())["grippers"][0]["gripper"] in ("N", "S", "W")
+    (recorded,) = run.record.sensor_checks(run.run_id)  # and in the record, with its run
+    assert recorded["created"] == check.created
     # the stage back where it was: the sample's grasp targets still where they were seen
     assert bond_rig.rig.xy_stage.position_um() == pytest.approx((0.0, 0.0), abs=0.01)
     bond_rig.new_sample(101)
@@ -87,6 +89,8 @@ def test_the_sensor_check_finds_each_grippers_compliance_and_the_next_test_subtr
     t = result.test
     assert t["rig_compliance"]["grippers"] == ["W"] and t["rig_compliance"]["check"] == check.created
     assert t["stiffness_N_per_m"] == pytest.approx(t["truth"]["stiffness_N_per_m"], rel=0.1)
+    (row,) = run.record.tests()
+    assert row["sensor_check"] == check.created  # the check the curve was corrected with
     run.close()
 
 
