@@ -127,6 +127,8 @@ class MainWindow(FileActions, QMainWindow):
         session.test_done.connect(self.force_tests.add_result)
         session.test_done.connect(self.histograms.add_test)
         self.force_tests.exclude.connect(session.exclude_test)
+        self.force_tests.check_sensors.connect(session.check_sensors)
+        session.sensor_checked.connect(self.force_tests.checked)
         session.test_excluded.connect(self.force_tests.excluded)
         session.test_excluded.connect(self.histograms.excluded)
         session.mode_changed.connect(self.force_tests.suit_mode)

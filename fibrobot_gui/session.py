@@ -88,6 +88,7 @@ class RigSession(LiveFrames, QObject):
     test_samples = Signal(object, object)  # a running force test's new samples: displacement µm, force µN
     test_done = Signal(object, str, object)  # the test's result dict (None: no test ran), the outcome, the cause
     test_excluded = Signal(int, str)  # a test's id in the record, the operator's reason
+    sensor_checked = Signal(object, object)  # a sensor check's document (None: not done), why not
     session_state = Signal(str, str)  # an auto-grasp session's "running" (its goal), "paused" or "ended" (why)
     session_progress = Signal(dict)  # successes, attempts, until_success, max_attempts
     working = Signal(str)  # what the worker thread has begun ("": done)
@@ -299,6 +300,27 @@ class RigSession(LiveFrames, QObject):
                 self.busy = False
                 station.report_devices()
         self.call(run, f"the {kind} test")
+
+    def check_sensors(self) -> None:
+        """The sensor check before a session (``Station.check_sensors``), its document as ``sensor_checked``."""
+        def run():
+            self.busy = True
+            try:
+                if self.station is None:
+                    raise FibrobotError("the rig is not open yet")
+                check = self.station.check_sensors()
+                self.sensor_checked.emit(check.to_document(), None)
+            except FibrobotError as exc:
+                self.sensor_checked.emit(None, str(exc))
+                raise
+            except Exception as exc:
+                self.sensor_checked.emit(None, f"{type(exc).__name__}: {exc}")
+                raise
+            finally:
+                self.busy = False
+                if self.station is not None:
+                    self.station.report_devices()
+        self.call(run, "the sensor check")
 
     def exclude_test(self, test_id: int, reason: str) -> None:
         """The operator's exclusion of test ``test_id`` of this run from the statistics, with the reason."""

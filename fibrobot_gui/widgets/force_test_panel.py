@@ -46,6 +46,7 @@ class ForceTestPanel(QWidget):
     start = Signal(str, object, dict)  # kind, its params, the sample's metadata
     abort = Signal()
     exclude = Signal(int, str)  # a test's id in the record, the operator's reason
+    check_sensors = Signal()  # tare, check against the reference, measure the rig's compliance
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -59,6 +60,12 @@ class ForceTestPanel(QWidget):
         self.exclude_button.setToolTip("leave the selected test out of the statistics, with a reason (kept in the "
                                        "record)")
         self.exclude_button.setEnabled(False)
+        self.check_button = QPushButton("Check sensors")
+        self.check_button.setToolTip("before a session: tare the force sensors, push each gripper's closed jaw "
+                                     "against the reference force sensor (its sensor checked, its give measured: "
+                                     "subtracted from the tests' curves); kept in the run and the record")
+        self.check_status = QLabel("sensors not checked this session")
+        self.check_status.setWordWrap(True)
         self.message = QLabel("")  # one line under the buttons, the whole of it in its tooltip
         self.message.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
         self.params_form = QFormLayout()
@@ -96,6 +103,8 @@ class ForceTestPanel(QWidget):
         column.addWidget(self.start_button)
         column.addWidget(self.abort_button)
         column.addWidget(self.exclude_button)
+        column.addWidget(self.check_button)
+        column.addWidget(self.check_status)
         column.addWidget(tabs, 1)
         split = QSplitter()
         for w in (forms, self.plot, self.table):
@@ -124,6 +133,7 @@ class ForceTestPanel(QWidget):
         self.start_button.clicked.connect(self._start)
         self.abort_button.clicked.connect(self.abort.emit)
         self.exclude_button.clicked.connect(self._ask_exclusion)
+        self.check_button.clicked.connect(self._check)
         self.table.itemSelectionChanged.connect(self._selection)
         self.ask_reason = _ask_reason  # (replaced in tests)
         self._show_params(self.kind.currentText())
@@ -171,7 +181,32 @@ class ForceTestPanel(QWidget):
 
     def running(self, on: bool) -> None:
         self.start_button.setEnabled(not on)
+        self.check_button.setEnabled(not on)
         self.abort_button.setEnabled(on)
+
+    def _check(self) -> None:
+        self.running(True)
+        self._say("sensor check: tares, then each gripper pushed against the reference…")
+        self.check_sensors.emit()
+
+    def checked(self, check: dict | None, why: str | None = None) -> None:
+        """A sensor check's document (None: it did not run, ``why``)."""
+        self.running(False)
+        if check is None:
+            self._say(f"sensor check not done: {why}")
+            return
+        parts = [f"{g['gripper']} {1e3 * g['compliance_um_per_uN']:.3f} nm/µN"
+                 + ("" if g.get("sensor_ratio") is None else f" (sensor ×{g['sensor_ratio']:.3f})")
+                 for g in check.get("grippers", ())]
+        off = [g["gripper"] for g in check.get("grippers", ())
+               if g.get("sensor_ratio") is not None and abs(g["sensor_ratio"] - 1.0) > 0.03]
+        failed = check.get("failed") or {}
+        text = (f"checked {check['created'][11:16]} UTC: " + ", ".join(parts)
+                + (f"; not measured: {', '.join(failed)}" if failed else "")
+                + (f"; {', '.join(off)}: sensor off the reference, calibrate it" if off else ""))
+        self.check_status.setText(text)
+        self.check_status.setToolTip(text + "".join(f"\n{g}: {why}" for g, why in failed.items()))
+        self._say("sensor check done: its compliance is subtracted from the tests' curves from now on")
 
     def clear_plot(self) -> None:
         self._d, self._f = [], []

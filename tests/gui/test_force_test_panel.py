@@ -60,3 +60,19 @@ def test_the_operator_excludes_a_test_with_a_reason_kept_in_the_record(open_wind
     hist = window.histograms  # left out of the histograms too, and said
     hist.choose("bond-shear", "peak_force_uN")
     assert hist.shown.n_counted == 0 and hist.shown.left_out == {"by the operator": 1}
+
+
+def test_the_sensor_check_runs_from_the_tests_tab_and_the_next_test_is_corrected_with_it(open_window, qtbot):
+    window = open_window(101, mode="bond")
+    panel = window.force_tests
+    assert "not checked" in panel.check_status.text()
+    panel.check_button.click()
+    assert not panel.check_button.isEnabled() and not panel.start_button.isEnabled()  # one thing at a time
+    qtbot.waitUntil(lambda: panel.check_button.isEnabled(), timeout=HANG_MS)
+    status = panel.check_status.text()
+    assert "W 0.7" in status and "N 0.2" in status and "sensor ×" in status, (status, panel.message.text())
+    (checked,) = window.session.station.run.record.sensor_checks()  # recorded with the run
+    assert {g["gripper"] for g in checked["grippers"]} == {"N", "S", "W"}
+    panel.start_button.click()
+    qtbot.waitUntil(lambda: panel.start_button.isEnabled(), timeout=HANG_MS)
+    assert panel.results[0]["sensor_check"] == checked["created"], panel.message.text()
