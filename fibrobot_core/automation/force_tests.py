@@ -32,7 +32,7 @@ from fibrobot_core.analysis.force_curve import (
 )
 from fibrobot_core.automation.force_acquisition import CurveRecorder, EndOfTest, drop_or_limit
 from fibrobot_core.automation.motion import Phase, run_phase
-from fibrobot_core.errors import BadInputError
+from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.params import param
 
 KINDS = ("bond-shear", "tensile", "bending")
@@ -132,6 +132,7 @@ class ForceTestResult:
     truth: dict | None = None  # the simulator's, on the simulated rig
     excluded: str | None = None  # the operator's reason
     reimaged: Reimaging | None = None  # what the images after the test showed
+    interrupted: str | None = None  # what ended the cycle before the test's judgement (a stop, a fault): not judged
     extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
@@ -145,7 +146,8 @@ class ForceTestResult:
                "baseline_uN": None if a is None else _r(a.baseline_uN),  # a load at rest before the pull
                "span_um": _r(self.span_um), "width_um": _r(self.width_um), "rate_hz": _r(self.rate_hz),
                "max_skew_ms": _r(self.max_skew_ms), "samples": int(len(self.curve.get("t_s", ()))),
-               "duration_s": _r(self.duration_s), "excluded": self.excluded, **self.extra}
+               "duration_s": _r(self.duration_s), "excluded": self.excluded, "interrupted": self.interrupted,
+               **self.extra}
         if self.truth is not None:
             out["truth"] = self.truth
         return out
@@ -210,12 +212,28 @@ class ForceTest:
         sim = getattr(cycle.bench, "simulation", None)
         failures_before = 0 if sim is None else len(sim.handling.mechanics.failures)
         w0 = time.perf_counter()
-        result = {"bond-shear": self._bond_shear, "tensile": self._tensile, "bending": self._bending}[self.kind](cycle)
-        result.duration_s = result.duration_s or (time.perf_counter() - w0)
-        if sim is not None:
-            result.truth = simulated_truth(sim, SENSING[self.kind], failures_before)
-        self.result = result
+        self.result = None  # set as soon as the curve is sampled: a stop or a fault after it keeps the curve
+        try:
+            self.result = {"bond-shear": self._bond_shear, "tensile": self._tensile,
+                           "bending": self._bending}[self.kind](cycle)
+        finally:
+            result = self.result
+            if result is not None:
+                result.duration_s = result.duration_s or (time.perf_counter() - w0)
+                if sim is not None:
+                    result.truth = simulated_truth(sim, SENSING[self.kind], failures_before)
         return result
+
+    def interrupted(self, why: str) -> ForceTestResult | None:
+        """The test as far as it came when its cycle ended without judging it (``why``: the stop or the
+        fault): its curve so far kept, nothing concluded from it (``unclear``, out of the statistics)."""
+        r = self.result
+        if r is None:
+            return None
+        r.interrupted = r.interrupted or why
+        r.failure_mode, r.strength_role = "unclear", "excluded"
+        r.why = f"the test did not finish ({r.interrupted}): its curve so far is kept, not judged"
+        return r
 
     # -- the protocols ---------------------------------------------------------------------------
     def _bond_shear(self, cycle) -> ForceTestResult:
@@ -407,13 +425,6 @@ class ForceTest:
         rec = CurveRecorder(sensor, moving, rig.clock, rate_hz=rate,
                             stop_when=stop_when if axis_share > 0 else _pushing(stop_when))
         t0 = rig.clock.now()
-        rec.sample_for(p.baseline_s, cycle.control.checkpoint)
-        rec.ended = None
-        cycle.checker.check(phase, cycle.checker.current_positions())
-        for ax in (m.x, m.y, m.z):
-            if ax.speed != phase.speed_um_s:
-                ax.set_speed(phase.speed_um_s)
-        statuses = m.move_to_um(tuple(phase.targets[mover]))
         shown = [0]
 
         def show(at_least: int = 5) -> None:  # the new samples to whoever plots them
@@ -427,28 +438,56 @@ class ForceTest:
             cycle.control.checkpoint()
             show()
 
+        def result(ended: str) -> ForceTestResult:
+            return self._curve_result(rec, p, sensor.name, moving, start, direction, axis_share, ended,
+                                      rig.clock.now() - t0, span_um, cycle)
+
         try:
-            check = rec.during(checkpoint)
-            for st in statuses:
-                st.wait(st.timeout_s + 5.0, check=check, poll_s=0.0)  # the sampling paces the polls
-        except EndOfTest:
-            pass
-        finally:
-            for st in statuses:
-                if not st.done:
-                    st.axis.stop()
-        ended = rec.ended or "the displacement limit was reached"
-        rec.stop_when = None
-        rec.sample_for(p.after_s, cycle.control.checkpoint)
+            rec.sample_for(p.baseline_s, cycle.control.checkpoint)
+            rec.ended = None
+            cycle.checker.check(phase, cycle.checker.current_positions())
+            for ax in (m.x, m.y, m.z):
+                if ax.speed != phase.speed_um_s:
+                    ax.set_speed(phase.speed_um_s)
+            statuses = m.move_to_um(tuple(phase.targets[mover]))
+            try:
+                check = rec.during(checkpoint)
+                for st in statuses:
+                    st.wait(st.timeout_s + 5.0, check=check, poll_s=0.0)  # the sampling paces the polls
+            except EndOfTest:
+                pass
+            finally:
+                for st in statuses:
+                    if not st.done:
+                        st.axis.stop()
+            ended = rec.ended or "the displacement limit was reached"
+            rec.stop_when = None
+            rec.sample_for(p.after_s, cycle.control.checkpoint)
+        except FibrobotError as exc:  # a stop, an abort or a fault on the way: the samples so far kept
+            why = f"stopped: {cycle.control.abort_reason}" if cycle.control.aborted else f"{type(exc).__name__}: {exc}"
+            self.result = result(f"{why} (during the test, after {len(rec.t_s)} samples)")
+            self.result.interrupted = why
+            try:
+                show(at_least=1)
+            except FibrobotError:
+                pass
+            raise
         show(at_least=1)
+        self.result = result(ended)
+        return self.result
+
+    def _curve_result(self, rec: CurveRecorder, p, sensor_name: str, moving: dict, start: np.ndarray,
+                      direction: np.ndarray, axis_share: float, ended: str, duration_s: float, span_um,
+                      cycle) -> ForceTestResult:
+        """The test's result from the samples taken (its curve: force along the pull against displacement)."""
         arrays = rec.arrays()
         arrays["displacement_um"] = _along_arrays(arrays, moving, start, direction)
         if axis_share != 1.0:  # the sensor's own reading kept beside the pull's force
             arrays["sensor_uN"] = arrays["force_uN"]
             arrays["force_uN"] = arrays["sensor_uN"] / axis_share
-        result = ForceTestResult(self.kind, asdict(p), sensor.name, arrays, ended=ended,
+        result = ForceTestResult(self.kind, asdict(p), sensor_name, arrays, ended=ended,
                                  rate_hz=rec.achieved_rate_hz, max_skew_ms=rec.max_skew_ms,
-                                 duration_s=rig.clock.now() - t0, span_um=span_um)
+                                 duration_s=duration_s, span_um=span_um)
         target = cycle.state.target
         result.width_um = None if target is None or not target.width_um else float(target.width_um)
         return result

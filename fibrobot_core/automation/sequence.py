@@ -217,6 +217,10 @@ class GraspCycle:
 
     def _fail(self, outcome: str, cause: str) -> None:
         self.result.outcome, self.result.cause = outcome, cause
+        if self.test is not None and self.result.test is None:  # a test begun: its curve so far kept, not judged
+            tested = self.test.interrupted(f"{outcome}: {cause}")
+            if tested is not None:
+                self.result.test, self.result.test_curve = tested.to_dict(), tested.curve
         self._log("fault" if outcome == "fault" else outcome, cause=cause)
         said = lambda sentence: self._log("safe_state", action=sentence)  # noqa: E731
         self.result.safe_state = retract_to_safe_state(self.rig, self.checker, log=said)

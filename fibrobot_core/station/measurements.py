@@ -11,7 +11,8 @@ The report (schema_version 1)::
                  "weibull": {shape, scale, n, n_censored} | null, "failure_modes": {MODE: COUNT}},
      "scoring": {...} (simulated rig: the measurement against the simulator's truth), "stopped", "ended"}
 
-A trial is a cycle with its grasp; the test runs only after a grasp that held (``tested`` counts those).
+A trial is a cycle with its grasp; the test runs only after a grasp that held (``tested`` counts those).  A test
+a stop or a fault cut short is in ``tests`` with its curve so far and ``interrupted`` (why), not in ``tested``.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ def measurement_report(kind: str, mode: str, trials: int, trial_report: dict, re
         if result.test is not None:
             row.update({k: v for k, v in result.test.items() if k != "metadata"})
         tests.append(row)
-    tested = [t for t in tests if "failure_mode" in t]
+    tested = [t for t in tests if "failure_mode" in t and not t.get("interrupted")]  # (a stopped test: not judged)
     return {"schema_version": SCHEMA_VERSION, "kind": kind, "mode": mode, "trials": trials,
             "attempted": len(tests), "tested": len(tested), "tests": tests, "summary": summarise(tested),
             "scoring": score(tested), "stopped": trial_report.get("stopped"), "ended": trial_report.get("ended")}

@@ -1,7 +1,7 @@
 """The force tests run after a grasp on the simulated rig: the bond-shear test measures the bond's shear
 strength the simulator drew (its own physics, never read by the measurement), names the failure from the
 curve and the re-imaging, keeps its curve in the run folder and its row in the record; the tensile test
-stops short of its sensor's range; a stop during a test ends it in the safe state."""
+stops short of its sensor's range; a stop during a test ends it in the safe state with its curve so far kept."""
 
 from __future__ import annotations
 
@@ -55,7 +55,12 @@ def test_a_tensile_test_stops_short_of_its_sensors_range_and_says_nothing_broke(
     assert t["span_um"] == pytest.approx(t["truth"]["length_um"], rel=0.05)  # the free span from the 3D fiber
 
 
-def test_stop_all_during_a_test_ends_the_cycle_aborted_in_the_safe_state(bond_rig):
+def test_stop_all_during_a_test_stops_the_pull_and_keeps_its_curve_so_far(bond_rig, tmp_path):
+    """STOP ALL while the test samples (the pull under way): the cycle ends aborted in the safe state, W stays
+    where the stop caught it, and every sample taken until then is in the run folder's curve file and the
+    record, the test marked stopped and left out of the statistics."""
+    run = RunFolder(tmp_path, "bond")
+    bond_rig.use_run(run)
     bond_rig.new_sample(101)
     test = ForceTest("bond-shear", BondShearParams(speed_um_s=1.0))
     sensor = bond_rig.rig.force_sensor_on("W")
@@ -64,15 +69,28 @@ def test_stop_all_during_a_test_ends_the_cycle_aborted_in_the_safe_state(bond_ri
 
     def read():
         reads[0] += 1
-        if reads[0] == 120:  # well into the pull
-            threading.Thread(target=bond_rig.stop_all, args=("operator's STOP ALL",)).start()
+        if reads[0] == 120:  # well into the pull (after the 0.3 s baseline at 100 Hz)
+            stop = threading.Thread(target=bond_rig.stop_all, args=("operator's STOP ALL",))
+            stop.start()
+            stop.join()
         return real_read()
 
     sensor.read = read
     result = bond_rig.cycle(101, test=test)
     assert result.outcome == "aborted" and "STOP ALL" in result.cause
     assert result.safe_state == []  # every axis stopped, the tips raised
-    assert test.result is None or len(test.result.curve["t_s"]) >= 100
+    t = result.test
+    assert t["interrupted"] == "stopped: operator's STOP ALL" and "stopped" in t["ended"]
+    assert t["failure_mode"] == "unclear" and t["strength_role"] == "excluded" and t["samples"] == reads[0] == 120
+    columns, _attrs = read_curve(run.folder / t["curve_file"])
+    assert len(columns["t_s"]) == 120 and np.all(np.isfinite(columns["force_uN"]))
+    w = bond_rig.rig.manipulators["W"].position_um()
+    # W's pull went no further than where the stop caught it (the safe state raises the tips only)
+    assert w[0] == pytest.approx(columns["W.x_um"][-1], abs=0.05) and w[1] == pytest.approx(columns["W.y_um"][-1],
+                                                                                             abs=0.05)
+    (row,) = run.record.tests()
+    assert row["curve_file"] == t["curve_file"] and row["failure_mode"] == "unclear" and "stopped" in row["ended"]
+    run.close()
 
 
 def test_a_test_of_the_wrong_mode_is_refused_before_anything_moves(bond_rig):
