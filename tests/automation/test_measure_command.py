@@ -35,3 +35,22 @@ def test_bad_sample_metadata_is_refused_before_anything_opens(tmp_path, capsys):
                    "--sample", "humidity_percent=200"])
     assert status == 2 and "humidity_percent 200 is outside 0 .. 100" in capsys.readouterr().err
     assert not (tmp_path / "runs").exists()
+
+
+def test_a_test_a_stop_cut_short_is_reported_but_neither_scored_nor_counted_as_tested():
+    from types import SimpleNamespace
+
+    from fibrobot_core.station.measurements import measurement_report
+
+    truth = {"failure_mode": "bond broke", "peak_force_uN": 4000.0, "stiffness_N_per_m": 900.0}
+    done = {"kind": "bond-shear", "failure_mode": "bond broke", "strength_role": "value", "peak_force_uN": 4040.0,
+            "stiffness_N_per_m": 910.0, "interrupted": None, "truth": truth}
+    stopped = {"kind": "bond-shear", "failure_mode": "unclear", "strength_role": "excluded", "peak_force_uN": None,
+               "stiffness_N_per_m": None, "interrupted": "stopped: STOP ALL pressed", "truth": truth}
+    results = [(1, SimpleNamespace(outcome="success", cause=None, test=done)),
+               (2, SimpleNamespace(outcome="aborted", cause="pull: STOP ALL pressed", test=stopped))]
+    report = measurement_report("bond-shear", "bond", 2, {}, results)
+    assert report["attempted"] == 2 and report["tested"] == 1
+    assert report["tests"][1]["interrupted"] == "stopped: STOP ALL pressed"  # (its curve is in the run folder)
+    assert report["scoring"]["n"] == 1 and report["scoring"]["failure_mode_right"] == 1.0
+    assert report["summary"]["failure_modes"] == {"bond broke": 1}
