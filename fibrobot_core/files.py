@@ -69,6 +69,16 @@ def json_text(document: object, **dumps_options) -> str:
     return _SURROGATE.sub(lambda m: f"\\u{ord(m.group()):04x}", text)
 
 
+def unused_path(folder: Path, stem: str, suffix: str = ".json") -> Path:
+    """``folder/stem+suffix``, or ``stem_2``, ``stem_3``... if taken: a history's files are never overwritten."""
+    path = folder / f"{stem}{suffix}"
+    n = 2
+    while path.exists():
+        path = folder / f"{stem}_{n}{suffix}"
+        n += 1
+    return path
+
+
 def safe_file_part(name: object, what: str) -> str:
     """``name`` when it can name a file inside a folder of ours (letters, digits,
     ``_`` and ``-``; 32 at most), else :class:`BadInputError`: a name from an

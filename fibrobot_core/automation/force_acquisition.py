@@ -145,3 +145,18 @@ def drop_or_limit(drop_share: float, min_peak_uN: float, displacement_um: Callab
             return f"the displacement limit of {limit_um:g} µm was reached"
         return None
     return stop_when
+
+
+def move_while_sampling(statuses, rec: CurveRecorder, check: Callable[[], None] | None = None) -> None:
+    """Wait for a move's axes while ``rec`` samples at each poll (its rate paces them); the test's own end
+    (:class:`EndOfTest`) ends the move there; any axis still moving when the wait ends is stopped."""
+    try:
+        poll_check = rec.during(check)
+        for st in statuses:
+            st.wait(st.timeout_s + 5.0, check=poll_check, poll_s=0.0)
+    except EndOfTest:
+        pass
+    finally:
+        for st in statuses:
+            if not st.done:
+                st.axis.stop()

@@ -33,7 +33,7 @@ from fibrobot_core.analysis.force_curve import (
     strength_role,
     stress_MPa,
 )
-from fibrobot_core.automation.force_acquisition import CurveRecorder, EndOfTest, drop_or_limit
+from fibrobot_core.automation.force_acquisition import CurveRecorder, drop_or_limit, move_while_sampling
 from fibrobot_core.automation.motion import Phase, run_phase
 from fibrobot_core.errors import BadInputError, FibrobotError
 from fibrobot_core.params import param
@@ -392,16 +392,7 @@ class ForceTest:
         m = cycle.rig.manipulators["S"]
         for ax in (m.x, m.y, m.z):
             ax.set_speed(phase.speed_um_s)
-        statuses = m.move_to_um(tuple(phase.targets["S"]))
-        try:
-            for st in statuses:
-                st.wait(st.timeout_s + 5.0, check=rec.during(cycle.control.checkpoint), poll_s=0.0)
-        except EndOfTest:
-            pass
-        finally:
-            for st in statuses:
-                if not st.done:
-                    st.axis.stop()
+        move_while_sampling(m.move_to_um(tuple(phase.targets["S"])), rec, cycle.control.checkpoint)
 
     def _instrumented(self, cycle, phase: Phase, mover: str, direction: np.ndarray, p, *, span_um=None,
                       axis_share: float = 1.0, drop: bool = True, max_uN: float | None = None,
@@ -454,17 +445,7 @@ class ForceTest:
             for ax in (m.x, m.y, m.z):
                 if ax.speed != phase.speed_um_s:
                     ax.set_speed(phase.speed_um_s)
-            statuses = m.move_to_um(tuple(phase.targets[mover]))
-            try:
-                check = rec.during(checkpoint)
-                for st in statuses:
-                    st.wait(st.timeout_s + 5.0, check=check, poll_s=0.0)  # the sampling paces the polls
-            except EndOfTest:
-                pass
-            finally:
-                for st in statuses:
-                    if not st.done:
-                        st.axis.stop()
+            move_while_sampling(m.move_to_um(tuple(phase.targets[mover])), rec, checkpoint)
             ended = rec.ended or "the displacement limit was reached"
             rec.stop_when = None
             rec.sample_for(p.after_s, cycle.control.checkpoint)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fibrobot_core.automation.force_acquisition import CurveRecorder, EndOfTest, drop_or_limit
+from fibrobot_core.automation.force_acquisition import CurveRecorder, drop_or_limit, move_while_sampling
 from fibrobot_core.automation.motion import Phase, run_phase
 from fibrobot_core.calibration.rig_compliance import GripperCompliance, RigCompliance, SensorTare
 from fibrobot_core.errors import BadInputError, FibrobotError
@@ -140,16 +140,7 @@ def push_reference(rig, checker, spec, gripper: str, motion, check) -> Reference
                         stop_when=drop_or_limit(0.0, float("inf"), lambda r: r.positions_um[f"{gripper}.y"][-1] - y0,
                                                 spec.push_um * 0.999, max_uN=target))
     m.y.set_speed(spec.speed_um_s)
-    statuses = m.move_to_um(tuple(phase.targets[gripper]))
-    try:
-        for st in statuses:
-            st.wait(st.timeout_s + 5.0, check=rec.during(check), poll_s=0.0)
-    except EndOfTest:
-        pass
-    finally:
-        for st in statuses:
-            if not st.done:
-                st.axis.stop()
+    move_while_sampling(m.move_to_um(tuple(phase.targets[gripper])), rec, check)
     arrays = rec.arrays()
     displacement = np.asarray(arrays[f"{gripper}.y_um"], dtype=float) - y0
     ratio = None

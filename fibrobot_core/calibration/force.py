@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from fibrobot_core.errors import BadInputError, ParameterError
-from fibrobot_core.files import json_text, read_json, write_text_atomically
+from fibrobot_core.files import json_text, read_json, unused_path, write_text_atomically
 
 FORMAT = "fibrobot.force-calibration"
 VERSION = 1
@@ -147,11 +147,7 @@ class ForceCalibrationStore:
             raise BadInputError("force calibration not saved: it names no sensor")
         created = dt.datetime.fromisoformat(cal.created).astimezone(dt.UTC)
         stem = f"{created.strftime('%Y%m%dT%H%M%SZ')}_{_file_part(cal.sensor)}"
-        path = self.folder / f"{stem}.json"
-        n = 2
-        while path.exists():  # never overwrite history
-            path = self.folder / f"{stem}_{n}.json"
-            n += 1
+        path = unused_path(self.folder, stem)  # (never overwrites history)
         try:
             return write_text_atomically(path, json_text(calibration_document(cal), indent=1))
         except OSError as exc:

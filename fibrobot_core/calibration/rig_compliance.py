@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from fibrobot_core.errors import BadInputError
-from fibrobot_core.files import json_text, read_json, write_text_atomically
+from fibrobot_core.files import json_text, read_json, unused_path, write_text_atomically
 
 FORMAT = "fibrobot.rig-compliance"
 VERSION = 1
@@ -107,11 +107,7 @@ class RigComplianceStore:
     def save(self, check: RigCompliance) -> Path:
         created = dt.datetime.fromisoformat(check.created).astimezone(dt.UTC)
         stem = f"{created.strftime('%Y%m%dT%H%M%SZ')}_compliance"
-        path = self.folder / f"{stem}.json"
-        n = 2
-        while path.exists():  # never overwrite history
-            path = self.folder / f"{stem}_{n}.json"
-            n += 1
+        path = unused_path(self.folder, stem)  # (never overwrites history)
         try:
             return write_text_atomically(path, json_text(check.to_document(), indent=1))
         except OSError as exc:

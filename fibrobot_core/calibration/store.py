@@ -31,7 +31,7 @@ from fibrobot_core.calibration.identity import (
     stored_identities,
 )
 from fibrobot_core.errors import BadInputError
-from fibrobot_core.files import json_text, read_json, safe_file_part, write_text_atomically
+from fibrobot_core.files import json_text, read_json, safe_file_part, unused_path, write_text_atomically
 from fibrobot_core.zoom import same_zoom
 
 _log = logging.getLogger(__name__)
@@ -152,11 +152,7 @@ class CalibrationStore:
         zoom_part = "nozoom" if zoom is None else f"{zoom:.2f}".rstrip("0").rstrip(".") + "x"
         manipulator = safe_file_part(document["manipulator"], "calibration of manipulator")
         stem = f"{created.strftime('%Y%m%dT%H%M%SZ')}_{manipulator}_{zoom_part}"
-        path = self.folder / f"{stem}.json"
-        n = 2
-        while path.exists():  # never overwrite history
-            path = self.folder / f"{stem}_{n}.json"
-            n += 1
+        path = unused_path(self.folder, stem)  # (never overwrites history)
         try:
             return write_text_atomically(path, json_text(document, indent=1))
         except OSError as exc:
