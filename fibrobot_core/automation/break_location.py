@@ -7,6 +7,13 @@ displacement (S's piece went with it), each against its brightness in the view b
 piece covers the path up to the break, S's from there: the break is the split point that explains the
 most of what is seen.  Its distance from the nearer jaw's inner edge says whether the fiber broke at
 the jaw.
+
+Each piece shows a little beyond its broken end (the optics' blur, the brightness looked up within a
+couple of pixels, a fiber's end as wide as the fiber), so near the break both pieces are seen at once;
+or the pieces leave a gap (a fragment lost, ends recoiled) where neither is.  Every split within that
+stretch explains the views equally well: the break is taken at its middle (its first split would put
+it about half a fiber's width towards N's jaw, its last as far towards S's), and the stretch's length
+is kept (``ambiguous_um``).
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ class BreakLocation:
     explained: float  # the share of the path the split explains
     n_piece: float  # share of N's side seen where it was
     s_piece: float  # share of S's side seen moved with S
+    ambiguous_um: float = 0.0  # the stretch of the path over which every split explains the views equally
 
     def to_dict(self) -> dict:
         return {k: round(float(v), 3) for k, v in self.__dict__.items()}
@@ -80,15 +88,28 @@ def locate_break(before: np.ndarray, after: np.ndarray, path_px: np.ndarray, mov
     n_cum = np.concatenate([[0], np.cumsum(stayed)])
     s_cum = np.concatenate([[0], np.cumsum(went[::-1])])[::-1]
     score = n_cum + s_cum
-    c = int(np.argmax(score))
-    explained = float(score[c]) / n
+    explained = float(score.max()) / n
     if explained < MIN_SEEN:
         raise BadInputError(f"the pieces after the break explain only {100 * explained:.0f}% of the fiber's path: "
                             "the break cannot be located from these images")
-    at = float(arc_um[min(c, len(arc_um) - 1)] if c < len(arc_um) else arc_um[-1])
-    span = float(arc_um[-1])
+    first, last = _widest_run(score == score.max())
+    arc = np.asarray(arc_um, dtype=float)
+    # split c lies between points c - 1 and c (the path's ends for c = 0 and c = len)
+    splits = (np.concatenate([arc[:1], arc]) + np.concatenate([arc, arc[-1:]])) / 2
+    at = float((splits[first] + splits[last]) / 2)
+    c = int(np.searchsorted(arc, at))  # N's piece: the points before the break, S's: from it on
+    span = float(arc[-1])
     edge = jaw_um / 2
     distance = max(0.0, min(at - edge, span - edge - at))
     lit_n, lit_s = lit[:c], lit[c:]
     return BreakLocation(at, span, distance, explained,
-                         float(stayed[:c].sum() / max(lit_n.sum(), 1)), float(went[c:].sum() / max(lit_s.sum(), 1)))
+                         float(stayed[:c].sum() / max(lit_n.sum(), 1)), float(went[c:].sum() / max(lit_s.sum(), 1)),
+                         float(splits[last] - splits[first]))
+
+
+def _widest_run(best: np.ndarray) -> tuple[int, int]:
+    """The first and last index of the longest run of True in ``best`` (the first such run on a tie)."""
+    edges = np.diff(np.concatenate([[0], best.astype(int), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    k = int(np.argmax(ends - starts))
+    return int(starts[k]), int(ends[k])
