@@ -8,7 +8,7 @@ of the cycle, the same motion checks as its other moves, each with typed, record
   whether the bond separated;
 - **fiber tensile** (:class:`TensileParams`): N and S hold the lifted fiber; S pulls straight back
   (its own -y) at a strain rate over the free span between the jaws, measured from the 3D
-  reconstruction (the arc length between the grasp points less the jaws' extent along the fiber),
+  reconstruction (the arc length between the grasp points less the jaws' grasping section along the fiber),
   until the force drops (a break) or the strain limit.
 
 Each test's curve is analysed by :mod:`fibrobot_core.analysis.force_curve` (from the curve and the
@@ -292,7 +292,7 @@ class ForceTest:
 
             loc = locate_break(cycle.state.before[0], images[0], project_to_view(frames, "N", pts, 0),
                                project_to_view(frames, "N", pts + moved_n, 0), arc,
-                               float(cycle.rig.profile.gripper.tip_width_um))
+                               float(cycle.rig.profile.gripper.grasp_length_um))
             result.extra["break"] = loc.to_dict()
             result.reimaged = Reimaging(fiber_continuous_between_jaws=False,
                                         break_distance_from_jaw_um=loc.distance_from_jaw_um)
@@ -557,7 +557,8 @@ def chord_direction(cycle) -> np.ndarray:
 
 def free_span_um(cycle) -> float:
     """The free span of the fiber between N's and S's jaws: the arc length of the reconstructed fiber
-    between the two grasp points, less the jaws' extent along the fiber (the profile's tip width)."""
+    between the two grasp points, less the jaws' grasping section along the fiber (the profile's
+    ``grasp_length_um``: the fiber inside it is clamped, half of it each side of a grasp point)."""
     c = cycle.state.target
     points = cycle.state.points
     if c is None or len(points) < 2:
@@ -565,7 +566,7 @@ def free_span_um(cycle) -> float:
     line = np.asarray(c.centerline_um, dtype=float)
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
     at = [int(np.argmin(np.linalg.norm(line - np.asarray(pt)[:3], axis=1))) for pt in points[:2]]
-    jaw = float(cycle.rig.profile.gripper.tip_width_um)
+    jaw = float(cycle.rig.profile.gripper.grasp_length_um)
     span = abs(arc[at[1]] - arc[at[0]]) - jaw
     if span <= 0:
         raise BadInputError(f"the grasp points are {abs(arc[at[1]] - arc[at[0]]):.0f} µm apart along the fiber, "

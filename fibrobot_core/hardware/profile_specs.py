@@ -142,6 +142,9 @@ class GripperSpec:
     model: str = "SG-1730-M"
     jaw_thickness_um: float = 250.0  # the jaws' extent along the fiber when grasping
     tip_width_um: float = 250.0
+    # the jaws' grasping section along the fiber (SPEC 8: 200 µm on the SG-1730-M): the fiber inside it is
+    # clamped, the free span of a held fiber starts at its edges
+    grasp_length_um: float = 200.0
     max_opening_um: float = 1000.0
     # from the tracked marker dot to the jaw's tip, in the manipulator's frame: the
     # nominal value for when a calibration has not measured it (Fibrobot I's one camera cannot)

@@ -61,8 +61,8 @@ CAMERA_KEYS = ("name", "source", "serial", "path", "cti", "pixel_format", "simul
 CAMERA_SOURCES = ("sim", "genicam", "replay")
 OPTICS_KEYS = ("url", "enabled", "zoom_motor", "zoom_steps", "zoom_factors", "home", "home_timeout_s")
 HOME_TIMEOUT_S = (1.0, 600.0)
-GRIPPER_KEYS = ("model", "jaw_thickness_um", "tip_width_um", "max_opening_um", "marker_to_tip_um", "max_hold_ms",
-                "voltage")
+GRIPPER_KEYS = ("model", "jaw_thickness_um", "tip_width_um", "grasp_length_um", "max_opening_um", "marker_to_tip_um",
+                "max_hold_ms", "voltage")
 VOLTAGE_KEYS = ("opening_um", "value")
 MARKER_KEYS = ("rows", "cols", "pitch_um", "dot_diameter_um", "missing_corner", "jaw_heading_deg")
 #: where each manipulator's jaw points in the images (degrees from +u towards +v): N reaches in from the north
@@ -280,9 +280,17 @@ def read_gripper(value: object, problems: Problems) -> dict | None:
     if not t.ok:
         return None
     size = {"between": GRIPPER_RANGE_UM, "above": True, "unit": "µm"}
-    return {"model": t.text("model", GripperSpec.model, nonempty=True),
-            "jaw_thickness_um": t.number("jaw_thickness_um", GripperSpec.jaw_thickness_um, **size),
-            "tip_width_um": t.number("tip_width_um", GripperSpec.tip_width_um, **size),
+    model = t.text("model", GripperSpec.model, nonempty=True)
+    thickness = t.number("jaw_thickness_um", GripperSpec.jaw_thickness_um, **size)
+    tip = t.number("tip_width_um", GripperSpec.tip_width_um, **size)
+    # the grasping section lies within the tip (absent: SPEC 8's 200 µm, or the whole of a narrower tip)
+    grasp = t.number("grasp_length_um", min(GripperSpec.grasp_length_um, tip or GripperSpec.grasp_length_um), **size)
+    if grasp is not None and tip is not None and grasp > tip:
+        problems.value(t.path("grasp_length_um"), grasp, f"longer than the tip ({fmt(tip)} µm, tip_width_um): the "
+                       "grasping section lies within the tip", "µm")
+        grasp = None
+    return {"model": model, "jaw_thickness_um": thickness, "tip_width_um": tip,
+            "grasp_length_um": grasp,
             "max_opening_um": t.number("max_opening_um", GripperSpec.max_opening_um, **size),
             "marker_to_tip_um": t.vector("marker_to_tip_um", 3, None, between=TIP_OFFSET_RANGE_UM, unit="µm"),
             "max_hold_ms": t.number("max_hold_ms", GripperSpec.max_hold_ms, between=HOLD_MS, whole=True, unit="ms"),

@@ -43,8 +43,9 @@ class JudgeParams:
     @classmethod
     def for_gripper(cls, gripper) -> JudgeParams:
         """The judge for a profile's gripper (a :class:`~fibrobot_core.hardware.profile.GripperSpec`):
-        Fibrobot I's SG-06-EX tips are 100 µm, Fibrobot II's SG-1730-M jaws 250 µm."""
-        return cls(jaw_height_um=gripper.jaw_thickness_um, jaw_length_um=min(200.0, gripper.tip_width_um))
+        Fibrobot I's SG-06-EX tips are 100 µm, Fibrobot II's SG-1730-M jaws 250 µm with a 200 µm grasping
+        section along the fiber (the profile's ``grasp_length_um``)."""
+        return cls(jaw_height_um=gripper.jaw_thickness_um, jaw_length_um=gripper.grasp_length_um)
 
 
 @dataclass(frozen=True)

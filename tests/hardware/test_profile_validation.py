@@ -161,6 +161,8 @@ BAD_PROFILES = [
      ["sample.glass_z_um", "'X'", "N, S, W"]),
     ("gripper opening of a kilometre", _set(("gripper", "max_opening_um"), 1e9),
      ["gripper.max_opening_um = 1e+09 µm"]),
+    ("a grasping section longer than the tip", _set(("gripper", "grasp_length_um"), 300),
+     ["gripper.grasp_length_um = 300 µm", "longer than the tip (250 µm"]),
     ("zoom steps not whole", _set(("optics", "zoom_steps"), [0, 2000.5, 5000, 9000, 14000, 20000, 26000]),
      ["optics.zoom_steps[1] = 2000.5", "a whole number"]),
     ("optics on a controller's port", _two(_second_controller_on_the_first_port("/dev/ttyUSB0"),
@@ -294,3 +296,12 @@ def test_the_full_grid_and_the_jaw_directions_are_read():
     assert (profile.jaw_heading("N"), profile.jaw_heading("S"), profile.jaw_heading("W")) == (90.0, -90.0, 10.0)
     assert profile.cameras[1].simulated.radial_distortion_px == -3.5
     assert profile.cameras[0].simulated.radial_distortion_px == 0.0
+
+
+def test_the_grasping_section_defaults_to_spec_8s_200_um_within_the_tip():
+    data = fibrobot2()
+    assert profile_from_mapping(data, SOURCE).gripper.grasp_length_um == 200.0
+    del data["gripper"]["grasp_length_um"]
+    assert profile_from_mapping(data, SOURCE).gripper.grasp_length_um == 200.0
+    data["gripper"]["tip_width_um"] = 100  # a narrower tip grasps with the whole of itself
+    assert profile_from_mapping(data, SOURCE).gripper.grasp_length_um == 100.0
