@@ -98,10 +98,14 @@ class CurveRecorder:
             self._next_s = now
         elif now < self._next_s:
             self.clock.sleep(self._next_s - now)
+        start = self.clock.now()
         self.sample()
         self._next_s += period  # a fixed schedule: a late sample does not delay the next ones
-        if self._next_s < self.clock.now() - period:
-            self._next_s = self.clock.now()  # a whole period behind: no burst to catch up
+        if self._next_s <= start:
+            # this sample came more than a period late (time passed outside the sampling): no burst to catch
+            # up, the schedule goes on from it -- never at its instant, where a read that takes no time (the
+            # virtual clock's) would give a second sample of the same time
+            self._next_s = start + period
         if self.stop_when is not None and self.ended is None:
             self.ended = self.stop_when(self)
 

@@ -67,3 +67,35 @@ def test_a_pull_ends_at_the_drop_at_its_limit_or_short_of_the_sensors_range():
         for _ in range(1000):
             rec3.during()()
     assert max(rec3.force_uN) < 50.0
+
+
+class Instant:
+    """A sensor and an axis read in no time (the simulated rig's, on the virtual clock)."""
+
+    def __init__(self, clock):
+        self.clock = clock
+
+    def read(self):
+        t = self.clock.now()
+        return ForceSample(1.0, t, t)
+
+    def position(self):
+        return 0.0
+
+
+def test_after_the_clock_jumped_the_next_sample_is_a_period_later_never_at_the_same_instant():
+    """Time passing outside the sampling (a move's poll waiting out a reply's timeout, the stop at a test's
+    end) left the recorder more than a period behind: it used to take the next sample at once, at the very
+    instant of the late one on a clock whose reads take no time -- two samples with one time stamp, a curve
+    the analysis refuses (the tensile test of seed 130 at f6e8f1d: 'unclear')."""
+    clock = VirtualClock()
+    dev = Instant(clock)
+    rec = CurveRecorder(dev, {"S.y": dev}, clock, rate_hz=100.0)
+    check = rec.during()
+    for _ in range(5):
+        check()
+        clock.sleep(0.083)  # between polls: more than a period passes
+    rec.sample_for(0.3)
+    t = np.asarray(rec.t_s)
+    assert np.all(np.diff(t) > 0), t
+    assert np.diff(t).min() == pytest.approx(0.01)  # a period apart at least: no burst to catch up
