@@ -49,8 +49,19 @@ def measure(kind: str, trials: int, seed: int, tmp: Path) -> None:
         if ei:
             print(f"  bending EI: median |error| {100 * ei['median_abs_rel_error']:.1f} %, max {100 * ei['max']:.1f} % "
                   "(target 10 %)")
-        print(f"  failure mode right: {100 * s['failure_mode_right']:.0f} % of {s['n']}  (target >= 95 %); "
+        print(f"  failure mode right (the standard's category of the true break's place): "
+              f"{100 * s['failure_mode_right']:.0f} % of {s['n']}  (target >= 95 %); "
               f"confusions {s['failure_mode_confusion'] or 'none'}")
+        if "mechanism_right" in s:
+            print(f"  what failed (the simulator's mechanism) named right: {100 * s['mechanism_right']:.0f} %; "
+                  f"confusions {s['mechanism_confusion'] or 'none'}")
+        located = [t for t in report["tests"] if "distance_from_jaw_um" in (t.get("break") or {})
+                   and "break_distance_from_jaw_um" in (t.get("truth") or {})]
+        if located:
+            errs = sorted(t["break"]["distance_from_jaw_um"] - t["truth"]["break_distance_from_jaw_um"]
+                          for t in located)
+            print(f"  break's distance from the jaw, measured - true, over {len(located)} breaks: median "
+                  f"{statistics.median(errs):+.1f} µm, range {errs[0]:+.1f} .. {errs[-1]:+.1f} µm")
     if tested:
         print(f"  cycle with its test (simulated time, real stage speeds): median "
               f"{statistics.median(c['cycle_s'] for c in tested):.1f} s")

@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from fibrobot_core.analysis.force_curve import (
+    DEFAULT_CURVE,
     CurveResult,
     Reimaging,
     analyze_curve,
@@ -575,7 +576,10 @@ def free_span_um(cycle) -> float:
 
 
 def simulated_truth(sim, gripper: str, failures_before: int) -> dict:
-    """The simulator's own account of the test (for scoring the measurement, never read by it)."""
+    """The simulator's own account of the test (for scoring the measurement, never read by it): its
+    ``failure_mode`` is the mechanism (what failed: the span, the fiber at a jaw's squeeze, the bond, a jaw's
+    grip); a fiber break's ``break_distance_from_jaw_um`` is where it truly happened, and
+    ``standard_failure_mode`` the standard's category for that place (:func:`standard_category`)."""
     mech = sim.handling.mechanics
     key = mech.loaded_by.get(gripper)
     chain = None if key is None else mech.chains.get(key)
@@ -594,9 +598,22 @@ def simulated_truth(sim, gripper: str, failures_before: int) -> dict:
     if chain.bending_EI_Nm2 is not None:
         out["bending_EI_Nm2"] = chain.bending_EI_Nm2
     broke = failures[-1] if failures else None
+    out["standard_failure_mode"] = mode
     if broke is not None and broke.arc_um is not None and broke.fiber is not None:
         jaws = [h.arc_um for h in mech.holds.values() if h.fiber == broke.fiber]
         if jaws:
-            out["break_distance_from_jaw_um"] = round(max(0.0, min(abs(broke.arc_um - a) for a in jaws)
-                                                          - mech.jaw_length_um / 2), 2)
+            d = max(0.0, min(abs(broke.arc_um - a) for a in jaws) - mech.jaw_length_um / 2)
+            out["break_distance_from_jaw_um"] = round(d, 2)
+            out["standard_failure_mode"] = standard_category(mode, d)
     return out
+
+
+def standard_category(mechanism: str, distance_from_jaw_um: float, *, params=None) -> str:
+    """The standard's name for a fiber break that happened ``distance_from_jaw_um`` from the nearer jaw's
+    edge, whatever broke it (``mechanism``, the simulator's: the span's weakest place, or the fiber the jaw
+    squeezed): within the rule's distance (``jaw_break_distance_um``, 50 µm) a break at the jaw, excluded from
+    the strength statistics; farther, a fiber break.  Other modes keep their names."""
+    if mechanism not in ("fiber broke", "fiber broke at the jaw"):
+        return mechanism
+    rule = (params or DEFAULT_CURVE).jaw_break_distance_um
+    return "fiber broke at the jaw" if distance_from_jaw_um <= rule else "fiber broke"

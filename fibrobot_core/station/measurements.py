@@ -98,7 +98,11 @@ def summarise(tested: list[dict]) -> dict:
 
 def score(tested: list[dict]) -> dict | None:
     """The measurements against the simulator's truth (simulated rig only): median absolute relative
-    errors of the peak force and the stiffness, and the share of failure modes named right."""
+    errors of the peak force and the stiffness, and the share of failure modes named right -- against the
+    standard's category of where the test truly failed (``failure_mode_right``: a fiber break within the
+    standard's distance of a jaw is a break at the jaw, whatever broke it), and against what failed
+    (``mechanism_right``: the simulator's own account, a span break near a jaw counting as a fiber break).
+    docs/measurements.md, "Scoring on the simulated rig", says why both."""
     scored = [t for t in tested if t.get("truth")]
     if not scored:
         return None
@@ -110,16 +114,24 @@ def score(tested: list[dict]) -> dict | None:
             return None
         return {"n": len(errs), "median_abs_rel_error": _r(float(np.median(errs)), 5), "max": _r(max(errs), 5)}
 
-    right = sum(t["failure_mode"] == t["truth"]["failure_mode"] for t in scored)
-    confusion: dict[str, int] = {}
-    for t in scored:
-        if t["failure_mode"] != t["truth"]["failure_mode"]:
-            key = f"{t['truth']['failure_mode']} -> {t['failure_mode']}"
-            confusion[key] = confusion.get(key, 0) + 1
+    def named(truth_key: str) -> tuple[float, dict[str, int]]:
+        right, confusion = 0, {}
+        for t in scored:
+            truth = t["truth"].get(truth_key, t["truth"]["failure_mode"])
+            if t["failure_mode"] == truth:
+                right += 1
+            else:
+                key = f"{truth} -> {t['failure_mode']}"
+                confusion[key] = confusion.get(key, 0) + 1
+        return _r(right / len(scored), 4), confusion
+
+    by_standard, confusion = named("standard_failure_mode")
+    by_mechanism, mechanism_confusion = named("failure_mode")
     return {"n": len(scored), "peak_force": rel("peak_force_uN", "peak_force_uN"),
             "stiffness": rel("stiffness_N_per_m", "stiffness_N_per_m"),
             "bending_EI": rel("bending_EI_Nm2", "bending_EI_Nm2"),
-            "failure_mode_right": _r(right / len(scored), 4), "failure_mode_confusion": confusion}
+            "failure_mode_right": by_standard, "failure_mode_confusion": confusion,
+            "mechanism_right": by_mechanism, "mechanism_confusion": mechanism_confusion}
 
 
 def _r(v, nd: int = 3):
