@@ -499,7 +499,14 @@ class GraspCycle:
         self.state.before = self.state.images
         self._run("lift")
         if self.test is not None:
-            self._force_test()
+            # a fiber test needs the fiber up in both jaws: a jaw that met the fiber but did not hold it
+            # would have the test pull on nothing (the verify then says why the cycle failed)
+            with self._computing():
+                up, _why = self._fiber_came_up(self._grab("before the test"))
+            if up:
+                self._force_test()
+            else:
+                self._log("test skipped", kind=self.test.kind, cause="the fiber did not come up")
 
     def _pull(self):
         self.state.before = self.state.images
@@ -520,9 +527,7 @@ class GraspCycle:
         before = self.state.before[0]
         with self._computing():
             if self.kind == "fiber":
-                share = share_still_lying(before, images[0], self._path_in_view(c))
-                ok = share < STILL_LYING_MAX_SHARE
-                why = None if ok else f"the fiber did not come up ({100 * share:.0f}% of it still lies there)"
+                ok, why = self._fiber_came_up(images)
             else:
                 far = far_end_of_secondary(self.frames, c, self.state.points[2])
                 share = share_still_lying(before, images[0], far)
@@ -539,6 +544,12 @@ class GraspCycle:
             if tested.failure_mode == "bond broke" and tested.analysis is not None:  # measured, not the simulator's
                 self.result.break_force_mN = round(tested.analysis.peak_force_uN / 1000.0, 4)
         self._log("verified", outcome=self.result.outcome, cause=why)
+
+    def _fiber_came_up(self, images) -> tuple[bool, str | None]:
+        """Whether the lifted fiber left the glass: too little of it still lies where it lay (and why not)."""
+        share = share_still_lying(self.state.before[0], images[0], self._path_in_view(self.state.target))
+        ok = share < STILL_LYING_MAX_SHARE
+        return ok, None if ok else f"the fiber did not come up ({100 * share:.0f}% of it still lies there)"
 
     def _path_in_view(self, c: Candidate) -> np.ndarray:
         return project_to_view(self.frames, "N", c.centerline_um, 0)

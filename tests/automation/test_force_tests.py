@@ -96,6 +96,31 @@ def test_a_tensile_break_is_located_from_the_pieces_in_the_views_after_it(dry_ri
     assert t["peak_force_uN"] == pytest.approx(t["truth"]["peak_force_uN"], rel=0.02)
 
 
+def test_a_tensile_test_is_not_run_on_a_fiber_one_jaw_did_not_hold(dry_rig, monkeypatch):
+    """S's jaws met the fiber but the simulator's judge says they do not hold it (as a jaw closed 31° askew):
+    the fiber stays on the glass, so there is no specimen to pull; the test is not run (it would pull on nothing
+    and be scored against the simulator's 'nothing loaded') and the cycle fails saying why."""
+    from dataclasses import replace
+
+    import fibrobot_core.sim.handling as handling
+    from fibrobot_core.sim.mounts import MOUNTS
+
+    real = handling.judge_grasp
+
+    def s_does_not_hold(scene, cmd, params):
+        verdict = real(scene, cmd, params)
+        if cmd.closing_deg == MOUNTS["S"].heading_deg and verdict.holds:
+            return replace(verdict, holds=False, failed="angle")
+        return verdict
+
+    monkeypatch.setattr(handling, "judge_grasp", s_does_not_hold)
+    dry_rig.new_sample(201)
+    test = ForceTest("tensile")
+    result = dry_rig.cycle(201, test=test)
+    assert result.outcome == "failure" and "did not come up" in result.cause and "S: angle" in result.cause
+    assert test.result is None and result.test is None  # not a test: nothing was held to pull
+
+
 def test_a_bending_test_reads_the_fibers_bending_stiffness_within_ten_percent(dry_rig):
     """S draws the lifted fiber straight, W's closed jaw pushes its middle square to the span by 40 µm past
     where it met it, and EI = k L^3 / 192 (a clamped beam) comes out near the simulator's own E I."""
