@@ -3,7 +3,9 @@ the sampling of force and position over the simulated 115200-baud line in real t
 
 1. ``fibrobot measure --sim --kind K --trials N`` for bond-shear, tensile and bending: the median absolute
    relative error of the peak force and of the stiffness against the simulator's (its drawn bond
-   strengths, fiber moduli and strengths), the share of failure modes named right, the simulated
+   strengths, fiber moduli and strengths), the share of failure modes named right (the standard's
+   category of where a fiber truly broke; beside it, what failed: docs/measurements.md, "Scoring on the
+   simulated rig"), a tensile break's measured distance from the jaw against the true one, the simulated
    cycle time (real stage speeds: the virtual clock counts the motion at its speed).
 2. Sampling: W's force sensor and W.y read together by the recorder while W.y moves, on the real
    clock over the simulated MCS line at 115200 baud (the line's byte time in wall time): the achieved
