@@ -100,11 +100,14 @@ class CurveRecorder:
             self.clock.sleep(self._next_s - now)
         start = self.clock.now()
         self.sample()
+        end = self.clock.now()
         self._next_s += period  # a fixed schedule: a late sample does not delay the next ones
-        if self._next_s <= start:
-            # this sample came more than a period late (time passed outside the sampling): no burst to catch
-            # up, the schedule goes on from it -- never at its instant, where a read that takes no time (the
-            # virtual clock's) would give a second sample of the same time
+        if self._next_s < end - period:
+            self._next_s = end  # a whole period behind: no burst to catch up
+        if self._next_s <= start and end <= start:
+            # the sample took no time (the virtual clock's reads) and came more than a period late (time
+            # passed outside the sampling): a next one due now would share its instant, two samples of one
+            # time; the schedule goes on a period after it
             self._next_s = start + period
         if self.stop_when is not None and self.ended is None:
             self.ended = self.stop_when(self)
