@@ -98,10 +98,17 @@ class CurveRecorder:
             self._next_s = now
         elif now < self._next_s:
             self.clock.sleep(self._next_s - now)
+        start = self.clock.now()
         self.sample()
+        end = self.clock.now()
         self._next_s += period  # a fixed schedule: a late sample does not delay the next ones
-        if self._next_s < self.clock.now() - period:
-            self._next_s = self.clock.now()  # a whole period behind: no burst to catch up
+        if self._next_s < end - period:
+            self._next_s = end  # a whole period behind: no burst to catch up
+        if self._next_s <= start and end <= start:
+            # the sample took no time (the virtual clock's reads) and came more than a period late (time
+            # passed outside the sampling): a next one due now would share its instant, two samples of one
+            # time; the schedule goes on a period after it
+            self._next_s = start + period
         if self.stop_when is not None and self.ended is None:
             self.ended = self.stop_when(self)
 

@@ -8,7 +8,7 @@ of the cycle, the same motion checks as its other moves, each with typed, record
   whether the bond separated;
 - **fiber tensile** (:class:`TensileParams`): N and S hold the lifted fiber; S pulls straight back
   (its own -y) at a strain rate over the free span between the jaws, measured from the 3D
-  reconstruction (the arc length between the grasp points less the jaws' extent along the fiber),
+  reconstruction (the arc length between the grasp points less the jaws' grasping section along the fiber),
   until the force drops (a break) or the strain limit.
 
 Each test's curve is analysed by :mod:`fibrobot_core.analysis.force_curve` (from the curve and the
@@ -315,7 +315,7 @@ class ForceTest:
 
             loc = locate_break(cycle.state.before[0], images[0], project_to_view(frames, "N", pts, 0),
                                project_to_view(frames, "N", pts + moved_n, 0), arc,
-                               float(cycle.rig.profile.gripper.tip_width_um))
+                               float(cycle.rig.profile.gripper.grasp_length_um))
             result.extra["break"] = loc.to_dict()
             result.reimaged = Reimaging(fiber_continuous_between_jaws=False,
                                         break_distance_from_jaw_um=loc.distance_from_jaw_um)
@@ -610,7 +610,8 @@ def chord_direction(cycle) -> np.ndarray:
 
 def free_span_um(cycle) -> float:
     """The free span of the fiber between N's and S's jaws: the arc length of the reconstructed fiber
-    between the two grasp points, less the jaws' extent along the fiber (the profile's tip width)."""
+    between the two grasp points, less the jaws' grasping section along the fiber (the profile's
+    ``grasp_length_um``: the fiber inside it is clamped, half of it each side of a grasp point)."""
     c = cycle.state.target
     points = cycle.state.points
     if c is None or len(points) < 2:
@@ -618,7 +619,7 @@ def free_span_um(cycle) -> float:
     line = np.asarray(c.centerline_um, dtype=float)
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
     at = [int(np.argmin(np.linalg.norm(line - np.asarray(pt)[:3], axis=1))) for pt in points[:2]]
-    jaw = float(cycle.rig.profile.gripper.tip_width_um)
+    jaw = float(cycle.rig.profile.gripper.grasp_length_um)
     span = abs(arc[at[1]] - arc[at[0]]) - jaw
     if span <= 0:
         raise BadInputError(f"the grasp points are {abs(arc[at[1]] - arc[at[0]]):.0f} µm apart along the fiber, "
@@ -627,7 +628,10 @@ def free_span_um(cycle) -> float:
 
 
 def simulated_truth(sim, gripper: str, failures_before: int) -> dict:
-    """The simulator's own account of the test (for scoring the measurement, never read by it)."""
+    """The simulator's own account of the test (for scoring the measurement, never read by it): its
+    ``failure_mode`` is the mechanism (what failed: the span, the fiber at a jaw's squeeze, the bond, a jaw's
+    grip); a fiber break's ``break_distance_from_jaw_um`` is where it truly happened, and
+    ``standard_failure_mode`` the standard's category for that place (:func:`standard_category`)."""
     mech = sim.handling.mechanics
     key = mech.loaded_by.get(gripper)
     chain = None if key is None else mech.chains.get(key)
@@ -650,9 +654,22 @@ def simulated_truth(sim, gripper: str, failures_before: int) -> dict:
         material = mech.fibers[broke.fiber]  # the fiber's true cross-section and modulus
         out["stress_MPa"] = round(broke.force_uN / material.area_um2, 3)
         out["strain_at_break"] = round(broke.force_uN / material.area_um2 / (material.modulus_GPa * 1e3), 6)
+    out["standard_failure_mode"] = mode
     if broke is not None and broke.arc_um is not None and broke.fiber is not None:
         jaws = [h.arc_um for h in mech.holds.values() if h.fiber == broke.fiber]
         if jaws:
-            out["break_distance_from_jaw_um"] = round(max(0.0, min(abs(broke.arc_um - a) for a in jaws)
-                                                          - mech.jaw_length_um / 2), 2)
+            d = max(0.0, min(abs(broke.arc_um - a) for a in jaws) - mech.jaw_length_um / 2)
+            out["break_distance_from_jaw_um"] = round(d, 2)
+            out["standard_failure_mode"] = standard_category(mode, d)
     return out
+
+
+def standard_category(mechanism: str, distance_from_jaw_um: float, *, params=None) -> str:
+    """The standard's name for a fiber break that happened ``distance_from_jaw_um`` from the nearer jaw's
+    edge, whatever broke it (``mechanism``, the simulator's: the span's weakest place, or the fiber the jaw
+    squeezed): within the rule's distance (``jaw_break_distance_um``, 50 µm) a break at the jaw, excluded from
+    the strength statistics; farther, a fiber break.  Other modes keep their names."""
+    if mechanism not in ("fiber broke", "fiber broke at the jaw"):
+        return mechanism
+    rule = (params or DEFAULT_CURVE).jaw_break_distance_um
+    return "fiber broke at the jaw" if distance_from_jaw_um <= rule else "fiber broke"
