@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import Signal
+from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
@@ -82,8 +82,9 @@ class ForceTestPanel(QWidget):
         sample_box.setLayout(sample_form)
 
         self.plot = pg.PlotWidget()
-        self.plot.setLabel("bottom", "displacement", units="µm")
-        self.plot.setLabel("left", "force", units="µN")
+        # plotted in SI (m, N) so that the axes take their own prefix: µm, µN or mN as the curve needs
+        self.plot.setLabel("bottom", "displacement", units="m")
+        self.plot.setLabel("left", "force", units="N")
         self.plot.showGrid(x=True, y=True, alpha=0.3)
         self.curve = self.plot.plot([], [], pen=pg.mkPen("#4fc3f7", width=2))
         self.table = QTableWidget(0, len(COLUMNS))
@@ -106,16 +107,22 @@ class ForceTestPanel(QWidget):
         column.addWidget(self.check_button)
         column.addWidget(self.check_status)
         column.addWidget(tabs, 1)
+        curve_and_table = QSplitter(Qt.Orientation.Vertical)  # the curve over the table: the curve gets the width
+        curve_and_table.addWidget(self.plot)
+        curve_and_table.addWidget(self.table)
+        curve_and_table.setStretchFactor(0, 3)
+        curve_and_table.setStretchFactor(1, 1)
         split = QSplitter()
-        for w in (forms, self.plot, self.table):
+        for w in (forms, curve_and_table):
             split.addWidget(w)
         forms.setMaximumWidth(190)  # (no minimum widths: the window keeps its own at 1280 x 800)
-        for w in (forms, self.plot, self.table):
+        for w in (forms, curve_and_table):
             w.setMinimumWidth(60)
+        self.plot.setMinimumHeight(60)
+        self.table.setMinimumHeight(40)
         split.setStretchFactor(0, 0)
-        split.setStretchFactor(1, 3)
-        split.setStretchFactor(2, 1)
-        split.setSizes([230, 520, 250])
+        split.setStretchFactor(1, 1)
+        split.setSizes([190, 600])
         inner = QWidget()  # scrolled in a dock narrower than its content (the window fits 1024 x 700)
         lay = QVBoxLayout(inner)
         lay.setContentsMargins(4, 4, 4, 4)
@@ -222,7 +229,7 @@ class ForceTestPanel(QWidget):
 
     def redraw(self) -> None:
         if self._d:
-            self.curve.setData(np.concatenate(self._d), np.concatenate(self._f))
+            self.curve.setData(np.concatenate(self._d) * 1e-6, np.concatenate(self._f) * 1e-6)  # µm, µN -> m, N
 
     def add_result(self, test: dict | None, outcome: str = "", cause: str | None = None) -> None:
         self.running(False)

@@ -25,6 +25,7 @@ def test_a_bond_shear_test_runs_from_the_tests_tab_and_draws_its_curve_live(open
                                                                           "temperature_C": 23.0}
     assert len(batches) >= 3  # the samples came while the test ran, not only at its end
     x, y = panel.curve.getData()
+    y = y * 1e6  # (plotted in N: the axis takes its prefix)
     assert len(y) == sum(batches) and max(y) >= 0.95 * test["peak_force_uN"]
     assert "bond broke" in panel.message.text()
     hist = window.histograms  # the Histograms tab counts it, a strength in mN
