@@ -44,6 +44,7 @@ SENSING = {"bond-shear": "W", "tensile": "S", "bending": "W"}  # whose force sen
 LOAD_PATH = {"bond-shear": ("W",), "tensile": ("N", "S"), "bending": ("W",)}  # the grippers that carry the load
 EXTRA_MANIPULATORS = {"bending": ("W",)}  # calibrated beyond the mode's (the bending test's probe)
 MIN_AXIS_SHARE = 0.5  # a pull more than 60° off the sensor's axis is refused
+MIN_AXIS_SPEED_UM_S = 0.01  # an axis's share of a pull's speed is at least this (an MCS speed of 0 is full speed)
 RANGE_SHARE = 0.9  # a test ends when its sensor reads this share of its range (the sensor is never overloaded)
 
 
@@ -250,14 +251,17 @@ class ForceTest:
             run_phase(cycle.rig, cycle.checker, lift, control=cycle.control)
             current = cycle.checker.current_positions()
         direction = secondary_direction(cycle)
-        # the sensor reads along W's own +y; the secondary pulls W's jaws back along it (-direction)
-        share = float(-direction[1])
+        # the taut secondary's line in 3D (the bond may sit higher or lower than W's grasp point): the force acts
+        # along it, and W's travel is read along it; W itself moves in the glass plane
+        line = secondary_direction(cycle, in_plane=False)
+        # the sensor reads along W's own +y; the secondary pulls W's jaws back along it (-line)
+        share = float(-line[1])
         if share < MIN_AXIS_SHARE:
             raise BadInputError(f"the secondary runs {np.degrees(np.arccos(np.clip(share, -1, 1))):.0f}° off W's "
                                 f"force sensor axis (more than {np.degrees(np.arccos(MIN_AXIS_SHARE)):.0f}°): its pull "
                                 "would not be read; turn the stage so the secondary runs along W")
         pull = Phase("test pull", {"W": current["W"] + p.limit_um * direction}, p.speed_um_s)
-        result = self._instrumented(cycle, pull, "W", direction, p, axis_share=share)
+        result = self._instrumented(cycle, pull, "W", direction, p, axis_share=share, along=line)
         # the secondary pulled clear of the bond (the re-imaging must see it moved), as the cycle's pull would
         done = float(result.curve["displacement_um"][-1]) if len(result.curve["displacement_um"]) else 0.0
         rest = cycle.params.pull_um - done
@@ -272,15 +276,16 @@ class ForceTest:
         p: TensileParams = self.params
         span = free_span_um(cycle)
         current = cycle.checker.current_positions()
-        direction = chord_direction(cycle)  # S away from N along the span
-        share = float(-direction[1])  # the span pulls S's jaws back towards N; the sensor reads along S's +y
+        direction = chord_direction(cycle)  # S away from N along the span, in the glass plane
+        line = chord_direction(cycle, in_plane=False)  # the span's line in 3D: the force's, and the travel's read
+        share = float(-line[1])  # the span pulls S's jaws back towards N; the sensor reads along S's +y
         if share < MIN_AXIS_SHARE:
             raise BadInputError(f"the span runs {np.degrees(np.arccos(np.clip(share, -1, 1))):.0f}° off S's force "
                                 "sensor axis: its pull would not be read; turn the stage so the fiber runs along S")
         speed = p.strain_rate_per_s * span
         pull = Phase("test pull", {"S": current["S"] + p.limit_strain * span * direction}, speed)
         before_pull = np.array(cycle.rig.manipulators["S"].position_um())
-        result = self._instrumented(cycle, pull, "S", direction, p, span_um=span, axis_share=share)
+        result = self._instrumented(cycle, pull, "S", direction, p, span_um=span, axis_share=share, along=line)
         result.span_um = span
         result.extra["pull_off_axis_deg"] = round(float(np.degrees(np.arccos(np.clip(share, -1.0, 1.0)))), 2)
         if result.ended and "fell" in result.ended:  # something let go: where the fiber broke, from the images
@@ -396,18 +401,21 @@ class ForceTest:
 
     def _instrumented(self, cycle, phase: Phase, mover: str, direction: np.ndarray, p, *, span_um=None,
                       axis_share: float = 1.0, drop: bool = True, max_uN: float | None = None,
-                      deflect_um: tuple[float, float] | None = None):
+                      deflect_um: tuple[float, float] | None = None, along: np.ndarray | None = None):
         """``phase`` moved while force and positions are sampled; ``axis_share``: the share of the pull's force
-        along the sensor's axis (the force reported is the sensor's reading over it)."""
+        along the sensor's axis (the force reported is the sensor's reading over it); ``along``: the line the
+        force acts along, on which the travel is read (default: the move's ``direction``)."""
         rig = cycle.rig
         sensor = self.sensor(rig)
         m = rig.manipulators[mover]
         moving = {f"{mover}.{n}": ax for n, ax, d in zip("xyz", (m.x, m.y, m.z), direction) if abs(d) > 1e-9}
         start = np.array(m.position_um())
         limit_um = float(np.linalg.norm(phase.targets[mover] - start))
+        read_along = direction if along is None else np.asarray(along, dtype=float)
+        limit_um *= abs(float(read_along @ direction))  # (the move's end, as read along the force's line)
 
         def displacement(rec: CurveRecorder) -> float:
-            return _along(rec, moving, start, direction)
+            return _along(rec, moving, start, read_along)
 
         rate = min(p.rate_hz, float(getattr(sensor, "max_rate_hz", 0.0) or p.rate_hz))  # what the sensor allows
         most = RANGE_SHARE * sensor.range_uN if max_uN is None else min(max_uN * abs(axis_share),
@@ -427,7 +435,7 @@ class ForceTest:
             if self.on_samples is not None and len(rec.t_s) - shown[0] >= at_least:
                 k = shown[0]
                 shown[0] = len(rec.t_s)
-                d = [_along_at(rec, moving, start, direction, j) for j in range(k, shown[0])]
+                d = [_along_at(rec, moving, start, read_along, j) for j in range(k, shown[0])]
                 self.on_samples(np.asarray(d), np.asarray(rec.force_uN[k:shown[0]]) / axis_share)
 
         def checkpoint() -> None:  # the cycle's checkpoint, and the samples so far shown
@@ -435,16 +443,19 @@ class ForceTest:
             show()
 
         def result(ended: str) -> ForceTestResult:
-            return self._curve_result(rec, p, sensor.name, moving, start, direction, axis_share, ended,
+            return self._curve_result(rec, p, sensor.name, moving, start, read_along, axis_share, ended,
                                       rig.clock.now() - t0, span_um, cycle)
 
         try:
             rec.sample_for(p.baseline_s, cycle.control.checkpoint)
             rec.ended = None
             cycle.checker.check(phase, cycle.checker.current_positions())
-            for ax in (m.x, m.y, m.z):
-                if ax.speed != phase.speed_um_s:
-                    ax.set_speed(phase.speed_um_s)
+            # each axis at its share of the speed: the jaw travels along the pull's line (at one speed each, a
+            # pull off the axes would go at 45° until its shorter leg is done)
+            for ax, share in zip((m.x, m.y, m.z), np.abs(direction)):
+                speed = max(phase.speed_um_s * float(share), MIN_AXIS_SPEED_UM_S)
+                if ax.speed != speed:
+                    ax.set_speed(speed)
             move_while_sampling(m.move_to_um(tuple(phase.targets[mover])), rec, checkpoint)
             ended = rec.ended or "the displacement limit was reached"
             rec.stop_when = None
@@ -465,7 +476,8 @@ class ForceTest:
     def _curve_result(self, rec: CurveRecorder, p, sensor_name: str, moving: dict, start: np.ndarray,
                       direction: np.ndarray, axis_share: float, ended: str, duration_s: float, span_um,
                       cycle) -> ForceTestResult:
-        """The test's result from the samples taken (its curve: force along the pull against displacement)."""
+        """The test's result from the samples taken (its curve: force along the pull against the displacement along
+        ``direction``, the force's line)."""
         arrays = rec.arrays()
         arrays["displacement_um"] = _along_arrays(arrays, moving, start, direction)
         if axis_share != 1.0:  # the sensor's own reading kept beside the pull's force
@@ -581,29 +593,31 @@ def _along_arrays(arrays: dict, moving: dict, start: np.ndarray, direction: np.n
     return d
 
 
-def secondary_direction(cycle) -> np.ndarray:
+def secondary_direction(cycle, *, in_plane: bool = True) -> np.ndarray:
     """W's pull in its own frame: along the secondary, from the bond point towards W's grasp point (away
-    from the bond), in the glass plane; the cycle's pull direction when the bond point is not known."""
+    from the bond), in the glass plane (``in_plane=False``: the line in 3D, as the taut secondary runs);
+    the cycle's pull direction when the bond point is not known."""
     c = cycle.state.target
     points = cycle.state.points
     if c is not None and c.bond_point_um is not None and len(points) >= 3:
         frames = cycle.frames
         w = frames.transfer(np.asarray(points[2], dtype=float), "N", "W")[0]
         b = frames.transfer(np.asarray(c.bond_point_um, dtype=float), "N", "W")[0]
-        d = np.array([w[0] - b[0], w[1] - b[1], 0.0])
-        if np.linalg.norm(d) > 1.0:
+        d = np.array([w[0] - b[0], w[1] - b[1], 0.0 if in_plane else w[2] - b[2]])
+        if np.linalg.norm(d[:2]) > 1.0:
             return d / np.linalg.norm(d)
     a = np.radians(cycle.params.pull_direction_deg)
     return np.array([np.sin(a), -np.cos(a), 0.0])
 
 
-def chord_direction(cycle) -> np.ndarray:
-    """S's pull in its own frame: from N's grasp point towards S's, in the glass plane."""
+def chord_direction(cycle, *, in_plane: bool = True) -> np.ndarray:
+    """S's pull in its own frame: from N's grasp point towards S's, in the glass plane (``in_plane=False``:
+    the line in 3D)."""
     points = cycle.state.points
     n = cycle.frames.transfer(np.asarray(points[0], dtype=float), "N", "S")[0]
     s = cycle.frames.transfer(np.asarray(points[1], dtype=float), "N", "S")[0]
-    d = np.array([s[0] - n[0], s[1] - n[1], 0.0])
-    if np.linalg.norm(d) <= 1.0:
+    d = np.array([s[0] - n[0], s[1] - n[1], 0.0 if in_plane else s[2] - n[2]])
+    if np.linalg.norm(d[:2]) <= 1.0:
         return np.array([0.0, -1.0, 0.0])
     return d / np.linalg.norm(d)
 

@@ -190,7 +190,14 @@ class HandlingModel:
         self.mechanics.hold(gripper, k, float(arcs[i]), Seating(
             lateral_um=float(m.get("lateral_um", 0.0)), opening_um=float(cmd.opening_um),
             angle_deg=float(m.get("angle_from_perpendicular_deg", 0.0)), straightness=straightness,
-            squeeze_um=float(m.get("squeeze_um", 1.0) if cmd.squeeze_um is not None else 1.0)), tip_um=tip)
+            squeeze_um=float(m.get("squeeze_um", 1.0) if cmd.squeeze_um is not None else 1.0)), tip_um=tip,
+            fiber_at_um=self._between_jaws(line_um[i], tip))
+
+    def _between_jaws(self, fiber_um: np.ndarray, tip: np.ndarray) -> np.ndarray:
+        """Where the closed jaws hold the fiber: centred between them (at the tip in the glass plane), at the fiber's
+        height within the jaws' (from their bottom, the tip, to their top)."""
+        z = float(np.clip(fiber_um[2], tip[2], tip[2] + self.judge.jaw_height_um))
+        return np.array([tip[0], tip[1], z])
 
     def _present_on_stage(self) -> FiberScene:
         """The fibers on the glass now, where the stages put them (the jaws and the judge see them there)."""

@@ -135,6 +135,16 @@ class Hold:
     limit_uN: float  # static friction limit
     tip_um: np.ndarray | None = None  # where the jaw's tip was when it closed (stage frame)
     slip_um: float = 0.0  # how far the fiber has slid through the jaw
+    grip_um: np.ndarray | None = None  # where the fiber is held, from the jaw's tip (the fiber's centre inside
+    # the jaws when they closed: a pull's line runs through it, not through the jaws' bottom)
+
+    def point(self, tips) -> np.ndarray:
+        """Where the held fiber is now, the jaw at ``tips[gripper]``."""
+        tip = np.asarray(tips[self.gripper], dtype=float)
+        return tip if self.grip_um is None else tip + self.grip_um
+
+    def point_at_close(self) -> np.ndarray | None:
+        return None if self.tip_um is None else self.tip_um + (0.0 if self.grip_um is None else self.grip_um)
 
 
 @dataclass(frozen=True)
@@ -191,10 +201,12 @@ class Mechanics:
         self.post_force_uN = np.zeros(3)  # the force the jaws exert on the reference post (stage frame)
 
     # -- the handling model's news -----------------------------------------------------------
-    def hold(self, gripper: str, fiber: int, arc_um: float, seat: Seating, tip_um=None) -> None:
-        """Gripper's jaws closed on ``fiber`` at ``arc_um`` along it, seated as ``seat``, its tip at ``tip_um``."""
-        self.holds[gripper] = Hold(gripper, fiber, arc_um, seat, jaw_hold_uN(seat, self.params),
-                                   None if tip_um is None else np.asarray(tip_um, dtype=float).copy())
+    def hold(self, gripper: str, fiber: int, arc_um: float, seat: Seating, tip_um=None, fiber_at_um=None) -> None:
+        """Gripper's jaws closed on ``fiber`` at ``arc_um`` along it, seated as ``seat``, its tip at ``tip_um``,
+        the fiber's centre between them at ``fiber_at_um`` (stage frame; None: at the tip)."""
+        tip = None if tip_um is None else np.asarray(tip_um, dtype=float).copy()
+        grip = None if tip is None or fiber_at_um is None else np.asarray(fiber_at_um, dtype=float) - tip
+        self.holds[gripper] = Hold(gripper, fiber, arc_um, seat, jaw_hold_uN(seat, self.params), tip, grip_um=grip)
 
     def let_go(self, gripper: str) -> None:
         self.holds.pop(gripper, None)
@@ -238,7 +250,7 @@ class Mechanics:
             s_secondary = self.bond_arc_um[b][1]  # (the pulled fiber's: as the chain found them)
             pulled_fibers.add(self.bond_fibers[b][0])
             x = np.asarray(crossing_now(b), dtype=float)
-            tip = tips[puller.gripper]
+            tip = puller.point(tips)  # (the secondary where W's jaws hold it)
             length = abs(puller.arc_um - s_secondary)
             material = self.fibers[puller.fiber]
             k_spec = 1.0 / (1.0 / material.stiffness_N_per_m(length) + 1.0 / self.params.bond_stiffness_N_per_m)
@@ -249,7 +261,7 @@ class Mechanics:
             if state.rest_um is None:  # the jaws' distance as they closed (the crossing where its holders closed)
                 moved = [tips[h.gripper] - h.tip_um for h in holders if h.tip_um is not None and h.gripper in tips]
                 x0 = x - (np.mean(moved, axis=0) if moved else 0.0)
-                tip0 = puller.tip_um if puller.tip_um is not None else tip
+                tip0 = puller.point_at_close() if puller.tip_um is not None else tip
                 state.rest_um = max(length, float(np.linalg.norm(np.asarray(tip0) - x0)))
             f, direction = self._pull(("bond", b), tip, x, state.rest_um, k, [puller], now_s)
             if f >= self.bond_strength_uN[b]:
@@ -338,15 +350,16 @@ class Mechanics:
         length = max(abs(b.arc_um - a.arc_um) - jaw_um, 1.0)  # the free span (the fiber inside a jaw does not stretch)
         k_spec = material.stiffness_N_per_m(length)
         k = self._series([a.gripper, b.gripper], k_spec)
-        chord_free = np.linalg.norm(tips[b.gripper] - tips[a.gripper]) - jaw_um
-        ta = tips[a.gripper]
-        tb = ta + (tips[b.gripper] - ta) * (chord_free / max(np.linalg.norm(tips[b.gripper] - ta), 1e-9))
+        pa, pb = a.point(tips), b.point(tips)  # (the fiber where each jaw holds it)
+        chord_free = np.linalg.norm(pb - pa) - jaw_um
+        ta = pa
+        tb = ta + (pb - ta) * (chord_free / max(np.linalg.norm(pb - ta), 1e-9))
         state = self.chains.setdefault(("tensile", fiber), ChainState(
             "tensile", length_um=length, stiffness_N_per_m=k_spec, rig_N_per_m=self._rig([a.gripper, b.gripper])))
         self.loaded_by[a.gripper] = self.loaded_by[b.gripper] = ("tensile", fiber)
         if state.rest_um is None:  # the jaws' distance as they closed
-            t0a = a.tip_um if a.tip_um is not None else tips[a.gripper]
-            t0b = b.tip_um if b.tip_um is not None else tips[b.gripper]
+            t0a = a.point_at_close() if a.tip_um is not None else pa
+            t0b = b.point_at_close() if b.tip_um is not None else pb
             state.rest_um = max(length, float(np.linalg.norm(t0b - t0a) - jaw_um))
         f, direction = self._pull(("tensile", fiber), ta, tb, state.rest_um, k, [a, b], now_s)
         # where it breaks: its span's weakest place, or at a jaw the squeeze weakened more
