@@ -36,6 +36,15 @@ def test_a_bond_shear_test_reads_the_bonds_strength_within_two_percent_and_names
     assert abs(np.median(f[:20])) < 20.0  # tared with nothing in the jaws
     assert f.max() == pytest.approx(test["peak_force_uN"], rel=0.01) and f[-1] < 0.1 * f.max()
     assert np.all(np.diff(d) >= -0.05) and "sensor_uN" in columns  # the sensor's own reading kept beside
+    # W travelled along the pull's line, not at 45° until its shorter leg was done: one direction throughout
+    step = np.column_stack([np.diff(columns["W.x_um"]), np.diff(columns["W.y_um"])])
+    moving = np.linalg.norm(step, axis=1) > 1e-3
+    path = np.column_stack([columns["W.x_um"], columns["W.y_um"]])[1:][moving]
+    total = path[-1] - path[0]
+    off_axis = np.degrees(np.arccos(-total[1] / np.linalg.norm(total)))  # from W's -y, as the test reports its pull
+    across = (path - path[0]) @ np.array([total[1], -total[0]]) / np.linalg.norm(total)
+    assert moving.sum() > 20 and test["pull_off_axis_deg"] > 5.0
+    assert abs(off_axis - test["pull_off_axis_deg"]) < 3.0 and np.abs(across).max() < 0.01, (off_axis, across)
     assert attrs["metadata"] == {"pulp": "softwood kraft"}
     (row,) = run.record.tests()
     assert row["failure_mode"] == "bond broke" and row["curve_file"] == test["curve_file"]
