@@ -145,3 +145,23 @@ def test_a_probe_pushing_a_clamped_span_at_its_middle_meets_192_EI_over_L_cubed(
     f = m.evaluate({**tips, "W": np.array([1000.0, -5.0, 0.0])}, no_crossing, 1.0,
                    probes={"W": (np.array([1000.0, -5.0, 0.0]), heading, 250.0)})
     assert np.allclose(f["W"], 0.0)  # not yet at the fiber
+
+
+def test_a_pull_runs_through_the_fiber_where_the_jaws_hold_it_not_through_their_bottom():
+    """W's jaws closed with their bottom 60 µm below the secondary (the fiber held high in them): the pull's line,
+    and so the force's direction and the chord that stretches, start at the fiber, level with the bond."""
+    primary, secondary = straight(), straight()[:, [1, 0, 2]] + np.array([1000.0, -1000.0, 20.0])
+    mat = material()
+    m = mechanics([mat, mat], [primary, secondary], bonds=[(0, 1, (1000.0, 1000.0))], bond_strength_uN=[1e9])
+    m.hold("N", 0, 500.0, WELL_SEATED)
+    m.hold("S", 0, 1500.0, WELL_SEATED)
+    w_tip = np.array([1000.0, -600.0, -40.0])  # the jaw's bottom, 60 µm under the fiber (z = 20)
+    m.hold("W", 1, 400.0, WELL_SEATED, tip_um=w_tip, fiber_at_um=np.array([1000.0, -600.0, 20.0]))
+    crossing = lambda b: np.array([1000.0, 0.0, 20.0])  # noqa: E731
+    tips = {"N": np.array([500.0, 0, 10.0]), "S": np.array([1500.0, 0, 10.0])}
+    m.evaluate({**tips, "W": w_tip}, crossing, 0.0)  # as the jaws closed: no load
+    f = m.evaluate({**tips, "W": w_tip + np.array([0.0, -2.0, 0.0])}, crossing, 1.0)
+    k_section = mat.modulus_GPa * mat.area_um2 / 600.0 * 1e3
+    k = 1 / (1 / k_section + 1 / 20_000.0 + 1 / 4000.0)
+    assert f["W"][1] == pytest.approx(k * 2.0, rel=1e-6)  # level: all of the travel stretches it
+    assert abs(f["W"][2]) < 1e-9  # and the force has no vertical part (from the jaws' bottom it would: 0.1)
