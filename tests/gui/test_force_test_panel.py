@@ -3,6 +3,8 @@ samples it, its row in the table; a test of another mode's kind is refused in wo
 
 from __future__ import annotations
 
+import pytest
+
 HANG_MS = 120_000
 
 
@@ -77,3 +79,15 @@ def test_the_sensor_check_runs_from_the_tests_tab_and_the_next_test_is_corrected
     panel.start_button.click()
     qtbot.waitUntil(lambda: panel.start_button.isEnabled(), timeout=HANG_MS)
     assert panel.results[0]["sensor_check"] == checked["created"], panel.message.text()
+
+
+def test_a_bending_test_runs_from_the_tests_tab_with_w_calibrated(open_window, qtbot):
+    window = open_window(3)  # dry-fiber; the calibration store has W's too (the bond mode's)
+    panel = window.force_tests
+    panel.kind.setCurrentText("bending")
+    panel.start_button.click()
+    qtbot.waitUntil(lambda: panel.start_button.isEnabled(), timeout=HANG_MS)
+    assert panel.table.rowCount() == 1, panel.message.text()
+    test = panel.results[0]
+    assert test["kind"] == "bending" and test["failure_mode"] == "nothing broke within the limit", test.get("why")
+    assert test["bending_EI_Nm2"] == pytest.approx(test["truth"]["bending_EI_Nm2"], rel=0.2)
