@@ -67,7 +67,7 @@ def run_measure(args) -> int:
             else:
                 report = run_on_stage(station, args.kind, args.trials)
         report.update(rig=profile.name, simulated=station.simulated)
-        used = check or station.rig_compliance
+        used = station.rig_compliance  # (this session's check, or the last one kept)
         report["sensor_check"] = None if used is None else {**used.to_document(), "this_session": check is not None}
         if used is not None and station.simulated:
             report["sensor_check"]["truth"] = simulated_compliance_truth(station)

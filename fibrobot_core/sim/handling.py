@@ -303,20 +303,21 @@ class HandlingModel:
     def post_load_uN(self, axis_deg: float) -> float:
         """What the reference post's sensor of axis ``axis_deg`` (stage frame, in the glass plane) feels: the
         force the jaws press on the post along that axis."""
-        tips = self._read_tips()
-        with self._lock:
-            self._tips = tips
-            self._update_bonds()
-            a = np.radians(axis_deg)
-            return float(self.mechanics.post_force_uN @ np.array([np.cos(a), np.sin(a), 0.0]))
+        a = np.radians(axis_deg)
+        return float(self._mechanics_now(lambda m: m.post_force_uN) @ np.array([np.cos(a), np.sin(a), 0.0]))
 
     def force_on(self, gripper: str) -> np.ndarray:
         """The force (µN, stage frame) the sample exerts on the gripper's jaws now."""
+        return self._mechanics_now(lambda m: m.forces.get(gripper, np.zeros(3))).copy()
+
+    def _mechanics_now(self, read):
+        """``read(mechanics)`` with the mechanics evaluated at the jaws' positions now (the tips read before the
+        lock: see :meth:`_read_tips`)."""
         tips = self._read_tips()
         with self._lock:
             self._tips = tips
             self._update_bonds()
-            return self.mechanics.forces.get(gripper, np.zeros(3)).copy()
+            return read(self.mechanics)
 
     def _scene_for_judging(self) -> FiberScene:
         present = self._lying()
